@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.25)
+project(mocapd VERSION 0.1.0 DESCRIPTION "Real-time markerless motion capture filter service"
+        LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(MOCAP_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(MOCAP_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
+set(MOCAP_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(MocapHelpers)
+
+if(MOCAP_SANITIZE)
+  add_compile_options(-fsanitize=${MOCAP_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${MOCAP_SANITIZE})
+endif()
+
+# Where the data that ships with the product (demo clips, keypoint maps, models) lives.
+set(MOCAP_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
+set(MOCAP_MODELS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models")
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+add_subdirectory(proto)
+add_subdirectory(ik)
+add_subdirectory(capture)
+add_subdirectory(denoise)
+add_subdirectory(service)
+
+if(MOCAP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MOCAP_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

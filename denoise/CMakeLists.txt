@@ -1,0 +1,1 @@
+# denoise: see ../shared/DESIGN.md

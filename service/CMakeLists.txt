@@ -1,0 +1,9 @@
+find_package(CLI11 REQUIRED)
+
+# The `mocap` command line: one file of subcommands per area, registered in main.cc.
+mocap_add_executable(mocap
+  SOURCES
+    cli/main.cc
+    cli/bvh_commands.cc
+  LINKS mocap_ik CLI11::CLI11)
+target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")

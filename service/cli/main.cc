@@ -1,0 +1,26 @@
+// mocap: the command line of mocapd (everything but the daemon itself).
+#include <iostream>
+
+#include "ik/input_error.h"
+#include "service/cli/commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"mocap: tools of the mocapd markerless motion capture service"};
+  app.set_version_flag("--version", std::string("mocap ") + MOCAP_VERSION);
+  app.require_subcommand(1);
+  mocap::cli::AddBvhCommands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const mocap::cli::CliExit& e) {
+    return e.status;
+  } catch (const mocap::InputError& e) {
+    std::cerr << "mocap: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "mocap: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
