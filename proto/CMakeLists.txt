@@ -1,6 +1,6 @@
 find_package(Protobuf REQUIRED)
 
-protobuf_generate_cpp(MOCAP_PROTO_SRCS MOCAP_PROTO_HDRS mocap.proto)
+protobuf_generate_cpp(MOCAP_PROTO_SRCS MOCAP_PROTO_HDRS mocap.proto session.proto)
 
 mocap_add_library(mocap_proto
   SOURCES ${MOCAP_PROTO_SRCS}

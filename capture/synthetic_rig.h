@@ -1,0 +1,179 @@
+// A synthetic capture rig standing in for cameras and 2D detectors: BVH motion through
+// forward kinematics and a keypoint map to 3D keypoints, projected into a ring of cameras,
+// with the noise real detectors make. Every frame comes with its ground truth.
+//
+// World frame: Y up, metres, floor at y = 0 (BVH's frame). The subject is moved
+// horizontally so that its mean root position over the clip sits at the volume centre. A
+// second, distractor motion is placed beside it (perpendicular to the subject's main
+// direction of travel) and is the source of mis-association spikes.
+//
+// Noise, per camera and keypoint:
+//  - Gaussian pixel noise, sigma = pixel_sigma_px * (depth / reference depth) * exp(spread * n)
+//    (n ~ N(0, 1) per keypoint): farther points are noisier, and some keypoints more than others;
+//  - confidence = exp(-sigma^2 / (2 confidence_sigma_px^2)) (at least 0.01): a noisier
+//    keypoint reports a lower confidence, as a detector's heatmap would;
+//  - dropouts (the keypoint missing, 0, 0, 0), and keypoints outside the image or behind the
+//    camera missing;
+//  - left/right swaps: a view's left and right keypoints exchanged for 1..swap_max_frames;
+//  - mis-association spikes: in 1..max_spike_views views a random limb's keypoints come from
+//    the distractor for |N(0, spike_duration_sigma_frames)| frames, at most max_spikes at once;
+//  - camera frame drops (a view not delivered) and arrival jitter
+//    (arrival = capture + latency + jitter * N(0, 1), never before capture).
+// Determinism: every process draws from its own generator (std::mt19937_64 per camera and
+// process, the spike process one of its own), seeded from the master seed, and draws the same
+// number of values per frame whatever happens; so one seed gives the same frames, and adding
+// a camera leaves the other cameras' dropouts, swaps, drops and jitter as they were.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "capture/calibration.h"
+#include "capture/keypoint_frame.h"
+#include "ik/bvh.h"
+#include "ik/keypoint_map.h"
+
+namespace mocap {
+
+struct RingRigConfig {
+  int num_cameras = 8;
+  int width = 1920;
+  int height = 1080;
+  double focal_px = 1000.0;  // about 88 degrees horizontal field of view
+  std::array<double, 5> distortion = {-0.05, 0.01, 0.0005, -0.0003, 0.0};  // mild barrel
+  double radius_m = 0.0;       // 0: half the subject's horizontal range + 3 m, at least 4 m
+  double camera_height_m = 2.2;
+  double target_height_m = 1.0;  // the cameras look at this height above the volume centre
+  Eigen::Vector3d centre_m = Eigen::Vector3d::Zero();  // volume centre on the floor
+  double first_angle_deg = 0.0;
+  std::string name_prefix = "cam_";  // cameras cam_01, cam_02, ...
+
+  void Check() const;  // throws InputError (source "synthetic rig")
+};
+
+// N cameras evenly spaced on a circle of `radius_m` (must be > 0 here) around the volume
+// centre, at camera_height_m, each looking at the target point.
+Rig MakeRingRig(const RingRigConfig& config);
+
+struct SynthNoiseConfig {
+  double pixel_sigma_px = 1.0;
+  double sigma_spread = 0.3;
+  double confidence_sigma_px = 3.0;
+  double dropout_prob = 0.02;       // per keypoint and view
+  double swap_prob = 0.003;         // per view and frame: a swap starts
+  int swap_max_frames = 5;
+  double spike_rate = 0.02;         // per frame: a spike starts (while fewer than max_spikes)
+  double spike_duration_sigma_frames = 16.0;
+  int max_spikes = 3;
+  int max_spike_views = 2;
+  double frame_drop_prob = 0.005;   // per view and frame
+  double latency_ms = 8.0;
+  double jitter_ms = 3.0;
+  bool distractor_visible = false;  // also report the distractor as a second person per view
+  double distractor_offset_m = 1.5;
+
+  void Check() const;  // throws InputError (source "synthetic rig") naming the field
+  // Every process off: exact projections, every frame delivered on time.
+  static SynthNoiseConfig None();
+};
+
+struct SyntheticRigConfig {
+  RingRigConfig ring;
+  SynthNoiseConfig noise;
+  uint64_t seed = 1;
+  bool loop = true;             // start the clip again at its end (frame numbers keep counting)
+  int64_t start_time_ns = 0;    // capture time of frame 0
+};
+
+// A motion and the keypoint map bound to its skeleton.
+struct SynthMotion {
+  Bvh bvh;
+  KeypointMap map;
+};
+// Reads a BVH file and a keypoint map for its skeleton; errors name the file.
+SynthMotion LoadSynthMotion(const std::string& bvh_path, const std::string& keypoint_map_path);
+
+// What the noise did to one keypoint in one view (bit flags).
+enum SynthCorruption : uint8_t {
+  kSynthDropout = 1,
+  kSynthSwapped = 2,
+  kSynthSpike = 4,        // the keypoint is the distractor's
+  kSynthOutOfImage = 8,   // outside the image or behind the camera: missing
+};
+
+struct SynthFrame {
+  int64_t frame_number = 0;
+  int64_t capture_time_ns = 0;
+  int clip_frame = 0;
+  std::vector<CameraFrame2D> views;  // one per camera; person 0 is the subject
+  std::vector<uint8_t> delivered;    // 0: the camera dropped this frame
+  // Ground truth: the subject's channel values (file units, placed in the volume) and its
+  // 3D keypoints in metres (NaN for keypoints the map leaves unbound).
+  std::vector<double> channels;
+  std::vector<Eigen::Vector3d> keypoints_m;
+  std::vector<uint8_t> corruption;   // camera * num_keypoints + k: SynthCorruption flags
+  int active_spikes = 0;
+};
+
+class SyntheticRig {
+ public:
+  // Without a distractor there are no spikes and nobody to make visible. Throws InputError
+  // for a bad configuration, an empty clip, or maps of different layouts.
+  SyntheticRig(SynthMotion subject, std::optional<SynthMotion> distractor, const SyntheticRigConfig& config);
+  ~SyntheticRig();
+
+  const Rig& rig() const { return rig_; }
+  const KeypointLayout& layout() const { return *subject_.map.layout; }
+  // The subject's skeleton (as in the file) and clip.
+  const Skeleton& skeleton() const { return subject_.bvh.skeleton; }
+  const SynthMotion& subject() const { return subject_; }
+  double frame_time_s() const { return subject_.bvh.motion.frame_time_s; }
+  int64_t frame_period_ns() const { return frame_period_ns_; }
+  int clip_frames() const { return subject_.bvh.motion.num_frames; }
+  double radius_m() const { return radius_m_; }
+  // Horizontal shift applied to the subject (metres, y = 0).
+  const Eigen::Vector3d& subject_shift_m() const { return subject_shift_m_; }
+
+  // The next frame into `out` (buffers reused). False at the end of the clip when not looping.
+  bool Next(SynthFrame* out);
+  int64_t frames_generated() const { return next_frame_; }
+
+ private:
+  struct Spike {
+    int limb = 0;
+    uint32_t views = 0;
+    int frames_left = 0;
+  };
+  struct CameraStreams;
+
+  void Precompute(const SynthMotion& motion, const Eigen::Vector3d& shift_m,
+                  std::vector<std::vector<Eigen::Vector3d>>* keypoints) const;
+  void StepSpikes();
+
+  SynthMotion subject_;
+  std::optional<SynthMotion> distractor_;
+  SyntheticRigConfig config_;
+  Rig rig_;
+  double radius_m_ = 0.0;
+  Eigen::Vector3d subject_shift_m_ = Eigen::Vector3d::Zero();
+  int64_t frame_period_ns_ = 0;
+  std::vector<std::vector<double>> channels_;                 // per clip frame, placed
+  std::vector<std::vector<Eigen::Vector3d>> subject_kp_;      // per clip frame
+  std::vector<std::vector<Eigen::Vector3d>> distractor_kp_;   // per distractor frame
+  std::vector<std::vector<int>> limbs_;                       // keypoint indices per limb
+  std::vector<CameraStreams> streams_;
+  std::mt19937_64 spike_rng_;
+  std::vector<Spike> spikes_;
+  int64_t next_frame_ = 0;
+  // Per-frame buffers.
+  std::vector<Eigen::Vector2d> subject_px_, distractor_px_;
+  std::vector<double> subject_depth_, distractor_depth_;
+};
+
+}  // namespace mocap
