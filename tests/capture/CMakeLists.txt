@@ -2,4 +2,10 @@ mocap_add_test(capture_tests
   SOURCES
     calibration_test.cc
     camera_test.cc
+    frame_assembler_test.cc
+    keypoint_message_test.cc
+    openpose_json_test.cc
+    session_test.cc
+    synthetic_rig_test.cc
+    triangulation_test.cc
   LINKS mocap_capture)
