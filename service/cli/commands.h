@@ -13,5 +13,8 @@ struct CliExit {
 };
 
 void AddBvhCommands(CLI::App& app);
+void AddCalibCommands(CLI::App& app);
+void AddSessionCommands(CLI::App& app);
+void AddSynthCommands(CLI::App& app);
 
 }  // namespace mocap::cli

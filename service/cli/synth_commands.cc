@@ -1,0 +1,303 @@
+// mocap synth: a synthetic capture rig (capture/synthetic_rig.h) as a command.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <queue>
+#include <thread>
+#include <zmq.hpp>
+
+#include "capture/calibration.h"
+#include "capture/openpose_json.h"
+#include "capture/session.h"
+#include "capture/synthetic_rig.h"
+#include "ik/bvh.h"
+#include "ik/input_error.h"
+#include "service/cli/commands.h"
+#include "service/kp2d_zmq.h"
+#include "session.pb.h"
+
+namespace mocap::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::atomic<bool> g_stop{false};  // set by SIGINT / SIGTERM
+
+struct SynthArgs {
+  std::string bvh = std::string(MOCAP_DATA_DIR) + "/clips/walk_normal.bvh";
+  std::string distractor;  // empty: the subject's clip, half a clip ahead
+  bool no_distractor = false;
+  std::string keypoint_map = std::string(MOCAP_DATA_DIR) + "/keypoint_maps/bandai_namco_halpe26.yaml";
+  int cameras = 8;
+  double radius_m = 0.0;
+  uint64_t seed = 1;
+  int64_t frames = 0;
+  bool loop = false;
+  bool clean = false;
+  SynthNoiseConfig noise;
+  std::string rig_out, json_out, session_out, zmq_endpoint;
+  bool fast = false;
+};
+
+// Views of several frames in the order they arrive (a view of frame N can arrive after one
+// of frame N + 1 when the jitter is large).
+struct Arrival {
+  int64_t arrival_ns;
+  int64_t frame;
+  int camera;
+  CameraFrame2D view;
+  bool operator>(const Arrival& o) const {
+    return std::tie(arrival_ns, frame, camera) > std::tie(o.arrival_ns, o.frame, o.camera);
+  }
+};
+using ArrivalQueue = std::priority_queue<Arrival, std::vector<Arrival>, std::greater<Arrival>>;
+
+class Outputs {
+ public:
+  Outputs(const SynthArgs& args, const SyntheticRig& rig, zmq::context_t* context) : args_(args), rig_(rig) {
+    const Rig& cameras = rig.rig();
+    for (const std::string* file : {&args.rig_out, &args.session_out}) {
+      const fs::path parent = fs::path(*file).parent_path();
+      if (!file->empty() && !parent.empty()) fs::create_directories(parent);
+    }
+    if (!args.rig_out.empty()) WriteCalibration(args.rig_out, cameras);
+    if (!args.json_out.empty()) {
+      const fs::path root(args.json_out);
+      fs::create_directories(root / "calibration");
+      WriteCalibration((root / "calibration" / "Calib.toml").string(), cameras);
+      for (const Camera& c : cameras.cameras) fs::create_directories(root / "pose" / (c.name + "_json"));
+      csv_.open((root / "ground_truth_keypoints.csv").string());
+      if (!csv_) throw InputError((root / "ground_truth_keypoints.csv").string(), "cannot write");
+      csv_ << "frame,time_s";
+      for (const std::string& k : rig.layout().keypoints) csv_ << "," << k << "_x," << k << "_y," << k << "_z";
+      csv_ << "\n";
+      truth_motion_.frame_time_s = rig.frame_time_s();
+      truth_motion_.num_channels = rig.skeleton().num_channels();
+    }
+    if (!args.session_out.empty()) {
+      SessionHeader h;
+      h.software_version = std::string("mocap ") + MOCAP_VERSION;
+      h.creation_time_unix_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                    std::chrono::system_clock::now().time_since_epoch()).count();
+      h.rig = cameras;
+      h.keypoint_layout = rig.layout().name;
+      Motion empty;
+      empty.frame_time_s = rig.frame_time_s();
+      empty.num_channels = rig.skeleton().num_channels();
+      h.skeleton_bvh = FormatBvh(rig.skeleton(), empty);
+      h.keypoint_map_yaml = ReadFileText(args.keypoint_map);
+      h.frame_rate_hz = 1.0 / rig.frame_time_s();
+      h.source = "mocap synth --seed " + std::to_string(args.seed) + " " + fs::path(args.bvh).filename().string();
+      session_ = std::make_unique<SessionWriter>(args.session_out, h);
+    }
+    if (!args.zmq_endpoint.empty()) {
+      publisher_ = std::make_unique<KeypointPublisher>(*context, args.zmq_endpoint);
+      // Give subscribers that are already waiting a moment to connect (PUB drops until then).
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    }
+  }
+
+  // Publishes / writes every queued view that arrived before `before_ns`.
+  void Drain(ArrivalQueue* queue, int64_t before_ns, int64_t start_ns,
+             std::chrono::steady_clock::time_point t0) {
+    while (!queue->empty() && queue->top().arrival_ns < before_ns && !g_stop) {
+      const Arrival& a = queue->top();
+      if (publisher_ && !args_.fast) std::this_thread::sleep_until(t0 + std::chrono::nanoseconds(a.arrival_ns - start_ns));
+      if (publisher_) dropped_by_socket_ += !publisher_->PublishFrame(a.view, rig_.rig());
+      if (session_) session_->WriteInput(a.view);
+      if (!args_.json_out.empty()) {
+        const std::string& name = rig_.rig().cameras[a.camera].name;
+        const fs::path path = fs::path(args_.json_out) / "pose" / (name + "_json") / OpenPoseFileName(name, a.frame);
+        WriteOpenPoseJson(path.string(), a.view);
+      }
+      ++views_;
+      queue->pop();
+    }
+  }
+
+  void Truth(const SynthFrame& f) {
+    if (session_) session_->WriteGroundTruth(f.frame_number, f.capture_time_ns, f.channels, f.keypoints_m);
+    if (publisher_) {
+      truth_.set_frame_number(f.frame_number);
+      truth_.set_capture_time_ns(f.capture_time_ns);
+      truth_.clear_channels();
+      for (double v : f.channels) truth_.add_channels(v);
+      truth_.clear_keypoints_m();
+      for (const Eigen::Vector3d& k : f.keypoints_m) {
+        for (int a = 0; a < 3; ++a) truth_.add_keypoints_m(k[a]);
+      }
+      publisher_->Publish(kTruthTopic, truth_.SerializeAsString());
+    }
+    if (csv_.is_open()) {
+      char number[32];
+      std::snprintf(number, sizeof(number), "%.6f", f.capture_time_ns * 1e-9);
+      csv_ << f.frame_number << "," << number;
+      for (const Eigen::Vector3d& k : f.keypoints_m) {
+        for (int a = 0; a < 3; ++a) {
+          std::snprintf(number, sizeof(number), "%.6f", k[a]);
+          csv_ << "," << number;
+        }
+      }
+      csv_ << "\n";
+      truth_motion_.values.insert(truth_motion_.values.end(), f.channels.begin(), f.channels.end());
+      ++truth_motion_.num_frames;
+    }
+  }
+
+  void Finish() {
+    if (csv_.is_open()) {
+      csv_.close();
+      WriteBvh((fs::path(args_.json_out) / "ground_truth.bvh").string(), rig_.skeleton(), truth_motion_);
+    }
+    if (session_) session_->Close();
+  }
+
+  int64_t views() const { return views_; }
+  int64_t dropped_by_socket() const { return dropped_by_socket_; }
+
+ private:
+  const SynthArgs& args_;
+  const SyntheticRig& rig_;
+  std::unique_ptr<SessionWriter> session_;
+  std::unique_ptr<KeypointPublisher> publisher_;
+  pb::GroundTruth truth_;
+  std::ofstream csv_;
+  Motion truth_motion_;
+  int64_t views_ = 0;
+  int64_t dropped_by_socket_ = 0;
+};
+
+int Run(const SynthArgs& args) {
+  const bool any_stream = !args.json_out.empty() || !args.session_out.empty() || !args.zmq_endpoint.empty();
+  if (!any_stream && args.rig_out.empty()) {
+    throw InputError("mocap synth", "nothing to do: give --zmq, --json-out, --session-out and/or --rig-out");
+  }
+  if (args.loop && args.frames == 0 && args.zmq_endpoint.empty()) {
+    throw InputError("mocap synth", "--loop without --frames only makes sense with --zmq (files would never end)");
+  }
+  SyntheticRigConfig config;
+  config.ring.num_cameras = args.cameras;
+  config.ring.radius_m = args.radius_m;
+  config.noise = args.clean ? SynthNoiseConfig::None() : args.noise;
+  config.noise.distractor_visible = args.noise.distractor_visible;
+  config.seed = args.seed;
+  config.loop = true;  // --frames decides where to stop
+  // On the ZeroMQ stream capture times are on this host's monotonic clock (what a receiver
+  // here stamps arrivals with); files start at 0 so one seed gives the same bytes.
+  config.start_time_ns = args.zmq_endpoint.empty() ? 0 : SteadyNowNs();
+
+  SynthMotion subject = LoadSynthMotion(args.bvh, args.keypoint_map);
+  std::optional<SynthMotion> distractor;
+  if (!args.no_distractor) distractor = LoadSynthMotion(args.distractor.empty() ? args.bvh : args.distractor, args.keypoint_map);
+  SyntheticRig rig(std::move(subject), std::move(distractor), config);
+
+  const int64_t total = args.frames > 0 ? args.frames : (args.loop ? -1 : rig.clip_frames());
+  std::unique_ptr<zmq::context_t> context;
+  if (!args.zmq_endpoint.empty()) context = std::make_unique<zmq::context_t>(1);
+  Outputs outputs(args, rig, context.get());
+  if (!any_stream) {
+    std::printf("%s: %d cameras, ring radius %.2f m\n", args.rig_out.c_str(), rig.rig().size(), rig.radius_m());
+    return 0;
+  }
+
+  std::signal(SIGINT, [](int) { g_stop = true; });
+  std::signal(SIGTERM, [](int) { g_stop = true; });
+  ArrivalQueue queue;
+  SynthFrame f;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto last_progress = t0;
+  int64_t n = 0, dropped = 0, spike_frames = 0;
+  while ((total < 0 || n < total) && !g_stop && rig.Next(&f)) {
+    // Every view of earlier frames that arrived before this frame was captured goes out first.
+    outputs.Drain(&queue, f.capture_time_ns, config.start_time_ns, t0);
+    for (int c = 0; c < rig.rig().size(); ++c) {
+      if (!f.delivered[c]) {
+        ++dropped;
+        continue;
+      }
+      queue.push(Arrival{f.views[c].arrival_time_ns, f.frame_number, c, f.views[c]});
+    }
+    outputs.Truth(f);
+    spike_frames += f.active_spikes > 0;
+    ++n;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_progress > std::chrono::seconds(2)) {
+      last_progress = now;
+      if (total > 0) {
+        std::fprintf(stderr, "synth: frame %lld of %lld\n", static_cast<long long>(n), static_cast<long long>(total));
+      } else {
+        std::fprintf(stderr, "synth: frame %lld\n", static_cast<long long>(n));
+      }
+    }
+  }
+  outputs.Drain(&queue, INT64_MAX, config.start_time_ns, t0);
+  outputs.Finish();
+  std::printf("synth: %lld frames, %d cameras (ring radius %.2f m), %lld views out, %lld dropped by the rig, "
+              "%lld frames with mis-association spikes, seed %llu%s\n",
+              static_cast<long long>(n), rig.rig().size(), rig.radius_m(), static_cast<long long>(outputs.views()),
+              static_cast<long long>(dropped), static_cast<long long>(spike_frames),
+              static_cast<unsigned long long>(args.seed), g_stop ? " (interrupted)" : "");
+  if (outputs.dropped_by_socket() > 0) {
+    std::printf("synth: %lld messages dropped at the ZeroMQ high-water mark\n",
+                static_cast<long long>(outputs.dropped_by_socket()));
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddSynthCommands(CLI::App& app) {
+  auto args = std::make_shared<SynthArgs>();
+  CLI::App* synth = app.add_subcommand(
+      "synth",
+      "Synthetic capture rig: plays a BVH clip through forward kinematics and a keypoint map, projects the "
+      "keypoints into a ring of cameras (1920x1080, mild distortion, looking at the volume centre) and adds "
+      "detector noise: pixel noise growing with distance, confidence that follows it, dropouts, left/right swaps, "
+      "mis-association spikes (a limb taken from a distractor motion placed beside the subject), camera frame "
+      "drops and arrival jitter. Deterministic for a seed. Writes a ZeroMQ stream (topics kp2d/<camera>, ground "
+      "truth on synth/truth), OpenPose JSON folders laid out for Pose2Sim, and/or a session file; always with "
+      "ground truth.");
+  synth->add_option("--bvh", args->bvh, "subject motion (BVH, the shared skeleton)")->capture_default_str();
+  synth->add_option("--distractor", args->distractor,
+                    "distractor motion for mis-association spikes (default: the subject's clip, half a clip ahead)");
+  synth->add_flag("--no-distractor", args->no_distractor, "no distractor: no spikes");
+  synth->add_option("--keypoint-map", args->keypoint_map, "keypoint map for the clips' skeleton")->capture_default_str();
+  synth->add_option("--cameras", args->cameras, "cameras on the ring (2..32)")->capture_default_str();
+  synth->add_option("--radius", args->radius_m, "ring radius in metres (0: fit the subject's path + 3 m, at least 4 m)")
+      ->capture_default_str();
+  synth->add_option("--seed", args->seed, "master seed of every noise process")->capture_default_str();
+  synth->add_option("--frames", args->frames, "frames to generate (0: the clip once; the clip loops past its end)")
+      ->capture_default_str();
+  synth->add_flag("--loop", args->loop, "with --zmq and no --frames: loop the clip until interrupted");
+  synth->add_flag("--clean", args->clean, "no noise at all: exact projections, every view delivered on time");
+  SynthNoiseConfig& n = args->noise;
+  synth->add_option("--noise-px", n.pixel_sigma_px, "pixel noise sigma at the ring radius (grows with depth)")->capture_default_str();
+  synth->add_option("--confidence-sigma-px", n.confidence_sigma_px, "confidence = exp(-sigma^2 / (2 s^2)) with this s")
+      ->capture_default_str();
+  synth->add_option("--dropout", n.dropout_prob, "probability a keypoint is missing in a view")->capture_default_str();
+  synth->add_option("--swap-rate", n.swap_prob, "probability per view and frame that a left/right swap starts")
+      ->capture_default_str();
+  synth->add_option("--spike-rate", n.spike_rate, "probability per frame that a mis-association spike starts")
+      ->capture_default_str();
+  synth->add_option("--max-spikes", n.max_spikes, "spikes at once at most")->capture_default_str();
+  synth->add_option("--frame-drop", n.frame_drop_prob, "probability a camera drops a frame")->capture_default_str();
+  synth->add_option("--latency-ms", n.latency_ms, "mean delay from capture to arrival")->capture_default_str();
+  synth->add_option("--jitter-ms", n.jitter_ms, "arrival jitter (sigma)")->capture_default_str();
+  synth->add_flag("--distractor-visible", n.distractor_visible, "report the distractor as a second person in every view");
+  synth->add_option("--rig-out", args->rig_out, "write the rig's calibration (Pose2Sim TOML, or OpenCV by extension)");
+  synth->add_option("--json-out", args->json_out,
+                    "write DIR/pose/<camera>_json/<camera>_<frame>_keypoints.json, DIR/calibration/Calib.toml, "
+                    "DIR/ground_truth.bvh and DIR/ground_truth_keypoints.csv");
+  synth->add_option("--session-out", args->session_out, "write a session file (inputs in arrival order, ground truth)");
+  synth->add_option("--zmq", args->zmq_endpoint, "publish on this ZeroMQ endpoint (PUB bind), e.g. tcp://*:5555");
+  synth->add_flag("--fast", args->fast, "publish as fast as possible instead of at the capture pace");
+  synth->callback([args] { throw CliExit{Run(*args)}; });
+}
+
+}  // namespace mocap::cli
