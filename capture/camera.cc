@@ -1,19 +1,17 @@
 #include "capture/camera.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "ik/input_error.h"
 
 namespace mocap {
 namespace {
-
-// Fixed-point iterations of cv::undistortPoints. OpenCV's default (5) leaves up to ~0.05 px at
-// the corners of a wide lens; 12 bring every point of the test lenses within 1e-4 px.
-constexpr int kUndistortIterations = 12;
 
 cv::Matx33d CvIntrinsics(const Camera& c) {
   return cv::Matx33d(c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0);
@@ -118,25 +116,53 @@ Eigen::Vector2d ProjectPoint(const Camera& camera, const Eigen::Vector3d& point_
 }
 
 void UndistortPoints(const Camera& camera, Span<const Eigen::Vector2d> pixels,
-                     Span<Eigen::Vector2d> normalized) {
+                     Span<Eigen::Vector2d> normalized, int iterations) {
   MOCAP_CHECK(pixels.size() == normalized.size());
   MOCAP_CHECK(pixels.data() != normalized.data() || pixels.empty());
   if (pixels.empty()) return;
   const int n = static_cast<int>(pixels.size());
   const cv::Mat src(n, 1, CV_64FC2, const_cast<Eigen::Vector2d*>(pixels.data()));
   cv::Mat dst(n, 1, CV_64FC2, normalized.data());
-  const cv::TermCriteria criteria(cv::TermCriteria::COUNT, kUndistortIterations, 0.0);
+  MOCAP_CHECK(iterations >= 1);
+  const cv::TermCriteria criteria(cv::TermCriteria::COUNT, iterations, 0.0);
   if (camera.fisheye) {
     cv::fisheye::undistortPoints(src, dst, CvIntrinsics(camera), CvDistortion(camera),
                                  cv::noArray(), cv::noArray(),
                                  cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS,
-                                                  kUndistortIterations, 1e-12));
+                                                  iterations, 1e-12));
   } else {
     cv::undistortPoints(src, dst, CvIntrinsics(camera), CvDistortion(camera), cv::noArray(),
                         cv::noArray(), criteria);
   }
   // The output header pointed at the caller's buffer; OpenCV must not have reallocated it.
   MOCAP_CHECK(dst.data == reinterpret_cast<uchar*>(normalized.data()));
+}
+
+}  // namespace mocap
+
+namespace mocap {
+
+int UndistortIterationsFor(const Camera& camera, double tolerance_px) {
+  std::vector<Eigen::Vector2d> pixels;
+  for (int iy = 0; iy <= 8; ++iy) {
+    for (int ix = 0; ix <= 12; ++ix) {
+      pixels.emplace_back((camera.width - 1) * ix / 12.0, (camera.height - 1) * iy / 8.0);
+    }
+  }
+  Camera at_origin = camera;
+  at_origin.rotation_rodrigues.setZero();
+  at_origin.translation_m.setZero();
+  std::vector<Eigen::Vector2d> normalized(pixels.size()), back(pixels.size());
+  std::vector<Eigen::Vector3d> rays(pixels.size());
+  for (int n = 1; n < kUndistortIterations; ++n) {
+    UndistortPoints(camera, pixels, normalized, n);
+    for (size_t i = 0; i < pixels.size(); ++i) rays[i] = Eigen::Vector3d(normalized[i].x(), normalized[i].y(), 1.0);
+    ProjectPoints(at_origin, rays, back);
+    double worst = 0.0;
+    for (size_t i = 0; i < pixels.size(); ++i) worst = std::max(worst, (back[i] - pixels[i]).norm());
+    if (worst <= tolerance_px) return n;
+  }
+  return kUndistortIterations;
 }
 
 }  // namespace mocap

@@ -61,8 +61,15 @@ Eigen::Vector2d ProjectPoint(const Camera& camera, const Eigen::Vector3d& point_
 
 // Pixels to undistorted normalised image coordinates (x / z, y / z in the camera frame):
 // one OpenCV call for all points, no allocation. `normalized` must have the size of `pixels`
-// and may not alias it.
+// and may not alias it. OpenCV inverts the distortion by fixed-point iteration; the default
+// count is enough for strong barrel lenses (1e-3 px at the corners of k1 = -0.28); the hot
+// path uses UndistortIterationsFor() per camera instead.
+inline constexpr int kUndistortIterations = 20;
 void UndistortPoints(const Camera& camera, Span<const Eigen::Vector2d> pixels,
-                     Span<Eigen::Vector2d> normalized);
+                     Span<Eigen::Vector2d> normalized, int iterations = kUndistortIterations);
+
+// The fewest iterations (at most kUndistortIterations) after which undistorting any pixel of
+// the image (a grid, corners included) and projecting it again lands within `tolerance_px`.
+int UndistortIterationsFor(const Camera& camera, double tolerance_px);
 
 }  // namespace mocap

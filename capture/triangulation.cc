@@ -1,9 +1,11 @@
 #include "capture/triangulation.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tuple>
 
 #include "ik/input_error.h"
 
@@ -16,18 +18,31 @@ constexpr int kMaxCameras = 32;
 // good; the one nearer the rig's centre wins.
 constexpr double kHypothesisTiePx = 20.0;
 
-// The homogeneous least-squares point of a DLT system given by its normal matrix
-// M = A^T A: the right singular vector of A's smallest singular value, which is M's
-// eigenvector of the smallest eigenvalue. False for a point at infinity.
-bool SolveDlt(const Eigen::Matrix4d& normal, Eigen::Vector3d* point) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> solver(normal);
-  const Eigen::Vector4d v = solver.eigenvectors().col(0);
+}  // namespace
+
+bool SolveDltNormal(const Eigen::Matrix4d& normal, Eigen::Vector3d* point) {
+  // Inverse iteration: each step shrinks the error by the ratio of the two smallest
+  // eigenvalues, tiny for a well-posed point, so three steps reach double precision. The
+  // shift keeps the Cholesky factorisation regular when the data are exact (smallest
+  // eigenvalue 0) without slowing the convergence.
+  const double shift = 1e-12 * normal.trace();
+  const Eigen::LLT<Eigen::Matrix4d> llt(normal + shift * Eigen::Matrix4d::Identity());
+  Eigen::Vector4d v(0.0, 0.0, 0.0, 1.0);
+  bool ok = llt.info() == Eigen::Success;
+  for (int i = 0; i < 3 && ok; ++i) {
+    v = llt.solve(v);
+    const double norm = v.norm();
+    ok = norm > 0.0 && std::isfinite(norm);
+    if (ok) v /= norm;
+  }
+  if (!ok) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> solver(normal);
+    v = solver.eigenvectors().col(0);
+  }
   if (!(std::abs(v[3]) > 1e-12 * v.head<3>().norm())) return false;
   *point = v.head<3>() / v[3];
   return point->allFinite();
 }
-
-}  // namespace
 
 void TriangulatorConfig::Check() const {
   const std::string source = "triangulation";
@@ -35,6 +50,8 @@ void TriangulatorConfig::Check() const {
   if (!(max_reprojection_error_px > 0.0)) throw InputError(source, "max_reprojection_error_px: must be positive");
   if (min_views < 2) throw InputError(source, "min_views: a point needs at least 2 views");
   if (!(person_max_distance_px > 0.0)) throw InputError(source, "person_max_distance_px: must be positive");
+  if (!(max_keypoint_jump_m > 0.0)) throw InputError(source, "max_keypoint_jump_m: must be positive");
+  if (!(undistort_tolerance_px > 0.0)) throw InputError(source, "undistort_tolerance_px: must be positive");
   if (previous_pose_max_age < 0) throw InputError(source, "previous_pose_max_age: must not be negative");
 }
 
@@ -54,6 +71,7 @@ Triangulator::Triangulator(const Rig& rig, const KeypointLayout& layout, const T
     views_[c].P.leftCols<3>() = R;
     views_[c].P.col(3) = cam.translation_m;
     views_[c].focal_px = cam.focal_px();
+    views_[c].undistort_iterations = UndistortIterationsFor(cam, config_.undistort_tolerance_px);
     const Eigen::Vector3d centre = cam.Centre();
     const Eigen::Vector3d axis = R.row(2).transpose();
     const Eigen::Matrix3d reject = Eigen::Matrix3d::Identity() - axis * axis.transpose();
@@ -70,6 +88,8 @@ Triangulator::Triangulator(const Rig& rig, const KeypointLayout& layout, const T
   hypothesis_person_.assign(n, -1);
   normal_.resize(n);
   active_.resize(n);
+  observed_.resize(n);
+  error2_.resize(n);
   scratch_.reserve(layout.size());
   for (KeypointFrame3D* f : {&reference_, &hypothesis_, &previous_}) {
     f->layout = &layout_;
@@ -93,12 +113,12 @@ void Triangulator::Undistort(const FrameSet& set) {
     for (size_t i = 0; i < count; ++i) {
       pixels_[c][i] = Eigen::Vector2d(view.keypoints[i].x, view.keypoints[i].y);
     }
-    UndistortPoints(rig_.cameras[c], pixels_[c], normalized_[c]);
+    UndistortPoints(rig_.cameras[c], pixels_[c], normalized_[c], views_[c].undistort_iterations);
   }
 }
 
 bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<int>& person,
-                                 bool count_stats, Keypoint3D* out) {
+                                 bool count_stats, const Keypoint3D* prior, Keypoint3D* out) {
   const int K = layout_.size();
   *out = Keypoint3D{};
   Eigen::Matrix4d sum = Eigen::Matrix4d::Zero();
@@ -116,6 +136,7 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
     normal_[n].noalias() = (w * w) * (r1.transpose() * r1 + r2.transpose() * r2);
     sum += normal_[n];
     active_[n] = c;
+    observed_[n] = x;
     ++n;
   }
   if (n < config_.min_views) {
@@ -123,74 +144,139 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
     return false;
   }
 
-  // Squared reprojection error in pixels of view i (index into active_) for point X.
-  auto error2 = [&](int i, const Eigen::Vector3d& X) {
-    const int c = active_[i];
-    const Eigen::Vector3d q = views_[c].P.leftCols<3>() * X + views_[c].P.col(3);
-    if (!(q.z() > 1e-9)) return kInf;
-    const Eigen::Vector2d& x = normalized_[c][static_cast<size_t>(person[c]) * K + k];
-    return (q.head<2>() / q.z() - x).squaredNorm() * views_[c].focal_px * views_[c].focal_px;
+  const double max_error2 = config_.max_reprojection_error_px * config_.max_reprojection_error_px;
+  // Squared pixel errors of every view for point X (error2_), returns how many views in
+  // `mask` fit and the largest error among them.
+  auto errors = [&](const Eigen::Vector3d& X, uint32_t mask, double* worst, double* fit_sum, uint32_t* fit_mask) {
+    *worst = 0.0;
+    *fit_sum = 0.0;
+    *fit_mask = 0;
+    int fits = 0;
+    for (int i = 0; i < n; ++i) {
+      const View& v = views_[active_[i]];
+      const Eigen::Vector3d q = v.P.leftCols<3>() * X + v.P.col(3);
+      const double e2 = q.z() > 1e-9 ? (q.head<2>() / q.z() - observed_[i]).squaredNorm() * v.focal_px * v.focal_px
+                                     : kInf;
+      error2_[i] = e2;
+      if (!(mask & (1u << i))) continue;
+      *worst = std::max(*worst, e2);
+      if (e2 <= max_error2) {
+        ++fits;
+        *fit_sum += e2;
+        *fit_mask |= 1u << i;
+      }
+    }
+    return fits;
+  };
+  auto solve = [&](uint32_t mask, Eigen::Vector3d* X) {
+    Eigen::Matrix4d m = Eigen::Matrix4d::Zero();
+    for (int i = 0; i < n; ++i) {
+      if (mask & (1u << i)) m += normal_[i];
+    }
+    return SolveDltNormal(m, X);
+  };
+  auto near_prior = [&](const Eigen::Vector3d& X) {
+    return !prior || (X - prior->position_m).norm() <= config_.max_keypoint_jump_m;
   };
 
-  uint32_t alive = 0;
-  for (int i = 0; i < n; ++i) alive |= 1u << i;
-  int count = n;
-  const double max_error2 = config_.max_reprojection_error_px * config_.max_reprojection_error_px;
-  for (;;) {
-    Eigen::Vector3d X;
-    double worst = kInf;
-    double total = 0.0;
-    if (SolveDlt(sum, &X)) {
-      worst = 0.0;
-      for (int i = 0; i < n; ++i) {
-        if (!(alive & (1u << i))) continue;
-        const double e2 = error2(i, X);
-        worst = std::max(worst, e2);
-        total += std::sqrt(e2);
-      }
-    }
-    if (worst <= max_error2) {
-      out->position_m = X;
-      out->num_views = count;
-      out->reprojection_error_px = static_cast<float>(total / count);
-      double confidence = 0.0;
-      for (int i = 0; i < n; ++i) {
-        if (!(alive & (1u << i))) continue;
-        const int c = active_[i];
-        out->view_mask |= 1u << c;
-        confidence += set.views[c].keypoints[static_cast<size_t>(person[c]) * K + k].confidence;
-      }
-      out->confidence = static_cast<float>(confidence / count * std::min(1.0, (count - 1) / 2.0));
-      if (count_stats) ++stats_.keypoints_triangulated;
-      return true;
-    }
-    if (count <= config_.min_views) break;
-    // Drop the view whose removal leaves the smallest mean squared error.
-    int best = -1;
-    double best_score = kInf;
-    for (int d = 0; d < n; ++d) {
-      if (!(alive & (1u << d))) continue;
-      Eigen::Vector3d Xd;
-      if (!SolveDlt(sum - normal_[d], &Xd)) continue;
-      double score = 0.0;
-      for (int i = 0; i < n; ++i) {
-        if (i == d || !(alive & (1u << i))) continue;
-        score += error2(i, Xd);
-      }
-      if (score < best_score) {
-        best_score = score;
-        best = d;
-      }
-    }
-    if (best < 0) break;
-    alive &= ~(1u << best);
-    sum -= normal_[best];
-    --count;
-    if (count_stats) ++stats_.views_rejected;
+  const uint32_t all = n == 32 ? 0xFFFFFFFFu : (1u << n) - 1;
+  uint32_t chosen = 0;
+  Eigen::Vector3d X;
+  double worst, fit_sum;
+  uint32_t fit_mask;
+  // 1. Every view.
+  if (SolveDltNormal(sum, &X)) {
+    errors(X, all, &worst, &fit_sum, &fit_mask);
+    if (worst <= max_error2) chosen = all;
   }
-  if (count_stats) ++stats_.keypoints_failed;
-  *out = Keypoint3D{};
-  return false;
+  // 2. One bad view: leave each out in turn.
+  if (!chosen && n > config_.min_views) {
+    double best = kInf;
+    bool best_near = false;
+    for (int d = 0; d < n; ++d) {
+      Eigen::Vector3d Xd;
+      const uint32_t mask = all & ~(1u << d);
+      if (!SolveDltNormal(sum - normal_[d], &Xd)) continue;
+      errors(Xd, mask, &worst, &fit_sum, &fit_mask);
+      if (worst > max_error2) continue;
+      const bool is_near = near_prior(Xd);
+      if ((is_near && !best_near) || (is_near == best_near && fit_sum < best)) {
+        best = fit_sum;
+        best_near = is_near;
+        chosen = mask;
+      }
+    }
+  }
+  // 3. Consensus: every pair of views is a hypothesis; the most agreeing views win.
+  if (!chosen && n > config_.min_views) {
+    int best_fits = 0;
+    bool best_near = false;
+    double best_sum = kInf;
+    uint32_t best_mask = 0;
+    for (int a = 0; a < n; ++a) {
+      for (int b = a + 1; b < n; ++b) {
+        Eigen::Vector3d Xab;
+        if (!SolveDltNormal(normal_[a] + normal_[b], &Xab)) continue;
+        const int fits = errors(Xab, all, &worst, &fit_sum, &fit_mask);
+        if (fits < config_.min_views || !(fit_mask & (1u << a)) || !(fit_mask & (1u << b))) continue;
+        const bool is_near = near_prior(Xab);
+        if (std::make_tuple(is_near, fits, -fit_sum) > std::make_tuple(best_near, best_fits, -best_sum)) {
+          best_near = is_near;
+          best_fits = fits;
+          best_sum = fit_sum;
+          best_mask = fit_mask;
+        }
+      }
+    }
+    // Refit on the agreeing views until they stop changing, then drop any that no longer fit.
+    uint32_t mask = best_mask;
+    for (int round = 0; round < 4 && mask; ++round) {
+      if (!solve(mask, &X)) {
+        mask = 0;
+        break;
+      }
+      errors(X, all, &worst, &fit_sum, &fit_mask);
+      if (fit_mask == mask) break;
+      if (__builtin_popcount(fit_mask) < config_.min_views) break;
+      mask = fit_mask;
+    }
+    while (mask && __builtin_popcount(mask) >= config_.min_views) {
+      if (!solve(mask, &X)) break;
+      errors(X, mask, &worst, &fit_sum, &fit_mask);
+      if (worst <= max_error2) {
+        chosen = mask;
+        break;
+      }
+      int drop = -1;
+      for (int i = 0; i < n; ++i) {
+        if ((mask & (1u << i)) && (drop < 0 || error2_[i] > error2_[drop])) drop = i;
+      }
+      mask &= ~(1u << drop);
+    }
+  }
+  if (!chosen || !solve(chosen, &X)) {
+    if (count_stats) ++stats_.keypoints_failed;
+    return false;
+  }
+  errors(X, chosen, &worst, &fit_sum, &fit_mask);
+  const int count = __builtin_popcount(chosen);
+  double error_sum = 0.0, confidence = 0.0;
+  for (int i = 0; i < n; ++i) {
+    if (!(chosen & (1u << i))) continue;
+    const int c = active_[i];
+    error_sum += std::sqrt(error2_[i]);
+    out->view_mask |= 1u << c;
+    confidence += set.views[c].keypoints[static_cast<size_t>(person[c]) * K + k].confidence;
+  }
+  out->position_m = X;
+  out->num_views = count;
+  out->reprojection_error_px = static_cast<float>(error_sum / count);
+  out->confidence = static_cast<float>(confidence / count * std::min(1.0, (count - 1) / 2.0));
+  if (count_stats) {
+    ++stats_.keypoints_triangulated;
+    stats_.views_rejected += n - count;
+  }
+  return true;
 }
 
 void Triangulator::TriangulateAll(const FrameSet& set, const std::vector<int>& person, bool count_stats,
@@ -200,7 +286,11 @@ void Triangulator::TriangulateAll(const FrameSet& set, const std::vector<int>& p
   out->capture_time_ns = set.capture_time_ns;
   out->keypoints.resize(layout_.size());
   out->person_per_view = person;
-  for (int k = 0; k < layout_.size(); ++k) SolveKeypoint(k, set, person, count_stats, &out->keypoints[k]);
+  const bool have_prior = count_stats && previous_age_ == 0;
+  for (int k = 0; k < layout_.size(); ++k) {
+    const Keypoint3D* prior = have_prior && previous_.keypoints[k].valid() ? &previous_.keypoints[k] : nullptr;
+    SolveKeypoint(k, set, person, count_stats, prior, &out->keypoints[k]);
+  }
 }
 
 double Triangulator::PersonDistancePx(const FrameSet& set, int c, int p,

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/SVD>
 #include <random>
 
 #include "ik/input_error.h"
@@ -273,6 +274,48 @@ TEST_F(PeopleTest, FollowsThePreviousPose) {
   t.Reset();
   t.Triangulate(BothPeople(&index), &out);
   for (int c = 0; c < 8; ++c) EXPECT_EQ(out.person_per_view[c], 1 - index[c]);
+}
+
+TEST(SolveDltNormal, MatchesTheSvdOfTheStackedRows) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const Rig rig = test::TestRing(8, 4.5);
+  for (int trial = 0; trial < 200; ++trial) {
+    const Eigen::Vector3d X(n(rng), 1.0 + 0.5 * n(rng), n(rng));
+    const int views = 2 + trial % 7;
+    Eigen::MatrixXd A(2 * views, 4);
+    for (int v = 0; v < views; ++v) {
+      const Camera& c = rig.cameras[(trial + 3 * v) % 8];
+      Eigen::Matrix<double, 3, 4> P;
+      P << c.Rotation(), c.translation_m;
+      const Eigen::Vector3d q = P.leftCols<3>() * X + P.col(3);
+      // Noisy normalised observations (about 2 px), so the smallest singular value is not 0.
+      const Eigen::Vector2d x = q.head<2>() / q.z() + 0.002 * Eigen::Vector2d(n(rng), n(rng));
+      const double w = 0.3 + 0.7 * std::abs(n(rng));
+      A.row(2 * v) = w * (x.x() * P.row(2) - P.row(0));
+      A.row(2 * v + 1) = w * (x.y() * P.row(2) - P.row(1));
+    }
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+    const Eigen::Vector4d v = svd.matrixV().col(3);
+    const Eigen::Vector3d expected = v.head<3>() / v[3];
+    Eigen::Vector3d got;
+    ASSERT_TRUE(SolveDltNormal(A.transpose() * A, &got));
+    EXPECT_LT((got - expected).norm(), 1e-9) << "trial " << trial;
+  }
+  // Exact data (smallest singular value 0) too.
+  Eigen::Matrix4d exact = Eigen::Matrix4d::Zero();
+  const Eigen::Vector3d X(0.3, 1.2, -0.4);
+  for (const Camera& c : rig.cameras) {
+    Eigen::Matrix<double, 3, 4> P;
+    P << c.Rotation(), c.translation_m;
+    const Eigen::Vector3d q = P.leftCols<3>() * X + P.col(3);
+    const Eigen::Matrix<double, 1, 4> r1 = q.x() / q.z() * P.row(2) - P.row(0);
+    const Eigen::Matrix<double, 1, 4> r2 = q.y() / q.z() * P.row(2) - P.row(1);
+    exact += r1.transpose() * r1 + r2.transpose() * r2;
+  }
+  Eigen::Vector3d got;
+  ASSERT_TRUE(SolveDltNormal(exact, &got));
+  EXPECT_LT((got - X).norm(), 1e-9);
 }
 
 TEST(TriangulatorConfig, ChecksItsFields) {
