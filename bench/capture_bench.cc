@@ -15,11 +15,6 @@
 namespace mocap {
 namespace {
 
-SynthMotion Clip() {
-  return LoadSynthMotion(std::string(MOCAP_DATA_DIR) + "/clips/walk_normal.bvh",
-                         std::string(MOCAP_DATA_DIR) + "/keypoint_maps/bandai_namco_halpe26.yaml");
-}
-
 struct Recorded {
   Rig rig;
   std::vector<FrameSet> sets;
@@ -31,7 +26,7 @@ Recorded Record(const SynthNoiseConfig& noise) {
   SyntheticRigConfig config;
   config.noise = noise;
   config.seed = 2024;
-  SyntheticRig rig(Clip(), Clip(), config);
+  SyntheticRig rig = SyntheticRig::Default(MOCAP_DATA_DIR, config);
   Recorded r;
   r.rig = rig.rig();
   SynthFrame f;
@@ -93,7 +88,9 @@ BENCHMARK(BM_TriangulateFrame_1pxNoise);
 
 // The synthetic rig's default noise: dropouts, swaps, mis-association spikes, frame drops
 // (outlier views rejected per keypoint).
-void BM_TriangulateFrame_DefaultNoise(benchmark::State& state) { Triangulate(state, SynthNoiseConfig{}); }
+void BM_TriangulateFrame_DefaultNoise(benchmark::State& state) {
+  Triangulate(state, SynthNoiseConfig{});
+}
 BENCHMARK(BM_TriangulateFrame_DefaultNoise);
 
 // Heavy outliers: spikes 5x as often, swaps 10x.
@@ -110,7 +107,7 @@ BENCHMARK(BM_TriangulateFrame_HeavyOutliers);
 void BM_SyntheticRigFrame(benchmark::State& state) {
   SyntheticRigConfig config;
   config.ring.num_cameras = static_cast<int>(state.range(0));
-  SyntheticRig rig(Clip(), Clip(), config);
+  SyntheticRig rig = SyntheticRig::Default(MOCAP_DATA_DIR, config);
   SynthFrame f;
   for (auto _ : state) {
     rig.Next(&f);

@@ -1,5 +1,6 @@
 #include "capture/calibration.h"
 
+#include <toml++/toml.h>
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -11,7 +12,6 @@
 #include <opencv2/core.hpp>
 #include <set>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "ik/bvh.h"
 #include "ik/input_error.h"
@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 // ---------------------------------------------------------------------------------------
 // TOML
 
-const char* const kCameraKeys[] = {"name",     "size",        "matrix",  "distortions",
+const char* const kCameraKeys[] = {"name",     "size",        "matrix", "distortions",
                                    "rotation", "translation", "fisheye"};
 
 int LineOf(const toml::node& node) { return static_cast<int>(node.source().begin.line); }
@@ -57,7 +57,8 @@ class CameraTable {
 
   [[noreturn]] void Fail(const toml::node& node, const std::string& field,
                          const std::string& problem) const {
-    throw InputError(source_, LineOf(node), "camera '" + camera_.name + "': " + field + ": " + problem);
+    throw InputError(source_, LineOf(node),
+                     "camera '" + camera_.name + "': " + field + ": " + problem);
   }
   [[noreturn]] void FailMissing(const std::string& field) const {
     throw InputError(source_, line_, "camera '" + camera_.name + "': " + field + ": missing");
@@ -88,8 +89,9 @@ class CameraTable {
       if (!row) Fail(row_node, field, "mixes numbers and rows");
       if (out.cols == 0) out.cols = static_cast<int>(row->size());
       if (static_cast<int>(row->size()) != out.cols) {
-        Fail(row_node, field, "rows of different lengths (" + std::to_string(out.cols) + " and " +
-                                  std::to_string(row->size()) + ")");
+        Fail(row_node, field,
+             "rows of different lengths (" + std::to_string(out.cols) + " and " +
+                 std::to_string(row->size()) + ")");
       }
       for (const toml::node& v : *row) out.values.push_back(Number(v, field));
     }
@@ -108,8 +110,9 @@ class CameraTable {
     const bool flat = n.cols == 0 && n.rows == 3;
     const bool column = n.cols == 1 && n.rows == 3;
     if (!flat && !column) {
-      throw InputError(source_, n.line, "camera '" + camera_.name + "': " + field +
-                                            ": expected 3 numbers, got " + Shape(n));
+      throw InputError(
+          source_, n.line,
+          "camera '" + camera_.name + "': " + field + ": expected 3 numbers, got " + Shape(n));
     }
     return Eigen::Vector3d(n.values[0], n.values[1], n.values[2]);
   }
@@ -119,11 +122,15 @@ class CameraTable {
     // size
     const Numbers size = Read("size");
     if (size.cols != 0 || size.rows != 2) {
-      throw InputError(source_, size.line, "camera '" + c.name + "': size: expected [width, height], got " + Shape(size));
+      throw InputError(
+          source_, size.line,
+          "camera '" + c.name + "': size: expected [width, height], got " + Shape(size));
     }
     for (double v : size.values) {
       if (!std::isfinite(v) || v != std::floor(v)) {
-        throw InputError(source_, size.line, "camera '" + c.name + "': size: '" + std::to_string(v) + "' is not a whole number of pixels");
+        throw InputError(source_, size.line,
+                         "camera '" + c.name + "': size: '" + std::to_string(v) +
+                             "' is not a whole number of pixels");
       }
     }
     c.width = static_cast<int>(size.values[0]);
@@ -131,12 +138,14 @@ class CameraTable {
     // matrix
     const Numbers m = Read("matrix");
     if (m.rows != 3 || m.cols != 3) {
-      throw InputError(source_, m.line, "camera '" + c.name + "': matrix: expected 3x3, got " + Shape(m));
+      throw InputError(source_, m.line,
+                       "camera '" + c.name + "': matrix: expected 3x3, got " + Shape(m));
     }
     for (int i = 0; i < 9; ++i) {
       if (!std::isfinite(m.values[i])) {
-        throw InputError(source_, m.line, "camera '" + c.name + "': matrix: row " + std::to_string(i / 3 + 1) +
-                                              ", column " + std::to_string(i % 3 + 1) + " is not finite");
+        throw InputError(source_, m.line,
+                         "camera '" + c.name + "': matrix: row " + std::to_string(i / 3 + 1) +
+                             ", column " + std::to_string(i % 3 + 1) + " is not finite");
       }
     }
     c.fx = m.values[0];
@@ -145,13 +154,15 @@ class CameraTable {
     c.cy = m.values[5];
     if (std::abs(m.values[1]) > 1e-9 * std::abs(c.fx) || m.values[3] != 0.0 || m.values[6] != 0.0 ||
         m.values[7] != 0.0 || m.values[8] != 1.0) {
-      throw InputError(source_, m.line, "camera '" + c.name +
-                                            "': matrix: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] "
-                                            "(skew and other forms are not supported)");
+      throw InputError(source_, m.line,
+                       "camera '" + c.name +
+                           "': matrix: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] "
+                           "(skew and other forms are not supported)");
     }
     if (c.fx <= 0.0 || c.fy <= 0.0) {
-      throw InputError(source_, m.line, "camera '" + c.name + "': matrix: focal length (" + FormatNumber(c.fx) +
-                                            ", " + FormatNumber(c.fy) + ") is not positive");
+      throw InputError(source_, m.line,
+                       "camera '" + c.name + "': matrix: focal length (" + FormatNumber(c.fx) +
+                           ", " + FormatNumber(c.fy) + ") is not positive");
     }
     // fisheye
     if (const toml::node* f = table_.get("fisheye")) {
@@ -162,13 +173,16 @@ class CameraTable {
     if (table_.get("distortions")) {
       const Numbers d = Read("distortions");
       if (d.cols != 0 && d.cols != 1) {
-        throw InputError(source_, d.line, "camera '" + c.name + "': distortions: expected a list of numbers, got " + Shape(d));
+        throw InputError(
+            source_, d.line,
+            "camera '" + c.name + "': distortions: expected a list of numbers, got " + Shape(d));
       }
       c.num_distortion = static_cast<int>(d.values.size());
       if (c.num_distortion < 4 || c.num_distortion > (c.fisheye ? 4 : 5)) {
         throw InputError(source_, d.line,
                          "camera '" + c.name + "': distortions: expected " +
-                             (c.fisheye ? std::string("4 (fisheye k1..k4)") : std::string("4 or 5 (k1, k2, p1, p2[, k3])")) +
+                             (c.fisheye ? std::string("4 (fisheye k1..k4)")
+                                        : std::string("4 or 5 (k1, k2, p1, p2[, k3])")) +
                              ", got " + std::to_string(c.num_distortion));
       }
       std::copy(d.values.begin(), d.values.end(), c.distortion.begin());
@@ -182,10 +196,13 @@ class CameraTable {
         Eigen::Matrix3d R;
         for (int i = 0; i < 9; ++i) R(i / 3, i % 3) = r.values[i];
         if (!R.allFinite()) {
-          throw InputError(source_, r.line, "camera '" + c.name + "': rotation: a value is not finite");
+          throw InputError(source_, r.line,
+                           "camera '" + c.name + "': rotation: a value is not finite");
         }
-        if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-4 || R.determinant() < 0) {
-          throw InputError(source_, r.line, "camera '" + c.name + "': rotation: the 3x3 matrix is not a rotation");
+        if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-4 ||
+            R.determinant() < 0) {
+          throw InputError(source_, r.line,
+                           "camera '" + c.name + "': rotation: the 3x3 matrix is not a rotation");
         }
         SetRotation(R, &c);
       } else {
@@ -223,7 +240,8 @@ bool IsCameraTable(const toml::table& table) {
 void CheckUniqueNames(const Rig& rig, const std::string& source) {
   std::set<std::string> seen;
   for (const Camera& c : rig.cameras) {
-    if (!seen.insert(c.name).second) throw InputError(source, "camera '" + c.name + "' appears twice");
+    if (!seen.insert(c.name).second)
+      throw InputError(source, "camera '" + c.name + "' appears twice");
   }
 }
 
@@ -271,12 +289,14 @@ class OpenCvFile {
   cv::FileNode operator[](const std::string& key) const { return fs_[key]; }
   bool Has(const std::string& key) const { return !fs_[key].empty(); }
 
-  [[noreturn]] void Fail(const std::string& camera, const std::string& field, const std::string& problem) const {
+  [[noreturn]] void Fail(const std::string& camera, const std::string& field,
+                         const std::string& problem) const {
     throw InputError(path_, "camera '" + camera + "': " + field + ": " + problem);
   }
 
   // A matrix of rows x cols (either orientation of a vector accepted when cols == 1).
-  std::vector<double> Matrix(const std::string& camera, const std::string& key, int rows, int cols) const {
+  std::vector<double> Matrix(const std::string& camera, const std::string& key, int rows,
+                             int cols) const {
     const cv::FileNode node = fs_[key];
     if (node.empty()) Fail(camera, key, "missing");
     cv::Mat m;
@@ -286,10 +306,12 @@ class OpenCvFile {
       Fail(camera, key, "not a matrix: " + e.msg);
     }
     if (m.empty()) Fail(camera, key, "not an !!opencv-matrix");
-    const bool vector_ok = cols == 1 && static_cast<int>(m.total()) == rows && (m.rows == 1 || m.cols == 1);
+    const bool vector_ok =
+        cols == 1 && static_cast<int>(m.total()) == rows && (m.rows == 1 || m.cols == 1);
     if (!vector_ok && (m.rows != rows || m.cols != cols)) {
-      Fail(camera, key, "expected " + std::to_string(rows) + "x" + std::to_string(cols) + ", got " +
-                            std::to_string(m.rows) + "x" + std::to_string(m.cols));
+      Fail(camera, key,
+           "expected " + std::to_string(rows) + "x" + std::to_string(cols) + ", got " +
+               std::to_string(m.rows) + "x" + std::to_string(m.cols));
     }
     cv::Mat d;
     m.convertTo(d, CV_64F);
@@ -307,7 +329,8 @@ class OpenCvFile {
     } catch (const cv::Exception& e) {
       Fail(camera, key, "not a matrix: " + e.msg);
     }
-    if (m.empty() || (m.rows != 1 && m.cols != 1)) Fail(camera, key, "expected a 1xN or Nx1 matrix");
+    if (m.empty() || (m.rows != 1 && m.cols != 1))
+      Fail(camera, key, "expected a 1xN or Nx1 matrix");
     cv::Mat d;
     m.convertTo(d, CV_64F);
     d = d.reshape(1, 1);
@@ -325,7 +348,8 @@ class OpenCvFile {
   cv::FileStorage fs_;
 };
 
-void SetIntrinsics(const std::vector<double>& K, Camera* c, const OpenCvFile& file, const std::string& key) {
+void SetIntrinsics(const std::vector<double>& K, Camera* c, const OpenCvFile& file,
+                   const std::string& key) {
   c->fx = K[0];
   c->cx = K[2];
   c->fy = K[4];
@@ -335,15 +359,18 @@ void SetIntrinsics(const std::vector<double>& K, Camera* c, const OpenCvFile& fi
   }
 }
 
-void SetDistortion(const std::vector<double>& d, Camera* c, const OpenCvFile& file, const std::string& key) {
+void SetDistortion(const std::vector<double>& d, Camera* c, const OpenCvFile& file,
+                   const std::string& key) {
   std::vector<double> coefficients = d;
   // EasyMocap and OpenCV write 5 coefficients even for 4-parameter models; trailing zeros
   // beyond the model are harmless, anything else is not supported.
   const int max = c->fisheye ? 4 : 5;
-  while (static_cast<int>(coefficients.size()) > max && coefficients.back() == 0.0) coefficients.pop_back();
+  while (static_cast<int>(coefficients.size()) > max && coefficients.back() == 0.0)
+    coefficients.pop_back();
   if (coefficients.size() < 4 || static_cast<int>(coefficients.size()) > max) {
-    file.Fail(c->name, key, "expected " + std::string(c->fisheye ? "4" : "4 or 5") + " coefficients, got " +
-                                std::to_string(d.size()));
+    file.Fail(c->name, key,
+              "expected " + std::string(c->fisheye ? "4" : "4 or 5") + " coefficients, got " +
+                  std::to_string(d.size()));
   }
   c->num_distortion = static_cast<int>(coefficients.size());
   std::fill(c->distortion.begin(), c->distortion.end(), 0.0);
@@ -390,12 +417,16 @@ Rig ReadEasyMocap(const OpenCvFile& file, const CalibrationOptions& options) {
   std::unique_ptr<OpenCvFile> other;
   if (!file.Has("K_" + names[0])) {
     const std::string path = Sibling(file.path(), "extri", "intri");
-    if (path.empty()) throw InputError(file.path(), "camera '" + names[0] + "': K_" + names[0] + ": missing (and no intri.yml beside it)");
+    if (path.empty())
+      throw InputError(file.path(), "camera '" + names[0] + "': K_" + names[0] +
+                                        ": missing (and no intri.yml beside it)");
     other = std::make_unique<OpenCvFile>(path);
     intri = other.get();
   } else if (!HasExtrinsics(file, names[0])) {
     const std::string path = Sibling(file.path(), "intri", "extri");
-    if (path.empty()) throw InputError(file.path(), "camera '" + names[0] + "': R_" + names[0] + ": missing (and no extri.yml beside it)");
+    if (path.empty())
+      throw InputError(file.path(), "camera '" + names[0] + "': R_" + names[0] +
+                                        ": missing (and no extri.yml beside it)");
     other = std::make_unique<OpenCvFile>(path);
     extri = other.get();
   }
@@ -448,7 +479,8 @@ Rig ReadOpenCvSample(const OpenCvFile& file) {
   c.width = static_cast<int>(std::lround(file.Real(c.name, "image_width")));
   c.height = static_cast<int>(std::lround(file.Real(c.name, "image_height")));
   SetIntrinsics(file.Matrix(c.name, "camera_matrix", 3, 3), &c, file, "camera_matrix");
-  SetDistortion(file.Vector(c.name, "distortion_coefficients"), &c, file, "distortion_coefficients");
+  SetDistortion(file.Vector(c.name, "distortion_coefficients"), &c, file,
+                "distortion_coefficients");
   ValidateCamera(c, file.path());
   Rig rig;
   rig.cameras.push_back(std::move(c));
@@ -459,7 +491,8 @@ void WriteOpenCv(const std::string& path, const Rig& rig, double file_unit_m) {
   cv::FileStorage fs;
   try {
     if (!fs.open(path, cv::FileStorage::WRITE)) throw InputError(path, "cannot write");
-    fs << "names" << "[";
+    fs << "names"
+       << "[";
     for (const Camera& c : rig.cameras) fs << c.name;
     fs << "]";
     for (const Camera& c : rig.cameras) {
@@ -473,7 +506,9 @@ void WriteOpenCv(const std::string& path, const Rig& rig, double file_unit_m) {
       const Eigen::Matrix3d R = c.Rotation();
       cv::Matx33d rot;
       for (int i = 0; i < 9; ++i) rot(i / 3, i % 3) = R(i / 3, i % 3);
-      fs << "R_" + n << cv::Mat(cv::Vec3d(c.rotation_rodrigues.x(), c.rotation_rodrigues.y(), c.rotation_rodrigues.z()));
+      fs << "R_" + n
+         << cv::Mat(cv::Vec3d(c.rotation_rodrigues.x(), c.rotation_rodrigues.y(),
+                              c.rotation_rodrigues.z()));
       fs << "Rot_" + n << cv::Mat(rot);
       const Eigen::Vector3d t = c.translation_m / file_unit_m;
       fs << "T_" + n << cv::Mat(cv::Vec3d(t.x(), t.y(), t.z()));
@@ -514,17 +549,21 @@ double LengthUnitFromName(std::string_view name) {
 CalibrationFormat CalibrationFormatFromPath(const std::string& path) {
   const std::string ext = Lower(fs::path(path).extension().string());
   if (ext == ".toml") return CalibrationFormat::kToml;
-  if (ext == ".yml" || ext == ".yaml" || ext == ".xml" || ext == ".json") return CalibrationFormat::kOpenCv;
-  throw InputError(path, "unknown calibration format '" + ext +
-                             "' (expected .toml for Pose2Sim/anipose, .yml/.yaml/.xml/.json for OpenCV)");
+  if (ext == ".yml" || ext == ".yaml" || ext == ".xml" || ext == ".json")
+    return CalibrationFormat::kOpenCv;
+  throw InputError(path,
+                   "unknown calibration format '" + ext +
+                       "' (expected .toml for Pose2Sim/anipose, .yml/.yaml/.xml/.json for OpenCV)");
 }
 
-Rig ParseTomlCalibration(std::string_view text, const std::string& source, const CalibrationOptions& options) {
+Rig ParseTomlCalibration(std::string_view text, const std::string& source,
+                         const CalibrationOptions& options) {
   toml::table root;
   try {
     root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    throw InputError(source, static_cast<int>(e.source().begin.line), "not valid TOML: " + std::string(e.description()));
+    throw InputError(source, static_cast<int>(e.source().begin.line),
+                     "not valid TOML: " + std::string(e.description()));
   }
   // toml++ keeps tables sorted by key; restore the file's order.
   std::vector<std::pair<int, std::string>> order;
@@ -538,10 +577,12 @@ Rig ParseTomlCalibration(std::string_view text, const std::string& source, const
   for (const auto& [line, key] : order) {
     CameraTable table(*root[key].as_table(), key, source);
     Camera camera = table.Parse(options);
-    if (rig.Find(camera.name) >= 0) throw InputError(source, line, "camera '" + camera.name + "' appears twice");
+    if (rig.Find(camera.name) >= 0)
+      throw InputError(source, line, "camera '" + camera.name + "' appears twice");
     rig.cameras.push_back(std::move(camera));
   }
-  if (rig.cameras.empty()) throw InputError(source, "no camera tables (a table with name, size, matrix, ...)");
+  if (rig.cameras.empty())
+    throw InputError(source, "no camera tables (a table with name, size, matrix, ...)");
   return rig;
 }
 
@@ -553,9 +594,10 @@ Rig ReadOpenCvCalibration(const std::string& path, const CalibrationOptions& opt
   } else if (file.Has("camera_matrix")) {
     rig = ReadOpenCvSample(file);
   } else {
-    throw InputError(path, "not a known OpenCV calibration layout: expected 'names' with K_<name>, "
-                           "dist_<name>, R_<name>, T_<name> (EasyMocap) or 'camera_matrix' and "
-                           "'distortion_coefficients' (OpenCV's calibration sample)");
+    throw InputError(path,
+                     "not a known OpenCV calibration layout: expected 'names' with K_<name>, "
+                     "dist_<name>, R_<name>, T_<name> (EasyMocap) or 'camera_matrix' and "
+                     "'distortion_coefficients' (OpenCV's calibration sample)");
   }
   CheckUniqueNames(rig, path);
   return rig;
@@ -581,10 +623,12 @@ std::string FormatPose2SimToml(const Rig& rig, double file_unit_m) {
     out << "matrix = [ [ " << FormatDouble(c.fx) << ", 0.0, " << FormatDouble(c.cx) << "], [ 0.0, "
         << FormatDouble(c.fy) << ", " << FormatDouble(c.cy) << "], [ 0.0, 0.0, 1.0]]\n";
     out << "distortions = [";
-    for (int i = 0; i < c.num_distortion; ++i) out << (i ? ", " : " ") << FormatDouble(c.distortion[i]);
+    for (int i = 0; i < c.num_distortion; ++i)
+      out << (i ? ", " : " ") << FormatDouble(c.distortion[i]);
     out << "]\n";
     out << "rotation = [ " << FormatDouble(c.rotation_rodrigues.x()) << ", "
-        << FormatDouble(c.rotation_rodrigues.y()) << ", " << FormatDouble(c.rotation_rodrigues.z()) << "]\n";
+        << FormatDouble(c.rotation_rodrigues.y()) << ", " << FormatDouble(c.rotation_rodrigues.z())
+        << "]\n";
     const Eigen::Vector3d t = c.translation_m / file_unit_m;
     out << "translation = [ " << FormatDouble(t.x()) << ", " << FormatDouble(t.y()) << ", "
         << FormatDouble(t.z()) << "]\n";

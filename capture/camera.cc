@@ -73,7 +73,8 @@ void ValidateCamera(const Camera& c, const std::string& source, int line) {
   const int expected_max = c.fisheye ? 4 : 5;
   if (c.num_distortion < 4 || c.num_distortion > expected_max) {
     Fail(c, source, line, "distortions",
-         "expected " + std::string(c.fisheye ? "4 (fisheye k1..k4)" : "4 or 5 (k1, k2, p1, p2[, k3])") +
+         "expected " +
+             std::string(c.fisheye ? "4 (fisheye k1..k4)" : "4 or 5 (k1, k2, p1, p2[, k3])") +
              " coefficients, got " + std::to_string(c.num_distortion));
   }
   CheckFinite(c, source, line, "distortions", c.distortion.data(), c.num_distortion);
@@ -126,10 +127,9 @@ void UndistortPoints(const Camera& camera, Span<const Eigen::Vector2d> pixels,
   MOCAP_CHECK(iterations >= 1);
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT, iterations, 0.0);
   if (camera.fisheye) {
-    cv::fisheye::undistortPoints(src, dst, CvIntrinsics(camera), CvDistortion(camera),
-                                 cv::noArray(), cv::noArray(),
-                                 cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS,
-                                                  iterations, 1e-12));
+    cv::fisheye::undistortPoints(
+        src, dst, CvIntrinsics(camera), CvDistortion(camera), cv::noArray(), cv::noArray(),
+        cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, iterations, 1e-12));
   } else {
     cv::undistortPoints(src, dst, CvIntrinsics(camera), CvDistortion(camera), cv::noArray(),
                         cv::noArray(), criteria);
@@ -156,10 +156,12 @@ int UndistortIterationsFor(const Camera& camera, double tolerance_px) {
   std::vector<Eigen::Vector3d> rays(pixels.size());
   for (int n = 1; n < kUndistortIterations; ++n) {
     UndistortPoints(camera, pixels, normalized, n);
-    for (size_t i = 0; i < pixels.size(); ++i) rays[i] = Eigen::Vector3d(normalized[i].x(), normalized[i].y(), 1.0);
+    for (size_t i = 0; i < pixels.size(); ++i)
+      rays[i] = Eigen::Vector3d(normalized[i].x(), normalized[i].y(), 1.0);
     ProjectPoints(at_origin, rays, back);
     double worst = 0.0;
-    for (size_t i = 0; i < pixels.size(); ++i) worst = std::max(worst, (back[i] - pixels[i]).norm());
+    for (size_t i = 0; i < pixels.size(); ++i)
+      worst = std::max(worst, (back[i] - pixels[i]).norm());
     if (worst <= tolerance_px) return n;
   }
   return kUndistortIterations;

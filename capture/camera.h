@@ -18,7 +18,7 @@ namespace mocap {
 
 struct Camera {
   std::string name;
-  int width = 0;   // image size in pixels
+  int width = 0;  // image size in pixels
   int height = 0;
   double fx = 0.0;  // focal lengths and principal point in pixels
   double fy = 0.0;

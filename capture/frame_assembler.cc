@@ -19,11 +19,14 @@ void FrameAssemblerConfig::Check() const {
   }
   if (frame_period_ns <= 0) throw InputError(source, "frame_period_ns: must be positive");
   if (timeout_ns < 0) throw InputError(source, "timeout_ns: must not be negative");
-  if (timestamp_tolerance_ns < 0) throw InputError(source, "timestamp_tolerance_ns: must not be negative");
+  if (timestamp_tolerance_ns < 0)
+    throw InputError(source, "timestamp_tolerance_ns: must not be negative");
   if (mode == AssemblyMode::kTimestamp && tolerance() * 2 > frame_period_ns) {
-    throw InputError(source, "timestamp_tolerance_ns: more than half a frame period would merge frames");
+    throw InputError(source,
+                     "timestamp_tolerance_ns: more than half a frame period would merge frames");
   }
-  if (max_pending < 1 || max_pending > 1024) throw InputError(source, "max_pending: not in 1..1024");
+  if (max_pending < 1 || max_pending > 1024)
+    throw InputError(source, "max_pending: not in 1..1024");
   if (resync_frames < 1) throw InputError(source, "resync_frames: must be positive");
 }
 
@@ -102,7 +105,8 @@ PushResult FrameAssembler::Push(const CameraFrame2D& frame, int64_t now_ns) {
   }
   const int64_t key = by_number ? frame.frame_number : frame.capture_time_ns;
   const int64_t tolerance = by_number ? 0 : config_.tolerance();
-  const int64_t resync_span = by_number ? config_.resync_frames : config_.resync_frames * config_.frame_period_ns;
+  const int64_t resync_span =
+      by_number ? config_.resync_frames : config_.resync_frames * config_.frame_period_ns;
 
   int slot = FindSlot(frame);
   if (slot < 0 && emitted_any_ && key <= last_emitted_key_ + tolerance) {

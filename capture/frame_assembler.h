@@ -49,12 +49,12 @@ struct AssemblerStats {
   uint64_t late = 0;
   uint64_t duplicate = 0;
   uint64_t out_of_order = 0;
-  uint64_t invalid = 0;   // camera index outside the rig, or no frame number in kFrameNumber
+  uint64_t invalid = 0;  // camera index outside the rig, or no frame number in kFrameNumber
   uint64_t overflow = 0;
   uint64_t resyncs = 0;
   uint64_t sets_complete = 0;
   uint64_t sets_partial = 0;
-  uint64_t missing = 0;                     // camera frames absent from emitted sets
+  uint64_t missing = 0;  // camera frames absent from emitted sets
   std::vector<uint64_t> missing_per_camera;
 };
 

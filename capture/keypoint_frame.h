@@ -26,10 +26,10 @@ struct Keypoint2D {
 // keypoints, stored flat (person p's keypoints start at p * layout->size()) so a reused
 // frame keeps its buffers and refilling it does not allocate.
 struct CameraFrame2D {
-  int camera = -1;                // index of the camera in the rig
-  int64_t frame_number = -1;      // hardware-synced frame counter; -1 when unknown
-  int64_t capture_time_ns = 0;    // exposure time on the rig's clock
-  int64_t arrival_time_ns = 0;    // when it reached the receiver, on the receiver's clock
+  int camera = -1;              // index of the camera in the rig
+  int64_t frame_number = -1;    // hardware-synced frame counter; -1 when unknown
+  int64_t capture_time_ns = 0;  // exposure time on the rig's clock
+  int64_t arrival_time_ns = 0;  // when it reached the receiver, on the receiver's clock
   const KeypointLayout* layout = nullptr;
   int num_people = 0;
   std::vector<Keypoint2D> keypoints;  // num_people * layout->size()
@@ -58,8 +58,8 @@ struct CameraFrame2D {
 // frame arrived (views[c] is meaningless otherwise).
 struct FrameSet {
   int64_t frame_number = -1;
-  int64_t capture_time_ns = 0;     // mean capture time of the views present
-  int64_t first_arrival_ns = 0;    // arrival of its first view
+  int64_t capture_time_ns = 0;   // mean capture time of the views present
+  int64_t first_arrival_ns = 0;  // arrival of its first view
   int num_present = 0;
   std::vector<uint8_t> present;
   std::vector<CameraFrame2D> views;
@@ -71,10 +71,10 @@ struct FrameSet {
 // One triangulated keypoint.
 struct Keypoint3D {
   Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  // world frame, metres
-  float reprojection_error_px = 0.0f;  // mean over the views used
-  float confidence = 0.0f;             // 0 when not triangulated
-  int num_views = 0;                   // views used; 0 when not triangulated
-  uint32_t view_mask = 0;              // bit c set: camera c used
+  float reprojection_error_px = 0.0f;                    // mean over the views used
+  float confidence = 0.0f;                               // 0 when not triangulated
+  int num_views = 0;                                     // views used; 0 when not triangulated
+  uint32_t view_mask = 0;                                // bit c set: camera c used
 
   bool valid() const { return num_views >= 2; }
 };

@@ -52,7 +52,8 @@ void RateLimitedLog::Log(int64_t now_ns, const std::string& line) {
   last_ns_ = now_ns;
 }
 
-Keypoints2DDecoder::Keypoints2DDecoder(const Rig& rig, const KeypointLayout& layout, DecoderOptions options)
+Keypoints2DDecoder::Keypoints2DDecoder(const Rig& rig, const KeypointLayout& layout,
+                                       DecoderOptions options)
     : rig_(rig),
       layout_(layout),
       options_(std::move(options)),
@@ -63,31 +64,37 @@ Keypoints2DDecoder::~Keypoints2DDecoder() = default;
 
 bool Keypoints2DDecoder::Drop(DropReason reason, int64_t now_ns, const std::string& detail) {
   ++stats_.dropped[static_cast<int>(reason)];
-  log_.Log(now_ns, std::string("keypoints: dropped a message (") + DropReasonName(reason) + "): " + detail);
+  log_.Log(now_ns,
+           std::string("keypoints: dropped a message (") + DropReasonName(reason) + "): " + detail);
   return false;
 }
 
-bool Keypoints2DDecoder::Decode(const void* data, size_t size, int64_t arrival_time_ns, CameraFrame2D* frame) {
-  if (size > static_cast<size_t>(INT32_MAX) || !message_->ParseFromArray(data, static_cast<int>(size))) {
+bool Keypoints2DDecoder::Decode(const void* data, size_t size, int64_t arrival_time_ns,
+                                CameraFrame2D* frame) {
+  if (size > static_cast<size_t>(INT32_MAX) ||
+      !message_->ParseFromArray(data, static_cast<int>(size))) {
     return Drop(DropReason::kMalformed, arrival_time_ns, std::to_string(size) + " bytes");
   }
   return FromMessage(*message_, arrival_time_ns, frame);
 }
 
-bool Keypoints2DDecoder::FromMessage(const pb::Keypoints2D& m, int64_t arrival_time_ns, CameraFrame2D* frame) {
+bool Keypoints2DDecoder::FromMessage(const pb::Keypoints2D& m, int64_t arrival_time_ns,
+                                     CameraFrame2D* frame) {
   const int camera = rig_.Find(m.camera());
-  if (camera < 0) return Drop(DropReason::kUnknownCamera, arrival_time_ns, "camera '" + m.camera() + "'");
+  if (camera < 0)
+    return Drop(DropReason::kUnknownCamera, arrival_time_ns, "camera '" + m.camera() + "'");
   if (!m.layout().empty() && FindKeypointLayout(m.layout()) != &layout_) {
-    return Drop(DropReason::kWrongLayout, arrival_time_ns,
-                "camera '" + m.camera() + "': layout '" + m.layout() + "', expected " + layout_.name);
+    return Drop(
+        DropReason::kWrongLayout, arrival_time_ns,
+        "camera '" + m.camera() + "': layout '" + m.layout() + "', expected " + layout_.name);
   }
   const Camera& cam = rig_.cameras[camera];
   if ((m.image_width() != 0 && m.image_width() != cam.width) ||
       (m.image_height() != 0 && m.image_height() != cam.height)) {
     return Drop(DropReason::kImageSize, arrival_time_ns,
                 "camera '" + m.camera() + "': " + std::to_string(m.image_width()) + "x" +
-                    std::to_string(m.image_height()) + ", calibration " + std::to_string(cam.width) +
-                    "x" + std::to_string(cam.height));
+                    std::to_string(m.image_height()) + ", calibration " +
+                    std::to_string(cam.width) + "x" + std::to_string(cam.height));
   }
   const int values_per_person = 3 * layout_.size();
   for (int p = 0; p < m.people_size(); ++p) {

@@ -21,15 +21,16 @@ using nlohmann::json;
 std::string NormalizeName(std::string_view name) {
   std::string out;
   for (char c : name) {
-    if (c != '_' && c != '-' && c != ' ') out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (c != '_' && c != '-' && c != ' ')
+      out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   }
   return out;
 }
 
 }  // namespace
 
-void ParseOpenPoseJson(std::string_view text, const std::string& source, const KeypointLayout& layout,
-                       CameraFrame2D* frame) {
+void ParseOpenPoseJson(std::string_view text, const std::string& source,
+                       const KeypointLayout& layout, CameraFrame2D* frame) {
   json doc;
   try {
     doc = json::parse(text.begin(), text.end());
@@ -46,11 +47,13 @@ void ParseOpenPoseJson(std::string_view text, const std::string& source, const K
   for (int p = 0; p < n; ++p) {
     const std::string field = "people[" + std::to_string(p) + "].pose_keypoints_2d";
     const json& person = people[p];
-    if (!person.is_object() || !person.contains("pose_keypoints_2d")) throw InputError(source, field + ": missing");
+    if (!person.is_object() || !person.contains("pose_keypoints_2d"))
+      throw InputError(source, field + ": missing");
     const json& values = person["pose_keypoints_2d"];
     if (!values.is_array() || values.size() != expected) {
-      throw InputError(source, field + ": expected " + std::to_string(expected) + " numbers (" + layout.name +
-                                   "), got " + (values.is_array() ? std::to_string(values.size()) : "no list"));
+      throw InputError(source, field + ": expected " + std::to_string(expected) + " numbers (" +
+                                   layout.name + "), got " +
+                                   (values.is_array() ? std::to_string(values.size()) : "no list"));
     }
     Span<Keypoint2D> out = frame->person(p);
     for (int k = 0; k < layout.size(); ++k) {
@@ -58,7 +61,8 @@ void ParseOpenPoseJson(std::string_view text, const std::string& source, const K
       for (int i = 0; i < 3; ++i) {
         const json& x = values[3 * k + i];
         if (!x.is_number() || !std::isfinite(x.get<double>())) {
-          throw InputError(source, field + ": value " + std::to_string(3 * k + i) + " is not a finite number");
+          throw InputError(
+              source, field + ": value " + std::to_string(3 * k + i) + " is not a finite number");
         }
         v[i] = x.get<float>();
       }
@@ -95,9 +99,10 @@ std::string FormatOpenPoseJson(const CameraFrame2D& frame) {
         out += "0,0,0";
       }
     }
-    out += "],\"face_keypoints_2d\":[],\"hand_left_keypoints_2d\":[],\"hand_right_keypoints_2d\":[],"
-           "\"pose_keypoints_3d\":[],\"face_keypoints_3d\":[],\"hand_left_keypoints_3d\":[],"
-           "\"hand_right_keypoints_3d\":[]}";
+    out +=
+        "],\"face_keypoints_2d\":[],\"hand_left_keypoints_2d\":[],\"hand_right_keypoints_2d\":[],"
+        "\"pose_keypoints_3d\":[],\"face_keypoints_3d\":[],\"hand_left_keypoints_3d\":[],"
+        "\"hand_right_keypoints_3d\":[]}";
   }
   out += "]}\n";
   return out;
@@ -130,14 +135,16 @@ std::string OpenPoseFileName(const std::string& camera, int64_t frame_number) {
   return camera + "_" + digits + "_keypoints.json";
 }
 
-OpenPoseFolders::OpenPoseFolders(const std::string& root, const Rig& rig, const KeypointLayout& layout)
+OpenPoseFolders::OpenPoseFolders(const std::string& root, const Rig& rig,
+                                 const KeypointLayout& layout)
     : layout_(layout) {
   std::error_code ec;
   if (!fs::is_directory(root, ec)) throw InputError(root, "not a folder");
   std::vector<std::string> found;  // folder names ending in _json
   for (const fs::directory_entry& e : fs::directory_iterator(root)) {
     const std::string name = e.path().filename().string();
-    if (e.is_directory() && name.size() > 5 && name.compare(name.size() - 5, 5, "_json") == 0) found.push_back(name);
+    if (e.is_directory() && name.size() > 5 && name.compare(name.size() - 5, 5, "_json") == 0)
+      found.push_back(name);
   }
   std::sort(found.begin(), found.end());
   if (found.empty()) throw InputError(root, "no <camera>_json folders");
@@ -145,7 +152,8 @@ OpenPoseFolders::OpenPoseFolders(const std::string& root, const Rig& rig, const 
   folders_.assign(rig.size(), "");
   for (int c = 0; c < rig.size(); ++c) {
     for (const std::string& f : found) {
-      if (NormalizeName(f.substr(0, f.size() - 5)) == NormalizeName(rig.cameras[c].name)) folders_[c] = f;
+      if (NormalizeName(f.substr(0, f.size() - 5)) == NormalizeName(rig.cameras[c].name))
+        folders_[c] = f;
     }
     if (folders_[c].empty()) matched_by_name_ = false;
   }
@@ -154,7 +162,8 @@ OpenPoseFolders::OpenPoseFolders(const std::string& root, const Rig& rig, const 
       std::string names;
       for (const std::string& f : found) names += (names.empty() ? "" : ", ") + f;
       throw InputError(root, std::to_string(found.size()) + " _json folders (" + names + ") for " +
-                                 std::to_string(rig.size()) + " cameras, and their names do not match the calibration's");
+                                 std::to_string(rig.size()) +
+                                 " cameras, and their names do not match the calibration's");
     }
     folders_ = found;
   }
@@ -170,9 +179,9 @@ OpenPoseFolders::OpenPoseFolders(const std::string& root, const Rig& rig, const 
       if (frame < 0) continue;
       auto [it, inserted] = files_[c].emplace(frame, e.path().string());
       if (!inserted) {
-        throw InputError(dir.string(), "frame " + std::to_string(frame) + " twice: " +
-                                           fs::path(it->second).filename().string() + " and " +
-                                           e.path().filename().string());
+        throw InputError(dir.string(), "frame " + std::to_string(frame) +
+                                           " twice: " + fs::path(it->second).filename().string() +
+                                           " and " + e.path().filename().string());
       }
       all.insert(frame);
     }

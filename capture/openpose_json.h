@@ -61,8 +61,8 @@ class OpenPoseFolders {
 
  private:
   const KeypointLayout& layout_;
-  std::vector<std::string> folders_;                        // per rig camera
-  std::vector<std::map<int64_t, std::string>> files_;       // per camera: frame -> path
+  std::vector<std::string> folders_;                   // per rig camera
+  std::vector<std::map<int64_t, std::string>> files_;  // per camera: frame -> path
   std::vector<int64_t> frame_numbers_;
   bool matched_by_name_ = true;
 };

@@ -66,10 +66,12 @@ SessionHeader FromProto(const pb::SessionHeader& m, const std::string& source) {
     c.cy = pc.cy();
     c.fisheye = pc.fisheye();
     c.num_distortion = pc.distortion_size();
-    if (c.num_distortion > 5) throw InputError(source, "camera '" + c.name + "': distortion: more than 5 coefficients");
+    if (c.num_distortion > 5)
+      throw InputError(source, "camera '" + c.name + "': distortion: more than 5 coefficients");
     for (int i = 0; i < c.num_distortion; ++i) c.distortion[i] = pc.distortion(i);
     if (pc.rotation_rodrigues_size() != 3 || pc.translation_m_size() != 3) {
-      throw InputError(source, "camera '" + c.name + "': rotation and translation need 3 values each");
+      throw InputError(source,
+                       "camera '" + c.name + "': rotation and translation need 3 values each");
     }
     for (int i = 0; i < 3; ++i) {
       c.rotation_rodrigues[i] = pc.rotation_rodrigues(i);
@@ -124,14 +126,17 @@ void SessionWriter::WriteBytes(const std::string& payload) {
   AppendVarint(payload.size(), &buffer_);
   buffer_ += payload;
   AppendLittleEndian32(Crc32(payload.data(), payload.size()), &buffer_);
-  if (std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size() || std::fflush(file_) != 0) {
+  if (std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size() ||
+      std::fflush(file_) != 0) {
     throw InputError(path_, std::string("cannot write: ") + std::strerror(errno));
   }
   bytes_ += buffer_.size();
   ++records_;
 }
 
-void SessionWriter::Write(const pb::SessionRecord& record) { WriteBytes(record.SerializeAsString()); }
+void SessionWriter::Write(const pb::SessionRecord& record) {
+  WriteBytes(record.SerializeAsString());
+}
 
 void SessionWriter::WriteInput(const CameraFrame2D& frame) {
   ToMessage(frame, rig_, keypoints_.get());
@@ -157,7 +162,8 @@ void SessionWriter::WriteOutput(int64_t frame_number, int64_t time_ns, const std
   Write(*record_);
 }
 
-void SessionWriter::WriteGroundTruth(int64_t frame_number, int64_t capture_time_ns, Span<const double> channels,
+void SessionWriter::WriteGroundTruth(int64_t frame_number, int64_t capture_time_ns,
+                                     Span<const double> channels,
                                      Span<const Eigen::Vector3d> keypoints_m) {
   record_->Clear();
   pb::GroundTruth* truth = record_->mutable_truth();
@@ -197,7 +203,8 @@ SessionReader::SessionReader(const std::string& path) : path_(path) {
   }
   if (message.format_version() == 0 || message.format_version() > kSessionFormatVersion) {
     throw InputError(path, "format version " + std::to_string(message.format_version()) +
-                               " (this program reads versions 1 to " + std::to_string(kSessionFormatVersion) + ")");
+                               " (this program reads versions 1 to " +
+                               std::to_string(kSessionFormatVersion) + ")");
   }
   header_ = FromProto(message, path);
 }
@@ -210,8 +217,9 @@ SessionReader::Read SessionReader::ReadRecord(std::string* payload, uint64_t* re
   *record_offset = offset_;
   auto cut_short = [&](const std::string& what) {
     truncated_ = true;
-    warning_ = path_ + ": byte " + std::to_string(*record_offset) + ": the last record is cut short (" + what +
-               "); read the " + std::to_string(records_) + " records before it";
+    warning_ = path_ + ": byte " + std::to_string(*record_offset) +
+               ": the last record is cut short (" + what + "); read the " +
+               std::to_string(records_) + " records before it";
     return Read::kTruncated;
   };
   uint64_t length = 0;
@@ -223,7 +231,8 @@ SessionReader::Read SessionReader::ReadRecord(std::string* payload, uint64_t* re
       return cut_short("in its length");
     }
     ++offset_;
-    if (i >= 10) throw InputError(path_, "byte " + std::to_string(*record_offset) + ": corrupt record length");
+    if (i >= 10)
+      throw InputError(path_, "byte " + std::to_string(*record_offset) + ": corrupt record length");
     length |= static_cast<uint64_t>(byte & 0x7F) << shift;
     shift += 7;
     if (!(byte & 0x80)) break;
@@ -242,10 +251,12 @@ SessionReader::Read SessionReader::ReadRecord(std::string* payload, uint64_t* re
   const size_t crc_got = std::fread(crc_bytes, 1, 4, file_);
   offset_ += crc_got;
   if (crc_got != 4) return cut_short("in its checksum");
-  const uint32_t stored = static_cast<uint32_t>(crc_bytes[0]) | static_cast<uint32_t>(crc_bytes[1]) << 8 |
-                          static_cast<uint32_t>(crc_bytes[2]) << 16 | static_cast<uint32_t>(crc_bytes[3]) << 24;
+  const uint32_t stored =
+      static_cast<uint32_t>(crc_bytes[0]) | static_cast<uint32_t>(crc_bytes[1]) << 8 |
+      static_cast<uint32_t>(crc_bytes[2]) << 16 | static_cast<uint32_t>(crc_bytes[3]) << 24;
   if (Crc32(payload->data(), payload->size()) != stored) {
-    throw InputError(path_, "byte " + std::to_string(*record_offset) + ": corrupt record (checksum mismatch)");
+    throw InputError(
+        path_, "byte " + std::to_string(*record_offset) + ": corrupt record (checksum mismatch)");
   }
   return Read::kRecord;
 }
@@ -261,10 +272,12 @@ bool SessionReader::Next(pb::SessionRecord* record) {
   return true;
 }
 
-void GroundTruthKeypoints(const pb::SessionRecord& record, std::vector<Eigen::Vector3d>* keypoints_m) {
+void GroundTruthKeypoints(const pb::SessionRecord& record,
+                          std::vector<Eigen::Vector3d>* keypoints_m) {
   const auto& v = record.truth().keypoints_m();
   keypoints_m->resize(v.size() / 3);
-  for (int i = 0; i + 2 < v.size(); i += 3) (*keypoints_m)[i / 3] = Eigen::Vector3d(v[i], v[i + 1], v[i + 2]);
+  for (int i = 0; i + 2 < v.size(); i += 3)
+    (*keypoints_m)[i / 3] = Eigen::Vector3d(v[i], v[i + 1], v[i + 2]);
 }
 
 }  // namespace mocap

@@ -120,6 +120,7 @@ class SessionReader {
 };
 
 // The ground truth of a record as plain data (keypoints_m: x, y, z triplets).
-void GroundTruthKeypoints(const pb::SessionRecord& record, std::vector<Eigen::Vector3d>* keypoints_m);
+void GroundTruthKeypoints(const pb::SessionRecord& record,
+                          std::vector<Eigen::Vector3d>* keypoints_m);
 
 }  // namespace mocap

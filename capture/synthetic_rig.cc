@@ -40,11 +40,13 @@ double Normal(std::mt19937_64& rng) {
 }
 
 void CheckProbability(double p, const std::string& field) {
-  if (!(p >= 0.0 && p <= 1.0)) throw InputError(kSource, field + ": " + std::to_string(p) + " is not a probability in [0, 1]");
+  if (!(p >= 0.0 && p <= 1.0))
+    throw InputError(kSource, field + ": " + std::to_string(p) + " is not a probability in [0, 1]");
 }
 
 void CheckNonNegative(double v, const std::string& field) {
-  if (!(v >= 0.0) || !std::isfinite(v)) throw InputError(kSource, field + ": must be a finite number >= 0");
+  if (!(v >= 0.0) || !std::isfinite(v))
+    throw InputError(kSource, field + ": must be a finite number >= 0");
 }
 
 bool Contains(const std::string& s, const char* part) { return s.find(part) != std::string::npos; }
@@ -59,14 +61,16 @@ std::vector<std::vector<int>> Limbs(const KeypointLayout& layout) {
     const bool arm = Contains(n, "shoulder") || Contains(n, "elbow") || Contains(n, "wrist");
     const bool leg = Contains(n, "hip") || Contains(n, "knee") || Contains(n, "ankle") ||
                      Contains(n, "heel") || Contains(n, "toe");
-    const bool head = Contains(n, "nose") || Contains(n, "eye") || Contains(n, "ear") || n == "head";
+    const bool head =
+        Contains(n, "nose") || Contains(n, "eye") || Contains(n, "ear") || n == "head";
     if (arm && left) limbs[0].push_back(k);
     if (arm && right) limbs[1].push_back(k);
     if (leg && left) limbs[2].push_back(k);
     if (leg && right) limbs[3].push_back(k);
     if (head) limbs[4].push_back(k);
   }
-  limbs.erase(std::remove_if(limbs.begin(), limbs.end(), [](const std::vector<int>& l) { return l.empty(); }),
+  limbs.erase(std::remove_if(limbs.begin(), limbs.end(),
+                             [](const std::vector<int>& l) { return l.empty(); }),
               limbs.end());
   return limbs;
 }
@@ -113,7 +117,8 @@ struct SyntheticRig::CameraStreams {
 };
 
 void RingRigConfig::Check() const {
-  if (num_cameras < 2 || num_cameras > 32) throw InputError(kSource, "cameras: " + std::to_string(num_cameras) + " is not in 2..32");
+  if (num_cameras < 2 || num_cameras > 32)
+    throw InputError(kSource, "cameras: " + std::to_string(num_cameras) + " is not in 2..32");
   if (width <= 0 || height <= 0) throw InputError(kSource, "image size must be positive");
   if (!(focal_px > 0.0)) throw InputError(kSource, "focal_px: must be positive");
   if (!(radius_m >= 0.0)) throw InputError(kSource, "radius_m: must not be negative");
@@ -130,8 +135,9 @@ Rig MakeRingRig(const RingRigConfig& config) {
   const Eigen::Vector3d target = config.centre_m + config.target_height_m * up;
   for (int i = 0; i < config.num_cameras; ++i) {
     const double angle = (config.first_angle_deg + 360.0 * i / config.num_cameras) * kPi / 180.0;
-    const Eigen::Vector3d position = config.centre_m + Eigen::Vector3d(config.radius_m * std::cos(angle), config.camera_height_m,
-                                                                       config.radius_m * std::sin(angle));
+    const Eigen::Vector3d position =
+        config.centre_m + Eigen::Vector3d(config.radius_m * std::cos(angle), config.camera_height_m,
+                                          config.radius_m * std::sin(angle));
     // OpenCV camera axes in the world: z forward, x right (forward x up), y down.
     const Eigen::Vector3d z = (target - position).normalized();
     const Eigen::Vector3d x = z.cross(up).normalized();
@@ -161,7 +167,8 @@ Rig MakeRingRig(const RingRigConfig& config) {
 void SynthNoiseConfig::Check() const {
   CheckNonNegative(pixel_sigma_px, "pixel_sigma_px");
   CheckNonNegative(sigma_spread, "sigma_spread");
-  if (!(confidence_sigma_px > 0.0)) throw InputError(kSource, "confidence_sigma_px: must be positive");
+  if (!(confidence_sigma_px > 0.0))
+    throw InputError(kSource, "confidence_sigma_px: must be positive");
   CheckProbability(dropout_prob, "dropout_prob");
   CheckProbability(swap_prob, "swap_prob");
   CheckProbability(spike_rate, "spike_rate");
@@ -200,13 +207,16 @@ SyntheticRig::SyntheticRig(SynthMotion subject, std::optional<SynthMotion> distr
     : subject_(std::move(subject)), distractor_(std::move(distractor)), config_(config) {
   config_.ring.Check();
   config_.noise.Check();
-  if (subject_.bvh.motion.num_frames < 1) throw InputError(kSource, "the subject's clip has no frames");
+  if (subject_.bvh.motion.num_frames < 1)
+    throw InputError(kSource, "the subject's clip has no frames");
   MOCAP_CHECK(subject_.map.layout && subject_.map.layout->size() <= 32);
   if (distractor_) {
-    if (distractor_->bvh.motion.num_frames < 1) throw InputError(kSource, "the distractor's clip has no frames");
+    if (distractor_->bvh.motion.num_frames < 1)
+      throw InputError(kSource, "the distractor's clip has no frames");
     if (distractor_->map.layout != subject_.map.layout) {
-      throw InputError(kSource, "the distractor's keypoint map is " + distractor_->map.layout->name +
-                                    ", the subject's " + subject_.map.layout->name);
+      throw InputError(kSource, "the distractor's keypoint map is " +
+                                    distractor_->map.layout->name + ", the subject's " +
+                                    subject_.map.layout->name);
     }
   }
   frame_period_ns_ = static_cast<int64_t>(std::llround(subject_.bvh.motion.frame_time_s * 1e9));
@@ -262,7 +272,8 @@ SyntheticRig::SyntheticRig(SynthMotion subject, std::optional<SynthMotion> distr
       side = Eigen::Vector2d(-travel.y(), travel.x());
     }
     const std::vector<Eigen::Vector3d> dpath = RootPath(*distractor_);
-    const Eigen::Vector3d target = centre + config_.noise.distractor_offset_m * Eigen::Vector3d(side.x(), 0.0, side.y());
+    const Eigen::Vector3d target =
+        centre + config_.noise.distractor_offset_m * Eigen::Vector3d(side.x(), 0.0, side.y());
     Precompute(*distractor_, target - MeanHorizontal(dpath), &distractor_kp_);
   }
   limbs_ = Limbs(layout());
@@ -281,6 +292,12 @@ SyntheticRig::SyntheticRig(SynthMotion subject, std::optional<SynthMotion> distr
 
 SyntheticRig::~SyntheticRig() = default;
 
+SyntheticRig SyntheticRig::Default(const std::string& data_dir, const SyntheticRigConfig& config) {
+  const std::string clip = data_dir + "/" + kDefaultSynthClip;
+  const std::string map = data_dir + "/" + kDefaultSynthKeypointMap;
+  return SyntheticRig(LoadSynthMotion(clip, map), LoadSynthMotion(clip, map), config);
+}
+
 void SyntheticRig::Precompute(const SynthMotion& motion, const Eigen::Vector3d& shift_m,
                               std::vector<std::vector<Eigen::Vector3d>>* keypoints) const {
   WorldPose world;
@@ -294,7 +311,8 @@ void SyntheticRig::Precompute(const SynthMotion& motion, const Eigen::Vector3d& 
 
 void SyntheticRig::StepSpikes() {
   for (Spike& s : spikes_) --s.frames_left;
-  spikes_.erase(std::remove_if(spikes_.begin(), spikes_.end(), [](const Spike& s) { return s.frames_left <= 0; }),
+  spikes_.erase(std::remove_if(spikes_.begin(), spikes_.end(),
+                               [](const Spike& s) { return s.frames_left <= 0; }),
                 spikes_.end());
   // Always the same draws per frame, whether a spike starts or not.
   const double start = Uniform(spike_rng_);
@@ -303,7 +321,8 @@ void SyntheticRig::StepSpikes() {
   const double num_views = Uniform(spike_rng_);
   uint64_t view_draws[4];
   for (uint64_t& v : view_draws) v = spike_rng_();
-  if (!distractor_ || limbs_.empty() || static_cast<int>(spikes_.size()) >= config_.noise.max_spikes ||
+  if (!distractor_ || limbs_.empty() ||
+      static_cast<int>(spikes_.size()) >= config_.noise.max_spikes ||
       start >= config_.noise.spike_rate) {
     return;
   }
@@ -311,8 +330,9 @@ void SyntheticRig::StepSpikes() {
   s.frames_left = std::max(1, static_cast<int>(std::lround(duration)));
   s.limb = std::min(static_cast<int>(limb * limbs_.size()), static_cast<int>(limbs_.size()) - 1);
   const int n = rig_.size();
-  const int views = 1 + std::min(static_cast<int>(num_views * std::min(config_.noise.max_spike_views, n)),
-                                 std::min(config_.noise.max_spike_views, n) - 1);
+  const int views =
+      1 + std::min(static_cast<int>(num_views * std::min(config_.noise.max_spike_views, n)),
+                   std::min(config_.noise.max_spike_views, n) - 1);
   for (int j = 0; j < views; ++j) {
     int c = static_cast<int>((view_draws[j % 4] + static_cast<uint64_t>(j / 4)) % n);
     while (s.views & (1u << c)) c = (c + 1) % n;  // distinct cameras
@@ -332,7 +352,9 @@ bool SyntheticRig::Next(SynthFrame* out) {
   const int C = rig_.size();
 
   out->frame_number = i;
-  out->capture_time_ns = config_.start_time_ns + static_cast<int64_t>(std::llround(i * subject_.bvh.motion.frame_time_s * 1e9));
+  out->capture_time_ns =
+      config_.start_time_ns +
+      static_cast<int64_t>(std::llround(i * subject_.bvh.motion.frame_time_s * 1e9));
   out->clip_frame = f;
   out->channels = channels_[f];
   out->keypoints_m = subject_kp_[f];
@@ -374,13 +396,15 @@ bool SyntheticRig::Next(SynthFrame* out) {
     out->delivered[c] = Uniform(st.drop) >= nc.frame_drop_prob;
     const double jitter = Normal(st.jitter);
     const double arrival_ms = std::max(0.0, nc.latency_ms + nc.jitter_ms * jitter);
-    view.arrival_time_ns = out->capture_time_ns + static_cast<int64_t>(std::llround(arrival_ms * 1e6));
+    view.arrival_time_ns =
+        out->capture_time_ns + static_cast<int64_t>(std::llround(arrival_ms * 1e6));
 
     // Swap state: one draw per frame.
     const double swap_start = Uniform(st.swap);
     const double swap_length = Uniform(st.swap);
     if (st.swap_left == 0 && swap_start < nc.swap_prob) {
-      st.swap_left = 1 + std::min(static_cast<int>(swap_length * nc.swap_max_frames), nc.swap_max_frames - 1);
+      st.swap_left =
+          1 + std::min(static_cast<int>(swap_length * nc.swap_max_frames), nc.swap_max_frames - 1);
     }
     const bool swapped = st.swap_left > 0;
     if (swapped) --st.swap_left;
@@ -412,7 +436,8 @@ bool SyntheticRig::Next(SynthFrame* out) {
         const double depth = from_distractor ? distractor_depth_[k] : subject_depth_[k];
         uint8_t& flags = out->corruption[static_cast<size_t>(c) * K + k];
         if (p == 0 && from_distractor) flags |= kSynthSpike;
-        const double sigma = nc.pixel_sigma_px * std::max(depth, 0.0) / reference_depth * std::exp(nc.sigma_spread * spread);
+        const double sigma = nc.pixel_sigma_px * std::max(depth, 0.0) / reference_depth *
+                             std::exp(nc.sigma_spread * spread);
         const double x = clean.x() + sigma * n1;
         const double y = clean.y() + sigma * n2;
         if (!std::isfinite(x) || !std::isfinite(y) || !(depth > 0.0) || !cam.InImage(x, y)) {
@@ -425,16 +450,19 @@ bool SyntheticRig::Next(SynthFrame* out) {
           if (p == 0) flags |= kSynthDropout;
           continue;
         }
-        const double confidence =
-            std::max(0.01, std::exp(-sigma * sigma / (2.0 * nc.confidence_sigma_px * nc.confidence_sigma_px)));
-        kp[k] = Keypoint2D{static_cast<float>(x), static_cast<float>(y), static_cast<float>(confidence)};
+        const double confidence = std::max(
+            0.01,
+            std::exp(-sigma * sigma / (2.0 * nc.confidence_sigma_px * nc.confidence_sigma_px)));
+        kp[k] = Keypoint2D{static_cast<float>(x), static_cast<float>(y),
+                           static_cast<float>(confidence)};
       }
     }
     if (swapped) {
       Span<Keypoint2D> kp = view.person(0);
       for (const auto& [left, right] : l.left_right) {
         std::swap(kp[left], kp[right]);
-        std::swap(out->corruption[static_cast<size_t>(c) * K + left], out->corruption[static_cast<size_t>(c) * K + right]);
+        std::swap(out->corruption[static_cast<size_t>(c) * K + left],
+                  out->corruption[static_cast<size_t>(c) * K + right]);
         out->corruption[static_cast<size_t>(c) * K + left] |= kSynthSwapped;
         out->corruption[static_cast<size_t>(c) * K + right] |= kSynthSwapped;
       }

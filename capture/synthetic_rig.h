@@ -47,7 +47,7 @@ struct RingRigConfig {
   int height = 1080;
   double focal_px = 1000.0;  // about 88 degrees horizontal field of view
   std::array<double, 5> distortion = {-0.05, 0.01, 0.0005, -0.0003, 0.0};  // mild barrel
-  double radius_m = 0.0;       // 0: half the subject's horizontal range + 3 m, at least 4 m
+  double radius_m = 0.0;  // 0: half the subject's horizontal range + 3 m, at least 4 m
   double camera_height_m = 2.2;
   double target_height_m = 1.0;  // the cameras look at this height above the volume centre
   Eigen::Vector3d centre_m = Eigen::Vector3d::Zero();  // volume centre on the floor
@@ -65,14 +65,14 @@ struct SynthNoiseConfig {
   double pixel_sigma_px = 1.0;
   double sigma_spread = 0.3;
   double confidence_sigma_px = 3.0;
-  double dropout_prob = 0.02;       // per keypoint and view
-  double swap_prob = 0.003;         // per view and frame: a swap starts
+  double dropout_prob = 0.02;  // per keypoint and view
+  double swap_prob = 0.003;    // per view and frame: a swap starts
   int swap_max_frames = 5;
-  double spike_rate = 0.02;         // per frame: a spike starts (while fewer than max_spikes)
+  double spike_rate = 0.02;  // per frame: a spike starts (while fewer than max_spikes)
   double spike_duration_sigma_frames = 16.0;
   int max_spikes = 3;
   int max_spike_views = 2;
-  double frame_drop_prob = 0.005;   // per view and frame
+  double frame_drop_prob = 0.005;  // per view and frame
   double latency_ms = 8.0;
   double jitter_ms = 3.0;
   bool distractor_visible = false;  // also report the distractor as a second person per view
@@ -87,8 +87,8 @@ struct SyntheticRigConfig {
   RingRigConfig ring;
   SynthNoiseConfig noise;
   uint64_t seed = 1;
-  bool loop = true;             // start the clip again at its end (frame numbers keep counting)
-  int64_t start_time_ns = 0;    // capture time of frame 0
+  bool loop = true;           // start the clip again at its end (frame numbers keep counting)
+  int64_t start_time_ns = 0;  // capture time of frame 0
 };
 
 // A motion and the keypoint map bound to its skeleton.
@@ -99,12 +99,16 @@ struct SynthMotion {
 // Reads a BVH file and a keypoint map for its skeleton; errors name the file.
 SynthMotion LoadSynthMotion(const std::string& bvh_path, const std::string& keypoint_map_path);
 
+// The shipped defaults, relative to the data folder (data/ in the source tree).
+inline constexpr char kDefaultSynthClip[] = "clips/walk_normal.bvh";
+inline constexpr char kDefaultSynthKeypointMap[] = "keypoint_maps/bandai_namco_halpe26.yaml";
+
 // What the noise did to one keypoint in one view (bit flags).
 enum SynthCorruption : uint8_t {
   kSynthDropout = 1,
   kSynthSwapped = 2,
-  kSynthSpike = 4,        // the keypoint is the distractor's
-  kSynthOutOfImage = 8,   // outside the image or behind the camera: missing
+  kSynthSpike = 4,       // the keypoint is the distractor's
+  kSynthOutOfImage = 8,  // outside the image or behind the camera: missing
 };
 
 struct SynthFrame {
@@ -117,7 +121,7 @@ struct SynthFrame {
   // 3D keypoints in metres (NaN for keypoints the map leaves unbound).
   std::vector<double> channels;
   std::vector<Eigen::Vector3d> keypoints_m;
-  std::vector<uint8_t> corruption;   // camera * num_keypoints + k: SynthCorruption flags
+  std::vector<uint8_t> corruption;  // camera * num_keypoints + k: SynthCorruption flags
   int active_spikes = 0;
 };
 
@@ -125,7 +129,8 @@ class SyntheticRig {
  public:
   // Without a distractor there are no spikes and nobody to make visible. Throws InputError
   // for a bad configuration, an empty clip, or maps of different layouts.
-  SyntheticRig(SynthMotion subject, std::optional<SynthMotion> distractor, const SyntheticRigConfig& config);
+  SyntheticRig(SynthMotion subject, std::optional<SynthMotion> distractor,
+               const SyntheticRigConfig& config);
   ~SyntheticRig();
 
   const Rig& rig() const { return rig_; }
@@ -139,6 +144,10 @@ class SyntheticRig {
   double radius_m() const { return radius_m_; }
   // Horizontal shift applied to the subject (metres, y = 0).
   const Eigen::Vector3d& subject_shift_m() const { return subject_shift_m_; }
+
+  // The rig the daemon runs when no cameras are configured: the bundled walk (subject and,
+  // half a clip ahead, distractor) with the HALPE_26 map, from `data_dir`.
+  static SyntheticRig Default(const std::string& data_dir, const SyntheticRigConfig& config = {});
 
   // The next frame into `out` (buffers reused). False at the end of the clip when not looping.
   bool Next(SynthFrame* out);
@@ -163,10 +172,10 @@ class SyntheticRig {
   double radius_m_ = 0.0;
   Eigen::Vector3d subject_shift_m_ = Eigen::Vector3d::Zero();
   int64_t frame_period_ns_ = 0;
-  std::vector<std::vector<double>> channels_;                 // per clip frame, placed
-  std::vector<std::vector<Eigen::Vector3d>> subject_kp_;      // per clip frame
-  std::vector<std::vector<Eigen::Vector3d>> distractor_kp_;   // per distractor frame
-  std::vector<std::vector<int>> limbs_;                       // keypoint indices per limb
+  std::vector<std::vector<double>> channels_;                // per clip frame, placed
+  std::vector<std::vector<Eigen::Vector3d>> subject_kp_;     // per clip frame
+  std::vector<std::vector<Eigen::Vector3d>> distractor_kp_;  // per distractor frame
+  std::vector<std::vector<int>> limbs_;                      // keypoint indices per limb
   std::vector<CameraStreams> streams_;
   std::mt19937_64 spike_rng_;
   std::vector<Spike> spikes_;

@@ -47,15 +47,21 @@ bool SolveDltNormal(const Eigen::Matrix4d& normal, Eigen::Vector3d* point) {
 void TriangulatorConfig::Check() const {
   const std::string source = "triangulation";
   if (!(min_confidence >= 0.0)) throw InputError(source, "min_confidence: must not be negative");
-  if (!(max_reprojection_error_px > 0.0)) throw InputError(source, "max_reprojection_error_px: must be positive");
+  if (!(max_reprojection_error_px > 0.0))
+    throw InputError(source, "max_reprojection_error_px: must be positive");
   if (min_views < 2) throw InputError(source, "min_views: a point needs at least 2 views");
-  if (!(person_max_distance_px > 0.0)) throw InputError(source, "person_max_distance_px: must be positive");
-  if (!(max_keypoint_jump_m > 0.0)) throw InputError(source, "max_keypoint_jump_m: must be positive");
-  if (!(undistort_tolerance_px > 0.0)) throw InputError(source, "undistort_tolerance_px: must be positive");
-  if (previous_pose_max_age < 0) throw InputError(source, "previous_pose_max_age: must not be negative");
+  if (!(person_max_distance_px > 0.0))
+    throw InputError(source, "person_max_distance_px: must be positive");
+  if (!(max_keypoint_jump_m > 0.0))
+    throw InputError(source, "max_keypoint_jump_m: must be positive");
+  if (!(undistort_tolerance_px > 0.0))
+    throw InputError(source, "undistort_tolerance_px: must be positive");
+  if (previous_pose_max_age < 0)
+    throw InputError(source, "previous_pose_max_age: must not be negative");
 }
 
-Triangulator::Triangulator(const Rig& rig, const KeypointLayout& layout, const TriangulatorConfig& config)
+Triangulator::Triangulator(const Rig& rig, const KeypointLayout& layout,
+                           const TriangulatorConfig& config)
     : rig_(rig), layout_(layout), config_(config) {
   config_.Check();
   MOCAP_CHECK(rig.size() >= 1 && rig.size() <= kMaxCameras);
@@ -147,7 +153,8 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
   const double max_error2 = config_.max_reprojection_error_px * config_.max_reprojection_error_px;
   // Squared pixel errors of every view for point X (error2_), returns how many views in
   // `mask` fit and the largest error among them.
-  auto errors = [&](const Eigen::Vector3d& X, uint32_t mask, double* worst, double* fit_sum, uint32_t* fit_mask) {
+  auto errors = [&](const Eigen::Vector3d& X, uint32_t mask, double* worst, double* fit_sum,
+                    uint32_t* fit_mask) {
     *worst = 0.0;
     *fit_sum = 0.0;
     *fit_mask = 0;
@@ -155,7 +162,8 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
     for (int i = 0; i < n; ++i) {
       const View& v = views_[active_[i]];
       const Eigen::Vector3d q = v.P.leftCols<3>() * X + v.P.col(3);
-      const double e2 = q.z() > 1e-9 ? (q.head<2>() / q.z() - observed_[i]).squaredNorm() * v.focal_px * v.focal_px
+      const double e2 = q.z() > 1e-9 ? (q.head<2>() / q.z() - observed_[i]).squaredNorm() *
+                                           v.focal_px * v.focal_px
                                      : kInf;
       error2_[i] = e2;
       if (!(mask & (1u << i))) continue;
@@ -218,9 +226,11 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
         Eigen::Vector3d Xab;
         if (!SolveDltNormal(normal_[a] + normal_[b], &Xab)) continue;
         const int fits = errors(Xab, all, &worst, &fit_sum, &fit_mask);
-        if (fits < config_.min_views || !(fit_mask & (1u << a)) || !(fit_mask & (1u << b))) continue;
+        if (fits < config_.min_views || !(fit_mask & (1u << a)) || !(fit_mask & (1u << b)))
+          continue;
         const bool is_near = near_prior(Xab);
-        if (std::make_tuple(is_near, fits, -fit_sum) > std::make_tuple(best_near, best_fits, -best_sum)) {
+        if (std::make_tuple(is_near, fits, -fit_sum) >
+            std::make_tuple(best_near, best_fits, -best_sum)) {
           best_near = is_near;
           best_fits = fits;
           best_sum = fit_sum;
@@ -279,8 +289,8 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
   return true;
 }
 
-void Triangulator::TriangulateAll(const FrameSet& set, const std::vector<int>& person, bool count_stats,
-                                  KeypointFrame3D* out) {
+void Triangulator::TriangulateAll(const FrameSet& set, const std::vector<int>& person,
+                                  bool count_stats, KeypointFrame3D* out) {
   out->layout = &layout_;
   out->frame_number = set.frame_number;
   out->capture_time_ns = set.capture_time_ns;
@@ -288,7 +298,8 @@ void Triangulator::TriangulateAll(const FrameSet& set, const std::vector<int>& p
   out->person_per_view = person;
   const bool have_prior = count_stats && previous_age_ == 0;
   for (int k = 0; k < layout_.size(); ++k) {
-    const Keypoint3D* prior = have_prior && previous_.keypoints[k].valid() ? &previous_.keypoints[k] : nullptr;
+    const Keypoint3D* prior =
+        have_prior && previous_.keypoints[k].valid() ? &previous_.keypoints[k] : nullptr;
     SolveKeypoint(k, set, person, count_stats, prior, &out->keypoints[k]);
   }
 }
@@ -368,7 +379,8 @@ bool Triangulator::ReferenceFromHypotheses(const FrameSet& set) {
       }
       const double centre = (centroid / hypothesis_.num_valid() - rig_centre_).norm();
       const double tie = kHypothesisTiePx * std::max(scored, 1);
-      if (!found || score < best_score - tie || (score <= best_score + tie && centre < best_centre)) {
+      if (!found || score < best_score - tie ||
+          (score <= best_score + tie && centre < best_centre)) {
         best_score = score;
         best_centre = centre;
         reference_ = hypothesis_;
@@ -391,7 +403,8 @@ void Triangulator::ChoosePeople(const FrameSet& set) {
   if (!ambiguous) return;
 
   const KeypointFrame3D* reference = nullptr;
-  if (previous_age_ >= 0 && previous_age_ < config_.previous_pose_max_age && previous_.num_valid() >= 3) {
+  if (previous_age_ >= 0 && previous_age_ < config_.previous_pose_max_age &&
+      previous_.num_valid() >= 3) {
     reference = &previous_;
     ++stats_.person_by_previous_pose;
   }
@@ -421,7 +434,8 @@ void Triangulator::ChoosePeople(const FrameSet& set) {
 }
 
 void Triangulator::Triangulate(const FrameSet& set, KeypointFrame3D* out) {
-  MOCAP_CHECK(set.num_cameras() == rig_.size() && static_cast<int>(set.present.size()) == rig_.size());
+  MOCAP_CHECK(set.num_cameras() == rig_.size() &&
+              static_cast<int>(set.present.size()) == rig_.size());
   Undistort(set);
   ChoosePeople(set);
   TriangulateAll(set, person_, true, out);

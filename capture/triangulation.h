@@ -46,7 +46,8 @@ struct TriangulatorConfig {
   double max_reprojection_error_px = 15.0;  // Pose2Sim's default triangulation threshold
   int min_views = 2;
   bool weight_by_confidence = true;
-  double max_keypoint_jump_m = 0.5;  // per frame: the consensus prefers points this near the last one
+  double max_keypoint_jump_m =
+      0.5;  // per frame: the consensus prefers points this near the last one
   double person_max_distance_px = 150.0;
   int previous_pose_max_age = 5;  // frames
   double undistort_tolerance_px = 0.01;
@@ -58,9 +59,9 @@ struct TriangulatorConfig {
 struct TriangulationStats {
   uint64_t frames = 0;
   uint64_t keypoints_triangulated = 0;
-  uint64_t keypoints_failed = 0;       // seen by >= min_views views but never consistent
-  uint64_t keypoints_unseen = 0;       // fewer than min_views confident views
-  uint64_t views_rejected = 0;         // (keypoint, view) pairs dropped as outliers
+  uint64_t keypoints_failed = 0;  // seen by >= min_views views but never consistent
+  uint64_t keypoints_unseen = 0;  // fewer than min_views confident views
+  uint64_t views_rejected = 0;    // (keypoint, view) pairs dropped as outliers
   uint64_t person_by_previous_pose = 0;
   uint64_t person_by_single_views = 0;
   uint64_t person_by_hypothesis = 0;

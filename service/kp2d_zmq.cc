@@ -28,11 +28,13 @@ bool SplitTopic(std::string_view frame, std::string_view* topic, std::string_vie
 }
 
 int64_t SteadyNowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
-KeypointPublisher::KeypointPublisher(zmq::context_t& context, const std::string& endpoint, int send_hwm)
+KeypointPublisher::KeypointPublisher(zmq::context_t& context, const std::string& endpoint,
+                                     int send_hwm)
     : socket_(context, zmq::socket_type::pub), message_(std::make_unique<pb::Keypoints2D>()) {
   socket_.set(zmq::sockopt::sndhwm, send_hwm);
   socket_.set(zmq::sockopt::linger, 200);
@@ -80,11 +82,13 @@ KeypointSubscriber::Result KeypointSubscriber::Receive(int timeout_ms, CameraFra
   if (!socket_.recv(message_, zmq::recv_flags::dontwait)) return Result::kTimeout;
   const int64_t arrival = clock_();
   std::string_view topic, payload;
-  if (!SplitTopic(std::string_view(static_cast<const char*>(message_.data()), message_.size()), &topic, &payload)) {
+  if (!SplitTopic(std::string_view(static_cast<const char*>(message_.data()), message_.size()),
+                  &topic, &payload)) {
     ++frames_without_topic_;
     return Result::kDropped;
   }
-  return decoder_.Decode(payload.data(), payload.size(), arrival, frame) ? Result::kFrame : Result::kDropped;
+  return decoder_.Decode(payload.data(), payload.size(), arrival, frame) ? Result::kFrame
+                                                                         : Result::kDropped;
 }
 
 }  // namespace mocap

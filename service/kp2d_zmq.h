@@ -62,8 +62,8 @@ class KeypointSubscriber {
 
   // Connects a SUB socket to `endpoint` and subscribes to "kp2d/<camera>\0" for every camera
   // of the decoder's rig. `clock` stamps arrivals (default SteadyNowNs).
-  KeypointSubscriber(zmq::context_t& context, const std::string& endpoint, Keypoints2DDecoder& decoder,
-                     std::function<int64_t()> clock = SteadyNowNs);
+  KeypointSubscriber(zmq::context_t& context, const std::string& endpoint,
+                     Keypoints2DDecoder& decoder, std::function<int64_t()> clock = SteadyNowNs);
 
   // Waits up to `timeout_ms` (0: only what is queued) for one message and decodes it into
   // `frame`. kDropped: it did not decode (counted in the decoder's stats) or had no topic.

@@ -10,8 +10,9 @@
 namespace mocap::cli {
 namespace {
 
-const char* const kUnitsHelp = "length unit of the file's translations: m (Pose2Sim, EasyMocap), cm or mm "
-                               "(anipose boards measured in mm)";
+const char* const kUnitsHelp =
+    "length unit of the file's translations: m (Pose2Sim, EasyMocap), cm or mm "
+    "(anipose boards measured in mm)";
 
 std::string Number(double v) {
   std::ostringstream out;
@@ -26,9 +27,11 @@ void PrintText(const std::string& path, const Rig& rig) {
     std::string dist;
     for (int i = 0; i < c.num_distortion; ++i) dist += (i ? ", " : "") + Number(c.distortion[i]);
     const Eigen::Vector3d p = c.Centre();
-    std::printf("  %s: %dx%d px, f (%s, %s) px, c (%s, %s) px, %s [%s], centre (%.4f, %.4f, %.4f) m\n",
-                c.name.c_str(), c.width, c.height, Number(c.fx).c_str(), Number(c.fy).c_str(), Number(c.cx).c_str(),
-                Number(c.cy).c_str(), c.fisheye ? "fisheye" : "distortion", dist.c_str(), p.x(), p.y(), p.z());
+    std::printf(
+        "  %s: %dx%d px, f (%s, %s) px, c (%s, %s) px, %s [%s], centre (%.4f, %.4f, %.4f) m\n",
+        c.name.c_str(), c.width, c.height, Number(c.fx).c_str(), Number(c.fy).c_str(),
+        Number(c.cx).c_str(), Number(c.cy).c_str(), c.fisheye ? "fisheye" : "distortion",
+        dist.c_str(), p.x(), p.y(), p.z());
   }
 }
 
@@ -42,7 +45,8 @@ void PrintJson(const Rig& rig) {
     cam["fy"] = c.fy;
     cam["cx"] = c.cx;
     cam["cy"] = c.cy;
-    cam["dist"] = std::vector<double>(c.distortion.begin(), c.distortion.begin() + c.num_distortion);
+    cam["dist"] =
+        std::vector<double>(c.distortion.begin(), c.distortion.begin() + c.num_distortion);
     const Eigen::Vector3d p = c.Centre();
     cam["position_m"] = {p.x(), p.y(), p.z()};
     cameras.push_back(cam);
@@ -65,15 +69,20 @@ void AddCalibCommands(CLI::App& app) {
   };
   auto info_args = std::make_shared<InfoArgs>();
   CLI::App* info = calib->add_subcommand(
-      "info", "Per camera: name, image size, focal lengths, principal point, distortion, camera centre in "
-              "world metres. Reads Pose2Sim/anipose TOML (.toml) and OpenCV FileStorage (.yml, .yaml, .xml, "
-              ".json: EasyMocap intri/extri or OpenCV's calibration sample). A bad file prints "
-              "FILE:LINE: camera 'NAME': FIELD: problem and makes the exit status 1.");
+      "info",
+      "Per camera: name, image size, focal lengths, principal point, distortion, camera centre in "
+      "world metres. Reads Pose2Sim/anipose TOML (.toml) and OpenCV FileStorage (.yml, .yaml, "
+      ".xml, "
+      ".json: EasyMocap intri/extri or OpenCV's calibration sample). A bad file prints "
+      "FILE:LINE: camera 'NAME': FIELD: problem and makes the exit status 1.");
   info->add_option("file", info_args->file, "calibration file")->required();
   info->add_flag("--json", info_args->json,
-                 "print {\"cameras\": [{\"name\", \"size\": [w, h], \"fx\", \"fy\", \"cx\", \"cy\", \"dist\": [...], "
+                 "print {\"cameras\": [{\"name\", \"size\": [w, h], \"fx\", \"fy\", \"cx\", "
+                 "\"cy\", \"dist\": [...], "
                  "\"position_m\": [x, y, z]}]}");
-  info->add_option("--units", info_args->units, kUnitsHelp)->check(CLI::IsMember({"m", "cm", "mm"}))->capture_default_str();
+  info->add_option("--units", info_args->units, kUnitsHelp)
+      ->check(CLI::IsMember({"m", "cm", "mm"}))
+      ->capture_default_str();
   info->callback([info_args] {
     CalibrationOptions options;
     options.file_unit_m = LengthUnitFromName(info_args->units);
@@ -91,9 +100,11 @@ void AddCalibCommands(CLI::App& app) {
   };
   auto convert_args = std::make_shared<ConvertArgs>();
   CLI::App* convert = calib->add_subcommand(
-      "convert", "Convert between calibration formats, chosen by extension: .toml writes Pose2Sim TOML, "
-                 ".yml/.yaml/.xml/.json write OpenCV FileStorage in EasyMocap's layout (intrinsics, image size "
-                 "and extrinsics in one file)");
+      "convert",
+      "Convert between calibration formats, chosen by extension: .toml writes Pose2Sim TOML, "
+      ".yml/.yaml/.xml/.json write OpenCV FileStorage in EasyMocap's layout (intrinsics, image "
+      "size "
+      "and extrinsics in one file)");
   convert->add_option("in", convert_args->in, "input calibration")->required();
   convert->add_option("out", convert_args->out, "output calibration")->required();
   convert->add_option("--in-units", convert_args->in_units, std::string("input: ") + kUnitsHelp)

@@ -17,8 +17,8 @@ int RunInfo(const std::string& path) {
   const SessionHeader& h = reader.header();
   std::printf("%s: session format %u, written by %s, %s\n", path.c_str(), h.format_version,
               h.software_version.c_str(), h.source.c_str());
-  std::printf("  %d cameras, layout %s, %.3f fps%s\n", h.rig.size(), h.keypoint_layout.c_str(), h.frame_rate_hz,
-              h.skeleton_bvh.empty() ? "" : ", skeleton included");
+  std::printf("  %d cameras, layout %s, %.3f fps%s\n", h.rig.size(), h.keypoint_layout.c_str(),
+              h.frame_rate_hz, h.skeleton_bvh.empty() ? "" : ", skeleton included");
   pb::SessionRecord record;
   uint64_t inputs = 0, outputs = 0, truths = 0;
   std::set<int64_t> frames;
@@ -45,11 +45,13 @@ int RunInfo(const std::string& path) {
         break;
     }
   }
-  std::printf("  %llu input views over %zu frames (%.3f s), %llu output frames, %llu ground-truth frames\n",
-              static_cast<unsigned long long>(inputs), frames.size(), (last_ns - first_ns) * 1e-9,
-              static_cast<unsigned long long>(outputs), static_cast<unsigned long long>(truths));
+  std::printf(
+      "  %llu input views over %zu frames (%.3f s), %llu output frames, %llu ground-truth frames\n",
+      static_cast<unsigned long long>(inputs), frames.size(), (last_ns - first_ns) * 1e-9,
+      static_cast<unsigned long long>(outputs), static_cast<unsigned long long>(truths));
   for (const Camera& c : h.rig.cameras) {
-    std::printf("  %s: %llu views\n", c.name.c_str(), static_cast<unsigned long long>(per_camera[c.name]));
+    std::printf("  %s: %llu views\n", c.name.c_str(),
+                static_cast<unsigned long long>(per_camera[c.name]));
   }
   if (reader.truncated()) {
     std::fflush(stdout);
@@ -64,9 +66,11 @@ void AddSessionCommands(CLI::App& app) {
   CLI::App* session = app.add_subcommand("session", "Inspect recorded session files");
   session->require_subcommand(1);
   auto file = std::make_shared<std::string>();
-  CLI::App* info = session->add_subcommand(
-      "info", "Header (cameras, layout, frame rate, who wrote it) and record counts. A file cut short is read up "
-              "to its last whole record with a warning; a corrupt record is an error naming its byte offset.");
+  CLI::App* info = session->add_subcommand("info",
+                                           "Header (cameras, layout, frame rate, who wrote it) and "
+                                           "record counts. A file cut short is read up "
+                                           "to its last whole record with a warning; a corrupt "
+                                           "record is an error naming its byte offset.");
   info->add_option("file", *file, "session file")->required();
   info->callback([file] { throw CliExit{RunInfo(*file)}; });
 }

@@ -30,10 +30,10 @@ namespace fs = std::filesystem;
 std::atomic<bool> g_stop{false};  // set by SIGINT / SIGTERM
 
 struct SynthArgs {
-  std::string bvh = std::string(MOCAP_DATA_DIR) + "/clips/walk_normal.bvh";
+  std::string bvh = std::string(MOCAP_DATA_DIR) + "/" + kDefaultSynthClip;
   std::string distractor;  // empty: the subject's clip, half a clip ahead
   bool no_distractor = false;
-  std::string keypoint_map = std::string(MOCAP_DATA_DIR) + "/keypoint_maps/bandai_namco_halpe26.yaml";
+  std::string keypoint_map = std::string(MOCAP_DATA_DIR) + "/" + kDefaultSynthKeypointMap;
   int cameras = 8;
   double radius_m = 0.0;
   uint64_t seed = 1;
@@ -60,7 +60,8 @@ using ArrivalQueue = std::priority_queue<Arrival, std::vector<Arrival>, std::gre
 
 class Outputs {
  public:
-  Outputs(const SynthArgs& args, const SyntheticRig& rig, zmq::context_t* context) : args_(args), rig_(rig) {
+  Outputs(const SynthArgs& args, const SyntheticRig& rig, zmq::context_t* context)
+      : args_(args), rig_(rig) {
     const Rig& cameras = rig.rig();
     for (const std::string* file : {&args.rig_out, &args.session_out}) {
       const fs::path parent = fs::path(*file).parent_path();
@@ -71,11 +72,13 @@ class Outputs {
       const fs::path root(args.json_out);
       fs::create_directories(root / "calibration");
       WriteCalibration((root / "calibration" / "Calib.toml").string(), cameras);
-      for (const Camera& c : cameras.cameras) fs::create_directories(root / "pose" / (c.name + "_json"));
+      for (const Camera& c : cameras.cameras)
+        fs::create_directories(root / "pose" / (c.name + "_json"));
       csv_.open((root / "ground_truth_keypoints.csv").string());
       if (!csv_) throw InputError((root / "ground_truth_keypoints.csv").string(), "cannot write");
       csv_ << "frame,time_s";
-      for (const std::string& k : rig.layout().keypoints) csv_ << "," << k << "_x," << k << "_y," << k << "_z";
+      for (const std::string& k : rig.layout().keypoints)
+        csv_ << "," << k << "_x," << k << "_y," << k << "_z";
       csv_ << "\n";
       truth_motion_.frame_time_s = rig.frame_time_s();
       truth_motion_.num_channels = rig.skeleton().num_channels();
@@ -84,7 +87,8 @@ class Outputs {
       SessionHeader h;
       h.software_version = std::string("mocap ") + MOCAP_VERSION;
       h.creation_time_unix_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                    std::chrono::system_clock::now().time_since_epoch()).count();
+                                    std::chrono::system_clock::now().time_since_epoch())
+                                    .count();
       h.rig = cameras;
       h.keypoint_layout = rig.layout().name;
       Motion empty;
@@ -93,7 +97,8 @@ class Outputs {
       h.skeleton_bvh = FormatBvh(rig.skeleton(), empty);
       h.keypoint_map_yaml = ReadFileText(args.keypoint_map);
       h.frame_rate_hz = 1.0 / rig.frame_time_s();
-      h.source = "mocap synth --seed " + std::to_string(args.seed) + " " + fs::path(args.bvh).filename().string();
+      h.source = "mocap synth --seed " + std::to_string(args.seed) + " " +
+                 fs::path(args.bvh).filename().string();
       session_ = std::make_unique<SessionWriter>(args.session_out, h);
     }
     if (!args.zmq_endpoint.empty()) {
@@ -108,12 +113,14 @@ class Outputs {
              std::chrono::steady_clock::time_point t0) {
     while (!queue->empty() && queue->top().arrival_ns < before_ns && !g_stop) {
       const Arrival& a = queue->top();
-      if (publisher_ && !args_.fast) std::this_thread::sleep_until(t0 + std::chrono::nanoseconds(a.arrival_ns - start_ns));
+      if (publisher_ && !args_.fast)
+        std::this_thread::sleep_until(t0 + std::chrono::nanoseconds(a.arrival_ns - start_ns));
       if (publisher_) dropped_by_socket_ += !publisher_->PublishFrame(a.view, rig_.rig());
       if (session_) session_->WriteInput(a.view);
       if (!args_.json_out.empty()) {
         const std::string& name = rig_.rig().cameras[a.camera].name;
-        const fs::path path = fs::path(args_.json_out) / "pose" / (name + "_json") / OpenPoseFileName(name, a.frame);
+        const fs::path path =
+            fs::path(args_.json_out) / "pose" / (name + "_json") / OpenPoseFileName(name, a.frame);
         WriteOpenPoseJson(path.string(), a.view);
       }
       ++views_;
@@ -122,7 +129,8 @@ class Outputs {
   }
 
   void Truth(const SynthFrame& f) {
-    if (session_) session_->WriteGroundTruth(f.frame_number, f.capture_time_ns, f.channels, f.keypoints_m);
+    if (session_)
+      session_->WriteGroundTruth(f.frame_number, f.capture_time_ns, f.channels, f.keypoints_m);
     if (publisher_) {
       truth_.set_frame_number(f.frame_number);
       truth_.set_capture_time_ns(f.capture_time_ns);
@@ -153,7 +161,8 @@ class Outputs {
   void Finish() {
     if (csv_.is_open()) {
       csv_.close();
-      WriteBvh((fs::path(args_.json_out) / "ground_truth.bvh").string(), rig_.skeleton(), truth_motion_);
+      WriteBvh((fs::path(args_.json_out) / "ground_truth.bvh").string(), rig_.skeleton(),
+               truth_motion_);
     }
     if (session_) session_->Close();
   }
@@ -174,12 +183,15 @@ class Outputs {
 };
 
 int Run(const SynthArgs& args) {
-  const bool any_stream = !args.json_out.empty() || !args.session_out.empty() || !args.zmq_endpoint.empty();
+  const bool any_stream =
+      !args.json_out.empty() || !args.session_out.empty() || !args.zmq_endpoint.empty();
   if (!any_stream && args.rig_out.empty()) {
-    throw InputError("mocap synth", "nothing to do: give --zmq, --json-out, --session-out and/or --rig-out");
+    throw InputError("mocap synth",
+                     "nothing to do: give --zmq, --json-out, --session-out and/or --rig-out");
   }
   if (args.loop && args.frames == 0 && args.zmq_endpoint.empty()) {
-    throw InputError("mocap synth", "--loop without --frames only makes sense with --zmq (files would never end)");
+    throw InputError("mocap synth",
+                     "--loop without --frames only makes sense with --zmq (files would never end)");
   }
   SyntheticRigConfig config;
   config.ring.num_cameras = args.cameras;
@@ -194,7 +206,9 @@ int Run(const SynthArgs& args) {
 
   SynthMotion subject = LoadSynthMotion(args.bvh, args.keypoint_map);
   std::optional<SynthMotion> distractor;
-  if (!args.no_distractor) distractor = LoadSynthMotion(args.distractor.empty() ? args.bvh : args.distractor, args.keypoint_map);
+  if (!args.no_distractor)
+    distractor =
+        LoadSynthMotion(args.distractor.empty() ? args.bvh : args.distractor, args.keypoint_map);
   SyntheticRig rig(std::move(subject), std::move(distractor), config);
 
   const int64_t total = args.frames > 0 ? args.frames : (args.loop ? -1 : rig.clip_frames());
@@ -202,7 +216,8 @@ int Run(const SynthArgs& args) {
   if (!args.zmq_endpoint.empty()) context = std::make_unique<zmq::context_t>(1);
   Outputs outputs(args, rig, context.get());
   if (!any_stream) {
-    std::printf("%s: %d cameras, ring radius %.2f m\n", args.rig_out.c_str(), rig.rig().size(), rig.radius_m());
+    std::printf("%s: %d cameras, ring radius %.2f m\n", args.rig_out.c_str(), rig.rig().size(),
+                rig.radius_m());
     return 0;
   }
 
@@ -230,7 +245,8 @@ int Run(const SynthArgs& args) {
     if (now - last_progress > std::chrono::seconds(2)) {
       last_progress = now;
       if (total > 0) {
-        std::fprintf(stderr, "synth: frame %lld of %lld\n", static_cast<long long>(n), static_cast<long long>(total));
+        std::fprintf(stderr, "synth: frame %lld of %lld\n", static_cast<long long>(n),
+                     static_cast<long long>(total));
       } else {
         std::fprintf(stderr, "synth: frame %lld\n", static_cast<long long>(n));
       }
@@ -238,11 +254,14 @@ int Run(const SynthArgs& args) {
   }
   outputs.Drain(&queue, INT64_MAX, config.start_time_ns, t0);
   outputs.Finish();
-  std::printf("synth: %lld frames, %d cameras (ring radius %.2f m), %lld views out, %lld dropped by the rig, "
-              "%lld frames with mis-association spikes, seed %llu%s\n",
-              static_cast<long long>(n), rig.rig().size(), rig.radius_m(), static_cast<long long>(outputs.views()),
-              static_cast<long long>(dropped), static_cast<long long>(spike_frames),
-              static_cast<unsigned long long>(args.seed), g_stop ? " (interrupted)" : "");
+  std::printf(
+      "synth: %lld frames, %d cameras (ring radius %.2f m), %lld views out, %lld dropped by the "
+      "rig, "
+      "%lld frames with mis-association spikes, seed %llu%s\n",
+      static_cast<long long>(n), rig.rig().size(), rig.radius_m(),
+      static_cast<long long>(outputs.views()), static_cast<long long>(dropped),
+      static_cast<long long>(spike_frames), static_cast<unsigned long long>(args.seed),
+      g_stop ? " (interrupted)" : "");
   if (outputs.dropped_by_socket() > 0) {
     std::printf("synth: %lld messages dropped at the ZeroMQ high-water mark\n",
                 static_cast<long long>(outputs.dropped_by_socket()));
@@ -254,49 +273,83 @@ int Run(const SynthArgs& args) {
 
 void AddSynthCommands(CLI::App& app) {
   auto args = std::make_shared<SynthArgs>();
-  CLI::App* synth = app.add_subcommand(
-      "synth",
-      "Synthetic capture rig: plays a BVH clip through forward kinematics and a keypoint map, projects the "
-      "keypoints into a ring of cameras (1920x1080, mild distortion, looking at the volume centre) and adds "
-      "detector noise: pixel noise growing with distance, confidence that follows it, dropouts, left/right swaps, "
-      "mis-association spikes (a limb taken from a distractor motion placed beside the subject), camera frame "
-      "drops and arrival jitter. Deterministic for a seed. Writes a ZeroMQ stream (topics kp2d/<camera>, ground "
-      "truth on synth/truth), OpenPose JSON folders laid out for Pose2Sim, and/or a session file; always with "
-      "ground truth.");
-  synth->add_option("--bvh", args->bvh, "subject motion (BVH, the shared skeleton)")->capture_default_str();
+  CLI::App* synth = app.add_subcommand("synth",
+                                       "Synthetic capture rig: plays a BVH clip through forward "
+                                       "kinematics and a keypoint map, projects the "
+                                       "keypoints into a ring of cameras (1920x1080, mild "
+                                       "distortion, looking at the volume centre) and adds "
+                                       "detector noise: pixel noise growing with distance, "
+                                       "confidence that follows it, dropouts, left/right swaps, "
+                                       "mis-association spikes (a limb taken from a distractor "
+                                       "motion placed beside the subject), camera frame "
+                                       "drops and arrival jitter. Deterministic for a seed. Writes "
+                                       "a ZeroMQ stream (topics kp2d/<camera>, ground "
+                                       "truth on synth/truth), OpenPose JSON folders laid out for "
+                                       "Pose2Sim, and/or a session file; always with "
+                                       "ground truth.");
+  synth->add_option("--bvh", args->bvh, "subject motion (BVH, the shared skeleton)")
+      ->capture_default_str();
   synth->add_option("--distractor", args->distractor,
-                    "distractor motion for mis-association spikes (default: the subject's clip, half a clip ahead)");
+                    "distractor motion for mis-association spikes (default: the subject's clip, "
+                    "half a clip ahead)");
   synth->add_flag("--no-distractor", args->no_distractor, "no distractor: no spikes");
-  synth->add_option("--keypoint-map", args->keypoint_map, "keypoint map for the clips' skeleton")->capture_default_str();
-  synth->add_option("--cameras", args->cameras, "cameras on the ring (2..32)")->capture_default_str();
-  synth->add_option("--radius", args->radius_m, "ring radius in metres (0: fit the subject's path + 3 m, at least 4 m)")
+  synth->add_option("--keypoint-map", args->keypoint_map, "keypoint map for the clips' skeleton")
       ->capture_default_str();
-  synth->add_option("--seed", args->seed, "master seed of every noise process")->capture_default_str();
-  synth->add_option("--frames", args->frames, "frames to generate (0: the clip once; the clip loops past its end)")
+  synth->add_option("--cameras", args->cameras, "cameras on the ring (2..32)")
       ->capture_default_str();
-  synth->add_flag("--loop", args->loop, "with --zmq and no --frames: loop the clip until interrupted");
-  synth->add_flag("--clean", args->clean, "no noise at all: exact projections, every view delivered on time");
+  synth
+      ->add_option("--radius", args->radius_m,
+                   "ring radius in metres (0: fit the subject's path + 3 m, at least 4 m)")
+      ->capture_default_str();
+  synth->add_option("--seed", args->seed, "master seed of every noise process")
+      ->capture_default_str();
+  synth
+      ->add_option("--frames", args->frames,
+                   "frames to generate (0: the clip once; the clip loops past its end)")
+      ->capture_default_str();
+  synth->add_flag("--loop", args->loop,
+                  "with --zmq and no --frames: loop the clip until interrupted");
+  synth->add_flag("--clean", args->clean,
+                  "no noise at all: exact projections, every view delivered on time");
   SynthNoiseConfig& n = args->noise;
-  synth->add_option("--noise-px", n.pixel_sigma_px, "pixel noise sigma at the ring radius (grows with depth)")->capture_default_str();
-  synth->add_option("--confidence-sigma-px", n.confidence_sigma_px, "confidence = exp(-sigma^2 / (2 s^2)) with this s")
+  synth
+      ->add_option("--noise-px", n.pixel_sigma_px,
+                   "pixel noise sigma at the ring radius (grows with depth)")
       ->capture_default_str();
-  synth->add_option("--dropout", n.dropout_prob, "probability a keypoint is missing in a view")->capture_default_str();
-  synth->add_option("--swap-rate", n.swap_prob, "probability per view and frame that a left/right swap starts")
+  synth
+      ->add_option("--confidence-sigma-px", n.confidence_sigma_px,
+                   "confidence = exp(-sigma^2 / (2 s^2)) with this s")
       ->capture_default_str();
-  synth->add_option("--spike-rate", n.spike_rate, "probability per frame that a mis-association spike starts")
+  synth->add_option("--dropout", n.dropout_prob, "probability a keypoint is missing in a view")
+      ->capture_default_str();
+  synth
+      ->add_option("--swap-rate", n.swap_prob,
+                   "probability per view and frame that a left/right swap starts")
+      ->capture_default_str();
+  synth
+      ->add_option("--spike-rate", n.spike_rate,
+                   "probability per frame that a mis-association spike starts")
       ->capture_default_str();
   synth->add_option("--max-spikes", n.max_spikes, "spikes at once at most")->capture_default_str();
-  synth->add_option("--frame-drop", n.frame_drop_prob, "probability a camera drops a frame")->capture_default_str();
-  synth->add_option("--latency-ms", n.latency_ms, "mean delay from capture to arrival")->capture_default_str();
+  synth->add_option("--frame-drop", n.frame_drop_prob, "probability a camera drops a frame")
+      ->capture_default_str();
+  synth->add_option("--latency-ms", n.latency_ms, "mean delay from capture to arrival")
+      ->capture_default_str();
   synth->add_option("--jitter-ms", n.jitter_ms, "arrival jitter (sigma)")->capture_default_str();
-  synth->add_flag("--distractor-visible", n.distractor_visible, "report the distractor as a second person in every view");
-  synth->add_option("--rig-out", args->rig_out, "write the rig's calibration (Pose2Sim TOML, or OpenCV by extension)");
-  synth->add_option("--json-out", args->json_out,
-                    "write DIR/pose/<camera>_json/<camera>_<frame>_keypoints.json, DIR/calibration/Calib.toml, "
-                    "DIR/ground_truth.bvh and DIR/ground_truth_keypoints.csv");
-  synth->add_option("--session-out", args->session_out, "write a session file (inputs in arrival order, ground truth)");
-  synth->add_option("--zmq", args->zmq_endpoint, "publish on this ZeroMQ endpoint (PUB bind), e.g. tcp://*:5555");
-  synth->add_flag("--fast", args->fast, "publish as fast as possible instead of at the capture pace");
+  synth->add_flag("--distractor-visible", n.distractor_visible,
+                  "report the distractor as a second person in every view");
+  synth->add_option("--rig-out", args->rig_out,
+                    "write the rig's calibration (Pose2Sim TOML, or OpenCV by extension)");
+  synth->add_option(
+      "--json-out", args->json_out,
+      "write DIR/pose/<camera>_json/<camera>_<frame>_keypoints.json, DIR/calibration/Calib.toml, "
+      "DIR/ground_truth.bvh and DIR/ground_truth_keypoints.csv");
+  synth->add_option("--session-out", args->session_out,
+                    "write a session file (inputs in arrival order, ground truth)");
+  synth->add_option("--zmq", args->zmq_endpoint,
+                    "publish on this ZeroMQ endpoint (PUB bind), e.g. tcp://*:5555");
+  synth->add_flag("--fast", args->fast,
+                  "publish as fast as possible instead of at the capture pace");
   synth->callback([args] { throw CliExit{Run(*args)}; });
 }
 

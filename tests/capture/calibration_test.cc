@@ -89,19 +89,21 @@ TEST(Calibration, EasyMocapRodriguesAndMatrixAgree) {
   const Rig from_matrix = ReadCalibration(dir.Path("intri.yml"));
   const Rig from_rodrigues = ReadCalibration(Calib("easymocap/intri.yml"));
   for (int c = 0; c < 4; ++c) {
-    EXPECT_LT((from_matrix.cameras[c].Rotation() - from_rodrigues.cameras[c].Rotation()).norm(), 1e-9);
+    EXPECT_LT((from_matrix.cameras[c].Rotation() - from_rodrigues.cameras[c].Rotation()).norm(),
+              1e-9);
   }
 }
 
 TEST(Calibration, EasyMocapWithoutImageSizeEstimatesIt) {
   test::TempDir dir("easymocap_size");
-  std::ofstream(dir.Path("calib.yml")) << "%YAML:1.0\n---\nnames:\n  - \"1\"\n"
-                                          "K_1: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
-                                          "  data: [1000.0, 0.0, 640.0, 0.0, 1000.0, 360.0, 0.0, 0.0, 1.0]\n"
-                                          "dist_1: !!opencv-matrix\n  rows: 1\n  cols: 5\n  dt: d\n"
-                                          "  data: [0.1, 0.0, 0.0, 0.0, 0.0]\n"
-                                          "R_1: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [0.0, 0.0, 0.0]\n"
-                                          "T_1: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [0.0, 0.0, 2.0]\n";
+  std::ofstream(dir.Path("calib.yml"))
+      << "%YAML:1.0\n---\nnames:\n  - \"1\"\n"
+         "K_1: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
+         "  data: [1000.0, 0.0, 640.0, 0.0, 1000.0, 360.0, 0.0, 0.0, 1.0]\n"
+         "dist_1: !!opencv-matrix\n  rows: 1\n  cols: 5\n  dt: d\n"
+         "  data: [0.1, 0.0, 0.0, 0.0, 0.0]\n"
+         "R_1: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [0.0, 0.0, 0.0]\n"
+         "T_1: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [0.0, 0.0, 2.0]\n";
   const Rig rig = ReadCalibration(dir.Path("calib.yml"));
   ASSERT_EQ(rig.size(), 1);
   EXPECT_EQ(rig.cameras[0].name, "1");
@@ -114,7 +116,7 @@ TEST(Calibration, ReadsOpenCvCalibrationSample) {
   ASSERT_EQ(rig.size(), 1);
   Camera expected = ReadCalibration(Calib("pose2sim_calib.toml")).cameras[1];
   expected.name = "opencv_sample_cam_02";  // no camera_name: the file's stem
-  expected.rotation_rodrigues.setZero();     // intrinsics only: the camera is the world origin
+  expected.rotation_rodrigues.setZero();   // intrinsics only: the camera is the world origin
   expected.translation_m.setZero();
   ExpectSameCamera(rig.cameras[0], expected);
 }
@@ -125,7 +127,8 @@ TEST(Calibration, ReadsAniposeInFileOrder) {
   const Rig rig = ReadCalibration(Calib("anipose_calibration.toml"), mm);
   ASSERT_EQ(rig.size(), 11);
   // Tables cam_0 .. cam_10 named A .. K: cam_10 (K) stays last, not after cam_1.
-  for (int i = 0; i < 11; ++i) EXPECT_EQ(rig.cameras[i].name, std::string(1, static_cast<char>('A' + i)));
+  for (int i = 0; i < 11; ++i)
+    EXPECT_EQ(rig.cameras[i].name, std::string(1, static_cast<char>('A' + i)));
   EXPECT_DOUBLE_EQ(rig.cameras[10].fx, 1205.0);
   EXPECT_EQ(rig.cameras[10].num_distortion, 5);
   // Millimetres: camera centres about 4.2 m out and 1.9 m up (Y up).
@@ -163,7 +166,8 @@ TEST(Calibration, MalformedFilesNameTheCameraFieldAndLine) {
     } catch (const InputError& e) {
       EXPECT_EQ(e.line(), line) << e.what();
       EXPECT_NE(std::string(e.what()).find(field.at(problem)), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find(entry.path().filename().string()), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(entry.path().filename().string()), std::string::npos)
+          << e.what();
     }
     ++files;
   }
@@ -172,16 +176,19 @@ TEST(Calibration, MalformedFilesNameTheCameraFieldAndLine) {
 
 TEST(Calibration, OpenCvErrorsNameTheCameraAndField) {
   test::TempDir dir("opencv_bad");
-  std::ofstream(dir.Path("bad.yml")) << "%YAML:1.0\n---\nnames:\n  - \"left\"\n"
-                                        "K_left: !!opencv-matrix\n  rows: 2\n  cols: 3\n  dt: d\n"
-                                        "  data: [1000.0, 0.0, 640.0, 0.0, 1000.0, 360.0]\n"
-                                        "R_left: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [0.0, 0.0, 0.0]\n"
-                                        "T_left: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [0.0, 0.0, 2.0]\n";
+  std::ofstream(dir.Path("bad.yml"))
+      << "%YAML:1.0\n---\nnames:\n  - \"left\"\n"
+         "K_left: !!opencv-matrix\n  rows: 2\n  cols: 3\n  dt: d\n"
+         "  data: [1000.0, 0.0, 640.0, 0.0, 1000.0, 360.0]\n"
+         "R_left: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [0.0, 0.0, 0.0]\n"
+         "T_left: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [0.0, 0.0, 2.0]\n";
   try {
     ReadCalibration(dir.Path("bad.yml"));
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("camera 'left': K_left: expected 3x3, got 2x3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("camera 'left': K_left: expected 3x3, got 2x3"),
+              std::string::npos)
+        << e.what();
   }
   std::ofstream(dir.Path("other.yml")) << "%YAML:1.0\n---\nfoo: 1\n";
   EXPECT_THROW(ReadCalibration(dir.Path("other.yml")), InputError);
@@ -212,7 +219,8 @@ TEST(Calibration, MillimetreFilesConvertBothWays) {
   const Rig as_metres = ParseTomlCalibration(text, "mm.toml");
   const Rig as_mm = ParseTomlCalibration(text, "mm.toml", mm);
   for (int c = 0; c < rig.size(); ++c) {
-    EXPECT_NEAR((as_metres.cameras[c].translation_m - 1000.0 * rig.cameras[c].translation_m).norm(), 0.0, 1e-9);
+    EXPECT_NEAR((as_metres.cameras[c].translation_m - 1000.0 * rig.cameras[c].translation_m).norm(),
+                0.0, 1e-9);
     EXPECT_NEAR((as_mm.cameras[c].translation_m - rig.cameras[c].translation_m).norm(), 0.0, 1e-12);
   }
 }
@@ -223,10 +231,11 @@ TEST(Calibration, ColumnVectorsAndRotationMatricesAreAccepted) {
   const Eigen::Matrix3d R = c.Rotation();
   std::ostringstream text;
   text.precision(17);
-  text << "[a]\nsize = [640, 480]\nmatrix = [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]\n"
-       << "distortions = [0.0, 0.0, 0.0, 0.0]\nrotation = [[" << R(0, 0) << ", " << R(0, 1) << ", " << R(0, 2) << "], ["
-       << R(1, 0) << ", " << R(1, 1) << ", " << R(1, 2) << "], [" << R(2, 0) << ", " << R(2, 1) << ", " << R(2, 2)
-       << "]]\ntranslation = [[0.5], [0.25], [3.0]]\n";
+  text << "[a]\nsize = [640, 480]\nmatrix = [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, "
+          "1.0]]\n"
+       << "distortions = [0.0, 0.0, 0.0, 0.0]\nrotation = [[" << R(0, 0) << ", " << R(0, 1) << ", "
+       << R(0, 2) << "], [" << R(1, 0) << ", " << R(1, 1) << ", " << R(1, 2) << "], [" << R(2, 0)
+       << ", " << R(2, 1) << ", " << R(2, 2) << "]]\ntranslation = [[0.5], [0.25], [3.0]]\n";
   const Rig parsed = ParseTomlCalibration(text.str(), "inline.toml");
   ASSERT_EQ(parsed.size(), 1);
   EXPECT_EQ(parsed.cameras[0].name, "a");  // no name: the table key

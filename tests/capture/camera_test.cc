@@ -28,8 +28,8 @@ Camera LookingDownZ(const std::array<double, 5>& distortion, bool fisheye = fals
 
 // OpenCV's pinhole distortion model written out independently of OpenCV.
 Eigen::Vector2d DistortByHand(const Camera& c, const Eigen::Vector2d& n) {
-  const double k1 = c.distortion[0], k2 = c.distortion[1], p1 = c.distortion[2], p2 = c.distortion[3],
-               k3 = c.distortion[4];
+  const double k1 = c.distortion[0], k2 = c.distortion[1], p1 = c.distortion[2],
+               p2 = c.distortion[3], k3 = c.distortion[4];
   const double x = n.x(), y = n.y(), r2 = x * x + y * y;
   const double radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2;
   const double xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
@@ -42,7 +42,8 @@ TEST(Camera, ProjectionMatchesTheDistortionModel) {
   c.rotation_rodrigues = Eigen::Vector3d(0.1, -0.2, 0.05);
   c.translation_m = Eigen::Vector3d(0.3, -0.1, 4.0);
   const Eigen::Matrix3d R = c.Rotation();
-  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1.2, -0.7, 0.4), Eigen::Vector3d(-1.5, 0.9, -1.0)}) {
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1.2, -0.7, 0.4),
+                                   Eigen::Vector3d(-1.5, 0.9, -1.0)}) {
     const Eigen::Vector3d q = R * p + c.translation_m;
     const Eigen::Vector2d expected = DistortByHand(c, q.head<2>() / q.z());
     EXPECT_LT((ProjectPoint(c, p) - expected).norm(), 1e-9) << p.transpose();
@@ -112,7 +113,8 @@ TEST(Camera, CentreIsWhereTheCameraStands) {
 
 TEST(Camera, SetRotationInvertsRotation) {
   Camera c;
-  for (const Eigen::Vector3d& r : {Eigen::Vector3d(0.3, -1.2, 2.0), Eigen::Vector3d(0, 0, 3.1), Eigen::Vector3d(1e-9, 0, 0)}) {
+  for (const Eigen::Vector3d& r :
+       {Eigen::Vector3d(0.3, -1.2, 2.0), Eigen::Vector3d(0, 0, 3.1), Eigen::Vector3d(1e-9, 0, 0)}) {
     c.rotation_rodrigues = r;
     const Eigen::Matrix3d R = c.Rotation();
     Camera d;

@@ -111,7 +111,7 @@ TEST(FrameAssembler, OutOfOrderFramesAreKeptAndCounted) {
 TEST(FrameAssembler, SetsGoOutInOrderEvenWhenANewerOneIsComplete) {
   FrameAssembler a(Config(2));
   FrameSet set;
-  a.Push(View(0, 1), 0);       // frame 1 waits for camera 1 (which dropped it)
+  a.Push(View(0, 1), 0);  // frame 1 waits for camera 1 (which dropped it)
   a.Push(View(0, 2), 10'000);
   a.Push(View(1, 2), 10'000);  // frame 2 complete
   EXPECT_FALSE(a.Pop(10'000, &set));
@@ -177,7 +177,8 @@ TEST(FrameAssembler, GroupsByTimestampWithinTolerance) {
   // Next frame: one camera 4 us off is still in (tolerance = half a period = 5 us).
   a.Push(View(0, 101, 1'010'000), 30);
   a.Push(View(1, 8, 1'014'000), 40);
-  EXPECT_EQ(a.Push(View(2, -1, 1'004'000), 50), PushResult::kLate);  // belongs to the set already out
+  EXPECT_EQ(a.Push(View(2, -1, 1'004'000), 50),
+            PushResult::kLate);  // belongs to the set already out
   ASSERT_TRUE(a.Pop(30 + 15'000, &set));
   EXPECT_EQ(set.num_present, 2);
   EXPECT_EQ(set.capture_time_ns, 1'012'000);
@@ -190,7 +191,7 @@ TEST(FrameAssembler, RestartedFrameCounterResyncs) {
     a.Push(View(0, f), 0);
     ASSERT_TRUE(a.Pop(0, &set));
   }
-  EXPECT_EQ(a.Push(View(0, 990), 0), PushResult::kLate);  // a little behind: late
+  EXPECT_EQ(a.Push(View(0, 990), 0), PushResult::kLate);    // a little behind: late
   EXPECT_EQ(a.Push(View(0, 0), 0), PushResult::kAccepted);  // far behind: the rig restarted
   EXPECT_EQ(a.stats().resyncs, 1u);
   ASSERT_TRUE(a.Pop(0, &set));

@@ -18,7 +18,8 @@ CameraFrame2D SomeFrame(const KeypointLayout& layout, int camera, int people) {
   f.Resize(&layout, people);
   for (int p = 0; p < people; ++p) {
     Span<Keypoint2D> kp = f.person(p);
-    for (int k = 0; k < layout.size(); ++k) kp[k] = Keypoint2D{100.0f + 10 * k + p, 200.0f + 5 * k, 0.5f + 0.01f * k};
+    for (int k = 0; k < layout.size(); ++k)
+      kp[k] = Keypoint2D{100.0f + 10 * k + p, 200.0f + 5 * k, 0.5f + 0.01f * k};
     f.track_ids[p] = 7 + p;
   }
   f.person(0)[3] = Keypoint2D{};  // missing
@@ -29,7 +30,9 @@ class DecoderTest : public ::testing::Test {
  protected:
   Rig rig_ = test::TestRing(4);
   std::vector<std::string> lines_;
-  Keypoints2DDecoder decoder_{rig_, Halpe26(), DecoderOptions{2.0, [this](const std::string& l) { lines_.push_back(l); }, 1'000'000'000}};
+  Keypoints2DDecoder decoder_{
+      rig_, Halpe26(),
+      DecoderOptions{2.0, [this](const std::string& l) { lines_.push_back(l); }, 1'000'000'000}};
   CameraFrame2D out_;
 
   pb::Keypoints2D Message() {
@@ -118,8 +121,9 @@ TEST_F(DecoderTest, EmptyLayoutNameAndNoPeopleAreFine) {
 
 TEST_F(DecoderTest, OutOfImageKeypointsBecomeMissing) {
   pb::Keypoints2D m = Message();
-  m.mutable_people(0)->set_keypoints(3 * 5, -40.0f);       // x far left
-  m.mutable_people(0)->set_keypoints(3 * 6 + 1, 1081.0f);  // y just below the last row, within the margin
+  m.mutable_people(0)->set_keypoints(3 * 5, -40.0f);  // x far left
+  m.mutable_people(0)->set_keypoints(3 * 6 + 1,
+                                     1081.0f);  // y just below the last row, within the margin
   m.mutable_people(1)->set_keypoints(3 * 7 + 1, 5000.0f);  // y far below
   ASSERT_TRUE(DecodeMessage(m));
   EXPECT_FALSE(out_.person(0)[5].detected());

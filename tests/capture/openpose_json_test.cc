@@ -15,13 +15,16 @@ namespace {
 std::string TwoPeopleBody25() {
   std::string a, b;
   for (int k = 0; k < 25; ++k) {
-    a += (k ? "," : "") + (k == 3 ? std::string("0,0,0") : std::to_string(600 + k) + ".5," + std::to_string(500 + 3 * k) + ",0.75");
+    a += (k ? "," : "") +
+         (k == 3 ? std::string("0,0,0")
+                 : std::to_string(600 + k) + ".5," + std::to_string(500 + 3 * k) + ",0.75");
     b += (k ? "," : "") + std::to_string(80 + k) + "," + std::to_string(300 + k) + ",0.4";
   }
   return "{\"version\":1.3,\"people\":[{\"person_id\":[-1],\"pose_keypoints_2d\":[" + a +
          "],\"face_keypoints_2d\":[],\"hand_left_keypoints_2d\":[],\"hand_right_keypoints_2d\":[],"
          "\"pose_keypoints_3d\":[],\"face_keypoints_3d\":[],\"hand_left_keypoints_3d\":[],"
-         "\"hand_right_keypoints_3d\":[]},{\"person_id\":[3],\"pose_keypoints_2d\":[" + b + "]}]}";
+         "\"hand_right_keypoints_3d\":[]},{\"person_id\":[3],\"pose_keypoints_2d\":[" +
+         b + "]}]}";
 }
 
 TEST(OpenPoseJson, ParsesPeopleAndMissingKeypoints) {
@@ -50,8 +53,10 @@ TEST(OpenPoseJson, ErrorsNameTheFileAndField) {
     ParseOpenPoseJson(TwoPeopleBody25(), "x.json", Halpe26(), &f);
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("x.json: people[0].pose_keypoints_2d: expected 78 numbers (HALPE_26), got 75"),
-              std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(
+                  "x.json: people[0].pose_keypoints_2d: expected 78 numbers (HALPE_26), got 75"),
+              std::string::npos)
+        << e.what();
   }
   EXPECT_THROW(ParseOpenPoseJson("{\"people\": [", "x.json", Body25(), &f), InputError);
   EXPECT_THROW(ParseOpenPoseJson("{\"version\": 1.3}", "x.json", Body25(), &f), InputError);

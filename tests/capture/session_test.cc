@@ -56,10 +56,12 @@ void WriteSession(const std::string& path, std::vector<uint64_t>* record_ends = 
       w.WriteInput(Frame(c, n));
       if (record_ends) record_ends->push_back(w.bytes_written());
     }
-    w.WriteOutput(n, n * 100, "mocap.pb.Frame", std::string("\x08\x01\x10", 3) + static_cast<char>(n));
+    w.WriteOutput(n, n * 100, "mocap.pb.Frame",
+                  std::string("\x08\x01\x10", 3) + static_cast<char>(n));
     if (record_ends) record_ends->push_back(w.bytes_written());
     const std::vector<double> channels = {1.0 * n, 2.0, 3.0};
-    const std::vector<Eigen::Vector3d> keypoints = {Eigen::Vector3d(n, 1, 2), Eigen::Vector3d(std::nan(""), 0, 0)};
+    const std::vector<Eigen::Vector3d> keypoints = {Eigen::Vector3d(n, 1, 2),
+                                                    Eigen::Vector3d(std::nan(""), 0, 0)};
     w.WriteGroundTruth(n, n * 33'333'333, channels, keypoints);
     if (record_ends) record_ends->push_back(w.bytes_written());
   }
@@ -97,7 +99,8 @@ TEST(Session, RoundTrip) {
   while (r.Next(&record)) {
     switch (record.record_case()) {
       case pb::SessionRecord::kInput: {
-        ASSERT_TRUE(decoder.FromMessage(record.input().keypoints(), record.input().arrival_time_ns(), &frame));
+        ASSERT_TRUE(decoder.FromMessage(record.input().keypoints(),
+                                        record.input().arrival_time_ns(), &frame));
         const CameraFrame2D expected = Frame(inputs % 3, inputs / 3);
         EXPECT_EQ(frame.camera, expected.camera);
         EXPECT_EQ(frame.frame_number, expected.frame_number);
@@ -154,7 +157,8 @@ TEST(Session, AFileCutShortReadsUpToItsLastWholeRecord) {
     const bool at_boundary = std::find(ends.begin(), ends.end(), size) != ends.end();
     EXPECT_EQ(r.truncated(), !at_boundary) << "cut at " << size;
     if (!at_boundary) {
-      EXPECT_NE(r.warning().find("byte " + std::to_string(ends[whole])), std::string::npos) << r.warning();
+      EXPECT_NE(r.warning().find("byte " + std::to_string(ends[whole])), std::string::npos)
+          << r.warning();
       EXPECT_NE(r.warning().find("cut short"), std::string::npos) << r.warning();
     }
   }
@@ -178,8 +182,10 @@ TEST(Session, ACorruptRecordIsAnErrorWithItsOffset) {
     FAIL() << "no error";
   } catch (const InputError& e) {
     EXPECT_EQ(n, 6);
-    EXPECT_NE(std::string(e.what()).find("byte " + std::to_string(start) + ": corrupt record (checksum mismatch)"),
-              std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("byte " + std::to_string(start) +
+                                         ": corrupt record (checksum mismatch)"),
+              std::string::npos)
+        << e.what();
   }
 }
 
@@ -193,9 +199,7 @@ TEST(Session, RejectsOtherFilesAndNewerVersions) {
   // A header claiming version 2.
   SessionHeader h = Header();
   h.format_version = 2;
-  {
-    SessionWriter w(dir.Path("v2.mocap"), h);
-  }
+  { SessionWriter w(dir.Path("v2.mocap"), h); }
   try {
     SessionReader r(dir.Path("v2.mocap"));
     FAIL();

@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 
+#include "capture/frame_assembler.h"
 #include "capture/triangulation.h"
 #include "ik/fk.h"
 #include "ik/input_error.h"
@@ -14,7 +17,8 @@ namespace mocap {
 namespace {
 
 SynthMotion Motion(const std::string& bvh) {
-  return LoadSynthMotion(test::DataPath("bvh/" + bvh), test::ShippedDataPath("keypoint_maps/bandai_namco_halpe26.yaml"));
+  return LoadSynthMotion(test::DataPath("bvh/" + bvh),
+                         test::ShippedDataPath("keypoint_maps/bandai_namco_halpe26.yaml"));
 }
 
 SyntheticRig MakeRig(const SyntheticRigConfig& config, bool distractor = true) {
@@ -75,7 +79,8 @@ TEST(SyntheticRig, PlacesTheSubjectsMeanRootAtTheVolumeCentre) {
     ++n;
     // The ground truth is self-consistent: FK of the channels gives the 3D keypoints.
     KeypointsFromPose(map, world, &keypoints);
-    for (size_t k = 0; k < keypoints.size(); ++k) EXPECT_LT((keypoints[k] - f.keypoints_m[k]).norm(), 1e-9);
+    for (size_t k = 0; k < keypoints.size(); ++k)
+      EXPECT_LT((keypoints[k] - f.keypoints_m[k]).norm(), 1e-9);
   }
   EXPECT_EQ(n, rig.clip_frames());
   mean /= n;
@@ -96,7 +101,8 @@ TEST(SyntheticRig, ExactFramesTriangulateToTheGroundTruth) {
     t.Triangulate(AsSet(f), &out);
     for (int k = 0; k < rig.layout().size(); ++k) {
       ASSERT_TRUE(out.keypoints[k].valid()) << k;
-      EXPECT_LT((out.keypoints[k].position_m - f.keypoints_m[k]).norm(), 1e-4) << "frame " << i << " keypoint " << k;
+      EXPECT_LT((out.keypoints[k].position_m - f.keypoints_m[k]).norm(), 1e-4)
+          << "frame " << i << " keypoint " << k;
     }
   }
 }
@@ -339,6 +345,81 @@ TEST(SyntheticRig, StopsAtTheEndUnlessLooping) {
   while (rig.Next(&f)) ++n;
   EXPECT_EQ(n, 90);
   EXPECT_FALSE(rig.Next(&f));
+}
+
+TEST(SyntheticRig, DefaultPlaysTheBundledWalkForever) {
+  SyntheticRig rig = SyntheticRig::Default(MOCAP_DATA_DIR);
+  EXPECT_EQ(rig.layout().name, "HALPE_26");
+  SynthFrame f;
+  for (int i = 0; i < rig.clip_frames() + 5; ++i) ASSERT_TRUE(rig.Next(&f));
+  EXPECT_EQ(f.clip_frame, 4);
+  EXPECT_EQ(f.frame_number, rig.clip_frames() + 4);
+}
+
+// The live path end to end: views in arrival order (jitter, drops) -> assembler -> triangulator.
+TEST(SyntheticRig, StreamAssemblesAndTriangulates) {
+  SyntheticRigConfig config;
+  config.seed = 5;
+  config.noise.frame_drop_prob = 0.05;
+  config.noise.jitter_ms = 12.0;  // enough to reorder frames now and then
+  SyntheticRig rig = MakeRig(config);
+  FrameAssemblerConfig ac;
+  ac.num_cameras = rig.rig().size();
+  ac.frame_period_ns = rig.frame_period_ns();
+  FrameAssembler assembler(ac);
+  Triangulator triangulator(rig.rig(), rig.layout());
+  std::vector<std::pair<int64_t, CameraFrame2D>> in_flight;
+  std::map<int64_t, std::vector<Eigen::Vector3d>> truth;
+  SynthFrame f;
+  FrameSet set;
+  KeypointFrame3D out;
+  int sets = 0, partial = 0, dropped_views = 0;
+  double error_sum = 0.0;
+  int errors = 0;
+  auto pop_all = [&](int64_t now) {
+    while (assembler.Pop(now, &set)) {
+      ++sets;
+      partial += !set.complete();
+      triangulator.Triangulate(set, &out);
+      const std::vector<Eigen::Vector3d>& t = truth.at(set.frame_number);
+      for (size_t k = 0; k < t.size(); ++k) {
+        if (!out.keypoints[k].valid()) continue;
+        error_sum += (out.keypoints[k].position_m - t[k]).norm();
+        ++errors;
+      }
+    }
+  };
+  for (int i = 0; i < 300; ++i) {
+    ASSERT_TRUE(rig.Next(&f));
+    truth[f.frame_number] = f.keypoints_m;
+    for (int c = 0; c < rig.rig().size(); ++c) {
+      if (f.delivered[c]) {
+        in_flight.emplace_back(f.views[c].arrival_time_ns, f.views[c]);
+      } else {
+        ++dropped_views;
+      }
+    }
+    // Deliver everything that arrived before the next frame's capture, in arrival order.
+    std::sort(in_flight.begin(), in_flight.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    const int64_t next_capture = f.capture_time_ns + rig.frame_period_ns();
+    size_t delivered = 0;
+    for (; delivered < in_flight.size() && in_flight[delivered].first < next_capture; ++delivered) {
+      assembler.Push(in_flight[delivered].second, in_flight[delivered].first);
+      pop_all(in_flight[delivered].first);
+    }
+    in_flight.erase(in_flight.begin(), in_flight.begin() + delivered);
+    pop_all(next_capture);
+  }
+  for (const auto& [arrival, view] : in_flight) assembler.Push(view, arrival);
+  while (assembler.Flush(&set)) ++sets;
+  const AssemblerStats& s = assembler.stats();
+  EXPECT_GE(sets, 299);
+  EXPECT_EQ(s.late + s.duplicate + s.overflow + s.invalid, 0u);
+  EXPECT_GT(dropped_views, 60);
+  EXPECT_GE(static_cast<int>(s.missing), dropped_views);  // every dropped view missing from its set
+  EXPECT_GT(partial, 40);
+  EXPECT_LT(error_sum / errors, 0.012);  // mean 3D error under 12 mm with the default noise
 }
 
 TEST(SyntheticRig, RejectsBadConfigurations) {

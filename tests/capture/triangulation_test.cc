@@ -37,7 +37,9 @@ FrameSet Project(const Rig& rig, const std::vector<std::vector<Eigen::Vector3d>>
     v.Resize(&Halpe26(), static_cast<int>(people.size()));
     for (size_t p = 0; p < people.size(); ++p) {
       ProjectPoints(rig.cameras[c], people[p], px);
-      for (int k = 0; k < K; ++k) v.person(static_cast<int>(p))[k] = Keypoint2D{static_cast<float>(px[k].x()), static_cast<float>(px[k].y()), 1.0f};
+      for (int k = 0; k < K; ++k)
+        v.person(static_cast<int>(p))[k] =
+            Keypoint2D{static_cast<float>(px[k].x()), static_cast<float>(px[k].y()), 1.0f};
       v.track_ids[p] = 0;
     }
   }
@@ -50,7 +52,8 @@ FrameSet Project(const Rig& rig, const std::vector<std::vector<Eigen::Vector3d>>
 TEST(Triangulator, ExactProjectionsTriangulateBackWithinATenthOfAMillimetre) {
   const Rig rig = test::TestRing(8, 4.5);
   Triangulator t(rig, Halpe26());
-  for (const Eigen::Vector3d& centre : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1.2, 0, -0.8), Eigen::Vector3d(-2.0, 0, 1.5)}) {
+  for (const Eigen::Vector3d& centre :
+       {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1.2, 0, -0.8), Eigen::Vector3d(-2.0, 0, 1.5)}) {
     const std::vector<Eigen::Vector3d> truth = Pose(centre);
     const FrameSet set = Project(rig, {truth});
     KeypointFrame3D out;
@@ -94,7 +97,8 @@ double ExpectedDltRmsError(const Rig& rig, const Eigen::Vector3d& X, double sigm
       plus[a] += h;
       minus[a] -= h;
       D.col(a) = (ProjectPoint(at_origin, Eigen::Vector3d(plus.x(), plus.y(), 1)) -
-                  ProjectPoint(at_origin, Eigen::Vector3d(minus.x(), minus.y(), 1))) / (2 * h);
+                  ProjectPoint(at_origin, Eigen::Vector3d(minus.x(), minus.y(), 1))) /
+                 (2 * h);
     }
     const Eigen::Matrix2d N = D.inverse();
     H += d * d * J.transpose() * J;
@@ -147,7 +151,8 @@ TEST(Triangulator, AWrongPersonViewIsRejectedPerKeypoint) {
   FrameSet set = Project(rig, {subject});
   const FrameSet distractor = Project(rig, {other});
   // In cameras 2 and 5 the left arm is the other person's.
-  const std::vector<int> arm = {Halpe26().Find("left_shoulder"), Halpe26().Find("left_elbow"), Halpe26().Find("left_wrist")};
+  const std::vector<int> arm = {Halpe26().Find("left_shoulder"), Halpe26().Find("left_elbow"),
+                                Halpe26().Find("left_wrist")};
   for (int c : {2, 5}) {
     for (int k : arm) set.views[c].person(0)[k] = distractor.views[c].person(0)[k];
   }
@@ -170,10 +175,10 @@ TEST(Triangulator, LowConfidenceViewsAreIgnoredAndTwoViewsAreTheMinimum) {
   Triangulator t(rig, Halpe26());
   const std::vector<Eigen::Vector3d> subject = Pose(Eigen::Vector3d(0.3, 0, 0.2));
   FrameSet set = Project(rig, {subject});
-  for (int c : {0, 1, 2}) set.views[c].person(0)[4].confidence = 0.1f;   // under 0.3
-  for (int c = 1; c < 8; ++c) set.views[c].person(0)[7].confidence = 0.0f;  // seen once
-  for (int c = 2; c < 8; ++c) set.views[c].person(0)[9] = Keypoint2D{};     // seen twice
-  for (int c = 0; c < 8; ++c) set.views[c].person(0)[11].confidence = 0.5f; // half as sure
+  for (int c : {0, 1, 2}) set.views[c].person(0)[4].confidence = 0.1f;       // under 0.3
+  for (int c = 1; c < 8; ++c) set.views[c].person(0)[7].confidence = 0.0f;   // seen once
+  for (int c = 2; c < 8; ++c) set.views[c].person(0)[9] = Keypoint2D{};      // seen twice
+  for (int c = 0; c < 8; ++c) set.views[c].person(0)[11].confidence = 0.5f;  // half as sure
   KeypointFrame3D out;
   t.Triangulate(set, &out);
   EXPECT_EQ(out.keypoints[4].num_views, 5);
@@ -232,7 +237,8 @@ class PeopleTest : public ::testing::Test {
   void ExpectSubject(const KeypointFrame3D& out, const std::vector<int>& subject_index) {
     EXPECT_EQ(out.person_per_view, subject_index);
     ASSERT_EQ(out.num_valid(), 26);
-    for (int k = 0; k < 26; ++k) EXPECT_LT((out.keypoints[k].position_m - subject_[k]).norm(), 1e-4);
+    for (int k = 0; k < 26; ++k)
+      EXPECT_LT((out.keypoints[k].position_m - subject_[k]).norm(), 1e-4);
   }
 };
 

@@ -48,7 +48,8 @@ TEST(Kp2dZmq, PublishSubscribeOneTopicPerCamera) {
   // The subscriber's rig knows cam_1 only: cam_10's topic must not leak through the prefix.
   Rig one = rig;
   one.cameras.resize(1);
-  Keypoints2DDecoder decoder(one, Halpe26(), DecoderOptions{2.0, [](const std::string&) {}, 1'000'000'000});
+  Keypoints2DDecoder decoder(one, Halpe26(),
+                             DecoderOptions{2.0, [](const std::string&) {}, 1'000'000'000});
   KeypointPublisher publisher(context, "inproc://kp2d-test");
   int64_t fake_now = 5'000;
   KeypointSubscriber subscriber(context, "inproc://kp2d-test", decoder, [&] { return fake_now; });
