@@ -1,0 +1,183 @@
+// Cost functions of the IK solve (private to ik/: includes Ceres).
+//
+// Pose parameters. The free root's translation t (metres, in the root's parent frame) and,
+// for every solved joint j, an increment delta_j on its warm-start rotation:
+//   R_j = R0_j * Exp(delta_j)
+// so the solve never sees Euler angles (no gimbal lock) and the prior toward the warm start
+// is simply |delta_j|^2. Optional per-bone length scales s_g multiply the translations.
+//
+// A keypoint bound to joint b with offset o (metres, b's frame) sits at
+//   p = x_b + W_b * o,  x_i = x_parent + W_parent * (s_g(i) * t_i),  W_i = W_parent * R_i,
+// starting from the fixed world transform of the root's parent (x_base, W_base), where the
+// root's translation is the parameter t.
+#pragma once
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Core>
+#include <array>
+#include <vector>
+
+namespace mocap::internal {
+
+// [v]_x with [v]_x * u = v x u.
+Eigen::Matrix3d Skew(const Eigen::Vector3d& v);
+// Rodrigues: the rotation by |v| radians about v / |v|.
+Eigen::Matrix3d ExpSo3(const Eigen::Vector3d& v);
+// Right Jacobian of SO(3): Exp(v + dv) ~= Exp(v) * Exp(RightJacobianSo3(v) * dv).
+Eigen::Matrix3d RightJacobianSo3(const Eigen::Vector3d& v);
+// Inverse of ExpSo3 for a rotation matrix (angle in [0, pi]).
+Eigen::Vector3d LogSo3(const Eigen::Matrix3d& R);
+
+// Per-joint data the keypoint costs read; owned by the solver and updated between solves
+// (never during one).
+struct ChainState {
+  std::vector<Eigen::Matrix3d> rotation0;      // R0_j, local (identity where not solved)
+  std::vector<Eigen::Vector3d> translation_m;  // t_j, parent_from_joint translation, metres
+  Eigen::Matrix3d base_rotation = Eigen::Matrix3d::Identity();  // W_base (root's parent)
+  Eigen::Vector3d base_position = Eigen::Vector3d::Zero();      // x_base
+};
+
+// One joint on the path from the free root (link 0) down to a keypoint's joint.
+struct ChainLink {
+  int joint = -1;
+  int rotation_block = -1;  // parameter block of delta_j, or -1: R_j = R0_j fixed
+  int scale_block = -1;     // parameter block of s_g (link 0 never has one), or -1: s = 1
+};
+
+// The parameter blocks of one keypoint cost: block 0 is the root translation (3); then the
+// links' rotation blocks (3 each) and scale blocks (1 each), numbered as the links say.
+struct ChainLayout {
+  std::vector<ChainLink> links;
+  std::vector<int> block_sizes;
+};
+
+// Residual of one keypoint: r = p(t, delta, s) - y (metres), with the analytic Jacobians
+//   dr/dt       = W_base
+//   dr/ddelta_i = -[p - x_i]_x * W_i * Jr(delta_i)
+//   dr/ds_g     = sum over links i with scale g of W_parent(i) * t_i.
+// An inactive cost (missing keypoint) has zero residual and Jacobian, so one Ceres problem
+// serves every frame.
+class KeypointCost : public ceres::CostFunction {
+ public:
+  static constexpr int kMaxLinks = 32;
+
+  KeypointCost(const ChainState* state, ChainLayout layout, const Eigen::Vector3d& offset_m);
+
+  void set_target(const Eigen::Vector3d& target_m) { target_m_ = target_m; }
+  void set_active(bool active) { active_ = active; }
+  bool active() const { return active_; }
+  const ChainLayout& layout() const { return layout_; }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  const ChainState* state_;
+  ChainLayout layout_;
+  Eigen::Vector3d offset_m_;
+  Eigen::Vector3d target_m_ = Eigen::Vector3d::Zero();
+  bool active_ = true;
+};
+
+// The same residual as KeypointCost in templated form, for automatic differentiation (the
+// reference its analytic Jacobians are tested against).
+class KeypointResidual {
+ public:
+  KeypointResidual(const ChainState* state, ChainLayout layout, const Eigen::Vector3d& offset_m,
+                   const Eigen::Vector3d& target_m)
+      : state_(state), layout_(std::move(layout)), offset_m_(offset_m), target_m_(target_m) {}
+
+  template <typename T>
+  bool operator()(T const* const* parameters, T* residuals) const {
+    using Mat3 = Eigen::Matrix<T, 3, 3>;
+    using Vec3 = Eigen::Matrix<T, 3, 1>;
+    Mat3 W = state_->base_rotation.cast<T>();
+    Vec3 x = state_->base_position.cast<T>();
+    for (size_t i = 0; i < layout_.links.size(); ++i) {
+      const ChainLink& link = layout_.links[i];
+      Vec3 t;
+      if (i == 0) {
+        t = Eigen::Map<const Vec3>(parameters[0]);
+      } else {
+        t = state_->translation_m[link.joint].cast<T>();
+        if (link.scale_block >= 0) t *= parameters[link.scale_block][0];
+      }
+      x += W * t;
+      Mat3 R = state_->rotation0[link.joint].cast<T>();
+      if (link.rotation_block >= 0) {
+        Mat3 exp_delta;
+        ceres::AngleAxisToRotationMatrix(parameters[link.rotation_block], exp_delta.data());
+        R = R * exp_delta;
+      }
+      W = W * R;
+    }
+    const Vec3 p = x + W * offset_m_.cast<T>();
+    for (int a = 0; a < 3; ++a) residuals[a] = p[a] - T(target_m_[a]);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const ChainState* state, const ChainLayout& layout,
+                                     const Eigen::Vector3d& offset_m,
+                                     const Eigen::Vector3d& target_m);
+
+ private:
+  const ChainState* state_;
+  ChainLayout layout_;
+  Eigen::Vector3d offset_m_;
+  Eigen::Vector3d target_m_;
+};
+
+// Weak pull toward the warm start: r = sqrt(w) * delta (delta = Log(R0^T R), radians).
+// The weight is read through a pointer so the solver can change it between solves.
+struct RotationPrior {
+  explicit RotationPrior(const double* sqrt_weight) : sqrt_weight(sqrt_weight) {}
+
+  template <typename T>
+  bool operator()(const T* delta, T* residuals) const {
+    for (int a = 0; a < 3; ++a) residuals[a] = *sqrt_weight * delta[a];
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const double* sqrt_weight) {
+    return new ceres::AutoDiffCostFunction<RotationPrior, 3, 3>(new RotationPrior(sqrt_weight));
+  }
+
+  const double* sqrt_weight;
+};
+
+// Bone lengths stay near the skeleton's: r = sqrt(w) * (s - 1).
+struct ScalePrior {
+  explicit ScalePrior(double sqrt_weight) : sqrt_weight(sqrt_weight) {}
+
+  template <typename T>
+  bool operator()(const T* scale, T* residual) const {
+    residual[0] = sqrt_weight * (scale[0] - 1.0);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(double sqrt_weight) {
+    return new ceres::AutoDiffCostFunction<ScalePrior, 1, 1>(new ScalePrior(sqrt_weight));
+  }
+
+  double sqrt_weight;
+};
+
+// rho(s) = weight * kernel(s), s = |r|^2 in m^2: Huber or Cauchy with scale a (metres), or
+// the plain square. The weight (a keypoint's confidence) changes from frame to frame.
+class WeightedRobustLoss : public ceres::LossFunction {
+ public:
+  enum class Kernel { kSquared, kHuber, kCauchy };
+
+  WeightedRobustLoss(Kernel kernel, double scale_m) : kernel_(kernel), a2_(scale_m * scale_m) {}
+  void set_weight(double weight) { weight_ = weight; }
+  void Evaluate(double s, double rho[3]) const override;
+
+ private:
+  Kernel kernel_;
+  double a2_;
+  double weight_ = 1.0;
+};
+
+}  // namespace mocap::internal

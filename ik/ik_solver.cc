@@ -1,0 +1,762 @@
+#include "ik/ik_solver.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "ik/ik_cost.h"
+#include "ik/input_error.h"
+#include "ik/rigid_fit.h"
+
+namespace mocap {
+
+using internal::ChainLayout;
+using internal::ChainLink;
+using internal::ChainState;
+using internal::ExpSo3;
+using internal::KeypointCost;
+using internal::RotationPrior;
+using internal::ScalePrior;
+using internal::WeightedRobustLoss;
+
+namespace {
+
+void Require(bool ok, const std::string& source, const std::string& message) {
+  if (!ok) throw InputError(source, message);
+}
+
+bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+
+WeightedRobustLoss::Kernel KernelOf(IkOptions::Loss loss) {
+  switch (loss) {
+    case IkOptions::Loss::kSquared:
+      return WeightedRobustLoss::Kernel::kSquared;
+    case IkOptions::Loss::kHuber:
+      return WeightedRobustLoss::Kernel::kHuber;
+    case IkOptions::Loss::kCauchy:
+      return WeightedRobustLoss::Kernel::kCauchy;
+  }
+  return WeightedRobustLoss::Kernel::kHuber;
+}
+
+// The name with its side marker removed ("UpperArm_L" -> "UpperArm_"), so mirrored bones
+// share a key; the name itself when it has none.
+std::string SymmetricKey(const std::string& name) {
+  static const char* const kSuffixes[] = {"_L", "_R", ".L", ".R", "_l", "_r", "Left", "Right"};
+  static const char* const kPrefixes[] = {"Left", "Right", "left_", "right_", "L_", "R_"};
+  for (const char* s : kSuffixes) {
+    const std::string suffix(s);
+    if (name.size() > suffix.size() &&
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
+      return name.substr(0, name.size() - suffix.size()) + "<side>";
+  }
+  for (const char* p : kPrefixes) {
+    const std::string prefix(p);
+    if (name.size() > prefix.size() && name.compare(0, prefix.size(), prefix) == 0)
+      return "<side>" + name.substr(prefix.size());
+  }
+  return name;
+}
+
+// What a cost's parameter block stands for.
+struct BlockRef {
+  enum Kind { kRootTranslation, kRotation, kScale } kind;
+  int index;  // joint (kRotation) or scale group (kScale)
+};
+
+}  // namespace
+
+void IkOptions::Check() const {
+  const std::string src = "ik options";
+  Require(std::isfinite(robust_scale_m) && robust_scale_m > 0, src,
+          "robust_scale_m must be positive");
+  Require(std::isfinite(prior_weight) && prior_weight >= 0, src, "prior_weight must be >= 0");
+  Require(max_iterations >= 1, src, "max_iterations must be >= 1");
+  Require(init_max_iterations >= 1, src, "init_max_iterations must be >= 1");
+  Require(std::isfinite(init_prior_factor) && init_prior_factor >= 0, src,
+          "init_prior_factor must be >= 0");
+  Require(function_tolerance > 0 && parameter_tolerance > 0, src, "tolerances must be positive");
+  Require(min_keypoints >= 1, src, "min_keypoints must be >= 1");
+  Require(std::isfinite(max_rms_error_m) && max_rms_error_m > 0, src,
+          "max_rms_error_m must be positive");
+}
+
+void CalibrationOptions::Check() const {
+  const std::string src = "calibration options";
+  Require(max_frames >= 3, src, "max_frames must be >= 3");
+  Require(std::isfinite(scale_prior_weight) && scale_prior_weight >= 0, src,
+          "scale_prior_weight must be >= 0");
+  Require(min_scale > 0 && min_scale < 1 && max_scale > 1 && std::isfinite(max_scale), src,
+          "need 0 < min_scale < 1 < max_scale");
+  Require(max_iterations >= 1, src, "max_iterations must be >= 1");
+}
+
+const char* IkStatusName(IkStatus status) {
+  switch (status) {
+    case IkStatus::kOk:
+      return "ok";
+    case IkStatus::kTooFewKeypoints:
+      return "too few keypoints";
+    case IkStatus::kInvalidInput:
+      return "invalid input";
+    case IkStatus::kNoConvergence:
+      return "no convergence";
+  }
+  return "?";
+}
+
+struct IkSolver::Impl {
+  Skeleton skeleton;
+  KeypointMap map;
+  IkOptions options;
+  int num_joints = 0;
+  int num_keypoints = 0;
+  int root = 0;
+
+  // Structure, fixed at construction.
+  std::vector<int> solved_joints;  // joints with a rotation increment, parents first
+  std::vector<bool> solved;        // per joint
+  std::vector<bool> below_root;    // per joint: the root or one of its descendants
+  std::vector<int> scale_group;    // per joint, -1: its length is not fitted
+  int num_scale_groups = 0;
+  std::vector<std::vector<int>> guides;    // per joint: keypoints that orient it on initialisation
+  std::vector<Eigen::Vector3d> offsets_m;  // per keypoint
+  std::vector<double> map_weights;         // per keypoint, 0 when not usable
+  int left_hip = -1, right_hip = -1, mid_hip = -1, neck = -1, left_shoulder = -1,
+      right_shoulder = -1;
+
+  // Reference pose (channels the solver does not solve) and bone scales.
+  std::vector<double> reference;
+  LocalPose reference_pose;
+  std::vector<Eigen::Vector3d> unscaled_translation_m;
+  std::vector<double> bone_scale;
+
+  // Solve state: warm start, parameters, the Ceres problem that is reused every frame.
+  ChainState state;
+  double root_translation[3] = {0, 0, 0};
+  std::vector<std::array<double, 3>> delta;  // per joint
+  double prior_sqrt_weight = 0;
+  std::vector<KeypointCost*> costs;         // per keypoint (owned by problem), null if unused
+  std::vector<WeightedRobustLoss*> losses;  // per keypoint (owned by problem)
+  std::unique_ptr<ceres::Problem> problem;
+  ceres::Solver::Options solver_options;
+  ceres::Solver::Summary summary;
+  bool needs_init = true;
+
+  // Output and scratch, sized once.
+  LocalPose pose;
+  std::vector<double> previous_channels;
+  bool has_previous = false;
+  std::vector<Eigen::Matrix3d> world_rotation;
+  std::vector<Eigen::Vector3d> world_position;
+  std::vector<Eigen::Vector3d> targets;
+  std::vector<double> weights;  // effective, 0 for missing
+  std::vector<Eigen::Vector3d> fit_a, fit_b;
+  std::vector<double> fit_w;
+
+  Impl(const Skeleton& s, const KeypointMap& m, IkOptions o);
+  void FindRoot();
+  void FindSolvedJoints();
+  void FindScaleGroups();
+  void FindGuides();
+  ChainLayout BuildChain(int keypoint, bool with_scales, std::vector<BlockRef>* refs) const;
+  void BuildProblem();
+  void SetReference(Span<const double> channels);
+
+  void ComputeWorld(const std::vector<Eigen::Matrix3d>& rotation0,
+                    const std::vector<Eigen::Vector3d>& translation_m, const double* root_t);
+  Eigen::Vector3d KeypointPosition(int k) const {
+    const int b = map.bindings[k].joint;
+    return world_position[b] + world_rotation[b] * offsets_m[k];
+  }
+  double RmsError(int* used);
+  bool Initialise();
+  void RunSolve(int max_iterations, double prior_factor, IkResult* result);
+  void WriteOutput(Span<double> channels_out);
+  void Hold(Span<double> channels_out) const;
+};
+
+IkSolver::Impl::Impl(const Skeleton& s, const KeypointMap& m, IkOptions o)
+    : skeleton(s), map(m), options(o) {
+  options.Check();
+  MOCAP_CHECK(map.layout != nullptr &&
+              map.bindings.size() == static_cast<size_t>(map.layout->size()));
+  num_joints = skeleton.num_joints();
+  num_keypoints = static_cast<int>(map.bindings.size());
+  for (const KeypointBinding& b : map.bindings) MOCAP_CHECK(b.joint < num_joints);
+  FindRoot();
+
+  offsets_m.resize(num_keypoints);
+  map_weights.assign(num_keypoints, 0.0);
+  for (int k = 0; k < num_keypoints; ++k) {
+    const KeypointBinding& b = map.bindings[k];
+    offsets_m[k] = b.offset * map.skeleton_unit_m;
+    // A keypoint on a joint above the free root cannot move: it does not take part.
+    if (b.bound() && below_root[b.joint]) map_weights[k] = b.weight;
+  }
+  const KeypointLayout& layout = *map.layout;
+  auto usable = [&](const char* name) {
+    const int k = layout.Find(name);
+    return k >= 0 && map_weights[k] > 0 ? k : -1;
+  };
+  left_hip = usable("left_hip");
+  right_hip = usable("right_hip");
+  mid_hip = usable("mid_hip");
+  neck = usable("neck");
+  left_shoulder = usable("left_shoulder");
+  right_shoulder = usable("right_shoulder");
+
+  FindSolvedJoints();
+  FindScaleGroups();
+  FindGuides();
+
+  bone_scale.assign(num_joints, 1.0);
+  state.rotation0.assign(num_joints, Eigen::Matrix3d::Identity());
+  state.translation_m.assign(num_joints, Eigen::Vector3d::Zero());
+  delta.assign(num_joints, {0, 0, 0});
+  world_rotation.resize(num_joints);
+  world_position.resize(num_joints);
+  targets.assign(num_keypoints, Eigen::Vector3d::Zero());
+  weights.assign(num_keypoints, 0.0);
+  fit_a.reserve(num_keypoints + 1);
+  fit_b.reserve(num_keypoints + 1);
+  fit_w.reserve(num_keypoints + 1);
+  pose.Resize(num_joints);
+  previous_channels.assign(skeleton.num_channels(), 0.0);
+
+  std::vector<double> channels(skeleton.num_channels(), 0.0);
+  for (int j = 0; j < num_joints; ++j) {
+    const JointChannels& c = skeleton.channels(j);
+    if (c.has_position()) {
+      for (int a = 0; a < 3; ++a) channels[c.position[a]] = skeleton.offset(j)[a];
+    }
+  }
+  SetReference(channels);
+  for (int j = 0; j < num_joints; ++j)
+    state.rotation0[j] = reference_pose.rotation[j].toRotationMatrix();
+
+  // Measured on the 22-joint skeleton: DENSE_SCHUR ~2x faster than DENSE_NORMAL_CHOLESKY or
+  // SPARSE_NORMAL_CHOLESKY, ~6x faster than DENSE_QR.
+  solver_options.linear_solver_type = ceres::DENSE_SCHUR;
+  solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  solver_options.num_threads = 1;
+  solver_options.logging_type = ceres::SILENT;
+  solver_options.minimizer_progress_to_stdout = false;
+  solver_options.function_tolerance = options.function_tolerance;
+  solver_options.parameter_tolerance = options.parameter_tolerance;
+  solver_options.gradient_tolerance = 1e-12;
+  BuildProblem();
+}
+
+void IkSolver::Impl::FindRoot() {
+  std::vector<int> children(num_joints, 0);
+  for (int j = 1; j < num_joints; ++j) ++children[skeleton.parent(j)];
+  int branch = 0;
+  while (children[branch] == 1) {
+    int child = branch + 1;  // depth-first: the only child follows its parent
+    branch = child;
+  }
+  root = -1;
+  for (int j = branch; j >= 0; j = skeleton.parent(j)) {
+    if (skeleton.channels(j).has_position()) {
+      root = j;
+      break;
+    }
+  }
+  if (root < 0) {
+    throw InputError("skeleton", "no joint at or above '" + skeleton.name(branch) +
+                                     "' has position channels: the IK needs a free root");
+  }
+  below_root.assign(num_joints, false);
+  for (int j = 0; j < num_joints; ++j) below_root[j] = skeleton.IsAncestorOrSelf(root, j);
+}
+
+void IkSolver::Impl::FindSolvedJoints() {
+  solved.assign(num_joints, false);
+  for (int k = 0; k < num_keypoints; ++k) {
+    if (map_weights[k] <= 0) continue;
+    const int b = map.bindings[k].joint;
+    for (int j = b; j >= 0 && below_root[j]; j = skeleton.parent(j)) {
+      if (!skeleton.channels(j).has_rotation()) continue;
+      if (j == b && offsets_m[k].isZero()) continue;  // a point on its joint's origin
+      solved[j] = true;
+    }
+  }
+  for (int j = 0; j < num_joints; ++j) {
+    if (solved[j]) solved_joints.push_back(j);
+  }
+}
+
+void IkSolver::Impl::FindScaleGroups() {
+  // A bone (a joint's translation from its parent) is fitted when it moves a keypoint.
+  std::vector<bool> moves(num_joints, false);
+  for (int k = 0; k < num_keypoints; ++k) {
+    if (map_weights[k] <= 0) continue;
+    for (int j = map.bindings[k].joint; j != root; j = skeleton.parent(j)) moves[j] = true;
+  }
+  scale_group.assign(num_joints, -1);
+  std::map<std::string, int> groups;
+  for (int j = 0; j < num_joints; ++j) {
+    if (!moves[j] || skeleton.offset(j).isZero()) continue;
+    const std::string key = SymmetricKey(skeleton.name(j));
+    auto it = groups.emplace(key, static_cast<int>(groups.size())).first;
+    scale_group[j] = it->second;
+  }
+  num_scale_groups = static_cast<int>(groups.size());
+}
+
+void IkSolver::Impl::FindGuides() {
+  // A joint is oriented toward the keypoints of its nearest descendants that carry any, and
+  // toward its own keypoints that sit off its origin.
+  std::vector<std::vector<int>> on_joint(num_joints);
+  for (int k = 0; k < num_keypoints; ++k) {
+    if (map_weights[k] > 0) on_joint[map.bindings[k].joint].push_back(k);
+  }
+  std::vector<std::vector<int>> children(num_joints);
+  for (int j = 1; j < num_joints; ++j) children[skeleton.parent(j)].push_back(j);
+  guides.assign(num_joints, {});
+  for (int j : solved_joints) {
+    for (int k : on_joint[j]) {
+      if (!offsets_m[k].isZero()) guides[j].push_back(k);
+    }
+    std::vector<int> stack(children[j].rbegin(), children[j].rend());
+    while (!stack.empty()) {
+      const int c = stack.back();
+      stack.pop_back();
+      if (!on_joint[c].empty()) {
+        guides[j].insert(guides[j].end(), on_joint[c].begin(), on_joint[c].end());
+      } else {
+        stack.insert(stack.end(), children[c].rbegin(), children[c].rend());
+      }
+    }
+  }
+}
+
+ChainLayout IkSolver::Impl::BuildChain(int keypoint, bool with_scales,
+                                       std::vector<BlockRef>* refs) const {
+  const int b = map.bindings[keypoint].joint;
+  std::vector<int> path;
+  for (int j = b; j != root; j = skeleton.parent(j)) path.push_back(j);
+  path.push_back(root);
+  std::reverse(path.begin(), path.end());
+
+  ChainLayout layout;
+  layout.block_sizes = {3};
+  refs->assign(1, BlockRef{BlockRef::kRootTranslation, root});
+  for (int j : path) {
+    ChainLink link;
+    link.joint = j;
+    const bool matters = j != b || !offsets_m[keypoint].isZero();
+    if (solved[j] && matters) {
+      link.rotation_block = static_cast<int>(layout.block_sizes.size());
+      layout.block_sizes.push_back(3);
+      refs->push_back({BlockRef::kRotation, j});
+    }
+    layout.links.push_back(link);
+  }
+  if (with_scales) {
+    std::map<int, int> block_of_group;
+    for (ChainLink& link : layout.links) {
+      const int g = scale_group[link.joint];
+      if (link.joint == root || g < 0) continue;
+      auto it = block_of_group.find(g);
+      if (it == block_of_group.end()) {
+        it = block_of_group.emplace(g, static_cast<int>(layout.block_sizes.size())).first;
+        layout.block_sizes.push_back(1);
+        refs->push_back({BlockRef::kScale, g});
+      }
+      link.scale_block = it->second;
+    }
+  }
+  return layout;
+}
+
+void IkSolver::Impl::BuildProblem() {
+  ceres::Problem::Options problem_options;
+  problem = std::make_unique<ceres::Problem>(problem_options);
+  costs.assign(num_keypoints, nullptr);
+  losses.assign(num_keypoints, nullptr);
+  problem->AddParameterBlock(root_translation, 3);
+  for (int j : solved_joints) problem->AddParameterBlock(delta[j].data(), 3);
+  std::vector<BlockRef> refs;
+  std::vector<double*> blocks;
+  for (int k = 0; k < num_keypoints; ++k) {
+    if (map_weights[k] <= 0) continue;
+    ChainLayout layout = BuildChain(k, /*with_scales=*/false, &refs);
+    blocks.clear();
+    for (const BlockRef& r : refs) {
+      blocks.push_back(r.kind == BlockRef::kRootTranslation ? root_translation
+                                                            : delta[r.index].data());
+    }
+    costs[k] = new KeypointCost(&state, std::move(layout), offsets_m[k]);
+    losses[k] = new WeightedRobustLoss(KernelOf(options.loss), options.robust_scale_m);
+    problem->AddResidualBlock(costs[k], losses[k], blocks);
+  }
+  for (int j : solved_joints) {
+    problem->AddResidualBlock(RotationPrior::Create(&prior_sqrt_weight), nullptr, delta[j].data());
+  }
+}
+
+void IkSolver::Impl::SetReference(Span<const double> channels) {
+  MOCAP_CHECK(channels.size() == static_cast<size_t>(skeleton.num_channels()));
+  reference.assign(channels.begin(), channels.end());
+  LocalPoseFromChannels(skeleton, reference.data(), &reference_pose);
+  unscaled_translation_m.resize(num_joints);
+  for (int j = 0; j < num_joints; ++j) {
+    unscaled_translation_m[j] = reference_pose.translation[j] * map.skeleton_unit_m;
+    state.translation_m[j] = unscaled_translation_m[j] * bone_scale[j];
+    if (!solved[j]) state.rotation0[j] = reference_pose.rotation[j].toRotationMatrix();
+  }
+  // The fixed transform above the root.
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d x = Eigen::Vector3d::Zero();
+  std::vector<int> above;
+  for (int j = skeleton.parent(root); j >= 0; j = skeleton.parent(j)) above.push_back(j);
+  for (auto it = above.rbegin(); it != above.rend(); ++it) {
+    x += R * state.translation_m[*it];
+    R = R * state.rotation0[*it];
+  }
+  state.base_rotation = R;
+  state.base_position = x;
+}
+
+void IkSolver::Impl::ComputeWorld(const std::vector<Eigen::Matrix3d>& rotation0,
+                                  const std::vector<Eigen::Vector3d>& translation_m,
+                                  const double* root_t) {
+  for (int j = 0; j < num_joints; ++j) {
+    const Eigen::Vector3d t =
+        j == root ? Eigen::Vector3d(root_t[0], root_t[1], root_t[2]) : translation_m[j];
+    const int p = skeleton.parent(j);
+    if (p < 0) {
+      world_position[j] = t;
+      world_rotation[j] = rotation0[j];
+    } else {
+      world_position[j] = world_position[p] + world_rotation[p] * t;
+      world_rotation[j] = world_rotation[p] * rotation0[j];
+    }
+  }
+}
+
+double IkSolver::Impl::RmsError(int* used) {
+  double sum = 0;
+  int n = 0;
+  for (int k = 0; k < num_keypoints; ++k) {
+    if (weights[k] <= 0) continue;
+    sum += (KeypointPosition(k) - targets[k]).squaredNorm();
+    ++n;
+  }
+  if (used) *used = n;
+  return n ? std::sqrt(sum / n) : 0.0;
+}
+
+bool IkSolver::Impl::Initialise() {
+  for (int j = 0; j < num_joints; ++j)
+    state.rotation0[j] = reference_pose.rotation[j].toRotationMatrix();
+  for (int a = 0; a < 3; ++a) root_translation[a] = state.translation_m[root][a];
+  ComputeWorld(state.rotation0, state.translation_m, root_translation);
+
+  // Root pose: rigid fit of the torso points of the reference pose onto the measured ones.
+  // Pairs enter as points (hips) or as a midpoint (shoulders: on many skeletons the
+  // reference pose's clavicles point elsewhere than the subject's).
+  fit_a.clear();
+  fit_b.clear();
+  fit_w.clear();
+  auto add = [&](int k) {
+    if (k < 0 || weights[k] <= 0) return;
+    fit_a.push_back(KeypointPosition(k));
+    fit_b.push_back(targets[k]);
+    fit_w.push_back(weights[k]);
+  };
+  auto add_midpoint = [&](int k1, int k2) {
+    if (k1 < 0 || k2 < 0 || weights[k1] <= 0 || weights[k2] <= 0) return;
+    fit_a.push_back(0.5 * (KeypointPosition(k1) + KeypointPosition(k2)));
+    fit_b.push_back(0.5 * (targets[k1] + targets[k2]));
+    fit_w.push_back(std::min(weights[k1], weights[k2]));
+  };
+  add(left_hip);
+  add(right_hip);
+  add(mid_hip);
+  add(neck);
+  add_midpoint(left_shoulder, right_shoulder);
+  const std::optional<RigidTransform> fit = FitRigid(fit_a, fit_b, fit_w);
+  if (!fit) return false;
+  // world_from_root' = fit * world_from_root, expressed in the root's parent frame.
+  const Eigen::Matrix3d root_world = fit->rotation * world_rotation[root];
+  const Eigen::Vector3d root_position = (*fit) * world_position[root];
+  const Eigen::Vector3d t = state.base_rotation.transpose() * (root_position - state.base_position);
+  for (int a = 0; a < 3; ++a) root_translation[a] = t[a];
+  if (solved[root]) state.rotation0[root] = state.base_rotation.transpose() * root_world;
+
+  // Every other joint, parents first: the rotation about its origin that best points it
+  // toward its guide keypoints.
+  for (int j : solved_joints) {
+    if (j == root || guides[j].empty()) continue;
+    ComputeWorld(state.rotation0, state.translation_m, root_translation);
+    fit_a.clear();
+    fit_b.clear();
+    fit_w.clear();
+    for (int k : guides[j]) {
+      if (weights[k] <= 0) continue;
+      fit_a.push_back(KeypointPosition(k) - world_position[j]);
+      fit_b.push_back(targets[k] - world_position[j]);
+      fit_w.push_back(weights[k]);
+    }
+    if (fit_w.empty()) continue;
+    const Eigen::Matrix3d turn = FitRotation(fit_a, fit_b, fit_w);
+    const Eigen::Matrix3d& parent_world = world_rotation[skeleton.parent(j)];
+    state.rotation0[j] = parent_world.transpose() * turn * parent_world * state.rotation0[j];
+  }
+  ComputeWorld(state.rotation0, state.translation_m, root_translation);
+  needs_init = false;
+  return true;
+}
+
+void IkSolver::Impl::RunSolve(int max_iterations, double prior_factor, IkResult* result) {
+  prior_sqrt_weight = std::sqrt(options.prior_weight * prior_factor);
+  for (int j : solved_joints) delta[j] = {0, 0, 0};
+  solver_options.max_num_iterations = max_iterations;
+  ceres::Solve(solver_options, problem.get(), &summary);
+  // Fold the increments into the warm start (re-orthonormalised through a quaternion).
+  for (int j : solved_joints) {
+    const Eigen::Matrix3d R =
+        state.rotation0[j] * ExpSo3(Eigen::Map<const Eigen::Vector3d>(delta[j].data()));
+    state.rotation0[j] = Eigen::Quaterniond(R).normalized().toRotationMatrix();
+    delta[j] = {0, 0, 0};
+  }
+  ComputeWorld(state.rotation0, state.translation_m, root_translation);
+  result->iterations += summary.num_successful_steps + summary.num_unsuccessful_steps;
+  result->cost = summary.final_cost;
+  result->rms_error_m = RmsError(&result->keypoints_used);
+  if (!summary.IsSolutionUsable() || !std::isfinite(result->rms_error_m)) {
+    result->status = IkStatus::kNoConvergence;
+  } else {
+    result->status =
+        result->rms_error_m <= options.max_rms_error_m ? IkStatus::kOk : IkStatus::kNoConvergence;
+  }
+}
+
+void IkSolver::Impl::WriteOutput(Span<double> channels_out) {
+  const double unit = map.skeleton_unit_m;
+  for (int j = 0; j < num_joints; ++j) {
+    pose.rotation[j] = below_root[j] ? Eigen::Quaterniond(state.rotation0[j]).normalized()
+                                     : reference_pose.rotation[j];
+    pose.translation[j] = state.translation_m[j] / unit;
+  }
+  pose.translation[root] =
+      Eigen::Vector3d(root_translation[0], root_translation[1], root_translation[2]) / unit;
+  ChannelsFromLocalPose(skeleton, pose, has_previous ? previous_channels.data() : nullptr,
+                        channels_out.data());
+  std::copy(channels_out.begin(), channels_out.end(), previous_channels.begin());
+  has_previous = true;
+}
+
+void IkSolver::Impl::Hold(Span<double> channels_out) const {
+  const std::vector<double>& source = has_previous ? previous_channels : reference;
+  std::copy(source.begin(), source.end(), channels_out.begin());
+}
+
+IkSolver::IkSolver(const Skeleton& skeleton, const KeypointMap& map, IkOptions options)
+    : impl_(std::make_unique<Impl>(skeleton, map, options)) {}
+IkSolver::~IkSolver() = default;
+IkSolver::IkSolver(IkSolver&&) noexcept = default;
+IkSolver& IkSolver::operator=(IkSolver&&) noexcept = default;
+
+IkResult IkSolver::Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const double> weights,
+                         Span<double> channels_out) {
+  Impl& m = *impl_;
+  MOCAP_CHECK(keypoints_m.size() == static_cast<size_t>(m.num_keypoints));
+  MOCAP_CHECK(weights.size() == static_cast<size_t>(m.num_keypoints));
+  MOCAP_CHECK(channels_out.size() == static_cast<size_t>(m.skeleton.num_channels()));
+  IkResult result;
+  int usable = 0;
+  for (int k = 0; k < m.num_keypoints; ++k) {
+    const double w = weights[k];
+    if (!std::isfinite(w) || w < 0) {
+      result.status = IkStatus::kInvalidInput;
+      m.Hold(channels_out);
+      return result;
+    }
+    const bool use = m.costs[k] && w > 0 && Finite(keypoints_m[k]);
+    m.weights[k] = use ? w * m.map_weights[k] : 0.0;
+    if (use) {
+      m.targets[k] = keypoints_m[k];
+      ++usable;
+    }
+  }
+  result.keypoints_used = usable;
+  if (usable < m.options.min_keypoints) {
+    result.status = IkStatus::kTooFewKeypoints;
+    m.Hold(channels_out);
+    return result;
+  }
+  for (int k = 0; k < m.num_keypoints; ++k) {
+    if (!m.costs[k]) continue;
+    m.costs[k]->set_active(m.weights[k] > 0);
+    m.costs[k]->set_target(m.targets[k]);
+    m.losses[k]->set_weight(m.weights[k] > 0 ? m.weights[k] : 1.0);
+  }
+
+  if (!m.needs_init) {
+    m.RunSolve(m.options.max_iterations, 1.0, &result);
+    if (result.status != IkStatus::kOk) m.needs_init = true;  // lost: try afresh
+  }
+  if (m.needs_init) {
+    if (!m.Initialise()) {
+      result.status = IkStatus::kTooFewKeypoints;
+      m.Hold(channels_out);
+      return result;
+    }
+    result.initialised = true;
+    m.RunSolve(m.options.init_max_iterations, m.options.init_prior_factor, &result);
+    if (result.status != IkStatus::kOk) m.needs_init = true;
+  }
+  m.WriteOutput(channels_out);
+  return result;
+}
+
+const LocalPose& IkSolver::pose() const { return impl_->pose; }
+void IkSolver::Reset() { impl_->needs_init = true; }
+void IkSolver::SetReferenceChannels(Span<const double> channels) { impl_->SetReference(channels); }
+const std::vector<double>& IkSolver::bone_scale() const { return impl_->bone_scale; }
+int IkSolver::root_joint() const { return impl_->root; }
+const Skeleton& IkSolver::skeleton() const { return impl_->skeleton; }
+const IkOptions& IkSolver::options() const { return impl_->options; }
+
+Skeleton IkSolver::ScaledSkeleton() const {
+  std::vector<Eigen::Vector3d> offsets(impl_->num_joints);
+  for (int j = 0; j < impl_->num_joints; ++j)
+    offsets[j] = impl_->skeleton.offset(j) * impl_->bone_scale[j];
+  return impl_->skeleton.WithOffsets(offsets);
+}
+
+CalibrationResult IkSolver::CalibrateBoneScales(Span<const Eigen::Vector3d> keypoints_m,
+                                                Span<const double> weights,
+                                                const CalibrationOptions& options) {
+  options.Check();
+  Impl& m = *impl_;
+  const size_t n = static_cast<size_t>(m.num_keypoints);
+  MOCAP_CHECK(keypoints_m.size() % n == 0 && weights.size() == keypoints_m.size());
+  const int num_frames = static_cast<int>(keypoints_m.size() / n);
+  std::vector<int> frames;
+  if (num_frames <= options.max_frames) {
+    for (int f = 0; f < num_frames; ++f) frames.push_back(f);
+  } else {
+    for (int i = 0; i < options.max_frames; ++i) {
+      frames.push_back(
+          static_cast<int>(std::lround(double(i) * (num_frames - 1) / (options.max_frames - 1))));
+    }
+  }
+
+  // Start from the skeleton as it is and track the chosen frames.
+  m.bone_scale.assign(m.num_joints, 1.0);
+  for (int j = 0; j < m.num_joints; ++j) m.state.translation_m[j] = m.unscaled_translation_m[j];
+  Reset();
+  struct FrameFit {
+    int frame;
+    ChainState state;
+    std::array<double, 3> root_translation;
+    std::vector<double> weights;
+  };
+  std::vector<FrameFit> fits;
+  fits.reserve(frames.size());
+  std::vector<double> channels(m.skeleton.num_channels());
+  for (int f : frames) {
+    const IkResult r = Solve(keypoints_m.subspan(f * n, n), weights.subspan(f * n, n), channels);
+    if (r.status != IkStatus::kOk) continue;
+    fits.push_back({f,
+                    m.state,
+                    {m.root_translation[0], m.root_translation[1], m.root_translation[2]},
+                    m.weights});
+  }
+  CalibrationResult result;
+  result.frames_used = static_cast<int>(fits.size());
+  if (fits.size() < 3) {
+    result.status = IkStatus::kTooFewKeypoints;
+    result.bone_scale = m.bone_scale;
+    Reset();
+    return result;
+  }
+
+  // Poses of every frame and the bone scales together.
+  ceres::Problem problem;
+  std::vector<double> scales(m.num_scale_groups, 1.0);
+  std::vector<std::vector<std::array<double, 3>>> deltas(
+      fits.size(), std::vector<std::array<double, 3>>(m.num_joints, {0, 0, 0}));
+  const double prior_sqrt_weight = std::sqrt(m.options.prior_weight);
+  std::vector<BlockRef> refs;
+  std::vector<double*> blocks;
+  for (size_t i = 0; i < fits.size(); ++i) {
+    FrameFit& fit = fits[i];
+    const Eigen::Vector3d* frame_keypoints = keypoints_m.data() + fit.frame * n;
+    for (int k = 0; k < m.num_keypoints; ++k) {
+      if (fit.weights[k] <= 0) continue;
+      ChainLayout layout = m.BuildChain(k, /*with_scales=*/true, &refs);
+      blocks.clear();
+      for (const BlockRef& r : refs) {
+        switch (r.kind) {
+          case BlockRef::kRootTranslation:
+            blocks.push_back(fit.root_translation.data());
+            break;
+          case BlockRef::kRotation:
+            blocks.push_back(deltas[i][r.index].data());
+            break;
+          case BlockRef::kScale:
+            blocks.push_back(&scales[r.index]);
+            break;
+        }
+      }
+      auto* cost = new KeypointCost(&fit.state, std::move(layout), m.offsets_m[k]);
+      cost->set_target(frame_keypoints[k]);
+      auto* loss = new WeightedRobustLoss(KernelOf(m.options.loss), m.options.robust_scale_m);
+      loss->set_weight(fit.weights[k]);
+      problem.AddResidualBlock(cost, loss, blocks);
+    }
+    for (int j : m.solved_joints) {
+      problem.AddResidualBlock(RotationPrior::Create(&prior_sqrt_weight), nullptr,
+                               deltas[i][j].data());
+    }
+  }
+  const double scale_sqrt_weight = std::sqrt(options.scale_prior_weight * fits.size());
+  for (int g = 0; g < m.num_scale_groups; ++g) {
+    if (!problem.HasParameterBlock(&scales[g])) continue;
+    problem.AddResidualBlock(ScalePrior::Create(scale_sqrt_weight), nullptr, &scales[g]);
+    problem.SetParameterLowerBound(&scales[g], 0, options.min_scale);
+    problem.SetParameterUpperBound(&scales[g], 0, options.max_scale);
+  }
+  ceres::Solver::Options solver_options;
+  solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  solver_options.max_num_iterations = options.max_iterations;
+  solver_options.num_threads = 1;
+  solver_options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options, &problem, &summary);
+
+  for (int j = 0; j < m.num_joints; ++j) {
+    if (m.scale_group[j] >= 0) m.bone_scale[j] = scales[m.scale_group[j]];
+    m.state.translation_m[j] = m.unscaled_translation_m[j] * m.bone_scale[j];
+  }
+  // Fit error with the scaled skeleton.
+  double sum = 0;
+  int count = 0;
+  for (size_t i = 0; i < fits.size(); ++i) {
+    std::vector<Eigen::Matrix3d> rotation = fits[i].state.rotation0;
+    for (int j : m.solved_joints) {
+      rotation[j] = rotation[j] * ExpSo3(Eigen::Map<const Eigen::Vector3d>(deltas[i][j].data()));
+    }
+    m.ComputeWorld(rotation, m.state.translation_m, fits[i].root_translation.data());
+    for (int k = 0; k < m.num_keypoints; ++k) {
+      if (fits[i].weights[k] <= 0) continue;
+      sum += (m.KeypointPosition(k) - keypoints_m[fits[i].frame * n + k]).squaredNorm();
+      ++count;
+    }
+  }
+  result.rms_error_m = count ? std::sqrt(sum / count) : 0.0;
+  result.status = summary.IsSolutionUsable() ? IkStatus::kOk : IkStatus::kNoConvergence;
+  result.bone_scale = m.bone_scale;
+  Reset();
+  return result;
+}
+
+}  // namespace mocap

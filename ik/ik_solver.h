@@ -1,0 +1,139 @@
+// Inverse kinematics: 3D keypoints (metres) -> the skeleton's channels, frame by frame.
+//
+// Each frame solves, by Levenberg-Marquardt (Ceres), for the free root's translation and the
+// local rotation of every joint that moves a bound keypoint:
+//   minimise  sum_k w_k rho(|p_k(pose) - y_k|^2) + prior_weight * sum_j |Log(R_prev_j^T R_j)|^2
+// where p_k is keypoint k on the skeleton (KeypointMap: joint + offset), y_k the measured
+// point, w_k = map weight * input weight and rho a robust kernel with its scale in metres.
+// Rotations are solved as increments on the warm start (R = R_prev * Exp(delta)), so there
+// is no gimbal lock in the solve; Euler angles appear only in the output, chosen nearest the
+// previous output so no channel jumps by 360 degrees.
+//
+// The free root is the joint nearest above the first branching joint (or that joint) with
+// position channels (the shared skeleton: Hips; joint_Root above it keeps its reference
+// channels). Joints above it, joints without rotation channels and joints that move no
+// bound keypoint (e.g. hands without finger points) keep their current rotation.
+//
+// The first frame, and the first after Reset() or after tracking fails, is initialised by a
+// rigid fit of the torso keypoints (hips, mid-hip, neck, shoulders' midpoint) to the
+// reference pose, then by aligning each joint toward its keypoints top-down, so any world
+// (Y-up, Z-up) and any starting place work.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ik/fk.h"
+#include "ik/keypoint_map.h"
+#include "ik/skeleton.h"
+#include "ik/span.h"
+
+namespace mocap {
+
+struct IkOptions {
+  enum class Loss { kSquared, kHuber, kCauchy };
+  Loss loss = Loss::kHuber;
+  double robust_scale_m = 0.03;  // where the robust kernel turns from quadratic, metres
+  // Cost of a rotation away from the previous frame, in m^2 per rad^2 (the keypoint terms
+  // are squared metres). As a MAP estimate it is the keypoint noise variance over the
+  // per-frame motion variance: (1-2 cm)^2 / (0.1-0.2 rad)^2 ~ 1e-2 for triangulated
+  // keypoints at 30 fps; use ~1e-4 for (nearly) noiseless keypoints, where a strong prior
+  // only adds lag.
+  double prior_weight = 1e-2;
+  int max_iterations = 20;          // per tracked frame
+  int init_max_iterations = 100;    // on (re-)initialisation
+  double init_prior_factor = 1e-2;  // prior_weight is scaled by this on initialisation
+  double function_tolerance = 1e-5;
+  double parameter_tolerance = 1e-8;
+  int min_keypoints = 6;          // fewer usable keypoints: kTooFewKeypoints
+  double max_rms_error_m = 0.10;  // above this after a solve: re-initialise, then kNoConvergence
+
+  // Throws InputError (source "ik options") naming the field that is out of range.
+  void Check() const;
+};
+
+enum class IkStatus {
+  kOk,
+  kTooFewKeypoints,  // fewer than min_keypoints usable, or no torso to initialise from
+  kInvalidInput,     // a negative or non-finite weight
+  kNoConvergence,    // the solve failed or ended above max_rms_error_m
+};
+const char* IkStatusName(IkStatus status);
+
+struct IkResult {
+  IkStatus status = IkStatus::kOk;
+  double rms_error_m = 0;  // RMS distance of the used keypoints to the solved skeleton's
+  int iterations = 0;      // Levenberg-Marquardt steps, all solves of this frame together
+  int keypoints_used = 0;
+  double cost = 0;           // final Ceres cost
+  bool initialised = false;  // this frame was (re-)initialised rather than warm-started
+};
+
+struct CalibrationOptions {
+  int max_frames = 60;    // at most this many frames, evenly spread over those given
+  bool symmetric = true;  // left and right bones (names differing by L/R) share a scale
+  // Pull of each bone scale toward 1, in m^2 per unit scale, per frame used.
+  double scale_prior_weight = 1e-4;
+  double min_scale = 0.5, max_scale = 2.0;
+  int max_iterations = 50;
+
+  void Check() const;
+};
+
+struct CalibrationResult {
+  IkStatus status = IkStatus::kOk;  // kTooFewKeypoints when fewer than 3 frames track
+  int frames_used = 0;
+  double rms_error_m = 0;          // over the frames used, after the fit
+  std::vector<double> bone_scale;  // per joint: the scale of its offset (1 if not fitted)
+};
+
+class IkSolver {
+ public:
+  // `map` must be parsed for `skeleton`. Throws InputError when the skeleton has no joint
+  // with position channels on its top chain (no free root) and when options fail Check().
+  IkSolver(const Skeleton& skeleton, const KeypointMap& map, IkOptions options = {});
+  ~IkSolver();
+  IkSolver(IkSolver&&) noexcept;
+  IkSolver& operator=(IkSolver&&) noexcept;
+
+  // keypoints_m: one per layout keypoint, world metres; weights: one per keypoint, >= 0
+  // (a keypoint with weight 0, or a non-finite point, is missing). Writes every channel of
+  // the skeleton into channels_out (file units and degrees, BVH channel order). When the
+  // status is kTooFewKeypoints or kInvalidInput the previous output is written again (the
+  // reference channels before any). Never throws for bad values; the span sizes are checked
+  // (MOCAP_CHECK). Steady state does not allocate in this class (Ceres allocates per solve).
+  IkResult Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const double> weights,
+                 Span<double> channels_out);
+
+  // The last solved pose: local rotations and translations, file units.
+  const LocalPose& pose() const;
+  // Tracking lost: the next Solve initialises from scratch (Euler output stays continuous).
+  void Reset();
+
+  // Values of the channels the solver does not solve: the channels of joints above the free
+  // root, position channels below it. Defaults: rotations 0, positions the joint's offset.
+  void SetReferenceChannels(Span<const double> channels);
+
+  // Fits bone lengths to the subject from frames of keypoints (frame-major: frame f's
+  // keypoints at [f * layout size, (f + 1) * layout size), weights alike): tracks the frames,
+  // then solves their poses and the bone scales together, regularised toward 1. Later solves
+  // use the scaled skeleton; the solver is Reset().
+  CalibrationResult CalibrateBoneScales(Span<const Eigen::Vector3d> keypoints_m,
+                                        Span<const double> weights,
+                                        const CalibrationOptions& options = {});
+  // Per joint (1 where not fitted), and the skeleton with its offsets scaled accordingly.
+  const std::vector<double>& bone_scale() const;
+  Skeleton ScaledSkeleton() const;
+
+  int root_joint() const;  // the free root
+  const Skeleton& skeleton() const;
+  const IkOptions& options() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mocap

@@ -1,0 +1,412 @@
+#include "ik/ik_solver.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "ik/bvh.h"
+#include "ik/ik_eval.h"
+#include "ik/input_error.h"
+#include "tests/ik/test_paths.h"
+
+namespace mocap {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A committed clip, its HALPE-26 (or other) map and its synthetic keypoints.
+struct Clip {
+  Bvh bvh;
+  KeypointMap map;
+  std::vector<Eigen::Vector3d> keypoints;
+  std::vector<double> weights;
+
+  Clip(const std::string& bvh_file, const SyntheticKeypointOptions& synth = {},
+       const std::string& map_file = "bandai_namco_halpe26.yaml")
+      : bvh(ReadBvh(test::DataPath("bvh/" + bvh_file))),
+        map(LoadKeypointMap(test::ShippedDataPath("keypoint_maps/" + map_file), bvh.skeleton)) {
+    SynthesizeKeypoints(bvh.skeleton, bvh.motion, map, synth, &keypoints, &weights);
+  }
+  const Skeleton& skeleton() const { return bvh.skeleton; }
+  int frames() const { return bvh.motion.num_frames; }
+  size_t size() const { return map.bindings.size(); }
+  Span<const Eigen::Vector3d> frame_keypoints(int f) const {
+    return Span<const Eigen::Vector3d>(keypoints.data() + f * size(), size());
+  }
+  Span<const double> frame_weights(int f) const {
+    return Span<const double>(weights.data() + f * size(), size());
+  }
+  // Mean joint error in metres of solved channels against frame f.
+  double Mpjpe(const double* channels, int f, int root) const {
+    return MeanJointError(skeleton(), channels, skeleton(), bvh.motion.frame(f), root) *
+           map.skeleton_unit_m;
+  }
+};
+
+IkOptions WeakPrior() {
+  IkOptions options;
+  options.prior_weight = 1e-4;  // noiseless input: the prior only adds lag
+  return options;
+}
+
+// E|n| for isotropic Gaussian noise of std sigma per axis (Maxwell mean).
+double MeanNoiseNorm(double sigma) { return sigma * std::sqrt(8.0 / kPi); }
+
+TEST(IkSolver, FreeRootIsHipsAndUnmovedJointsStay) {
+  const Clip clip("bow_active_30f.bvh");
+  IkSolver solver(clip.skeleton(), clip.map);
+  const Skeleton& s = clip.skeleton();
+  EXPECT_EQ(s.name(solver.root_joint()), "Hips");
+  std::vector<double> out(s.num_channels());
+  ASSERT_EQ(solver.Solve(clip.frame_keypoints(0), clip.frame_weights(0), out).status,
+            IkStatus::kOk);
+  // joint_Root keeps its reference (zero) channels; hands (no finger points) keep theirs.
+  const JointChannels& top = s.channels(s.Find("joint_Root"));
+  for (int c = top.first; c < top.first + top.count; ++c) EXPECT_NEAR(out[c], 0.0, 1e-9);
+  const JointChannels& hand = s.channels(s.Find("Hand_L"));
+  for (int c : hand.rotation) EXPECT_NEAR(out[c], 0.0, 1e-9);
+  EXPECT_EQ(solver.pose().rotation.size(), static_cast<size_t>(s.num_joints()));
+}
+
+TEST(IkSolver, NoiselessKeypointsRecoverJointPositions) {
+  for (const char* file :
+       {"walk_turn_left_90f.bvh", "bow_active_30f.bvh", "wave_left_original_20f.bvh"}) {
+    const Clip clip(file);
+    IkSolver solver(clip.skeleton(), clip.map, WeakPrior());
+    std::vector<double> out(clip.skeleton().num_channels());
+    WorldPose solved, truth;
+    double sum = 0;
+    for (int f = 0; f < clip.frames(); ++f) {
+      const IkResult r = solver.Solve(clip.frame_keypoints(f), clip.frame_weights(f), out);
+      ASSERT_EQ(r.status, IkStatus::kOk) << file << " frame " << f;
+      EXPECT_EQ(r.initialised, f == 0);
+      EXPECT_LT(r.rms_error_m, 2e-4) << file << " frame " << f;
+      sum += clip.Mpjpe(out.data(), f, solver.root_joint());
+      // Joints a keypoint sits on are pinned down to a fraction of a millimetre; the spine
+      // and clavicle bases (no keypoint; a null space of HALPE-26) to millimetres.
+      ForwardKinematics(clip.skeleton(), out.data(), &solved);
+      ForwardKinematics(clip.skeleton(), clip.bvh.motion.frame(f), &truth);
+      for (const KeypointBinding& b : clip.map.bindings) {
+        if (!b.offset.isZero()) continue;
+        const double error_m = (solved.position[b.joint] - truth.position[b.joint]).norm() * 0.01;
+        EXPECT_LT(error_m, 5e-4) << file << " frame " << f << " " << clip.skeleton().name(b.joint);
+      }
+    }
+    const double mpjpe = sum / clip.frames();
+    EXPECT_LT(mpjpe, 1e-3) << file;
+    RecordProperty(std::string("mpjpe_mm_") + file, std::to_string(mpjpe * 1e3));
+  }
+}
+
+TEST(IkSolver, Coco17KeypointsAlsoTrack) {
+  const Clip clip("bow_active_30f.bvh", {}, "bandai_namco_coco17.yaml");
+  IkSolver solver(clip.skeleton(), clip.map, WeakPrior());
+  std::vector<double> out(clip.skeleton().num_channels());
+  double sum = 0;
+  for (int f = 0; f < clip.frames(); ++f) {
+    ASSERT_EQ(solver.Solve(clip.frame_keypoints(f), clip.frame_weights(f), out).status,
+              IkStatus::kOk);
+    sum += clip.Mpjpe(out.data(), f, solver.root_joint());
+  }
+  // No neck, mid-hip or feet points: the spine and the toes are less determined.
+  EXPECT_LT(sum / clip.frames(), 0.01);
+}
+
+TEST(IkSolver, GaussianNoiseStaysBelowTheNoiseFloor) {
+  // Bound: a keypoint's own error is E|n| = sigma * sqrt(8 / pi) (3.19 cm for 2 cm per axis).
+  // The solve fits 26 noisy points with rigid bones and a prior toward the last frame, so it
+  // averages the noise: the joints must come out no worse than 0.75 of that floor (measured
+  // 0.56 and 0.69 on these clips with the default prior).
+  const double sigma = 0.02;
+  for (const char* file : {"walk_turn_left_90f.bvh", "bow_active_30f.bvh"}) {
+    const Clip clip(file, {sigma, 0.0, 17});
+    IkSolver solver(clip.skeleton(), clip.map);
+    std::vector<double> out(clip.skeleton().num_channels());
+    double sum = 0;
+    for (int f = 0; f < clip.frames(); ++f) {
+      const IkResult r = solver.Solve(clip.frame_keypoints(f), clip.frame_weights(f), out);
+      ASSERT_EQ(r.status, IkStatus::kOk) << file << " frame " << f;
+      sum += clip.Mpjpe(out.data(), f, solver.root_joint());
+    }
+    const double mpjpe = sum / clip.frames();
+    EXPECT_LT(mpjpe, 0.75 * MeanNoiseNorm(sigma)) << file;
+    EXPECT_GT(mpjpe, 0.2 * MeanNoiseNorm(sigma)) << file << ": suspiciously good";
+    RecordProperty(std::string("mpjpe_mm_") + file, std::to_string(mpjpe * 1e3));
+  }
+}
+
+TEST(IkSolver, ThirtyPercentMissingStillConverges) {
+  const Clip clip("walk_turn_left_90f.bvh", {0.0, 0.3, 5});
+  IkSolver solver(clip.skeleton(), clip.map, WeakPrior());
+  std::vector<double> out(clip.skeleton().num_channels());
+  double sum = 0;
+  int missing = 0, tracked = 0;
+  for (int f = 0; f < clip.frames(); ++f) {
+    for (double w : clip.frame_weights(f)) missing += w == 0;
+    const IkResult r = solver.Solve(clip.frame_keypoints(f), clip.frame_weights(f), out);
+    // Until the torso is seen the solver may refuse to start; once started it keeps going.
+    if (tracked == 0 && r.status == IkStatus::kTooFewKeypoints) continue;
+    ASSERT_EQ(r.status, IkStatus::kOk) << "frame " << f;
+    ++tracked;
+    EXPECT_LT(r.keypoints_used, 26);
+    EXPECT_LT(r.rms_error_m, 5e-4) << "frame " << f;  // it fits the points it has
+    sum += clip.Mpjpe(out.data(), f, solver.root_joint());
+  }
+  EXPECT_NEAR(missing / (26.0 * clip.frames()), 0.3, 0.05);
+  EXPECT_GT(tracked, clip.frames() - 5);
+  // Joints whose keypoints are missing are held by the prior: centimetres at worst.
+  EXPECT_LT(sum / tracked, 0.006);
+  RecordProperty("mpjpe_mm", std::to_string(sum / tracked * 1e3));
+}
+
+// Rotates keypoints (and a ground-truth pose's joints) about an axis through `pivot`.
+void Rotate(const Eigen::Matrix3d& R, const Eigen::Vector3d& pivot, Span<Eigen::Vector3d> points) {
+  for (Eigen::Vector3d& p : points) p = R * (p - pivot) + pivot;
+}
+
+double WorldMpjpeM(const Clip& clip, const double* channels, int f, int root,
+                   const Eigen::Matrix3d& R, const Eigen::Vector3d& pivot_m) {
+  WorldPose solved, truth;
+  ForwardKinematics(clip.skeleton(), channels, &solved);
+  ForwardKinematics(clip.skeleton(), clip.bvh.motion.frame(f), &truth);
+  double sum = 0;
+  int n = 0;
+  for (int j = 0; j < clip.skeleton().num_joints(); ++j) {
+    if (clip.skeleton().is_end_site(j) || !clip.skeleton().IsAncestorOrSelf(root, j)) continue;
+    const Eigen::Vector3d expected = R * (truth.position[j] * 0.01 - pivot_m) + pivot_m;
+    sum += (solved.position[j] * 0.01 - expected).norm();
+    ++n;
+  }
+  return sum / n;
+}
+
+TEST(IkSolver, FullTurnHasNoEulerJumps) {
+  // The walk clip played forward then backward (180 frames), with the whole world turned
+  // about the vertical by 2 degrees a frame: a full turn, across every +-180 wrap.
+  const Clip clip("walk_turn_left_90f.bvh");
+  IkSolver solver(clip.skeleton(), clip.map, WeakPrior());
+  const int n = 2 * clip.frames();
+  const std::vector<int> rotation_channels = clip.skeleton().RotationChannelIndices();
+  std::vector<double> out(clip.skeleton().num_channels()), previous;
+  std::vector<Eigen::Vector3d> keypoints(clip.size());
+  const Eigen::Vector3d pivot = clip.frame_keypoints(0)[Halpe26().Find("mid_hip")];
+  double worst_step = 0, sum = 0;
+  for (int i = 0; i < n; ++i) {
+    const int f = i < clip.frames() ? i : n - 1 - i;
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(2.0 * i * kPi / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const Span<const Eigen::Vector3d> source = clip.frame_keypoints(f);
+    std::copy(source.begin(), source.end(), keypoints.begin());
+    Rotate(R, pivot, keypoints);
+    ASSERT_EQ(solver.Solve(keypoints, clip.frame_weights(f), out).status, IkStatus::kOk) << i;
+    sum += WorldMpjpeM(clip, out.data(), f, solver.root_joint(), R, pivot);
+    if (!previous.empty()) {
+      for (int c : rotation_channels)
+        worst_step = std::max(worst_step, std::abs(out[c] - previous[c]));
+    }
+    previous = out;
+  }
+  EXPECT_LT(worst_step, 90.0) << "an Euler channel jumped";
+  EXPECT_LT(sum / n, 1.5e-3);
+  RecordProperty("worst_step_deg", std::to_string(worst_step));
+}
+
+TEST(IkSolver, ReacquiresAfterResetFarAwayAndInAZUpWorld) {
+  const Clip walk("walk_turn_left_90f.bvh");
+  const Clip bow("bow_active_30f.bvh");
+  IkSolver solver(walk.skeleton(), walk.map, WeakPrior());
+  std::vector<double> out(walk.skeleton().num_channels());
+  for (int f = 0; f < 10; ++f) solver.Solve(walk.frame_keypoints(f), walk.frame_weights(f), out);
+
+  // Reset, then a bow frame 7 m away, turned by 135 degrees.
+  solver.Reset();
+  const Eigen::Matrix3d yaw =
+      Eigen::AngleAxisd(0.75 * kPi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Vector3d far(5.0, 0.0, -5.0);
+  std::vector<Eigen::Vector3d> keypoints(bow.size());
+  const int f = 12;
+  const Span<const Eigen::Vector3d> source = bow.frame_keypoints(f);
+  for (size_t k = 0; k < keypoints.size(); ++k) keypoints[k] = yaw * source[k] + far;
+  IkResult r = solver.Solve(keypoints, bow.frame_weights(f), out);
+  ASSERT_EQ(r.status, IkStatus::kOk);
+  EXPECT_TRUE(r.initialised);
+  WorldPose solved, truth;
+  ForwardKinematics(bow.skeleton(), out.data(), &solved);
+  ForwardKinematics(bow.skeleton(), bow.bvh.motion.frame(f), &truth);
+  double sum = 0;
+  int n = 0;
+  for (int j = solver.root_joint(); j < bow.skeleton().num_joints(); ++j) {
+    if (bow.skeleton().is_end_site(j)) continue;
+    sum += (solved.position[j] * 0.01 - (yaw * truth.position[j] * 0.01 + far)).norm();
+    ++n;
+  }
+  EXPECT_LT(sum / n, 2e-3);
+
+  // Without a Reset, a jump back is tracked: Levenberg-Marquardt gets there from the warm
+  // start, or (given too few iterations to) the large error triggers a re-initialisation.
+  r = solver.Solve(bow.frame_keypoints(f), bow.frame_weights(f), out);
+  EXPECT_EQ(r.status, IkStatus::kOk);
+  EXPECT_LT(bow.Mpjpe(out.data(), f, solver.root_joint()), 2e-3);
+  IkOptions hasty = WeakPrior();
+  hasty.max_iterations = 1;
+  IkSolver lost(walk.skeleton(), walk.map, hasty);
+  ASSERT_EQ(lost.Solve(walk.frame_keypoints(0), walk.frame_weights(0), out).status, IkStatus::kOk);
+  r = lost.Solve(keypoints, bow.frame_weights(f), out);
+  EXPECT_EQ(r.status, IkStatus::kOk);
+  EXPECT_TRUE(r.initialised);
+
+  // A fresh solver on a Z-up world (everything turned by +90 degrees about X).
+  IkSolver z_up(walk.skeleton(), walk.map, WeakPrior());
+  const Eigen::Matrix3d to_z_up =
+      Eigen::AngleAxisd(0.5 * kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  sum = 0;
+  for (int g = 0; g < walk.frames(); ++g) {
+    const Span<const Eigen::Vector3d> src = walk.frame_keypoints(g);
+    std::vector<Eigen::Vector3d> rotated(src.begin(), src.end());
+    Rotate(to_z_up, Eigen::Vector3d::Zero(), rotated);
+    ASSERT_EQ(z_up.Solve(rotated, walk.frame_weights(g), out).status, IkStatus::kOk) << g;
+    sum += WorldMpjpeM(walk, out.data(), g, z_up.root_joint(), to_z_up, Eigen::Vector3d::Zero());
+  }
+  EXPECT_LT(sum / walk.frames(), 1e-3);
+}
+
+TEST(IkSolver, InfeasibleInputReturnsAStatus) {
+  const Clip clip("bow_active_30f.bvh");
+  IkSolver solver(clip.skeleton(), clip.map);
+  const size_t n = clip.size();
+  std::vector<double> out(clip.skeleton().num_channels(), 123.0);
+  std::vector<Eigen::Vector3d> nan(
+      n, Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  const std::vector<double> ones(n, 1.0), zeros(n, 0.0);
+
+  // Before any pose: the reference channels come out.
+  EXPECT_EQ(solver.Solve(nan, ones, out).status, IkStatus::kTooFewKeypoints);
+  EXPECT_EQ(out[clip.skeleton().channels(1).rotation[0]], 0.0);
+
+  // The torso is needed to initialise: everything but hips, shoulders, neck and mid-hip.
+  std::vector<Eigen::Vector3d> kp(clip.frame_keypoints(0).begin(), clip.frame_keypoints(0).end());
+  std::vector<double> w = ones;
+  for (const char* name :
+       {"left_hip", "right_hip", "mid_hip", "neck", "left_shoulder", "right_shoulder"})
+    w[Halpe26().Find(name)] = 0.0;
+  EXPECT_EQ(solver.Solve(kp, w, out).status, IkStatus::kTooFewKeypoints);
+
+  const IkResult ok = solver.Solve(kp, ones, out);
+  ASSERT_EQ(ok.status, IkStatus::kOk);
+  const std::vector<double> good = out;
+
+  // Now each bad frame holds the last output.
+  auto expect_held = [&](IkStatus expected, const std::vector<Eigen::Vector3d>& points,
+                         const std::vector<double>& weights) {
+    std::fill(out.begin(), out.end(), -1.0);
+    EXPECT_EQ(solver.Solve(points, weights, out).status, expected);
+    EXPECT_EQ(out, good);
+  };
+  expect_held(IkStatus::kTooFewKeypoints, nan, ones);
+  expect_held(IkStatus::kTooFewKeypoints, kp, zeros);
+  std::vector<double> five = zeros;
+  for (int k = 0; k < 5; ++k) five[k + 5] = 1.0;
+  expect_held(IkStatus::kTooFewKeypoints, kp, five);
+  std::vector<double> negative = ones;
+  negative[3] = -1.0;
+  expect_held(IkStatus::kInvalidInput, kp, negative);
+  std::vector<double> nan_weight = ones;
+  nan_weight[7] = std::numeric_limits<double>::quiet_NaN();
+  expect_held(IkStatus::kInvalidInput, kp, nan_weight);
+  std::vector<Eigen::Vector3d> inf_point = kp;
+  inf_point[2] = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  EXPECT_EQ(solver.Solve(inf_point, ones, out).status, IkStatus::kOk);  // just one missing
+
+  // And tracking goes on.
+  EXPECT_EQ(solver.Solve(clip.frame_keypoints(1), clip.frame_weights(1), out).status,
+            IkStatus::kOk);
+  EXPECT_LT(clip.Mpjpe(out.data(), 1, solver.root_joint()), 0.01);
+
+  // Wrong buffer sizes are a programmer error.
+  std::vector<double> short_out(3);
+  EXPECT_THROW(solver.Solve(kp, ones, short_out), CheckError);
+}
+
+TEST(IkSolver, CalibrationRecoversBoneScales) {
+  // The subject: the dataset's skeleton 10% larger, with 30% longer clavicles on top.
+  const Clip clip("walk_turn_left_90f.bvh");
+  const Skeleton& s = clip.skeleton();
+  std::vector<Eigen::Vector3d> offsets(s.num_joints());
+  for (int j = 0; j < s.num_joints(); ++j) {
+    const bool clavicle = s.name(j) == "UpperArm_L" || s.name(j) == "UpperArm_R";
+    offsets[j] = s.offset(j) * (clavicle ? 1.1 * 1.3 : 1.1);
+  }
+  const Skeleton subject = s.WithOffsets(offsets);
+  Motion motion = clip.bvh.motion;
+  const JointChannels& hips = s.channels(s.Find("Hips"));
+  for (int f = 0; f < motion.num_frames; ++f) {
+    for (int c : hips.position) motion.frame(f)[c] *= 1.1;
+  }
+  std::vector<Eigen::Vector3d> keypoints;
+  std::vector<double> weights;
+  SynthesizeKeypoints(subject, motion, clip.map, {0.005, 0.0, 3}, &keypoints, &weights);
+
+  auto track_error = [&](IkSolver& solver, const Skeleton& model) {
+    std::vector<double> out(s.num_channels());
+    double sum = 0;
+    for (int f = 0; f < motion.num_frames; ++f) {
+      const size_t n = clip.size();
+      solver.Solve(Span<const Eigen::Vector3d>(keypoints.data() + f * n, n),
+                   Span<const double>(weights.data() + f * n, n), out);
+      sum +=
+          MeanJointError(model, out.data(), subject, motion.frame(f), solver.root_joint()) * 0.01;
+    }
+    return sum / motion.num_frames;
+  };
+  IkSolver plain(s, clip.map);
+  const double plain_error = track_error(plain, s);
+
+  IkSolver solver(s, clip.map);
+  CalibrationOptions options;
+  options.max_frames = 30;
+  const CalibrationResult result = solver.CalibrateBoneScales(keypoints, weights, options);
+  ASSERT_EQ(result.status, IkStatus::kOk);
+  EXPECT_EQ(result.frames_used, 30);
+  EXPECT_LT(result.rms_error_m, 0.012);  // the noise: sqrt(3) * 5 mm = 8.7 mm
+  auto scale = [&](const char* joint) { return result.bone_scale[s.Find(joint)]; };
+  // Limb bones (their ends carry keypoints) within 3%; left and right share a scale.
+  for (const char* bone : {"LowerArm_L", "Hand_L", "LowerLeg_L", "Foot_L", "UpperLeg_L"}) {
+    EXPECT_NEAR(scale(bone), 1.1, 0.033) << bone;
+  }
+  EXPECT_EQ(scale("LowerArm_L"), scale("LowerArm_R"));
+  // Shoulder width (UpperArm_L to UpperArm_R in the Chest's frame, reference pose) within 5%.
+  auto shoulder_width = [&](const Skeleton& sk) {
+    const Eigen::Vector3d l = sk.offset(sk.Find("Shoulder_L")) + sk.offset(sk.Find("UpperArm_L"));
+    const Eigen::Vector3d r = sk.offset(sk.Find("Shoulder_R")) + sk.offset(sk.Find("UpperArm_R"));
+    return (l - r).norm();
+  };
+  const Skeleton scaled = solver.ScaledSkeleton();
+  EXPECT_NEAR(shoulder_width(scaled) / shoulder_width(subject), 1.0, 0.05);
+  // Tracking with the fitted skeleton beats the unfitted one by far.
+  const double fitted_error = track_error(solver, scaled);
+  EXPECT_LT(fitted_error, 0.5 * plain_error);
+  RecordProperty("plain_mpjpe_mm", std::to_string(plain_error * 1e3));
+  RecordProperty("fitted_mpjpe_mm", std::to_string(fitted_error * 1e3));
+}
+
+TEST(IkOptions, CheckNamesTheField) {
+  IkOptions options;
+  options.robust_scale_m = 0;
+  try {
+    options.Check();
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("robust_scale_m"), std::string::npos);
+  }
+  options = {};
+  options.min_keypoints = 0;
+  EXPECT_THROW(options.Check(), InputError);
+  CalibrationOptions calibration;
+  calibration.min_scale = 1.5;
+  EXPECT_THROW(calibration.Check(), InputError);
+  EXPECT_NO_THROW(IkOptions{}.Check());
+}
+
+}  // namespace
+}  // namespace mocap
