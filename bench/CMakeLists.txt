@@ -1,1 +1,4 @@
 find_package(benchmark REQUIRED)
+
+# ik_bench: BVH parse, forward kinematics and IK per frame (see the file's header).
+mocap_add_benchmark(ik_bench SOURCES ik_bench.cc LINKS mocap_ik)

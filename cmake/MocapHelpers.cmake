@@ -32,3 +32,15 @@ function(mocap_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_LINKS} GTest::gtest GTest::gmock GTest::gtest_main)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
+
+# mocap_add_benchmark(NAME SOURCES ... [LINKS ...]): a Google Benchmark binary under bench/,
+# with the same data-path definitions as the tests.
+function(mocap_add_benchmark name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LINKS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_compile_options(${name} PRIVATE ${MOCAP_WARNINGS})
+  target_compile_definitions(${name} PRIVATE
+    MOCAP_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
+    MOCAP_DATA_DIR="${MOCAP_DATA_DIR}")
+  target_link_libraries(${name} PRIVATE ${ARG_LINKS} benchmark::benchmark)
+endfunction()

@@ -1,5 +1,8 @@
 #include "ik/ik_eval.h"
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <limits>
 #include <random>
 
@@ -54,6 +57,57 @@ double MeanJointError(const Skeleton& a, const double* channels_a, const Skeleto
     ++count;
   }
   return count ? sum / count : 0.0;
+}
+
+double Quantile(std::vector<double> values, double q) {
+  if (values.empty()) return 0.0;
+  std::sort(values.begin(), values.end());
+  const double position = std::clamp(q, 0.0, 1.0) * (values.size() - 1);
+  const size_t below = static_cast<size_t>(std::floor(position));
+  const size_t above = std::min(below + 1, values.size() - 1);
+  return values[below] + (position - below) * (values[above] - values[below]);
+}
+
+IkEvaluation EvaluateIk(const Bvh& bvh, const KeypointMap& map, const IkOptions& options,
+                        const SyntheticKeypointOptions& synthetic) {
+  std::vector<Eigen::Vector3d> keypoints;
+  std::vector<double> weights;
+  SynthesizeKeypoints(bvh.skeleton, bvh.motion, map, synthetic, &keypoints, &weights);
+  IkSolver solver(bvh.skeleton, map, options);
+  if (bvh.motion.num_frames > 0) {
+    solver.SetReferenceChannels(Span<const double>(bvh.motion.frame(0), bvh.motion.num_channels));
+  }
+  const size_t n = map.bindings.size();
+  std::vector<double> out(bvh.skeleton.num_channels());
+  std::vector<double> errors;
+  IkEvaluation eval;
+  eval.frames = bvh.motion.num_frames;
+  double rms_sum = 0, iterations = 0;
+  for (int f = 0; f < bvh.motion.num_frames; ++f) {
+    const auto start = std::chrono::steady_clock::now();
+    const IkResult r = solver.Solve(Span<const Eigen::Vector3d>(keypoints.data() + f * n, n),
+                                    Span<const double>(weights.data() + f * n, n), out);
+    eval.solve_time_s.push_back(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    iterations += r.iterations;
+    eval.initialised_frames += r.initialised;
+    if (r.status != IkStatus::kOk) continue;
+    ++eval.ok_frames;
+    rms_sum += r.rms_error_m;
+    errors.push_back(MeanJointError(bvh.skeleton, out.data(), bvh.skeleton, bvh.motion.frame(f),
+                                    solver.root_joint()) *
+                     map.skeleton_unit_m);
+  }
+  if (!errors.empty()) {
+    double sum = 0;
+    for (double e : errors) sum += e;
+    eval.mpjpe_mean_m = sum / errors.size();
+    eval.mpjpe_p95_m = Quantile(errors, 0.95);
+    eval.mpjpe_max_m = *std::max_element(errors.begin(), errors.end());
+    eval.rms_mean_m = rms_sum / errors.size();
+  }
+  if (eval.frames) eval.mean_iterations = iterations / eval.frames;
+  return eval;
 }
 
 }  // namespace mocap

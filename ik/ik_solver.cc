@@ -540,8 +540,9 @@ void IkSolver::Impl::RunSolve(int max_iterations, double prior_factor, IkResult*
 void IkSolver::Impl::WriteOutput(Span<double> channels_out) {
   const double unit = map.skeleton_unit_m;
   for (int j = 0; j < num_joints; ++j) {
-    pose.rotation[j] = below_root[j] ? Eigen::Quaterniond(state.rotation0[j]).normalized()
-                                     : reference_pose.rotation[j];
+    const Eigen::Quaterniond q = below_root[j] ? Eigen::Quaterniond(state.rotation0[j]).normalized()
+                                               : reference_pose.rotation[j];
+    pose.rotation[j] = has_previous ? NearestSign(q, pose.rotation[j]) : q;
     pose.translation[j] = state.translation_m[j] / unit;
   }
   pose.translation[root] =

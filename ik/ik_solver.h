@@ -107,7 +107,8 @@ class IkSolver {
   IkResult Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const double> weights,
                  Span<double> channels_out);
 
-  // The last solved pose: local rotations and translations, file units.
+  // The last solved pose: local rotations (sign-continuous from frame to frame) and
+  // translations, file units.
   const LocalPose& pose() const;
   // Tracking lost: the next Solve initialises from scratch (Euler output stays continuous).
   void Reset();

@@ -5,5 +5,6 @@ mocap_add_executable(mocap
   SOURCES
     cli/main.cc
     cli/bvh_commands.cc
+    cli/ik_commands.cc
   LINKS mocap_ik CLI11::CLI11)
 target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")

@@ -13,5 +13,6 @@ struct CliExit {
 };
 
 void AddBvhCommands(CLI::App& app);
+void AddIkCommands(CLI::App& app);
 
 }  // namespace mocap::cli

@@ -5,6 +5,7 @@ mocap_add_test(ik_tests
     bvh_test.cc
     fk_test.cc
     ik_cost_test.cc
+    ik_eval_test.cc
     ik_solver_test.cc
     keypoint_layout_test.cc
     keypoint_map_test.cc
