@@ -88,6 +88,8 @@ void CalibrationOptions::Check() const {
   Require(max_frames >= 3, src, "max_frames must be >= 3");
   Require(std::isfinite(scale_prior_weight) && scale_prior_weight >= 0, src,
           "scale_prior_weight must be >= 0");
+  Require(std::isfinite(pose_prior_weight) && pose_prior_weight >= 0, src,
+          "pose_prior_weight must be >= 0");
   Require(min_scale > 0 && min_scale < 1 && max_scale > 1 && std::isfinite(max_scale), src,
           "need 0 < min_scale < 1 < max_scale");
   Require(max_iterations >= 1, src, "max_iterations must be >= 1");
@@ -685,7 +687,7 @@ CalibrationResult IkSolver::CalibrateBoneScales(Span<const Eigen::Vector3d> keyp
   std::vector<double> scales(m.num_scale_groups, 1.0);
   std::vector<std::vector<std::array<double, 3>>> deltas(
       fits.size(), std::vector<std::array<double, 3>>(m.num_joints, {0, 0, 0}));
-  const double prior_sqrt_weight = std::sqrt(m.options.prior_weight);
+  const double prior_sqrt_weight = std::sqrt(options.pose_prior_weight);
   std::vector<BlockRef> refs;
   std::vector<double*> blocks;
   for (size_t i = 0; i < fits.size(); ++i) {

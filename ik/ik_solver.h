@@ -75,7 +75,10 @@ struct CalibrationOptions {
   int max_frames = 60;    // at most this many frames, evenly spread over those given
   bool symmetric = true;  // left and right bones (names differing by L/R) share a scale
   // Pull of each bone scale toward 1, in m^2 per unit scale, per frame used.
-  double scale_prior_weight = 1e-4;
+  double scale_prior_weight = 1e-3;
+  // Pull of each frame's joint rotations toward their tracked values (m^2 per rad^2): weak,
+  // since those were tracked with the unfitted skeleton.
+  double pose_prior_weight = 1e-5;
   double min_scale = 0.5, max_scale = 2.0;
   int max_iterations = 50;
 

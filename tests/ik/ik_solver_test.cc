@@ -323,6 +323,17 @@ TEST(IkSolver, InfeasibleInputReturnsAStatus) {
             IkStatus::kOk);
   EXPECT_LT(clip.Mpjpe(out.data(), 1, solver.root_joint()), 0.01);
 
+  // A fit worse than max_rms_error_m (here: any noisy one) is reported, and still written.
+  const Clip noisy("bow_active_30f.bvh", {0.02, 0.0, 4});
+  IkOptions strict;
+  strict.max_rms_error_m = 1e-3;
+  IkSolver picky(noisy.skeleton(), noisy.map, strict);
+  std::fill(out.begin(), out.end(), -1.0);
+  const IkResult bad = picky.Solve(noisy.frame_keypoints(0), noisy.frame_weights(0), out);
+  EXPECT_EQ(bad.status, IkStatus::kNoConvergence);
+  EXPECT_GT(bad.rms_error_m, 1e-3);
+  EXPECT_LT(noisy.Mpjpe(out.data(), 0, picky.root_joint()), 0.05);
+
   // Wrong buffer sizes are a programmer error.
   std::vector<double> short_out(3);
   EXPECT_THROW(solver.Solve(kp, ones, short_out), CheckError);
@@ -368,7 +379,7 @@ TEST(IkSolver, CalibrationRecoversBoneScales) {
   const CalibrationResult result = solver.CalibrateBoneScales(keypoints, weights, options);
   ASSERT_EQ(result.status, IkStatus::kOk);
   EXPECT_EQ(result.frames_used, 30);
-  EXPECT_LT(result.rms_error_m, 0.012);  // the noise: sqrt(3) * 5 mm = 8.7 mm
+  EXPECT_LT(result.rms_error_m, 0.008);  // the noise: sqrt(3) * 5 mm = 8.7 mm, less the fit
   auto scale = [&](const char* joint) { return result.bone_scale[s.Find(joint)]; };
   // Limb bones (their ends carry keypoints) within 3%; left and right share a scale.
   for (const char* bone : {"LowerArm_L", "Hand_L", "LowerLeg_L", "Foot_L", "UpperLeg_L"}) {
@@ -385,7 +396,7 @@ TEST(IkSolver, CalibrationRecoversBoneScales) {
   EXPECT_NEAR(shoulder_width(scaled) / shoulder_width(subject), 1.0, 0.05);
   // Tracking with the fitted skeleton beats the unfitted one by far.
   const double fitted_error = track_error(solver, scaled);
-  EXPECT_LT(fitted_error, 0.5 * plain_error);
+  EXPECT_LT(fitted_error, 0.3 * plain_error);  // measured 6.3 vs 35.4 mm
   RecordProperty("plain_mpjpe_mm", std::to_string(plain_error * 1e3));
   RecordProperty("fitted_mpjpe_mm", std::to_string(fitted_error * 1e3));
 }
