@@ -15,8 +15,14 @@ namespace {
   throw InputError(source, node.Mark().line + 1, message);
 }
 
+// The text of a scalar node; anything else (a list, a map, nothing) is an error naming `field`.
+std::string Scalar(const std::string& source, const YAML::Node& node, const std::string& field) {
+  if (!node.IsScalar()) Fail(source, node, field + ": expected a single value");
+  return node.Scalar();
+}
+
 double ParseUnit(const std::string& source, const YAML::Node& node) {
-  const std::string unit = node.as<std::string>();
+  const std::string unit = Scalar(source, node, "skeleton_units");
   if (unit == "m") return 1.0;
   if (unit == "cm") return 0.01;
   if (unit == "mm") return 0.001;
@@ -24,11 +30,12 @@ double ParseUnit(const std::string& source, const YAML::Node& node) {
 }
 
 double ParseFinite(const std::string& source, const YAML::Node& node, const std::string& field) {
+  const std::string text = Scalar(source, node, field);
   double value;
   try {
     value = node.as<double>();
   } catch (const YAML::Exception&) {
-    Fail(source, node, field + ": '" + node.as<std::string>("") + "' is not a number");
+    Fail(source, node, field + ": '" + text + "' is not a number");
   }
   if (!std::isfinite(value)) Fail(source, node, field + " is not finite");
   return value;
@@ -42,8 +49,10 @@ int KeypointMap::num_bound() const {
   return n;
 }
 
-KeypointMap ParseKeypointMap(const std::string& yaml_text, const std::string& source,
-                             const Skeleton& skeleton) {
+namespace {
+
+KeypointMap ParseKeypointMapYaml(const std::string& yaml_text, const std::string& source,
+                                 const Skeleton& skeleton) {
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
@@ -54,15 +63,15 @@ KeypointMap ParseKeypointMap(const std::string& yaml_text, const std::string& so
 
   KeypointMap map;
   for (const auto& entry : root) {
-    const std::string key = entry.first.as<std::string>();
+    const std::string key = Scalar(source, entry.first, "key");
     if (key != "layout" && key != "skeleton_units" && key != "keypoints")
       Fail(source, entry.first, "unknown key '" + key + "' (expected layout, skeleton_units, keypoints)");
   }
   if (!root["layout"]) throw InputError(source, "missing 'layout'");
-  map.layout = FindKeypointLayout(root["layout"].as<std::string>());
+  const std::string layout = Scalar(source, root["layout"], "layout");
+  map.layout = FindKeypointLayout(layout);
   if (!map.layout)
-    Fail(source, root["layout"], "layout: unknown '" + root["layout"].as<std::string>() +
-                                     "' (known: " + KnownKeypointLayouts() + ")");
+    Fail(source, root["layout"], "layout: unknown '" + layout + "' (known: " + KnownKeypointLayouts() + ")");
   if (!root["skeleton_units"]) throw InputError(source, "missing 'skeleton_units' (m, cm or mm)");
   map.skeleton_unit_m = ParseUnit(source, root["skeleton_units"]);
   map.bindings.assign(map.layout->size(), KeypointBinding{});
@@ -70,17 +79,17 @@ KeypointMap ParseKeypointMap(const std::string& yaml_text, const std::string& so
   const YAML::Node keypoints = root["keypoints"];
   if (!keypoints || !keypoints.IsMap()) throw InputError(source, "missing 'keypoints' mapping");
   for (const auto& entry : keypoints) {
-    const std::string name = entry.first.as<std::string>();
+    const std::string name = Scalar(source, entry.first, "keypoints");
     const int index = map.layout->Find(name);
     if (index < 0) Fail(source, entry.first, "keypoints: '" + name + "' is not a " + map.layout->name + " keypoint");
     const YAML::Node& spec = entry.second;
     if (!spec.IsMap()) Fail(source, spec, "keypoints." + name + ": expected {joint: NAME, offset: [x, y, z]}");
     KeypointBinding binding;
     for (const auto& field : spec) {
-      const std::string key = field.first.as<std::string>();
+      const std::string key = Scalar(source, field.first, "keypoints." + name);
       const std::string where = "keypoints." + name + "." + key;
       if (key == "joint") {
-        const std::string joint = field.second.as<std::string>();
+        const std::string joint = Scalar(source, field.second, where);
         binding.joint = skeleton.Find(joint);
         if (binding.joint < 0) Fail(source, field.second, where + ": the skeleton has no joint '" + joint + "'");
       } else if (key == "offset") {
@@ -99,6 +108,17 @@ KeypointMap ParseKeypointMap(const std::string& yaml_text, const std::string& so
   }
   if (map.num_bound() == 0) throw InputError(source, "no keypoint is bound to a joint");
   return map;
+}
+
+}  // namespace
+
+KeypointMap ParseKeypointMap(const std::string& yaml_text, const std::string& source,
+                             const Skeleton& skeleton) {
+  try {
+    return ParseKeypointMapYaml(yaml_text, source, skeleton);
+  } catch (const YAML::Exception& e) {  // anything the checks above did not foresee
+    throw InputError(source, e.mark.line + 1, e.msg);
+  }
 }
 
 KeypointMap LoadKeypointMap(const std::string& path, const Skeleton& skeleton) {

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "ik/bvh.h"
 #include "ik/input_error.h"
 #include "tests/ik/test_paths.h"
@@ -89,7 +91,24 @@ TEST(KeypointMap, ErrorsNameLineAndField) {
   EXPECT_NE(ErrorOf("layout: COCO_17\nskeleton_units: cm\ncolour: red\nkeypoints: {}\n").find("map.yaml:3: unknown key 'colour'"),
             std::string::npos);
   EXPECT_NE(ErrorOf("layout: [COCO_17\n").find("not valid YAML"), std::string::npos);
+  // Found by the fuzzer: a list where a name belongs.
+  EXPECT_EQ(ErrorOf("layout: COCO_17\nskeleton_units: cm\nkeypoints:\n  nose: {joint: [Head]}\n"),
+            "map.yaml:4: keypoints.nose.joint: expected a single value");
+  EXPECT_EQ(ErrorOf("layout: {a: 1}\n"), "map.yaml:1: layout: expected a single value");
   EXPECT_NE(ErrorOf("layout: COCO_17\nskeleton_units: cm\nkeypoints: {}\n").find("no keypoint is bound"), std::string::npos);
+}
+
+// Inputs that once crashed the fuzzer (tests/fuzz/regressions): now a clean InputError or a map.
+TEST(KeypointMap, FuzzRegressionsAreRejectedCleanly) {
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(test::SourcePath("tests/fuzz/regressions/keypoint_map"))) {
+    try {
+      ParseKeypointMap(ReadFileText(entry.path().string()), entry.path().string(), SharedSkeleton());
+    } catch (const InputError&) {
+    }
+    ++count;
+  }
+  EXPECT_GE(count, 1);
 }
 
 TEST(KeypointMap, UnlistedKeypointsAreUnboundAndNaN) {

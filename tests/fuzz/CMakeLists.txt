@@ -1,0 +1,13 @@
+# libFuzzer targets (clang only): configure with -DMOCAP_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++.
+# scripts/fuzz.sh builds and runs each from its committed seed corpus under corpus/<name>/.
+function(mocap_add_fuzzer name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LINKS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_compile_definitions(${name} PRIVATE MOCAP_DATA_DIR="${MOCAP_DATA_DIR}")
+  target_link_libraries(${name} PRIVATE ${ARG_LINKS})
+endfunction()
+
+mocap_add_fuzzer(bvh_fuzz SOURCES bvh_fuzz.cc LINKS mocap_ik)
+mocap_add_fuzzer(keypoint_map_fuzz SOURCES keypoint_map_fuzz.cc LINKS mocap_ik)
