@@ -14,6 +14,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libtomlplusplus-dev nlohmann-json3-dev libcli11-dev
   python3 python3-zmq python3-protobuf python3-numpy
+  clang libclang-rt-14-dev
 )
 
 missing=()
