@@ -17,19 +17,13 @@
 #include "ik/ik_eval.h"
 #include "ik/ik_solver.h"
 #include "ik/keypoint_map.h"
+#include "tests/ik/test_paths.h"
 
 namespace mocap {
 namespace {
 
-std::string TestData(const std::string& relative) {
-  return std::string(MOCAP_TEST_DATA_DIR) + "/" + relative;
-}
-std::string ShippedData(const std::string& relative) {
-  return std::string(MOCAP_DATA_DIR) + "/" + relative;
-}
-
 void BM_ParseBvh(benchmark::State& state) {
-  const std::string text = ReadFileText(TestData("bvh/walk_turn_left_90f.bvh"));
+  const std::string text = ReadFileText(test::DataPath("bvh/walk_turn_left_90f.bvh"));
   for (auto _ : state) {
     Bvh bvh = ParseBvh(text, "walk_turn_left_90f.bvh");
     benchmark::DoNotOptimize(bvh.motion.values.data());
@@ -39,7 +33,7 @@ void BM_ParseBvh(benchmark::State& state) {
 BENCHMARK(BM_ParseBvh);
 
 void BM_ForwardKinematics(benchmark::State& state) {
-  const Bvh bvh = ReadBvh(ShippedData("clips/walk_normal.bvh"));
+  const Bvh bvh = ReadBvh(test::ShippedDataPath("clips/walk_normal.bvh"));
   LocalPose local;
   WorldPose world;
   int f = 0;
@@ -62,9 +56,9 @@ int PingPong(int64_t i, int n) {
 
 void BM_IkSolveWarm(benchmark::State& state) {
   const char* clip = state.range(1) == 0 ? "clips/walk_normal.bvh" : "clips/wave_both_hands.bvh";
-  const Bvh bvh = ReadBvh(ShippedData(clip));
-  const KeypointMap map =
-      LoadKeypointMap(ShippedData("keypoint_maps/bandai_namco_halpe26.yaml"), bvh.skeleton);
+  const Bvh bvh = ReadBvh(test::ShippedDataPath(clip));
+  const KeypointMap map = LoadKeypointMap(
+      test::ShippedDataPath("keypoint_maps/bandai_namco_halpe26.yaml"), bvh.skeleton);
   SyntheticKeypointOptions synthetic;
   synthetic.noise_m = 0.01 * state.range(0);
   synthetic.seed = 42;
@@ -105,9 +99,9 @@ BENCHMARK(BM_IkSolveWarm)->Args({1, 0})->Args({2, 0})->Args({2, 1})->Unit(benchm
 
 // Every frame from scratch (rigid fit + alignment + a long solve): a re-acquisition.
 void BM_IkSolveCold(benchmark::State& state) {
-  const Bvh bvh = ReadBvh(ShippedData("clips/walk_normal.bvh"));
-  const KeypointMap map =
-      LoadKeypointMap(ShippedData("keypoint_maps/bandai_namco_halpe26.yaml"), bvh.skeleton);
+  const Bvh bvh = ReadBvh(test::ShippedDataPath("clips/walk_normal.bvh"));
+  const KeypointMap map = LoadKeypointMap(
+      test::ShippedDataPath("keypoint_maps/bandai_namco_halpe26.yaml"), bvh.skeleton);
   std::vector<Eigen::Vector3d> keypoints;
   std::vector<double> weights;
   SynthesizeKeypoints(bvh.skeleton, bvh.motion, map, {0.015, 0.0, 7}, &keypoints, &weights);
