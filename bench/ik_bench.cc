@@ -7,8 +7,12 @@
 // then wave_both_hands.bvh) played forward and backward so every frame is warm-started from
 // its neighbour. Besides the mean that Google Benchmark reports, each run reports the median
 // and 99th percentile of the single solves and their ratio to the target (median 1 ms,
-// p99 3 ms on one core): median_vs_target <= 1 and p99_vs_target <= 1 meet it.
+// p99 3 ms on one core): median_vs_target <= 1 and p99_vs_target <= 1 meet it. The same
+// percentiles of the thread's CPU time (*_cpu_ms) leave out time the thread was preempted,
+// for a loaded machine.
 #include <benchmark/benchmark.h>
+
+#include <time.h>
 
 #include <chrono>
 
@@ -21,6 +25,12 @@
 
 namespace mocap {
 namespace {
+
+double ThreadCpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
 
 void BM_ParseBvh(benchmark::State& state) {
   const std::string text = ReadFileText(test::DataPath("bvh/walk_turn_left_90f.bvh"));
@@ -73,14 +83,17 @@ void BM_IkSolveWarm(benchmark::State& state) {
                         Span<const double>(weights.data() + f * n, n), out);
   };
   solve(0);  // the initialisation is not what this measures
-  std::vector<double> times_s;
+  std::vector<double> times_s, cpu_times_s;
   times_s.reserve(1 << 16);
+  cpu_times_s.reserve(1 << 16);
   int64_t i = 1, failed = 0;
   double iterations = 0;
   for (auto _ : state) {
     const int f = PingPong(i++, bvh.motion.num_frames);
     const auto start = std::chrono::steady_clock::now();
+    const double cpu_start = ThreadCpuSeconds();
     const IkResult r = solve(f);
+    cpu_times_s.push_back(ThreadCpuSeconds() - cpu_start);
     times_s.push_back(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     failed += r.status != IkStatus::kOk;
@@ -91,6 +104,8 @@ void BM_IkSolveWarm(benchmark::State& state) {
   state.counters["p99_ms"] = p99_ms;
   state.counters["median_vs_target"] = median_ms / 1.0;
   state.counters["p99_vs_target"] = p99_ms / 3.0;
+  state.counters["median_cpu_ms"] = Quantile(cpu_times_s, 0.5) * 1e3;
+  state.counters["p99_cpu_ms"] = Quantile(cpu_times_s, 0.99) * 1e3;
   state.counters["lm_steps"] = iterations / state.iterations();
   state.counters["failed"] = static_cast<double>(failed);
   state.SetLabel(std::string(clip) + ", " + std::to_string(state.range(0)) + " cm noise");
