@@ -25,7 +25,9 @@ TEST(SynthesizeKeypoints, NoiseAndDropoutsFollowTheOptions) {
   SynthesizeKeypoints(fx.bvh.skeleton, fx.bvh.motion, fx.map, options, &again, &w_again);
   ASSERT_EQ(clean.size(), 26u * fx.bvh.motion.num_frames);
   for (size_t i = 0; i < noisy.size(); ++i) {  // same seed, same keypoints
-    if (w_noisy[i] > 0) EXPECT_EQ(noisy[i], again[i]);
+    if (w_noisy[i] > 0) {
+      EXPECT_EQ(noisy[i], again[i]);
+    }
   }
   EXPECT_EQ(w_noisy, w_again);
   double sum_sq = 0;
