@@ -1,7 +1,7 @@
 find_package(benchmark REQUIRED)
 
-# capture: triangulation per frame, synthetic rig frames per second.
-mocap_add_executable(capture_bench
-  SOURCES capture_bench.cc
-  LINKS mocap_capture benchmark::benchmark)
-target_compile_definitions(capture_bench PRIVATE MOCAP_DATA_DIR="${MOCAP_DATA_DIR}")
+# ik_bench: BVH parse, forward kinematics and IK per frame (see the file's header).
+mocap_add_benchmark(ik_bench SOURCES ik_bench.cc LINKS mocap_ik)
+
+# capture_bench: triangulation per frame, synthetic rig frames per second (see its header).
+mocap_add_benchmark(capture_bench SOURCES capture_bench.cc LINKS mocap_capture)

@@ -13,6 +13,7 @@ mocap_add_executable(mocap
     cli/main.cc
     cli/bvh_commands.cc
     cli/calib_commands.cc
+    cli/ik_commands.cc
     cli/session_commands.cc
     cli/synth_commands.cc
   LINKS mocap_ik mocap_capture mocap_kp2d_zmq CLI11::CLI11 nlohmann_json::nlohmann_json)

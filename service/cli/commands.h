@@ -16,5 +16,6 @@ void AddBvhCommands(CLI::App& app);
 void AddCalibCommands(CLI::App& app);
 void AddSessionCommands(CLI::App& app);
 void AddSynthCommands(CLI::App& app);
+void AddIkCommands(CLI::App& app);
 
 }  // namespace mocap::cli

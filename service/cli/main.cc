@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   mocap::cli::AddCalibCommands(app);
   mocap::cli::AddSessionCommands(app);
   mocap::cli::AddSynthCommands(app);
+  mocap::cli::AddIkCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
