@@ -27,6 +27,15 @@ namespace fs = std::filesystem;
 const char* const kCameraKeys[] = {"name",     "size",        "matrix", "distortions",
                                    "rotation", "translation", "fisheye"};
 
+// Image sides above this are a broken file, not a camera.
+constexpr int kMaxImageSide = 100000;
+
+// A pixel count read from an OpenCV file (a real number there), or 0 (rejected by
+// ValidateCamera) when it is out of range.
+int ImageSide(double v) {
+  return std::isfinite(v) && v >= 1 && v <= kMaxImageSide ? static_cast<int>(std::lround(v)) : 0;
+}
+
 int LineOf(const toml::node& node) { return static_cast<int>(node.source().begin.line); }
 
 std::string FormatNumber(double v) {
@@ -51,7 +60,7 @@ class CameraTable {
     camera_.name = key_;
     if (const toml::node* n = table_.get("name")) {
       if (!n->is_string()) Fail(*n, "name", "expected a string");
-      camera_.name = n->value<std::string>().value();
+      camera_.name = n->as_string()->get();
     }
   }
 
@@ -66,7 +75,9 @@ class CameraTable {
 
   double Number(const toml::node& node, const std::string& field) const {
     if (!node.is_number()) Fail(node, field, "'" + Describe(node) + "' is not a number");
-    return node.value<double>().value();
+    // (toml++'s value<double>() refuses integers a double cannot hold exactly.)
+    if (const auto* i = node.as_integer()) return static_cast<double>(i->get());
+    return node.as_floating_point()->get();
   }
 
   // A flat list or a list of lists of numbers.
@@ -84,10 +95,11 @@ class CameraTable {
       return out;
     }
     out.rows = static_cast<int>(array->size());
+    out.cols = static_cast<int>((*array)[0].as_array()->size());
+    if (out.cols == 0) Fail(*node, field, "empty rows");
     for (const toml::node& row_node : *array) {
       const toml::array* row = row_node.as_array();
       if (!row) Fail(row_node, field, "mixes numbers and rows");
-      if (out.cols == 0) out.cols = static_cast<int>(row->size());
       if (static_cast<int>(row->size()) != out.cols) {
         Fail(row_node, field,
              "rows of different lengths (" + std::to_string(out.cols) + " and " +
@@ -127,10 +139,11 @@ class CameraTable {
           "camera '" + c.name + "': size: expected [width, height], got " + Shape(size));
     }
     for (double v : size.values) {
-      if (!std::isfinite(v) || v != std::floor(v)) {
+      if (!std::isfinite(v) || v != std::floor(v) || v < 1 || v > kMaxImageSide) {
         throw InputError(source_, size.line,
-                         "camera '" + c.name + "': size: '" + std::to_string(v) +
-                             "' is not a whole number of pixels");
+                         "camera '" + c.name + "': size: '" + FormatNumber(v) +
+                             "' is not a whole number of pixels in 1.." +
+                             std::to_string(kMaxImageSide));
       }
     }
     c.width = static_cast<int>(size.values[0]);
@@ -167,7 +180,7 @@ class CameraTable {
     // fisheye
     if (const toml::node* f = table_.get("fisheye")) {
       if (!f->is_boolean()) Fail(*f, "fisheye", "expected true or false");
-      c.fisheye = f->value<bool>().value();
+      c.fisheye = f->as_boolean()->get();
     }
     // distortions (optional: none means no distortion)
     if (table_.get("distortions")) {
@@ -216,8 +229,8 @@ class CameraTable {
 
  private:
   static std::string Describe(const toml::node& node) {
-    if (node.is_string()) return node.value<std::string>().value();
-    if (node.is_boolean()) return node.value<bool>().value() ? "true" : "false";
+    if (node.is_string()) return node.as_string()->get();
+    if (node.is_boolean()) return node.as_boolean()->get() ? "true" : "false";
     if (node.is_array()) return "[...]";
     if (node.is_table()) return "{...}";
     return "?";
@@ -256,6 +269,24 @@ std::string FormatDouble(double v) {
   return s;
 }
 
+bool IsBareKey(const std::string& key);
+
+// The table key of camera `index`: its name (as Pose2Sim writes it) where that is a plain key
+// not taken yet, else cam_<index + 1> (with a suffix if even that is taken). Readers go by
+// `name`, so the key only has to be unique.
+std::string TableKey(const Rig& rig, size_t index, std::set<std::string>* taken) {
+  const std::string& name = rig.cameras[index].name;
+  std::string key = name;
+  if (!IsBareKey(key) || taken->count(key)) {
+    key = "cam_" + std::to_string(index + 1);
+    for (int suffix = 2; taken->count(key); ++suffix) {
+      key = "cam_" + std::to_string(index + 1) + "_" + std::to_string(suffix);
+    }
+  }
+  taken->insert(key);
+  return key;
+}
+
 bool IsBareKey(const std::string& key) {
   if (key.empty()) return false;
   for (char ch : key) {
@@ -264,11 +295,21 @@ bool IsBareKey(const std::string& key) {
   return true;
 }
 
+// A TOML basic string: quotes, backslashes and control characters escaped.
 std::string QuoteToml(const std::string& s) {
   std::string out = "\"";
   for (char ch : s) {
-    if (ch == '"' || ch == '\\') out += '\\';
-    out += ch;
+    const unsigned char u = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (u < 0x20 || u == 0x7F) {
+      char escaped[8];
+      std::snprintf(escaped, sizeof(escaped), "\\u%04X", u);
+      out += escaped;
+    } else {
+      out += ch;
+    }
   }
   return out + "\"";
 }
@@ -294,9 +335,8 @@ class OpenCvFile {
     throw InputError(path_, "camera '" + camera + "': " + field + ": " + problem);
   }
 
-  // A matrix of rows x cols (either orientation of a vector accepted when cols == 1).
-  std::vector<double> Matrix(const std::string& camera, const std::string& key, int rows,
-                             int cols) const {
+  // The !!opencv-matrix at `key` as doubles, row-major, with its shape.
+  cv::Mat Read(const std::string& camera, const std::string& key) const {
     const cv::FileNode node = fs_[key];
     if (node.empty()) Fail(camera, key, "missing");
     cv::Mat m;
@@ -306,6 +346,20 @@ class OpenCvFile {
       Fail(camera, key, "not a matrix: " + e.msg);
     }
     if (m.empty()) Fail(camera, key, "not an !!opencv-matrix");
+    cv::Mat d;
+    m.convertTo(d, CV_64F);
+    return d;
+  }
+
+  static std::vector<double> Values(const cv::Mat& m) {
+    const cv::Mat row = m.reshape(1, 1);
+    return std::vector<double>(row.begin<double>(), row.end<double>());
+  }
+
+  // A matrix of rows x cols (either orientation of a vector accepted when cols == 1).
+  std::vector<double> Matrix(const std::string& camera, const std::string& key, int rows,
+                             int cols) const {
+    const cv::Mat m = Read(camera, key);
     const bool vector_ok =
         cols == 1 && static_cast<int>(m.total()) == rows && (m.rows == 1 || m.cols == 1);
     if (!vector_ok && (m.rows != rows || m.cols != cols)) {
@@ -313,28 +367,14 @@ class OpenCvFile {
            "expected " + std::to_string(rows) + "x" + std::to_string(cols) + ", got " +
                std::to_string(m.rows) + "x" + std::to_string(m.cols));
     }
-    cv::Mat d;
-    m.convertTo(d, CV_64F);
-    d = d.reshape(1, 1);
-    return std::vector<double>(d.begin<double>(), d.end<double>());
+    return Values(m);
   }
 
-  // A list of 4 or 5 distortion coefficients (any vector orientation).
+  // A vector of any length and orientation (distortion coefficients).
   std::vector<double> Vector(const std::string& camera, const std::string& key) const {
-    const cv::FileNode node = fs_[key];
-    if (node.empty()) Fail(camera, key, "missing");
-    cv::Mat m;
-    try {
-      node >> m;
-    } catch (const cv::Exception& e) {
-      Fail(camera, key, "not a matrix: " + e.msg);
-    }
-    if (m.empty() || (m.rows != 1 && m.cols != 1))
-      Fail(camera, key, "expected a 1xN or Nx1 matrix");
-    cv::Mat d;
-    m.convertTo(d, CV_64F);
-    d = d.reshape(1, 1);
-    return std::vector<double>(d.begin<double>(), d.end<double>());
+    const cv::Mat m = Read(camera, key);
+    if (m.rows != 1 && m.cols != 1) Fail(camera, key, "expected a 1xN or Nx1 matrix");
+    return Values(m);
   }
 
   double Real(const std::string& camera, const std::string& key) const {
@@ -443,11 +483,11 @@ Rig ReadEasyMocap(const OpenCvFile& file, const CalibrationOptions& options) {
       c.num_distortion = c.fisheye ? 4 : 5;
     }
     if (intri->Has("W_" + n) && intri->Has("H_" + n)) {
-      c.width = static_cast<int>(std::lround(intri->Real(n, "W_" + n)));
-      c.height = static_cast<int>(std::lround(intri->Real(n, "H_" + n)));
+      c.width = ImageSide(intri->Real(n, "W_" + n));
+      c.height = ImageSide(intri->Real(n, "H_" + n));
     } else if (std::isfinite(c.cx) && std::isfinite(c.cy)) {
-      c.width = static_cast<int>(std::lround(2.0 * c.cx));
-      c.height = static_cast<int>(std::lround(2.0 * c.cy));
+      c.width = ImageSide(2.0 * c.cx);
+      c.height = ImageSide(2.0 * c.cy);
     }
     if (extri->Has("R_" + n)) {
       const std::vector<double> r = extri->Matrix(n, "R_" + n, 3, 1);
@@ -476,8 +516,8 @@ Rig ReadOpenCvSample(const OpenCvFile& file) {
   if (!file.Has("image_width") || !file.Has("image_height")) {
     file.Fail(c.name, file.Has("image_width") ? "image_height" : "image_width", "missing");
   }
-  c.width = static_cast<int>(std::lround(file.Real(c.name, "image_width")));
-  c.height = static_cast<int>(std::lround(file.Real(c.name, "image_height")));
+  c.width = ImageSide(file.Real(c.name, "image_width"));
+  c.height = ImageSide(file.Real(c.name, "image_height"));
   SetIntrinsics(file.Matrix(c.name, "camera_matrix", 3, 3), &c, file, "camera_matrix");
   SetDistortion(file.Vector(c.name, "distortion_coefficients"), &c, file,
                 "distortion_coefficients");
@@ -616,8 +656,9 @@ Rig ReadCalibration(const std::string& path, const CalibrationOptions& options) 
 
 std::string FormatPose2SimToml(const Rig& rig, double file_unit_m) {
   std::ostringstream out;
+  std::set<std::string> keys = {"metadata"};
   for (const Camera& c : rig.cameras) {
-    out << "[" << (IsBareKey(c.name) ? c.name : QuoteToml(c.name)) << "]\n";
+    out << "[" << TableKey(rig, &c - rig.cameras.data(), &keys) << "]\n";
     out << "name = " << QuoteToml(c.name) << "\n";
     out << "size = [ " << FormatDouble(c.width) << ", " << FormatDouble(c.height) << "]\n";
     out << "matrix = [ [ " << FormatDouble(c.fx) << ", 0.0, " << FormatDouble(c.cx) << "], [ 0.0, "

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -36,6 +37,8 @@ void ParseOpenPoseJson(std::string_view text, const std::string& source,
     doc = json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
     throw InputError(source, "not valid JSON (byte " + std::to_string(e.byte) + ")");
+  } catch (const json::exception& e) {  // e.g. a number too large for a double
+    throw InputError(source, std::string("not valid JSON: ") + e.what());
   }
   if (!doc.is_object() || !doc.contains("people") || !doc["people"].is_array()) {
     throw InputError(source, "people: missing (expected an OpenPose keypoint file)");
@@ -60,11 +63,12 @@ void ParseOpenPoseJson(std::string_view text, const std::string& source,
       float v[3];
       for (int i = 0; i < 3; ++i) {
         const json& x = values[3 * k + i];
-        if (!x.is_number() || !std::isfinite(x.get<double>())) {
-          throw InputError(
-              source, field + ": value " + std::to_string(3 * k + i) + " is not a finite number");
+        const double d = x.is_number() ? x.get<double>() : NAN;
+        if (!std::isfinite(d) || std::abs(d) > std::numeric_limits<float>::max()) {
+          throw InputError(source, field + ": value " + std::to_string(3 * k + i) +
+                                       " is not a finite number of float range");
         }
-        v[i] = x.get<float>();
+        v[i] = static_cast<float>(d);
       }
       out[k] = v[2] > 0.0f ? Keypoint2D{v[0], v[1], v[2]} : Keypoint2D{};
     }
@@ -72,7 +76,10 @@ void ParseOpenPoseJson(std::string_view text, const std::string& source,
     if (person.contains("person_id")) {
       const json& id = person["person_id"];
       const json* first = id.is_array() && !id.empty() ? &id[0] : &id;
-      if (first->is_number_integer() && first->get<int>() >= 0) track = first->get<int>();
+      if (first->is_number_integer()) {
+        const int64_t value = first->get<int64_t>();
+        if (value >= 0 && value <= INT32_MAX) track = static_cast<int>(value);
+      }
     }
     frame->track_ids[p] = track;
   }

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <bitset>
 #include <cmath>
 #include <limits>
 #include <tuple>
@@ -17,6 +18,8 @@ constexpr int kMaxCameras = 32;
 // Hypotheses whose consistency scores differ by less than this per scored view are equally
 // good; the one nearer the rig's centre wins.
 constexpr double kHypothesisTiePx = 20.0;
+
+int Popcount(uint32_t mask) { return static_cast<int>(std::bitset<32>(mask).count()); }
 
 }  // namespace
 
@@ -247,10 +250,10 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
       }
       errors(X, all, &worst, &fit_sum, &fit_mask);
       if (fit_mask == mask) break;
-      if (__builtin_popcount(fit_mask) < config_.min_views) break;
+      if (Popcount(fit_mask) < config_.min_views) break;
       mask = fit_mask;
     }
-    while (mask && __builtin_popcount(mask) >= config_.min_views) {
+    while (mask && Popcount(mask) >= config_.min_views) {
       if (!solve(mask, &X)) break;
       errors(X, mask, &worst, &fit_sum, &fit_mask);
       if (worst <= max_error2) {
@@ -269,7 +272,7 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
     return false;
   }
   errors(X, chosen, &worst, &fit_sum, &fit_mask);
-  const int count = __builtin_popcount(chosen);
+  const int count = Popcount(chosen);
   double error_sum = 0.0, confidence = 0.0;
   for (int i = 0; i < n; ++i) {
     if (!(chosen & (1u << i))) continue;

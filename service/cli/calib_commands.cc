@@ -21,6 +21,19 @@ std::string Number(double v) {
   return out.str();
 }
 
+// Camera centres hundreds of "metres" out: the file is almost certainly in millimetres.
+void WarnIfMillimetres(const std::string& path, const Rig& rig, double file_unit_m) {
+  if (file_unit_m != 1.0) return;
+  for (const Camera& c : rig.cameras) {
+    if (c.Centre().norm() < 100.0) return;
+  }
+  std::fflush(stdout);
+  std::fprintf(stderr,
+               "note: %s: every camera is over 100 m from the origin; if the file is in "
+               "millimetres (anipose boards measured in mm), pass --units mm\n",
+               path.c_str());
+}
+
 void PrintText(const std::string& path, const Rig& rig) {
   std::printf("%s: %d cameras\n", path.c_str(), rig.size());
   for (const Camera& c : rig.cameras) {
@@ -87,6 +100,7 @@ void AddCalibCommands(CLI::App& app) {
     CalibrationOptions options;
     options.file_unit_m = LengthUnitFromName(info_args->units);
     const Rig rig = ReadCalibration(info_args->file, options);
+    WarnIfMillimetres(info_args->file, rig, options.file_unit_m);
     if (info_args->json) {
       PrintJson(rig);
     } else {
@@ -118,6 +132,7 @@ void AddCalibCommands(CLI::App& app) {
     in.file_unit_m = LengthUnitFromName(convert_args->in_units);
     out.file_unit_m = LengthUnitFromName(convert_args->out_units);
     const Rig rig = ReadCalibration(convert_args->in, in);
+    WarnIfMillimetres(convert_args->in, rig, in.file_unit_m);
     WriteCalibration(convert_args->out, rig, out);
     std::printf("%s: %d cameras\n", convert_args->out.c_str(), rig.size());
   });

@@ -151,6 +151,7 @@ TEST(Calibration, MalformedFilesNameTheCameraFieldAndLine) {
       {"three_distortions", "camera 'cam_02': distortions: expected 4 or 5"},
       {"non_numeric_translation", "camera 'cam_02': translation: 'one' is not a number"},
       {"duplicate_name", "camera 'cam_01' appears twice"},
+      {"huge_size", "camera 'cam_01': size: '1.08661e+10' is not a whole number of pixels"},
       {"not_toml", "not valid TOML"},
   };
   int files = 0;
@@ -241,6 +242,39 @@ TEST(Calibration, ColumnVectorsAndRotationMatricesAreAccepted) {
   EXPECT_EQ(parsed.cameras[0].name, "a");  // no name: the table key
   EXPECT_LT((parsed.cameras[0].Rotation() - R).norm(), 1e-12);
   EXPECT_EQ(parsed.cameras[0].translation_m, Eigen::Vector3d(0.5, 0.25, 3.0));
+}
+
+TEST(Calibration, NamesWithQuotesAndControlCharactersSurviveWriting) {
+  Rig rig = test::TestRing(2);
+  rig.cameras[0].name = "left \"cam\"\\1";
+  rig.cameras[1].name = std::string("tab\there\x01");
+  rig.cameras.push_back(rig.cameras[0]);
+  rig.cameras[2].name = "metadata";
+  const Rig back = ParseTomlCalibration(FormatPose2SimToml(rig), "names.toml");
+  ASSERT_EQ(back.size(), 3);
+  for (int c = 0; c < 3; ++c) EXPECT_EQ(back.cameras[c].name, rig.cameras[c].name);
+}
+
+TEST(Calibration, IntegersOfAnySizeAreNumbers) {
+  // Found by fuzzing: toml++ will not hand out 2^53 + 1 as a double.
+  const Rig rig = ParseTomlCalibration(
+      "[a]\nsize = [1920, 1080]\nmatrix = [[1000, 0, 960], [0, 1000, 540], [0, 0, 1]]\n"
+      "rotation = [0, 0, 0]\ntranslation = [0, 0, 9007199254740993]\n",
+      "big.toml");
+  ASSERT_EQ(rig.size(), 1);
+  EXPECT_EQ(rig.cameras[0].fx, 1000.0);
+  EXPECT_EQ(rig.cameras[0].translation_m.z(), 9007199254740992.0);
+}
+
+TEST(Calibration, RaggedMatricesAreErrors) {
+  // Found by fuzzing: an empty first row once passed as 3x3.
+  for (const char* matrix :
+       {"[[], [0, 1000, 540], [0, 0, 1]]", "[[1000, 0, 960], [0, 1000], [0, 0, 1]]",
+        "[[1000, 0, 960], 5, [0, 0, 1]]"}) {
+    const std::string text = std::string("[a]\nsize = [1920, 1080]\nmatrix = ") + matrix +
+                             "\nrotation = [0, 0, 0]\ntranslation = [0, 0, 1]\n";
+    EXPECT_THROW(ParseTomlCalibration(text, "ragged.toml"), InputError) << matrix;
+  }
 }
 
 TEST(Calibration, FormatFromPath) {

@@ -63,6 +63,12 @@ TEST(OpenPoseJson, ErrorsNameTheFileAndField) {
   std::string bad = TwoPeopleBody25();
   bad.replace(bad.find("0.75"), 4, "\"a\"");
   EXPECT_THROW(ParseOpenPoseJson(bad, "x.json", Body25(), &f), InputError);
+  // Found by fuzzing: numbers too large for a double, or for a float.
+  for (const char* number : {"0.9e1828", "1e300"}) {
+    bad = TwoPeopleBody25();
+    bad.replace(bad.find("0.75"), 4, number);
+    EXPECT_THROW(ParseOpenPoseJson(bad, "x.json", Body25(), &f), InputError) << number;
+  }
 }
 
 TEST(OpenPoseJson, FormatParseRoundTrip) {

@@ -11,3 +11,7 @@ endfunction()
 
 mocap_add_fuzzer(bvh_fuzz SOURCES bvh_fuzz.cc LINKS mocap_ik)
 mocap_add_fuzzer(keypoint_map_fuzz SOURCES keypoint_map_fuzz.cc LINKS mocap_ik)
+mocap_add_fuzzer(calibration_fuzz SOURCES calibration_fuzz.cc LINKS mocap_capture)
+mocap_add_fuzzer(openpose_json_fuzz SOURCES openpose_json_fuzz.cc LINKS mocap_capture)
+mocap_add_fuzzer(keypoints2d_fuzz SOURCES keypoints2d_fuzz.cc LINKS mocap_capture)
+mocap_add_fuzzer(session_fuzz SOURCES session_fuzz.cc LINKS mocap_capture)
