@@ -26,7 +26,7 @@ CameraFrame2D SomeFrame(const KeypointLayout& layout, int camera, int people) {
   return f;
 }
 
-class DecoderTest : public ::testing::Test {
+class Keypoints2DDecoderTest : public ::testing::Test {
  protected:
   Rig rig_ = test::TestRing(4);
   std::vector<std::string> lines_;
@@ -46,7 +46,7 @@ class DecoderTest : public ::testing::Test {
   }
 };
 
-TEST_F(DecoderTest, RoundTripKeepsEverything) {
+TEST_F(Keypoints2DDecoderTest, RoundTripKeepsEverything) {
   const CameraFrame2D in = SomeFrame(Halpe26(), 2, 2);
   const std::string bytes = SerializeKeypoints2D(in, rig_);
   ASSERT_TRUE(decoder_.Decode(bytes.data(), bytes.size(), 77, &out_));
@@ -68,7 +68,7 @@ TEST_F(DecoderTest, RoundTripKeepsEverything) {
   EXPECT_TRUE(lines_.empty());
 }
 
-TEST_F(DecoderTest, MalformedMessagesAreCountedAndDropped) {
+TEST_F(Keypoints2DDecoderTest, MalformedMessagesAreCountedAndDropped) {
   const std::string garbage = "\xff\xff\xff\xff not protobuf";
   EXPECT_FALSE(decoder_.Decode(garbage.data(), garbage.size(), 1, &out_));
   pb::Keypoints2D m = Message();
@@ -110,7 +110,7 @@ TEST_F(DecoderTest, MalformedMessagesAreCountedAndDropped) {
   EXPECT_TRUE(DecodeMessage(Message()));
 }
 
-TEST_F(DecoderTest, EmptyLayoutNameAndNoPeopleAreFine) {
+TEST_F(Keypoints2DDecoderTest, EmptyLayoutNameAndNoPeopleAreFine) {
   pb::Keypoints2D m = Message();
   m.clear_layout();
   EXPECT_TRUE(DecodeMessage(m));
@@ -119,7 +119,7 @@ TEST_F(DecoderTest, EmptyLayoutNameAndNoPeopleAreFine) {
   EXPECT_EQ(out_.num_people, 0);
 }
 
-TEST_F(DecoderTest, OutOfImageKeypointsBecomeMissing) {
+TEST_F(Keypoints2DDecoderTest, OutOfImageKeypointsBecomeMissing) {
   pb::Keypoints2D m = Message();
   m.mutable_people(0)->set_keypoints(3 * 5, -40.0f);  // x far left
   m.mutable_people(0)->set_keypoints(3 * 6 + 1,

@@ -95,7 +95,7 @@ TEST(OpenPoseJson, FrameNumberFromFileName) {
   EXPECT_EQ(FrameNumberFromFileName(OpenPoseFileName("cam_01", 42)), 42);
 }
 
-class FoldersTest : public ::testing::Test {
+class OpenPoseFoldersTest : public ::testing::Test {
  protected:
   void Write(const std::string& folder, const std::string& file) {
     std::filesystem::create_directories(dir_.path() / folder);
@@ -109,7 +109,7 @@ class FoldersTest : public ::testing::Test {
   Rig rig_ = test::TestRing(2);  // cam_01, cam_02
 };
 
-TEST_F(FoldersTest, MatchesFoldersToCamerasByName) {
+TEST_F(OpenPoseFoldersTest, MatchesFoldersToCamerasByName) {
   Write("cam02_json", "cam02_000000000005_keypoints.json");
   Write("cam02_json", "cam02_000000000006_keypoints.json");
   Write("cam01_json", "cam01_000000000006_keypoints.json");
@@ -129,7 +129,7 @@ TEST_F(FoldersTest, MatchesFoldersToCamerasByName) {
   EXPECT_FLOAT_EQ(f.person(0)[2].x, 20.0f);
 }
 
-TEST_F(FoldersTest, FallsBackToSortedOrderWhenNamesDiffer) {
+TEST_F(OpenPoseFoldersTest, FallsBackToSortedOrderWhenNamesDiffer) {
   Write("side_json", "side.0001.json");
   Write("front_json", "front.0001.json");
   const OpenPoseFolders folders(dir_.path().string(), rig_, Halpe26());
@@ -138,7 +138,7 @@ TEST_F(FoldersTest, FallsBackToSortedOrderWhenNamesDiffer) {
   EXPECT_EQ(std::filesystem::path(folders.folder(1)).filename(), "side_json");
 }
 
-TEST_F(FoldersTest, RejectsWrongFolderCountsAndDuplicateFrames) {
+TEST_F(OpenPoseFoldersTest, RejectsWrongFolderCountsAndDuplicateFrames) {
   Write("front_json", "a_000000000001_keypoints.json");
   EXPECT_THROW(OpenPoseFolders(dir_.path().string(), rig_, Halpe26()), InputError);
   Write("cam_01_json", "a_000000000001_keypoints.json");

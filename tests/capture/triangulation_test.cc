@@ -209,7 +209,7 @@ TEST(Triangulator, MissingCamerasAreSkipped) {
   }
 }
 
-class PeopleTest : public ::testing::Test {
+class TriangulatorPeopleTest : public ::testing::Test {
  protected:
   Rig rig_ = test::TestRing(8, 4.5);
   std::vector<Eigen::Vector3d> subject_ = Pose(Eigen::Vector3d(0.1, 0, -0.1));
@@ -242,7 +242,7 @@ class PeopleTest : public ::testing::Test {
   }
 };
 
-TEST_F(PeopleTest, PicksTheSubjectNearestTheRigCentreWithoutHistory) {
+TEST_F(TriangulatorPeopleTest, PicksTheSubjectNearestTheRigCentreWithoutHistory) {
   Triangulator t(rig_, Halpe26());
   std::vector<int> index;
   KeypointFrame3D out;
@@ -251,7 +251,7 @@ TEST_F(PeopleTest, PicksTheSubjectNearestTheRigCentreWithoutHistory) {
   EXPECT_EQ(t.stats().person_by_hypothesis, 1u);
 }
 
-TEST_F(PeopleTest, UsesTheSinglePersonViewsWhenThereAreTwo) {
+TEST_F(TriangulatorPeopleTest, UsesTheSinglePersonViewsWhenThereAreTwo) {
   Triangulator t(rig_, Halpe26());
   // The other person stands nearer the centre this time: only the views that see one
   // person (the subject) can tell.
@@ -263,7 +263,7 @@ TEST_F(PeopleTest, UsesTheSinglePersonViewsWhenThereAreTwo) {
   EXPECT_EQ(t.stats().person_by_single_views, 1u);
 }
 
-TEST_F(PeopleTest, FollowsThePreviousPose) {
+TEST_F(TriangulatorPeopleTest, FollowsThePreviousPose) {
   Triangulator t(rig_, Halpe26());
   KeypointFrame3D out;
   // First frame: the subject alone (away from the centre), then both, the other person nearer
