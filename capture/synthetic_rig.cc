@@ -264,17 +264,20 @@ SyntheticRig::SyntheticRig(SynthMotion subject, std::optional<SynthMotion> distr
   }
 
   if (distractor_) {
-    // Beside the subject: perpendicular to its main direction of travel.
+    // Beside the subject, perpendicular to its main direction of travel, and moving with it:
+    // each frame the distractor's root is put at the subject's root plus the side offset.
     Eigen::Vector2d side(1.0, 0.0);
     if (range_m > 0.25) {
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(scatter);
       const Eigen::Vector2d travel = es.eigenvectors().col(1);
       side = Eigen::Vector2d(-travel.y(), travel.x());
     }
-    const std::vector<Eigen::Vector3d> dpath = RootPath(*distractor_);
-    const Eigen::Vector3d target =
-        centre + config_.noise.distractor_offset_m * Eigen::Vector3d(side.x(), 0.0, side.y());
-    Precompute(*distractor_, target - MeanHorizontal(dpath), &distractor_kp_);
+    distractor_offset_m_ =
+        config_.noise.distractor_offset_m * Eigen::Vector3d(side.x(), 0.0, side.y());
+    subject_root_m_ = path;
+    for (Eigen::Vector3d& p : subject_root_m_) p += subject_shift_m_;
+    distractor_root_m_ = RootPath(*distractor_);
+    Precompute(*distractor_, Eigen::Vector3d::Zero(), &distractor_kp_);
   }
   limbs_ = Limbs(layout());
 
@@ -370,8 +373,14 @@ bool SyntheticRig::Next(SynthFrame* out) {
     const double t = i * subject_.bvh.motion.frame_time_s;
     const int dn = distractor_->bvh.motion.num_frames;
     // Half a clip ahead, so the same clip as distractor shows a different pose.
-    const int64_t df = std::llround(t / distractor_->bvh.motion.frame_time_s) + dn / 2;
-    distractor = &distractor_kp_[static_cast<size_t>(df % dn)];
+    const size_t df =
+        static_cast<size_t>((std::llround(t / distractor_->bvh.motion.frame_time_s) + dn / 2) % dn);
+    Eigen::Vector3d shift = subject_root_m_[f] - distractor_root_m_[df];
+    shift.y() = 0.0;
+    shift += distractor_offset_m_;
+    distractor_points_.resize(K);
+    for (int k = 0; k < K; ++k) distractor_points_[k] = distractor_kp_[df][k] + shift;
+    distractor = &distractor_points_;
   }
   const int people = distractor && nc.distractor_visible ? 2 : 1;
 

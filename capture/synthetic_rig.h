@@ -4,8 +4,10 @@
 //
 // World frame: Y up, metres, floor at y = 0 (BVH's frame). The subject is moved
 // horizontally so that its mean root position over the clip sits at the volume centre. A
-// second, distractor motion is placed beside it (perpendicular to the subject's main
-// direction of travel) and is the source of mis-association spikes.
+// second, distractor motion walks beside it: every frame its root is put
+// `distractor_offset_m` to the side of the subject's (perpendicular to the subject's main
+// direction of travel), its own motion played half a clip ahead. It is the source of
+// mis-association spikes.
 //
 // Noise, per camera and keypoint:
 //  - Gaussian pixel noise, sigma = pixel_sigma_px * (depth / reference depth) * exp(spread * n)
@@ -175,7 +177,10 @@ class SyntheticRig {
   std::vector<std::vector<double>> channels_;                // per clip frame, placed
   std::vector<std::vector<Eigen::Vector3d>> subject_kp_;     // per clip frame
   std::vector<std::vector<Eigen::Vector3d>> distractor_kp_;  // per distractor frame
-  std::vector<std::vector<int>> limbs_;                      // keypoint indices per limb
+  std::vector<Eigen::Vector3d> subject_root_m_;              // per clip frame, placed
+  std::vector<Eigen::Vector3d> distractor_root_m_;           // per distractor frame
+  Eigen::Vector3d distractor_offset_m_ = Eigen::Vector3d::Zero();
+  std::vector<std::vector<int>> limbs_;  // keypoint indices per limb
   std::vector<CameraStreams> streams_;
   std::mt19937_64 spike_rng_;
   std::vector<Spike> spikes_;
@@ -183,6 +188,7 @@ class SyntheticRig {
   // Per-frame buffers.
   std::vector<Eigen::Vector2d> subject_px_, distractor_px_;
   std::vector<double> subject_depth_, distractor_depth_;
+  std::vector<Eigen::Vector3d> distractor_points_;
 };
 
 }  // namespace mocap

@@ -336,6 +336,30 @@ TEST(SyntheticRig, VisibleDistractorIsASecondPerson) {
   }
 }
 
+TEST(SyntheticRig, DistractorWalksBesideTheSubject) {
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::None();
+  config.noise.distractor_visible = true;
+  SyntheticRig rig(Motion("walk_turn_left_90f.bvh"), Motion("walk_turn_left_90f.bvh"), config);
+  Triangulator t(rig.rig(), rig.layout());
+  const int mid_hip = rig.layout().Find("mid_hip");
+  SynthFrame f;
+  KeypointFrame3D out;
+  for (int i = 0; i < 90; ++i) {
+    ASSERT_TRUE(rig.Next(&f));
+    FrameSet set = AsSet(f);
+    for (CameraFrame2D& v : set.views) {  // keep only the distractor (person 1)
+      for (int k = 0; k < rig.layout().size(); ++k) v.person(0)[k] = v.person(1)[k];
+      v.Resize(&rig.layout(), 1);
+    }
+    t.Triangulate(set, &out);
+    ASSERT_TRUE(out.keypoints[mid_hip].valid());
+    Eigen::Vector3d d = out.keypoints[mid_hip].position_m - f.keypoints_m[mid_hip];
+    d.y() = 0.0;
+    EXPECT_NEAR(d.norm(), 1.5, 0.3) << "frame " << i;  // the default side offset, give or take the pose
+  }
+}
+
 TEST(SyntheticRig, StopsAtTheEndUnlessLooping) {
   SyntheticRigConfig config;
   config.loop = false;
