@@ -1,6 +1,5 @@
 #include "capture/triangulation.h"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <bitset>
@@ -19,24 +18,60 @@ constexpr int kMaxCameras = 32;
 // good; the one nearer the rig's centre wins.
 constexpr double kHypothesisTiePx = 20.0;
 
+// adj(M) = det(M) M^-1, from the 2x2 minors of rows 0-1 and rows 2-3 (Laplace expansion).
+Eigen::Matrix4d Adjugate(const Eigen::Matrix4d& m) {
+  const double s0 = m(0, 0) * m(1, 1) - m(1, 0) * m(0, 1);
+  const double s1 = m(0, 0) * m(1, 2) - m(1, 0) * m(0, 2);
+  const double s2 = m(0, 0) * m(1, 3) - m(1, 0) * m(0, 3);
+  const double s3 = m(0, 1) * m(1, 2) - m(1, 1) * m(0, 2);
+  const double s4 = m(0, 1) * m(1, 3) - m(1, 1) * m(0, 3);
+  const double s5 = m(0, 2) * m(1, 3) - m(1, 2) * m(0, 3);
+  const double c5 = m(2, 2) * m(3, 3) - m(3, 2) * m(2, 3);
+  const double c4 = m(2, 1) * m(3, 3) - m(3, 1) * m(2, 3);
+  const double c3 = m(2, 1) * m(3, 2) - m(3, 1) * m(2, 2);
+  const double c2 = m(2, 0) * m(3, 3) - m(3, 0) * m(2, 3);
+  const double c1 = m(2, 0) * m(3, 2) - m(3, 0) * m(2, 2);
+  const double c0 = m(2, 0) * m(3, 1) - m(3, 0) * m(2, 1);
+  Eigen::Matrix4d a;
+  a(0, 0) = m(1, 1) * c5 - m(1, 2) * c4 + m(1, 3) * c3;
+  a(0, 1) = -m(0, 1) * c5 + m(0, 2) * c4 - m(0, 3) * c3;
+  a(0, 2) = m(3, 1) * s5 - m(3, 2) * s4 + m(3, 3) * s3;
+  a(0, 3) = -m(2, 1) * s5 + m(2, 2) * s4 - m(2, 3) * s3;
+  a(1, 0) = -m(1, 0) * c5 + m(1, 2) * c2 - m(1, 3) * c1;
+  a(1, 1) = m(0, 0) * c5 - m(0, 2) * c2 + m(0, 3) * c1;
+  a(1, 2) = -m(3, 0) * s5 + m(3, 2) * s2 - m(3, 3) * s1;
+  a(1, 3) = m(2, 0) * s5 - m(2, 2) * s2 + m(2, 3) * s1;
+  a(2, 0) = m(1, 0) * c4 - m(1, 1) * c2 + m(1, 3) * c0;
+  a(2, 1) = -m(0, 0) * c4 + m(0, 1) * c2 - m(0, 3) * c0;
+  a(2, 2) = m(3, 0) * s4 - m(3, 1) * s2 + m(3, 3) * s0;
+  a(2, 3) = -m(2, 0) * s4 + m(2, 1) * s2 - m(2, 3) * s0;
+  a(3, 0) = -m(1, 0) * c3 + m(1, 1) * c1 - m(1, 2) * c0;
+  a(3, 1) = m(0, 0) * c3 - m(0, 1) * c1 + m(0, 2) * c0;
+  a(3, 2) = -m(3, 0) * s3 + m(3, 1) * s1 - m(3, 2) * s0;
+  a(3, 3) = m(2, 0) * s3 - m(2, 1) * s1 + m(2, 2) * s0;
+  return a;
+}
+
 int Popcount(uint32_t mask) { return static_cast<int>(std::bitset<32>(mask).count()); }
 
 }  // namespace
 
 bool SolveDltNormal(const Eigen::Matrix4d& normal, Eigen::Vector3d* point) {
-  // Inverse iteration: each step shrinks the error by the ratio of the two smallest
-  // eigenvalues, tiny for a well-posed point, so three steps reach double precision. The
-  // shift keeps the Cholesky factorisation regular when the data are exact (smallest
-  // eigenvalue 0) without slowing the convergence.
-  const double shift = 1e-12 * normal.trace();
-  const Eigen::LLT<Eigen::Matrix4d> llt(normal + shift * Eigen::Matrix4d::Identity());
-  Eigen::Vector4d v(0.0, 0.0, 0.0, 1.0);
-  bool ok = llt.info() == Eigen::Success;
-  for (int i = 0; i < 3 && ok; ++i) {
-    v = llt.solve(v);
+  // Power iteration on the adjugate: adj(M) has M's eigenvectors with eigenvalues the products
+  // of the other three eigenvalues, so its dominant eigenvector is M's smallest, and each step
+  // shrinks the error by the ratio of M's two smallest eigenvalues (tiny for a well-posed
+  // point). Unlike M^-1 it exists when the data are exact (M singular).
+  const Eigen::Matrix4d adj = Adjugate(normal);
+  int start;
+  adj.diagonal().maxCoeff(&start);
+  Eigen::Vector4d v = adj.col(start);
+  bool ok = true;
+  for (int i = 0; i < 4 && ok; ++i) {
     const double norm = v.norm();
-    ok = norm > 0.0 && std::isfinite(norm);
-    if (ok) v /= norm;
+    ok = norm > 1e-300 && std::isfinite(norm);
+    if (!ok) break;
+    v /= norm;
+    if (i < 3) v = adj * v;
   }
   if (!ok) {
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> solver(normal);

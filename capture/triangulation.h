@@ -70,9 +70,9 @@ struct TriangulationStats {
 
 // The homogeneous DLT solution from the rows' normal matrix M = A^T A: the right singular
 // vector of A's smallest singular value (M's eigenvector of the smallest eigenvalue), found by
-// shifted inverse iteration (a 4x4 Cholesky factorisation and three solves: about five times
-// faster than Eigen's eigensolver, which remains the fallback) and dehomogenised. False for a
-// point at infinity.
+// power iteration on M's adjugate (a 4x4 cofactor matrix and three products: several times
+// faster than Eigen's eigensolver, which remains the fallback for degenerate systems) and
+// dehomogenised. False for a point at infinity.
 bool SolveDltNormal(const Eigen::Matrix4d& normal, Eigen::Vector3d* point);
 
 class Triangulator {
