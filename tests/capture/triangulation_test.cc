@@ -46,9 +46,8 @@ FrameSet Project(const Rig& rig, const std::vector<std::vector<Eigen::Vector3d>>
   return set;
 }
 
-// float pixels lose up to ~3e-5 px; keep pixels as doubles for the exactness test by
-// rounding the truth onto float-representable pixels instead: compare against the truth
-// triangulated from those very pixels is circular, so allow for the float rounding.
+// Keypoints travel as float pixels (rounding up to ~6e-5 px at x = 1900): far below the
+// 0.1 mm asked for here.
 TEST(Triangulator, ExactProjectionsTriangulateBackWithinATenthOfAMillimetre) {
   const Rig rig = test::TestRing(8, 4.5);
   Triangulator t(rig, Halpe26());
