@@ -23,6 +23,11 @@ include(MocapHelpers)
 if(MOCAP_SANITIZE)
   add_compile_options(-fsanitize=${MOCAP_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${MOCAP_SANITIZE})
+  # Under ASan, Eigen stops trusting glibc's 16-byte malloc alignment and switches to its own
+  # aligned allocator, while the uninstrumented Debian libraries (Ceres) keep using malloc:
+  # matrices allocated in one and freed in the other then look like heap overflows. Keep
+  # Eigen's allocation identical on both sides.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 # Where the data that ships with the product (demo clips, keypoint maps, models) lives.
