@@ -5,5 +5,8 @@ mocap_add_executable(mocap
   SOURCES
     cli/main.cc
     cli/bvh_commands.cc
-  LINKS mocap_ik CLI11::CLI11)
-target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")
+    cli/denoise_commands.cc
+    cli/progress.cc
+  LINKS mocap_ik mocap_denoise CLI11::CLI11)
+target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}"
+  MOCAP_MODELS_DIR="${MOCAP_MODELS_DIR}")

@@ -13,5 +13,7 @@ struct CliExit {
 };
 
 void AddBvhCommands(CLI::App& app);
+// train, eval-denoise, tune-filters, denoise, model info (service/cli/denoise_commands.cc).
+void AddDenoiseCommands(CLI::App& app);
 
 }  // namespace mocap::cli

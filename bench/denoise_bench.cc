@@ -1,0 +1,92 @@
+// Per-frame cost of streaming denoising: the network (shipped model when present, else a
+// fresh network of the default configuration: same cost) for 1..16 subjects, and the
+// classical filters. Single-threaded (libtorch intra-op threads = 1), as in the daemon.
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+#include <memory>
+
+#include "denoise/model.h"
+#include "denoise/streaming_denoiser.h"
+#include "ik/bvh.h"
+
+namespace mocap {
+namespace {
+
+const Bvh& Clip() {
+  static const Bvh bvh = ReadBvh(std::string(MOCAP_DATA_DIR) + "/clips/walk_normal.bvh");
+  return bvh;
+}
+
+std::shared_ptr<const DenoiserModel> Model() {
+  static std::shared_ptr<const DenoiserModel> model = [] {
+    const std::string path = std::string(MOCAP_MODELS_DIR) + "/default.pt";
+    if (std::filesystem::exists(path))
+      return std::make_shared<const DenoiserModel>(DenoiserModel::Load(path));
+    const ChannelLayout layout = ChannelLayout::FromSkeleton(Clip().skeleton);
+    ModelInfo info;
+    info.net = NetConfig::Default(Arch::kUnet1d);
+    info.num_joints = layout.num_joints();
+    info.layout_signature = layout.Signature();
+    return std::make_shared<const DenoiserModel>(DenoiserModel::Create(info, 1));
+  }();
+  return model;
+}
+
+void Stream(benchmark::State& state, const StreamingConfig& config,
+            std::shared_ptr<const DenoiserModel> model) {
+  const Bvh& bvh = Clip();
+  const int subjects = static_cast<int>(state.range(0));
+  StreamingConfig c = config;
+  c.max_subjects = subjects;
+  StreamingDenoiser denoiser(bvh.skeleton, c, model);
+  std::vector<std::vector<double>> out(subjects, std::vector<double>(bvh.motion.num_channels));
+  std::vector<StreamInput> inputs(subjects);
+  std::vector<StreamOutput> outputs(subjects);
+  for (int s = 0; s < subjects; ++s) outputs[s].channels = out[s].data();
+  int t = 0;
+  for (auto _ : state) {
+    for (int s = 0; s < subjects; ++s) {
+      inputs[s].kind = StreamInputKind::kFrame;
+      inputs[s].channels = bvh.motion.frame((t + 7 * s) % bvh.motion.num_frames);
+    }
+    denoiser.Push(inputs, outputs);
+    benchmark::DoNotOptimize(out[0][0]);
+    ++t;
+  }
+  // Seconds per subject-frame (Google Benchmark prints it with a unit, e.g. "312us").
+  state.counters["per_subject_frame"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * subjects,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+void BM_StreamModel(benchmark::State& state) {
+  SetTorchThreads(1);
+  StreamingConfig config;
+  config.lookahead = static_cast<int>(state.range(1));
+  Stream(state, config, Model());
+}
+BENCHMARK(BM_StreamModel)
+    ->ArgsProduct({{1, 4, 16}, {0, 8}})
+    ->ArgNames({"subjects", "lookahead"})
+    ->UseRealTime();
+
+void BM_StreamFilter(benchmark::State& state) {
+  StreamingConfig config;
+  config.backend = StreamingConfig::Backend::kFilter;
+  config.filter.kind = static_cast<FilterKind>(state.range(1));
+  config.filter.past = 8;
+  config.lookahead = 8;
+  Stream(state, config, nullptr);
+}
+BENCHMARK(BM_StreamFilter)
+    ->ArgsProduct(
+        {{1},
+         {static_cast<int>(FilterKind::kOneEuro), static_cast<int>(FilterKind::kButterworth),
+          static_cast<int>(FilterKind::kSavgol), static_cast<int>(FilterKind::kGaussian)}})
+    ->ArgNames({"subjects", "filter"});
+
+}  // namespace
+}  // namespace mocap
+
+BENCHMARK_MAIN();

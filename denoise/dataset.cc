@@ -1,0 +1,227 @@
+#include "denoise/dataset.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include "ik/input_error.h"
+
+namespace mocap {
+
+std::string SplitName(Split split) {
+  switch (split) {
+    case Split::kTrain:
+      return "train";
+    case Split::kDev:
+      return "dev";
+    case Split::kTest:
+      return "test";
+  }
+  return "?";
+}
+
+std::optional<Split> ParseSplit(std::string_view name) {
+  for (Split s : {Split::kTrain, Split::kDev, Split::kTest}) {
+    if (SplitName(s) == name) return s;
+  }
+  return std::nullopt;
+}
+
+Split SplitOfFile(const std::string& path) {
+  const std::string name = std::filesystem::path(path).filename().string();
+  uint64_t h = 14695981039346656037ull;
+  for (unsigned char c : name) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  switch (h % 10) {
+    case 0:
+      return Split::kDev;
+    case 1:
+      return Split::kTest;
+    default:
+      return Split::kTrain;
+  }
+}
+
+namespace {
+
+Clip MakeClip(const std::string& name, const ChannelLayout& layout, Motion motion) {
+  Clip clip;
+  clip.name = name;
+  clip.angles.resize(static_cast<size_t>(motion.num_frames) * layout.num_angles());
+  for (int t = 0; t < motion.num_frames; ++t) {
+    layout.AnglesFromFrame(motion.frame(t),
+                           clip.angles.data() + static_cast<size_t>(t) * layout.num_angles());
+  }
+  clip.motion = std::move(motion);
+  return clip;
+}
+
+}  // namespace
+
+MotionSet MotionSet::Load(const std::string& dir, std::optional<Split> split, int max_files,
+                          int threads, const LoadProgress& progress) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) throw InputError(dir, "not a directory");
+  std::vector<std::string> paths;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.is_regular_file() && entry.path().extension() == ".bvh") {
+      const std::string path = entry.path().string();
+      if (!split || SplitOfFile(path) == *split) paths.push_back(path);
+    }
+  }
+  std::sort(paths.begin(), paths.end());
+  if (paths.empty()) {
+    throw InputError(
+        dir, "no .bvh files" + (split ? " in the " + SplitName(*split) + " split" : std::string()));
+  }
+  if (max_files > 0 && max_files < static_cast<int>(paths.size())) {
+    std::vector<std::string> spread;
+    for (int i = 0; i < max_files; ++i) {
+      spread.push_back(paths[static_cast<size_t>(i) * paths.size() / max_files]);
+    }
+    paths = std::move(spread);
+  }
+
+  std::vector<std::optional<Bvh>> parsed(paths.size());
+  std::vector<std::string> errors(paths.size());
+  std::atomic<int> next{0}, done{0};
+  std::mutex progress_mutex;
+  auto worker = [&] {
+    for (int i = next++; i < static_cast<int>(paths.size()); i = next++) {
+      try {
+        parsed[i] = ReadBvh(paths[i]);
+      } catch (const InputError& e) {
+        errors[i] = e.what();
+      }
+      const int d = ++done;
+      if (progress) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        progress(d, static_cast<int>(paths.size()));
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  for (size_t i = 0; i < paths.size(); ++i) {
+    if (!errors[i].empty()) throw InputError(paths[i], errors[i]);
+  }
+
+  MotionSet set;
+  set.skeleton_ = parsed[0]->skeleton;
+  set.layout_ = ChannelLayout::FromSkeleton(set.skeleton_);
+  set.frame_time_s_ = parsed[0]->motion.frame_time_s;
+  const std::string signature = set.layout_.Signature();
+  for (size_t i = 0; i < paths.size(); ++i) {
+    Bvh& bvh = *parsed[i];
+    if (bvh.skeleton.num_channels() != set.skeleton_.num_channels() ||
+        ChannelLayout::FromSkeleton(bvh.skeleton).Signature() != signature) {
+      throw InputError(paths[i],
+                       "skeleton differs from " + paths[0] + "'s (joints or channel orders)");
+    }
+    if (std::fabs(bvh.motion.frame_time_s - set.frame_time_s_) > 1e-6) {
+      throw InputError(paths[i], "frame time " + std::to_string(bvh.motion.frame_time_s) +
+                                     " s differs from " + paths[0] + "'s " +
+                                     std::to_string(set.frame_time_s_) + " s");
+    }
+    set.clips_.push_back(MakeClip(std::filesystem::path(paths[i]).filename().string(), set.layout_,
+                                  std::move(bvh.motion)));
+    parsed[i].reset();
+  }
+  return set;
+}
+
+MotionSet MotionSet::FromBvh(const std::vector<std::pair<std::string, Bvh>>& files) {
+  MOCAP_CHECK(!files.empty());
+  MotionSet set;
+  set.skeleton_ = files[0].second.skeleton;
+  set.layout_ = ChannelLayout::FromSkeleton(set.skeleton_);
+  set.frame_time_s_ = files[0].second.motion.frame_time_s;
+  for (const auto& [name, bvh] : files) {
+    if (ChannelLayout::FromSkeleton(bvh.skeleton).Signature() != set.layout_.Signature()) {
+      throw InputError(name, "skeleton differs from " + files[0].first + "'s");
+    }
+    set.clips_.push_back(MakeClip(name, set.layout_, bvh.motion));
+  }
+  return set;
+}
+
+int64_t MotionSet::total_frames() const {
+  int64_t n = 0;
+  for (const Clip& c : clips_) n += c.motion.num_frames;
+  return n;
+}
+
+std::vector<AngleClip> MotionSet::Donors() const {
+  std::vector<AngleClip> donors;
+  for (const Clip& c : clips_) donors.push_back({c.angles.data(), c.motion.num_frames});
+  return donors;
+}
+
+WindowSampler::WindowSampler(const MotionSet& set, const WindowConfig& config)
+    : set_(set), config_(config), donors_(set.Donors()) {
+  MOCAP_CHECK(config.window >= 2);
+  int64_t total = 0;
+  for (int i = 0; i < static_cast<int>(set.clips().size()); ++i) {
+    const int windows = set.clips()[i].motion.num_frames - config.window + 1;
+    if (windows <= 0) continue;
+    total += windows;
+    clip_index_.push_back(i);
+    cumulative_.push_back(total);
+  }
+  if (cumulative_.empty()) {
+    throw InputError("data",
+                     "no clip has the " + std::to_string(config.window) + " frames a window needs");
+  }
+}
+
+void WindowSampler::Sample(Rng& rng, double* clean, double* noisy, uint8_t* spike_mask) const {
+  const int na = set_.layout().num_angles();
+  const int T = config_.window;
+  const int64_t pick =
+      static_cast<int64_t>(rng.Uniform() * static_cast<double>(cumulative_.back()));
+  const int slot = static_cast<int>(std::upper_bound(cumulative_.begin(), cumulative_.end(), pick) -
+                                    cumulative_.begin());
+  const int clip_id = clip_index_[slot];
+  const int start = static_cast<int>(pick - (slot ? cumulative_[slot - 1] : 0));
+  const Clip& clip = set_.clips()[clip_id];
+
+  const int pre = std::min(start, config_.preroll);
+  const int frames = pre + T;
+  thread_local std::vector<double> buffer;
+  thread_local std::vector<uint8_t> mask;
+  buffer.assign(clip.angles.begin() + static_cast<size_t>(start - pre) * na,
+                clip.angles.begin() + static_cast<size_t>(start + T) * na);
+  mask.assign(static_cast<size_t>(frames) * na, 0);
+  std::copy(clip.angles.begin() + static_cast<size_t>(start) * na,
+            clip.angles.begin() + static_cast<size_t>(start + T) * na, clean);
+  CorruptAngles(set_.layout(), config_.noise, donors_, clip_id, buffer.data(), frames, pre,
+                mask.data(), rng);
+  std::copy(buffer.begin() + static_cast<size_t>(pre) * na, buffer.end(), noisy);
+  if (spike_mask) std::copy(mask.begin() + static_cast<size_t>(pre) * na, mask.end(), spike_mask);
+
+  if (rng.Uniform() < config_.startup_prob) {
+    const int k = 1 + rng.UniformInt(T - 1);
+    for (int t = 0; t < k; ++t) {
+      std::copy(noisy + k * na, noisy + (k + 1) * na, noisy + t * na);
+      std::copy(clean + k * na, clean + (k + 1) * na, clean + t * na);
+      if (spike_mask)
+        std::copy(spike_mask + k * na, spike_mask + (k + 1) * na, spike_mask + t * na);
+    }
+  }
+  if (rng.Uniform() < config_.gap_prob) {
+    const int length = 1 + rng.UniformInt(std::max(1, T / 2));
+    const int begin = 1 + rng.UniformInt(T - 1);
+    for (int t = begin; t < std::min(T, begin + length); ++t) {
+      std::copy(noisy + (t - 1) * na, noisy + t * na, noisy + t * na);
+    }
+  }
+}
+
+}  // namespace mocap

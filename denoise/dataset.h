@@ -1,0 +1,90 @@
+// Motion files for training and evaluation: a deterministic split by file, loading a folder of
+// BVH files that share one skeleton, and drawing noisy/clean training windows.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "denoise/channel_layout.h"
+#include "denoise/noise.h"
+#include "denoise/random.h"
+#include "ik/bvh.h"
+
+namespace mocap {
+
+// Split by file: FNV-1a (64 bit) of the file's base name, modulo 10: 0 -> dev, 1 -> test,
+// everything else -> train. Stable across machines and independent of the folder's contents.
+enum class Split { kTrain, kDev, kTest };
+std::string SplitName(Split split);
+std::optional<Split> ParseSplit(std::string_view name);
+Split SplitOfFile(const std::string& path);
+
+struct Clip {
+  std::string name;            // base name of the file
+  Motion motion;               // every channel
+  std::vector<double> angles;  // frames x layout.num_angles(), the feature angles
+};
+
+// Called with (files done, files total).
+using LoadProgress = std::function<void(int, int)>;
+
+class MotionSet {
+ public:
+  // Reads the *.bvh files of `dir` (in name order) that belong to `split` (all when empty);
+  // with max_files > 0, that many spread evenly over the name order. Every file must have
+  // the first one's skeleton layout and frame time (InputError naming the file otherwise).
+  // Uses up to `threads` threads.
+  static MotionSet Load(const std::string& dir, std::optional<Split> split, int max_files = 0,
+                        int threads = 2, const LoadProgress& progress = nullptr);
+  // From clips already in memory (tests): all must share `skeleton`.
+  static MotionSet FromBvh(const std::vector<std::pair<std::string, Bvh>>& files);
+
+  const Skeleton& skeleton() const { return skeleton_; }
+  const ChannelLayout& layout() const { return layout_; }
+  const std::vector<Clip>& clips() const { return clips_; }
+  double frame_time_s() const { return frame_time_s_; }
+  int64_t total_frames() const;
+  // Views of every clip's angles, for spike donors.
+  std::vector<AngleClip> Donors() const;
+
+ private:
+  Skeleton skeleton_;
+  ChannelLayout layout_;
+  std::vector<Clip> clips_;
+  double frame_time_s_ = 1.0 / 30.0;
+};
+
+// How training windows are made.
+struct WindowConfig {
+  int window = 16;
+  NoiseConfig noise;
+  // Frames before the window that are corrupted too, so spikes that started earlier reach
+  // into it as they do in a stream.
+  int preroll = 48;
+  // Probability that a window imitates a stream's start (first k frames replaced by copies of
+  // frame k, k ~ U{1..window-1}) and that it contains a gap (a run of 1..window/2 noisy
+  // frames held at the previous noisy frame, targets unchanged).
+  double startup_prob = 0.1;
+  double gap_prob = 0.1;
+};
+
+// Draws windows uniformly over all positions of all clips of at least `window` frames.
+class WindowSampler {
+ public:
+  WindowSampler(const MotionSet& set, const WindowConfig& config);
+  int num_windows() const { return static_cast<int>(cumulative_.empty() ? 0 : cumulative_.back()); }
+  // clean, noisy: window x num_angles; spike_mask may be null.
+  void Sample(Rng& rng, double* clean, double* noisy, uint8_t* spike_mask) const;
+
+ private:
+  const MotionSet& set_;
+  WindowConfig config_;
+  std::vector<AngleClip> donors_;
+  std::vector<int> clip_index_;
+  std::vector<int64_t> cumulative_;
+};
+
+}  // namespace mocap

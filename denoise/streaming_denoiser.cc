@@ -1,0 +1,267 @@
+#include "denoise/streaming_denoiser.h"
+
+#include <cmath>
+
+#include "ik/input_error.h"
+
+namespace mocap {
+
+StreamingConfig::StreamingConfig() {
+  filter.kind = FilterKind::kOneEuro;
+  root_filter.kind = FilterKind::kOneEuro;
+  root_filter.min_cutoff_hz = 1.5;
+  root_filter.beta = 0.05;
+  root_filter.d_cutoff_hz = 1.0;
+}
+
+void StreamingConfig::Check(int window_frames) const {
+  auto fail = [](const std::string& m) { throw InputError("streaming", m); };
+  if (!(fps > 0)) fail("fps must be > 0");
+  if (window_frames < 1) fail("window must be >= 1 frame");
+  if (lookahead < 0 || lookahead >= window_frames) {
+    fail("lookahead must lie in 0.." + std::to_string(window_frames - 1) + " (window " +
+         std::to_string(window_frames) + "), got " + std::to_string(lookahead));
+  }
+  if (max_gap_frames < 0) fail("max_gap_frames must be >= 0");
+  if (max_subjects < 1) fail("max_subjects must be >= 1");
+  root_filter.Check(fps);
+  if (backend == Backend::kFilter) filter.Check(fps);
+}
+
+struct StreamingDenoiser::Impl {
+  struct Subject {
+    int64_t next_frame = 0;
+    bool active = false;
+    int64_t count = 0;    // frames appended in this segment (held and padding included)
+    int64_t real = 0;     // kFrame/kInvalid frames appended
+    int64_t emitted = 0;  // frames emitted
+    int held = 0;         // consecutive invalid frames
+    std::vector<double> angles, root;  // ring: slots x na, slots x nr
+    std::vector<double> first;         // the segment's first angle vector
+    std::vector<uint8_t> valid;
+    std::vector<int64_t> frame;
+    StreamFilter root_filter, rotation_filter;
+    std::vector<double> root_out, rotation_out;
+    bool emit = false;
+  };
+
+  Skeleton skeleton;
+  ChannelLayout layout;
+  StreamingConfig config;
+  std::shared_ptr<const DenoiserModel> model;
+  Representation representation = Representation::kEuler;
+  int window = 0, slots = 0, na = 0, nr = 0, features = 0;
+  std::vector<Subject> subjects;
+  std::vector<double> window_angles;  // T x na
+  std::vector<float> batch_in, batch_out;
+  std::vector<int> batch_subjects;
+  std::vector<double> decoded;
+  StreamStats stats;
+
+  void ResetSubject(Subject& s) {
+    if (s.active) {
+      stats.dropped += s.real - s.emitted;
+      ++stats.resets;
+    }
+    s.active = false;
+    s.count = s.real = s.emitted = 0;
+    s.held = 0;
+    s.root_filter.Reset();
+    s.rotation_filter.Reset();
+  }
+
+  const double* Slot(const std::vector<double>& ring, int64_t index, int width) const {
+    return ring.data() + static_cast<size_t>(index % slots) * width;
+  }
+
+  // Appends one frame (angles, root values) to the subject's segment.
+  void Append(Subject& s, const double* angles, const double* root, bool valid, int64_t frame,
+              bool padding) {
+    const size_t slot = static_cast<size_t>(s.count % slots);
+    std::copy(angles, angles + na, s.angles.data() + slot * na);
+    std::copy(root, root + nr, s.root.data() + slot * nr);
+    s.valid[slot] = valid;
+    s.frame[slot] = frame;
+    if (s.count == 0) std::copy(angles, angles + na, s.first.begin());
+    const bool root_ready = s.root_filter.Push(root, s.root_out.data());
+    if (config.backend == StreamingConfig::Backend::kFilter)
+      s.rotation_filter.Push(angles, s.rotation_out.data());
+    ++s.count;
+    if (!padding) ++s.real;
+    if (s.count >= s.emitted + config.lookahead + 1 && s.emitted < s.real) {
+      MOCAP_CHECK(root_ready);
+      s.emit = true;
+    }
+  }
+
+  void Emit(Subject& s, const double* angles, StreamOutput& out) {
+    const int64_t index = s.emitted++;
+    const size_t slot = static_cast<size_t>(index % slots);
+    double* channels = out.channels;
+    MOCAP_CHECK(channels);
+    for (int r = 0; r < nr; ++r) channels[layout.root_channels[r]] = s.root_out[r];
+    layout.AnglesToFrame(angles, channels);
+    out.ready = true;
+    out.valid = s.valid[slot];
+    out.frame = s.frame[slot];
+    ++stats.outputs;
+  }
+};
+
+StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingConfig& config,
+                                     std::shared_ptr<const DenoiserModel> model)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.skeleton = skeleton;
+  m.layout = ChannelLayout::FromSkeleton(skeleton);
+  m.config = config;
+  m.model = std::move(model);
+  if (config.backend == StreamingConfig::Backend::kModel) {
+    if (!m.model || !m.model->valid())
+      throw InputError("streaming", "the model backend needs a model");
+    const ModelInfo& info = m.model->info();
+    m.model->CheckLayout(m.layout, "streaming");
+    if (std::fabs(info.fps - config.fps) > 0.01 * info.fps && !config.allow_fps_mismatch) {
+      throw InputError("streaming", "the model was trained at " + std::to_string(info.fps) +
+                                        " fps, the stream runs at " + std::to_string(config.fps) +
+                                        " fps (resampling is not implemented)");
+    }
+    m.window = info.window;
+    m.representation = info.representation;
+    m.features = info.num_features();
+  } else {
+    m.window = config.window;
+  }
+  config.Check(m.window);
+  m.na = m.layout.num_angles();
+  m.nr = static_cast<int>(m.layout.root_channels.size());
+  m.slots = std::max(m.window, config.lookahead + 1);
+  m.subjects.resize(config.max_subjects);
+  for (Impl::Subject& s : m.subjects) {
+    s.angles.assign(static_cast<size_t>(m.slots) * m.na, 0.0);
+    s.root.assign(static_cast<size_t>(m.slots) * m.nr, 0.0);
+    s.first.assign(m.na, 0.0);
+    s.valid.assign(m.slots, 0);
+    s.frame.assign(m.slots, -1);
+    s.root_filter = StreamFilter(config.root_filter, m.nr, config.lookahead, config.fps,
+                                 m.layout.root_channel_is_angle);
+    if (config.backend == StreamingConfig::Backend::kFilter) {
+      s.rotation_filter = StreamFilter(config.filter, m.na, config.lookahead, config.fps,
+                                       std::vector<bool>(m.na, true));
+    }
+    s.root_out.assign(m.nr, 0.0);
+    s.rotation_out.assign(m.na, 0.0);
+  }
+  m.window_angles.assign(static_cast<size_t>(m.window) * m.na, 0.0);
+  m.batch_in.assign(static_cast<size_t>(config.max_subjects) * m.window * m.features, 0.0f);
+  m.batch_out.assign(m.batch_in.size(), 0.0f);
+  m.batch_subjects.reserve(config.max_subjects);
+  m.decoded.assign(m.na, 0.0);
+}
+
+StreamingDenoiser::~StreamingDenoiser() = default;
+StreamingDenoiser::StreamingDenoiser(StreamingDenoiser&&) noexcept = default;
+StreamingDenoiser& StreamingDenoiser::operator=(StreamingDenoiser&&) noexcept = default;
+
+int StreamingDenoiser::lookahead() const { return impl_->config.lookahead; }
+int StreamingDenoiser::window() const { return impl_->window; }
+int StreamingDenoiser::max_subjects() const { return impl_->config.max_subjects; }
+int StreamingDenoiser::num_channels() const { return impl_->layout.num_channels; }
+const ChannelLayout& StreamingDenoiser::layout() const { return impl_->layout; }
+const StreamStats& StreamingDenoiser::stats() const { return impl_->stats; }
+
+int StreamingDenoiser::waiting(int subject) const {
+  const Impl::Subject& s = impl_->subjects.at(subject);
+  return static_cast<int>(s.real - s.emitted);
+}
+
+void StreamingDenoiser::Reset(int subject) { impl_->ResetSubject(impl_->subjects.at(subject)); }
+
+void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> outputs) {
+  Impl& m = *impl_;
+  MOCAP_CHECK(inputs.size() <= m.subjects.size() && outputs.size() >= inputs.size());
+  thread_local std::vector<double> angles, root;
+  angles.resize(m.na);
+  root.resize(m.nr);
+  m.batch_subjects.clear();
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    const StreamInput& in = inputs[i];
+    StreamOutput& out = outputs[i];
+    Impl::Subject& s = m.subjects[i];
+    out.ready = false;
+    s.emit = false;
+    if (in.reset) m.ResetSubject(s);
+    switch (in.kind) {
+      case StreamInputKind::kNone:
+        continue;
+      case StreamInputKind::kFrame: {
+        MOCAP_CHECK(in.channels);
+        ++m.stats.frames;
+        const int64_t frame = s.next_frame++;
+        if (!s.active) s.active = true;
+        s.held = 0;
+        m.layout.AnglesFromFrame(in.channels, angles.data());
+        for (int r = 0; r < m.nr; ++r) root[r] = in.channels[m.layout.root_channels[r]];
+        m.Append(s, angles.data(), root.data(), true, frame, false);
+        break;
+      }
+      case StreamInputKind::kInvalid: {
+        ++m.stats.invalid;
+        const int64_t frame = s.next_frame++;
+        if (!s.active) continue;
+        if (++s.held > m.config.max_gap_frames) {
+          ++m.stats.gap_resets;
+          m.ResetSubject(s);
+          continue;
+        }
+        const int64_t last = s.count - 1;
+        std::copy_n(m.Slot(s.angles, last, m.na), m.na, angles.data());
+        std::copy_n(m.Slot(s.root, last, m.nr), m.nr, root.data());
+        m.Append(s, angles.data(), root.data(), false, frame, false);
+        break;
+      }
+      case StreamInputKind::kFlush: {
+        if (!s.active || s.emitted >= s.real) continue;
+        const int64_t last = s.count - 1;
+        std::copy_n(m.Slot(s.angles, last, m.na), m.na, angles.data());
+        std::copy_n(m.Slot(s.root, last, m.nr), m.nr, root.data());
+        m.Append(s, angles.data(), root.data(), false, -1, true);
+        break;
+      }
+    }
+    if (!s.emit) continue;
+    if (m.config.backend == StreamingConfig::Backend::kFilter) {
+      const double* raw = m.Slot(s.angles, s.emitted, m.na);
+      for (int a = 0; a < m.na; ++a) angles[a] = raw[a] + WrapDeg(s.rotation_out[a] - raw[a]);
+      m.Emit(s, angles.data(), out);
+      continue;
+    }
+    // The window: the last T frames, the segment's first frame standing in before its start.
+    const int T = m.window;
+    for (int p = 0; p < T; ++p) {
+      const int64_t g = s.count - T + p;
+      const double* src = g < 0 ? s.first.data() : m.Slot(s.angles, g, m.na);
+      std::copy(src, src + m.na, m.window_angles.data() + static_cast<size_t>(p) * m.na);
+    }
+    const size_t b = m.batch_subjects.size();
+    EncodeWindow(m.representation, m.layout, m.window_angles.data(), T,
+                 m.batch_in.data() + b * static_cast<size_t>(T) * m.features);
+    m.batch_subjects.push_back(static_cast<int>(i));
+  }
+  if (m.batch_subjects.empty()) return;
+  const int n = static_cast<int>(m.batch_subjects.size());
+  m.model->Run(m.batch_in.data(), n, m.batch_out.data());
+  ++m.stats.network_runs;
+  const int T = m.window, position = T - 1 - m.config.lookahead;
+  for (int b = 0; b < n; ++b) {
+    const int i = m.batch_subjects[b];
+    Impl::Subject& s = m.subjects[i];
+    const float* features =
+        m.batch_out.data() + (static_cast<size_t>(b) * T + position) * m.features;
+    DecodeFrame(m.representation, m.layout, features, m.Slot(s.angles, s.emitted, m.na),
+                m.decoded.data());
+    m.Emit(s, m.decoded.data(), outputs[i]);
+  }
+}
+
+}  // namespace mocap

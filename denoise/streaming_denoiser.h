@@ -1,0 +1,106 @@
+// Streaming inference: one frame at a time per subject, output delayed by a lookahead.
+//
+// Each subject keeps its last T frames (T = the model's window). When frame t arrives, frame
+// t - L is emitted (L = lookahead, 0..T-1): the network sees frames t-T+1..t and its output
+// at position T-1-L is frame t - L. Subjects are batched into one network call per Push.
+//  - Start-up: until T frames have arrived the window's past is the segment's first frame
+//    repeated (the model is trained on such windows); frame s is emitted once s + L arrived.
+//  - Gaps (IK failed, input kInvalid): the last valid frame is held in its place (the model
+//    is trained on held gaps too) and the frame is emitted with valid = false. A gap longer
+//    than max_gap_frames resets the subject.
+//  - Reset (tracking lost, input.reset): the subject starts over; frames still waiting for
+//    their lookahead are dropped (counted), nothing from before the reset reaches the new
+//    segment, so there is no jump to smooth over.
+//  - Flush (input kFlush, e.g. at the end of a recording): emits the oldest frame still
+//    waiting, with the last frame held in place of the missing future.
+// The root channels (translation and a placement root's rotation, see channel_layout.h) go
+// through a classical filter, One Euro by default. The same class runs a classical filter
+// on the rotations instead of the network (backend kFilter), so the daemon can run either.
+// Per-frame work uses buffers allocated at construction.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "denoise/channel_layout.h"
+#include "denoise/filters.h"
+#include "denoise/model.h"
+#include "ik/skeleton.h"
+#include "ik/span.h"
+
+namespace mocap {
+
+struct StreamingConfig {
+  enum class Backend { kModel, kFilter };
+  Backend backend = Backend::kModel;
+  FilterParams filter;       // kFilter: the rotation filter
+  FilterParams root_filter;  // root translation (and placement root rotation)
+  int lookahead = 8;
+  int window = 16;    // kFilter only (kModel: the model's window)
+  double fps = 30.0;  // the stream's frame rate
+  int max_gap_frames = 8;
+  int max_subjects = 8;
+  bool allow_fps_mismatch = false;  // run a model at another rate than it was trained at
+
+  StreamingConfig();
+  // Throws InputError("streaming", ...) naming the bad field.
+  void Check(int window_frames) const;
+};
+
+enum class StreamInputKind {
+  kNone,     // no frame for this subject this time (it keeps its state)
+  kFrame,    // a solved frame: `channels` holds the skeleton's num_channels values
+  kInvalid,  // a frame happened but IK failed (no channels)
+  kFlush,    // no new frame: emit the oldest waiting frame
+};
+
+struct StreamInput {
+  StreamInputKind kind = StreamInputKind::kNone;
+  const double* channels = nullptr;
+  bool reset = false;  // start a new segment before this input
+};
+
+struct StreamOutput {
+  double* channels = nullptr;  // caller-owned, num_channels values; written when ready
+  bool ready = false;          // a frame was emitted
+  bool valid = false;          // its input was a solved frame (not held in a gap)
+  int64_t frame = -1;  // index of the emitted input frame, counting every kFrame/kInvalid input
+};
+
+struct StreamStats {
+  int64_t frames = 0, invalid = 0, outputs = 0, resets = 0, gap_resets = 0, dropped = 0,
+          network_runs = 0;
+};
+
+class StreamingDenoiser {
+ public:
+  // kModel needs `model` (it may be shared between denoisers); throws InputError when the
+  // skeleton does not match the model, the config is bad or the frame rate differs.
+  StreamingDenoiser(const Skeleton& skeleton, const StreamingConfig& config,
+                    std::shared_ptr<const DenoiserModel> model = nullptr);
+  ~StreamingDenoiser();
+  StreamingDenoiser(StreamingDenoiser&&) noexcept;
+  StreamingDenoiser& operator=(StreamingDenoiser&&) noexcept;
+
+  int lookahead() const;
+  int window() const;
+  int max_subjects() const;
+  int num_channels() const;
+  const ChannelLayout& layout() const;
+  // Frames of `subject` received but not yet emitted.
+  int waiting(int subject) const;
+  void Reset(int subject);
+
+  // One input per subject 0..inputs.size()-1 (at most max_subjects); outputs[s] is written
+  // for every subject (ready = false when nothing was emitted).
+  void Push(Span<const StreamInput> inputs, Span<StreamOutput> outputs);
+
+  const StreamStats& stats() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mocap

@@ -1,0 +1,431 @@
+#include "denoise/trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "denoise/torch_net.h"
+#include "ik/input_error.h"
+
+namespace mocap {
+namespace {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+torch::Tensor LossTensor(const LossConfig& c, const torch::Tensor& prediction,
+                         const torch::Tensor& target) {
+  const torch::Tensor d = prediction - target;  // (B, T, F); derivatives of d = derivative errors
+  const int64_t T = d.size(1);
+  torch::Tensor sum = d.pow(2).mean();
+  if (c.alpha != 0.0 && T >= 2) {
+    const torch::Tensor d1 = (d.narrow(1, 1, T - 1) - d.narrow(1, 0, T - 1)) / c.dt_s;
+    sum = sum + c.alpha * d1.pow(2).mean();
+  }
+  if (c.beta != 0.0 && T >= 3) {
+    const torch::Tensor d2 =
+        (d.narrow(1, 2, T - 2) - 2.0 * d.narrow(1, 1, T - 2) + d.narrow(1, 0, T - 2)) /
+        (c.dt_s * c.dt_s);
+    sum = sum + c.beta * d2.pow(2).mean();
+  }
+  return sum / 3.0;
+}
+
+// Runs fn(i) for i in [0, n) on `threads` threads.
+template <typename Fn>
+void ParallelFor(int n, int threads, Fn fn) {
+  threads = std::max(1, std::min(threads, n));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) {
+    pool.emplace_back([&, t] {
+      for (int i = t; i < n; i += threads) fn(i);
+    });
+  }
+  for (int i = 0; i < n; i += threads) fn(i);
+  for (std::thread& th : pool) th.join();
+}
+
+// A batch of training pairs: encoded noisy input and encoded target.
+struct Batch {
+  std::vector<float> input, target;
+};
+
+void MakeBatch(const WindowSampler& sampler, const ChannelLayout& layout, Representation rep,
+               int window, uint64_t seed, uint64_t stream, int64_t first_sample, int count,
+               int threads, Batch* batch) {
+  const int na = layout.num_angles();
+  const int F = FeatureWidth(rep, layout.num_joints());
+  batch->input.resize(static_cast<size_t>(count) * window * F);
+  batch->target.resize(batch->input.size());
+  ParallelFor(count, threads, [&](int i) {
+    thread_local std::vector<double> clean, noisy;
+    clean.resize(static_cast<size_t>(window) * na);
+    noisy.resize(clean.size());
+    Rng rng;
+    rng.Seed(seed, stream, static_cast<uint64_t>(first_sample + i));
+    sampler.Sample(rng, clean.data(), noisy.data(), nullptr);
+    float* in = batch->input.data() + static_cast<size_t>(i) * window * F;
+    EncodeWindow(rep, layout, noisy.data(), window, in);
+    EncodeTarget(rep, layout, clean.data(), noisy.data(), window,
+                 batch->target.data() + static_cast<size_t>(i) * window * F);
+  });
+}
+
+// Per-feature mean and standard deviation of the noisy inputs.
+void Normalisation(const WindowSampler& sampler, const ChannelLayout& layout, Representation rep,
+                   int window, uint64_t seed, int threads, std::vector<float>* mean,
+                   std::vector<float>* stddev) {
+  constexpr int kWindows = 8192;
+  Batch batch;
+  MakeBatch(sampler, layout, rep, window, seed, /*stream=*/1000003, 0, kWindows, threads, &batch);
+  const int F = FeatureWidth(rep, layout.num_joints());
+  std::vector<double> sum(F, 0.0), sum2(F, 0.0);
+  const size_t rows = batch.input.size() / F;
+  for (size_t r = 0; r < rows; ++r) {
+    for (int f = 0; f < F; ++f) {
+      const double v = batch.input[r * F + f];
+      sum[f] += v;
+      sum2[f] += v * v;
+    }
+  }
+  const float floor = rep == Representation::kRot6d ? 0.01f : 1.0f;
+  mean->resize(F);
+  stddev->resize(F);
+  for (int f = 0; f < F; ++f) {
+    const double m = sum[f] / rows;
+    (*mean)[f] = static_cast<float>(m);
+    (*stddev)[f] =
+        std::max(floor, static_cast<float>(std::sqrt(std::max(0.0, sum2[f] / rows - m * m))));
+  }
+}
+
+void SaveAtomically(torch::serialize::OutputArchive& archive, const std::string& path) {
+  const std::string tmp = path + ".tmp";
+  try {
+    archive.save_to(tmp);
+  } catch (const c10::Error&) {
+    throw InputError(path, "cannot write");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw InputError(path, "cannot write: " + ec.message());
+}
+
+struct TrainerState {
+  int epochs_done = 0;
+  double best_val = INFINITY;
+  int best_epoch = 0;
+  int bad_epochs = 0;
+  double lr = 0.0;
+  int64_t samples = 0;
+  double train_seconds = 0.0;
+
+  json ToJson() const {
+    return {{"epochs_done", epochs_done},
+            {"best_val", best_val},
+            {"best_epoch", best_epoch},
+            {"bad_epochs", bad_epochs},
+            {"lr", lr},
+            {"samples", samples},
+            {"train_seconds", train_seconds}};
+  }
+  static TrainerState FromJson(const json& j) {
+    TrainerState s;
+    s.epochs_done = j.at("epochs_done");
+    s.best_val = j.at("best_val");
+    s.best_epoch = j.at("best_epoch");
+    s.bad_epochs = j.at("bad_epochs");
+    s.lr = j.at("lr");
+    s.samples = j.at("samples");
+    s.train_seconds = j.at("train_seconds");
+    return s;
+  }
+};
+
+void SetLr(torch::optim::Adam& optimizer, double lr) {
+  for (auto& group : optimizer.param_groups())
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+}
+
+}  // namespace
+
+double DenoiseLoss(const LossConfig& loss, const float* prediction, const float* target, int batch,
+                   int frames, int features) {
+  const auto p =
+      torch::from_blob(const_cast<float*>(prediction), {batch, frames, features}, torch::kFloat32);
+  const auto t =
+      torch::from_blob(const_cast<float*>(target), {batch, frames, features}, torch::kFloat32);
+  return LossTensor(loss, p.to(torch::kFloat64), t.to(torch::kFloat64)).item<double>();
+}
+
+void TrainConfig::Check() const {
+  net.Check();
+  windows.noise.Check();
+  if (windows.window < 4) throw InputError("train", "window must be at least 4 frames");
+  if (epochs < 1) throw InputError("train", "epochs must be >= 1");
+  if (samples_per_epoch < 1) throw InputError("train", "samples-per-epoch must be >= 1");
+  if (batch < 1) throw InputError("train", "batch must be >= 1");
+  if (!(lr > 0.0)) throw InputError("train", "lr must be > 0");
+  if (val_windows < 1) throw InputError("train", "val-windows must be >= 1");
+  if (loss.alpha < 0 || loss.beta < 0 || !(loss.dt_s > 0))
+    throw InputError("train", "alpha, beta must be >= 0");
+  if (resume && checkpoint.empty()) throw InputError("train", "--resume needs a checkpoint path");
+}
+
+double WindowAngleMse(const DenoiserModel& model, const ChannelLayout& layout, const double* noisy,
+                      const double* clean, int count) {
+  const ModelInfo& info = model.info();
+  const int T = info.window, na = layout.num_angles(), F = info.num_features();
+  constexpr int kChunk = 256;
+  std::vector<float> in, out;
+  std::vector<double> angles(na);
+  double sum = 0.0;
+  for (int first = 0; first < count; first += kChunk) {
+    const int n = std::min(kChunk, count - first);
+    in.resize(static_cast<size_t>(n) * T * F);
+    out.resize(in.size());
+    for (int i = 0; i < n; ++i) {
+      EncodeWindow(info.representation, layout, noisy + static_cast<size_t>(first + i) * T * na, T,
+                   in.data() + static_cast<size_t>(i) * T * F);
+    }
+    model.Run(in.data(), n, out.data(), DenoiserModel::Engine::kTorch);
+    for (int i = 0; i < n; ++i) {
+      for (int t = 0; t < T; ++t) {
+        const size_t row = (static_cast<size_t>(first + i) * T + t) * na;
+        DecodeFrame(info.representation, layout, out.data() + (static_cast<size_t>(i) * T + t) * F,
+                    noisy + row, angles.data());
+        for (int a = 0; a < na; ++a) {
+          const double d = WrapDeg(angles[a] - clean[row + a]);
+          sum += d * d;
+        }
+      }
+    }
+  }
+  return sum / (static_cast<double>(count) * T * na);
+}
+
+TrainResult Train(const TrainConfig& config, const MotionSet& train, const MotionSet& dev,
+                  const TrainCallbacks& callbacks) {
+  config.Check();
+  auto log = [&](const std::string& line) {
+    if (callbacks.log) callbacks.log(line);
+  };
+  const ChannelLayout& layout = train.layout();
+  if (dev.layout().Signature() != layout.Signature())
+    throw InputError("train", "dev and train skeletons differ");
+  SetTorchThreads(config.threads);
+  const int T = config.windows.window;
+  const int na = layout.num_angles();
+  const Representation rep = config.representation;
+
+  WindowSampler sampler(train, config.windows);
+  WindowConfig val_windows = config.windows;
+  val_windows.startup_prob = val_windows.gap_prob = 0.0;
+  WindowSampler val_sampler(dev, val_windows);
+
+  // Fixed validation windows.
+  std::vector<double> val_clean(static_cast<size_t>(config.val_windows) * T * na),
+      val_noisy(val_clean.size());
+  ParallelFor(config.val_windows, config.threads, [&](int i) {
+    Rng rng;
+    rng.Seed(config.seed, 2000003, static_cast<uint64_t>(i));
+    val_sampler.Sample(rng, val_clean.data() + static_cast<size_t>(i) * T * na,
+                       val_noisy.data() + static_cast<size_t>(i) * T * na, nullptr);
+  });
+
+  DenoiserModel model;
+  TrainerState state;
+  torch::serialize::InputArchive resume_archive;
+  if (config.resume && std::filesystem::exists(config.checkpoint)) {
+    try {
+      resume_archive.load_from(config.checkpoint);
+    } catch (const c10::Error&) {
+      throw InputError(config.checkpoint, "not a training checkpoint");
+    }
+    model = ReadModel(resume_archive, config.checkpoint);
+    c10::IValue value;
+    if (!resume_archive.try_read("trainer_state", value) || !value.isString()) {
+      throw InputError(config.checkpoint, "checkpoint lacks the trainer state");
+    }
+    state = TrainerState::FromJson(json::parse(value.toStringRef()));
+    model.CheckLayout(layout, config.checkpoint);
+    log("resuming from " + config.checkpoint + " after epoch " + std::to_string(state.epochs_done));
+  } else {
+    ModelInfo info;
+    info.net = config.net;
+    info.representation = rep;
+    info.window = T;
+    info.fps = 1.0 / train.frame_time_s();
+    info.layout_signature = layout.Signature();
+    info.num_joints = layout.num_joints();
+    Normalisation(sampler, layout, rep, T, config.seed, config.threads, &info.feature_mean,
+                  &info.feature_std);
+    model = DenoiserModel::Create(info, config.seed);
+    state.lr = config.lr;
+  }
+  DenoiserModel::Impl& impl = *model.impl();
+  torch::optim::Adam optimizer(impl.net->parameters(), torch::optim::AdamOptions(state.lr));
+  if (config.resume && state.epochs_done > 0) {
+    torch::serialize::InputArchive opt_archive;
+    if (!resume_archive.try_read("optimizer", opt_archive))
+      throw InputError(config.checkpoint, "checkpoint lacks the optimizer");
+    optimizer.load(opt_archive);
+    SetLr(optimizer, state.lr);
+  }
+
+  TrainResult result;
+  result.parameters = model.num_parameters();
+  result.flops_per_window = model.flops_per_window();
+  log("model: " + ArchName(config.net.arch) + ", " + std::to_string(result.parameters) +
+      " parameters, " + std::to_string(result.flops_per_window / 1e6) +
+      " MFLOP per window; train " + std::to_string(train.clips().size()) + " files (" +
+      std::to_string(sampler.num_windows()) + " windows), dev " +
+      std::to_string(dev.clips().size()) + " files");
+
+  if (!config.log_csv.empty() && !(config.resume && state.epochs_done > 0)) {
+    std::ofstream csv(config.log_csv);
+    if (!csv) throw InputError(config.log_csv, "cannot write");
+    csv << "epoch,train_loss,val_angle_mse,val_angle_rmse_deg,lr,samples,samples_per_s,seconds\n";
+  }
+  json record = json::parse(config.training_record.empty() ? "{}" : config.training_record);
+
+  const int steps = (config.samples_per_epoch + config.batch - 1) / config.batch;
+  const Clock::time_point run_start = Clock::now();
+  int64_t run_samples = 0;
+  for (int epoch = state.epochs_done; epoch < config.epochs; ++epoch) {
+    const Clock::time_point epoch_start = Clock::now();
+    impl.net->train();
+    double loss_sum = 0.0;
+    int64_t epoch_samples = 0;
+    double running = 0.0;
+    // Batches are made one step ahead on a background thread while libtorch computes.
+    Batch batches[2];
+    auto make = [&](int step) {
+      const int n = std::min(config.batch, config.samples_per_epoch - step * config.batch);
+      MakeBatch(sampler, layout, rep, T, config.seed, static_cast<uint64_t>(epoch),
+                static_cast<int64_t>(step) * config.batch, n, 1, &batches[step % 2]);
+    };
+    make(0);
+    for (int step = 0; step < steps; ++step) {
+      std::future<void> next;
+      if (step + 1 < steps) next = std::async(std::launch::async, make, step + 1);
+      const int n = std::min(config.batch, config.samples_per_epoch - step * config.batch);
+      Batch& batch = batches[step % 2];
+      const int64_t F = impl.info.num_features();
+      const torch::Tensor x = torch::from_blob(batch.input.data(), {n, T, F}, torch::kFloat32);
+      const torch::Tensor y = torch::from_blob(batch.target.data(), {n, T, F}, torch::kFloat32);
+      const torch::Tensor loss = LossTensor(config.loss, impl.Forward(x), y);
+      optimizer.zero_grad();
+      loss.backward();
+      optimizer.step();
+      if (next.valid()) next.get();
+      const double l = loss.item<double>();
+      loss_sum += l * n;
+      epoch_samples += n;
+      run_samples += n;
+      running = step == 0 ? l : 0.95 * running + 0.05 * l;
+      if (callbacks.progress) {
+        TrainProgress p;
+        p.epoch = epoch + 1;
+        p.epochs = config.epochs;
+        p.samples = epoch_samples;
+        p.samples_per_epoch = config.samples_per_epoch;
+        p.samples_per_s = run_samples / std::max(1e-9, Seconds(run_start));
+        const double remaining =
+            static_cast<double>(config.epochs - epoch) * config.samples_per_epoch - epoch_samples;
+        p.eta_s = remaining / std::max(1e-9, p.samples_per_s);
+        p.running_loss = running;
+        callbacks.progress(p);
+      }
+    }
+    const double train_seconds = Seconds(epoch_start);
+    impl.net->eval();
+    EpochStats stats;
+    stats.epoch = epoch + 1;
+    stats.train_loss = loss_sum / std::max<int64_t>(1, epoch_samples);
+    stats.val_angle_mse =
+        WindowAngleMse(model, layout, val_noisy.data(), val_clean.data(), config.val_windows);
+    stats.lr = state.lr;
+    stats.samples_per_s = epoch_samples / std::max(1e-9, train_seconds);
+    stats.seconds = Seconds(epoch_start);
+    state.samples += epoch_samples;
+    state.train_seconds += train_seconds;
+    state.epochs_done = epoch + 1;
+    stats.improved = stats.val_angle_mse < state.best_val;
+    if (stats.improved) {
+      state.best_val = stats.val_angle_mse;
+      state.best_epoch = epoch + 1;
+      state.bad_epochs = 0;
+    } else {
+      ++state.bad_epochs;
+    }
+    if (stats.improved && !config.out.empty()) {
+      json r = record;
+      r["seed"] = config.seed;
+      r["loss"] = config.loss_name;
+      r["alpha"] = config.loss.alpha;
+      r["beta"] = config.loss.beta;
+      r["epochs_planned"] = config.epochs;
+      r["epoch"] = epoch + 1;
+      r["samples_per_epoch"] = config.samples_per_epoch;
+      r["batch"] = config.batch;
+      r["lr"] = config.lr;
+      r["window"] = T;
+      r["noise"] = {{"random", RandomNoiseName(config.windows.noise.random)},
+                    {"sigma_max_deg", config.windows.noise.sigma_max_deg},
+                    {"spikes", config.windows.noise.spikes}};
+      r["train_files"] = train.clips().size();
+      r["dev_files"] = dev.clips().size();
+      r["val_angle_mse"] = stats.val_angle_mse;
+      r["val_angle_rmse_deg"] = std::sqrt(stats.val_angle_mse);
+      r["train_samples_per_s"] = state.samples / std::max(1e-9, state.train_seconds);
+      model.set_training_json(r.dump());
+      model.Save(config.out);
+    }
+    if (!config.log_csv.empty()) {
+      std::ofstream csv(config.log_csv, std::ios::app);
+      csv << stats.epoch << ',' << stats.train_loss << ',' << stats.val_angle_mse << ','
+          << std::sqrt(stats.val_angle_mse) << ',' << stats.lr << ',' << state.samples << ','
+          << stats.samples_per_s << ',' << stats.seconds << '\n';
+    }
+    if (callbacks.epoch) callbacks.epoch(stats);
+    if (config.lr_plateau > 0 && state.bad_epochs > 0 &&
+        state.bad_epochs % config.lr_plateau == 0) {
+      state.lr *= 0.5;
+      SetLr(optimizer, state.lr);
+      log("validation has not improved for " + std::to_string(state.bad_epochs) + " epochs: lr " +
+          std::to_string(state.lr));
+    }
+    if (!config.checkpoint.empty()) {
+      torch::serialize::OutputArchive archive;
+      WriteModel(impl, archive);
+      torch::serialize::OutputArchive opt_archive;
+      optimizer.save(opt_archive);
+      archive.write("optimizer", opt_archive);
+      archive.write("trainer_state", c10::IValue(state.ToJson().dump()));
+      SaveAtomically(archive, config.checkpoint);
+    }
+    result.epochs_run = epoch + 1;
+    if (config.patience > 0 && state.bad_epochs >= config.patience) {
+      log("validation has not improved for " + std::to_string(config.patience) +
+          " epochs: stopping");
+      break;
+    }
+  }
+  result.epochs_run = state.epochs_done;
+  result.best_epoch = state.best_epoch;
+  result.best_val_angle_mse = state.best_val;
+  result.samples_per_s = state.samples / std::max(1e-9, state.train_seconds);
+  return result;
+}
+
+}  // namespace mocap

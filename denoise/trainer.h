@@ -1,0 +1,101 @@
+// Training the denoiser (paper §3, §5.2): Adam on windows of clean motion corrupted with
+// synthetic noise, the derivative loss or plain MSE, per-epoch validation on the dev split,
+// CSV log, checkpoints, resume, early stopping. Deterministic for a given seed and thread
+// count: sample i of epoch e always comes from Rng(seed, e, i).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "denoise/dataset.h"
+#include "denoise/model.h"
+
+namespace mocap {
+
+// loss = ( mean|G - y|^2 + alpha * mean|G' - y'|^2 + beta * mean|G'' - y''|^2 ) / 3, the mean of
+// the three terms, with G' = (G[t+1] - G[t]) / dt and G'' = (G[t+1] - 2 G[t] + G[t-1]) / dt^2
+// over the window's frames, means over every element. With alpha = 1/900, beta = 1/810000 and
+// dt = 1/30 s (the paper) each term is in the angle error's units. mse: alpha = beta = 0.
+struct LossConfig {
+  double alpha = 1.0 / 900.0;
+  double beta = 1.0 / 810000.0;
+  double dt_s = 1.0 / 30.0;
+
+  static LossConfig Deriv(double fps = 30.0) { return {1.0 / 900.0, 1.0 / 810000.0, 1.0 / fps}; }
+  static LossConfig Mse(double fps = 30.0) { return {0.0, 0.0, 1.0 / fps}; }
+};
+
+// The training loss (the same libtorch code the trainer runs) on plain arrays of shape
+// batch x frames x features.
+double DenoiseLoss(const LossConfig& loss, const float* prediction, const float* target, int batch,
+                   int frames, int features);
+
+struct TrainConfig {
+  NetConfig net = NetConfig::Default(Arch::kUnet1d);
+  Representation representation = Representation::kEulerUnwrapped;
+  WindowConfig windows;  // window length, noise, start-up/gap augmentation
+  std::string loss_name = "deriv";
+  LossConfig loss = LossConfig::Deriv();
+  int epochs = 50;
+  int samples_per_epoch = 200000;
+  int batch = 512;
+  double lr = 1e-3;
+  uint64_t seed = 1;
+  int threads = 2;         // libtorch intra-op threads and sample-making threads
+  int val_windows = 4096;  // fixed dev windows (paper noise of `windows.noise`)
+  int patience = 0;        // stop after this many epochs without a better validation (0: never)
+  int lr_plateau = 0;      // halve the learning rate after this many such epochs (0: never)
+  std::string out;         // best model (by validation)
+  std::string log_csv;     // one row per epoch
+  std::string checkpoint;  // last epoch's state, for resume
+  bool resume = false;
+  std::string training_record;  // JSON object merged into the model's training record
+  void Check() const;           // throws InputError("train", ...)
+};
+
+struct EpochStats {
+  int epoch = 0;  // 1-based
+  double train_loss = 0.0;
+  double val_angle_mse = 0.0;  // deg^2, wrapped per-angle difference, all frames of the window
+  double lr = 0.0;
+  double samples_per_s = 0.0;
+  double seconds = 0.0;
+  bool improved = false;
+};
+
+struct TrainProgress {
+  int epoch = 0, epochs = 0;
+  int64_t samples = 0, samples_per_epoch = 0;
+  double samples_per_s = 0.0;
+  double eta_s = 0.0;  // whole run
+  double running_loss = 0.0;
+};
+
+struct TrainCallbacks {
+  std::function<void(const TrainProgress&)> progress;  // every few batches
+  std::function<void(const EpochStats&)> epoch;        // after each epoch
+  std::function<void(const std::string&)> log;         // one-line messages
+};
+
+struct TrainResult {
+  int epochs_run = 0;
+  int best_epoch = 0;
+  double best_val_angle_mse = 0.0;
+  double samples_per_s = 0.0;
+  int64_t parameters = 0;
+  double flops_per_window = 0.0;
+};
+
+// Trains on `train`, validates on `dev` (both with the same skeleton). Writes config.out,
+// config.log_csv and config.checkpoint when they are set.
+TrainResult Train(const TrainConfig& config, const MotionSet& train, const MotionSet& dev,
+                  const TrainCallbacks& callbacks = {});
+
+// Mean squared wrapped angle error (deg^2) of `model` on noisy/clean windows
+// (count x window x num_angles).
+double WindowAngleMse(const DenoiserModel& model, const ChannelLayout& layout, const double* noisy,
+                      const double* clean, int count);
+
+}  // namespace mocap
