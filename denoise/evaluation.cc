@@ -113,9 +113,16 @@ bool TunedFilters::Has(FilterKind kind) const { return entries_.count(kind) > 0;
 FilterParams TunedFilters::Get(FilterKind kind, int lookahead) const {
   const auto it = entries_.find(kind);
   if (it == entries_.end() || it->second.empty()) {
+    // Untuned fallbacks, near what tune-filters finds for the paper's noise.
     FilterParams p;
     p.kind = kind;
-    if (kind == FilterKind::kSavgol) p.past = std::max(lookahead, 2);
+    p.min_cutoff_hz = 2.0;
+    p.order = 1;
+    p.cutoff_hz = 2.0;
+    p.past = lookahead + 4;
+    p.degree = 1;
+    p.sigma_frames = 3.0;
+    p.past = kind == FilterKind::kGaussian ? 0 : p.past;
     return p;
   }
   const auto& by_l = it->second;

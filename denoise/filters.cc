@@ -158,7 +158,9 @@ std::vector<double> SavgolWeights(int past, int lookahead, int degree) {
   }
   // Row 0 of the pseudo-inverse: the fitted polynomial's value at offset 0.
   const Eigen::MatrixXd pinv = (A.transpose() * A).ldlt().solve(A.transpose());
-  return std::vector<double>(pinv.row(0).data(), pinv.row(0).data() + n);
+  std::vector<double> weights(n);
+  for (int i = 0; i < n; ++i) weights[i] = pinv(0, i);
+  return weights;
 }
 
 void FiltFiltZeroPhase(int order, double cutoff_hz, double fps, double* values, int count,

@@ -2,4 +2,5 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_subdirectory(ik)
+add_subdirectory(denoise)
 add_subdirectory(service)

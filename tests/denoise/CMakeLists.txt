@@ -1,0 +1,13 @@
+mocap_add_test(denoise_tests
+  SOURCES
+    channel_layout_test.cc
+    dataset_test.cc
+    evaluation_test.cc
+    fast_net_test.cc
+    filters_test.cc
+    metrics_test.cc
+    model_test.cc
+    noise_test.cc
+    streaming_denoiser_test.cc
+    trainer_test.cc
+  LINKS mocap_denoise)

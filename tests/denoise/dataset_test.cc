@@ -1,0 +1,95 @@
+#include "denoise/dataset.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "ik/input_error.h"
+#include "tests/denoise/test_clips.h"
+
+namespace mocap {
+namespace {
+
+TEST(Split, ByFileNameIsStableAndRoughlyEightyTenTen) {
+  // Fixed points: changing the hash would silently move files between splits.
+  EXPECT_EQ(SplitOfFile("/any/dir/dataset-2_wave-both-hands_active_026.bvh"), Split::kTest);
+  EXPECT_EQ(SplitOfFile("dataset-1_walk_normal_001.bvh"), Split::kTrain);
+  int counts[3] = {0, 0, 0};
+  for (int i = 0; i < 3000; ++i)
+    ++counts[static_cast<int>(SplitOfFile("clip_" + std::to_string(i) + ".bvh"))];
+  EXPECT_NEAR(counts[static_cast<int>(Split::kTrain)], 2400, 120);
+  EXPECT_NEAR(counts[static_cast<int>(Split::kDev)], 300, 60);
+  EXPECT_NEAR(counts[static_cast<int>(Split::kTest)], 300, 60);
+  EXPECT_EQ(ParseSplit("dev"), Split::kDev);
+}
+
+TEST(MotionSet, LoadRefusesFilesOfAnotherSkeletonNamingThem) {
+  // tests/data/bvh holds the shared skeleton's clips and the 3-joint tiny.bvh.
+  try {
+    MotionSet::Load(test::DataPath("bvh"), std::nullopt);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(".bvh"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(MotionSet::Load(test::DataPath("bvh/none"), std::nullopt), InputError);
+}
+
+TEST(MotionSet, LoadReadsAFolderSpreadOverItsFiles) {
+  const std::string dir = ::testing::TempDir() + "/motion_set";
+  std::filesystem::create_directories(dir);
+  for (const char* f : {"clips/walk_normal.bvh", "clips/wave_both_hands.bvh"}) {
+    std::filesystem::copy_file(test::ShippedDataPath(f),
+                               dir + "/" + std::filesystem::path(f).filename().string(),
+                               std::filesystem::copy_options::overwrite_existing);
+  }
+  const MotionSet set = MotionSet::Load(dir, std::nullopt, 0, 2);
+  ASSERT_EQ(set.clips().size(), 2u);
+  EXPECT_EQ(set.clips()[0].name, "walk_normal.bvh");
+  EXPECT_EQ(set.total_frames(), 195 + 176);
+  EXPECT_EQ(set.layout().num_angles(), 63);
+  EXPECT_EQ(set.clips()[1].angles.size(), 176u * 63);
+  EXPECT_EQ(MotionSet::Load(dir, std::nullopt, 1).clips().size(), 1u);
+}
+
+TEST(WindowSampler, CleanWindowsComeFromTheClipsAndNoisyOnesDiffer) {
+  const MotionSet set =
+      MotionSet::FromBvh({{"walk", test::WalkClip()}, {"wave", test::WaveClip()}});
+  WindowConfig config;
+  config.startup_prob = config.gap_prob = 0.0;
+  const WindowSampler sampler(set, config);
+  EXPECT_EQ(sampler.num_windows(), (195 - 15) + (176 - 15));
+  const int na = set.layout().num_angles();
+  std::vector<double> clean(16 * na), noisy(16 * na);
+  Rng rng(2);
+  for (int i = 0; i < 20; ++i) {
+    sampler.Sample(rng, clean.data(), noisy.data(), nullptr);
+    // The clean window is 16 consecutive frames of one clip.
+    bool found = false;
+    for (const Clip& c : set.clips()) {
+      for (int s = 0; s + 16 <= c.motion.num_frames && !found; ++s) {
+        found = std::equal(clean.begin(), clean.end(), c.angles.begin() + s * na);
+      }
+    }
+    EXPECT_TRUE(found);
+    EXPECT_NE(clean, noisy);
+  }
+}
+
+TEST(WindowSampler, StartupWindowsRepeatTheirFirstFrame) {
+  const MotionSet set = MotionSet::FromBvh({{"walk", test::WalkClip()}});
+  WindowConfig config;
+  config.startup_prob = 1.0;
+  config.gap_prob = 0.0;
+  config.noise = *NoiseConfig::FromPreset("none");
+  const WindowSampler sampler(set, config);
+  const int na = set.layout().num_angles();
+  std::vector<double> clean(16 * na), noisy(16 * na);
+  Rng rng(9);
+  sampler.Sample(rng, clean.data(), noisy.data(), nullptr);
+  EXPECT_EQ(clean, noisy);
+  EXPECT_TRUE(
+      std::equal(clean.begin(), clean.begin() + na, clean.begin() + na));  // frames 0 and 1 equal
+}
+
+}  // namespace
+}  // namespace mocap

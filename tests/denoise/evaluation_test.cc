@@ -1,0 +1,98 @@
+#include "denoise/evaluation.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "tests/denoise/test_clips.h"
+
+namespace mocap {
+namespace {
+
+const MotionSet& Set() {
+  static const MotionSet set =
+      MotionSet::FromBvh({{"walk.bvh", test::WalkClip()}, {"turn.bvh", test::TurnClip()}});
+  return set;
+}
+
+TEST(CorruptClips, SameFileSameNoiseWhateverElseIsEvaluated) {
+  const NoiseConfig noise = *NoiseConfig::FromPreset("random");
+  const std::vector<CorruptedClip> both = CorruptClips(Set(), noise, 5);
+  const MotionSet walk_only = MotionSet::FromBvh({{"walk.bvh", test::WalkClip()}});
+  const std::vector<CorruptedClip> one = CorruptClips(walk_only, noise, 5);
+  EXPECT_EQ(both[0].channels, one[0].channels);
+  EXPECT_NE(both[0].channels, CorruptClips(walk_only, noise, 6)[0].channels);
+  // Root channels stay clean.
+  for (int r : Set().layout().root_channels)
+    EXPECT_EQ(both[0].channels[r], test::WalkClip().motion.values[r]);
+}
+
+TEST(EvaluateDenoise, ReportsEveryMethodAndLookaheadAsTheIssueSpecifies) {
+  EvalConfig config;
+  config.noise = *NoiseConfig::FromPreset("paper");
+  config.lookaheads = {0, 4};
+  config.zero_phase = true;
+  config.threads = 2;
+  auto model = std::make_shared<const DenoiserModel>(DenoiserModel::Load(test::ShippedModelPath()));
+  const EvalReport report = EvaluateDenoise(Set(), config, model);
+  // noisy + 4 filters x 2 lookaheads + zero phase + model x 2.
+  ASSERT_EQ(report.rows.size(), 1u + 8u + 1u + 2u);
+  EXPECT_EQ(report.rows[0].method, "noisy");
+  const double noisy = report.rows[0].metrics.angle_rmse_deg;
+  EXPECT_GT(noisy, 1.0);
+  for (const EvalRow& r : report.rows) {
+    EXPECT_TRUE(std::isfinite(r.metrics.angle_rmse_deg) && r.metrics.angle_rmse_deg > 0)
+        << r.method;
+    EXPECT_GT(r.metrics.spike_angle_rmse_deg, 0.0) << r.method;
+    if (r.method == "model" || r.method == "gaussian" || r.method == "butterworth_zero_phase") {
+      EXPECT_LT(r.metrics.angle_rmse_deg, noisy) << r.method << " " << r.lookahead;
+    }
+  }
+  const nlohmann::json j = nlohmann::json::parse(report.ToJson());
+  EXPECT_EQ(j["data"]["files"], 2);
+  EXPECT_EQ(j["data"]["frames"], 195 + 90);
+  EXPECT_EQ(j["noise"]["spikes"], true);
+  EXPECT_EQ(j["results"].size(), report.rows.size());
+  for (const char* key : {"method", "lookahead", "angle_rmse_deg", "geodesic_deg", "mpjpe_mm",
+                          "accel_mm", "spike_angle_rmse_deg"}) {
+    EXPECT_TRUE(j["results"][0].contains(key)) << key;
+  }
+  EXPECT_EQ(j["results"].back()["method"], "model");
+  EXPECT_EQ(j["results"].back()["lookahead"], 4);
+}
+
+TEST(TuneFilters, FindsTheGridsBestAndRoundTripsThroughJson) {
+  TuneConfig config;
+  config.noise = *NoiseConfig::FromPreset("random");
+  config.lookaheads = {0, 2};
+  config.filters = {FilterKind::kGaussian, FilterKind::kOneEuro};
+  config.zero_phase = false;
+  std::vector<TuneRow> rows;
+  const TunedFilters tuned = TuneFilters(Set(), config, &rows);
+  ASSERT_EQ(rows.size(), 4u);
+  // The best of the grid is no worse than any single candidate, e.g. the grid's first.
+  const std::vector<CorruptedClip> clips = CorruptClips(Set(), config.noise, config.seed);
+  StreamingConfig c;
+  c.backend = StreamingConfig::Backend::kFilter;
+  c.filter = FilterGrid(FilterKind::kGaussian, 2).front();
+  c.lookahead = 2;
+  c.max_subjects = 1;
+  const double first = RunStreaming(Set(), clips, c, nullptr, 10.0, 1, true).angle_rmse_deg;
+  EXPECT_LE(rows[1].angle_rmse_deg, first + 1e-12);
+  // One Euro is causal: the same parameters at every lookahead.
+  EXPECT_EQ(rows[2].params.min_cutoff_hz, rows[3].params.min_cutoff_hz);
+  const std::string path = ::testing::TempDir() + "/tuned.json";
+  tuned.Save(path, R"({"note": "test"})");
+  const TunedFilters loaded = TunedFilters::Load(path);
+  EXPECT_EQ(loaded.Get(FilterKind::kGaussian, 2).sigma_frames,
+            tuned.Get(FilterKind::kGaussian, 2).sigma_frames);
+  // A lookahead between tuned ones takes the one below.
+  EXPECT_EQ(loaded.Get(FilterKind::kGaussian, 1).sigma_frames,
+            tuned.Get(FilterKind::kGaussian, 0).sigma_frames);
+  EXPECT_TRUE(loaded.Has(FilterKind::kOneEuro));
+  EXPECT_FALSE(loaded.Has(FilterKind::kSavgol));
+}
+
+}  // namespace
+}  // namespace mocap

@@ -1,0 +1,237 @@
+#include "denoise/streaming_denoiser.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "denoise/metrics.h"
+#include "denoise/noise.h"
+#include "ik/input_error.h"
+#include "tests/denoise/test_clips.h"
+
+namespace mocap {
+namespace {
+
+std::shared_ptr<const DenoiserModel> Shipped() {
+  static auto model =
+      std::make_shared<const DenoiserModel>(DenoiserModel::Load(test::ShippedModelPath()));
+  return model;
+}
+
+StreamingConfig FilterConfig(int lookahead) {
+  StreamingConfig c;
+  c.backend = StreamingConfig::Backend::kFilter;
+  c.filter.kind = FilterKind::kGaussian;
+  c.filter.sigma_frames = 1.5;
+  c.lookahead = lookahead;
+  c.max_subjects = 2;
+  return c;
+}
+
+StreamingConfig ModelConfig(int lookahead, int subjects = 1) {
+  StreamingConfig c;
+  c.lookahead = lookahead;
+  c.max_subjects = subjects;
+  return c;
+}
+
+// Pushes one input for subject 0 (kNone for the others).
+bool PushOne(StreamingDenoiser& d, const StreamInput& in, StreamOutput* out) {
+  std::vector<StreamInput> inputs(1, in);
+  std::vector<StreamOutput> outputs(1, *out);
+  d.Push(inputs, outputs);
+  *out = outputs[0];
+  return out->ready;
+}
+
+// Largest change of any angle between consecutive emitted frames.
+double MaxStep(const ChannelLayout& layout, const std::vector<std::vector<double>>& frames) {
+  double step = 0;
+  for (size_t t = 1; t < frames.size(); ++t) {
+    for (int c : layout.angle_channels)
+      step = std::max(step, std::fabs(WrapDeg(frames[t][c] - frames[t - 1][c])));
+  }
+  return step;
+}
+
+double MaxInputStep(const Bvh& clip) {
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(clip.skeleton);
+  double step = 0;
+  for (int t = 1; t < clip.motion.num_frames; ++t) {
+    for (int c : layout.angle_channels) {
+      step =
+          std::max(step, std::fabs(WrapDeg(clip.motion.frame(t)[c] - clip.motion.frame(t - 1)[c])));
+    }
+  }
+  return step;
+}
+
+TEST(StreamingDenoiser, EmitsFrameTOnceTPlusLookaheadArrived) {
+  const Bvh& clip = test::TurnClip();
+  for (const bool model : {false, true}) {
+    for (int lookahead : {0, 3, 8}) {
+      StreamingDenoiser d(clip.skeleton, model ? ModelConfig(lookahead) : FilterConfig(lookahead),
+                          model ? Shipped() : nullptr);
+      std::vector<double> buffer(clip.motion.num_channels);
+      StreamOutput out;
+      out.channels = buffer.data();
+      for (int t = 0; t < 30; ++t) {
+        StreamInput in{StreamInputKind::kFrame, clip.motion.frame(t)};
+        const bool ready = PushOne(d, in, &out);
+        EXPECT_EQ(ready, t >= lookahead) << t;
+        if (ready) {
+          EXPECT_EQ(out.frame, t - lookahead);
+          EXPECT_TRUE(out.valid);
+        }
+        EXPECT_EQ(d.waiting(0), std::min(t + 1, lookahead));
+      }
+      // Flush emits the remaining frames in order, then nothing.
+      for (int k = 0; k < lookahead; ++k) {
+        ASSERT_TRUE(PushOne(d, StreamInput{StreamInputKind::kFlush}, &out));
+        EXPECT_EQ(out.frame, 30 - lookahead + k);
+      }
+      EXPECT_FALSE(PushOne(d, StreamInput{StreamInputKind::kFlush}, &out));
+    }
+  }
+}
+
+TEST(StreamingDenoiser, StartUpGapsAndResetsCauseNoSpikes) {
+  const Bvh& clip = test::WalkClip();
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(clip.skeleton);
+  const double input_step = MaxInputStep(clip);
+  for (const bool model : {false, true}) {
+    StreamingConfig config = model ? ModelConfig(4) : FilterConfig(4);
+    config.max_gap_frames = 6;
+    StreamingDenoiser d(clip.skeleton, config, model ? Shipped() : nullptr);
+    std::vector<double> buffer(clip.motion.num_channels);
+    StreamOutput out;
+    out.channels = buffer.data();
+    std::vector<std::vector<double>> segment;
+    std::vector<std::vector<std::vector<double>>> segments;
+    int invalid_out = 0;
+    int64_t previous = -1;
+    for (int t = 0; t < 150; ++t) {
+      StreamInput in{StreamInputKind::kFrame, clip.motion.frame(t)};
+      if (t >= 40 && t < 45) in = StreamInput{StreamInputKind::kInvalid};  // a short gap: held
+      if (t >= 70 && t < 80) in = StreamInput{StreamInputKind::kInvalid};  // a long gap: resets
+      if (t == 110) in.reset = true;                                       // tracking lost
+      if (PushOne(d, in, &out)) {
+        if (out.frame != previous + 1 && !segment.empty()) {  // a new segment starts
+          segments.push_back(segment);
+          segment.clear();
+        }
+        previous = out.frame;
+        segment.push_back(buffer);
+        invalid_out += !out.valid;
+      }
+    }
+    segments.push_back(segment);
+    // The short gap's 5 frames, and the 2 held frames of the long gap emitted before it
+    // exceeded max_gap_frames (6) and reset the subject; the rest were dropped.
+    EXPECT_EQ(invalid_out, 7) << model;
+    EXPECT_EQ(d.stats().gap_resets, 1);
+    EXPECT_EQ(d.stats().resets, 2);
+    EXPECT_EQ(d.stats().dropped, 4 + 4);
+    ASSERT_EQ(segments.size(), 3u);
+    for (const auto& s : segments) {
+      // No output step larger than the clean motion's own largest step (plus the noise a
+      // filter or model may leave): no jump at the start, across the held gap or after resets.
+      EXPECT_LT(MaxStep(layout, s), input_step + 3.0) << model;
+    }
+    // Start-up frames deviate from the (clean) input no more than steady-state frames do.
+    auto deviation = [&](int t) {
+      double sq = 0;
+      for (int c : layout.angle_channels)
+        sq += std::pow(WrapDeg(segments[0][t][c] - clip.motion.frame(t)[c]), 2);
+      return std::sqrt(sq / layout.num_angles());
+    };
+    double steady = 0;
+    for (int t = 20; t < 40; ++t) steady += deviation(t) / 20;
+    for (int t = 0; t < 4; ++t)
+      EXPECT_LT(deviation(t), 2.0 * steady + 0.5) << model << " frame " << t;
+  }
+}
+
+TEST(StreamingDenoiser, BatchedSubjectsMatchSingleSubjects) {
+  const Bvh& a = test::WalkClip();
+  const Bvh& b = test::WaveClip();
+  StreamingDenoiser batched(a.skeleton, ModelConfig(2, 2), Shipped());
+  StreamingDenoiser single(a.skeleton, ModelConfig(2, 1), Shipped());
+  std::vector<double> ba(a.motion.num_channels), bb(a.motion.num_channels),
+      sa(a.motion.num_channels);
+  std::vector<StreamOutput> outs(2);
+  outs[0].channels = ba.data();
+  outs[1].channels = bb.data();
+  StreamOutput one;
+  one.channels = sa.data();
+  for (int t = 0; t < 60; ++t) {
+    std::vector<StreamInput> in = {{StreamInputKind::kFrame, a.motion.frame(t)},
+                                   {StreamInputKind::kFrame, b.motion.frame(t)}};
+    batched.Push(in, outs);
+    PushOne(single, in[0], &one);
+    ASSERT_EQ(outs[0].ready, one.ready);
+    if (one.ready) EXPECT_EQ(ba, sa) << t;
+  }
+}
+
+TEST(StreamingDenoiser, RefusesMismatchedSkeletonsRatesAndLookaheads) {
+  const Bvh tiny = ReadBvh(test::DataPath("bvh/tiny.bvh"));
+  EXPECT_THROW(StreamingDenoiser(tiny.skeleton, ModelConfig(2), Shipped()), InputError);
+  StreamingConfig fast = ModelConfig(2);
+  fast.fps = 60;
+  EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, fast, Shipped()), InputError);
+  EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, ModelConfig(16), Shipped()),
+               InputError);
+  EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, ModelConfig(2), nullptr), InputError);
+}
+
+// The shipped model on a motion of the test split (never trained on), with the paper's noise:
+// random noise of sigma 8 degrees and spikes borrowed from another clip.
+TEST(ShippedModel, LowersTheErrorOfANoisyClipWellBelowTheNoise) {
+  const Bvh& clip = test::WaveClip();
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(clip.skeleton);
+  const int na = layout.num_angles(), frames = clip.motion.num_frames, C = layout.num_channels;
+  std::vector<double> angles(static_cast<size_t>(frames) * na);
+  for (int t = 0; t < frames; ++t) layout.AnglesFromFrame(clip.motion.frame(t), &angles[t * na]);
+  const Bvh& donor = test::WalkClip();
+  std::vector<double> donor_angles(static_cast<size_t>(donor.motion.num_frames) * na);
+  for (int t = 0; t < donor.motion.num_frames; ++t)
+    layout.AnglesFromFrame(donor.motion.frame(t), &donor_angles[t * na]);
+  const std::vector<AngleClip> donors = {{donor_angles.data(), donor.motion.num_frames}};
+  NoiseConfig noise;
+  std::vector<uint8_t> mask(angles.size(), 0);
+  Rng rng(2024);
+  for (int b = 0; b < frames; b += 16)
+    AddSpikes(layout, noise, donors, -1, angles.data(), frames, b, std::min(frames, b + 16),
+              mask.data(), rng);
+  AddRandomNoise(layout, RandomNoiseKind::kCorrected, 8.0, angles.data(), frames, rng);
+  std::vector<double> noisy = clip.motion.values;
+  for (int t = 0; t < frames; ++t) layout.AnglesToFrame(&angles[t * na], &noisy[t * C]);
+
+  MetricsAccumulator before(clip.skeleton, layout, 10.0);
+  before.AddClip(clip.motion.values.data(), noisy.data(), mask.data(), frames);
+  for (int lookahead : {0, 8}) {
+    StreamingDenoiser d(clip.skeleton, ModelConfig(lookahead), Shipped());
+    std::vector<double> denoised(noisy.size()), buffer(C);
+    StreamOutput out;
+    out.channels = buffer.data();
+    int emitted = 0;
+    for (int t = 0; emitted < frames; ++t) {
+      const StreamInput in = t < frames ? StreamInput{StreamInputKind::kFrame, &noisy[t * C]}
+                                        : StreamInput{StreamInputKind::kFlush};
+      if (PushOne(d, in, &out)) {
+        std::copy(buffer.begin(), buffer.end(), denoised.begin() + out.frame * C);
+        ++emitted;
+      }
+    }
+    MetricsAccumulator after(clip.skeleton, layout, 10.0);
+    after.AddClip(clip.motion.values.data(), denoised.data(), mask.data(), frames);
+    const double ratio = after.Result().angle_rmse_deg / before.Result().angle_rmse_deg;
+    EXPECT_LT(ratio, lookahead == 0 ? 0.7 : 0.6)
+        << "lookahead " << lookahead << ": " << before.Result().angle_rmse_deg << " -> "
+        << after.Result().angle_rmse_deg << " deg";
+  }
+}
+
+}  // namespace
+}  // namespace mocap

@@ -1,0 +1,120 @@
+#include "denoise/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "ik/input_error.h"
+#include "tests/denoise/test_clips.h"
+
+namespace mocap {
+namespace {
+
+TEST(DenoiseLoss, MatchesAHandComputedExample) {
+  // One window of 4 frames, 1 feature: prediction 1 2 4 8, target 0 0 0 0, so d = 1 2 4 8.
+  const float prediction[4] = {1, 2, 4, 8}, target[4] = {0, 0, 0, 0};
+  // mean d^2 = (1 + 4 + 16 + 64) / 4 = 21.25
+  // d' = (1, 2, 4) / dt, dt = 0.5: (2, 4, 8) -> mean square 84 / 3 = 28
+  // d'' = (1, 2) / dt^2 = (4, 8) -> mean square 40
+  const LossConfig loss{0.5, 0.25, 0.5};
+  EXPECT_NEAR(DenoiseLoss(loss, prediction, target, 1, 4, 1),
+              (21.25 + 0.5 * 28.0 + 0.25 * 40.0) / 3.0, 1e-9);
+  EXPECT_NEAR(DenoiseLoss(LossConfig{0, 0, 0.5}, prediction, target, 1, 4, 1), 21.25 / 3.0, 1e-9);
+  // The paper's weights make each term commensurate: a constant offset has no derivative
+  // error, a ramp error of 1 degree per frame costs alpha * 30^2 = 1 in the first term.
+  const LossConfig paper = LossConfig::Deriv(30.0);
+  const float constant[4] = {2, 2, 2, 2}, ramp[4] = {0, 1, 2, 3};
+  EXPECT_NEAR(DenoiseLoss(paper, constant, target, 1, 4, 1), 4.0 / 3.0, 1e-6);
+  EXPECT_NEAR(DenoiseLoss(paper, ramp, target, 1, 4, 1), (14.0 / 4.0 + 1.0 + 0.0) / 3.0, 1e-6);
+  // Means over batch and features.
+  const float p2[8] = {1, 2, 4, 8, 1, 2, 4, 8}, t2[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  EXPECT_NEAR(DenoiseLoss(loss, p2, t2, 2, 4, 1), DenoiseLoss(loss, prediction, target, 1, 4, 1),
+              1e-9);
+}
+
+TrainConfig TinyConfig(const std::string& name) {
+  TrainConfig config;
+  config.net.widths = {32, 48};
+  config.net.blocks = {1, 1};
+  config.epochs = 3;
+  config.samples_per_epoch = 512;
+  config.batch = 128;
+  config.val_windows = 64;
+  config.threads = 1;
+  config.seed = 3;
+  config.out = ::testing::TempDir() + "/" + name + ".pt";
+  config.log_csv = ::testing::TempDir() + "/" + name + ".csv";
+  config.checkpoint = ::testing::TempDir() + "/" + name + ".ckpt";
+  std::filesystem::remove(config.checkpoint);
+  return config;
+}
+
+const MotionSet& TrainSet() {
+  static const MotionSet set =
+      MotionSet::FromBvh({{"walk", test::WalkClip()}, {"turn", test::TurnClip()}});
+  return set;
+}
+const MotionSet& DevSet() {
+  static const MotionSet set = MotionSet::FromBvh({{"wave", test::WaveClip()}});
+  return set;
+}
+
+TEST(Train, LearnsAndWritesModelLogAndCheckpoint) {
+  const TrainConfig config = TinyConfig("learn");
+  std::vector<EpochStats> epochs;
+  TrainCallbacks callbacks;
+  callbacks.epoch = [&](const EpochStats& s) { epochs.push_back(s); };
+  const TrainResult result = Train(config, TrainSet(), DevSet(), callbacks);
+  ASSERT_EQ(epochs.size(), 3u);
+  EXPECT_EQ(result.epochs_run, 3);
+  EXPECT_LT(epochs.back().train_loss, epochs.front().train_loss);
+  EXPECT_GT(result.samples_per_s, 0.0);
+  // The best model is on disk with its training record; the CSV has a header and 3 rows.
+  const DenoiserModel model = DenoiserModel::Load(config.out);
+  EXPECT_NE(model.info().training_json.find("\"seed\":3"), std::string::npos)
+      << model.info().training_json;
+  std::ifstream csv(config.log_csv);
+  std::string line;
+  int lines = 0;
+  while (std::getline(csv, line)) ++lines;
+  EXPECT_EQ(lines, 4);
+  EXPECT_TRUE(std::filesystem::exists(config.checkpoint));
+  EXPECT_GE(result.best_epoch, 1);
+  for (const EpochStats& s : epochs) EXPECT_GE(s.val_angle_mse, result.best_val_angle_mse);
+}
+
+TEST(Train, IsDeterministicAndResumesExactly) {
+  TrainConfig full = TinyConfig("full");
+  std::vector<double> full_losses;
+  TrainCallbacks record;
+  record.epoch = [&](const EpochStats& s) { full_losses.push_back(s.train_loss); };
+  Train(full, TrainSet(), DevSet(), record);
+
+  // The same run, stopped after 2 epochs and resumed for the third.
+  TrainConfig part = TinyConfig("part");
+  part.epochs = 2;
+  std::vector<double> part_losses;
+  TrainCallbacks record2;
+  record2.epoch = [&](const EpochStats& s) { part_losses.push_back(s.train_loss); };
+  Train(part, TrainSet(), DevSet(), record2);
+  part.epochs = 3;
+  part.resume = true;
+  Train(part, TrainSet(), DevSet(), record2);
+  ASSERT_EQ(part_losses.size(), 3u);
+  for (int e = 0; e < 3; ++e) EXPECT_DOUBLE_EQ(part_losses[e], full_losses[e]) << e;
+}
+
+TEST(Train, RejectsBadConfigurations) {
+  TrainConfig config = TinyConfig("bad");
+  config.batch = 0;
+  EXPECT_THROW(Train(config, TrainSet(), DevSet()), InputError);
+  config = TinyConfig("bad");
+  config.resume = true;
+  config.checkpoint.clear();
+  EXPECT_THROW(Train(config, TrainSet(), DevSet()), InputError);
+}
+
+}  // namespace
+}  // namespace mocap
