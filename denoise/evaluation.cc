@@ -376,6 +376,7 @@ EvalReport EvaluateDenoise(const MotionSet& set, const EvalConfig& config,
       c.fps = fps;
       c.max_subjects = config.lanes;
       c.max_gap_frames = config.max_gap_frames;
+      c.ensemble = config.ensemble;
       const int total = static_cast<int>(clips.size());
       int clip_count = 0;
       const std::string what = "model L=" + std::to_string(l);

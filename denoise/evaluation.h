@@ -69,6 +69,7 @@ struct EvalConfig {
   int threads = 2;
   int lanes = 64;  // files streamed side by side (one network call per frame for all)
   int max_gap_frames = 8;
+  bool ensemble = true;  // StreamingConfig::ensemble for the model
 };
 
 struct EvalRow {

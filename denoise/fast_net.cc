@@ -170,8 +170,10 @@ FastNet::Conv FastNet::Prepare(const ConvSpec& s) {
 
 FastNet::FastNet(const Unet1dSpec& spec)
     : features_(spec.features),
-      features_padded_(Pad(spec.features)),
+      inputs_padded_(Pad((spec.relative ? 2 : 1) * spec.features)),
+      outputs_padded_(Pad(spec.features)),
       window_(spec.window),
+      relative_(spec.relative),
       widths_(spec.widths),
       blocks_(spec.blocks) {
   const int levels = static_cast<int>(widths_.size());
@@ -193,11 +195,14 @@ FastNet::FastNet(const Unet1dSpec& spec)
   mean_ = spec.mean;
   std_ = spec.stddev;
   for (float s : std_) inv_std_.push_back(1.0f / s);
+  relative_std_ = spec.relative_std;
+  for (float s : relative_std_) inv_relative_std_.push_back(1.0f / s);
+  MOCAP_CHECK(!relative_ || static_cast<int>(relative_std_.size()) == features_);
 }
 
 void FastNet::Run(const float* in, int batch, float* out) const {
   const int levels = static_cast<int>(widths_.size());
-  const int T = window_, F = features_, Fp = features_padded_;
+  const int T = window_, F = features_, Fp = inputs_padded_;
   // Per-thread scratch, sized once.
   struct Scratch {
     Act x, y, up;
@@ -205,9 +210,10 @@ void FastNet::Run(const float* in, int batch, float* out) const {
   };
   thread_local Scratch s;
   if (static_cast<int>(s.h.size()) != levels || s.x.rows != T || s.x.channels != Fp ||
-      s.h[0].channels != Pad(widths_[0]) || s.h.back().channels != Pad(widths_.back())) {
+      s.y.channels != outputs_padded_ || s.h[0].channels != Pad(widths_[0]) ||
+      s.h.back().channels != Pad(widths_.back())) {
     s.x.Resize(T, Fp);
-    s.y.Resize(T, Fp);
+    s.y.Resize(T, outputs_padded_);
     s.up.Resize(2 * lengths_[0], Pad(*std::max_element(widths_.begin(), widths_.end())));
     s.h.assign(levels, Act());
     s.r.assign(levels, Act());
@@ -235,9 +241,25 @@ void FastNet::Run(const float* in, int batch, float* out) const {
   };
   for (int item = 0; item < batch; ++item) {
     const float* x_in = in + static_cast<size_t>(item) * T * F;
+    float ref[512];  // window mean per feature (relative input)
+    MOCAP_CHECK(F <= 512);
+    if (relative_) {
+      for (int f = 0; f < F; ++f) {
+        float sum = 0.0f;
+        for (int t = 0; t < T; ++t) sum += x_in[t * F + f];
+        ref[f] = sum / T;
+      }
+    }
     for (int t = 0; t < T; ++t) {
       float* row = s.x.row(t);
-      for (int f = 0; f < F; ++f) row[f] = (x_in[t * F + f] - mean_[f]) * inv_std_[f];
+      if (relative_) {
+        for (int f = 0; f < F; ++f) {
+          row[f] = (x_in[t * F + f] - ref[f]) * inv_relative_std_[f];
+          row[F + f] = (ref[f] - mean_[f]) * inv_std_[f];
+        }
+      } else {
+        for (int f = 0; f < F; ++f) row[f] = (x_in[t * F + f] - mean_[f]) * inv_std_[f];
+      }
     }
     conv(stem_, s.x, s.h[0], false);
     for (int l = 0; l < levels; ++l) {
@@ -268,7 +290,11 @@ void FastNet::Run(const float* in, int batch, float* out) const {
     for (int t = 0; t < T; ++t) {
       const float* xn = s.x.row(t);
       const float* y = s.y.row(t);
-      for (int f = 0; f < F; ++f) y_out[t * F + f] = (xn[f] + y[f]) * std_[f] + mean_[f];
+      if (relative_) {
+        for (int f = 0; f < F; ++f) y_out[t * F + f] = x_in[t * F + f] + y[f] * relative_std_[f];
+      } else {
+        for (int f = 0; f < F; ++f) y_out[t * F + f] = (xn[f] + y[f]) * std_[f] + mean_[f];
+      }
     }
   }
 }

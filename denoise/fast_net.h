@@ -29,6 +29,8 @@ struct Unet1dSpec {
   std::vector<std::vector<ConvSpec>> encoder, decoder;  // per level: 2 convs per residual block
   std::vector<ConvSpec> down, up;                       // per level transition
   std::vector<float> mean, stddev;                      // normalisation per feature
+  bool relative = false;                                // relative input (see torch_net.h)
+  std::vector<float> relative_std;
 };
 
 class FastNet {
@@ -48,12 +50,13 @@ class FastNet {
   };
   static Conv Prepare(const ConvSpec& spec);
 
-  int features_ = 0, features_padded_ = 0, window_ = 0;
+  int features_ = 0, inputs_padded_ = 0, outputs_padded_ = 0, window_ = 0;
+  bool relative_ = false;
   std::vector<int> widths_, blocks_, lengths_;
   Conv stem_, head_;
   std::vector<std::vector<Conv>> encoder_, decoder_;
   std::vector<Conv> down_, up_;
-  std::vector<float> mean_, inv_std_, std_;
+  std::vector<float> mean_, inv_std_, std_, relative_std_, inv_relative_std_;
 };
 
 }  // namespace mocap

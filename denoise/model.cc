@@ -59,14 +59,14 @@ int Halve(int length) { return (length + 1) / 2; }
 
 class Unet1d : public NetBase {
  public:
-  Unet1d(const NetConfig& config, int features, int window) {
+  Unet1d(const NetConfig& config, int in_features, int features, int window) {
     const std::vector<int>& w = config.widths;
     const int levels = static_cast<int>(w.size());
     std::vector<int> length(levels);
     length[0] = window;
     for (int l = 1; l < levels; ++l) length[l] = Halve(length[l - 1]);
-    stem_ = register_module("stem", nn::Conv1d(nn::Conv1dOptions(features, w[0], 3).padding(1)));
-    flops += 2.0 * features * w[0] * 3 * window;
+    stem_ = register_module("stem", nn::Conv1d(nn::Conv1dOptions(in_features, w[0], 3).padding(1)));
+    flops += 2.0 * in_features * w[0] * 3 * window;
     for (int l = 0; l < levels; ++l) {
       nn::Sequential enc, dec;
       for (int b = 0; b < config.blocks[l]; ++b)
@@ -194,15 +194,17 @@ TORCH_MODULE(Bottleneck);
 
 class Resnet50 : public NetBase {
  public:
-  Resnet50(const NetConfig& config, int features, int joints, int window)
-      : joints_(joints), per_joint_(features / joints) {
+  // inputs: 1 (features) or 2 (relative features, then context features: see torch_net.h).
+  Resnet50(const NetConfig& config, int features, int joints, int window, int inputs)
+      : joints_(joints), per_joint_(features / joints), inputs_(inputs) {
     const int base = config.widths[0];
     const int stages = static_cast<int>(config.blocks.size());
     stem_ = register_module(
         "stem",
-        nn::Sequential(nn::Conv2d(nn::Conv2dOptions(per_joint_, base, 3).padding(1).bias(false)),
-                       nn::BatchNorm2d(base), nn::Functional(torch::relu)));
-    flops += 2.0 * window * joints * per_joint_ * base * 9;
+        nn::Sequential(
+            nn::Conv2d(nn::Conv2dOptions(inputs_ * per_joint_, base, 3).padding(1).bias(false)),
+            nn::BatchNorm2d(base), nn::Functional(torch::relu)));
+    flops += 2.0 * window * joints * inputs_ * per_joint_ * base * 9;
     int in = base, length = window;
     std::vector<int> out_width, out_length;
     for (int s = 0; s < stages; ++s) {
@@ -241,8 +243,12 @@ class Resnet50 : public NetBase {
   }
 
   torch::Tensor forward(torch::Tensor x) override {
-    const int64_t B = x.size(0), T = x.size(1);
-    torch::Tensor h = stem_->forward(x.reshape({B, T, joints_, per_joint_}).permute({0, 3, 1, 2}));
+    const int64_t B = x.size(0), T = x.size(1), F = static_cast<int64_t>(joints_) * per_joint_;
+    // Per joint, its features (and with two inputs, its context features) become the channels.
+    torch::Tensor image = x.narrow(2, 0, F).reshape({B, T, joints_, per_joint_});
+    if (inputs_ == 2)
+      image = torch::cat({image, x.narrow(2, F, F).reshape({B, T, joints_, per_joint_})}, 3);
+    torch::Tensor h = stem_->forward(image.permute({0, 3, 1, 2}));
     std::vector<torch::Tensor> skips;
     for (auto& stage : encoders_) {
       h = stage->forward(h);
@@ -260,7 +266,7 @@ class Resnet50 : public NetBase {
   }
 
  private:
-  int joints_, per_joint_;
+  int joints_, per_joint_, inputs_;
   nn::Sequential stem_{nullptr};
   std::vector<nn::Sequential> encoders_, ups_, decoders_;
   nn::Conv2d head_{nullptr};
@@ -268,9 +274,13 @@ class Resnet50 : public NetBase {
 
 std::shared_ptr<NetBase> BuildNet(const ModelInfo& info) {
   info.net.Check();
-  if (info.net.arch == Arch::kUnet1d)
-    return std::make_shared<Unet1d>(info.net, info.num_features(), info.window);
-  return std::make_shared<Resnet50>(info.net, info.num_features(), info.num_joints, info.window);
+  const int inputs = info.relative_input ? 2 : 1;
+  if (info.net.arch == Arch::kUnet1d) {
+    return std::make_shared<Unet1d>(info.net, inputs * info.num_features(), info.num_features(),
+                                    info.window);
+  }
+  return std::make_shared<Resnet50>(info.net, info.num_features(), info.num_joints, info.window,
+                                    inputs);
 }
 
 // ---- metadata -----------------------------------------------------------------------------
@@ -291,6 +301,8 @@ json InfoToJson(const ModelInfo& info) {
   j["num_joints"] = info.num_joints;
   j["feature_mean"] = info.feature_mean;
   j["feature_std"] = info.feature_std;
+  j["input"] = info.relative_input ? "relative" : "absolute";
+  if (info.relative_input) j["relative_std"] = info.relative_std;
   j["training"] = json::parse(info.training_json);
   return j;
 }
@@ -318,6 +330,16 @@ ModelInfo InfoFromJson(const json& j, const std::string& path) {
   info.feature_mean = j.at("feature_mean").get<std::vector<float>>();
   info.feature_std = j.at("feature_std").get<std::vector<float>>();
   info.training_json = j.value("training", json::object()).dump();
+  const std::string input = j.value("input", "absolute");
+  if (input != "absolute" && input != "relative")
+    throw InputError(path, "unknown input '" + input + "'");
+  info.relative_input = input == "relative";
+  if (info.relative_input) {
+    info.relative_std = j.at("relative_std").get<std::vector<float>>();
+    if (static_cast<int>(info.relative_std.size()) != info.num_features()) {
+      throw InputError(path, "relative normalisation has the wrong number of features");
+    }
+  }
   if (static_cast<int>(info.feature_mean.size()) != info.num_features() ||
       static_cast<int>(info.feature_std.size()) != info.num_features()) {
     throw InputError(path, "normalisation has the wrong number of features");
@@ -336,6 +358,14 @@ void FillNormalisation(DenoiserModel::Impl* impl) {
   impl->info.feature_std = stddev;
   impl->mean = torch::tensor(mean);
   impl->stddev = torch::tensor(stddev);
+  if (impl->info.relative_input) {
+    std::vector<float> rstd = impl->info.relative_std;
+    if (rstd.empty()) rstd.assign(F, 1.0f);
+    MOCAP_CHECK(static_cast<int>(rstd.size()) == F);
+    for (float& v : rstd) v = std::max(v, 1e-6f);
+    impl->info.relative_std = rstd;
+    impl->relative_std = torch::tensor(rstd);
+  }
 }
 
 }  // namespace
@@ -512,6 +542,8 @@ void DenoiserModel::Run(const float* in, int batch, float* out, Engine engine) c
               .Export(impl_->info.net, impl_->info.num_features(), impl_->info.window);
       spec.mean = impl_->info.feature_mean;
       spec.stddev = impl_->info.feature_std;
+      spec.relative = impl_->info.relative_input;
+      spec.relative_std = impl_->info.relative_std;
       impl_->fast = std::make_unique<FastNet>(spec);
     });
     impl_->fast->Run(in, batch, out);

@@ -49,6 +49,9 @@ struct ModelInfo {
   int num_joints = 0;               // feature joints
   std::vector<float> feature_mean;  // per feature
   std::vector<float> feature_std;   // per feature
+  // Relative input (see torch_net.h): the window relative to its mean, plus the mean as context.
+  bool relative_input = false;
+  std::vector<float> relative_std;  // per feature: spread of a window around its mean
   std::string training_json =
       "{}";  // how it was made: command, data, seed, epochs, metrics, license
 

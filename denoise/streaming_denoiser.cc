@@ -42,7 +42,11 @@ struct StreamingDenoiser::Impl {
     std::vector<int64_t> frame;
     StreamFilter root_filter, rotation_filter;
     std::vector<double> root_out, rotation_out;
-    bool emit = false;
+    // Ensembling: per frame of the last L + 1, the sum of its decoded predictions and their count.
+    std::vector<double> sum;
+    std::vector<int> votes;
+    bool emit = false;      // a frame is due this Push
+    bool appended = false;  // a frame was appended this Push
   };
 
   Skeleton skeleton;
@@ -87,6 +91,7 @@ struct StreamingDenoiser::Impl {
     if (config.backend == StreamingConfig::Backend::kFilter)
       s.rotation_filter.Push(angles, s.rotation_out.data());
     ++s.count;
+    s.appended = true;
     if (!padding) ++s.real;
     if (s.count >= s.emitted + config.lookahead + 1 && s.emitted < s.real) {
       MOCAP_CHECK(root_ready);
@@ -151,6 +156,8 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
     }
     s.root_out.assign(m.nr, 0.0);
     s.rotation_out.assign(m.na, 0.0);
+    s.sum.assign(static_cast<size_t>(config.lookahead + 1) * m.na, 0.0);
+    s.votes.assign(config.lookahead + 1, 0);
   }
   m.window_angles.assign(static_cast<size_t>(m.window) * m.na, 0.0);
   m.batch_in.assign(static_cast<size_t>(config.max_subjects) * m.window * m.features, 0.0f);
@@ -190,6 +197,7 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
     Impl::Subject& s = m.subjects[i];
     out.ready = false;
     s.emit = false;
+    s.appended = false;
     if (in.reset) m.ResetSubject(s);
     switch (in.kind) {
       case StreamInputKind::kNone:
@@ -229,13 +237,16 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
         break;
       }
     }
-    if (!s.emit) continue;
     if (m.config.backend == StreamingConfig::Backend::kFilter) {
+      if (!s.emit) continue;
       const double* raw = m.Slot(s.angles, s.emitted, m.na);
       for (int a = 0; a < m.na; ++a) angles[a] = raw[a] + WrapDeg(s.rotation_out[a] - raw[a]);
       m.Emit(s, angles.data(), out);
       continue;
     }
+    // The network runs on every new frame (also before the first emission), so with
+    // ensembling each frame collects the predictions of all L + 1 windows that hold it.
+    if (!s.appended || (!s.emit && !m.config.ensemble)) continue;
     // The window: the last T frames, the segment's first frame standing in before its start.
     const int T = m.window;
     for (int p = 0; p < T; ++p) {
@@ -252,14 +263,35 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
   const int n = static_cast<int>(m.batch_subjects.size());
   m.model->Run(m.batch_in.data(), n, m.batch_out.data());
   ++m.stats.network_runs;
-  const int T = m.window, position = T - 1 - m.config.lookahead;
+  const int T = m.window, L = m.config.lookahead;
   for (int b = 0; b < n; ++b) {
     const int i = m.batch_subjects[b];
     Impl::Subject& s = m.subjects[i];
-    const float* features =
-        m.batch_out.data() + (static_cast<size_t>(b) * T + position) * m.features;
-    DecodeFrame(m.representation, m.layout, features, m.Slot(s.angles, s.emitted, m.na),
-                m.decoded.data());
+    const float* window = m.batch_out.data() + static_cast<size_t>(b) * T * m.features;
+    auto decode = [&](int64_t frame, double* angles_out) {
+      const int position = T - 1 - static_cast<int>(s.count - 1 - frame);
+      DecodeFrame(m.representation, m.layout, window + static_cast<size_t>(position) * m.features,
+                  m.Slot(s.angles, frame, m.na), angles_out);
+    };
+    if (m.config.ensemble) {
+      // Frames g-L..g of the window ending at g = count-1 each get this window's prediction.
+      const int64_t g = s.count - 1;
+      const int depth = L + 1;
+      std::fill_n(s.sum.begin() + static_cast<size_t>(g % depth) * m.na, m.na, 0.0);
+      s.votes[g % depth] = 0;
+      for (int64_t f = std::max<int64_t>(0, g - L); f <= g; ++f) {
+        decode(f, m.decoded.data());
+        double* sum = s.sum.data() + static_cast<size_t>(f % depth) * m.na;
+        for (int a = 0; a < m.na; ++a) sum[a] += m.decoded[a];
+        ++s.votes[f % depth];
+      }
+      if (!s.emit) continue;
+      const int64_t e = s.emitted;
+      const double* sum = s.sum.data() + static_cast<size_t>(e % depth) * m.na;
+      for (int a = 0; a < m.na; ++a) m.decoded[a] = sum[a] / s.votes[e % depth];
+    } else {
+      decode(s.emitted, m.decoded.data());
+    }
     m.Emit(s, m.decoded.data(), outputs[i]);
   }
 }

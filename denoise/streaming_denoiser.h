@@ -13,6 +13,8 @@
 //    segment, so there is no jump to smooth over.
 //  - Flush (input kFlush, e.g. at the end of a recording): emits the oldest frame still
 //    waiting, with the last frame held in place of the missing future.
+// With `ensemble`, each emitted frame is the mean of the predictions of all L + 1 windows
+// that held it (no extra network runs: one window per frame either way).
 // The root channels (translation and a placement root's rotation, see channel_layout.h) go
 // through a classical filter, One Euro by default. The same class runs a classical filter
 // on the rotations instead of the network (backend kFilter), so the daemon can run either.
@@ -42,6 +44,10 @@ struct StreamingConfig {
   int max_gap_frames = 8;
   int max_subjects = 8;
   bool allow_fps_mismatch = false;  // run a model at another rate than it was trained at
+  // kModel: emit the mean of the predictions of every window that held the frame (the L + 1
+  // windows ending at t - L .. t, the frame at positions T-1 .. T-1-L) instead of the last
+  // window's alone. Same cost (one window per frame); steadier output.
+  bool ensemble = true;
 
   StreamingConfig();
   // Throws InputError("streaming", ...) naming the bad field.

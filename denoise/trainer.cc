@@ -80,15 +80,16 @@ void MakeBatch(const WindowSampler& sampler, const ChannelLayout& layout, Repres
   });
 }
 
-// Per-feature mean and standard deviation of the noisy inputs.
+// Per-feature mean and standard deviation of the noisy inputs, and the spread of a window's
+// features around the window's mean (for relative input).
 void Normalisation(const WindowSampler& sampler, const ChannelLayout& layout, Representation rep,
-                   int window, uint64_t seed, int threads, std::vector<float>* mean,
-                   std::vector<float>* stddev) {
-  constexpr int kWindows = 8192;
+                   int window, uint64_t seed, int threads, int windows, std::vector<float>* mean,
+                   std::vector<float>* stddev, std::vector<float>* relative_std) {
+  const int kWindows = std::clamp(windows, 1024, 8192);
   Batch batch;
   MakeBatch(sampler, layout, rep, window, seed, /*stream=*/1000003, 0, kWindows, threads, &batch);
   const int F = FeatureWidth(rep, layout.num_joints());
-  std::vector<double> sum(F, 0.0), sum2(F, 0.0);
+  std::vector<double> sum(F, 0.0), sum2(F, 0.0), rel2(F, 0.0);
   const size_t rows = batch.input.size() / F;
   for (size_t r = 0; r < rows; ++r) {
     for (int f = 0; f < F; ++f) {
@@ -97,14 +98,25 @@ void Normalisation(const WindowSampler& sampler, const ChannelLayout& layout, Re
       sum2[f] += v * v;
     }
   }
+  for (int w = 0; w < kWindows; ++w) {
+    const float* x = batch.input.data() + static_cast<size_t>(w) * window * F;
+    for (int f = 0; f < F; ++f) {
+      double m = 0.0;
+      for (int t = 0; t < window; ++t) m += x[t * F + f];
+      m /= window;
+      for (int t = 0; t < window; ++t) rel2[f] += (x[t * F + f] - m) * (x[t * F + f] - m);
+    }
+  }
   const float floor = rep == Representation::kRot6d ? 0.01f : 1.0f;
   mean->resize(F);
   stddev->resize(F);
+  relative_std->resize(F);
   for (int f = 0; f < F; ++f) {
     const double m = sum[f] / rows;
     (*mean)[f] = static_cast<float>(m);
     (*stddev)[f] =
         std::max(floor, static_cast<float>(std::sqrt(std::max(0.0, sum2[f] / rows - m * m))));
+    (*relative_std)[f] = std::max(floor, static_cast<float>(std::sqrt(rel2[f] / rows)));
   }
 }
 
@@ -267,8 +279,9 @@ TrainResult Train(const TrainConfig& config, const MotionSet& train, const Motio
     info.fps = 1.0 / train.frame_time_s();
     info.layout_signature = layout.Signature();
     info.num_joints = layout.num_joints();
-    Normalisation(sampler, layout, rep, T, config.seed, config.threads, &info.feature_mean,
-                  &info.feature_std);
+    info.relative_input = config.relative_input;
+    Normalisation(sampler, layout, rep, T, config.seed, config.threads, config.samples_per_epoch,
+                  &info.feature_mean, &info.feature_std, &info.relative_std);
     model = DenoiserModel::Create(info, config.seed);
     state.lr = config.lr;
   }
@@ -380,6 +393,7 @@ TrainResult Train(const TrainConfig& config, const MotionSet& train, const Motio
       r["batch"] = config.batch;
       r["lr"] = config.lr;
       r["window"] = T;
+      r["input"] = config.relative_input ? "relative" : "absolute";
       r["noise"] = {{"random", RandomNoiseName(config.windows.noise.random)},
                     {"sigma_max_deg", config.windows.noise.sigma_max_deg},
                     {"spikes", config.windows.noise.spikes}};

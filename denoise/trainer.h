@@ -35,7 +35,8 @@ double DenoiseLoss(const LossConfig& loss, const float* prediction, const float*
 struct TrainConfig {
   NetConfig net = NetConfig::Default(Arch::kUnet1d);
   Representation representation = Representation::kEulerUnwrapped;
-  WindowConfig windows;  // window length, noise, start-up/gap augmentation
+  bool relative_input = true;  // ModelInfo::relative_input
+  WindowConfig windows;        // window length, noise, start-up/gap augmentation
   std::string loss_name = "deriv";
   LossConfig loss = LossConfig::Deriv();
   int epochs = 50;

@@ -65,7 +65,7 @@ void PrintLoad(int done, int total, ProgressBar* bar, const std::string& what) {
 struct TrainArgs {
   std::string data, out, log, checkpoint, arch = "unet1d", representation = "euler-unwrapped",
                                           loss = "deriv";
-  std::string noise = "paper", random_noise = "corrected", data_license;
+  std::string noise = "paper", random_noise = "corrected", data_license, input = "relative";
   std::vector<int> widths, blocks;
   int window = 16, epochs = 50, samples_per_epoch = 200000, batch = 512, threads = DefaultThreads();
   int val_windows = 4096, patience = 0, lr_plateau = 0, max_files = 0, max_dev_files = 0;
@@ -87,6 +87,10 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
     throw InputError("--representation",
                      "unknown '" + a.representation + "' (euler, euler-unwrapped, rot6d)");
   config.representation = *rep;
+  if (a.input != "relative" && a.input != "absolute") {
+    throw InputError("--input", "unknown input '" + a.input + "' (relative, absolute)");
+  }
+  config.relative_input = a.input == "relative";
   config.windows.window = a.window;
   config.windows.noise = NoiseFromFlags(a.noise, a.random_noise, a.sigma_max, a.spike_top_joint);
   config.windows.startup_prob = a.startup_prob;
@@ -212,7 +216,8 @@ struct EvalArgs {
   uint64_t seed = 1;
   int max_files = 0, threads = DefaultThreads(), lanes = 64;
   double sigma_max = 10.0, units_to_mm = 10.0;
-  bool no_model = false, offline = false, spike_top_joint = false, per_joint = false;
+  bool no_model = false, offline = false, spike_top_joint = false, per_joint = false,
+       no_ensemble = false;
 };
 
 MotionSet LoadSplit(const std::string& data, const std::string& split_name, int max_files,
@@ -260,6 +265,7 @@ int RunEval(const EvalArgs& a) {
   config.units_to_mm = a.units_to_mm;
   config.threads = a.threads;
   config.lanes = a.lanes;
+  config.ensemble = !a.no_ensemble;
   const std::string filters_file =
       a.filters_file.empty() ? DefaultFiltersPath(a.noise) : a.filters_file;
   std::error_code ec;
@@ -374,7 +380,7 @@ int RunTune(const TuneArgs& a, const std::string& command) {
 }
 
 struct DenoiseArgs {
-  std::string in, out, model, filter, add_noise, noisy_out, random_noise = "corrected";
+  std::string in, out, model, filter, add_noise, noisy_out, spike_donor, random_noise = "corrected";
   int lookahead = 8;
   uint64_t seed = 1;
   double sigma_max = 10.0;
@@ -387,17 +393,31 @@ int RunDenoise(const DenoiseArgs& a) {
   const int C = motion.num_channels;
   if (!a.add_noise.empty()) {
     const NoiseConfig noise = NoiseFromFlags(a.add_noise, a.random_noise, a.sigma_max, false);
+    const int na = layout.num_angles();
+    std::vector<double> donor_angles;
+    std::vector<AngleClip> donors;
     if (noise.spikes) {
-      throw InputError("--add-noise",
-                       "spikes borrow from other motions: a single file takes 'random' only");
+      if (a.spike_donor.empty())
+        throw InputError("--add-noise",
+                         "spikes borrow from another motion: give --spike-donor FILE");
+      const Bvh donor = ReadBvh(a.spike_donor);
+      if (ChannelLayout::FromSkeleton(donor.skeleton).Signature() != layout.Signature()) {
+        throw InputError(a.spike_donor, "skeleton differs from " + a.in + "'s");
+      }
+      donor_angles.resize(static_cast<size_t>(donor.motion.num_frames) * na);
+      for (int t = 0; t < donor.motion.num_frames; ++t)
+        layout.AnglesFromFrame(donor.motion.frame(t), &donor_angles[t * na]);
+      donors.push_back({donor_angles.data(), donor.motion.num_frames});
     }
-    std::vector<double> angles(static_cast<size_t>(motion.num_frames) * layout.num_angles());
+    std::vector<double> angles(static_cast<size_t>(motion.num_frames) * na);
     for (int t = 0; t < motion.num_frames; ++t)
-      layout.AnglesFromFrame(motion.frame(t), &angles[t * layout.num_angles()]);
+      layout.AnglesFromFrame(motion.frame(t), &angles[t * na]);
     Rng rng(a.seed);
-    CorruptAngles(layout, noise, {}, -1, angles.data(), motion.num_frames, 0, nullptr, rng);
+    const NoiseRecord record =
+        CorruptAngles(layout, noise, donors, -1, angles.data(), motion.num_frames, 0, nullptr, rng);
     for (int t = 0; t < motion.num_frames; ++t)
-      layout.AnglesToFrame(&angles[t * layout.num_angles()], motion.frame(t));
+      layout.AnglesToFrame(&angles[t * na], motion.frame(t));
+    std::printf("noise: sigma %.2f deg, %d spikes\n", record.sigma_deg, record.spikes);
     if (!a.noisy_out.empty()) WriteBvh(a.noisy_out, bvh.skeleton, motion);
   }
   StreamingConfig config;
@@ -475,6 +495,11 @@ void AddDenoiseCommands(CLI::App& app) {
                    "euler (raw degrees, the paper), euler-unwrapped, rot6d")
       ->capture_default_str();
   train->add_option("--window", t->window, "frames per window (T)")->capture_default_str();
+  train
+      ->add_option("--input", t->input,
+                   "relative (the window around its mean, plus the mean as context) or absolute "
+                   "(normalised features)")
+      ->capture_default_str();
   train->add_option("--loss", t->loss, "deriv (angle + derivative terms, the paper's) or mse")
       ->capture_default_str();
   train->add_option("--alpha", t->alpha, "weight of the first-derivative term (deriv)")
@@ -559,6 +584,8 @@ void AddDenoiseCommands(CLI::App& app) {
       ->capture_default_str();
   eval->add_option("--json", e->json, "write the results as JSON");
   eval->add_flag("--per-joint", e->per_joint, "also print the angle RMSE of every joint's angles");
+  eval->add_flag("--no-ensemble", e->no_ensemble,
+                 "emit each frame from the last window that holds it, not the mean of all L+1");
   eval->add_option("--units-to-mm", e->units_to_mm, "millimetres per unit of the data (cm: 10)")
       ->capture_default_str();
   eval->add_option("--threads", e->threads, "threads (default: all cores)");
@@ -603,7 +630,9 @@ void AddDenoiseCommands(CLI::App& app) {
   denoise->add_option("--lookahead", d->lookahead, "frames of lookahead (latency)")
       ->capture_default_str();
   denoise->add_option("--add-noise", d->add_noise,
-                      "corrupt the input first: random (spikes need other motions)");
+                      "corrupt the input first: random, or paper (with --spike-donor)");
+  denoise->add_option("--spike-donor", d->spike_donor,
+                      "BVH file the spikes borrow their rotations from");
   denoise->add_option("--random-noise", d->random_noise, "corrected or naive")
       ->capture_default_str();
   denoise->add_option("--sigma-max", d->sigma_max, "random noise sigma max")->capture_default_str();
