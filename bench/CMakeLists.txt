@@ -1,4 +1,6 @@
 find_package(benchmark REQUIRED)
 
-mocap_add_executable(denoise_bench SOURCES denoise_bench.cc LINKS mocap_denoise benchmark::benchmark)
-target_compile_definitions(denoise_bench PRIVATE MOCAP_DATA_DIR="${MOCAP_DATA_DIR}" MOCAP_MODELS_DIR="${MOCAP_MODELS_DIR}")
+# ik_bench: BVH parse, forward kinematics and IK per frame (see the file's header).
+mocap_add_benchmark(ik_bench SOURCES ik_bench.cc LINKS mocap_ik)
+# denoise_bench: streaming denoiser per frame and subject, network and classical filters.
+mocap_add_benchmark(denoise_bench SOURCES denoise_bench.cc LINKS mocap_denoise)

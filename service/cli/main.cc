@@ -10,6 +10,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   mocap::cli::AddBvhCommands(app);
   mocap::cli::AddDenoiseCommands(app);
+  mocap::cli::AddIkCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
