@@ -70,6 +70,7 @@ def main():
     p.add_argument("--samples-per-epoch", type=int, default=20000)
     p.add_argument("--early-epochs", type=int, default=5, help="the integral runs over epochs 1..N")
     p.add_argument("--representation", default="euler-unwrapped")
+    p.add_argument("--input", default="relative", help="network input: relative or absolute (see docs/denoiser.md)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--val-windows", type=int, default=2048)
     p.add_argument("--motion", default="dataset-1_walk_chimpira_001.bvh", help="test-split motion of Fig. 5")
@@ -93,7 +94,8 @@ def main():
                         os.remove(stale)
                 run([args.mocap, "train", "--data", args.data, "--out", out, "--loss", loss, "--seed", str(seed),
                      "--epochs", str(args.epochs), "--samples-per-epoch", str(args.samples_per_epoch),
-                     "--representation", args.representation, "--threads", str(args.threads),
+                     "--representation", args.representation, "--input", args.input,
+                     "--threads", str(args.threads),
                      "--val-windows", str(args.val_windows),
                      "--data-license", "CC BY-NC 4.0 (Bandai Namco Research Motion Dataset, arXiv 2306.08861)"])
             rows = read_csv(log)[: args.epochs]
@@ -105,7 +107,8 @@ def main():
     epochs = list(range(1, args.epochs + 1))
     plt.figure(figsize=(6.4, 4.2))
     summary = {"epochs": args.epochs, "samples_per_epoch": args.samples_per_epoch, "seeds": seeds,
-               "representation": args.representation, "early_epochs": args.early_epochs, "losses": {}}
+               "representation": args.representation, "input": args.input, "early_epochs": args.early_epochs,
+               "losses": {}}
     for loss, color in zip(losses, ["tab:red", "tab:blue"]):
         per_seed = [curves[(loss, s)] for s in seeds]
         mean = [sum(c[e] for c in per_seed) / len(per_seed) for e in range(args.epochs)]

@@ -63,25 +63,32 @@ TEST(DenoiserModel, ANewNetworkStartsCloseToTheIdentity) {
 }
 
 TEST(DenoiserModel, SaveLoadRoundTripKeepsWeightsAndInfo) {
-  for (Arch arch : {Arch::kUnet1d, Arch::kResnet50}) {
-    ModelInfo info = SmallInfo(arch, Representation::kRot6d);
-    info.training_json = R"({"seed": 5, "note": "round trip"})";
-    DenoiserModel model = DenoiserModel::Create(info, 42);
-    const std::string path = ::testing::TempDir() + "/model_" + ArchName(arch) + ".pt";
-    model.Save(path);
-    const DenoiserModel loaded = DenoiserModel::Load(path);
-    EXPECT_EQ(loaded.info().net.arch, arch);
-    EXPECT_EQ(loaded.info().net.widths, info.net.widths);
-    EXPECT_EQ(loaded.info().representation, Representation::kRot6d);
-    EXPECT_EQ(loaded.info().layout_signature, info.layout_signature);
-    EXPECT_EQ(loaded.info().feature_std, info.feature_std);
-    EXPECT_NE(loaded.info().training_json.find("round trip"), std::string::npos);
-    EXPECT_EQ(loaded.num_parameters(), model.num_parameters());
-    const std::vector<float> x = RandomWindows(info, 3, 8);
-    std::vector<float> a(x.size()), b(x.size());
-    model.Run(x.data(), 3, a.data(), DenoiserModel::Engine::kTorch);
-    loaded.Run(x.data(), 3, b.data(), DenoiserModel::Engine::kTorch);
-    EXPECT_EQ(a, b) << ArchName(arch);
+  for (const bool relative : {false, true}) {
+    for (Arch arch : {Arch::kUnet1d, Arch::kResnet50}) {
+      ModelInfo info = SmallInfo(arch, Representation::kRot6d);
+      info.training_json = R"({"seed": 5, "note": "round trip"})";
+      info.relative_input = relative;
+      if (relative) info.relative_std.assign(info.num_features(), 0.25f);
+      DenoiserModel model = DenoiserModel::Create(info, 42);
+      const std::string path =
+          ::testing::TempDir() + "/model_" + ArchName(arch) + (relative ? "_rel" : "") + ".pt";
+      model.Save(path);
+      const DenoiserModel loaded = DenoiserModel::Load(path);
+      EXPECT_EQ(loaded.info().net.arch, arch);
+      EXPECT_EQ(loaded.info().net.widths, info.net.widths);
+      EXPECT_EQ(loaded.info().representation, Representation::kRot6d);
+      EXPECT_EQ(loaded.info().layout_signature, info.layout_signature);
+      EXPECT_EQ(loaded.info().feature_std, info.feature_std);
+      EXPECT_NE(loaded.info().training_json.find("round trip"), std::string::npos);
+      EXPECT_EQ(loaded.num_parameters(), model.num_parameters());
+      const std::vector<float> x = RandomWindows(info, 3, 8);
+      std::vector<float> a(x.size()), b(x.size());
+      model.Run(x.data(), 3, a.data(), DenoiserModel::Engine::kTorch);
+      loaded.Run(x.data(), 3, b.data(), DenoiserModel::Engine::kTorch);
+      EXPECT_EQ(a, b) << ArchName(arch);
+      EXPECT_EQ(loaded.info().relative_input, relative);
+      EXPECT_EQ(loaded.info().relative_std, info.relative_std);
+    }
   }
 }
 

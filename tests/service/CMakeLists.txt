@@ -9,3 +9,22 @@ add_test(NAME mocap_ik_eval_bad_map
           --map ${PROJECT_SOURCE_DIR}/tests/data/bvh/tiny.bvh)
 # The error names the file and line.
 set_tests_properties(mocap_ik_eval_bad_map PROPERTIES PASS_REGULAR_EXPRESSION "tiny.bvh:[0-9]+: not valid YAML")
+
+# Denoiser commands (service/cli/denoise_commands.cc).
+add_test(NAME mocap_model_info COMMAND mocap model info ${PROJECT_SOURCE_DIR}/models/default.pt)
+set_tests_properties(mocap_model_info PROPERTIES PASS_REGULAR_EXPRESSION "unet1d widths [0-9,]+ .* parameters")
+add_test(NAME mocap_denoise_file
+  COMMAND mocap denoise ${PROJECT_SOURCE_DIR}/data/clips/wave_both_hands.bvh
+          ${CMAKE_CURRENT_BINARY_DIR}/wave_denoised.bvh --lookahead 4 --add-noise random --seed 3)
+set_tests_properties(mocap_denoise_file PROPERTIES PASS_REGULAR_EXPRESSION "176 frames denoised \\(model, lookahead 4\\)")
+add_test(NAME mocap_denoise_paper_noise_needs_donor
+  COMMAND mocap denoise ${PROJECT_SOURCE_DIR}/data/clips/wave_both_hands.bvh
+          ${CMAKE_CURRENT_BINARY_DIR}/unused.bvh --add-noise paper)
+set_tests_properties(mocap_denoise_paper_noise_needs_donor PROPERTIES PASS_REGULAR_EXPRESSION "--spike-donor")
+# A folder holding another skeleton's file: the error names it.
+add_test(NAME mocap_eval_denoise_mixed_skeletons
+  COMMAND mocap eval-denoise --data ${PROJECT_SOURCE_DIR}/tests/data/bvh --split train --no-model)
+set_tests_properties(mocap_eval_denoise_mixed_skeletons PROPERTIES PASS_REGULAR_EXPRESSION "tiny[a-z_]*.bvh: skeleton differs")
+add_test(NAME mocap_train_without_dev_files
+  COMMAND mocap train --data ${PROJECT_SOURCE_DIR}/data/clips --out ${CMAKE_CURRENT_BINARY_DIR}/never.pt)
+set_tests_properties(mocap_train_without_dev_files PROPERTIES PASS_REGULAR_EXPRESSION "no .bvh files in the dev split")
