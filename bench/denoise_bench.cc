@@ -54,7 +54,8 @@ void Stream(benchmark::State& state, const StreamingConfig& config,
     benchmark::DoNotOptimize(out[0][0]);
     ++t;
   }
-  // Seconds per subject-frame (Google Benchmark prints it with a unit, e.g. "312us").
+  // CPU seconds per subject-frame (Google Benchmark prints it with a unit, e.g. "312us"); CPU
+  // time, not wall time, so a machine shared with other work does not inflate it.
   state.counters["per_subject_frame"] =
       benchmark::Counter(static_cast<double>(state.iterations()) * subjects,
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);

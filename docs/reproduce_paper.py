@@ -53,6 +53,24 @@ def read_bvh_angles(path, channel_names):
     return frames, [columns[c] for c in channel_names]
 
 
+def all_rotation_channels(path):
+    """(joint, channel) of every rotation channel below the BVH root."""
+    names, joint, root = [], None, None
+    with open(path) as f:
+        for line in f:
+            words = line.split()
+            if not words:
+                continue
+            if words[0] == "MOTION":
+                break
+            if words[0] in ("ROOT", "JOINT"):
+                joint = words[1]
+                root = root or joint
+            elif words[0] == "CHANNELS" and joint != root:
+                names += [(joint, c) for c in words[2:] if c.endswith("rotation")]
+    return names
+
+
 def wrap(d):
     return (d + 180.0) % 360.0 - 180.0
 
@@ -75,7 +93,7 @@ def main():
     p.add_argument("--val-windows", type=int, default=2048)
     p.add_argument("--motion", default="dataset-1_walk_chimpira_001.bvh", help="test-split motion of Fig. 5")
     p.add_argument("--donor", default="dataset-1_run_angry_001.bvh", help="test-split motion the spikes borrow from")
-    p.add_argument("--joint", default="LowerLeg_L")
+    p.add_argument("--joint", default="auto", help="joint of Fig. 5 (auto: the angle the largest spike hits)")
     p.add_argument("--channel", default="Zrotation")
     p.add_argument("--lookahead", type=int, default=8)
     args = p.parse_args()
@@ -149,6 +167,14 @@ def main():
              "--lookahead", str(args.lookahead), "--add-noise", "paper", "--spike-donor", donor, "--seed", "5",
              "--noisy-out", noisy])
         outputs[loss] = out
+    if args.joint == "auto":
+        # The rotation channel (below the root) with the largest noisy error: a spike.
+        names = all_rotation_channels(motion)
+        clean_all, cols = read_bvh_angles(motion, names)
+        noisy_all = read_bvh_angles(noisy, names)[0]
+        worst = max(range(len(names)), key=lambda k: max(
+            abs(wrap(noisy_all[t][cols[k]] - clean_all[t][cols[k]])) for t in range(len(clean_all))))
+        args.joint, args.channel = names[worst]
     channel = [(args.joint, args.channel)]
     clean, (col,) = read_bvh_angles(motion, channel)
     series = {"noisy": read_bvh_angles(noisy, channel)[0]}
