@@ -7,7 +7,12 @@
 namespace mocap {
 
 StreamingConfig::StreamingConfig() {
+  // The rotation filter of the kFilter backend: One Euro as `mocap tune-filters` tuned it for
+  // the paper's noise on the dev split (models/filters-paper.json).
   filter.kind = FilterKind::kOneEuro;
+  filter.min_cutoff_hz = 2.0;
+  filter.beta = 0.0;
+  filter.d_cutoff_hz = 1.0;
   root_filter.kind = FilterKind::kOneEuro;
   root_filter.min_cutoff_hz = 1.5;
   root_filter.beta = 0.05;
