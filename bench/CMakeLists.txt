@@ -5,3 +5,6 @@ mocap_add_benchmark(ik_bench SOURCES ik_bench.cc LINKS mocap_ik)
 
 # capture_bench: triangulation per frame, synthetic rig frames per second (see its header).
 mocap_add_benchmark(capture_bench SOURCES capture_bench.cc LINKS mocap_capture)
+
+# denoise_bench: streaming denoiser per frame and subject, network and classical filters.
+mocap_add_benchmark(denoise_bench SOURCES denoise_bench.cc LINKS mocap_denoise)

@@ -13,8 +13,13 @@ mocap_add_executable(mocap
     cli/main.cc
     cli/bvh_commands.cc
     cli/calib_commands.cc
+    cli/denoise_commands.cc
     cli/ik_commands.cc
+    cli/progress.cc
     cli/session_commands.cc
     cli/synth_commands.cc
-  LINKS mocap_ik mocap_capture mocap_kp2d_zmq CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}" MOCAP_DATA_DIR="${MOCAP_DATA_DIR}")
+  LINKS mocap_ik mocap_capture mocap_kp2d_zmq mocap_denoise CLI11::CLI11
+        nlohmann_json::nlohmann_json)
+target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")
+# MOCAP_DATA_DIR, MOCAP_MODELS_DIR: the bundled clips, keypoint maps, default model and filters.
+mocap_add_data_paths(mocap)

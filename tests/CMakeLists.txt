@@ -3,4 +3,5 @@ include(GoogleTest)
 
 add_subdirectory(ik)
 add_subdirectory(capture)
+add_subdirectory(denoise)
 add_subdirectory(service)

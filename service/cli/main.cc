@@ -10,6 +10,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   mocap::cli::AddBvhCommands(app);
   mocap::cli::AddCalibCommands(app);
+  mocap::cli::AddDenoiseCommands(app);
   mocap::cli::AddSessionCommands(app);
   mocap::cli::AddSynthCommands(app);
   mocap::cli::AddIkCommands(app);
