@@ -1,0 +1,381 @@
+#include "service/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <limits>
+
+#include "ik/bvh.h"
+#include "ik/input_error.h"
+#include "ik/keypoint_layout.h"
+#include "service/config_reader.h"
+#include "service/data_paths.h"
+
+namespace mocap {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::max();
+constexpr int kIntMax = std::numeric_limits<int>::max();
+
+const char kDefaultYaml[] =
+    R"(# mocapd's embedded default: the synthetic rig plays the bundled walk clip (looping)
+# through 8 simulated cameras; the pipeline triangulates, fits the skeleton and filters,
+# and publishes on loopback.
+input:
+  source: synthetic
+  layout: HALPE_26
+  synthetic:
+    clips: [${MOCAP_DATA}/clips/walk_normal.bvh]
+    loop: true
+    cameras: 8
+    seed: 1
+    noise_px: 1.0
+skeleton:
+  bvh: ${MOCAP_DATA}/clips/walk_normal.bvh
+  keypoint_map: ${MOCAP_DATA}/keypoint_maps/bandai_namco_halpe26.yaml
+  subject: actor
+filter:
+  kind: one_euro
+publish:
+  data_endpoint: tcp://127.0.0.1:5570
+  control_endpoint: tcp://127.0.0.1:5571
+logging:
+  level: info
+  stats_interval_s: 5
+)";
+
+void ReadSynthetic(ConfigNode n, SyntheticInputConfig* c) {
+  std::vector<std::string> clips;
+  if (n.GetStringList("clips", &clips)) {
+    c->clips.clear();
+    for (size_t i = 0; i < clips.size(); ++i) {
+      std::string path;
+      try {
+        path = ExpandVariables(clips[i]);
+      } catch (const std::invalid_argument& e) {
+        n.Fail("clips", e.what());
+      }
+      std::filesystem::path p(path);
+      if (p.is_relative() && !n.dir().empty()) p = std::filesystem::path(n.dir()) / p;
+      if (!std::filesystem::exists(p))
+        n.Fail("clips", "no such file: " + p.lexically_normal().string());
+      c->clips.push_back(p.lexically_normal().string());
+    }
+  }
+  n.GetBool("loop", &c->loop);
+  n.GetBool("realtime", &c->realtime);
+  n.GetDouble("speed", &c->speed, 0.01, 100);
+  n.GetInt("cameras", &c->cameras, 2, 64);
+  n.GetUint64("seed", &c->seed);
+  n.GetDouble("noise_px", &c->noise_px, 0, 100);
+  n.GetDouble("dropout", &c->dropout, 0, 1);
+  n.GetDouble("swap_probability", &c->swap_probability, 0, 1);
+  n.GetDouble("spike_rate", &c->spike_rate, 0, 1);
+  n.GetDouble("camera_drop", &c->camera_drop, 0, 1);
+  n.GetDouble("jitter_ms", &c->jitter_ms, 0, 1000);
+  n.GetInt("max_frames", &c->max_frames, 0, std::numeric_limits<int64_t>::max());
+  n.GetStringList("stop_cameras", &c->stop_cameras);
+  n.GetInt("stop_after_frames", &c->stop_after_frames, 0, std::numeric_limits<int64_t>::max());
+  n.CheckKnown();
+}
+
+void ReadZmq(ConfigNode n, ZmqInputConfig* c) {
+  std::vector<ConfigNode> cameras = n.ChildList("cameras");
+  if (n.Has("cameras")) c->cameras.clear();
+  for (ConfigNode& cam : cameras) {
+    ZmqCameraInput in;
+    if (!cam.GetString("name", &in.name) || in.name.empty()) cam.Fail("name", "required");
+    if (!cam.GetString("endpoint", &in.endpoint) || in.endpoint.empty())
+      cam.Fail("endpoint", "required (the detector's PUB endpoint, e.g. tcp://10.0.0.5:6000)");
+    if (in.endpoint.find("://") == std::string::npos)
+      cam.Fail("endpoint", "'" + in.endpoint + "' is not a ZeroMQ endpoint (transport://address)");
+    cam.CheckKnown();
+    c->cameras.push_back(std::move(in));
+  }
+  n.GetInt("max_message_bytes", &c->max_message_bytes, 256, int64_t{1} << 30);
+  n.GetInt("receive_hwm", &c->receive_hwm, 1, 1000000);
+  n.CheckKnown();
+}
+
+void ReadReplay(ConfigNode n, ReplayInputConfig* c) {
+  std::vector<std::string> files;
+  if (n.GetStringList("files", &files)) {
+    c->files.clear();
+    for (const std::string& f : files) {
+      std::filesystem::path p(f);
+      if (p.is_relative() && !n.dir().empty()) p = std::filesystem::path(n.dir()) / p;
+      if (!std::filesystem::exists(p))
+        n.Fail("files", "no such file: " + p.lexically_normal().string());
+      c->files.push_back(p.lexically_normal().string());
+    }
+  }
+  n.GetBool("fast", &c->fast);
+  n.GetDouble("speed", &c->speed, 0.01, 1000);
+  n.GetBool("loop", &c->loop);
+  n.CheckKnown();
+}
+
+void ReadOpenPose(ConfigNode n, OpenPoseInputConfig* c) {
+  n.GetPath("dir", &c->dir, true);
+  n.GetDouble("fps", &c->fps, 1, 1000);
+  n.GetBool("realtime", &c->realtime);
+  n.CheckKnown();
+}
+
+void ReadBvhInput(ConfigNode n, BvhInputConfig* c) {
+  n.GetPath("clip", &c->clip, true);
+  n.GetBool("loop", &c->loop);
+  n.GetDouble("speed", &c->speed, 0.01, 100);
+  n.GetBool("realtime", &c->realtime);
+  n.CheckKnown();
+}
+
+void ReadInput(ConfigNode n, InputConfig* c) {
+  std::string source;
+  if (n.GetChoice("source", &source, {"synthetic", "zmq", "replay", "openpose", "bvh"})) {
+    if (source == "synthetic") c->source = SourceKind::kSynthetic;
+    if (source == "zmq") c->source = SourceKind::kZmq;
+    if (source == "replay") c->source = SourceKind::kReplay;
+    if (source == "openpose") c->source = SourceKind::kOpenPose;
+    if (source == "bvh") c->source = SourceKind::kBvh;
+  }
+  n.GetPath("calibration", &c->calibration, true);
+  if (n.GetString("layout", &c->layout) && FindKeypointLayout(c->layout) == nullptr)
+    n.Fail("layout", "unknown layout '" + c->layout + "' (known: " + KnownKeypointLayouts() + ")");
+  n.GetDouble("assembly_timeout_frames", &c->assembly_timeout_frames, 0.1, 100);
+  n.GetDouble("fps", &c->fps, 0, 1000);
+  ReadSynthetic(n.Child("synthetic"), &c->synthetic);
+  ReadZmq(n.Child("zmq"), &c->zmq);
+  ReadReplay(n.Child("replay"), &c->replay);
+  ReadOpenPose(n.Child("openpose"), &c->openpose);
+  ReadBvhInput(n.Child("bvh"), &c->bvh);
+  n.CheckKnown();
+}
+
+void ReadSkeleton(ConfigNode n, SkeletonConfig* c) {
+  n.GetPath("bvh", &c->bvh, true);
+  n.GetPath("keypoint_map", &c->keypoint_map, true);
+  if (n.GetString("subject", &c->subject)) {
+    if (c->subject.empty() || c->subject.find_first_of(" \t\n/") != std::string::npos ||
+        c->subject.find('\0') != std::string::npos)
+      n.Fail("subject", "must be a non-empty name without spaces or '/'");
+  }
+  n.GetChoice("world_up", &c->world_up, {"y", "z"});
+  n.GetChoice("units", &c->units, {"m", "cm", "mm"});
+  n.GetStringMap("humanoid_bones", &c->humanoid_bones);
+  n.CheckKnown();
+}
+
+void ReadIk(ConfigNode n, IkConfig* c) {
+  n.GetChoice("robust_loss", &c->robust_loss, {"huber", "cauchy", "none"});
+  n.GetDouble("loss_scale_m", &c->loss_scale_m, 1e-4, 10);
+  n.GetDouble("prior_weight", &c->prior_weight, 0, 1e6);
+  n.GetInt("max_iterations", &c->max_iterations, 1, 10000);
+  n.GetInt("scale_calibration_frames", &c->scale_calibration_frames, 0, 100000);
+  n.GetInt("min_keypoints", &c->min_keypoints, 3, 1000);
+  n.CheckKnown();
+}
+
+void ReadFilter(ConfigNode n, FilterConfig* c) {
+  n.GetChoice("kind", &c->kind, {"model", "one_euro", "none"});
+  n.GetPath("model", &c->model, true);
+  n.GetInt("lookahead", &c->lookahead, 0, 64);
+  n.GetDouble("min_cutoff_hz", &c->min_cutoff_hz, 1e-3, 1000);
+  n.GetDouble("beta", &c->beta, 0, 1000);
+  n.GetDouble("d_cutoff_hz", &c->d_cutoff_hz, 1e-3, 1000);
+  n.CheckKnown();
+}
+
+void ReadPublish(ConfigNode n, PublishConfig* c) {
+  n.GetString("data_endpoint", &c->data_endpoint);
+  n.GetString("control_endpoint", &c->control_endpoint);
+  for (const char* key : {"data_endpoint", "control_endpoint"}) {
+    const std::string& e =
+        std::string(key) == "data_endpoint" ? c->data_endpoint : c->control_endpoint;
+    if (e.find("://") == std::string::npos)
+      n.Fail(key, "'" + e + "' is not a ZeroMQ endpoint (e.g. tcp://127.0.0.1:5570)");
+  }
+  n.GetInt("send_hwm", &c->send_hwm, 1, 100000);
+  n.GetInt("send_buffer_bytes", &c->send_buffer_bytes, 0, 1 << 30);
+  n.GetDouble("heartbeat_interval_s", &c->heartbeat_interval_s, 0.05, 60);
+  n.GetDouble("info_interval_s", &c->info_interval_s, 0.1, 3600);
+  n.GetInt("zmtp_heartbeat_ms", &c->zmtp_heartbeat_ms, 0, 600000);
+  ConfigNode curve = n.Child("curve");
+  curve.GetPath("secret_key_file", &c->curve_secret_key_file, true);
+  curve.CheckKnown();
+  n.CheckKnown();
+}
+
+void ReadRecording(ConfigNode n, RecordingConfig* c) {
+  n.GetBool("enabled", &c->enabled);
+  n.GetPath("dir", &c->dir, false);
+  if (n.GetString("prefix", &c->prefix) &&
+      (c->prefix.empty() || c->prefix.find('/') != std::string::npos))
+    n.Fail("prefix", "must be a non-empty file name prefix without '/'");
+  n.GetDouble("rotate_mb", &c->rotate_mb, 0, 1e9);
+  n.GetDouble("rotate_minutes", &c->rotate_minutes, 0, 1e9);
+  n.GetBool("outputs", &c->outputs);
+  n.CheckKnown();
+}
+
+void ReadLogging(ConfigNode n, LoggingConfig* c) {
+  n.GetChoice("level", &c->level, {"trace", "debug", "info", "warn", "error", "off"});
+  n.GetBool("json", &c->json);
+  n.GetPath("file", &c->file, false);
+  n.GetDouble("stats_interval_s", &c->stats_interval_s, 0, 3600);
+  n.CheckKnown();
+}
+
+void ReadPipeline(ConfigNode n, PipelineConfig* c) {
+  n.GetInt("input_queue", &c->input_queue, 1, 1000000);
+  n.GetInt("output_queue", &c->output_queue, 1, 100000);
+  n.GetInt("recorder_queue", &c->recorder_queue, 1, 10000000);
+  n.CheckKnown();
+}
+
+void ReadConfig(const YAML::Node& root, const std::string& source, const std::string& dir,
+                Config* config) {
+  ConfigNode n(root, source, "", dir);
+  ReadInput(n.Child("input"), &config->input);
+  ReadSkeleton(n.Child("skeleton"), &config->skeleton);
+  ReadIk(n.Child("ik"), &config->ik);
+  ReadFilter(n.Child("filter"), &config->filter);
+  ReadPublish(n.Child("publish"), &config->publish);
+  ReadRecording(n.Child("recording"), &config->recording);
+  ReadLogging(n.Child("logging"), &config->logging);
+  ReadPipeline(n.Child("pipeline"), &config->pipeline);
+  n.CheckKnown();
+}
+
+YAML::Node LoadYaml(const std::string& text, const std::string& source) {
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, e.mark.line + 1, "YAML syntax: " + e.msg);
+  }
+}
+
+// What a config file overrides: the embedded default's choices, with paths into the bundled
+// data (not checked here: a config that replaces them must not fail on their account).
+Config BaseConfig() {
+  Config config;
+  const std::string data = BundledDataDir();
+  config.input.synthetic.clips = {data + "/clips/walk_normal.bvh"};
+  config.skeleton.bvh = data + "/clips/walk_normal.bvh";
+  config.skeleton.keypoint_map = data + "/keypoint_maps/bandai_namco_halpe26.yaml";
+  return config;
+}
+
+}  // namespace
+
+const char* SourceKindName(SourceKind kind) {
+  switch (kind) {
+    case SourceKind::kSynthetic:
+      return "synthetic";
+    case SourceKind::kZmq:
+      return "zmq";
+    case SourceKind::kReplay:
+      return "replay";
+    case SourceKind::kOpenPose:
+      return "openpose";
+    case SourceKind::kBvh:
+      return "bvh";
+  }
+  return "?";
+}
+
+const std::string& DefaultConfigYaml() {
+  static const std::string yaml = kDefaultYaml;
+  return yaml;
+}
+
+Config ParseConfig(const std::string& yaml_text, const std::string& source,
+                   const std::string& dir) {
+  Config config = BaseConfig();
+  config.source = source;
+  const YAML::Node root = LoadYaml(yaml_text, source);
+  if (root.IsDefined() && !root.IsNull()) ReadConfig(root, source, dir, &config);
+  CheckConfig(config);
+  return config;
+}
+
+Config LoadConfig(const std::string& path) {
+  const std::string text = ReadFileText(path);
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  return ParseConfig(text, path, dir);
+}
+
+Config DefaultConfig() { return ParseConfig(kDefaultYaml, "<embedded default>", BundledDataDir()); }
+
+bool IsLocalEndpoint(const std::string& endpoint) {
+  if (endpoint.rfind("ipc://", 0) == 0 || endpoint.rfind("inproc://", 0) == 0) return true;
+  if (endpoint.rfind("tcp://", 0) != 0) return false;  // pgm, udp, ws...: reachable
+  std::string host = endpoint.substr(6);
+  // tcp://[::1]:5570, tcp://127.0.0.1:5570, tcp://localhost:*; a ';' source part is not ours.
+  if (!host.empty() && host[0] == '[') {
+    const size_t close = host.find(']');
+    return close != std::string::npos && host.substr(1, close - 1) == "::1";
+  }
+  const size_t colon = host.rfind(':');
+  if (colon != std::string::npos) host = host.substr(0, colon);
+  if (host == "localhost" || host == "lo") return true;
+  return host.rfind("127.", 0) == 0;
+}
+
+void CheckConfig(const Config& c) {
+  const std::string& src = c.source;
+  auto fail = [&](const std::string& field, const std::string& message) {
+    throw InputError(src, "field '" + field + "': " + message);
+  };
+  switch (c.input.source) {
+    case SourceKind::kSynthetic:
+      if (c.input.synthetic.clips.empty())
+        fail("input.synthetic.clips", "at least one BVH clip is required");
+      for (const std::string& cam : c.input.synthetic.stop_cameras)
+        if (cam.empty()) fail("input.synthetic.stop_cameras", "empty camera name");
+      break;
+    case SourceKind::kZmq:
+      if (c.input.zmq.cameras.empty())
+        fail("input.zmq.cameras", "at least one camera {name, endpoint} is required");
+      if (c.input.calibration.empty()) fail("input.calibration", "required with input.source: zmq");
+      for (size_t i = 0; i < c.input.zmq.cameras.size(); ++i)
+        for (size_t j = 0; j < i; ++j)
+          if (c.input.zmq.cameras[i].name == c.input.zmq.cameras[j].name)
+            fail("input.zmq.cameras[" + std::to_string(i) + "].name",
+                 "camera '" + c.input.zmq.cameras[i].name + "' is listed twice");
+      break;
+    case SourceKind::kReplay:
+      if (c.input.replay.files.empty())
+        fail("input.replay.files", "at least one session file is required");
+      break;
+    case SourceKind::kOpenPose:
+      if (c.input.openpose.dir.empty())
+        fail("input.openpose.dir", "required with input.source: openpose");
+      if (c.input.calibration.empty())
+        fail("input.calibration", "required with input.source: openpose");
+      break;
+    case SourceKind::kBvh:
+      if (c.input.bvh.clip.empty()) fail("input.bvh.clip", "required with input.source: bvh");
+      break;
+  }
+  if (c.skeleton.bvh.empty() && c.input.source != SourceKind::kBvh &&
+      c.input.source != SourceKind::kReplay)
+    fail("skeleton.bvh", "required");
+  if (c.skeleton.keypoint_map.empty() && c.input.source != SourceKind::kBvh &&
+      c.input.source != SourceKind::kReplay)
+    fail("skeleton.keypoint_map", "required");
+  if (c.filter.kind == "model" && c.filter.model.empty())
+    fail("filter.model", "required with filter.kind: model");
+  if (c.publish.data_endpoint == c.publish.control_endpoint)
+    fail("publish.control_endpoint", "must differ from publish.data_endpoint");
+  const bool exposed =
+      !IsLocalEndpoint(c.publish.data_endpoint) || !IsLocalEndpoint(c.publish.control_endpoint);
+  if (exposed && c.publish.curve_secret_key_file.empty())
+    fail("publish.curve.secret_key_file",
+         "required when binding beyond loopback (" +
+             (!IsLocalEndpoint(c.publish.data_endpoint) ? c.publish.data_endpoint
+                                                        : c.publish.control_endpoint) +
+             "); make one with `mocap keygen FILE`");
+}
+
+}  // namespace mocap

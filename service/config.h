@@ -1,0 +1,175 @@
+// mocapd's configuration: a plain struct read from YAML (every field optional; the defaults
+// are the embedded default), validated once at start so the pipeline can trust it.
+//
+// Errors name the file, line and field ("mocapd.yaml:12: field 'publish.send_hwm':
+// expected an integer, got 'lots'"); an unknown key, a wrong type, a value out of range or
+// a missing file are all refused. Relative paths are relative to the config file's folder;
+// ${MOCAP_DATA} and ${MOCAP_MODELS} name the bundled data and models, ${VAR} the environment.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace mocap {
+
+enum class SourceKind { kSynthetic, kZmq, kReplay, kOpenPose, kBvh };
+const char* SourceKindName(SourceKind kind);
+
+// The synthetic rig: BVH clips played through FK -> keypoints -> N cameras -> 2D noise.
+struct SyntheticInputConfig {
+  std::vector<std::string> clips;  // played one after another
+  bool loop = true;
+  bool realtime = true;  // paced at the clip's rate; false: as fast as the pipeline takes them
+  double speed = 1.0;    // realtime playback speed factor
+  int cameras = 8;
+  uint64_t seed = 1;
+  double noise_px = 1.0;                  // 2D Gaussian noise, pixels
+  double dropout = 0.0;                   // probability a keypoint goes undetected
+  double swap_probability = 0;            // left/right swap in one view, per frame
+  double spike_rate = 0;                  // mis-association spikes started per frame
+  double camera_drop = 0;                 // probability a camera frame is lost
+  double jitter_ms = 0;                   // arrival jitter
+  int64_t max_frames = 0;                 // stop after this many frames (0: no limit)
+  std::vector<std::string> stop_cameras;  // testing aid: these cameras stop after stop_after_frames
+  int64_t stop_after_frames = 0;
+};
+
+struct ZmqCameraInput {
+  std::string name;      // camera name in the calibration file
+  std::string endpoint;  // detector's PUB endpoint (connected); topic kp2d/<name>
+};
+
+// 2D detectors publishing Keypoints2D over ZeroMQ.
+struct ZmqInputConfig {
+  std::vector<ZmqCameraInput> cameras;
+  int64_t max_message_bytes = 1 << 20;  // larger messages are counted as oversized and dropped
+  int receive_hwm = 1000;
+};
+
+// A recorded session file (or several rotated ones, in order) streamed back.
+struct ReplayInputConfig {
+  std::vector<std::string> files;
+  bool fast = false;   // as fast as the pipeline takes them, nothing dropped
+  double speed = 1.0;  // otherwise paced at the recorded arrival times / speed
+  bool loop = false;
+};
+
+// OpenPose JSON: one folder per camera (<dir>/<camera>_json or <dir>/<camera>).
+struct OpenPoseInputConfig {
+  std::string dir;
+  double fps = 30.0;
+  bool realtime = true;
+};
+
+// A BVH clip published as-is (no cameras, triangulation or IK): for client development.
+struct BvhInputConfig {
+  std::string clip;
+  bool loop = true;
+  double speed = 1.0;
+  bool realtime = true;
+};
+
+struct InputConfig {
+  SourceKind source = SourceKind::kSynthetic;
+  std::string calibration;               // rig calibration (zmq, openpose); synthetic makes its own
+  std::string layout = "HALPE_26";       // the detectors' keypoint layout
+  double assembly_timeout_frames = 1.5;  // wait for late cameras, in frame periods
+  double fps = 0;  // nominal rig rate; 0: from the source (clip, session, openpose.fps)
+  SyntheticInputConfig synthetic;
+  ZmqInputConfig zmq;
+  ReplayInputConfig replay;
+  OpenPoseInputConfig openpose;
+  BvhInputConfig bvh;
+};
+
+struct SkeletonConfig {
+  std::string bvh;           // skeleton definition (its first frame is not used)
+  std::string keypoint_map;  // detector keypoints -> joints
+  std::string subject = "actor";
+  std::string world_up = "y";  // the calibration world's up axis: y or z (the wire is Y up)
+  std::string units;  // the skeleton's length unit: m, cm or mm ("": the keypoint map's, else cm)
+  std::vector<std::pair<std::string, std::string>> humanoid_bones;  // joint -> Unity bone overrides
+};
+
+struct IkConfig {
+  std::string robust_loss = "huber";  // huber, cauchy or none
+  double loss_scale_m = 0.05;
+  double prior_weight = 0.01;  // pull toward the previous frame
+  int max_iterations = 30;
+  int scale_calibration_frames = 0;  // fit bone lengths over the first N frames (0: off)
+  int min_keypoints = 6;
+};
+
+struct FilterConfig {
+  std::string kind = "one_euro";  // model, one_euro or none
+  std::string model;              // kind: model
+  int lookahead = 0;              // frames
+  double min_cutoff_hz = 1.5;     // one_euro
+  double beta = 0.3;              // one_euro
+  double d_cutoff_hz = 1.0;       // one_euro
+};
+
+struct PublishConfig {
+  std::string data_endpoint = "tcp://127.0.0.1:5570";     // PUB
+  std::string control_endpoint = "tcp://127.0.0.1:5571";  // ROUTER
+  int send_hwm = 8;               // messages queued per subscriber before it drops
+  int send_buffer_bytes = 65536;  // kernel send buffer per connection (0: system default)
+  double heartbeat_interval_s = 1.0;
+  double info_interval_s = 2.0;       // ServerInfo and skeletons re-published this often
+  int zmtp_heartbeat_ms = 1000;       // ZMTP PING interval; peers silent 3x this are dropped
+  std::string curve_secret_key_file;  // required when binding beyond loopback
+};
+
+struct RecordingConfig {
+  bool enabled = false;  // record from start
+  std::string dir = "recordings";
+  std::string prefix = "mocapd";
+  double rotate_mb = 1024;     // start a new file after this many MB (0: never)
+  double rotate_minutes = 60;  // or after this long (0: never)
+  bool outputs = true;         // also record output frames (needed to verify a replay)
+};
+
+struct LoggingConfig {
+  std::string level = "info";     // trace, debug, info, warn, error, off
+  bool json = false;              // JSON lines instead of text
+  std::string file;               // also append to this file
+  double stats_interval_s = 5.0;  // stats line period (0: off)
+};
+
+struct PipelineConfig {
+  int input_queue = 256;      // camera frames waiting for the processing thread
+  int output_queue = 16;      // frames waiting for the publisher
+  int recorder_queue = 4096;  // records waiting for the disk
+};
+
+struct Config {
+  std::string source = "<embedded default>";  // where it was read from, for messages
+  InputConfig input;
+  SkeletonConfig skeleton;
+  IkConfig ik;
+  FilterConfig filter;
+  PublishConfig publish;
+  RecordingConfig recording;
+  LoggingConfig logging;
+  PipelineConfig pipeline;
+};
+
+// Parses YAML text; `source` names it in errors, `dir` resolves relative paths. Throws
+// InputError naming the field. The result has passed CheckConfig.
+Config ParseConfig(const std::string& yaml_text, const std::string& source, const std::string& dir);
+Config LoadConfig(const std::string& path);
+// The embedded default: the synthetic rig on the bundled walk clip, published on loopback.
+Config DefaultConfig();
+const std::string& DefaultConfigYaml();
+
+// Cross-field checks (called by ParseConfig; call again after changing a Config in code).
+// Throws InputError naming the config's source and the field.
+void CheckConfig(const Config& config);
+
+// True for endpoints that cannot be reached from another host: tcp on 127.0.0.0/8, ::1 or
+// localhost, and ipc:// and inproc://.
+bool IsLocalEndpoint(const std::string& endpoint);
+
+}  // namespace mocap

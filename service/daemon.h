@@ -1,0 +1,95 @@
+// mocapd assembled from a Config: one source thread -> bounded input queue -> processing
+// thread (assembly, triangulation, IK, filter) -> bounded output queue -> publisher thread
+// (PUB + ROUTER), with the recorder thread writing session files on the side.
+//
+//   Daemon daemon(LoadConfig("mocapd.yaml"));   // throws InputError naming the bad field
+//   daemon.Start();                              // binds; throws when an endpoint is taken
+//   ... daemon.WaitFinished(...) or a signal ...
+//   daemon.Stop();                               // drains, flushes the recording, joins
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "ik/skeleton.h"
+#include "mocap.pb.h"
+#include "service/config.h"
+#include "service/publisher.h"
+#include "service/source.h"
+#include "service/stats.h"
+
+namespace zmq {
+class context_t;
+}
+
+namespace mocap {
+
+class Processor;
+
+class Daemon : public ControlHandler {
+ public:
+  explicit Daemon(Config config);
+  ~Daemon() override;
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  void Start();
+  // Idempotent. Stops the source, processes and publishes what was already read, closes the
+  // recording, joins every thread.
+  void Stop();
+  // True once a finite input (replay, a clip without loop) was read, processed and published.
+  bool finished() const { return finished_.load(); }
+  // Waits up to timeout_ms for finished(); returns it.
+  bool WaitFinished(int64_t timeout_ms);
+
+  const std::string& data_endpoint() const;
+  const std::string& control_endpoint() const;
+  uint64_t instance_id() const { return instance_id_; }
+  const Config& config() const { return config_; }
+  const Skeleton& skeleton() const { return skeleton_; }
+  PipelineStatsCollector& stats() { return stats_; }
+
+  // ControlHandler (also callable from any thread).
+  pb::Status GetStatus() override;
+  bool StartRecording(const std::string& path, pb::RecordingStatus* status,
+                      std::string* error) override;
+  bool StopRecording(pb::RecordingStatus* status, std::string* error) override;
+
+ private:
+  void BuildSource();
+  void RunProcessing();
+
+  Config config_;
+  uint64_t instance_id_;
+  int64_t start_mono_ns_ = 0, start_real_ns_ = 0;
+  Skeleton skeleton_;
+  double unit_m_ = 0.01;
+  pb::ServerInfo info_;
+  pb::SkeletonDef skeleton_def_;
+
+  std::unique_ptr<zmq::context_t> context_;
+  PipelineStatsCollector stats_;
+  std::unique_ptr<InputQueue> input_queue_;
+  InputPool input_pool_;
+  std::unique_ptr<OutputQueue> output_queue_;
+  OutputPool output_pool_;
+  std::unique_ptr<Source> source_;
+  std::unique_ptr<Processor> processor_;
+  std::unique_ptr<Publisher> publisher_;
+
+  std::atomic<bool> stop_source_{false};
+  std::atomic<bool> source_done_{false};
+  std::atomic<bool> finished_{false};
+  std::mutex finished_mutex_;
+  std::condition_variable finished_cv_;
+  std::thread source_thread_, processing_thread_;
+  bool started_ = false;
+  std::atomic<bool> stopped_{false};
+};
+
+}  // namespace mocap
