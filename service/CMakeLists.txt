@@ -49,6 +49,7 @@ mocap_add_executable(mocap
   SOURCES
     cli/main.cc
     cli/bvh_commands.cc
+    cli/client_commands.cc
   LINKS mocap_ik mocap_service CLI11::CLI11)
 target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")
 

@@ -25,14 +25,14 @@ input:
   source: synthetic
   layout: HALPE_26
   synthetic:
-    clips: [${MOCAP_DATA}/clips/walk_normal.bvh]
+    clips: ["${MOCAP_DATA}/clips/walk_normal.bvh"]
     loop: true
     cameras: 8
     seed: 1
     noise_px: 1.0
 skeleton:
-  bvh: ${MOCAP_DATA}/clips/walk_normal.bvh
-  keypoint_map: ${MOCAP_DATA}/keypoint_maps/bandai_namco_halpe26.yaml
+  bvh: "${MOCAP_DATA}/clips/walk_normal.bvh"
+  keypoint_map: "${MOCAP_DATA}/keypoint_maps/bandai_namco_halpe26.yaml"
   subject: actor
 filter:
   kind: one_euro
@@ -366,7 +366,8 @@ void CheckConfig(const Config& c) {
     fail("skeleton.keypoint_map", "required");
   if (c.filter.kind == "model" && c.filter.model.empty())
     fail("filter.model", "required with filter.kind: model");
-  if (c.publish.data_endpoint == c.publish.control_endpoint)
+  if (c.publish.data_endpoint == c.publish.control_endpoint &&
+      c.publish.data_endpoint.find('*') == std::string::npos)
     fail("publish.control_endpoint", "must differ from publish.data_endpoint");
   const bool exposed =
       !IsLocalEndpoint(c.publish.data_endpoint) || !IsLocalEndpoint(c.publish.control_endpoint);

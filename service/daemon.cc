@@ -100,9 +100,15 @@ Daemon::~Daemon() { Stop(); }
 const std::string& Daemon::data_endpoint() const { return publisher_->data_endpoint(); }
 const std::string& Daemon::control_endpoint() const { return publisher_->control_endpoint(); }
 
+void Daemon::Bind() {
+  MOCAP_CHECK(!bound_);
+  publisher_->Bind();
+  bound_ = true;
+}
+
 void Daemon::Start() {
   MOCAP_CHECK(!started_);
-  publisher_->Bind();
+  if (!bound_) Bind();
   start_mono_ns_ = MonotonicNs();
   start_real_ns_ = RealtimeNs();
   info_.set_start_time_ns(start_real_ns_);

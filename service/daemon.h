@@ -38,6 +38,9 @@ class Daemon : public ControlHandler {
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;
 
+  // Binds the sockets (Start does it when not done yet): a caller can connect subscribers before
+  // the first frame. Throws InputError naming the endpoint when it is taken.
+  void Bind();
   void Start();
   // Idempotent. Stops the source, processes and publishes what was already read, closes the
   // recording, joins every thread.
@@ -88,7 +91,7 @@ class Daemon : public ControlHandler {
   std::mutex finished_mutex_;
   std::condition_variable finished_cv_;
   std::thread source_thread_, processing_thread_;
-  bool started_ = false;
+  bool bound_ = false, started_ = false;
   std::atomic<bool> stopped_{false};
 };
 

@@ -38,8 +38,9 @@ void AddBvhCommands(CLI::App& app) {
 
   auto files = std::make_shared<std::vector<std::string>>();
   CLI::App* info = bvh->add_subcommand(
-      "info", "One line per file: joints, end sites, channels, frames, fps, duration. "
-              "A malformed file prints FILE:LINE: message and makes the exit status 1.");
+      "info",
+      "One line per file: joints, end sites, channels, frames, fps, duration. "
+      "A malformed file prints FILE:LINE: message and makes the exit status 1.");
   info->add_option("files", *files, "BVH files")->required();
   info->callback([files] { throw CliExit{RunInfo(*files)}; });
 
@@ -51,9 +52,10 @@ void AddBvhCommands(CLI::App& app) {
   CLI::App* convert = bvh->add_subcommand("convert", "Read a BVH file and write it again");
   convert->add_option("in", args->in, "input BVH")->required();
   convert->add_option("out", args->out, "output BVH")->required();
-  convert->add_flag("--rotations-only", args->rotations_only,
-                    "drop position channels that only repeat a joint's offset (all below the "
-                    "root in real files), leaving the root's and any that move: the paper's layout");
+  convert->add_flag(
+      "--rotations-only", args->rotations_only,
+      "drop position channels that only repeat a joint's offset (all below the "
+      "root in real files), leaving the root's and any that move: the paper's layout");
   convert->callback([args] {
     Bvh motion = ReadBvh(args->in);
     if (args->rotations_only) motion = RotationsOnly(motion);

@@ -13,5 +13,6 @@ struct CliExit {
 };
 
 void AddBvhCommands(CLI::App& app);
+void AddClientCommands(CLI::App& app);
 
 }  // namespace mocap::cli

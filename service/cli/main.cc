@@ -9,6 +9,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("mocap ") + MOCAP_VERSION);
   app.require_subcommand(1);
   mocap::cli::AddBvhCommands(app);
+  mocap::cli::AddClientCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

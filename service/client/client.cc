@@ -195,8 +195,11 @@ void Client::HandleData(const void* data, size_t size) {
 
 void Client::NoticeInstance(uint64_t instance_id) {
   if (instance_id == 0 || instance_id_ == 0 || instance_id == instance_id_) return;
+  if (std::find(retired_.begin(), retired_.end(), instance_id) != retired_.end()) return;
   // Another daemon answers on these endpoints: what we knew belongs to the old one.
   ++counters_.restarts;
+  retired_.push_back(instance_id_);
+  if (retired_.size() > 8) retired_.pop_front();
   instance_id_ = instance_id;
   synced_ = false;
   skeletons_.clear();

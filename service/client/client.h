@@ -123,6 +123,7 @@ class Client {
   int64_t snapshot_sent_ns_ = 0;
   uint64_t next_request_id_ = 1;
   uint64_t instance_id_ = 0;  // of the server we are synced with (0: none yet)
+  std::deque<uint64_t> retired_;  // earlier instances: their stragglers are stale, not restarts
   int64_t last_message_ns_ = 0;
   bool silent_ = false;
   pb::ServerInfo info_;

@@ -40,7 +40,14 @@ ParsedKeys ParseKeyFile(const std::string& path) {
   std::string line;
   for (int n = 1; std::getline(in, line); ++n) {
     const std::string t = Trim(line);
-    if (t.empty() || t[0] == '#') continue;
+    if (t.empty()) continue;
+    // Z85 uses '#' and '=' too: a bare key line is recognised before comments and assignments.
+    if (t.size() == kZ85KeyLength && ValidZ85Key(t)) {
+      keys.bare_key = t;
+      keys.bare_line = n;
+      continue;
+    }
+    if (t[0] == '#') continue;
     const size_t eq = t.find('=');
     if (eq != std::string::npos) {
       const std::string name = Trim(t.substr(0, eq));
@@ -56,9 +63,6 @@ ParsedKeys ParseKeyFile(const std::string& path) {
         keys.secret_key = value;
         keys.secret_line = n;
       }
-    } else if (t.size() == kZ85KeyLength && ValidZ85Key(t)) {
-      keys.bare_key = t;
-      keys.bare_line = n;
     }
     // Other lines ("metadata", "curve") are zcert section headers.
   }

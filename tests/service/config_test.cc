@@ -1,0 +1,166 @@
+#include "service/config.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "ik/input_error.h"
+#include "service/client/curve_keys.h"
+#include "service/data_paths.h"
+#include "tests/ik/test_paths.h"
+
+namespace mocap {
+namespace {
+
+// Parses `yaml` and returns the error message ("" when it parsed).
+std::string ErrorOf(const std::string& yaml, int* line = nullptr) {
+  try {
+    ParseConfig(yaml, "test.yaml", test::ShippedDataPath(""));
+  } catch (const InputError& e) {
+    if (line) *line = e.line();
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Config, EmbeddedDefaultRunsTheSyntheticRigOnLoopback) {
+  const Config c = DefaultConfig();
+  EXPECT_EQ(c.input.source, SourceKind::kSynthetic);
+  ASSERT_EQ(c.input.synthetic.clips.size(), 1u);
+  EXPECT_TRUE(std::filesystem::exists(c.input.synthetic.clips[0])) << c.input.synthetic.clips[0];
+  EXPECT_NE(c.input.synthetic.clips[0].find("walk_normal.bvh"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(c.skeleton.keypoint_map));
+  EXPECT_EQ(c.publish.data_endpoint, "tcp://127.0.0.1:5570");
+  EXPECT_EQ(c.publish.control_endpoint, "tcp://127.0.0.1:5571");
+  EXPECT_TRUE(IsLocalEndpoint(c.publish.data_endpoint));
+}
+
+TEST(Config, EmptyFileIsTheDefault) {
+  const Config c = ParseConfig("", "empty.yaml", "");
+  EXPECT_EQ(c.input.source, SourceKind::kSynthetic);
+  EXPECT_EQ(c.publish.send_hwm, DefaultConfig().publish.send_hwm);
+}
+
+TEST(Config, UnknownKeyNamesTheFieldAndLine) {
+  int line = 0;
+  const std::string e = ErrorOf("publish:\n  send_hwm: 4\n  sendhwm: 3\n", &line);
+  EXPECT_NE(e.find("test.yaml:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("'publish.sendhwm'"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
+  EXPECT_EQ(line, 3);
+  EXPECT_NE(ErrorOf("inputs: {}\n").find("'inputs': unknown key"), std::string::npos);
+  EXPECT_NE(ErrorOf("input:\n  synthetic:\n    camras: 4\n").find("'input.synthetic.camras'"),
+            std::string::npos);
+}
+
+TEST(Config, WrongTypeNamesTheField) {
+  std::string e = ErrorOf("publish:\n  send_hwm: lots\n");
+  EXPECT_NE(e.find("'publish.send_hwm': expected an integer, got 'lots'"), std::string::npos) << e;
+  e = ErrorOf("logging:\n  json: maybe\n");
+  EXPECT_NE(e.find("'logging.json': expected true or false"), std::string::npos) << e;
+  e = ErrorOf("filter: [1, 2]\n");
+  EXPECT_NE(e.find("'filter': expected a mapping"), std::string::npos) << e;
+  e = ErrorOf("input:\n  synthetic:\n    noise_px: [1]\n");
+  EXPECT_NE(e.find("'input.synthetic.noise_px': expected a number"), std::string::npos) << e;
+}
+
+TEST(Config, OutOfRangeAndUnknownChoicesAreRefused) {
+  std::string e = ErrorOf("input:\n  synthetic:\n    cameras: 1\n");
+  EXPECT_NE(e.find("'input.synthetic.cameras': must be in [2, 64], got 1"), std::string::npos) << e;
+  e = ErrorOf("filter:\n  kind: kalman\n");
+  EXPECT_NE(e.find("'filter.kind': 'kalman' is not one of"), std::string::npos) << e;
+  e = ErrorOf("input:\n  layout: COCO_18\n");
+  EXPECT_NE(e.find("'input.layout': unknown layout 'COCO_18'"), std::string::npos) << e;
+  e = ErrorOf("logging:\n  level: loud\n");
+  EXPECT_NE(e.find("'logging.level'"), std::string::npos) << e;
+}
+
+TEST(Config, MissingFileNamesTheField) {
+  const std::string e = ErrorOf("skeleton:\n  bvh: no/such/skeleton.bvh\n");
+  EXPECT_NE(e.find("'skeleton.bvh': no such file"), std::string::npos) << e;
+  EXPECT_NE(e.find("skeleton.bvh"), std::string::npos) << e;
+  EXPECT_NE(ErrorOf("input:\n  synthetic:\n    clips: [nope.bvh]\n")
+                .find("'input.synthetic.clips': no such file"),
+            std::string::npos);
+  EXPECT_THROW(LoadConfig("/no/such/mocapd.yaml"), InputError);
+}
+
+TEST(Config, RelativePathsFollowTheConfigFileAndVariablesExpand) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("mocap_config_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(test::DataPath("bvh/tiny.bvh"), dir / "skel.bvh",
+                             std::filesystem::copy_options::overwrite_existing);
+  const auto path = dir / "mocapd.yaml";
+  std::ofstream(path) << "skeleton:\n  bvh: skel.bvh\n  keypoint_map: ${MOCAP_DATA}/keypoint_maps/"
+                         "bandai_namco_coco17.yaml\n";
+  const Config c = LoadConfig(path.string());
+  EXPECT_EQ(c.skeleton.bvh, (dir / "skel.bvh").string());
+  EXPECT_EQ(c.skeleton.keypoint_map, BundledDataDir() + "/keypoint_maps/bandai_namco_coco17.yaml");
+  EXPECT_NE(ErrorOf("skeleton:\n  bvh: ${NO_SUCH_VARIABLE_X}/a.bvh\n").find("unknown variable"),
+            std::string::npos);
+}
+
+TEST(Config, YamlSyntaxErrorsGiveTheLine) {
+  int line = 0;
+  const std::string e = ErrorOf("publish:\n  send_hwm: 4\n bad: [\n", &line);
+  EXPECT_NE(e.find("YAML syntax"), std::string::npos) << e;
+  EXPECT_GT(line, 0);
+}
+
+TEST(Config, SourceSpecificRequirements) {
+  std::string e = ErrorOf("input:\n  source: zmq\n");
+  EXPECT_NE(e.find("'input.zmq.cameras'"), std::string::npos) << e;
+  e = ErrorOf("input:\n  source: zmq\n  zmq:\n    cameras:\n      - {name: a}\n");
+  EXPECT_NE(e.find("'input.zmq.cameras[0].endpoint': required"), std::string::npos) << e;
+  e = ErrorOf(
+      "input:\n  source: zmq\n  calibration: ${MOCAP_DATA}/clips/walk_normal.bvh\n  zmq:\n    "
+      "cameras:\n"
+      "      - {name: a, endpoint: 'tcp://127.0.0.1:7000'}\n      - {name: a, endpoint: "
+      "'tcp://127.0.0.1:7001'}\n");
+  EXPECT_NE(e.find("'input.zmq.cameras[1].name': camera 'a' is listed twice"), std::string::npos)
+      << e;
+  e = ErrorOf("input:\n  source: replay\n");
+  EXPECT_NE(e.find("'input.replay.files'"), std::string::npos) << e;
+  e = ErrorOf("filter:\n  kind: model\n");
+  EXPECT_NE(e.find("'filter.model'"), std::string::npos) << e;
+  e = ErrorOf("publish:\n  data_endpoint: 127.0.0.1:5570\n");
+  EXPECT_NE(e.find("'publish.data_endpoint'"), std::string::npos) << e;
+}
+
+TEST(Config, BindingBeyondLoopbackRequiresCurve) {
+  std::string e = ErrorOf("publish:\n  data_endpoint: 'tcp://*:5570'\n");
+  EXPECT_NE(e.find("'publish.curve.secret_key_file': required when binding beyond loopback"),
+            std::string::npos)
+      << e;
+  e = ErrorOf("publish:\n  control_endpoint: 'tcp://0.0.0.0:5571'\n");
+  EXPECT_NE(e.find("'publish.curve.secret_key_file'"), std::string::npos) << e;
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("mocap_config_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  WriteCurveKeyFiles((dir / "server").string(), GenerateCurveKeyPair());
+  const Config c = ParseConfig(
+      "publish:\n  data_endpoint: 'tcp://*:5570'\n  curve:\n    secret_key_file: server.secret\n",
+      "test.yaml", dir.string());
+  EXPECT_EQ(c.publish.curve_secret_key_file, (dir / "server.secret").string());
+}
+
+TEST(Config, LocalEndpoints) {
+  EXPECT_TRUE(IsLocalEndpoint("tcp://127.0.0.1:5570"));
+  EXPECT_TRUE(IsLocalEndpoint("tcp://127.0.0.1:*"));
+  EXPECT_TRUE(IsLocalEndpoint("tcp://localhost:5570"));
+  EXPECT_TRUE(IsLocalEndpoint("tcp://[::1]:5570"));
+  EXPECT_TRUE(IsLocalEndpoint("ipc:///tmp/mocapd"));
+  EXPECT_TRUE(IsLocalEndpoint("inproc://frames"));
+  EXPECT_FALSE(IsLocalEndpoint("tcp://*:5570"));
+  EXPECT_FALSE(IsLocalEndpoint("tcp://0.0.0.0:5570"));
+  EXPECT_FALSE(IsLocalEndpoint("tcp://192.168.1.10:5570"));
+  EXPECT_FALSE(IsLocalEndpoint("tcp://eth0:5570"));
+  EXPECT_FALSE(IsLocalEndpoint("tcp://[::]:5570"));
+  EXPECT_FALSE(IsLocalEndpoint("pgm://eth0;239.192.1.1:5555"));
+}
+
+}  // namespace
+}  // namespace mocap
