@@ -1,10 +1,16 @@
 find_package(CLI11 REQUIRED)
 find_package(cppzmq REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(yaml-cpp REQUIRED)
 
 include(GNUInstallDirs)
 set(MOCAP_INSTALL_SHARE "${CMAKE_INSTALL_FULL_DATADIR}/mocapd")
+
+# Detector keypoints over ZeroMQ: subscribing one topic per camera, publishing (mocap synth).
+mocap_add_library(mocap_kp2d_zmq
+  SOURCES kp2d_zmq.cc
+  PUBLIC_LINKS mocap_capture cppzmq)
 
 # mocap_client: what a C++ subscriber needs (wire framing, the client, coordinate helpers).
 mocap_add_library(mocap_client
@@ -22,15 +28,22 @@ mocap_add_library(mocap_service
     config_reader.cc
     daemon.cc
     data_paths.cc
+    ik_stage.cc
     logging.cc
     notifier.cc
+    openpose_source.cc
     pose_filter.cc
     processor.cc
     publisher.cc
+    recorder.cc
+    replay_source.cc
     skeleton_wire.cc
     source.cc
     stats.cc
-  PUBLIC_LINKS mocap_client mocap_ik mocap_proto cppzmq spdlog::spdlog Threads::Threads
+    synthetic_source.cc
+    zmq_source.cc
+  PUBLIC_LINKS mocap_client mocap_kp2d_zmq mocap_capture mocap_ik mocap_proto cppzmq
+               spdlog::spdlog Threads::Threads
   PRIVATE_LINKS yaml-cpp)
 target_compile_definitions(mocap_service PRIVATE
   MOCAP_VERSION="${PROJECT_VERSION}"
@@ -49,9 +62,16 @@ mocap_add_executable(mocap
   SOURCES
     cli/main.cc
     cli/bvh_commands.cc
+    cli/calib_commands.cc
     cli/client_commands.cc
-  LINKS mocap_ik mocap_service CLI11::CLI11)
-target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")
+    cli/ik_commands.cc
+    cli/replay_commands.cc
+    cli/session_commands.cc
+    cli/synth_commands.cc
+  LINKS mocap_ik mocap_capture mocap_kp2d_zmq mocap_service CLI11::CLI11
+        nlohmann_json::nlohmann_json)
+target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}"
+  MOCAP_DATA_DIR="${MOCAP_DATA_DIR}" MOCAP_MODELS_DIR="${MOCAP_MODELS_DIR}")
 
 install(TARGETS mocapd mocap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY "${MOCAP_DATA_DIR}/" DESTINATION "${MOCAP_INSTALL_SHARE}/data")

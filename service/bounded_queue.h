@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "ik/input_error.h"
+#include "service/clock.h"
 #include "service/notifier.h"
 
 namespace mocap {
@@ -30,6 +31,14 @@ class BoundedQueue {
   // Adds `value`. With kDropOldest a full queue gives up its oldest element, returned here;
   // with kBlock the call waits for room (or returns `value` back once Close() was called).
   std::optional<T> Push(T value) {
+    return Push(std::move(value), [](T&) {});
+  }
+
+  // Push that calls `under_lock(value)` while holding the queue's lock, just before the value
+  // goes in (e.g. to stamp it with the time): pops see values in that order, and a consumer
+  // that found the queue empty at time t (Pop's empty_at_ns) knows later values come after t.
+  template <typename F>
+  std::optional<T> Push(T value, F&& under_lock) {
     std::optional<T> dropped;
     {
       std::unique_lock<std::mutex> lock(mutex_);
@@ -44,6 +53,7 @@ class BoundedQueue {
           if (closed_) return std::optional<T>(std::move(value));
         }
       }
+      under_lock(value);
       items_.push_back(std::move(value));
     }
     not_empty_.notify_one();
@@ -52,10 +62,17 @@ class BoundedQueue {
   }
 
   // Waits up to `timeout` for an element; empty when none came or the queue is closed and empty.
-  std::optional<T> Pop(std::chrono::nanoseconds timeout) {
+  std::optional<T> Pop(std::chrono::nanoseconds timeout) { return Pop(timeout, nullptr); }
+
+  // As Pop; when it returns empty, *empty_at_ns (if given) is the monotonic time at which the
+  // queue was seen empty, read under the lock.
+  std::optional<T> Pop(std::chrono::nanoseconds timeout, int64_t* empty_at_ns) {
     std::unique_lock<std::mutex> lock(mutex_);
-    if (!not_empty_.wait_for(lock, timeout, [&] { return !items_.empty() || closed_; }))
+    not_empty_.wait_for(lock, timeout, [&] { return !items_.empty() || closed_; });
+    if (items_.empty()) {
+      if (empty_at_ns) *empty_at_ns = MonotonicNs();
       return std::nullopt;
+    }
     return TakeFront(lock);
   }
 
@@ -73,6 +90,12 @@ class BoundedQueue {
     not_empty_.notify_all();
     not_full_.notify_all();
     notifier_.Notify();
+  }
+
+  // Accepts pushes again after Close() (what was left in the queue stays).
+  void Reopen() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = false;
   }
 
   bool closed() const {

@@ -25,7 +25,8 @@ input:
   source: synthetic
   layout: HALPE_26
   synthetic:
-    clips: ["${MOCAP_DATA}/clips/walk_normal.bvh"]
+    clip: "${MOCAP_DATA}/clips/walk_normal.bvh"
+    distractor_clip: "${MOCAP_DATA}/clips/wave_both_hands.bvh"
     loop: true
     cameras: 8
     seed: 1
@@ -45,37 +46,21 @@ logging:
 )";
 
 void ReadSynthetic(ConfigNode n, SyntheticInputConfig* c) {
-  std::vector<std::string> clips;
-  if (n.GetStringList("clips", &clips)) {
-    c->clips.clear();
-    for (size_t i = 0; i < clips.size(); ++i) {
-      std::string path;
-      try {
-        path = ExpandVariables(clips[i]);
-      } catch (const std::invalid_argument& e) {
-        n.Fail("clips", e.what());
-      }
-      std::filesystem::path p(path);
-      if (p.is_relative() && !n.dir().empty()) p = std::filesystem::path(n.dir()) / p;
-      if (!std::filesystem::exists(p))
-        n.Fail("clips", "no such file: " + p.lexically_normal().string());
-      c->clips.push_back(p.lexically_normal().string());
-    }
-  }
+  n.GetPath("clip", &c->clip, true);
+  n.GetPath("distractor_clip", &c->distractor_clip, true);
   n.GetBool("loop", &c->loop);
   n.GetBool("realtime", &c->realtime);
   n.GetDouble("speed", &c->speed, 0.01, 100);
-  n.GetInt("cameras", &c->cameras, 2, 64);
+  n.GetInt("cameras", &c->cameras, 2, 32);
   n.GetUint64("seed", &c->seed);
   n.GetDouble("noise_px", &c->noise_px, 0, 100);
   n.GetDouble("dropout", &c->dropout, 0, 1);
   n.GetDouble("swap_probability", &c->swap_probability, 0, 1);
   n.GetDouble("spike_rate", &c->spike_rate, 0, 1);
   n.GetDouble("camera_drop", &c->camera_drop, 0, 1);
+  n.GetDouble("latency_ms", &c->latency_ms, 0, 10000);
   n.GetDouble("jitter_ms", &c->jitter_ms, 0, 1000);
   n.GetInt("max_frames", &c->max_frames, 0, std::numeric_limits<int64_t>::max());
-  n.GetStringList("stop_cameras", &c->stop_cameras);
-  n.GetInt("stop_after_frames", &c->stop_after_frames, 0, std::numeric_limits<int64_t>::max());
   n.CheckKnown();
 }
 
@@ -142,7 +127,9 @@ void ReadInput(ConfigNode n, InputConfig* c) {
   n.GetPath("calibration", &c->calibration, true);
   if (n.GetString("layout", &c->layout) && FindKeypointLayout(c->layout) == nullptr)
     n.Fail("layout", "unknown layout '" + c->layout + "' (known: " + KnownKeypointLayouts() + ")");
+  n.GetChoice("assembly", &c->assembly, {"frame_number", "timestamp"});
   n.GetDouble("assembly_timeout_frames", &c->assembly_timeout_frames, 0.1, 100);
+  n.GetInt("assembly_max_pending", &c->assembly_max_pending, 1, 1024);
   n.GetDouble("fps", &c->fps, 0, 1000);
   ReadSynthetic(n.Child("synthetic"), &c->synthetic);
   ReadZmq(n.Child("zmq"), &c->zmq);
@@ -161,8 +148,15 @@ void ReadSkeleton(ConfigNode n, SkeletonConfig* c) {
       n.Fail("subject", "must be a non-empty name without spaces or '/'");
   }
   n.GetChoice("world_up", &c->world_up, {"y", "z"});
-  n.GetChoice("units", &c->units, {"m", "cm", "mm"});
+  n.GetChoice("units", &c->units, {"", "m", "cm", "mm"});
   n.GetStringMap("humanoid_bones", &c->humanoid_bones);
+  n.CheckKnown();
+}
+
+void ReadTriangulation(ConfigNode n, TriangulationConfig* c) {
+  n.GetDouble("min_confidence", &c->min_confidence, 0, 1);
+  n.GetDouble("max_reprojection_error_px", &c->max_reprojection_error_px, 0.01, 1e6);
+  n.GetInt("min_views", &c->min_views, 2, 32);
   n.CheckKnown();
 }
 
@@ -171,18 +165,22 @@ void ReadIk(ConfigNode n, IkConfig* c) {
   n.GetDouble("loss_scale_m", &c->loss_scale_m, 1e-4, 10);
   n.GetDouble("prior_weight", &c->prior_weight, 0, 1e6);
   n.GetInt("max_iterations", &c->max_iterations, 1, 10000);
-  n.GetInt("scale_calibration_frames", &c->scale_calibration_frames, 0, 100000);
   n.GetInt("min_keypoints", &c->min_keypoints, 3, 1000);
+  n.GetDouble("max_rms_error_m", &c->max_rms_error_m, 1e-4, 100);
   n.CheckKnown();
 }
 
 void ReadFilter(ConfigNode n, FilterConfig* c) {
-  n.GetChoice("kind", &c->kind, {"model", "one_euro", "none"});
-  n.GetPath("model", &c->model, true);
-  n.GetInt("lookahead", &c->lookahead, 0, 64);
-  n.GetDouble("min_cutoff_hz", &c->min_cutoff_hz, 1e-3, 1000);
-  n.GetDouble("beta", &c->beta, 0, 1000);
-  n.GetDouble("d_cutoff_hz", &c->d_cutoff_hz, 1e-3, 1000);
+  n.GetChoice("kind", &c->kind, {"one_euro", "none"});
+  n.GetInt("lookahead", &c->lookahead, 0, 63);
+  auto optional_double = [&](const char* key, std::optional<double>* value, double min,
+                             double max) {
+    double v;
+    if (n.GetDouble(key, &v, min, max)) *value = v;
+  };
+  optional_double("min_cutoff_hz", &c->min_cutoff_hz, 1e-3, 1000);
+  optional_double("beta", &c->beta, 0, 1000);
+  optional_double("d_cutoff_hz", &c->d_cutoff_hz, 1e-3, 1000);
   n.CheckKnown();
 }
 
@@ -238,6 +236,7 @@ void ReadConfig(const YAML::Node& root, const std::string& source, const std::st
   ConfigNode n(root, source, "", dir);
   ReadInput(n.Child("input"), &config->input);
   ReadSkeleton(n.Child("skeleton"), &config->skeleton);
+  ReadTriangulation(n.Child("triangulation"), &config->triangulation);
   ReadIk(n.Child("ik"), &config->ik);
   ReadFilter(n.Child("filter"), &config->filter);
   ReadPublish(n.Child("publish"), &config->publish);
@@ -260,7 +259,8 @@ YAML::Node LoadYaml(const std::string& text, const std::string& source) {
 Config BaseConfig() {
   Config config;
   const std::string data = BundledDataDir();
-  config.input.synthetic.clips = {data + "/clips/walk_normal.bvh"};
+  config.input.synthetic.clip = data + "/clips/walk_normal.bvh";
+  config.input.synthetic.distractor_clip = data + "/clips/wave_both_hands.bvh";
   config.skeleton.bvh = data + "/clips/walk_normal.bvh";
   config.skeleton.keypoint_map = data + "/keypoint_maps/bandai_namco_halpe26.yaml";
   return config;
@@ -307,6 +307,72 @@ Config LoadConfig(const std::string& path) {
 
 Config DefaultConfig() { return ParseConfig(kDefaultYaml, "<embedded default>", BundledDataDir()); }
 
+std::string ProcessingConfigYaml(const Config& c) {
+  YAML::Emitter out;
+  out.SetDoublePrecision(17);
+  out << YAML::BeginMap;
+  out << YAML::Key << "input" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "layout" << YAML::Value << c.input.layout;
+  out << YAML::Key << "assembly" << YAML::Value << c.input.assembly;
+  out << YAML::Key << "assembly_timeout_frames" << YAML::Value << c.input.assembly_timeout_frames;
+  out << YAML::Key << "assembly_max_pending" << YAML::Value << c.input.assembly_max_pending;
+  out << YAML::EndMap;
+  out << YAML::Key << "skeleton" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "subject" << YAML::Value << c.skeleton.subject;
+  out << YAML::Key << "world_up" << YAML::Value << c.skeleton.world_up;
+  if (!c.skeleton.units.empty()) out << YAML::Key << "units" << YAML::Value << c.skeleton.units;
+  if (!c.skeleton.humanoid_bones.empty()) {
+    out << YAML::Key << "humanoid_bones" << YAML::Value << YAML::BeginMap;
+    for (const auto& [joint, bone] : c.skeleton.humanoid_bones)
+      out << YAML::Key << joint << YAML::Value << bone;
+    out << YAML::EndMap;
+  }
+  out << YAML::EndMap;
+  out << YAML::Key << "triangulation" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "min_confidence" << YAML::Value << c.triangulation.min_confidence;
+  out << YAML::Key << "max_reprojection_error_px" << YAML::Value
+      << c.triangulation.max_reprojection_error_px;
+  out << YAML::Key << "min_views" << YAML::Value << c.triangulation.min_views;
+  out << YAML::EndMap;
+  out << YAML::Key << "ik" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "robust_loss" << YAML::Value << c.ik.robust_loss;
+  out << YAML::Key << "loss_scale_m" << YAML::Value << c.ik.loss_scale_m;
+  out << YAML::Key << "prior_weight" << YAML::Value << c.ik.prior_weight;
+  out << YAML::Key << "max_iterations" << YAML::Value << c.ik.max_iterations;
+  out << YAML::Key << "min_keypoints" << YAML::Value << c.ik.min_keypoints;
+  out << YAML::Key << "max_rms_error_m" << YAML::Value << c.ik.max_rms_error_m;
+  out << YAML::EndMap;
+  out << YAML::Key << "filter" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "kind" << YAML::Value << c.filter.kind;
+  out << YAML::Key << "lookahead" << YAML::Value << c.filter.lookahead;
+  auto optional = [&](const char* key, const auto& value) {
+    if (value) out << YAML::Key << key << YAML::Value << *value;
+  };
+  optional("min_cutoff_hz", c.filter.min_cutoff_hz);
+  optional("beta", c.filter.beta);
+  optional("d_cutoff_hz", c.filter.d_cutoff_hz);
+  out << YAML::EndMap;
+  out << YAML::EndMap;
+  return std::string(out.c_str()) + "\n";
+}
+
+void ApplyProcessingConfig(const std::string& yaml, const std::string& source, Config* config) {
+  Config recorded = BaseConfig();
+  recorded.source = source;
+  ReadConfig(LoadYaml(yaml, source), source, "", &recorded);
+  config->input.layout = recorded.input.layout;
+  config->input.assembly = recorded.input.assembly;
+  config->input.assembly_timeout_frames = recorded.input.assembly_timeout_frames;
+  config->input.assembly_max_pending = recorded.input.assembly_max_pending;
+  config->skeleton.subject = recorded.skeleton.subject;
+  config->skeleton.world_up = recorded.skeleton.world_up;
+  config->skeleton.units = recorded.skeleton.units;
+  config->skeleton.humanoid_bones = recorded.skeleton.humanoid_bones;
+  config->triangulation = recorded.triangulation;
+  config->ik = recorded.ik;
+  config->filter = recorded.filter;
+}
+
 bool IsLocalEndpoint(const std::string& endpoint) {
   if (endpoint.rfind("ipc://", 0) == 0 || endpoint.rfind("inproc://", 0) == 0) return true;
   if (endpoint.rfind("tcp://", 0) != 0) return false;  // pgm, udp, ws...: reachable
@@ -329,10 +395,7 @@ void CheckConfig(const Config& c) {
   };
   switch (c.input.source) {
     case SourceKind::kSynthetic:
-      if (c.input.synthetic.clips.empty())
-        fail("input.synthetic.clips", "at least one BVH clip is required");
-      for (const std::string& cam : c.input.synthetic.stop_cameras)
-        if (cam.empty()) fail("input.synthetic.stop_cameras", "empty camera name");
+      if (c.input.synthetic.clip.empty()) fail("input.synthetic.clip", "required");
       break;
     case SourceKind::kZmq:
       if (c.input.zmq.cameras.empty())
@@ -364,8 +427,6 @@ void CheckConfig(const Config& c) {
   if (c.skeleton.keypoint_map.empty() && c.input.source != SourceKind::kBvh &&
       c.input.source != SourceKind::kReplay)
     fail("skeleton.keypoint_map", "required");
-  if (c.filter.kind == "model" && c.filter.model.empty())
-    fail("filter.model", "required with filter.kind: model");
   if (c.publish.data_endpoint == c.publish.control_endpoint &&
       c.publish.data_endpoint.find('*') == std::string::npos)
     fail("publish.control_endpoint", "must differ from publish.data_endpoint");

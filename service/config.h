@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -17,23 +18,25 @@ namespace mocap {
 enum class SourceKind { kSynthetic, kZmq, kReplay, kOpenPose, kBvh };
 const char* SourceKindName(SourceKind kind);
 
-// The synthetic rig: BVH clips played through FK -> keypoints -> N cameras -> 2D noise.
+// The synthetic rig: BVH clips played through FK -> keypoints -> N cameras on a ring -> the
+// noise real detectors make (capture/synthetic_rig.h documents each process). The defaults
+// are the rig's.
 struct SyntheticInputConfig {
-  std::vector<std::string> clips;  // played one after another
+  std::string clip;             // the subject's motion
+  std::string distractor_clip;  // second person, source of mis-association spikes ("": none)
   bool loop = true;
   bool realtime = true;  // paced at the clip's rate; false: as fast as the pipeline takes them
   double speed = 1.0;    // realtime playback speed factor
   int cameras = 8;
   uint64_t seed = 1;
-  double noise_px = 1.0;                  // 2D Gaussian noise, pixels
-  double dropout = 0.0;                   // probability a keypoint goes undetected
-  double swap_probability = 0;            // left/right swap in one view, per frame
-  double spike_rate = 0;                  // mis-association spikes started per frame
-  double camera_drop = 0;                 // probability a camera frame is lost
-  double jitter_ms = 0;                   // arrival jitter
-  int64_t max_frames = 0;                 // stop after this many frames (0: no limit)
-  std::vector<std::string> stop_cameras;  // testing aid: these cameras stop after stop_after_frames
-  int64_t stop_after_frames = 0;
+  double noise_px = 1.0;            // 2D Gaussian noise, pixels (at the reference depth)
+  double dropout = 0.02;            // probability a keypoint goes undetected, per view
+  double swap_probability = 0.003;  // a left/right swap starts in a view, per frame
+  double spike_rate = 0.02;    // a mis-association spike starts, per frame (needs a distractor)
+  double camera_drop = 0.005;  // probability a camera frame is lost
+  double latency_ms = 8.0;     // detector latency
+  double jitter_ms = 3.0;      // arrival jitter (standard deviation)
+  int64_t max_frames = 0;      // stop after this many frames (0: no limit)
 };
 
 struct ZmqCameraInput {
@@ -73,9 +76,11 @@ struct BvhInputConfig {
 
 struct InputConfig {
   SourceKind source = SourceKind::kSynthetic;
-  std::string calibration;               // rig calibration (zmq, openpose); synthetic makes its own
-  std::string layout = "HALPE_26";       // the detectors' keypoint layout
-  double assembly_timeout_frames = 1.5;  // wait for late cameras, in frame periods
+  std::string calibration;          // rig calibration (zmq, openpose); synthetic makes its own
+  std::string layout = "HALPE_26";  // the detectors' keypoint layout
+  std::string assembly = "frame_number";  // group cameras by frame_number or timestamp
+  double assembly_timeout_frames = 1.5;   // wait for late cameras, in frame periods
+  int assembly_max_pending = 16;          // camera sets waiting at most
   double fps = 0;  // nominal rig rate; 0: from the source (clip, session, openpose.fps)
   SyntheticInputConfig synthetic;
   ZmqInputConfig zmq;
@@ -93,22 +98,28 @@ struct SkeletonConfig {
   std::vector<std::pair<std::string, std::string>> humanoid_bones;  // joint -> Unity bone overrides
 };
 
+struct TriangulationConfig {
+  double min_confidence = 0.3;              // views below this confidence are ignored
+  double max_reprojection_error_px = 15.0;  // outlier views dropped above this
+  int min_views = 2;
+};
+
 struct IkConfig {
   std::string robust_loss = "huber";  // huber, cauchy or none
-  double loss_scale_m = 0.05;
-  double prior_weight = 0.01;  // pull toward the previous frame
-  int max_iterations = 30;
-  int scale_calibration_frames = 0;  // fit bone lengths over the first N frames (0: off)
+  double loss_scale_m = 0.03;         // where the robust kernel turns from quadratic
+  double prior_weight = 0.01;         // pull toward the previous frame (m^2 per rad^2)
+  int max_iterations = 20;
   int min_keypoints = 6;
+  double max_rms_error_m = 0.10;  // a solve ending above this is a failure
 };
 
 struct FilterConfig {
-  std::string kind = "one_euro";  // model, one_euro or none
-  std::string model;              // kind: model
-  int lookahead = 0;              // frames
-  double min_cutoff_hz = 1.5;     // one_euro
-  double beta = 0.3;              // one_euro
-  double d_cutoff_hz = 1.0;       // one_euro
+  // one_euro (causal) or none (a pure delay); the denoising network joins when the denoise
+  // module is in the tree.
+  std::string kind = "one_euro";
+  int lookahead = 0;  // frames the filter may wait for (output delay)
+  // One Euro parameters; unset: 1.5 Hz, 0.3, 1 Hz.
+  std::optional<double> min_cutoff_hz, beta, d_cutoff_hz;
 };
 
 struct PublishConfig {
@@ -148,6 +159,7 @@ struct Config {
   std::string source = "<embedded default>";  // where it was read from, for messages
   InputConfig input;
   SkeletonConfig skeleton;
+  TriangulationConfig triangulation;
   IkConfig ik;
   FilterConfig filter;
   PublishConfig publish;
@@ -167,6 +179,14 @@ const std::string& DefaultConfigYaml();
 // Cross-field checks (called by ParseConfig; call again after changing a Config in code).
 // Throws InputError naming the config's source and the field.
 void CheckConfig(const Config& config);
+
+// The settings that decide what the processing stages compute (input.layout and assembly,
+// skeleton.subject / world_up / units / humanoid_bones, triangulation, ik, filter) as YAML, and
+// back: a recording stores them so its replay computes exactly what the recording daemon did.
+// Doubles are written with 17 significant digits (exact round trip).
+std::string ProcessingConfigYaml(const Config& config);
+// Overrides those settings of *config from `yaml`; throws InputError (source `source`).
+void ApplyProcessingConfig(const std::string& yaml, const std::string& source, Config* config);
 
 // True for endpoints that cannot be reached from another host: tcp on 127.0.0.0/8, ::1 or
 // localhost, and ipc:// and inproc://.

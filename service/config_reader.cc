@@ -21,6 +21,15 @@ std::string Describe(const YAML::Node& node) {
 
 }  // namespace
 
+InputError WithFieldName(const InputError& e, const std::string& field) {
+  // what() is "source:line: message" or "source: message".
+  std::string message = e.what();
+  const std::string prefix =
+      e.line() > 0 ? e.source() + ":" + std::to_string(e.line()) + ": " : e.source() + ": ";
+  if (message.compare(0, prefix.size(), prefix) == 0) message = message.substr(prefix.size());
+  return InputError(e.source(), e.line(), "field '" + field + "': " + message);
+}
+
 std::string ExpandVariables(const std::string& text) {
   std::string out;
   size_t i = 0;

@@ -5,6 +5,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "ik/input_error.h"
+
 #include <cstdint>
 #include <functional>
 #include <set>
@@ -61,6 +63,9 @@ class ConfigNode {
   std::string source_, path_, dir_;
   std::set<std::string> known_;
 };
+
+// `e` again with "field 'FIELD': " in front of its message (its file and line kept).
+InputError WithFieldName(const InputError& e, const std::string& field);
 
 // Expands ${VAR}: built-ins MOCAP_DATA / MOCAP_MODELS, then the environment. Unknown
 // variables throw std::invalid_argument naming them.

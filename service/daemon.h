@@ -16,6 +16,8 @@
 #include <string>
 #include <thread>
 
+#include "capture/calibration.h"
+#include "ik/keypoint_map.h"
 #include "ik/skeleton.h"
 #include "mocap.pb.h"
 #include "service/config.h"
@@ -30,6 +32,8 @@ class context_t;
 namespace mocap {
 
 class Processor;
+class Recorder;
+class ReplayVerifier;
 
 class Daemon : public ControlHandler {
  public:
@@ -55,7 +59,11 @@ class Daemon : public ControlHandler {
   uint64_t instance_id() const { return instance_id_; }
   const Config& config() const { return config_; }
   const Skeleton& skeleton() const { return skeleton_; }
+  // The camera rig (empty for the bvh source).
+  const Rig& rig() const { return rig_; }
   PipelineStatsCollector& stats() { return stats_; }
+  // Replays (input.source: replay) compare what they produce with the recorded outputs.
+  const ReplayVerifier* verifier() const { return verifier_.get(); }
 
   // ControlHandler (also callable from any thread).
   pb::Status GetStatus() override;
@@ -64,7 +72,7 @@ class Daemon : public ControlHandler {
   bool StopRecording(pb::RecordingStatus* status, std::string* error) override;
 
  private:
-  void BuildSource();
+  void BuildCameraInput();
   void RunProcessing();
 
   Config config_;
@@ -72,6 +80,12 @@ class Daemon : public ControlHandler {
   int64_t start_mono_ns_ = 0, start_real_ns_ = 0;
   Skeleton skeleton_;
   double unit_m_ = 0.01;
+  Rig rig_;           // as the stages use it: read back from its session-file form
+  Rig recorded_rig_;  // as written into session headers
+  KeypointMap keypoint_map_;
+  std::string keypoint_map_yaml_;
+  std::string skeleton_bvh_text_;  // hierarchy as written into session headers
+  double fps_ = 30.0;
   pb::ServerInfo info_;
   pb::SkeletonDef skeleton_def_;
 
@@ -84,6 +98,8 @@ class Daemon : public ControlHandler {
   std::unique_ptr<Source> source_;
   std::unique_ptr<Processor> processor_;
   std::unique_ptr<Publisher> publisher_;
+  std::unique_ptr<Recorder> recorder_;
+  std::unique_ptr<ReplayVerifier> verifier_;
 
   std::atomic<bool> stop_source_{false};
   std::atomic<bool> source_done_{false};

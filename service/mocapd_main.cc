@@ -15,12 +15,14 @@
 
 namespace {
 
-void PrintSummary(const mocap::Config& c) {
+void PrintSummary(const mocap::Config& c, const mocap::Daemon& d) {
   std::printf(
-      "%s: OK\n  input: %s\n  publish: %s (control %s)\n  filter: %s (lookahead %d)\n"
-      "  recording: %s\n",
-      c.source.c_str(), mocap::SourceKindName(c.input.source), c.publish.data_endpoint.c_str(),
-      c.publish.control_endpoint.c_str(), c.filter.kind.c_str(), c.filter.lookahead,
+      "%s: OK\n  input: %s, %d cameras\n  skeleton: %d joints, subject %s\n"
+      "  publish: %s (control %s)%s\n  filter: %s (lookahead %d)\n  recording: %s\n",
+      c.source.c_str(), mocap::SourceKindName(c.input.source), d.rig().size(),
+      d.skeleton().num_joints(), c.skeleton.subject.c_str(), c.publish.data_endpoint.c_str(),
+      c.publish.control_endpoint.c_str(), c.publish.curve_secret_key_file.empty() ? "" : ", CURVE",
+      c.filter.kind.c_str(), c.filter.lookahead,
       c.recording.enabled ? c.recording.dir.c_str() : "off");
 }
 
@@ -39,7 +41,8 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_path, "YAML config file (default: the embedded default)");
   app.add_option(
       "--check-config", check_path,
-      "validate FILE, print a summary and exit (0: valid; 1: the error, naming its field)");
+      "validate FILE and load what it names (calibration, skeleton, keypoint map, clips, keys; no "
+      "sockets), print a summary and exit: 0 valid, 1 the error, naming its field");
   app.add_flag("--print-default-config", print_default,
                "print the embedded default config and exit");
   app.add_option("--data-endpoint", data_endpoint, "override publish.data_endpoint (PUB)");
@@ -59,7 +62,10 @@ int main(int argc, char** argv) {
   }
   try {
     if (!check_path.empty()) {
-      PrintSummary(mocap::LoadConfig(check_path));
+      // Everything but the sockets: the config, then the files it names, loaded as at start.
+      spdlog::set_level(spdlog::level::warn);
+      mocap::Daemon daemon(mocap::LoadConfig(check_path));
+      PrintSummary(daemon.config(), daemon);
       return 0;
     }
     mocap::Config config =

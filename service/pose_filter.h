@@ -1,8 +1,13 @@
-// The temporal filter stage behind one interface: frame t goes in, frame t - lookahead comes
-// out once it is ready. Channel values in the skeleton's BVH channel order (rotations in
-// degrees, continuous from frame to frame as the IK writes them).
+// The temporal filter stage: frame t goes in, frame t - lookahead comes out once it is ready.
+// Channel values in the skeleton's BVH channel order (rotations in degrees, continuous from
+// frame to frame as the IK writes them).
+//
+// Until the denoiser module is in the tree this runs the classical stand-ins named by
+// filter.kind: one_euro (causal, every channel) or none (a pure delay of `lookahead` frames).
 #pragma once
 
+#include <cstdint>
+#include <deque>
 #include <memory>
 #include <string>
 #include <vector>
@@ -14,22 +19,44 @@ namespace mocap {
 
 class PoseFilter {
  public:
-  virtual ~PoseFilter() = default;
-  // Pushes one frame; `valid` false when the IK had no solution (channels then hold the last
-  // pose). Returns true and fills `out` / *out_valid when the frame `lookahead()` frames back
-  // is ready. `out` holds num_channels values.
-  virtual bool Push(const double* channels, bool valid, double* out, bool* out_valid) = 0;
-  // After the input ended: emits one of the frames still held back per call; false when none.
-  virtual bool Flush(double* out, bool* out_valid) = 0;
-  virtual int lookahead() const = 0;
-  // Tracking was lost: forget the history.
-  virtual void Reset() = 0;
-  virtual std::string name() const = 0;
-};
+  // Throws InputError naming the filter.* field when the settings cannot work.
+  PoseFilter(const FilterConfig& config, const Skeleton& skeleton, double fps);
+  ~PoseFilter();
 
-// The filter named by config.kind for `skeleton`, at `fps`. Throws InputError naming the
-// filter.* field when it cannot be built (e.g. a model that does not load).
-std::unique_ptr<PoseFilter> MakePoseFilter(const FilterConfig& config, const Skeleton& skeleton,
-                                           double fps);
+  // Pushes the next frame (`valid` false when the IK had no solution: the last pose is held;
+  // `reset` when tracking starts over, so nothing from before is blended in). Returns true
+  // when a frame is ready: `out` (num_channels values) and *out_valid are written and
+  // *out_index says which input it was (inputs count from 0; frames a reset discarded are
+  // never emitted).
+  bool Push(const double* channels, bool valid, bool reset, double* out, bool* out_valid,
+            int64_t* out_index);
+  // After the input ended: one of the frames still held back per call; false when none is.
+  bool Flush(double* out, bool* out_valid, int64_t* out_index);
+  int lookahead() const { return lookahead_; }
+  // Frames pushed and not emitted yet (the newest ones).
+  int waiting() const { return static_cast<int>(held_.size()); }
+  const std::string& name() const { return name_; }
+
+ private:
+  struct Held {
+    std::vector<double> values;
+    bool valid = false;
+    int64_t index = 0;
+  };
+  void Smooth(const double* in, bool valid, double* out);
+
+  std::string name_;
+  int num_channels_;
+  int lookahead_;
+  double dt_s_;
+  double min_cutoff_hz_, beta_, d_cutoff_hz_;
+  bool one_euro_;
+  // One Euro state.
+  std::vector<double> x_, dx_, last_valid_;
+  bool started_ = false, have_valid_ = false;
+  std::deque<Held> held_;
+  std::vector<Held> spare_;
+  int64_t next_index_ = 0;
+};
 
 }  // namespace mocap

@@ -8,6 +8,7 @@
 #include "service/client/curve_keys.h"
 #include "service/client/wire.h"
 #include "service/clock.h"
+#include "service/config_reader.h"
 
 namespace mocap {
 namespace {
@@ -51,29 +52,29 @@ Publisher::Publisher(zmq::context_t& context, const PublishConfig& config,
       stats_(stats),
       handler_(handler),
       queue_(queue),
-      pool_(pool) {}
-
-Publisher::~Publisher() { Stop(); }
-
-void Publisher::Bind() {
-  std::unique_ptr<CurveKeyPair> curve;
+      pool_(pool) {
   if (!config_.curve_secret_key_file.empty()) {
     if (!CurveAvailable())
       throw InputError(config_.curve_secret_key_file,
                        "field 'publish.curve.secret_key_file': this libzmq has no CURVE support");
     try {
-      curve = std::make_unique<CurveKeyPair>(ReadCurveSecretKey(config_.curve_secret_key_file));
+      curve_ = std::make_unique<CurveKeyPair>(ReadCurveSecretKey(config_.curve_secret_key_file));
     } catch (const InputError& e) {
-      throw InputError(e.source(), e.line(),
-                       std::string("field 'publish.curve.secret_key_file': ") + e.what());
+      throw WithFieldName(e, "publish.curve.secret_key_file");
     }
   }
+}
+
+Publisher::~Publisher() { Stop(); }
+
+void Publisher::Bind() {
+  const CurveKeyPair* curve = curve_.get();
   pub_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::pub);
-  ConfigureServerSocket(*pub_, config_, curve.get());
+  ConfigureServerSocket(*pub_, config_, curve);
   pub_->set(zmq::sockopt::sndhwm, config_.send_hwm);
   if (config_.send_buffer_bytes > 0) pub_->set(zmq::sockopt::sndbuf, config_.send_buffer_bytes);
   router_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::router);
-  ConfigureServerSocket(*router_, config_, curve.get());
+  ConfigureServerSocket(*router_, config_, curve);
   router_->set(zmq::sockopt::maxmsgsize, int64_t{kMaxControlRequestBytes});
   router_->set(zmq::sockopt::sndhwm, 1000);
   data_endpoint_ = BindOrThrow(*pub_, config_.data_endpoint, "publish.data_endpoint", "publish");

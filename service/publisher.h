@@ -13,6 +13,7 @@
 
 #include "mocap.pb.h"
 #include "service/bounded_queue.h"
+#include "service/client/curve_keys.h"
 #include "service/config.h"
 #include "service/output_frame.h"
 #include "service/stats.h"
@@ -53,8 +54,9 @@ class Publisher {
             OutputPool* pool);
   ~Publisher();
 
+  // Reads the CURVE key (InputError naming publish.curve.secret_key_file when it cannot).
   // Binds both sockets on the calling thread; throws InputError naming publish.data_endpoint /
-  // publish.control_endpoint / publish.curve.secret_key_file when it cannot.
+  // publish.control_endpoint when it cannot.
   void Bind();
   // Endpoints as bound (a "*" port resolved to the one the system chose).
   const std::string& data_endpoint() const { return data_endpoint_; }
@@ -86,6 +88,7 @@ class Publisher {
   ControlHandler* handler_;
   OutputQueue* queue_;
   OutputPool* pool_;
+  std::unique_ptr<CurveKeyPair> curve_;  // when binding with CURVE
   std::unique_ptr<zmq::socket_t> pub_;
   std::unique_ptr<zmq::socket_t> router_;
   std::string data_endpoint_, control_endpoint_;

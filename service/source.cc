@@ -17,6 +17,19 @@ void SourceContext::Push(std::unique_ptr<InputEvent> event) const {
   }
 }
 
+void SourceContext::PushNow(std::unique_ptr<InputEvent> event) const {
+  auto stamp = [](std::unique_ptr<InputEvent>& e) {
+    e->arrival_ns = e->received_ns = MonotonicNs();
+    e->camera.arrival_time_ns = e->arrival_ns;
+  };
+  if (auto dropped = queue->Push(std::move(event), stamp)) {
+    if (*dropped) {
+      if (!queue->closed()) stats->input_queue_drops.fetch_add(1);
+      pool->Release(std::move(*dropped));
+    }
+  }
+}
+
 bool SourceContext::SleepUntil(int64_t deadline_ns) const {
   for (;;) {
     if (stopped()) return false;
@@ -37,22 +50,24 @@ BvhSource::BvhSource(const BvhInputConfig& config, const Skeleton& skeleton,
 void BvhSource::Run(const SourceContext& ctx) {
   const int64_t start_mono = MonotonicNs();
   const int64_t start_real = RealtimeNs();
-  const double period_ns = frame_time_s_ * kNsPerS;
+  const double period_ns = kNsPerS / fps();  // the stream's: the clip's sped up
   for (int64_t i = 0;; ++i) {
     if (!config_.loop && i >= num_frames_) return;
     const int64_t offset_ns = static_cast<int64_t>(i * period_ns);
-    if (config_.realtime &&
-        !ctx.SleepUntil(start_mono + static_cast<int64_t>(offset_ns / config_.speed)))
-      return;
+    if (config_.realtime && !ctx.SleepUntil(start_mono + offset_ns)) return;
     if (ctx.stopped()) return;
     std::unique_ptr<InputEvent> event = ctx.pool->Acquire();
     event->kind = InputEvent::Kind::kPose;
     event->frame_number = i;
     event->capture_time_ns = start_real + offset_ns;
-    event->arrival_ns = event->received_ns = MonotonicNs();
     const double* frame = values_.data() + static_cast<size_t>(i % num_frames_) * num_channels_;
     event->channels.assign(frame, frame + num_channels_);
-    ctx.Push(std::move(event));
+    if (config_.realtime) {
+      ctx.PushNow(std::move(event));
+    } else {
+      event->arrival_ns = event->received_ns = MonotonicNs();
+      ctx.Push(std::move(event));
+    }
   }
 }
 

@@ -73,6 +73,7 @@ void PipelineStatsCollector::CloseInterval(int64_t now_ns) {
     closed_.set_latency_p99_ns(Percentile(&latencies_, 99));
     closed_.set_reprojection_error_px(solves_ ? reprojection_sum_ / solves_ : 0.0);
     closed_.set_ik_cost(solves_ ? ik_cost_sum_ / solves_ : 0.0);
+    any_closed_ = true;
   }
   interval_start_ns_ = now_ns;
   sets_at_start_ = sets_now;
@@ -82,11 +83,21 @@ void PipelineStatsCollector::CloseInterval(int64_t now_ns) {
   solves_ = 0;
 }
 
-pb::PipelineStats PipelineStatsCollector::Stats() const {
+pb::PipelineStats PipelineStatsCollector::Stats(int64_t now_ns) const {
   pb::PipelineStats s;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     s = closed_;
+    if (!any_closed_ && now_ns > interval_start_ns_ && interval_start_ns_ >= 0) {
+      const double dt_s = static_cast<double>(now_ns - interval_start_ns_) / kNsPerS;
+      s.set_fps_in((sets.load() - sets_at_start_) / dt_s);
+      s.set_fps_out((frames_out.load() - frames_out_at_start_) / dt_s);
+      std::vector<int64_t> latencies = latencies_;
+      s.set_latency_p50_ns(Percentile(&latencies, 50));
+      s.set_latency_p99_ns(Percentile(&latencies, 99));
+      s.set_reprojection_error_px(solves_ ? reprojection_sum_ / solves_ : 0.0);
+      s.set_ik_cost(solves_ ? ik_cost_sum_ / solves_ : 0.0);
+    }
   }
   s.set_frames_in(camera_frames.load());
   s.set_frames_out(frames_out.load());

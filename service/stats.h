@@ -47,7 +47,9 @@ class PipelineStatsCollector {
   // Ends the current interval at `now_ns` (monotonic): its rates and percentiles become
   // what Stats() reports until the next call.
   void CloseInterval(int64_t now_ns);
-  pb::PipelineStats Stats() const;
+  // Counters, and the rates of the last closed interval (of the current one, measured up to
+  // `now_ns`, while none has closed yet).
+  pb::PipelineStats Stats(int64_t now_ns = -1) const;
   // Camera states at `now_ns`; active = a frame within `active_window_ns`.
   std::vector<pb::CameraStatus> Cameras(int64_t now_ns, int64_t active_window_ns) const;
   // One line for the log: "fps in 30.0 out 30.0 | drops in 0 out 0 | latency p50 1.2 ms ...".
@@ -71,6 +73,7 @@ class PipelineStatsCollector {
   int64_t interval_start_ns_ = -1;
   uint64_t sets_at_start_ = 0, frames_out_at_start_ = 0;
   pb::PipelineStats closed_;  // rates and percentiles of the last closed interval
+  bool any_closed_ = false;
 };
 
 }  // namespace mocap

@@ -14,5 +14,11 @@ struct CliExit {
 
 void AddBvhCommands(CLI::App& app);
 void AddClientCommands(CLI::App& app);
+void AddReplayCommands(CLI::App& app);
+void AddCalibCommands(CLI::App& app);
+void AddSessionCommands(CLI::App& app);
+void AddSynthCommands(CLI::App& app);
+void AddIkCommands(CLI::App& app);
+// train, eval-denoise, tune-filters, denoise, model info (service/cli/denoise_commands.cc).
 
 }  // namespace mocap::cli

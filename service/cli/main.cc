@@ -10,6 +10,11 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   mocap::cli::AddBvhCommands(app);
   mocap::cli::AddClientCommands(app);
+  mocap::cli::AddReplayCommands(app);
+  mocap::cli::AddCalibCommands(app);
+  mocap::cli::AddSessionCommands(app);
+  mocap::cli::AddSynthCommands(app);
+  mocap::cli::AddIkCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -24,6 +24,7 @@ int64_t RealNowNs() {
 }
 
 constexpr int64_t kMs = 1000000;
+constexpr int64_t kNsPerSecond = 1000 * kMs;
 
 ClientEvent MakeEvent(ClientEvent::Kind kind) {
   ClientEvent event;
@@ -60,7 +61,7 @@ Client::Client(ClientOptions options, zmq::context_t* context) : options_(std::m
     options_.client_secret_key = keys.secret_key;
   }
   Connect();
-  SendSnapshotRequest();
+  WantSnapshot();
 }
 
 Client::~Client() = default;
@@ -80,7 +81,8 @@ void Client::Connect() {
   dealer_ = std::make_unique<zmq::socket_t>(*context_, zmq::socket_type::dealer);
   ConfigureSocket(*dealer_, options_, keys);
   dealer_->connect(options_.control_endpoint);
-  last_message_ns_ = NowNs();
+  last_message_ns_ = connected_ns_ = NowNs();
+  sub_live_ = false;
 }
 
 void Client::SendSnapshotRequest() {
@@ -113,9 +115,13 @@ std::optional<ClientEvent> Client::Next(int timeout_ms) {
       synced_ = false;
       ++counters_.reconnects;
       Connect();
-      SendSnapshotRequest();
+      WantSnapshot();
       events_.push_back(MakeEvent(ClientEvent::kSilent));
       continue;
+    }
+    if (snapshot_wanted_ && (sub_live_ || now - connected_ns_ > kNsPerSecond)) {
+      snapshot_wanted_ = false;
+      SendSnapshotRequest();
     }
     if (snapshot_request_id_ != 0 && now - snapshot_sent_ns_ > options_.request_timeout_ms * kMs) {
       // Lazy Pirate: a fresh DEALER, so a reply to the old request cannot confuse us.
@@ -143,6 +149,7 @@ std::optional<ClientEvent> Client::Next(int timeout_ms) {
 
 void Client::HandleData(const void* data, size_t size) {
   last_message_ns_ = NowNs();
+  sub_live_ = true;
   silent_ = false;
   const auto view = wire::SplitMessage(data, size);
   if (!view) {

@@ -105,6 +105,10 @@ class Client {
  private:
   void Connect();
   void SendSnapshotRequest();
+  // Asks for a snapshot as soon as the subscription is known to be live (the first message on
+  // the SUB socket, or 1 s after connecting): a snapshot taken earlier could miss the frames
+  // published between it and the moment the subscription reached the server.
+  void WantSnapshot() { snapshot_wanted_ = true; }
   void HandleData(const void* data, size_t size);
   void HandleControl(const void* data, size_t size);
   void HandleFrame(pb::Frame&& frame);
@@ -120,9 +124,12 @@ class Client {
 
   bool synced_ = false;
   uint64_t snapshot_request_id_ = 0;  // pending snapshot request, 0 when none
+  bool snapshot_wanted_ = false;      // to be sent once the SUB socket has received something
+  int64_t connected_ns_ = 0;          // when the sockets were (re)made
+  bool sub_live_ = false;             // the SUB socket has received something since
   int64_t snapshot_sent_ns_ = 0;
   uint64_t next_request_id_ = 1;
-  uint64_t instance_id_ = 0;  // of the server we are synced with (0: none yet)
+  uint64_t instance_id_ = 0;      // of the server we are synced with (0: none yet)
   std::deque<uint64_t> retired_;  // earlier instances: their stragglers are stale, not restarts
   int64_t last_message_ns_ = 0;
   bool silent_ = false;

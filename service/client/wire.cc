@@ -10,10 +10,6 @@ std::string SkeletonTopic(std::string_view subject) {
   return std::string(kTopicSkeletonPrefix) + std::string(subject);
 }
 
-std::string KeypointsTopic(std::string_view camera) {
-  return std::string(kTopicKeypointsPrefix) + std::string(camera);
-}
-
 std::string Subscription(std::string_view topic) {
   std::string s(topic);
   s.push_back('\0');

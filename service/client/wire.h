@@ -18,13 +18,10 @@ inline constexpr std::string_view kTopicInfo = "info";
 inline constexpr std::string_view kTopicFrame = "frame";
 inline constexpr std::string_view kTopicHeartbeat = "heartbeat";
 inline constexpr std::string_view kTopicSkeletonPrefix = "skeleton/";
-// Detectors publish Keypoints2D on "kp2d/<camera>".
-inline constexpr std::string_view kTopicKeypointsPrefix = "kp2d/";
 // A topic longer than this is malformed.
 inline constexpr size_t kMaxTopicLength = 255;
 
 std::string SkeletonTopic(std::string_view subject);
-std::string KeypointsTopic(std::string_view camera);
 
 // The ZeroMQ subscription that matches exactly `topic` (topic + '\0'). A prefix such as
 // "skeleton/" (without the 0 byte) matches every skeleton topic.

@@ -1,3 +1,5 @@
+find_package(nlohmann_json 3 REQUIRED)
+
 mocap_add_test(service_tests
   SOURCES
     bounded_queue_test.cc
@@ -5,14 +7,72 @@ mocap_add_test(service_tests
     client/coordinates_test.cc
     client/curve_keys_test.cc
     client/wire_test.cc
+    cli/client_commands_test.cc
+    cli/replay_commands_test.cc
     config_test.cc
     mocapd_main_test.cc
     daemon_test.cc
+    kp2d_zmq_test.cc
+    logging_test.cc
+    openpose_source_test.cc
     pose_filter_test.cc
+    python/mocap_subscriber_test.cc
+    recorder_test.cc
+    replay_source_test.cc
     skeleton_wire_test.cc
     stats_test.cc
-  LINKS mocap_service mocap_client)
+    synthetic_source_test.cc
+    zmq_source_test.cc
+  LINKS mocap_service mocap_client mocap_kp2d_zmq nlohmann_json::nlohmann_json)
+# The Python example needs Debian's python3 (python3-zmq, python3-protobuf), not another one
+# that happens to come first on PATH.
+find_program(MOCAP_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT MOCAP_PYTHON3)
+  find_program(MOCAP_PYTHON3 python3 REQUIRED)
+endif()
 target_compile_definitions(service_tests PRIVATE
   MOCAPD_EXECUTABLE="$<TARGET_FILE:mocapd>"
-  MOCAP_EXECUTABLE="$<TARGET_FILE:mocap>")
+  MOCAP_EXECUTABLE="$<TARGET_FILE:mocap>"
+  MOCAP_PYTHON3="${MOCAP_PYTHON3}"
+  MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(service_tests mocapd mocap)
+
+# The capture commands of the `mocap` CLI, end to end on the committed fixtures.
+set(CALIB_DIR ${PROJECT_SOURCE_DIR}/tests/data/calib)
+add_test(NAME cli.calib_info_json
+         COMMAND mocap calib info ${CALIB_DIR}/anipose_calibration.toml --units mm --json)
+set_tests_properties(cli.calib_info_json PROPERTIES PASS_REGULAR_EXPRESSION
+  "\"cameras\": \\[[^]]*\"name\": \"A\",[^]]*\"size\": \\[[^]]*1920,[^]]*1080[^]]*\\],[^]]*\"fx\": 1170.0,")
+add_test(NAME cli.calib_info_bad_file
+         COMMAND mocap calib info ${CALIB_DIR}/malformed/matrix_2x3@13.toml)
+set_tests_properties(cli.calib_info_bad_file PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.calib_info_bad_file_message
+         COMMAND mocap calib info ${CALIB_DIR}/malformed/matrix_2x3@13.toml)
+set_tests_properties(cli.calib_info_bad_file_message PROPERTIES PASS_REGULAR_EXPRESSION
+  "matrix_2x3@13.toml:13: camera 'cam_02': matrix: expected 3x3, got 2x3")
+add_test(NAME cli.synth_session_info
+         COMMAND sh -c "rm -rf \"$1\" && \"$0\" synth --frames 20 --seed 3 --session-out \"$1/s.mocap\" --json-out \"$1/json\" && \"$0\" session info \"$1/s.mocap\" && \"$0\" calib info \"$1/json/calibration/Calib.toml\""
+                 $<TARGET_FILE:mocap> ${CMAKE_CURRENT_BINARY_DIR}/synth_cli_test)
+set_tests_properties(cli.synth_session_info PROPERTIES PASS_REGULAR_EXPRESSION
+  "20 ground-truth frames.*cam_08: 1920x1080 px")
+
+# Command-line checks of the `mocap` tool.
+add_test(NAME mocap_ik_eval
+  COMMAND mocap ik eval ${PROJECT_SOURCE_DIR}/tests/data/bvh/bow_active_30f.bvh
+          --map ${PROJECT_SOURCE_DIR}/data/keypoint_maps/bandai_namco_halpe26.yaml --noise-cm 1)
+# One line per file: 30 frames, all solved, initialised once.
+set_tests_properties(mocap_ik_eval PROPERTIES PASS_REGULAR_EXPRESSION "bow_active_30f.bvh 30 30 1 ")
+add_test(NAME mocap_ik_eval_bad_map
+  COMMAND mocap ik eval ${PROJECT_SOURCE_DIR}/tests/data/bvh/bow_active_30f.bvh
+          --map ${PROJECT_SOURCE_DIR}/tests/data/bvh/tiny.bvh)
+# The error names the file and line.
+set_tests_properties(mocap_ik_eval_bad_map PROPERTIES PASS_REGULAR_EXPRESSION "tiny.bvh:[0-9]+: not valid YAML")
+
+# The README's main job, non-interactively: mocapd on its embedded default and mocap echo for a
+# few seconds (ports of its own, so it runs beside the other tests).
+add_test(NAME demo_script
+  COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh --no-setup --duration 3)
+set_tests_properties(demo_script PROPERTIES
+  ENVIRONMENT "MOCAP_BUILD_DIR=${PROJECT_BINARY_DIR};MOCAPD_DATA_ENDPOINT=tcp://127.0.0.1:47590;MOCAPD_CONTROL_ENDPOINT=tcp://127.0.0.1:47591"
+  PASS_REGULAR_EXPRESSION "actor +[0-9.]+ fps.*views 8"
+  TIMEOUT 120)

@@ -28,9 +28,9 @@ std::string ErrorOf(const std::string& yaml, int* line = nullptr) {
 TEST(Config, EmbeddedDefaultRunsTheSyntheticRigOnLoopback) {
   const Config c = DefaultConfig();
   EXPECT_EQ(c.input.source, SourceKind::kSynthetic);
-  ASSERT_EQ(c.input.synthetic.clips.size(), 1u);
-  EXPECT_TRUE(std::filesystem::exists(c.input.synthetic.clips[0])) << c.input.synthetic.clips[0];
-  EXPECT_NE(c.input.synthetic.clips[0].find("walk_normal.bvh"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(c.input.synthetic.clip)) << c.input.synthetic.clip;
+  EXPECT_NE(c.input.synthetic.clip.find("walk_normal.bvh"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(c.input.synthetic.distractor_clip));
   EXPECT_TRUE(std::filesystem::exists(c.skeleton.keypoint_map));
   EXPECT_EQ(c.publish.data_endpoint, "tcp://127.0.0.1:5570");
   EXPECT_EQ(c.publish.control_endpoint, "tcp://127.0.0.1:5571");
@@ -68,7 +68,7 @@ TEST(Config, WrongTypeNamesTheField) {
 
 TEST(Config, OutOfRangeAndUnknownChoicesAreRefused) {
   std::string e = ErrorOf("input:\n  synthetic:\n    cameras: 1\n");
-  EXPECT_NE(e.find("'input.synthetic.cameras': must be in [2, 64], got 1"), std::string::npos) << e;
+  EXPECT_NE(e.find("'input.synthetic.cameras': must be in [2, 32], got 1"), std::string::npos) << e;
   e = ErrorOf("filter:\n  kind: kalman\n");
   EXPECT_NE(e.find("'filter.kind': 'kalman' is not one of"), std::string::npos) << e;
   e = ErrorOf("input:\n  layout: COCO_18\n");
@@ -81,8 +81,8 @@ TEST(Config, MissingFileNamesTheField) {
   const std::string e = ErrorOf("skeleton:\n  bvh: no/such/skeleton.bvh\n");
   EXPECT_NE(e.find("'skeleton.bvh': no such file"), std::string::npos) << e;
   EXPECT_NE(e.find("skeleton.bvh"), std::string::npos) << e;
-  EXPECT_NE(ErrorOf("input:\n  synthetic:\n    clips: [nope.bvh]\n")
-                .find("'input.synthetic.clips': no such file"),
+  EXPECT_NE(ErrorOf("input:\n  synthetic:\n    clip: nope.bvh\n")
+                .find("'input.synthetic.clip': no such file"),
             std::string::npos);
   EXPECT_THROW(LoadConfig("/no/such/mocapd.yaml"), InputError);
 }
@@ -124,8 +124,6 @@ TEST(Config, SourceSpecificRequirements) {
       << e;
   e = ErrorOf("input:\n  source: replay\n");
   EXPECT_NE(e.find("'input.replay.files'"), std::string::npos) << e;
-  e = ErrorOf("filter:\n  kind: model\n");
-  EXPECT_NE(e.find("'filter.model'"), std::string::npos) << e;
   e = ErrorOf("publish:\n  data_endpoint: 127.0.0.1:5570\n");
   EXPECT_NE(e.find("'publish.data_endpoint'"), std::string::npos) << e;
 }

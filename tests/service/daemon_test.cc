@@ -10,18 +10,13 @@
 #include "ik/fk.h"
 #include "service/client/client.h"
 #include "service/client/wire.h"
+#include "service/clock.h"
 #include "service/skeleton_wire.h"
+#include "tests/service/daemon_fixture.h"
 #include "tests/service/test_util.h"
 
 namespace mocap {
 namespace {
-
-ClientOptions OptionsFor(const Daemon& daemon) {
-  ClientOptions options;
-  options.data_endpoint = daemon.data_endpoint();
-  options.control_endpoint = daemon.control_endpoint();
-  return options;
-}
 
 // Collects frames until `count` arrived or the timeout; returns them.
 std::vector<pb::Frame> CollectFrames(Client& client, size_t count, double timeout_s = 20) {
@@ -45,12 +40,21 @@ TEST(Daemon, BvhClipArrivesInSequenceWithItsSkeleton) {
   config.input.bvh.speed = 3.0;
   Daemon daemon(config);
   daemon.Bind();
-  Client client(OptionsFor(daemon));
+  Client client(test::ClientFor(daemon));
   // Let the subscription reach the server before the first frame (ZeroMQ's slow joiner).
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   daemon.Start();
-  const std::vector<pb::Frame> frames = CollectFrames(client, 90);
-  ASSERT_TRUE(daemon.WaitFinished(20000));
+  std::vector<pb::Frame> frames;
+  auto drain = [&] {
+    while (auto event = client.Next(10))
+      if (event->kind == ClientEvent::kFrame) frames.push_back(*event->frame);
+  };
+  ASSERT_TRUE(test::WaitFor([&] {
+    drain();
+    return daemon.finished();
+  }));
+  const int64_t until = MonotonicNs() + 300 * kNsPerMs;  // the last frames still in flight
+  while (MonotonicNs() < until && frames.size() < 90) drain();
   ASSERT_GE(frames.size(), 80u) << "most of the 90 frames arrive";
   EXPECT_EQ(client.counters().missed_frames, 0u);
   for (size_t i = 1; i < frames.size(); ++i)
@@ -59,7 +63,7 @@ TEST(Daemon, BvhClipArrivesInSequenceWithItsSkeleton) {
   ASSERT_TRUE(client.synced());
   EXPECT_EQ(client.info().instance_id(), daemon.instance_id());
   EXPECT_EQ(client.info().protocol_version(), static_cast<uint32_t>(pb::PROTOCOL_VERSION_CURRENT));
-  EXPECT_NEAR(client.info().frame_rate_hz(), 30.0, 0.01);
+  EXPECT_NEAR(client.info().frame_rate_hz(), 90.0, 0.01);  // the 30 fps clip at speed 3
   const pb::SkeletonDef* def = client.skeleton("actor");
   ASSERT_NE(def, nullptr);
   // What arrives is the clip: FK of the received pose = FK of the clip's frame, in metres.
@@ -86,9 +90,9 @@ TEST(Daemon, LateJoinerGetsTheSnapshot) {
   config.input.bvh.speed = 2.0;
   Daemon daemon(config);
   daemon.Start();
-  Client early(OptionsFor(daemon));
+  Client early(test::ClientFor(daemon));
   ASSERT_GE(CollectFrames(early, 20).size(), 20u);
-  Client late(OptionsFor(daemon));
+  Client late(test::ClientFor(daemon));
   bool synced = false;
   ASSERT_TRUE(test::WaitFor([&] {
     while (auto event = late.Next(10)) synced |= event->kind == ClientEvent::kSynced;
@@ -116,7 +120,7 @@ TEST(Daemon, StalledSubscriberDoesNotDelayAnother) {
   stalled.set(zmq::sockopt::rcvbuf, 4096);
   stalled.set(zmq::sockopt::subscribe, wire::Subscription(wire::kTopicFrame));
   stalled.connect(daemon.data_endpoint());
-  Client active(OptionsFor(daemon));
+  Client active(test::ClientFor(daemon));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   daemon.Start();
   const std::vector<pb::Frame> frames = CollectFrames(active, 360);  // 3 s of frames
@@ -140,7 +144,7 @@ TEST(Daemon, RestartIsNoticedByTheClient) {
   auto first = std::make_unique<Daemon>(config);
   first->Start();
   const uint64_t first_id = first->instance_id();
-  ClientOptions options = OptionsFor(*first);
+  ClientOptions options = test::ClientFor(*first);
   options.silence_timeout_ms = 60000;  // the instance id, not silence, must reveal the restart
   Client client(options);
   ASSERT_GE(CollectFrames(client, 10).size(), 10u);
@@ -152,14 +156,7 @@ TEST(Daemon, RestartIsNoticedByTheClient) {
   first->Stop();
   first.reset();
   Daemon second(config);
-  ASSERT_TRUE(test::WaitFor([&] {
-    try {
-      second.Start();
-      return true;
-    } catch (const InputError&) {
-      return false;  // the port may take a moment to be free
-    }
-  }));
+  ASSERT_TRUE(test::StartWhenFree(second));
   bool restarted = false, resynced = false;
   std::vector<pb::Frame> frames;
   ASSERT_TRUE(test::WaitFor([&] {
@@ -214,7 +211,7 @@ TEST(Daemon, ControlSocketAnswersAndSurvivesGarbage) {
   EXPECT_EQ(reply.time_sync().client_send_time_ns(), 123);
   EXPECT_GE(reply.time_sync().server_send_time_ns(), reply.time_sync().server_receive_time_ns());
   // Status through the client library.
-  Client client(OptionsFor(daemon));
+  Client client(test::ClientFor(daemon));
   ASSERT_GE(CollectFrames(client, 3).size(), 3u);
   const auto status = client.Status(5000);
   ASSERT_TRUE(status.has_value());
@@ -222,6 +219,65 @@ TEST(Daemon, ControlSocketAnswersAndSurvivesGarbage) {
   EXPECT_GT(status->last_sequence(), 0u);
   EXPECT_TRUE(client.SyncClock(3, 5000));
   EXPECT_LT(std::abs(client.clock_offset_ns()), 1000000000);  // same host: the same clock
+}
+
+TEST(Daemon, SilenceMakesTheClientReconnectAndResync) {
+  Config config = test::BvhConfig(test::DataPath("bvh/walk_turn_left_90f.bvh"));
+  auto first = std::make_unique<Daemon>(config);
+  first->Start();
+  ClientOptions options = test::ClientFor(*first);
+  options.silence_timeout_ms = 500;
+  Client client(options);
+  ASSERT_GE(CollectFrames(client, 5).size(), 5u);
+  config.publish.data_endpoint = first->data_endpoint();
+  config.publish.control_endpoint = first->control_endpoint();
+  first->Stop();
+  first.reset();
+  // Nothing at all for longer than the silence timeout: the client notices and reconnects.
+  bool silent = false;
+  ASSERT_TRUE(test::WaitFor([&] {
+    while (auto e = client.Next(10)) silent |= e->kind == ClientEvent::kSilent;
+    return silent;
+  }));
+  EXPECT_FALSE(client.synced());
+  EXPECT_GE(client.counters().reconnects, 1u);
+  Daemon second(config);
+  ASSERT_TRUE(test::StartWhenFree(second));
+  std::vector<pb::Frame> frames;
+  ASSERT_TRUE(test::WaitFor([&] {
+    while (auto e = client.Next(10))
+      if (e->kind == ClientEvent::kFrame) frames.push_back(*e->frame);
+    return frames.size() >= 3;
+  }));
+  EXPECT_TRUE(client.synced());
+  EXPECT_EQ(client.info().instance_id(), second.instance_id());
+  for (const pb::Frame& f : frames) EXPECT_EQ(f.instance_id(), second.instance_id());
+}
+
+TEST(Daemon, HeartbeatsFlowWhileNoFramesDo) {
+  Config config = test::BvhConfig(test::DataPath("bvh/walk_turn_left_90f.bvh"));
+  config.input.bvh.loop = false;
+  config.input.bvh.speed = 10;
+  Daemon daemon(config);
+  daemon.Start();
+  ASSERT_TRUE(daemon.WaitFinished(20000));  // the clip is over: no more frames
+  zmq::context_t context(1);
+  zmq::socket_t sub(context, zmq::socket_type::sub);
+  sub.set(zmq::sockopt::subscribe, wire::Subscription(wire::kTopicHeartbeat));
+  sub.set(zmq::sockopt::rcvtimeo, 10000);
+  sub.connect(daemon.data_endpoint());
+  zmq::message_t message;
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_TRUE(sub.recv(message));
+    const auto view = wire::SplitMessage(message.data(), message.size());
+    ASSERT_TRUE(view.has_value());
+    EXPECT_EQ(view->topic, "heartbeat");
+    pb::Heartbeat heartbeat;
+    ASSERT_TRUE(
+        heartbeat.ParseFromArray(view->payload.data(), static_cast<int>(view->payload.size())));
+    EXPECT_EQ(heartbeat.instance_id(), daemon.instance_id());
+    EXPECT_EQ(heartbeat.last_sequence(), daemon.stats().frames_out.load());
+  }
 }
 
 }  // namespace

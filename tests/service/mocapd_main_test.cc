@@ -1,30 +1,24 @@
 // The mocapd executable's command line: config errors refuse to start, naming the field.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include "capture/session.h"
+#include "session.pb.h"
+#include "tests/service/cli/run_command.h"
+#include "tests/service/daemon_fixture.h"
+#include "tests/service/test_util.h"
+
 namespace {
 
-struct CommandResult {
-  int status = -1;
-  std::string output;
-};
-
-CommandResult RunCommand(const std::string& command) {
-  CommandResult run;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return run;
-  char buffer[4096];
-  size_t n;
-  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) run.output.append(buffer, n);
-  const int status = pclose(pipe);
-  run.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return run;
-}
+using mocap::test::CommandResult;
+using mocap::test::RunCommand;
 
 std::string WriteTemp(const std::string& name, const std::string& text) {
   const auto dir =
@@ -63,6 +57,38 @@ TEST(MocapdMain, CheckConfigAcceptsAValidFileAndTheDefault) {
       RunCommand(std::string(MOCAPD_EXECUTABLE) + " --print-default-config > " + defaults);
   EXPECT_EQ(print.status, 0);
   EXPECT_EQ(RunCommand(std::string(MOCAPD_EXECUTABLE) + " --check-config " + defaults).status, 0);
+}
+
+TEST(MocapdMain, SigtermStopsCleanlyAndClosesTheRecording) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("mocapd_main_" + std::to_string(getpid()));
+  const std::string config = WriteTemp("record.yaml",
+                                       "input:\n  synthetic:\n    speed: 4\n"
+                                       "publish:\n  data_endpoint: 'tcp://127.0.0.1:*'\n"
+                                       "  control_endpoint: 'tcp://127.0.0.1:*'\n"
+                                       "recording:\n  dir: rec_sigterm\n"
+                                       "logging:\n  level: warn\n");
+  std::filesystem::remove_all(dir / "rec_sigterm");
+  const pid_t child = mocap::test::SpawnMocapd({"--record", "--config", config});
+  ASSERT_GT(child, 0);
+  const std::string file =
+      mocap::test::WaitForFileLargerThan((dir / "rec_sigterm").string(), 100 * 1024);
+  kill(child, SIGTERM);
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_FALSE(file.empty());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  mocap::SessionReader reader(file);
+  mocap::pb::SessionRecord record;
+  uint64_t inputs = 0, outputs = 0;
+  while (reader.Next(&record)) {
+    inputs += record.has_input();
+    outputs += record.has_output();
+  }
+  EXPECT_FALSE(reader.truncated()) << reader.warning();
+  EXPECT_GT(inputs, 100u);
+  EXPECT_GT(outputs, 10u);
 }
 
 }  // namespace

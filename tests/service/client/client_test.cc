@@ -33,11 +33,18 @@ class FakeServer {
     zmq::message_t m;
     return static_cast<bool>(pub_.recv(m));
   }
-  // Answers one snapshot request with `sequence` (0: no last frame).
-  bool AnswerSnapshot(uint64_t sequence, int timeout_ms = 10000) {
-    router_.set(zmq::sockopt::rcvtimeo, timeout_ms);
+  // Answers one snapshot request with `sequence` (0: no last frame), running `client` meanwhile
+  // (it asks once its subscription is live).
+  bool AnswerSnapshot(Client& client, uint64_t sequence, double timeout_s = 10) {
     zmq::message_t identity, payload;
-    if (!router_.recv(identity) || !router_.recv(payload)) return false;
+    const bool got = test::WaitFor(
+        [&] {
+          client.Next(2);
+          if (!router_.recv(identity, zmq::recv_flags::dontwait)) return false;
+          return static_cast<bool>(router_.recv(payload));
+        },
+        timeout_s);
+    if (!got) return false;
     pb::ControlRequest request;
     if (!request.ParseFromArray(payload.data(), static_cast<int>(payload.size()))) return false;
     pb::ControlReply reply;
@@ -111,11 +118,7 @@ TEST(Client, HeldFramesFollowTheSnapshotAndGapsAreCounted) {
   server.SendFrame(9);
   server.SendFrame(10);
   server.SendFrame(11);
-  ASSERT_TRUE(test::WaitFor([&] {
-    client.Next(5);
-    return true;
-  }));
-  ASSERT_TRUE(server.AnswerSnapshot(10));
+  ASSERT_TRUE(server.AnswerSnapshot(client, 10));
   server.SendFrame(12);
   server.SendFrame(15);  // 13 and 14 lost
   server.SendFrame(14);  // late: older than the last delivered
@@ -148,7 +151,7 @@ TEST(Client, MalformedMessagesAreCountedNotFatal) {
   FakeServer server(5);
   Client client(OptionsFor(server));
   ASSERT_TRUE(server.WaitSubscriber());
-  ASSERT_TRUE(server.AnswerSnapshot(0));
+  ASSERT_TRUE(server.AnswerSnapshot(client, 0));
   server.SendRaw("no terminator at all");
   server.SendRaw(std::string("frame\0", 6) + "\x0a\xff\xff\xff\xff garbage");
   server.SendRaw(std::string("heartbeat\0", 10) + "\xff");
@@ -165,7 +168,7 @@ TEST(Client, NewInstanceIdMeansRestartAndResync) {
   FakeServer server(1);
   Client client(OptionsFor(server));
   ASSERT_TRUE(server.WaitSubscriber());
-  ASSERT_TRUE(server.AnswerSnapshot(0));
+  ASSERT_TRUE(server.AnswerSnapshot(client, 0));
   server.SendFrame(1);
   server.SendFrame(2);
   std::vector<pb::Frame> frames;
@@ -182,7 +185,7 @@ TEST(Client, NewInstanceIdMeansRestartAndResync) {
   EXPECT_EQ(client.counters().restarts, 1u);
   // The client asked for a new snapshot: answer as the new instance, whose sequence starts over.
   server.set_instance(2);
-  ASSERT_TRUE(server.AnswerSnapshot(0));
+  ASSERT_TRUE(server.AnswerSnapshot(client, 0));
   server.SendFrame(3, 1);  // a straggler of the old instance: stale, not another restart
   server.SendFrame(1, 2);
   server.SendFrame(2, 2);

@@ -50,7 +50,6 @@ TEST(Wire, SubscriptionsDoNotMatchLongerTopics) {
   const std::string frame_topic = EncodeMessage(kTopicFrame, pb::Frame());
   EXPECT_EQ(frame_topic.compare(0, sub.size(), sub), 0);
   EXPECT_EQ(SkeletonTopic("actor"), "skeleton/actor");
-  EXPECT_EQ(KeypointsTopic("cam0"), "kp2d/cam0");
 }
 
 }  // namespace

@@ -1,0 +1,41 @@
+// The IK stage of the daemon: ik/IkSolver behind a small interface, so the rest of the
+// service never includes the solver's header (or Ceres) and options come from the config.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+
+#include "ik/keypoint_map.h"
+#include "ik/skeleton.h"
+#include "ik/span.h"
+#include "service/config.h"
+
+namespace mocap {
+
+struct IkStageResult {
+  bool ok = false;           // a pose was solved this frame
+  bool initialised = false;  // solved from scratch (first frame, or after tracking was lost)
+  double cost = 0;
+  double rms_error_m = 0;
+  int keypoints_used = 0;
+  const char* status = "";  // the solver's status name
+};
+
+class IkStage {
+ public:
+  // Throws InputError naming the ik.* field or the skeleton when the solver cannot be built.
+  IkStage(const Skeleton& skeleton, const KeypointMap& map, const IkConfig& config);
+  ~IkStage();
+
+  // keypoints_m / weights: one per layout keypoint (weight 0: missing). Writes every channel.
+  IkStageResult Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const double> weights,
+                      Span<double> channels_out);
+  void Reset();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mocap

@@ -1,0 +1,124 @@
+// mocap echo | record-bvh | status | record | keygen against an in-process daemon.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "ik/bvh.h"
+#include "ik/fk.h"
+#include "service/client/curve_keys.h"
+#include "service/daemon.h"
+#include "tests/service/cli/run_command.h"
+#include "tests/service/test_util.h"
+
+namespace mocap {
+namespace {
+
+std::string Endpoints(const Daemon& daemon) {
+  return " --data-endpoint " + daemon.data_endpoint() + " --control-endpoint " +
+         daemon.control_endpoint();
+}
+
+TEST(MocapEcho, ShowsWhatArrivesAndStopsByItself) {
+  Daemon daemon(test::BvhConfig(test::DataPath("bvh/walk_turn_left_90f.bvh")));
+  daemon.Start();
+  const test::CommandResult run =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) +
+                       " echo --frames 30 --duration 30 --interval 0.2" + Endpoints(daemon));
+  EXPECT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("actor"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find(" fps"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("synced yes"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("mocap echo: 3"), std::string::npos)
+      << run.output;  // 30 frames or a few more
+}
+
+TEST(MocapEcho, FailsWhenNothingArrives) {
+  const test::CommandResult run =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) +
+                       " echo --duration 0.5 --data-endpoint tcp://127.0.0.1:9 "
+                       "--control-endpoint tcp://127.0.0.1:10");
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find("0 frames"), std::string::npos) << run.output;
+}
+
+TEST(MocapRecordBvh, WritesTheStreamAsBvh) {
+  const std::string clip = test::DataPath("bvh/walk_turn_left_90f.bvh");
+  Daemon daemon(test::BvhConfig(clip));
+  daemon.Start();
+  const std::string out = test::TempDir("record_bvh") + "/take.bvh";
+  const test::CommandResult run = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " record-bvh --frames 40 --out " + out + Endpoints(daemon));
+  ASSERT_EQ(run.status, 0) << run.output;
+  const Bvh recorded = ReadBvh(out);
+  const Bvh original = ReadBvh(clip);
+  EXPECT_GE(recorded.motion.num_frames, 40);
+  EXPECT_NEAR(recorded.motion.fps(), 30.0, 0.01);
+  ASSERT_EQ(recorded.skeleton.num_joints(), original.skeleton.num_joints());
+  // The first recorded frame is some frame of the clip: find it, then every joint agrees (cm).
+  WorldPose a, b;
+  ForwardKinematics(recorded.skeleton, recorded.motion.frame(0), &a);
+  int match = -1;
+  for (int f = 0; f < original.motion.num_frames && match < 0; ++f) {
+    ForwardKinematics(original.skeleton, original.motion.frame(f), &b);
+    double worst = 0;
+    for (size_t j = 0; j < a.position.size(); ++j)
+      worst = std::max(worst, (a.position[j] - b.position[j]).norm());
+    if (worst < 1e-3) match = f;
+  }
+  ASSERT_GE(match, 0) << "the first recorded frame is no frame of the clip";
+  for (int i = 1; i < 10 && match + i < original.motion.num_frames; ++i) {
+    ForwardKinematics(recorded.skeleton, recorded.motion.frame(i), &a);
+    ForwardKinematics(original.skeleton, original.motion.frame(match + i), &b);
+    for (size_t j = 0; j < a.position.size(); ++j)
+      EXPECT_LT((a.position[j] - b.position[j]).norm(), 1e-3);
+  }
+}
+
+TEST(MocapStatus, PrintsTextAndJson) {
+  Daemon daemon(test::BvhConfig(test::DataPath("bvh/walk_turn_left_90f.bvh")));
+  daemon.Start();
+  test::CommandResult run =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " status" + Endpoints(daemon));
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("source bvh"), std::string::npos) << run.output;
+  run = test::RunCommand(std::string(MOCAP_EXECUTABLE) + " status --json" + Endpoints(daemon));
+  ASSERT_EQ(run.status, 0) << run.output;
+  const nlohmann::json status = nlohmann::json::parse(run.output);
+  EXPECT_EQ(status["info"]["source"], "bvh");
+  run = test::RunCommand(std::string(MOCAP_EXECUTABLE) + " record start" + Endpoints(daemon));
+  EXPECT_EQ(run.status, 1) << run.output;  // the bvh source has nothing to record
+  EXPECT_NE(run.output.find("no camera input"), std::string::npos) << run.output;
+  run = test::RunCommand(std::string(MOCAP_EXECUTABLE) +
+                         " status --control-endpoint tcp://127.0.0.1:9");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_NE(run.output.find("no answer"), std::string::npos) << run.output;
+}
+
+// CURVE end to end: a daemon bound beyond loopback with a key, a client with its public key.
+TEST(MocapKeygen, KeysSecureTheDaemon) {
+  const std::string base = test::TempDir("keygen") + "/server";
+  test::CommandResult run = test::RunCommand(std::string(MOCAP_EXECUTABLE) + " keygen " + base);
+  ASSERT_EQ(run.status, 0) << run.output;
+  Config config = test::BvhConfig(test::DataPath("bvh/walk_turn_left_90f.bvh"));
+  config.publish.data_endpoint = "tcp://0.0.0.0:*";
+  config.publish.control_endpoint = "tcp://0.0.0.0:*";
+  EXPECT_THROW(CheckConfig(config), InputError);  // no key: refused
+  config.publish.curve_secret_key_file = base + ".secret";
+  Daemon daemon(config);
+  daemon.Start();
+  const std::string port_data = daemon.data_endpoint().substr(daemon.data_endpoint().rfind(':'));
+  const std::string port_control =
+      daemon.control_endpoint().substr(daemon.control_endpoint().rfind(':'));
+  const std::string endpoints = " --data-endpoint tcp://127.0.0.1" + port_data +
+                                " --control-endpoint tcp://127.0.0.1" + port_control;
+  run =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) +
+                       " echo --frames 10 --duration 20 --server-key " + base + ".pub" + endpoints);
+  EXPECT_EQ(run.status, 0) << run.output;
+  // Without the key the handshake never completes: nothing arrives.
+  run = test::RunCommand(std::string(MOCAP_EXECUTABLE) + " echo --duration 1" + endpoints);
+  EXPECT_EQ(run.status, 1) << run.output;
+}
+
+}  // namespace
+}  // namespace mocap
