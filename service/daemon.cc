@@ -386,7 +386,8 @@ void Daemon::Stop() {
   stopped_ = true;
   if (recorder_) recorder_->Stop();
   publisher_->Stop();
-  spdlog::info("mocapd instance {:016x} stopped: {}", instance_id_, stats_.StatsLine());
+  spdlog::info("mocapd instance {:016x} stopped: {}", instance_id_,
+               stats_.StatsLine(MonotonicNs()));
 }
 
 pb::Status Daemon::GetStatus() {

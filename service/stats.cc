@@ -130,8 +130,8 @@ std::vector<pb::CameraStatus> PipelineStatsCollector::Cameras(int64_t now_ns,
   return out;
 }
 
-std::string PipelineStatsCollector::StatsLine() const {
-  const pb::PipelineStats s = Stats();
+std::string PipelineStatsCollector::StatsLine(int64_t now_ns) const {
+  const pb::PipelineStats s = Stats(now_ns);
   char line[512];
   std::snprintf(line, sizeof(line),
                 "stats: fps in %.1f out %.1f | latency p50 %.2f ms p99 %.2f ms | reproj %.2f px | "

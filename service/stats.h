@@ -53,7 +53,8 @@ class PipelineStatsCollector {
   // Camera states at `now_ns`; active = a frame within `active_window_ns`.
   std::vector<pb::CameraStatus> Cameras(int64_t now_ns, int64_t active_window_ns) const;
   // One line for the log: "fps in 30.0 out 30.0 | drops in 0 out 0 | latency p50 1.2 ms ...".
-  std::string StatsLine() const;
+  // `now_ns` as in Stats().
+  std::string StatsLine(int64_t now_ns = -1) const;
 
  private:
   struct Camera {
