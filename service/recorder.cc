@@ -48,6 +48,8 @@ void Recorder::OpenFile(const std::string& path) {
     writer_->Close();
   }
   writer_ = std::move(writer);
+  current_records_ = writer_->records_written();
+  current_bytes_ = writer_->bytes_written();
   current_path_ = path;
   file_start_ns_ = MonotonicNs();
   ++files_;
@@ -114,8 +116,9 @@ pb::RecordingStatus Recorder::Status() const {
   std::lock_guard<std::mutex> lock(mutex_);
   s.set_active(active_.load());
   s.set_path(current_path_);
-  const uint64_t records = records_before_ + (writer_ ? writer_->records_written() : 0);
-  const uint64_t bytes = bytes_before_ + (writer_ ? writer_->bytes_written() : 0);
+  // The writer's own counters belong to the writer thread: read the copies it publishes.
+  const uint64_t records = records_before_ + (writer_ ? current_records_.load() : 0);
+  const uint64_t bytes = bytes_before_ + (writer_ ? current_bytes_.load() : 0);
   s.set_records_written(records);
   s.set_bytes_written(bytes);
   s.set_files_written(files_);
@@ -191,6 +194,8 @@ void Recorder::Run() {
                                    item->keypoints_m);
           break;
       }
+      current_records_ = writer->records_written();
+      current_bytes_ = writer->bytes_written();
       const bool too_big = rotate_bytes > 0 && writer->bytes_written() >= rotate_bytes;
       const bool too_old = rotate_ns > 0 && MonotonicNs() - file_start_ns_ >= rotate_ns;
       if (too_big || too_old) OpenFile(RotatedPath());

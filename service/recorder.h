@@ -89,6 +89,7 @@ class Recorder {
   int64_t file_start_ns_ = 0;
   uint64_t files_ = 0, records_ = 0, bytes_ = 0, records_before_ = 0, bytes_before_ = 0;
   std::atomic<uint64_t> dropped_{0};
+  std::atomic<uint64_t> current_records_{0}, current_bytes_{0};  // of the open file
   std::atomic<bool> active_{false};
   std::atomic<bool> stop_{false};
   std::thread thread_;
