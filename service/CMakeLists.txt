@@ -1,11 +1,61 @@
 find_package(CLI11 REQUIRED)
 find_package(cppzmq REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(yaml-cpp REQUIRED)
+
+include(GNUInstallDirs)
+set(MOCAP_INSTALL_SHARE "${CMAKE_INSTALL_FULL_DATADIR}/mocapd")
 
 # Detector keypoints over ZeroMQ: subscribing one topic per camera, publishing (mocap synth).
 mocap_add_library(mocap_kp2d_zmq
   SOURCES kp2d_zmq.cc
   PUBLIC_LINKS mocap_capture cppzmq)
+
+# mocap_client: what a C++ subscriber needs (wire framing, the client, coordinate helpers).
+mocap_add_library(mocap_client
+  SOURCES
+    client/client.cc
+    client/coordinates.cc
+    client/curve_keys.cc
+    client/wire.cc
+  PUBLIC_LINKS mocap_proto mocap_ik cppzmq)
+
+# mocap_service: the daemon's parts, linked by mocapd, the mocap CLI and the tests.
+mocap_add_library(mocap_service
+  SOURCES
+    config.cc
+    config_reader.cc
+    daemon.cc
+    data_paths.cc
+    ik_stage.cc
+    logging.cc
+    notifier.cc
+    openpose_source.cc
+    pose_filter.cc
+    processor.cc
+    publisher.cc
+    recorder.cc
+    replay_source.cc
+    skeleton_wire.cc
+    source.cc
+    stats.cc
+    synthetic_source.cc
+    zmq_source.cc
+  PUBLIC_LINKS mocap_client mocap_kp2d_zmq mocap_capture mocap_ik mocap_proto cppzmq
+               spdlog::spdlog Threads::Threads
+  PRIVATE_LINKS yaml-cpp)
+target_compile_definitions(mocap_service PRIVATE
+  MOCAP_VERSION="${PROJECT_VERSION}"
+  MOCAP_SOURCE_DATA_DIR="${MOCAP_DATA_DIR}"
+  MOCAP_SOURCE_MODELS_DIR="${MOCAP_MODELS_DIR}"
+  MOCAP_INSTALL_DATA_DIR="${MOCAP_INSTALL_SHARE}/data"
+  MOCAP_INSTALL_MODELS_DIR="${MOCAP_INSTALL_SHARE}/models")
+
+mocap_add_executable(mocapd
+  SOURCES mocapd_main.cc
+  LINKS mocap_service CLI11::CLI11)
+target_compile_definitions(mocapd PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")
 
 # The `mocap` command line: one file of subcommands per area, registered in main.cc.
 mocap_add_executable(mocap
@@ -13,13 +63,19 @@ mocap_add_executable(mocap
     cli/main.cc
     cli/bvh_commands.cc
     cli/calib_commands.cc
+    cli/client_commands.cc
     cli/denoise_commands.cc
     cli/ik_commands.cc
     cli/progress.cc
+    cli/replay_commands.cc
     cli/session_commands.cc
     cli/synth_commands.cc
-  LINKS mocap_ik mocap_capture mocap_kp2d_zmq mocap_denoise CLI11::CLI11
+  LINKS mocap_ik mocap_capture mocap_kp2d_zmq mocap_denoise mocap_service CLI11::CLI11
         nlohmann_json::nlohmann_json)
 target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")
 # MOCAP_DATA_DIR, MOCAP_MODELS_DIR: the bundled clips, keypoint maps, default model and filters.
 mocap_add_data_paths(mocap)
+
+install(TARGETS mocapd mocap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY "${MOCAP_DATA_DIR}/" DESTINATION "${MOCAP_INSTALL_SHARE}/data")
+install(DIRECTORY "${MOCAP_MODELS_DIR}/" DESTINATION "${MOCAP_INSTALL_SHARE}/models" OPTIONAL)

@@ -17,6 +17,7 @@
 #include "ik/input_error.h"
 #include "service/cli/commands.h"
 #include "service/cli/progress.h"
+#include "service/data_paths.h"
 
 namespace mocap::cli {
 namespace {
@@ -188,11 +189,11 @@ int RunModelInfo(const std::string& path) {
   return 0;
 }
 
-std::string DefaultModelPath() { return std::string(MOCAP_MODELS_DIR) + "/default.pt"; }
+std::string DefaultModelPath() { return BundledModelsDir() + "/default.pt"; }
 
 // The tuned filter file shipped for a noise preset, when there is one.
 std::string DefaultFiltersPath(const std::string& noise) {
-  return std::string(MOCAP_MODELS_DIR) + "/filters-" + noise + ".json";
+  return BundledModelsDir() + "/filters-" + noise + ".json";
 }
 
 std::vector<FilterKind> ParseFilterList(const std::vector<std::string>& names) {

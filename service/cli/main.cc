@@ -9,6 +9,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("mocap ") + MOCAP_VERSION);
   app.require_subcommand(1);
   mocap::cli::AddBvhCommands(app);
+  mocap::cli::AddClientCommands(app);
+  mocap::cli::AddReplayCommands(app);
   mocap::cli::AddCalibCommands(app);
   mocap::cli::AddDenoiseCommands(app);
   mocap::cli::AddSessionCommands(app);

@@ -19,6 +19,7 @@
 #include "ik/bvh.h"
 #include "ik/input_error.h"
 #include "service/cli/commands.h"
+#include "service/data_paths.h"
 #include "service/kp2d_zmq.h"
 #include "session.pb.h"
 
@@ -30,10 +31,10 @@ namespace fs = std::filesystem;
 std::atomic<bool> g_stop{false};  // set by SIGINT / SIGTERM
 
 struct SynthArgs {
-  std::string bvh = std::string(MOCAP_DATA_DIR) + "/" + kDefaultSynthClip;
+  std::string bvh = BundledDataDir() + "/" + kDefaultSynthClip;
   std::string distractor;  // empty: the subject's clip, half a clip ahead
   bool no_distractor = false;
-  std::string keypoint_map = std::string(MOCAP_DATA_DIR) + "/" + kDefaultSynthKeypointMap;
+  std::string keypoint_map = BundledDataDir() + "/" + kDefaultSynthKeypointMap;
   int cameras = 8;
   double radius_m = 0.0;
   uint64_t seed = 1;

@@ -1,7 +1,41 @@
+find_package(nlohmann_json 3 REQUIRED)
+
 mocap_add_test(service_tests
   SOURCES
+    bounded_queue_test.cc
+    client/client_test.cc
+    client/coordinates_test.cc
+    client/curve_keys_test.cc
+    client/wire_test.cc
+    cli/client_commands_test.cc
+    cli/replay_commands_test.cc
+    config_test.cc
+    mocapd_main_test.cc
+    daemon_test.cc
     kp2d_zmq_test.cc
-  LINKS mocap_kp2d_zmq)
+    logging_test.cc
+    openpose_source_test.cc
+    pose_filter_test.cc
+    python/mocap_subscriber_test.cc
+    recorder_test.cc
+    replay_source_test.cc
+    skeleton_wire_test.cc
+    stats_test.cc
+    synthetic_source_test.cc
+    zmq_source_test.cc
+  LINKS mocap_service mocap_client mocap_kp2d_zmq nlohmann_json::nlohmann_json)
+# The Python example needs Debian's python3 (python3-zmq, python3-protobuf), not another one
+# that happens to come first on PATH.
+find_program(MOCAP_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT MOCAP_PYTHON3)
+  find_program(MOCAP_PYTHON3 python3 REQUIRED)
+endif()
+target_compile_definitions(service_tests PRIVATE
+  MOCAPD_EXECUTABLE="$<TARGET_FILE:mocapd>"
+  MOCAP_EXECUTABLE="$<TARGET_FILE:mocap>"
+  MOCAP_PYTHON3="${MOCAP_PYTHON3}"
+  MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(service_tests mocapd mocap)
 
 # The capture commands of the `mocap` CLI, end to end on the committed fixtures.
 set(CALIB_DIR ${PROJECT_SOURCE_DIR}/tests/data/calib)
@@ -52,3 +86,12 @@ set_tests_properties(mocap_eval_denoise_mixed_skeletons PROPERTIES PASS_REGULAR_
 add_test(NAME mocap_train_without_dev_files
   COMMAND mocap train --data ${PROJECT_SOURCE_DIR}/data/clips --out ${CMAKE_CURRENT_BINARY_DIR}/never.pt)
 set_tests_properties(mocap_train_without_dev_files PROPERTIES PASS_REGULAR_EXPRESSION "no .bvh files in the dev split")
+
+# The README's main job, non-interactively: mocapd on its embedded default and mocap echo for a
+# few seconds (ports of its own, so it runs beside the other tests).
+add_test(NAME demo_script
+  COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh --no-setup --duration 3)
+set_tests_properties(demo_script PROPERTIES
+  ENVIRONMENT "MOCAP_BUILD_DIR=${PROJECT_BINARY_DIR};MOCAPD_DATA_ENDPOINT=tcp://127.0.0.1:47590;MOCAPD_CONTROL_ENDPOINT=tcp://127.0.0.1:47591"
+  PASS_REGULAR_EXPRESSION "actor +[0-9.]+ fps.*views 8"
+  TIMEOUT 120)

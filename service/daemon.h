@@ -1,0 +1,114 @@
+// mocapd assembled from a Config: one source thread -> bounded input queue -> processing
+// thread (assembly, triangulation, IK, filter) -> bounded output queue -> publisher thread
+// (PUB + ROUTER), with the recorder thread writing session files on the side.
+//
+//   Daemon daemon(LoadConfig("mocapd.yaml"));   // throws InputError naming the bad field
+//   daemon.Start();                              // binds; throws when an endpoint is taken
+//   ... daemon.WaitFinished(...) or a signal ...
+//   daemon.Stop();                               // drains, flushes the recording, joins
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "capture/calibration.h"
+#include "ik/keypoint_map.h"
+#include "ik/skeleton.h"
+#include "mocap.pb.h"
+#include "service/config.h"
+#include "service/publisher.h"
+#include "service/source.h"
+#include "service/stats.h"
+
+namespace zmq {
+class context_t;
+}
+
+namespace mocap {
+
+class Processor;
+class Recorder;
+class ReplayVerifier;
+
+class Daemon : public ControlHandler {
+ public:
+  explicit Daemon(Config config);
+  ~Daemon() override;
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  // Binds the sockets (Start does it when not done yet): a caller can connect subscribers before
+  // the first frame. Throws InputError naming the endpoint when it is taken.
+  void Bind();
+  void Start();
+  // Idempotent. Stops the source, processes and publishes what was already read, closes the
+  // recording, joins every thread.
+  void Stop();
+  // True once a finite input (replay, a clip without loop) was read, processed and published.
+  bool finished() const { return finished_.load(); }
+  // Waits up to timeout_ms for finished(); returns it.
+  bool WaitFinished(int64_t timeout_ms);
+
+  const std::string& data_endpoint() const;
+  const std::string& control_endpoint() const;
+  uint64_t instance_id() const { return instance_id_; }
+  const Config& config() const { return config_; }
+  const Skeleton& skeleton() const { return skeleton_; }
+  // The camera rig (empty for the bvh source).
+  const Rig& rig() const { return rig_; }
+  PipelineStatsCollector& stats() { return stats_; }
+  // Replays (input.source: replay) compare what they produce with the recorded outputs.
+  const ReplayVerifier* verifier() const { return verifier_.get(); }
+
+  // ControlHandler (also callable from any thread).
+  pb::Status GetStatus() override;
+  bool StartRecording(const std::string& path, pb::RecordingStatus* status,
+                      std::string* error) override;
+  bool StopRecording(pb::RecordingStatus* status, std::string* error) override;
+
+ private:
+  void BuildCameraInput();
+  void RunProcessing();
+
+  Config config_;
+  uint64_t instance_id_;
+  int64_t start_mono_ns_ = 0, start_real_ns_ = 0;
+  Skeleton skeleton_;
+  double unit_m_ = 0.01;
+  Rig rig_;           // as the stages use it: read back from its session-file form
+  Rig recorded_rig_;  // as written into session headers
+  KeypointMap keypoint_map_;
+  std::string keypoint_map_yaml_;
+  std::string skeleton_bvh_text_;  // hierarchy as written into session headers
+  double fps_ = 30.0;
+  pb::ServerInfo info_;
+  pb::SkeletonDef skeleton_def_;
+
+  std::unique_ptr<zmq::context_t> context_;
+  PipelineStatsCollector stats_;
+  std::unique_ptr<InputQueue> input_queue_;
+  InputPool input_pool_;
+  std::unique_ptr<OutputQueue> output_queue_;
+  OutputPool output_pool_;
+  std::unique_ptr<Source> source_;
+  std::unique_ptr<Processor> processor_;
+  std::unique_ptr<Publisher> publisher_;
+  std::unique_ptr<Recorder> recorder_;
+  std::unique_ptr<ReplayVerifier> verifier_;
+
+  std::atomic<bool> stop_source_{false};
+  std::atomic<bool> source_done_{false};
+  std::atomic<bool> finished_{false};
+  std::mutex finished_mutex_;
+  std::condition_variable finished_cv_;
+  std::thread source_thread_, processing_thread_;
+  bool bound_ = false, started_ = false;
+  std::atomic<bool> stopped_{false};
+};
+
+}  // namespace mocap

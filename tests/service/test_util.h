@@ -1,0 +1,69 @@
+// Helpers of the service tests: configs on ephemeral loopback ports, waiting on conditions.
+#pragma once
+
+#include <spdlog/spdlog.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <thread>
+
+#include "service/config.h"
+#include "tests/ik/test_paths.h"
+
+namespace mocap::test {
+
+// The embedded default, bound to ports the system picks, heartbeats every 0.2 s, logging
+// quietly without a stats line.
+inline Config QuietLoopbackConfig() {
+  spdlog::set_level(spdlog::level::warn);
+  Config c = DefaultConfig();
+  c.source = "test";
+  c.publish.data_endpoint = "tcp://127.0.0.1:*";
+  c.publish.control_endpoint = "tcp://127.0.0.1:*";
+  c.publish.heartbeat_interval_s = 0.2;
+  c.logging.stats_interval_s = 0;
+  c.logging.level = "warn";
+  return c;
+}
+
+// The bvh source on `clip` (a committed test clip), no filter.
+inline Config BvhConfig(const std::string& clip, bool realtime = true) {
+  Config c = QuietLoopbackConfig();
+  c.input.source = SourceKind::kBvh;
+  c.input.bvh.clip = clip;
+  c.input.bvh.realtime = realtime;
+  c.filter.kind = "none";
+  return c;
+}
+
+// The synthetic rig on the committed 90-frame walk, realtime at `speed`.
+inline Config SyntheticConfig(double speed = 2.0) {
+  Config c = QuietLoopbackConfig();
+  c.input.synthetic.clip = DataPath("bvh/walk_turn_left_90f.bvh");
+  c.input.synthetic.speed = speed;
+  return c;
+}
+
+// A fresh folder under the system's temporary directory, unique per process and name.
+inline std::string TempDir(const std::string& name) {
+  const std::string dir = "/tmp/mocap_service_test_" + std::to_string(getpid()) + "_" + name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+// Polls `done` every few ms until it holds or `timeout_s` passes (generous: machines are noisy).
+inline bool WaitFor(const std::function<bool()>& done, double timeout_s = 20.0) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return done();
+}
+
+}  // namespace mocap::test
