@@ -42,7 +42,7 @@ mocap_add_library(mocap_service
     stats.cc
     synthetic_source.cc
     zmq_source.cc
-  PUBLIC_LINKS mocap_client mocap_kp2d_zmq mocap_capture mocap_ik mocap_proto cppzmq
+  PUBLIC_LINKS mocap_client mocap_kp2d_zmq mocap_denoise mocap_capture mocap_ik mocap_proto cppzmq
                spdlog::spdlog Threads::Threads
   PRIVATE_LINKS yaml-cpp)
 target_compile_definitions(mocap_service PRIVATE

@@ -171,16 +171,28 @@ void ReadIk(ConfigNode n, IkConfig* c) {
 }
 
 void ReadFilter(ConfigNode n, FilterConfig* c) {
-  n.GetChoice("kind", &c->kind, {"one_euro", "none"});
+  n.GetChoice("kind", &c->kind, {"model", "one_euro", "butterworth", "savgol", "gaussian", "none"});
+  n.GetPath("model", &c->model, true);
   n.GetInt("lookahead", &c->lookahead, 0, 63);
+  n.GetInt("window", &c->window, 1, 256);
+  n.GetBool("allow_fps_mismatch", &c->allow_fps_mismatch);
   auto optional_double = [&](const char* key, std::optional<double>* value, double min,
                              double max) {
     double v;
     if (n.GetDouble(key, &v, min, max)) *value = v;
   };
+  auto optional_int = [&](const char* key, std::optional<int>* value, int min, int max) {
+    int v;
+    if (n.GetInt(key, &v, min, max)) *value = v;
+  };
   optional_double("min_cutoff_hz", &c->min_cutoff_hz, 1e-3, 1000);
   optional_double("beta", &c->beta, 0, 1000);
   optional_double("d_cutoff_hz", &c->d_cutoff_hz, 1e-3, 1000);
+  optional_int("order", &c->order, 1, 8);
+  optional_double("cutoff_hz", &c->cutoff_hz, 1e-3, 1000);
+  optional_int("past", &c->past, 0, 128);
+  optional_int("degree", &c->degree, 0, 10);
+  optional_double("sigma_frames", &c->sigma_frames, 1e-3, 100);
   n.CheckKnown();
 }
 
@@ -344,13 +356,21 @@ std::string ProcessingConfigYaml(const Config& c) {
   out << YAML::EndMap;
   out << YAML::Key << "filter" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "kind" << YAML::Value << c.filter.kind;
+  if (!c.filter.model.empty()) out << YAML::Key << "model" << YAML::Value << c.filter.model;
   out << YAML::Key << "lookahead" << YAML::Value << c.filter.lookahead;
+  out << YAML::Key << "window" << YAML::Value << c.filter.window;
+  out << YAML::Key << "allow_fps_mismatch" << YAML::Value << c.filter.allow_fps_mismatch;
   auto optional = [&](const char* key, const auto& value) {
     if (value) out << YAML::Key << key << YAML::Value << *value;
   };
   optional("min_cutoff_hz", c.filter.min_cutoff_hz);
   optional("beta", c.filter.beta);
   optional("d_cutoff_hz", c.filter.d_cutoff_hz);
+  optional("order", c.filter.order);
+  optional("cutoff_hz", c.filter.cutoff_hz);
+  optional("past", c.filter.past);
+  optional("degree", c.filter.degree);
+  optional("sigma_frames", c.filter.sigma_frames);
   out << YAML::EndMap;
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
@@ -427,6 +447,8 @@ void CheckConfig(const Config& c) {
   if (c.skeleton.keypoint_map.empty() && c.input.source != SourceKind::kBvh &&
       c.input.source != SourceKind::kReplay)
     fail("skeleton.keypoint_map", "required");
+  if (c.filter.kind == "model" && c.filter.model.empty())
+    fail("filter.model", "required with filter.kind: model");
   if (c.publish.data_endpoint == c.publish.control_endpoint &&
       c.publish.data_endpoint.find('*') == std::string::npos)
     fail("publish.control_endpoint", "must differ from publish.data_endpoint");

@@ -114,12 +114,20 @@ struct IkConfig {
 };
 
 struct FilterConfig {
-  // one_euro (causal) or none (a pure delay); the denoising network joins when the denoise
-  // module is in the tree.
+  // model (the denoising network), or a classical filter on the rotations: one_euro,
+  // butterworth, savgol, gaussian, none. The root channels always get a One Euro filter.
   std::string kind = "one_euro";
-  int lookahead = 0;  // frames the filter may wait for (output delay)
-  // One Euro parameters; unset: 1.5 Hz, 0.3, 1 Hz.
-  std::optional<double> min_cutoff_hz, beta, d_cutoff_hz;
+  std::string model;                // kind: model
+  int lookahead = 0;                // frames the filter may wait for (output delay)
+  int window = 16;                  // classical filters: frames of history
+  bool allow_fps_mismatch = false;  // run a model at another rate than it was trained at
+  // Classical filter parameters; unset: the tuned values shipped with the models (per filter
+  // and lookahead), else the filters' defaults.
+  std::optional<double> min_cutoff_hz, beta, d_cutoff_hz;  // one_euro
+  std::optional<int> order;                                // butterworth
+  std::optional<double> cutoff_hz;                         // butterworth
+  std::optional<int> past, degree;                         // savgol (past also gaussian)
+  std::optional<double> sigma_frames;                      // gaussian
 };
 
 struct PublishConfig {

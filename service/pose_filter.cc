@@ -1,97 +1,114 @@
 #include "service/pose_filter.h"
 
-#include <cmath>
+#include <filesystem>
 
+#include "denoise/evaluation.h"
+#include "denoise/model.h"
+#include "denoise/streaming_denoiser.h"
 #include "ik/input_error.h"
+#include "service/config_reader.h"
+#include "service/data_paths.h"
 
 namespace mocap {
 
+struct PoseFilter::Impl {
+  StreamingDenoiser denoiser;
+  explicit Impl(StreamingDenoiser d) : denoiser(std::move(d)) {}
+};
+
+namespace {
+
+template <typename F>
+auto InField(const std::string& field, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const InputError& e) {
+    throw WithFieldName(e, field);
+  }
+}
+
+// The tuned parameters shipped with the models (`mocap tune-filters`), else the defaults.
+TunedFilters ShippedTunedFilters() {
+  const std::string path = BundledModelsDir() + "/filters-paper.json";
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec)) return TunedFilters::Load(path);
+  return TunedFilters::Defaults();
+}
+
+}  // namespace
+
 PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double fps)
-    : name_(c.kind),
-      num_channels_(skeleton.num_channels()),
-      lookahead_(c.lookahead),
-      dt_s_(1.0 / fps),
-      min_cutoff_hz_(c.min_cutoff_hz.value_or(1.5)),
-      beta_(c.beta.value_or(0.3)),
-      d_cutoff_hz_(c.d_cutoff_hz.value_or(1.0)),
-      one_euro_(c.kind == "one_euro"),
-      x_(num_channels_),
-      dx_(num_channels_),
-      last_valid_(num_channels_) {
-  if (c.kind != "one_euro" && c.kind != "none")
-    throw InputError("filter",
-                     "field 'filter.kind': '" + c.kind + "' is not available in this build");
-  if (!(fps > 0)) throw InputError("filter", "the frame rate must be positive");
+    : name_(c.kind) {
+  StreamingConfig config;
+  config.lookahead = c.lookahead;
+  config.fps = fps;
+  config.window = c.window;
+  config.max_subjects = 1;
+  config.allow_fps_mismatch = c.allow_fps_mismatch;
+  std::shared_ptr<const DenoiserModel> model;
+  if (c.kind == "model") {
+    config.backend = StreamingConfig::Backend::kModel;
+    model = InField("filter.model", [&] {
+      return std::make_shared<const DenoiserModel>(DenoiserModel::Load(c.model));
+    });
+  } else {
+    config.backend = StreamingConfig::Backend::kFilter;
+    const std::optional<FilterKind> kind = ParseFilterKind(c.kind);
+    MOCAP_CHECK(kind.has_value());  // the config only lets known names through
+    FilterParams params =
+        InField("filter.kind", [&] { return ShippedTunedFilters().Get(*kind, c.lookahead); });
+    params.kind = *kind;
+    if (c.min_cutoff_hz) params.min_cutoff_hz = *c.min_cutoff_hz;
+    if (c.beta) params.beta = *c.beta;
+    if (c.d_cutoff_hz) params.d_cutoff_hz = *c.d_cutoff_hz;
+    if (c.order) params.order = *c.order;
+    if (c.cutoff_hz) params.cutoff_hz = *c.cutoff_hz;
+    if (c.past) params.past = *c.past;
+    if (c.degree) params.degree = *c.degree;
+    if (c.sigma_frames) params.sigma_frames = *c.sigma_frames;
+    InField("filter", [&] {
+      params.Check(fps);
+      return 0;
+    });
+    config.filter = params;
+    // "none" means none: the root channels pass unchanged too (the bvh source, tests).
+    if (*kind == FilterKind::kNone) config.root_filter.kind = FilterKind::kNone;
+  }
+  impl_ = std::make_unique<Impl>(InField(c.kind == "model" ? "filter.model" : "filter", [&] {
+    return StreamingDenoiser(skeleton, config, model);
+  }));
 }
 
 PoseFilter::~PoseFilter() = default;
 
-void PoseFilter::Smooth(const double* in, bool valid, double* out) {
-  // Lost frames hold the last valid pose.
-  if (valid) {
-    std::copy(in, in + num_channels_, last_valid_.begin());
-    have_valid_ = true;
-  }
-  const double* source = valid || !have_valid_ ? in : last_valid_.data();
-  if (!one_euro_ || !valid) {
-    std::copy(source, source + num_channels_, out);
-    if (!valid) started_ = false;  // the One Euro history restarts with the next valid frame
-    return;
-  }
-  // One Euro (Casiez et al. 2012): a low-pass whose cutoff rises with speed.
-  auto alpha = [&](double cutoff_hz) {
-    const double tau = 1.0 / (2.0 * M_PI * cutoff_hz);
-    return 1.0 / (1.0 + tau / dt_s_);
-  };
-  if (!started_) {
-    std::copy(in, in + num_channels_, x_.begin());
-    std::fill(dx_.begin(), dx_.end(), 0.0);
-    started_ = true;
-  } else {
-    const double a_d = alpha(d_cutoff_hz_);
-    for (int i = 0; i < num_channels_; ++i) {
-      const double dx = (in[i] - x_[i]) / dt_s_;
-      dx_[i] += a_d * (dx - dx_[i]);
-      x_[i] += alpha(min_cutoff_hz_ + beta_ * std::abs(dx_[i])) * (in[i] - x_[i]);
-    }
-  }
-  std::copy(x_.begin(), x_.end(), out);
-}
+int PoseFilter::lookahead() const { return impl_->denoiser.lookahead(); }
+
+int PoseFilter::waiting() const { return impl_->denoiser.waiting(0); }
 
 bool PoseFilter::Push(const double* channels, bool valid, bool reset, double* out, bool* out_valid,
                       int64_t* out_index) {
-  if (reset) {
-    // Frames still waiting belong to the old segment: they are dropped, and the history goes.
-    while (!held_.empty()) {
-      spare_.push_back(std::move(held_.front()));
-      held_.pop_front();
-    }
-    started_ = false;
-    have_valid_ = false;
-  }
-  Held item;
-  if (!spare_.empty()) {
-    item = std::move(spare_.back());
-    spare_.pop_back();
-  }
-  item.values.resize(num_channels_);
-  Smooth(channels, valid, item.values.data());
-  item.valid = valid;
-  item.index = next_index_++;
-  held_.push_back(std::move(item));
-  if (static_cast<int>(held_.size()) <= lookahead_) return false;
-  return Flush(out, out_valid, out_index);
+  StreamInput input;
+  input.kind = valid ? StreamInputKind::kFrame : StreamInputKind::kInvalid;
+  input.channels = valid ? channels : nullptr;
+  input.reset = reset;
+  StreamOutput output;
+  output.channels = out;
+  impl_->denoiser.Push(Span<const StreamInput>(&input, 1), Span<StreamOutput>(&output, 1));
+  *out_valid = output.valid;
+  *out_index = output.frame;
+  return output.ready;
 }
 
 bool PoseFilter::Flush(double* out, bool* out_valid, int64_t* out_index) {
-  if (held_.empty()) return false;
-  Held& front = held_.front();
-  std::copy(front.values.begin(), front.values.end(), out);
-  *out_valid = front.valid;
-  *out_index = front.index;
-  spare_.push_back(std::move(front));
-  held_.pop_front();
-  return true;
+  if (impl_->denoiser.waiting(0) == 0) return false;
+  StreamInput input;
+  input.kind = StreamInputKind::kFlush;
+  StreamOutput output;
+  output.channels = out;
+  impl_->denoiser.Push(Span<const StreamInput>(&input, 1), Span<StreamOutput>(&output, 1));
+  *out_valid = output.valid;
+  *out_index = output.frame;
+  return output.ready;
 }
 
 }  // namespace mocap

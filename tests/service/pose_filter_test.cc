@@ -100,16 +100,20 @@ TEST(PoseFilter, LostFramesHoldTheLastPoseAndResetsStartOver) {
   EXPECT_EQ(emitted.back().first, 9);
 }
 
-TEST(PoseFilter, UnknownKindsAreRefused) {
+TEST(PoseFilter, BadSettingsNameTheField) {
   const Bvh bvh = Clip();
   FilterConfig config;
-  config.kind = "kalman";
+  config.kind = "model";
+  config.model = test::DataPath("bvh/tiny.bvh");  // not a model
   try {
     PoseFilter filter(config, bvh.skeleton, 30);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("field 'filter.kind'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("field 'filter.model'"), std::string::npos) << e.what();
   }
+  config.kind = "gaussian";
+  config.lookahead = 20;  // beyond the window
+  EXPECT_THROW(PoseFilter(config, bvh.skeleton, 30), InputError);
 }
 
 }  // namespace
