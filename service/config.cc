@@ -19,8 +19,8 @@ constexpr int kIntMax = std::numeric_limits<int>::max();
 
 const char kDefaultYaml[] =
     R"(# mocapd's embedded default: the synthetic rig plays the bundled walk clip (looping)
-# through 8 simulated cameras; the pipeline triangulates, fits the skeleton and filters,
-# and publishes on loopback.
+# through 8 simulated cameras; the pipeline triangulates, fits the skeleton, denoises with
+# the bundled model (4 frames of lookahead) and publishes on loopback.
 input:
   source: synthetic
   layout: HALPE_26
@@ -36,7 +36,9 @@ skeleton:
   keypoint_map: "${MOCAP_DATA}/keypoint_maps/bandai_namco_halpe26.yaml"
   subject: actor
 filter:
-  kind: one_euro
+  kind: model
+  model: "${MOCAP_MODELS}/default.pt"
+  lookahead: 4
 publish:
   data_endpoint: tcp://127.0.0.1:5570
   control_endpoint: tcp://127.0.0.1:5571
