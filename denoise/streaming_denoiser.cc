@@ -1,6 +1,7 @@
 #include "denoise/streaming_denoiser.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include "ik/input_error.h"
 
@@ -132,9 +133,13 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
     const ModelInfo& info = m.model->info();
     m.model->CheckLayout(m.layout, "streaming");
     if (std::fabs(info.fps - config.fps) > 0.01 * info.fps && !config.allow_fps_mismatch) {
-      throw InputError("streaming", "the model was trained at " + std::to_string(info.fps) +
-                                        " fps, the stream runs at " + std::to_string(config.fps) +
-                                        " fps (resampling is not implemented)");
+      char message[256];
+      std::snprintf(message, sizeof message,
+                    "the model was trained at %.4g fps, the stream runs at %.4g fps (resampling "
+                    "is not implemented: use a model trained at this rate, a classical filter, "
+                    "or allow_fps_mismatch)",
+                    info.fps, config.fps);
+      throw InputError("streaming", message);
     }
     m.window = info.window;
     m.representation = info.representation;

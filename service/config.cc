@@ -277,6 +277,9 @@ Config BaseConfig() {
   config.input.synthetic.distractor_clip = data + "/clips/wave_both_hands.bvh";
   config.skeleton.bvh = data + "/clips/walk_normal.bvh";
   config.skeleton.keypoint_map = data + "/keypoint_maps/bandai_namco_halpe26.yaml";
+  config.filter.kind = "model";
+  config.filter.model = BundledModelsDir() + "/default.pt";
+  config.filter.lookahead = 4;
   return config;
 }
 

@@ -29,10 +29,26 @@ uint64_t NewInstanceId() {
 }
 
 // BVH text cut after its hierarchy, with an empty motion section.
-std::string HierarchyOnly(const std::string& text) {
-  size_t motion = text.find("\nMOTION");
+// The skeleton file's hierarchy and its first frame (the rest pose the IK starts from), text
+// exactly as written: the session header keeps it, so a replay builds the very same skeleton
+// and rest pose.
+std::string HierarchyAndFirstFrame(const std::string& text) {
+  const size_t motion = text.find("\nMOTION");
   if (motion == std::string::npos) return text;
-  return text.substr(0, motion + 1) + "MOTION\nFrames: 0\nFrame Time: 0.0333333\n";
+  const size_t frame_time = text.find("Frame Time", motion);
+  std::string first;
+  if (frame_time != std::string::npos) {
+    size_t line = text.find('\n', frame_time);
+    while (line != std::string::npos && line + 1 < text.size()) {
+      const size_t end = text.find('\n', line + 1);
+      first = text.substr(line + 1, end == std::string::npos ? std::string::npos : end - line - 1);
+      if (first.find_first_not_of(" \t\r") != std::string::npos) break;
+      first.clear();
+      line = end;
+    }
+  }
+  if (first.empty()) return text.substr(0, motion + 1) + "MOTION\nFrames: 0\nFrame Time: 0.0333333\n";
+  return text.substr(0, motion + 1) + "MOTION\nFrames: 1\nFrame Time: 0.0333333\n" + first + "\n";
 }
 
 double UnitMetres(const std::string& units, double otherwise) {
@@ -105,6 +121,7 @@ Daemon::Daemon(Config config)
 
   ProcessorSetup setup;
   setup.skeleton = &skeleton_;
+  setup.rest_channels = rest_channels_;
   setup.unit_m = unit_m_;
   setup.subject = config_.skeleton.subject;
   setup.wire_from_world = WireFromWorld(config_.skeleton.world_up);
@@ -179,15 +196,16 @@ void Daemon::BuildCameraInput() {
     fps_ = session.header.frame_rate_hz > 0 ? session.header.frame_rate_hz : 30.0;
   }
   if (!skeleton_bvh_text.empty()) {
-    skeleton_ = ParseBvh(skeleton_bvh_text, in.replay.files[0] + " (skeleton)").skeleton;
+    Bvh bvh = ParseBvh(skeleton_bvh_text, in.replay.files[0] + " (skeleton)");
+    skeleton_ = std::move(bvh.skeleton);
+    if (bvh.motion.num_frames > 0) rest_channels_.assign(bvh.motion.frame(0), bvh.motion.frame(1));
   } else {
-    // Session headers keep the file's own hierarchy text (its numbers exactly as written), so a
-    // replay builds the very same skeleton.
     const std::string text =
         WithField("skeleton.bvh", [&] { return ReadFileText(config_.skeleton.bvh); });
-    skeleton_ =
-        WithField("skeleton.bvh", [&] { return ParseBvh(text, config_.skeleton.bvh).skeleton; });
-    skeleton_bvh_text = HierarchyOnly(text);
+    skeleton_bvh_text = HierarchyAndFirstFrame(text);
+    Bvh bvh = WithField("skeleton.bvh", [&] { return ParseBvh(skeleton_bvh_text, config_.skeleton.bvh); });
+    skeleton_ = std::move(bvh.skeleton);
+    if (bvh.motion.num_frames > 0) rest_channels_.assign(bvh.motion.frame(0), bvh.motion.frame(1));
   }
   skeleton_bvh_text_ = skeleton_bvh_text;
   if (!keypoint_map_yaml_.empty()) {

@@ -79,6 +79,7 @@ class Daemon : public ControlHandler {
   uint64_t instance_id_;
   int64_t start_mono_ns_ = 0, start_real_ns_ = 0;
   Skeleton skeleton_;
+  std::vector<double> rest_channels_;  // the skeleton file's first frame (empty: none)
   double unit_m_ = 0.01;
   Rig rig_;           // as the stages use it: read back from its session-file form
   Rig recorded_rig_;  // as written into session headers

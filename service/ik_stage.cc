@@ -10,7 +10,8 @@ struct IkStage::Impl {
       : solver(skeleton, map, options) {}
 };
 
-IkStage::IkStage(const Skeleton& skeleton, const KeypointMap& map, const IkConfig& config) {
+IkStage::IkStage(const Skeleton& skeleton, const KeypointMap& map, const IkConfig& config,
+                 Span<const double> rest_channels) {
   IkOptions options;
   options.loss = config.robust_loss == "cauchy" ? IkOptions::Loss::kCauchy
                  : config.robust_loss == "none" ? IkOptions::Loss::kSquared
@@ -22,6 +23,7 @@ IkStage::IkStage(const Skeleton& skeleton, const KeypointMap& map, const IkConfi
   options.max_rms_error_m = config.max_rms_error_m;
   options.Check();
   impl_ = std::make_unique<Impl>(skeleton, map, options);
+  if (!rest_channels.empty()) impl_->solver.SetReferenceChannels(rest_channels);
 }
 
 IkStage::~IkStage() = default;

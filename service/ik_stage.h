@@ -25,7 +25,9 @@ struct IkStageResult {
 class IkStage {
  public:
   // Throws InputError naming the ik.* field or the skeleton when the solver cannot be built.
-  IkStage(const Skeleton& skeleton, const KeypointMap& map, const IkConfig& config);
+  // `rest_channels`: the skeleton's rest pose (all channels; empty: zero rotations).
+  IkStage(const Skeleton& skeleton, const KeypointMap& map, const IkConfig& config,
+          Span<const double> rest_channels = {});
   ~IkStage();
 
   // keypoints_m / weights: one per layout keypoint (weight 0: missing). Writes every channel.

@@ -42,7 +42,7 @@ Processor::Processor(const ProcessorSetup& setup, PipelineStatsCollector* stats,
   triangulation.max_reprojection_error_px = setup.triangulation.max_reprojection_error_px;
   triangulation.min_views = setup.triangulation.min_views;
   triangulator_ = std::make_unique<Triangulator>(*setup.rig, *map.layout, triangulation);
-  ik_ = std::make_unique<IkStage>(skeleton, map, setup.ik);
+  ik_ = std::make_unique<IkStage>(skeleton, map, setup.ik, setup.rest_channels);
   const int num_keypoints = map.layout->size();
   keypoints_m_.assign(num_keypoints, Eigen::Vector3d::Zero());
   weights_.assign(num_keypoints, 0.0);

@@ -53,6 +53,11 @@ struct ProcessorSetup {
   int assembly_max_pending = 16;
   TriangulationConfig triangulation;
   IkConfig ik;
+  // The skeleton's rest pose (its file's first frame; empty: zero rotations): where the IK
+  // starts, and what it keeps where the keypoints leave a rotation free (e.g. the twist of
+  // the spine between the hips and the shoulders), so the joint angles look like the motion
+  // the denoiser was trained on.
+  std::vector<double> rest_channels;
 };
 
 class Processor {

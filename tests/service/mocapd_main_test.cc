@@ -64,6 +64,7 @@ TEST(MocapdMain, SigtermStopsCleanlyAndClosesTheRecording) {
       std::filesystem::temp_directory_path() / ("mocapd_main_" + std::to_string(getpid()));
   const std::string config = WriteTemp("record.yaml",
                                        "input:\n  synthetic:\n    speed: 4\n"
+                                       "filter:\n  kind: one_euro\n"
                                        "publish:\n  data_endpoint: 'tcp://127.0.0.1:*'\n"
                                        "  control_endpoint: 'tcp://127.0.0.1:*'\n"
                                        "recording:\n  dir: rec_sigterm\n"

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <optional>
 
 #include "capture/openpose_json.h"
 #include "service/client/client.h"
@@ -50,9 +51,13 @@ TEST(OpenPoseSource, PlaysATakeThroughThePipeline) {
   EXPECT_EQ(daemon.stats().camera_frames.load(), static_cast<uint64_t>(frames * 8));
   EXPECT_EQ(daemon.stats().sets.load(), static_cast<uint64_t>(frames));
   EXPECT_EQ(daemon.stats().incomplete_sets.load(), 0u);  // offline: nothing times out
-  // The last published frame is the take's last (in the snapshot, or among those received).
-  EXPECT_EQ(client.last_frame().sequence(), static_cast<uint64_t>(frames));
-  received.push_back(client.last_frame());
+  // Every frame of the take was published (the subscriber may have missed some: as fast as
+  // possible outruns the small send high-water mark), the last one last.
+  const std::optional<pb::Status> status = client.Status(2000);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_EQ(status->last_sequence(), static_cast<uint64_t>(frames));
+  EXPECT_EQ(status->stats().frames_out(), static_cast<uint64_t>(frames));
+  ASSERT_FALSE(received.empty());
   for (const pb::Frame& f : received) {
     ASSERT_EQ(f.subjects_size(), 1);
     EXPECT_EQ(f.subjects(0).views(), 8u);

@@ -75,7 +75,7 @@ TEST(Recorder, KilledDaemonLeavesAReadableFile) {
   const std::string dir = test::TempDir("killed");
   const std::string config_path = dir + "/mocapd.yaml";
   std::ofstream(config_path)
-      << "input:\n  synthetic:\n    speed: 4\n"
+      << "input:\n  synthetic:\n    speed: 4\nfilter:\n  kind: one_euro\n"
          "publish:\n  data_endpoint: 'tcp://127.0.0.1:*'\n  control_endpoint: 'tcp://127.0.0.1:*'\n"
          "recording:\n  enabled: true\n  dir: "
       << dir << "/rec\nlogging:\n  level: warn\n  stats_interval_s: 0\n";

@@ -16,9 +16,14 @@
 namespace mocap {
 namespace {
 
-TEST(SyntheticSource, FramesArriveInSequenceWithTheSkeletonAndMatchTheGroundTruth) {
-  Config config = test::SyntheticConfig(2.0);
-  config.filter.kind = "none";  // the accuracy of triangulation + IK alone
+// Synthetic rig -> mocapd -> subscriber with the filter stage set to `filter` (lookahead
+// `lookahead`), the clip streamed at `speed` times its rate; checks sequence, skeleton and the
+// keypoints' error against the rig's ground truth (mean, mm) to be under `max_mpjpe_mm`.
+void CheckAgainstGroundTruth(const std::string& filter, int lookahead, double speed,
+                             double max_mpjpe_mm) {
+  Config config = test::SyntheticConfig(speed);
+  config.filter.kind = filter;
+  config.filter.lookahead = lookahead;
   config.input.synthetic.max_frames = 90;
   Daemon daemon(config);
   daemon.Bind();
@@ -90,9 +95,21 @@ TEST(SyntheticSource, FramesArriveInSequenceWithTheSkeletonAndMatchTheGroundTrut
   EXPECT_GE(tracked, static_cast<int>(frames.size()) - 2);
   ASSERT_GT(points, 0);
   const double mpjpe_mm = 1000 * error_sum / points;
-  RecordProperty("mpjpe_mm", std::to_string(mpjpe_mm));
-  EXPECT_LT(mpjpe_mm, 15.0) << "keypoint position error against the rig's ground truth";
+  testing::Test::RecordProperty("mpjpe_mm", std::to_string(mpjpe_mm));
+  EXPECT_LT(mpjpe_mm, max_mpjpe_mm) << "keypoint position error against the rig's ground truth";
   EXPECT_GT(mpjpe_mm, 0.0);
+}
+
+TEST(SyntheticSource, FramesArriveInSequenceWithTheSkeletonAndMatchTheGroundTruth) {
+  CheckAgainstGroundTruth("none", 0, 2.0, 15.0);  // the accuracy of triangulation + IK alone
+}
+
+// The embedded default's filter: the bundled model (trained at 30 fps, so the clip's own rate).
+// On this nearly clean input (1 px) it smooths more than it needs to: ~38 mm against ~10 mm
+// without a filter. Before the IK started from the skeleton file's rest pose, the spine's
+// free twist gave the network angles unlike any it was trained on and the error was ~415 mm.
+TEST(SyntheticSource, TheBundledModelStaysNearTheGroundTruth) {
+  CheckAgainstGroundTruth("model", 4, 1.0, 60.0);
 }
 
 }  // namespace

@@ -27,6 +27,10 @@ inline Config QuietLoopbackConfig() {
   c.publish.heartbeat_interval_s = 0.2;
   c.logging.stats_interval_s = 0;
   c.logging.level = "warn";
+  // The service's mechanics, not the denoiser: the classical filter runs at any stream rate
+  // (the model only at the rate it was trained at; tests that want it say so).
+  c.filter.kind = "one_euro";
+  c.filter.lookahead = 0;
   return c;
 }
 

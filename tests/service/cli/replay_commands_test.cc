@@ -15,6 +15,7 @@ TEST(MocapReplay, VerifiesARecordingOfTheDaemon) {
   std::ofstream(dir + "/mocapd.yaml")
       << "input:\n  synthetic:\n    clip: " << test::DataPath("bvh/walk_turn_left_90f.bvh")
       << "\n    loop: false\n    speed: 3\n"
+         "filter:\n  kind: one_euro\n"
          "publish:\n  data_endpoint: 'tcp://127.0.0.1:*'\n  control_endpoint: 'tcp://127.0.0.1:*'\n"
          "recording:\n  dir: rec\nlogging:\n  level: warn\n";
   test::CommandResult run = test::RunCommand(std::string(MOCAPD_EXECUTABLE) +
