@@ -82,7 +82,7 @@ def main():
     p.add_argument("--data", required=True, help="folder of the BVH files (train/dev/test split by file name)")
     p.add_argument("--mocap", default=os.path.join(root, "build", "service", "mocap"))
     p.add_argument("--runs", default=os.path.join(root, "runs", "paper"), help="where models and logs go")
-    p.add_argument("--docs", default=here, help="where the PNGs and the numbers go")
+    p.add_argument("--docs", default=os.path.join(here, "figures"), help="where the PNGs and the numbers go")
     p.add_argument("--seeds", default="1,2,3")
     p.add_argument("--epochs", type=int, default=10)
     p.add_argument("--samples-per-epoch", type=int, default=20000)

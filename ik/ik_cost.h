@@ -16,6 +16,7 @@
 #include <ceres/rotation.h>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <vector>
 
@@ -145,6 +146,50 @@ struct RotationPrior {
   }
 
   const double* sqrt_weight;
+};
+
+// A joint's twist about its bone stays near the rest pose's: r = sqrt(w) * twist angle of
+// rest^-1 * R0 * Exp(delta) about `axis` (the child's offset direction, joint frame). Where
+// the keypoints pin both ends of a bone and nothing else, that twist is free (the child
+// compensates it); without this term it drifts away from anything a body does.
+struct TwistPrior {
+  TwistPrior(const double* sqrt_weight, const std::vector<Eigen::Matrix3d>* rotation0,
+             const std::vector<Eigen::Quaterniond>* rest,
+             int joint, const Eigen::Vector3d& axis)
+      : sqrt_weight(sqrt_weight), rotation0(rotation0), rest(rest), joint(joint), axis(axis) {}
+
+  template <typename T>
+  bool operator()(const T* delta, T* residual) const {
+    const Eigen::Quaterniond a =
+        (*rest)[joint].conjugate() * Eigen::Quaterniond((*rotation0)[joint]).normalized();
+    T qd[4];  // w, x, y, z
+    ceres::AngleAxisToQuaternion(delta, qd);
+    T w = a.w() * qd[0] - a.x() * qd[1] - a.y() * qd[2] - a.z() * qd[3];
+    const T x = a.w() * qd[1] + a.x() * qd[0] + a.y() * qd[3] - a.z() * qd[2];
+    const T y = a.w() * qd[2] - a.x() * qd[3] + a.y() * qd[0] + a.z() * qd[1];
+    const T z = a.w() * qd[3] + a.x() * qd[2] - a.y() * qd[1] + a.z() * qd[0];
+    T d = x * axis.x() + y * axis.y() + z * axis.z();
+    if (w < T(0)) {  // q and -q are one rotation: take the one with w >= 0
+      w = -w;
+      d = -d;
+    }
+    residual[0] = *sqrt_weight * T(2) * atan2(d, w);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(
+      const double* sqrt_weight, const std::vector<Eigen::Matrix3d>* rotation0,
+      const std::vector<Eigen::Quaterniond>* rest,
+      int joint, const Eigen::Vector3d& axis) {
+    return new ceres::AutoDiffCostFunction<TwistPrior, 1, 3>(
+        new TwistPrior(sqrt_weight, rotation0, rest, joint, axis));
+  }
+
+  const double* sqrt_weight;
+  const std::vector<Eigen::Matrix3d>* rotation0;
+  const std::vector<Eigen::Quaterniond>* rest;
+  int joint;
+  Eigen::Vector3d axis;
 };
 
 // Bone lengths stay near the skeleton's: r = sqrt(w) * (s - 1).

@@ -19,6 +19,7 @@ using internal::ExpSo3;
 using internal::KeypointCost;
 using internal::RotationPrior;
 using internal::ScalePrior;
+using internal::TwistPrior;
 using internal::WeightedRobustLoss;
 
 namespace {
@@ -75,6 +76,8 @@ void IkOptions::Check() const {
   Require(std::isfinite(prior_weight) && prior_weight >= 0, src, "prior_weight must be >= 0");
   Require(max_iterations >= 1, src, "max_iterations must be >= 1");
   Require(init_max_iterations >= 1, src, "init_max_iterations must be >= 1");
+  Require(std::isfinite(twist_prior_weight) && twist_prior_weight >= 0, src,
+          "twist_prior_weight must be >= 0");
   Require(std::isfinite(init_prior_factor) && init_prior_factor >= 0, src,
           "init_prior_factor must be >= 0");
   Require(function_tolerance > 0 && parameter_tolerance > 0, src, "tolerances must be positive");
@@ -83,7 +86,7 @@ void IkOptions::Check() const {
           "max_rms_error_m must be positive");
 }
 
-void CalibrationOptions::Check() const {
+void BoneScaleOptions::Check() const {
   const std::string src = "calibration options";
   Require(max_frames >= 3, src, "max_frames must be >= 3");
   Require(std::isfinite(scale_prior_weight) && scale_prior_weight >= 0, src,
@@ -140,6 +143,7 @@ struct IkSolver::Impl {
   double root_translation[3] = {0, 0, 0};
   std::vector<std::array<double, 3>> delta;  // per joint
   double prior_sqrt_weight = 0;
+  double twist_sqrt_weight = 0;
   std::vector<KeypointCost*> costs;         // per keypoint (owned by problem), null if unused
   std::vector<WeightedRobustLoss*> losses;  // per keypoint (owned by problem)
   std::unique_ptr<ceres::Problem> problem;
@@ -399,6 +403,21 @@ void IkSolver::Impl::BuildProblem() {
   for (int j : solved_joints) {
     problem->AddResidualBlock(RotationPrior::Create(&prior_sqrt_weight), nullptr, delta[j].data());
   }
+  // Twist toward the rest pose on joints with a single child bone (a branching joint's twist
+  // is fixed by its branches).
+  std::vector<int> children(num_joints, 0), child(num_joints, -1);
+  for (int j = 0; j < num_joints; ++j) {
+    const int p = skeleton.parent(j);
+    if (p >= 0) ++children[p], child[p] = j;
+  }
+  for (int j : solved_joints) {
+    if (children[j] != 1 || j == root) continue;
+    const Eigen::Vector3d axis = skeleton.offset(child[j]);
+    if (axis.norm() < 1e-9) continue;
+    problem->AddResidualBlock(TwistPrior::Create(&twist_sqrt_weight, &state.rotation0,
+                                                 &reference_pose.rotation, j, axis.normalized()),
+                              nullptr, delta[j].data());
+  }
 }
 
 void IkSolver::Impl::SetReference(Span<const double> channels) {
@@ -517,6 +536,7 @@ bool IkSolver::Impl::Initialise() {
 
 void IkSolver::Impl::RunSolve(int max_iterations, double prior_factor, IkResult* result) {
   prior_sqrt_weight = std::sqrt(options.prior_weight * prior_factor);
+  twist_sqrt_weight = std::sqrt(options.twist_prior_weight);
   for (int j : solved_joints) delta[j] = {0, 0, 0};
   solver_options.max_num_iterations = max_iterations;
   ceres::Solve(solver_options, problem.get(), &summary);
@@ -634,9 +654,9 @@ Skeleton IkSolver::ScaledSkeleton() const {
   return impl_->skeleton.WithOffsets(offsets);
 }
 
-CalibrationResult IkSolver::CalibrateBoneScales(Span<const Eigen::Vector3d> keypoints_m,
+BoneScaleResult IkSolver::CalibrateBoneScales(Span<const Eigen::Vector3d> keypoints_m,
                                                 Span<const double> weights,
-                                                const CalibrationOptions& options) {
+                                                const BoneScaleOptions& options) {
   options.Check();
   Impl& m = *impl_;
   const size_t n = static_cast<size_t>(m.num_keypoints);
@@ -673,7 +693,7 @@ CalibrationResult IkSolver::CalibrateBoneScales(Span<const Eigen::Vector3d> keyp
                     {m.root_translation[0], m.root_translation[1], m.root_translation[2]},
                     m.weights});
   }
-  CalibrationResult result;
+  BoneScaleResult result;
   result.frames_used = static_cast<int>(fits.size());
   if (fits.size() < 3) {
     result.status = IkStatus::kTooFewKeypoints;

@@ -42,6 +42,11 @@ struct IkOptions {
   // keypoints at 30 fps; use ~1e-4 for (nearly) noiseless keypoints, where a strong prior
   // only adds lag.
   double prior_weight = 1e-2;
+  // Cost of a joint's twist about its bone away from the reference pose's, m^2 per rad^2, on
+  // joints with one child: where the keypoints leave that twist free (a bone with keypoints
+  // at both ends and a 3-DOF joint below) it would drift; this keeps it where the rest pose
+  // (SetReferenceChannels) has it, so the angles look like a body's.
+  double twist_prior_weight = 1e-3;
   int max_iterations = 20;          // per tracked frame
   int init_max_iterations = 100;    // on (re-)initialisation
   double init_prior_factor = 1e-2;  // prior_weight is scaled by this on initialisation
@@ -71,7 +76,7 @@ struct IkResult {
   bool initialised = false;  // this frame was (re-)initialised rather than warm-started
 };
 
-struct CalibrationOptions {
+struct BoneScaleOptions {
   int max_frames = 60;    // at most this many frames, evenly spread over those given
   bool symmetric = true;  // left and right bones (names differing by L/R) share a scale
   // Pull of each bone scale toward 1, in m^2 per unit scale, per frame used.
@@ -85,7 +90,7 @@ struct CalibrationOptions {
   void Check() const;
 };
 
-struct CalibrationResult {
+struct BoneScaleResult {
   IkStatus status = IkStatus::kOk;  // kTooFewKeypoints when fewer than 3 frames track
   int frames_used = 0;
   double rms_error_m = 0;          // over the frames used, after the fit
@@ -124,9 +129,9 @@ class IkSolver {
   // keypoints at [f * layout size, (f + 1) * layout size), weights alike): tracks the frames,
   // then solves their poses and the bone scales together, regularised toward 1. Later solves
   // use the scaled skeleton; the solver is Reset().
-  CalibrationResult CalibrateBoneScales(Span<const Eigen::Vector3d> keypoints_m,
+  BoneScaleResult CalibrateBoneScales(Span<const Eigen::Vector3d> keypoints_m,
                                         Span<const double> weights,
-                                        const CalibrationOptions& options = {});
+                                        const BoneScaleOptions& options = {});
   // Per joint (1 where not fitted), and the skeleton with its offsets scaled accordingly.
   const std::vector<double>& bone_scale() const;
   Skeleton ScaledSkeleton() const;

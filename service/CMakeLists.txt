@@ -66,6 +66,7 @@ mocap_add_executable(mocap
     cli/client_commands.cc
     cli/denoise_commands.cc
     cli/ik_commands.cc
+    cli/process_commands.cc
     cli/progress.cc
     cli/replay_commands.cc
     cli/session_commands.cc

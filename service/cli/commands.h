@@ -18,6 +18,8 @@ void AddReplayCommands(CLI::App& app);
 void AddCalibCommands(CLI::App& app);
 // train, eval-denoise, tune-filters, denoise, model info (service/cli/denoise_commands.cc).
 void AddDenoiseCommands(CLI::App& app);
+// process: a recorded take (OpenPose folders + calibration) offline (process_commands.cc).
+void AddProcessCommands(CLI::App& app);
 void AddSessionCommands(CLI::App& app);
 void AddSynthCommands(CLI::App& app);
 void AddIkCommands(CLI::App& app);

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   mocap::cli::AddReplayCommands(app);
   mocap::cli::AddCalibCommands(app);
   mocap::cli::AddDenoiseCommands(app);
+  mocap::cli::AddProcessCommands(app);
   mocap::cli::AddSessionCommands(app);
   mocap::cli::AddSynthCommands(app);
   mocap::cli::AddIkCommands(app);

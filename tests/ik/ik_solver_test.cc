@@ -374,9 +374,9 @@ TEST(IkSolver, CalibrationRecoversBoneScales) {
   const double plain_error = track_error(plain, s);
 
   IkSolver solver(s, clip.map);
-  CalibrationOptions options;
+  BoneScaleOptions options;
   options.max_frames = 30;
-  const CalibrationResult result = solver.CalibrateBoneScales(keypoints, weights, options);
+  const BoneScaleResult result = solver.CalibrateBoneScales(keypoints, weights, options);
   ASSERT_EQ(result.status, IkStatus::kOk);
   EXPECT_EQ(result.frames_used, 30);
   EXPECT_LT(result.rms_error_m, 0.008);  // the noise: sqrt(3) * 5 mm = 8.7 mm, less the fit
@@ -413,7 +413,7 @@ TEST(IkOptions, CheckNamesTheField) {
   options = {};
   options.min_keypoints = 0;
   EXPECT_THROW(options.Check(), InputError);
-  CalibrationOptions calibration;
+  BoneScaleOptions calibration;
   calibration.min_scale = 1.5;
   EXPECT_THROW(calibration.Check(), InputError);
   EXPECT_NO_THROW(IkOptions{}.Check());

@@ -8,6 +8,7 @@ mocap_add_test(service_tests
     client/curve_keys_test.cc
     client/wire_test.cc
     cli/client_commands_test.cc
+    cli/process_commands_test.cc
     cli/replay_commands_test.cc
     config_test.cc
     mocapd_main_test.cc
