@@ -45,8 +45,10 @@ struct IkOptions {
   // Cost of a joint's twist about its bone away from the reference pose's, m^2 per rad^2, on
   // joints with one child: where the keypoints leave that twist free (a bone with keypoints
   // at both ends and a 3-DOF joint below) it would drift; this keeps it where the rest pose
-  // (SetReferenceChannels) has it, so the angles look like a body's.
-  double twist_prior_weight = 1e-3;
+  // (SetReferenceChannels) has it, so the angles look like a body's. 0 (off) by default: it
+  // biases the fit where the reference twist is far from the subject's (with the zero pose as
+  // reference); the daemon and `mocap process` set it with the skeleton file's rest pose.
+  double twist_prior_weight = 0;
   int max_iterations = 20;          // per tracked frame
   int init_max_iterations = 100;    // on (re-)initialisation
   double init_prior_factor = 1e-2;  // prior_weight is scaled by this on initialisation

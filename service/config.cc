@@ -166,6 +166,7 @@ void ReadIk(ConfigNode n, IkConfig* c) {
   n.GetChoice("robust_loss", &c->robust_loss, {"huber", "cauchy", "none"});
   n.GetDouble("loss_scale_m", &c->loss_scale_m, 1e-4, 10);
   n.GetDouble("prior_weight", &c->prior_weight, 0, 1e6);
+  n.GetDouble("twist_prior_weight", &c->twist_prior_weight, 0, 1e6);
   n.GetInt("max_iterations", &c->max_iterations, 1, 10000);
   n.GetInt("min_keypoints", &c->min_keypoints, 3, 1000);
   n.GetDouble("max_rms_error_m", &c->max_rms_error_m, 1e-4, 100);
@@ -355,6 +356,7 @@ std::string ProcessingConfigYaml(const Config& c) {
   out << YAML::Key << "robust_loss" << YAML::Value << c.ik.robust_loss;
   out << YAML::Key << "loss_scale_m" << YAML::Value << c.ik.loss_scale_m;
   out << YAML::Key << "prior_weight" << YAML::Value << c.ik.prior_weight;
+  out << YAML::Key << "twist_prior_weight" << YAML::Value << c.ik.twist_prior_weight;
   out << YAML::Key << "max_iterations" << YAML::Value << c.ik.max_iterations;
   out << YAML::Key << "min_keypoints" << YAML::Value << c.ik.min_keypoints;
   out << YAML::Key << "max_rms_error_m" << YAML::Value << c.ik.max_rms_error_m;

@@ -108,6 +108,7 @@ struct IkConfig {
   std::string robust_loss = "huber";  // huber, cauchy or none
   double loss_scale_m = 0.03;         // where the robust kernel turns from quadratic
   double prior_weight = 0.01;         // pull toward the previous frame (m^2 per rad^2)
+  double twist_prior_weight = 1e-3;   // pull of free bone twists toward the rest pose
   int max_iterations = 20;
   int min_keypoints = 6;
   double max_rms_error_m = 0.10;  // a solve ending above this is a failure

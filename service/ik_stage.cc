@@ -18,6 +18,7 @@ IkStage::IkStage(const Skeleton& skeleton, const KeypointMap& map, const IkConfi
                                                 : IkOptions::Loss::kHuber;
   options.robust_scale_m = config.loss_scale_m;
   options.prior_weight = config.prior_weight;
+  options.twist_prior_weight = config.twist_prior_weight;
   options.max_iterations = config.max_iterations;
   options.min_keypoints = config.min_keypoints;
   options.max_rms_error_m = config.max_rms_error_m;

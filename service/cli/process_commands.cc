@@ -42,6 +42,7 @@ struct ProcessArgs {
   std::string filter = "none";
   std::string world_up = "auto", calib_units = "m";
   double fps = 30;
+  double twist_prior = 1e-3;
   int lookahead = 4;
   std::string out_bvh, out_points;
 };
@@ -172,7 +173,9 @@ void RunProcess(const ProcessArgs& a) {
   }
 
   // 3. Bone lengths of this performer, then IK frame by frame from the file's rest pose.
-  IkSolver solver(skeleton_file.skeleton, map);
+  IkOptions ik_options;
+  ik_options.twist_prior_weight = a.twist_prior;
+  IkSolver solver(skeleton_file.skeleton, map, ik_options);
   if (skeleton_file.motion.num_frames > 0)
     solver.SetReferenceChannels(Span<const double>(skeleton_file.motion.frame(0),
                                                    skeleton_file.skeleton.num_channels()));
@@ -319,6 +322,10 @@ void AddProcessCommands(CLI::App& app) {
                       "BVH skeleton to fit (default: the bundled one; its first frame is the rest pose)");
   process->add_option("--map", args->map,
                       "keypoint map (default: the bundled map for --layout)");
+  process
+      ->add_option("--twist-prior", args->twist_prior,
+                   "IK: pull of each bone's free twist toward the skeleton's rest pose (m^2/rad^2)")
+      ->capture_default_str();
   process->add_option("--world-up", args->world_up,
                       "the calibration world's up axis: y, z, or auto (from the performer)")
       ->check(CLI::IsMember({"auto", "y", "z"}))
