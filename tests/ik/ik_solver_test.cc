@@ -271,6 +271,45 @@ TEST(IkSolver, ReacquiresAfterResetFarAwayAndInAZUpWorld) {
   EXPECT_LT(sum / walk.frames(), 1e-3);
 }
 
+// Where the keypoints leave a bone's twist free (a thigh between the hip and knee points, a
+// 3-DOF knee below), 2 cm of noise walks the twist away over a clip; the twist prior keeps
+// it near the clip's own (the solve starts from its first frame). Joint j + 1 is j's child
+// on these limbs (depth-first order).
+TEST(IkSolver, TwistPriorKeepsFreeTwistsNearTheRestPose) {
+  const Clip clip("walk_turn_left_90f.bvh", {0.02, 0.0, 23});
+  auto mean_rotation_error = [&](double twist_weight) {
+    IkOptions options;
+    options.twist_prior_weight = twist_weight;
+    IkSolver solver(clip.skeleton(), clip.map, options);
+    solver.SetReferenceChannels(
+        Span<const double>(clip.bvh.motion.frame(0), clip.skeleton().num_channels()));
+    std::vector<double> out(clip.skeleton().num_channels());
+    LocalPose solved, truth;
+    double sum = 0;
+    int n = 0;
+    for (int f = 0; f < clip.frames(); ++f) {
+      EXPECT_EQ(solver.Solve(clip.frame_keypoints(f), clip.frame_weights(f), out).status,
+                IkStatus::kOk);
+      LocalPoseFromChannels(clip.skeleton(), out.data(), &solved);
+      LocalPoseFromChannels(clip.skeleton(), clip.bvh.motion.frame(f), &truth);
+      for (const char* name : {"UpperLeg_L", "UpperLeg_R", "UpperArm_L", "UpperArm_R"}) {
+        // The twist about the bone (toward its child) of truth^-1 * solved.
+        const int j = clip.skeleton().Find(name);
+        const Eigen::Vector3d axis = clip.skeleton().offset(j + 1).normalized();
+        Eigen::Quaterniond d = truth.rotation[j].conjugate() * solved.rotation[j];
+        if (d.w() < 0) d.coeffs() *= -1;
+        sum += std::fabs(2 * std::atan2(d.vec().dot(axis), d.w())) * 180 / kPi;
+        ++n;
+      }
+    }
+    return sum / n;
+  };
+  const double free = mean_rotation_error(0.0), held = mean_rotation_error(1e-3);
+  RecordProperty("free_deg", std::to_string(free));
+  RecordProperty("held_deg", std::to_string(held));
+  EXPECT_LT(held, 0.8 * free) << "twist prior " << held << " deg, without " << free << " deg";
+}
+
 TEST(IkSolver, InfeasibleInputReturnsAStatus) {
   const Clip clip("bow_active_30f.bvh");
   IkSolver solver(clip.skeleton(), clip.map);
