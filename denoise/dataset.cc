@@ -63,8 +63,8 @@ Clip MakeClip(const std::string& name, const ChannelLayout& layout, Motion motio
 
 }  // namespace
 
-MotionSet MotionSet::Load(const std::string& dir, std::optional<Split> split, int max_files,
-                          int threads, const LoadProgress& progress) {
+std::vector<std::string> SplitFiles(const std::string& dir, std::optional<Split> split,
+                                    int max_files) {
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) throw InputError(dir, "not a directory");
   std::vector<std::string> paths;
@@ -86,6 +86,12 @@ MotionSet MotionSet::Load(const std::string& dir, std::optional<Split> split, in
     }
     paths = std::move(spread);
   }
+  return paths;
+}
+
+MotionSet MotionSet::Load(const std::string& dir, std::optional<Split> split, int max_files,
+                          int threads, const LoadProgress& progress) {
+  const std::vector<std::string> paths = SplitFiles(dir, split, max_files);
 
   std::vector<std::optional<Bvh>> parsed(paths.size());
   std::vector<std::string> errors(paths.size());

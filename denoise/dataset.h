@@ -22,6 +22,12 @@ std::string SplitName(Split split);
 std::optional<Split> ParseSplit(std::string_view name);
 Split SplitOfFile(const std::string& path);
 
+// The *.bvh files of `dir` (in name order) that belong to `split` (all when empty); with
+// max_files > 0, that many spread evenly over the name order. Throws InputError when `dir` is
+// not a folder or holds no such file.
+std::vector<std::string> SplitFiles(const std::string& dir, std::optional<Split> split,
+                                    int max_files = 0);
+
 struct Clip {
   std::string name;            // base name of the file
   Motion motion;               // every channel

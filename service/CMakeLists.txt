@@ -32,6 +32,7 @@ mocap_add_library(mocap_service
     logging.cc
     notifier.cc
     openpose_source.cc
+    pipeline_evaluation.cc
     pose_filter.cc
     processor.cc
     publisher.cc
@@ -44,7 +45,7 @@ mocap_add_library(mocap_service
     zmq_source.cc
   PUBLIC_LINKS mocap_client mocap_kp2d_zmq mocap_denoise mocap_capture mocap_ik mocap_proto cppzmq
                spdlog::spdlog Threads::Threads
-  PRIVATE_LINKS yaml-cpp)
+  PRIVATE_LINKS yaml-cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(mocap_service PRIVATE
   MOCAP_VERSION="${PROJECT_VERSION}"
   MOCAP_SOURCE_DATA_DIR="${MOCAP_DATA_DIR}"
@@ -65,6 +66,7 @@ mocap_add_executable(mocap
     cli/calib_commands.cc
     cli/client_commands.cc
     cli/denoise_commands.cc
+    cli/eval_pipeline_commands.cc
     cli/ik_commands.cc
     cli/progress.cc
     cli/replay_commands.cc

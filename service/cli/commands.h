@@ -21,6 +21,8 @@ void AddDenoiseCommands(CLI::App& app);
 void AddSessionCommands(CLI::App& app);
 void AddSynthCommands(CLI::App& app);
 void AddIkCommands(CLI::App& app);
+// eval-pipeline (service/cli/eval_pipeline_commands.cc).
+void AddEvalPipelineCommands(CLI::App& app);
 // train, eval-denoise, tune-filters, denoise, model info (service/cli/denoise_commands.cc).
 
 }  // namespace mocap::cli

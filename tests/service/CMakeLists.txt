@@ -8,6 +8,7 @@ mocap_add_test(service_tests
     client/curve_keys_test.cc
     client/wire_test.cc
     cli/client_commands_test.cc
+    cli/eval_pipeline_commands_test.cc
     cli/replay_commands_test.cc
     config_test.cc
     mocapd_main_test.cc
@@ -15,6 +16,7 @@ mocap_add_test(service_tests
     kp2d_zmq_test.cc
     logging_test.cc
     openpose_source_test.cc
+    pipeline_evaluation_test.cc
     pose_filter_test.cc
     python/mocap_subscriber_test.cc
     recorder_test.cc

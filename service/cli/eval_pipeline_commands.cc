@@ -1,0 +1,179 @@
+// mocap eval-pipeline: accuracy of the whole camera pipeline on the synthetic rig.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <thread>
+
+#include "denoise/dataset.h"
+#include "ik/input_error.h"
+#include "service/cli/commands.h"
+#include "service/cli/progress.h"
+#include "service/data_paths.h"
+#include "service/pipeline_evaluation.h"
+
+namespace mocap::cli {
+namespace {
+
+struct EvalPipelineArgs {
+  std::string data, split = "dev", json, model, keypoint_map, rest_pose, skeleton, spikes = "on";
+  std::vector<int> lookaheads = {0, 4, 8};
+  std::vector<std::string> methods = {"none",   "one_euro", "butterworth",
+                                      "savgol", "gaussian", "model"};
+  int max_files = 0, threads = 1;
+  PipelineEvalConfig config;
+};
+
+void PrintTable(const PipelineEvalReport& report) {
+  std::printf("%-12s %3s %9s %10s %9s %8s %8s\n", "method", "L", "mpjpe_mm", "angle_deg",
+              "accel_mm", "bad_%", "tracked%");
+  for (const PipelineEvalRow& r : report.rows) {
+    const PipelineMetrics& m = r.metrics;
+    std::printf("%-12s %3d %9.2f %10.2f %9.2f %8.2f %8.2f\n", r.method.c_str(), r.lookahead,
+                m.mpjpe_mm, m.angle_err_deg, m.accel_mm, m.bad_frame_pct, m.tracked_pct);
+  }
+}
+
+int RunEvalPipeline(EvalPipelineArgs a) {
+  PipelineEvalConfig& config = a.config;
+  if (a.spikes != "on" && a.spikes != "off")
+    throw InputError("--spikes", "'" + a.spikes + "' is neither on nor off");
+  config.spikes = a.spikes == "on";
+  for (const std::string& m : a.methods) {
+    if (m != "none" && m != "one_euro" && m != "butterworth" && m != "savgol" && m != "gaussian" &&
+        m != "model") {
+      throw InputError("--methods", "unknown method '" + m +
+                                        "' (none, one_euro, butterworth, savgol, gaussian, model)");
+    }
+  }
+  for (int l : a.lookaheads)
+    if (l < 0) throw InputError("--lookahead", std::to_string(l) + " is negative");
+  config.methods = a.methods;
+  config.lookaheads = a.lookaheads;
+  config.threads = a.threads;
+  config.model_path = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
+  config.keypoint_map_path =
+      a.keypoint_map.empty() ? BundledDataDir() + "/" + kDefaultSynthKeypointMap : a.keypoint_map;
+  config.rest_pose_path = a.rest_pose == "own"  ? ""
+                          : a.rest_pose.empty() ? BundledDataDir() + "/" + kDefaultSynthClip
+                                                : a.rest_pose;
+  config.skeleton_path = a.skeleton;
+
+  std::optional<Split> split;
+  if (a.split != "all") {
+    split = ParseSplit(a.split);
+    if (!split)
+      throw InputError("--split", "unknown split '" + a.split + "' (train, dev, test, all)");
+  }
+  const std::vector<std::string> files = SplitFiles(a.data, split, a.max_files);
+  std::printf("data: %zu %s files of %s; %d cameras, noise %g px, spikes %s, seed %llu\n",
+              files.size(), a.split.c_str(), a.data.c_str(), config.ring.num_cameras,
+              config.noise.pixel_sigma_px, a.spikes.c_str(),
+              static_cast<unsigned long long>(config.seed));
+  std::printf(
+      "keypoint map: %s\nrest pose: %s\n", config.keypoint_map_path.c_str(),
+      config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path.c_str());
+  if (std::find(a.methods.begin(), a.methods.end(), "model") != a.methods.end())
+    std::printf("model: %s\n", config.model_path.c_str());
+  std::fflush(stdout);
+
+  const bool tty = isatty(fileno(stderr)) != 0;
+  const auto start = std::chrono::steady_clock::now();
+  ProgressBar bar;
+  const PipelineEvalReport report =
+      EvaluatePipeline(files, config, [&](int done, int total, const std::string& file) {
+        const double elapsed =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        if (tty) {
+          bar.Update(done, total, done / std::max(elapsed, 1e-9), "files/s", -1, "eval-pipeline");
+        } else {
+          std::fprintf(stderr, "eval-pipeline: %d/%d files (%s), %s elapsed, %s left\n", done,
+                       total, std::filesystem::path(file).filename().c_str(),
+                       ProgressBar::FormatDuration(elapsed).c_str(),
+                       ProgressBar::FormatDuration(elapsed / done * (total - done)).c_str());
+        }
+      });
+  bar.Clear();
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("%d files, %lld frames, %s; angle error on %zu joints\n", report.files,
+              static_cast<long long>(report.frames), ProgressBar::FormatDuration(elapsed).c_str(),
+              report.angle_joints.size());
+  PrintTable(report);
+  if (!a.json.empty()) {
+    std::ofstream out(a.json);
+    if (!out) throw InputError(a.json, "cannot write");
+    out << report.ToJson() << "\n";
+    if (!out) throw InputError(a.json, "cannot write");
+    std::printf("wrote %s\n", a.json.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddEvalPipelineCommands(CLI::App& app) {
+  auto a = std::make_shared<EvalPipelineArgs>();
+  SynthNoiseConfig& n = a->config.noise;
+  n.pixel_sigma_px = 2.0;
+  CLI::App* eval = app.add_subcommand(
+      "eval-pipeline",
+      "Run BVH files of a split through the synthetic rig (projection and detector noise) and "
+      "mocapd's pipeline (assembly, triangulation, IK, filter stage), once per filter method and "
+      "lookahead, against the rig's ground truth: keypoint MPJPE, joint-angle error, "
+      "acceleration error, share of bad frames (any keypoint more than --bad-frame-mm off, or "
+      "not tracked); prints a table and writes JSON");
+  eval->add_option("--data", a->data, "folder of BVH files (30 fps for the bundled model)")
+      ->required();
+  eval->add_option("--split", a->split,
+                   "train, dev, test (by file name, as the denoiser's training splits) or all")
+      ->capture_default_str();
+  eval->add_option("--max-files", a->max_files,
+                   "at most this many files, spread over the split (0: all)")
+      ->capture_default_str();
+  eval->add_option("--cameras", a->config.ring.num_cameras, "cameras on the ring (2..32)")
+      ->capture_default_str();
+  eval->add_option("--noise-px", n.pixel_sigma_px, "2D Gaussian detector noise (pixels)")
+      ->capture_default_str();
+  eval->add_option("--spikes", a->spikes,
+                   "on: a distractor (the clip half a clip ahead) gives mis-association spikes")
+      ->capture_default_str();
+  eval->add_option("--spike-rate", n.spike_rate, "a spike starts, per frame (with --spikes on)")
+      ->capture_default_str();
+  eval->add_option("--dropout", n.dropout_prob, "probability a keypoint is missing in a view")
+      ->capture_default_str();
+  eval->add_option("--swap-rate", n.swap_prob, "a left/right swap starts, per view and frame")
+      ->capture_default_str();
+  eval->add_option("--frame-drop", n.frame_drop_prob, "probability a camera drops a frame")
+      ->capture_default_str();
+  eval->add_option("--seed", a->config.seed, "master seed (mixed with each file's name)")
+      ->capture_default_str();
+  eval->add_option("--lookahead", a->lookaheads, "lookaheads of the filters and the model")
+      ->delimiter(',')
+      ->capture_default_str();
+  eval->add_option("--methods", a->methods,
+                   "none (IK output; runs once), one_euro, butterworth, savgol, gaussian (the "
+                   "tuned parameters in models/filters-paper.json), model")
+      ->delimiter(',')
+      ->capture_default_str();
+  eval->add_option("--model", a->model, "model file (default: the bundled models/default.pt)");
+  eval->add_option("--keypoint-map", a->keypoint_map,
+                   "keypoint map for the files' skeleton (default: the bundled HALPE_26 map)");
+  eval->add_option("--rest-pose", a->rest_pose,
+                   "BVH whose first frame is the IK's rest pose (default: the bundled "
+                   "clips/walk_normal.bvh, as mocapd); own: each clip's first frame");
+  eval->add_option("--skeleton", a->skeleton,
+                   "BVH whose skeleton the pipeline solves on (default: each clip's own)");
+  eval->add_option("--bad-frame-mm", a->config.bad_frame_mm,
+                   "a frame is bad when any keypoint is farther off than this")
+      ->capture_default_str();
+  eval->add_option("--threads", a->threads, "files evaluated side by side")->capture_default_str();
+  eval->add_option("--json", a->json, "write the results as JSON");
+  eval->callback([a] { throw CliExit{RunEvalPipeline(*a)}; });
+}
+
+}  // namespace mocap::cli

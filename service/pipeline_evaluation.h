@@ -1,0 +1,86 @@
+// Accuracy of the whole camera pipeline against ground truth (`mocap eval-pipeline`): each
+// BVH file through the synthetic rig (FK -> keypoint map -> projection -> detector noise),
+// then through service/Processor exactly as mocapd runs it (assembly -> triangulation -> IK
+// -> filter stage), once per filter method and lookahead, each output frame compared with the
+// rig's truth for the same frame number.
+//
+// Metrics, over the frames the pipeline tracked (a lost or missing frame counts as bad):
+//  - mpjpe_mm: mean distance of the bound keypoints, each skeleton's keypoints through the
+//    keypoint map bound to it;
+//  - angle_err_deg: mean geodesic angle between the estimated and true rotation of every joint
+//    the keypoints constrain (rotation channels, moves a bound keypoint, at or below the IK's
+//    free root); local rotations, the free root's in the world;
+//  - accel_mm: mean |second difference| error of the keypoints, mm/frame^2 (three consecutive
+//    tracked frames);
+//  - bad_frame_pct: share of the truth frames with any keypoint more than bad_frame_mm off,
+//    or not tracked.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "capture/synthetic_rig.h"
+#include "service/config.h"
+
+namespace mocap {
+
+struct PipelineEvalConfig {
+  RingRigConfig ring;
+  SynthNoiseConfig noise;  // spike_rate is used only with `spikes`
+  bool spikes = true;      // a distractor (the clip itself, half a clip ahead) gives spikes
+  uint64_t seed = 1;       // each file's rig: seed mixed with the file's base name
+  // Filter methods: none, one_euro, butterworth, savgol, gaussian, model. `none` runs once
+  // (lookahead 0: it delays nothing); the others at every lookahead.
+  std::vector<std::string> methods = {"none",   "one_euro", "butterworth",
+                                      "savgol", "gaussian", "model"};
+  std::vector<int> lookaheads = {0, 4, 8};
+  std::string model_path;         // kind model
+  std::string keypoint_map_path;  // for every file's skeleton
+  // The IK's rest pose: the first frame of this BVH file (what mocapd takes from skeleton.bvh);
+  // "": the clip's own first frame.
+  std::string rest_pose_path;
+  // The skeleton the pipeline solves on; "": each clip's own (its bone lengths known).
+  std::string skeleton_path;
+  TriangulationConfig triangulation;
+  IkConfig ik;
+  double bad_frame_mm = 100.0;
+  int threads = 1;  // files evaluated side by side
+};
+
+struct PipelineMetrics {
+  double mpjpe_mm = 0, angle_err_deg = 0, accel_mm = 0, bad_frame_pct = 0;
+  double tracked_pct = 0;  // truth frames the pipeline output a tracked pose for
+  int64_t frames = 0;      // truth frames
+};
+
+struct PipelineEvalRow {
+  std::string method;
+  int lookahead = 0;
+  PipelineMetrics metrics;
+};
+
+struct PipelineEvalReport {
+  int files = 0;
+  int64_t frames = 0;
+  PipelineEvalConfig config;
+  std::vector<std::string> angle_joints;  // the joints angle_err_deg is measured on
+  std::vector<PipelineEvalRow> rows;
+  // {"data": {"files", "frames"}, "noise": {...}, "results": [...]}: the shape of
+  // `mocap eval-denoise --json`.
+  std::string ToJson() const;
+};
+
+// (files done, files total, name of the file just done).
+using PipelineEvalProgress = std::function<void(int, int, const std::string&)>;
+
+// Evaluates every file (BVH, 30 fps for the bundled model). Throws InputError naming the file
+// when it cannot be read, does not fit the keypoint map, the skeleton or the rest pose, or a
+// filter cannot be built for it.
+PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
+                                    const PipelineEvalConfig& config,
+                                    const PipelineEvalProgress& progress = nullptr);
+
+}  // namespace mocap

@@ -1,0 +1,120 @@
+// The whole camera pipeline against the synthetic rig's ground truth, on the committed clips.
+#include "service/pipeline_evaluation.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <nlohmann/json.hpp>
+
+#include "ik/input_error.h"
+#include "tests/ik/test_paths.h"
+
+namespace mocap {
+namespace {
+
+std::vector<std::string> Clips() {
+  return {test::DataPath("bvh/bow_active_30f.bvh"), test::DataPath("bvh/walk_turn_left_90f.bvh")};
+}
+
+PipelineEvalConfig BaseConfig() {
+  PipelineEvalConfig c;
+  c.keypoint_map_path = test::ShippedDataPath("keypoint_maps/bandai_namco_halpe26.yaml");
+  c.rest_pose_path = test::ShippedDataPath("clips/walk_normal.bvh");
+  c.model_path = std::string(MOCAP_MODELS_DIR) + "/default.pt";
+  c.methods = {"none"};
+  c.lookaheads = {0};
+  return c;
+}
+
+const PipelineMetrics& Row(const PipelineEvalReport& report, const std::string& method,
+                           int lookahead) {
+  for (const PipelineEvalRow& r : report.rows)
+    if (r.method == method && r.lookahead == lookahead) return r.metrics;
+  ADD_FAILURE() << "no row " << method << " L" << lookahead;
+  static const PipelineMetrics none;
+  return none;
+}
+
+TEST(EvaluatePipeline, CleanInputGivesASmallErrorAndNoiseRaisesIt) {
+  PipelineEvalConfig clean = BaseConfig();
+  clean.noise = SynthNoiseConfig::None();
+  clean.spikes = false;
+  const PipelineEvalReport exact = EvaluatePipeline(Clips(), clean);
+  ASSERT_EQ(exact.rows.size(), 1u);
+  const PipelineMetrics& e = Row(exact, "none", 0);
+  EXPECT_EQ(e.frames, 120);
+  EXPECT_DOUBLE_EQ(e.tracked_pct, 100.0);
+  EXPECT_DOUBLE_EQ(e.bad_frame_pct, 0.0);
+  EXPECT_GT(e.mpjpe_mm, 0.0);
+  EXPECT_LT(e.mpjpe_mm, 15.0) << "triangulation + IK of exact projections";
+  EXPECT_LT(e.angle_err_deg, 15.0);
+
+  PipelineEvalConfig noisy = BaseConfig();
+  noisy.noise.pixel_sigma_px = 6.0;
+  noisy.spikes = true;
+  noisy.noise.spike_rate = 0.1;
+  const PipelineEvalReport report = EvaluatePipeline(Clips(), noisy);
+  const PipelineMetrics& n = Row(report, "none", 0);
+  EXPECT_EQ(n.frames, 120);
+  EXPECT_GT(n.mpjpe_mm, 1.5 * e.mpjpe_mm);
+  EXPECT_GT(n.angle_err_deg, e.angle_err_deg);
+  EXPECT_GT(n.accel_mm, 2 * e.accel_mm);
+}
+
+TEST(EvaluatePipeline, SameSeedSameNumbersOtherSeedOthers) {
+  PipelineEvalConfig c = BaseConfig();
+  c.noise.pixel_sigma_px = 3.0;
+  const PipelineMetrics a = Row(EvaluatePipeline(Clips(), c), "none", 0);
+  c.threads = 2;  // files side by side: the same result
+  const PipelineMetrics b = Row(EvaluatePipeline(Clips(), c), "none", 0);
+  EXPECT_DOUBLE_EQ(a.mpjpe_mm, b.mpjpe_mm);
+  EXPECT_DOUBLE_EQ(a.accel_mm, b.accel_mm);
+  c.seed = 2;
+  const PipelineMetrics other = Row(EvaluatePipeline(Clips(), c), "none", 0);
+  EXPECT_NE(a.mpjpe_mm, other.mpjpe_mm);
+}
+
+TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {
+  PipelineEvalConfig c = BaseConfig();
+  c.methods = {"none", "one_euro", "model"};
+  c.lookaheads = {0, 4};
+  const PipelineEvalReport report = EvaluatePipeline(Clips(), c);
+  const nlohmann::json j = nlohmann::json::parse(report.ToJson());
+  EXPECT_EQ(j["data"]["files"], 2);
+  EXPECT_EQ(j["data"]["frames"], 120);
+  EXPECT_EQ(j["noise"]["pixel_sigma_px"], c.noise.pixel_sigma_px);
+  EXPECT_EQ(j["noise"]["cameras"], 8);
+  ASSERT_EQ(j["results"].size(), 5u);  // none once, the others at each lookahead
+  EXPECT_EQ(j["results"][0]["method"], "none");
+  EXPECT_EQ(j["results"][4]["method"], "model");
+  EXPECT_EQ(j["results"][4]["lookahead"], 4);
+  for (const nlohmann::json& r : j["results"]) {
+    for (const char* key : {"mpjpe_mm", "angle_err_deg", "accel_mm", "bad_frame_pct"}) {
+      ASSERT_TRUE(r.contains(key)) << key;
+      EXPECT_GT(r[key].get<double>(), 0.0) << r["method"] << " " << key;
+    }
+  }
+  // Joints the keypoints constrain: arms and legs, not the hands (no finger keypoints).
+  const auto& joints = report.angle_joints;
+  EXPECT_NE(std::find(joints.begin(), joints.end(), "UpperArm_L"), joints.end());
+  EXPECT_NE(std::find(joints.begin(), joints.end(), "LowerLeg_R"), joints.end());
+  EXPECT_EQ(std::find(joints.begin(), joints.end(), "Hand_L"), joints.end());
+  EXPECT_EQ(std::find(joints.begin(), joints.end(), "joint_Root"), joints.end());
+  // Filters smooth the IK's jitter: less acceleration error than none.
+  EXPECT_LT(Row(report, "one_euro", 4).accel_mm, Row(report, "none", 0).accel_mm);
+}
+
+TEST(EvaluatePipeline, AFileOfAnotherSkeletonIsNamed) {
+  PipelineEvalConfig c = BaseConfig();
+  try {
+    EvaluatePipeline({Clips()[0], test::DataPath("bvh/tiny.bvh")}, c);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("tiny.bvh: skeleton does not fit the keypoint map"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace mocap
