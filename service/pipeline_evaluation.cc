@@ -51,52 +51,87 @@ int FreeRoot(const Skeleton& skeleton) {
   return 0;
 }
 
-// Joints whose rotation the keypoints constrain: rotation channels, a bound keypoint in the
-// joint's subtree (below it, or on it off its origin), at or below the free root.
-std::vector<int> AngleJoints(const Skeleton& skeleton, const KeypointMap& map, int free_root) {
-  std::vector<int> joints;
+// A joint whose orientation the keypoints constrain: rotation channels, at or below the free
+// root, and carrying keypoints (bound to it off its origin, or its children's origins where
+// their subtree holds a bound keypoint). With two of them not in line with its origin the
+// whole orientation is constrained (`full`); with all of them in line only the direction of
+// `axis` (in the joint's frame): the twist about a bone is not seen by keypoints on the bone.
+struct AngleJoint {
+  int joint = 0;
+  bool full = false;
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
+};
+
+std::vector<AngleJoint> AngleJoints(const Skeleton& skeleton, const KeypointMap& map,
+                                    int free_root) {
+  auto holds_keypoint = [&](int top) {
+    for (const KeypointBinding& b : map.bindings)
+      if (b.bound() && skeleton.IsAncestorOrSelf(top, b.joint)) return true;
+    return false;
+  };
+  std::vector<AngleJoint> joints;
   for (int j = 0; j < skeleton.num_joints(); ++j) {
     if (!skeleton.channels(j).has_rotation() || !skeleton.IsAncestorOrSelf(free_root, j)) continue;
-    for (const KeypointBinding& b : map.bindings) {
-      if (!b.bound() || !skeleton.IsAncestorOrSelf(j, b.joint)) continue;
-      if (b.joint != j || b.offset.norm() > 0) {
-        joints.push_back(j);
-        break;
-      }
-    }
+    std::vector<Eigen::Vector3d> anchors;
+    for (const KeypointBinding& b : map.bindings)
+      if (b.joint == j && b.offset.norm() > 0) anchors.push_back(b.offset);
+    for (int c = j + 1; c < skeleton.num_joints(); ++c)
+      if (skeleton.parent(c) == j && skeleton.offset(c).norm() > 0 && holds_keypoint(c))
+        anchors.push_back(skeleton.offset(c));
+    if (anchors.empty()) continue;
+    AngleJoint a;
+    a.joint = j;
+    a.axis = anchors[0].normalized();
+    for (size_t i = 1; i < anchors.size() && !a.full; ++i)
+      a.full = a.axis.cross(anchors[i].normalized()).norm() > 0.1;  // more than ~6 degrees apart
+    joints.push_back(a);
   }
   return joints;
 }
 
-// What a pose gives the metrics: keypoints (metres, NaN where unbound) and the rotations of
-// the angle joints (local; the free root's in the world).
+// What a pose gives the metrics: keypoints (metres, NaN where unbound) and, per angle joint,
+// its orientation in the world (full) or the world direction of its axis.
 struct PosePoints {
   bool tracked = false;
   std::vector<Eigen::Vector3d> keypoints_m;
-  std::vector<Eigen::Quaterniond> rotations;
+  std::vector<Eigen::Quaterniond> orientations;
+  std::vector<Eigen::Vector3d> directions;
 };
 
 void FillPose(const Skeleton& skeleton, const KeypointMap& map, const LocalPose& local,
-              const std::vector<int>& angle_joints, int free_root, WorldPose* world,
-              PosePoints* out) {
+              const std::vector<AngleJoint>& angle_joints, WorldPose* world, PosePoints* out) {
   ForwardKinematics(skeleton, local, world);
   KeypointsFromPose(map, *world, &out->keypoints_m);
-  out->rotations.resize(angle_joints.size());
+  out->orientations.resize(angle_joints.size());
+  out->directions.resize(angle_joints.size());
   for (size_t i = 0; i < angle_joints.size(); ++i) {
-    const int j = angle_joints[i];
-    out->rotations[i] = j == free_root ? world->orientation[j] : local.rotation[j];
+    const Eigen::Quaterniond& q = world->orientation[angle_joints[i].joint];
+    out->orientations[i] = q;
+    out->directions[i] = q * angle_joints[i].axis;
   }
   out->tracked = true;
 }
 
+// Degrees between what the keypoints constrain of two poses' joint.
+double AngleError(const PosePoints& a, const PosePoints& b, size_t i, bool full) {
+  if (full) return GeodesicDistanceDeg(a.orientations[i], b.orientations[i]);
+  const double c = std::clamp(a.directions[i].dot(b.directions[i]), -1.0, 1.0);
+  return std::acos(c) * 180.0 / M_PI;
+}
+
 struct Accumulator {
-  double keypoint_m = 0, angle_deg = 0, accel_m = 0;
+  double keypoint_m = 0, centred_m = 0, angle_deg = 0, accel_m = 0;
+  std::vector<double> joint_angle_deg;  // per angle joint
   int64_t keypoints = 0, angles = 0, accels = 0, bad = 0, tracked = 0, frames = 0;
 
   void Add(const Accumulator& o) {
     keypoint_m += o.keypoint_m;
+    centred_m += o.centred_m;
     angle_deg += o.angle_deg;
     accel_m += o.accel_m;
+    joint_angle_deg.resize(std::max(joint_angle_deg.size(), o.joint_angle_deg.size()), 0.0);
+    for (size_t i = 0; i < o.joint_angle_deg.size(); ++i)
+      joint_angle_deg[i] += o.joint_angle_deg[i];
     keypoints += o.keypoints;
     angles += o.angles;
     accels += o.accels;
@@ -108,21 +143,26 @@ struct Accumulator {
     auto ratio = [](double a, int64_t n) { return n > 0 ? a / static_cast<double>(n) : 0.0; };
     PipelineMetrics m;
     m.mpjpe_mm = 1000 * ratio(keypoint_m, keypoints);
+    m.mpjpe_centred_mm = 1000 * ratio(centred_m, keypoints);
     m.angle_err_deg = ratio(angle_deg, angles);
     m.accel_mm = 1000 * ratio(accel_m, accels);
     m.bad_frame_pct = 100 * ratio(static_cast<double>(bad), frames);
     m.tracked_pct = 100 * ratio(static_cast<double>(tracked), frames);
     m.frames = frames;
+    const int64_t tracked_frames = angles / std::max<int64_t>(1, joint_angle_deg.size());
+    for (double a : joint_angle_deg) m.angle_err_per_joint_deg.push_back(ratio(a, tracked_frames));
     return m;
   }
 };
 
 // Compares one run's output with the truth, frame by frame.
 Accumulator Compare(const std::vector<PosePoints>& truth, const std::vector<PosePoints>& estimate,
-                    const std::vector<int>& keypoints, double bad_frame_m) {
+                    const std::vector<AngleJoint>& angle_joints, const std::vector<int>& keypoints,
+                    double bad_frame_m) {
   Accumulator acc;
   const size_t n = truth.size();
   acc.frames = static_cast<int64_t>(n);
+  acc.joint_angle_deg.assign(angle_joints.size(), 0.0);
   for (size_t t = 0; t < n; ++t) {
     const PosePoints& e = estimate[t];
     if (!e.tracked) {
@@ -131,16 +171,24 @@ Accumulator Compare(const std::vector<PosePoints>& truth, const std::vector<Pose
     }
     ++acc.tracked;
     double worst = 0;
+    Eigen::Vector3d mean_offset = Eigen::Vector3d::Zero();
     for (int k : keypoints) {
       const double d = (e.keypoints_m[k] - truth[t].keypoints_m[k]).norm();
       acc.keypoint_m += d;
       worst = std::max(worst, d);
+      mean_offset += e.keypoints_m[k] - truth[t].keypoints_m[k];
     }
+    mean_offset /= std::max<double>(1, keypoints.size());
+    for (int k : keypoints)
+      acc.centred_m += (e.keypoints_m[k] - truth[t].keypoints_m[k] - mean_offset).norm();
     acc.keypoints += static_cast<int64_t>(keypoints.size());
     if (worst > bad_frame_m) ++acc.bad;
-    for (size_t i = 0; i < e.rotations.size(); ++i)
-      acc.angle_deg += GeodesicDistanceDeg(e.rotations[i], truth[t].rotations[i]);
-    acc.angles += static_cast<int64_t>(e.rotations.size());
+    for (size_t i = 0; i < angle_joints.size(); ++i) {
+      const double d = AngleError(e, truth[t], i, angle_joints[i].full);
+      acc.angle_deg += d;
+      acc.joint_angle_deg[i] += d;
+    }
+    acc.angles += static_cast<int64_t>(angle_joints.size());
     if (t >= 2 && estimate[t - 1].tracked && estimate[t - 2].tracked) {
       for (int k : keypoints) {
         auto accel = [&](const std::vector<PosePoints>& p) {
@@ -221,12 +269,14 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
                                       int64_t* frames) {
   const PipelineEvalConfig& config = *shared.config;
   Bvh bvh = ReadBvh(path);
-  if (bvh.motion.num_frames < 3) throw InputError(path, "fewer than 3 frames");
   const Skeleton& skeleton = shared.skeleton ? *shared.skeleton : bvh.skeleton;
   if (!SameLayout(skeleton, bvh.skeleton)) {
     throw InputError(path,
                      "skeleton differs from " + config.skeleton_path + "'s (joints or channels)");
   }
+  const KeypointMap truth_map = MapFor(config.keypoint_map_path, bvh.skeleton, path);
+  const KeypointMap map = MapFor(config.keypoint_map_path, skeleton, path);
+  if (bvh.motion.num_frames < 3) throw InputError(path, "fewer than 3 frames");
   std::vector<double> rest = shared.rest_channels;
   if (config.rest_pose_path.empty()) {
     rest.assign(bvh.motion.frame(0), bvh.motion.frame(0) + bvh.motion.num_channels);
@@ -235,8 +285,6 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
                                " channels, the rest pose " + config.rest_pose_path + " " +
                                std::to_string(rest.size()));
   }
-  const KeypointMap truth_map = MapFor(config.keypoint_map_path, bvh.skeleton, path);
-  const KeypointMap map = MapFor(config.keypoint_map_path, skeleton, path);
   const double fps = 1.0 / bvh.motion.frame_time_s;
 
   SyntheticRigConfig rig_config;
@@ -256,7 +304,9 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
 
   // Ground truth per frame number (0, 1, ...: the clip is played once).
   const int free_root = FreeRoot(skeleton);
-  const std::vector<int> angle_joints = AngleJoints(skeleton, map, free_root);
+  const std::vector<AngleJoint> angle_joints = AngleJoints(skeleton, map, free_root);
+  const std::vector<AngleJoint> truth_joints = AngleJoints(bvh.skeleton, truth_map, free_root);
+  MOCAP_CHECK(truth_joints.size() == angle_joints.size());
   std::vector<int> keypoints;
   for (size_t k = 0; k < map.bindings.size(); ++k)
     if (map.bindings[k].bound() && truth_map.bindings[k].bound())
@@ -270,7 +320,7 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
       MOCAP_CHECK(frame.frame_number == static_cast<int64_t>(truth.size()));
       LocalPoseFromChannels(bvh.skeleton, frame.channels.data(), &local);
       truth.emplace_back();
-      FillPose(bvh.skeleton, truth_map, local, angle_joints, free_root, &world, &truth.back());
+      FillPose(bvh.skeleton, truth_map, local, truth_joints, &world, &truth.back());
       truth.back().keypoints_m = frame.keypoints_m;  // the rig's own truth
     }
   }
@@ -304,7 +354,7 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
       const pb::SubjectPose& pose = frame.subjects(0);
       if (pose.tracking() == pb::TRACKING_LOST) return;
       if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) return;
-      FillPose(skeleton, map, local, angle_joints, free_root, &world, &estimate[n]);
+      FillPose(skeleton, map, local, angle_joints, &world, &estimate[n]);
     };
     std::unique_ptr<Processor> processor;
     try {
@@ -315,7 +365,8 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
     }
     for (const std::unique_ptr<InputEvent>& e : events) processor->Process(*e, e->arrival_ns);
     processor->Flush();
-    results.push_back(Compare(truth, estimate, keypoints, config.bad_frame_mm / 1000));
+    results.push_back(
+        Compare(truth, estimate, angle_joints, keypoints, config.bad_frame_mm / 1000));
   }
   return results;
 }
@@ -346,10 +397,12 @@ std::string PipelineEvalReport::ToJson() const {
     results.push_back({{"method", r.method},
                        {"lookahead", r.lookahead},
                        {"mpjpe_mm", r.metrics.mpjpe_mm},
+                       {"mpjpe_centred_mm", r.metrics.mpjpe_centred_mm},
                        {"angle_err_deg", r.metrics.angle_err_deg},
                        {"accel_mm", r.metrics.accel_mm},
                        {"bad_frame_pct", r.metrics.bad_frame_pct},
-                       {"tracked_pct", r.metrics.tracked_pct}});
+                       {"tracked_pct", r.metrics.tracked_pct},
+                       {"angle_err_per_joint_deg", r.metrics.angle_err_per_joint_deg}});
   }
   json j = {{"data", {{"files", files}, {"frames", frames}}},
             {"noise", NoiseJson(config)},
@@ -424,8 +477,8 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
   {
     const Skeleton skeleton = shared.skeleton ? *shared.skeleton : ReadBvh(files[0]).skeleton;
     const KeypointMap map = MapFor(config.keypoint_map_path, skeleton, files[0]);
-    for (int j : AngleJoints(skeleton, map, FreeRoot(skeleton)))
-      report.angle_joints.push_back(skeleton.name(j));
+    for (const AngleJoint& a : AngleJoints(skeleton, map, FreeRoot(skeleton)))
+      report.angle_joints.push_back(skeleton.name(a.joint) + (a.full ? "" : " (direction)"));
   }
   for (size_t r = 0; r < shared.runs.size(); ++r) {
     Accumulator acc;

@@ -6,7 +6,8 @@
 //
 // Metrics, over the frames the pipeline tracked (a lost or missing frame counts as bad):
 //  - mpjpe_mm: mean distance of the bound keypoints, each skeleton's keypoints through the
-//    keypoint map bound to it;
+//    keypoint map bound to it; mpjpe_centred_mm the same with each frame's mean offset
+//    removed (the pose without its place: a lagging root translation does not count);
 //  - angle_err_deg: mean geodesic angle between the estimated and true rotation of every joint
 //    the keypoints constrain (rotation channels, moves a bound keypoint, at or below the IK's
 //    free root); local rotations, the free root's in the world;
@@ -52,8 +53,10 @@ struct PipelineEvalConfig {
 
 struct PipelineMetrics {
   double mpjpe_mm = 0, angle_err_deg = 0, accel_mm = 0, bad_frame_pct = 0;
-  double tracked_pct = 0;  // truth frames the pipeline output a tracked pose for
-  int64_t frames = 0;      // truth frames
+  double mpjpe_centred_mm = 0;  // with each frame's mean keypoint offset removed (pose alone)
+  double tracked_pct = 0;       // truth frames the pipeline output a tracked pose for
+  int64_t frames = 0;           // truth frames
+  std::vector<double> angle_err_per_joint_deg;  // per angle joint (the report's angle_joints)
 };
 
 struct PipelineEvalRow {

@@ -25,16 +25,18 @@ struct EvalPipelineArgs {
   std::vector<std::string> methods = {"none",   "one_euro", "butterworth",
                                       "savgol", "gaussian", "model"};
   int max_files = 0, threads = 1;
+  bool per_joint = false;
   PipelineEvalConfig config;
 };
 
 void PrintTable(const PipelineEvalReport& report) {
-  std::printf("%-12s %3s %9s %10s %9s %8s %8s\n", "method", "L", "mpjpe_mm", "angle_deg",
-              "accel_mm", "bad_%", "tracked%");
+  std::printf("%-12s %3s %9s %11s %10s %9s %8s %8s\n", "method", "L", "mpjpe_mm", "centred_mm",
+              "angle_deg", "accel_mm", "bad_%", "tracked%");
   for (const PipelineEvalRow& r : report.rows) {
     const PipelineMetrics& m = r.metrics;
-    std::printf("%-12s %3d %9.2f %10.2f %9.2f %8.2f %8.2f\n", r.method.c_str(), r.lookahead,
-                m.mpjpe_mm, m.angle_err_deg, m.accel_mm, m.bad_frame_pct, m.tracked_pct);
+    std::printf("%-12s %3d %9.2f %11.2f %10.2f %9.2f %8.2f %8.2f\n", r.method.c_str(), r.lookahead,
+                m.mpjpe_mm, m.mpjpe_centred_mm, m.angle_err_deg, m.accel_mm, m.bad_frame_pct,
+                m.tracked_pct);
   }
 }
 
@@ -104,6 +106,18 @@ int RunEvalPipeline(EvalPipelineArgs a) {
               static_cast<long long>(report.frames), ProgressBar::FormatDuration(elapsed).c_str(),
               report.angle_joints.size());
   PrintTable(report);
+  if (a.per_joint) {
+    std::printf("\nangle error per joint (deg):\n%-24s", "joint");
+    for (const PipelineEvalRow& r : report.rows)
+      std::printf(" %8s", (r.method.substr(0, 5) + " " + std::to_string(r.lookahead)).c_str());
+    std::printf("\n");
+    for (size_t i = 0; i < report.angle_joints.size(); ++i) {
+      std::printf("%-24s", report.angle_joints[i].c_str());
+      for (const PipelineEvalRow& r : report.rows)
+        std::printf(" %8.2f", r.metrics.angle_err_per_joint_deg[i]);
+      std::printf("\n");
+    }
+  }
   if (!a.json.empty()) {
     std::ofstream out(a.json);
     if (!out) throw InputError(a.json, "cannot write");
@@ -172,6 +186,7 @@ void AddEvalPipelineCommands(CLI::App& app) {
                    "a frame is bad when any keypoint is farther off than this")
       ->capture_default_str();
   eval->add_option("--threads", a->threads, "files evaluated side by side")->capture_default_str();
+  eval->add_flag("--per-joint", a->per_joint, "also print the angle error of every joint");
   eval->add_option("--json", a->json, "write the results as JSON");
   eval->callback([a] { throw CliExit{RunEvalPipeline(*a)}; });
 }

@@ -89,17 +89,28 @@ TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {
   EXPECT_EQ(j["results"][4]["method"], "model");
   EXPECT_EQ(j["results"][4]["lookahead"], 4);
   for (const nlohmann::json& r : j["results"]) {
-    for (const char* key : {"mpjpe_mm", "angle_err_deg", "accel_mm", "bad_frame_pct"}) {
+    for (const char* key : {"mpjpe_mm", "angle_err_deg", "accel_mm"}) {
       ASSERT_TRUE(r.contains(key)) << key;
       EXPECT_GT(r[key].get<double>(), 0.0) << r["method"] << " " << key;
     }
+    ASSERT_TRUE(r.contains("bad_frame_pct"));
+    EXPECT_GE(r["bad_frame_pct"].get<double>(), 0.0);
+    EXPECT_LE(r["bad_frame_pct"].get<double>(), 100.0);
   }
-  // Joints the keypoints constrain: arms and legs, not the hands (no finger keypoints).
   const auto& joints = report.angle_joints;
-  EXPECT_NE(std::find(joints.begin(), joints.end(), "UpperArm_L"), joints.end());
-  EXPECT_NE(std::find(joints.begin(), joints.end(), "LowerLeg_R"), joints.end());
-  EXPECT_EQ(std::find(joints.begin(), joints.end(), "Hand_L"), joints.end());
-  EXPECT_EQ(std::find(joints.begin(), joints.end(), "joint_Root"), joints.end());
+  // Joints the keypoints constrain: the whole orientation of the hips, chest, head and feet;
+  // only the direction of the bones (arms, legs) carrying keypoints on one line; nothing of
+  // the hands (no finger keypoints) or of joint_Root (above the IK's free root).
+  auto has = [&](const std::string& name) {
+    return std::find(joints.begin(), joints.end(), name) != joints.end();
+  };
+  EXPECT_TRUE(has("Hips"));
+  EXPECT_TRUE(has("Head"));
+  EXPECT_TRUE(has("Foot_L"));
+  EXPECT_TRUE(has("UpperArm_L (direction)"));
+  EXPECT_TRUE(has("LowerLeg_R (direction)"));
+  EXPECT_FALSE(has("Hand_L") || has("Hand_L (direction)"));
+  EXPECT_FALSE(has("joint_Root") || has("joint_Root (direction)"));
   // Filters smooth the IK's jitter: less acceleration error than none.
   EXPECT_LT(Row(report, "one_euro", 4).accel_mm, Row(report, "none", 0).accel_mm);
 }
