@@ -312,6 +312,7 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
     if (map.bindings[k].bound() && truth_map.bindings[k].bound())
       keypoints.push_back(static_cast<int>(k));
   std::vector<PosePoints> truth;
+  std::vector<std::vector<double>> truth_channels;  // for truth_poses
   LocalPose local;
   WorldPose world;
   {
@@ -319,12 +320,26 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
     while (rig->Next(&frame)) {
       MOCAP_CHECK(frame.frame_number == static_cast<int64_t>(truth.size()));
       LocalPoseFromChannels(bvh.skeleton, frame.channels.data(), &local);
+      if (config.truth_poses) truth_channels.push_back(frame.channels);
       truth.emplace_back();
       FillPose(bvh.skeleton, truth_map, local, truth_joints, &world, &truth.back());
       truth.back().keypoints_m = frame.keypoints_m;  // the rig's own truth
     }
   }
-  const std::vector<std::unique_ptr<InputEvent>> events = RigEvents(make_rig());
+  std::vector<std::unique_ptr<InputEvent>> events;
+  if (config.truth_poses) {
+    const int64_t period_ns = rig->frame_period_ns();
+    for (size_t t = 0; t < truth_channels.size(); ++t) {
+      auto e = std::make_unique<InputEvent>();
+      e->kind = InputEvent::Kind::kPose;
+      e->frame_number = static_cast<int64_t>(t);
+      e->capture_time_ns = e->arrival_ns = static_cast<int64_t>(t) * period_ns;
+      e->channels = std::move(truth_channels[t]);
+      events.push_back(std::move(e));
+    }
+  } else {
+    events = RigEvents(make_rig());
+  }
   *frames = static_cast<int64_t>(truth.size());
 
   const double unit_m = map.skeleton_unit_m;
@@ -341,8 +356,10 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
     setup.filter.kind = run.method;
     setup.filter.model = config.model_path;
     setup.filter.lookahead = run.lookahead;
-    setup.rig = &cameras;
-    setup.keypoint_map = &map;
+    if (!config.truth_poses) {
+      setup.rig = &cameras;
+      setup.keypoint_map = &map;
+    }
     setup.triangulation = config.triangulation;
     setup.ik = config.ik;
     setup.rest_channels = rest;
@@ -413,7 +430,8 @@ std::string PipelineEvalReport::ToJson() const {
               {"rest_pose",
                config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path},
               {"angle_joints", angle_joints},
-              {"bad_frame_mm", config.bad_frame_mm}}},
+              {"bad_frame_mm", config.bad_frame_mm},
+              {"input", config.truth_poses ? "truth poses (no cameras, no IK)" : "cameras"}}},
             {"results", results}};
   return j.dump(2);
 }

@@ -48,6 +48,9 @@ struct PipelineEvalConfig {
   TriangulationConfig triangulation;
   IkConfig ik;
   double bad_frame_mm = 100.0;
+  // Diagnostic: the true poses go straight into the filter stage (mocapd's bvh source path),
+  // no cameras, triangulation or IK: what each filter does to a perfect input.
+  bool truth_poses = false;
   int threads = 1;  // files evaluated side by side
 };
 

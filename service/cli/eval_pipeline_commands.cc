@@ -186,6 +186,9 @@ void AddEvalPipelineCommands(CLI::App& app) {
                    "a frame is bad when any keypoint is farther off than this")
       ->capture_default_str();
   eval->add_option("--threads", a->threads, "files evaluated side by side")->capture_default_str();
+  eval->add_flag("--truth-poses", a->config.truth_poses,
+                 "diagnostic: feed the true poses straight into the filter stage (no cameras, "
+                 "triangulation or IK): what each filter does to a perfect input");
   eval->add_flag("--per-joint", a->per_joint, "also print the angle error of every joint");
   eval->add_option("--json", a->json, "write the results as JSON");
   eval->callback([a] { throw CliExit{RunEvalPipeline(*a)}; });

@@ -115,6 +115,24 @@ TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {
   EXPECT_LT(Row(report, "one_euro", 4).accel_mm, Row(report, "none", 0).accel_mm);
 }
 
+// The true poses straight into the filter stage: unfiltered output is the truth itself, so
+// frames are matched to their own truth (frame numbers through the filter's delay, both
+// skeletons' keypoints alike); a smoothing filter moves away from it.
+TEST(EvaluatePipeline, TruthPosesUnfilteredAreExact) {
+  PipelineEvalConfig c = BaseConfig();
+  c.truth_poses = true;
+  c.methods = {"none", "gaussian"};
+  c.lookaheads = {4};
+  const PipelineEvalReport report = EvaluatePipeline(Clips(), c);
+  const PipelineMetrics& none = Row(report, "none", 0);
+  EXPECT_LT(none.mpjpe_mm, 1e-3);
+  EXPECT_LT(none.angle_err_deg, 1e-3);
+  EXPECT_DOUBLE_EQ(none.tracked_pct, 100.0);
+  const PipelineMetrics& gaussian = Row(report, "gaussian", 4);
+  EXPECT_GT(gaussian.mpjpe_mm, 0.1);
+  EXPECT_DOUBLE_EQ(gaussian.tracked_pct, 100.0);
+}
+
 TEST(EvaluatePipeline, AFileOfAnotherSkeletonIsNamed) {
   PipelineEvalConfig c = BaseConfig();
   try {
