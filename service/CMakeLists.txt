@@ -61,6 +61,7 @@ target_compile_definitions(mocapd PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")
 mocap_add_executable(mocap
   SOURCES
     cli/main.cc
+    cli/bench_commands.cc
     cli/bvh_commands.cc
     cli/calib_commands.cc
     cli/client_commands.cc

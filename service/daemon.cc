@@ -137,6 +137,7 @@ Daemon::Daemon(Config config)
     setup.triangulation = config_.triangulation;
     setup.ik = config_.ik;
   }
+  setup_ = std::make_unique<ProcessorSetup>(setup);
   processor_ = std::make_unique<Processor>(
       setup, &stats_, [this] { return output_pool_.Acquire(); },
       [this](std::unique_ptr<OutputFrame> frame) {

@@ -32,6 +32,7 @@ class context_t;
 namespace mocap {
 
 class Processor;
+struct ProcessorSetup;
 class Recorder;
 class ReplayVerifier;
 
@@ -62,6 +63,9 @@ class Daemon : public ControlHandler {
   // The camera rig (empty for the bvh source).
   const Rig& rig() const { return rig_; }
   PipelineStatsCollector& stats() { return stats_; }
+  // What the processing stages were built from (its pointers point into this daemon): `mocap
+  // bench` builds its own Processor from it, so it measures what mocapd runs.
+  const ProcessorSetup& processor_setup() const { return *setup_; }
   // Replays (input.source: replay) compare what they produce with the recorded outputs.
   const ReplayVerifier* verifier() const { return verifier_.get(); }
 
@@ -97,6 +101,7 @@ class Daemon : public ControlHandler {
   std::unique_ptr<OutputQueue> output_queue_;
   OutputPool output_pool_;
   std::unique_ptr<Source> source_;
+  std::unique_ptr<ProcessorSetup> setup_;
   std::unique_ptr<Processor> processor_;
   std::unique_ptr<Publisher> publisher_;
   std::unique_ptr<Recorder> recorder_;

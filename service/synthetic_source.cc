@@ -38,60 +38,87 @@ std::unique_ptr<SyntheticRig> MakeSyntheticRig(const SyntheticInputConfig& c,
                                         MakeSyntheticRigConfig(c, start_time_ns));
 }
 
+// Views of consecutive frames can arrive interleaved (jitter longer than a frame period): they
+// wait in a heap ordered by simulated arrival until no later frame can come before them.
+struct SyntheticSource::Stream {
+  struct Later {
+    bool operator()(const std::unique_ptr<InputEvent>& a,
+                    const std::unique_ptr<InputEvent>& b) const {
+      return a->camera.arrival_time_ns > b->camera.arrival_time_ns;
+    }
+  };
+  Stream(const SyntheticRig& rig, const DecoderOptions& options)
+      : decoder(rig.rig(), rig.layout(), options) {}
+  std::priority_queue<std::unique_ptr<InputEvent>, std::vector<std::unique_ptr<InputEvent>>, Later>
+      pending;
+  Keypoints2DDecoder decoder;
+  pb::Keypoints2D message;
+  SynthFrame frame;
+  bool started = false, more = false;
+  int64_t first_capture_ns = 0;  // the rig clock's origin: frame 0's capture
+  int64_t frames = 0;
+};
+
 SyntheticSource::SyntheticSource(const SyntheticInputConfig& config,
                                  std::unique_ptr<SyntheticRig> rig)
     : config_(config), rig_(std::move(rig)) {}
 
-void SyntheticSource::Run(const SourceContext& ctx) {
-  // Views of consecutive frames can arrive interleaved (jitter longer than a frame period):
-  // they wait in a heap ordered by simulated arrival until no later frame can come before them.
-  auto later = [](const std::unique_ptr<InputEvent>& a, const std::unique_ptr<InputEvent>& b) {
-    return a->camera.arrival_time_ns > b->camera.arrival_time_ns;
-  };
-  std::priority_queue<std::unique_ptr<InputEvent>, std::vector<std::unique_ptr<InputEvent>>,
-                      decltype(later)>
-      pending(later);
-  DecoderOptions options;
-  options.log_sink = [](const std::string& line) { spdlog::warn("synthetic input: {}", line); };
-  Keypoints2DDecoder decoder(rig_->rig(), rig_->layout(), options);
-  pb::Keypoints2D message;
-  SynthFrame frame;
-  bool more = rig_->Next(&frame);
-  const int64_t start_mono = MonotonicNs();
-  const int64_t start_sim = frame.capture_time_ns;
-  int64_t frames = 0;
-  while (!ctx.stopped()) {
-    // Generate frames until the earliest pending view is due before the next frame's capture.
-    while (more &&
-           (pending.empty() || pending.top()->camera.arrival_time_ns >= frame.capture_time_ns)) {
-      if (config_.max_frames > 0 && frames >= config_.max_frames) {
-        more = false;
-        break;
-      }
-      if (ctx.recorder)
-        ctx.recorder->RecordTruth(frame.frame_number, frame.capture_time_ns, frame.channels,
-                                  frame.keypoints_m);
-      for (size_t c = 0; c < frame.views.size(); ++c) {
-        if (!frame.delivered[c]) continue;
-        std::unique_ptr<InputEvent> event = ctx.pool->Acquire();
-        event->kind = InputEvent::Kind::kCamera;
-        // Through the detector message, as a real detector's frame would come: the pipeline
-        // sees what a recording of it holds, bit for bit.
-        ToMessage(frame.views[c], rig_->rig(), &message);
-        if (!decoder.FromMessage(message, frame.views[c].arrival_time_ns, &event->camera)) {
-          ctx.stats->invalid.fetch_add(1);
-          ctx.pool->Release(std::move(event));
-          continue;
-        }
-        pending.push(std::move(event));
-      }
-      ++frames;
-      more = rig_->Next(&frame);
+SyntheticSource::~SyntheticSource() = default;
+
+std::unique_ptr<InputEvent> SyntheticSource::NextView(InputPool* pool,
+                                                      PipelineStatsCollector* stats,
+                                                      Recorder* recorder) {
+  if (!stream_) {
+    DecoderOptions options;
+    options.log_sink = [](const std::string& line) { spdlog::warn("synthetic input: {}", line); };
+    stream_ = std::make_unique<Stream>(*rig_, options);
+  }
+  Stream& s = *stream_;
+  if (!s.started) {
+    s.more = rig_->Next(&s.frame);
+    s.first_capture_ns = s.frame.capture_time_ns;
+    s.started = true;
+  }
+  // Generate frames until the earliest pending view is due before the next frame's capture.
+  while (s.more && (s.pending.empty() ||
+                    s.pending.top()->camera.arrival_time_ns >= s.frame.capture_time_ns)) {
+    if (config_.max_frames > 0 && s.frames >= config_.max_frames) {
+      s.more = false;
+      break;
     }
-    if (pending.empty()) return;  // the clip ended
-    std::unique_ptr<InputEvent> event =
-        std::move(const_cast<std::unique_ptr<InputEvent>&>(pending.top()));
-    pending.pop();
+    if (recorder)
+      recorder->RecordTruth(s.frame.frame_number, s.frame.capture_time_ns, s.frame.channels,
+                            s.frame.keypoints_m);
+    for (size_t c = 0; c < s.frame.views.size(); ++c) {
+      if (!s.frame.delivered[c]) continue;
+      std::unique_ptr<InputEvent> event = pool->Acquire();
+      event->kind = InputEvent::Kind::kCamera;
+      // Through the detector message, as a real detector's frame would come: the pipeline
+      // sees what a recording of it holds, bit for bit.
+      ToMessage(s.frame.views[c], rig_->rig(), &s.message);
+      if (!s.decoder.FromMessage(s.message, s.frame.views[c].arrival_time_ns, &event->camera)) {
+        stats->invalid.fetch_add(1);
+        pool->Release(std::move(event));
+        continue;
+      }
+      s.pending.push(std::move(event));
+    }
+    ++s.frames;
+    s.more = rig_->Next(&s.frame);
+  }
+  if (s.pending.empty()) return nullptr;  // the clip ended
+  std::unique_ptr<InputEvent> event =
+      std::move(const_cast<std::unique_ptr<InputEvent>&>(s.pending.top()));
+  s.pending.pop();
+  return event;
+}
+
+void SyntheticSource::Run(const SourceContext& ctx) {
+  const int64_t start_mono = MonotonicNs();
+  while (!ctx.stopped()) {
+    std::unique_ptr<InputEvent> event = NextView(ctx.pool, ctx.stats, ctx.recorder);
+    if (!event) return;  // the clip ended
+    const int64_t start_sim = stream_->first_capture_ns;
     const int64_t sim_arrival = event->camera.arrival_time_ns;
     if (config_.realtime) {
       // At `speed` the rig runs that much faster: its clock, capture times included, is scaled.

@@ -24,7 +24,14 @@ std::unique_ptr<SyntheticRig> MakeSyntheticRig(const SyntheticInputConfig& confi
 class SyntheticSource : public Source {
  public:
   SyntheticSource(const SyntheticInputConfig& config, std::unique_ptr<SyntheticRig> rig);
+  ~SyntheticSource() override;
   void Run(const SourceContext& ctx) override;
+  // The next camera view in simulated arrival order (as Run delivers them, before pacing):
+  // camera.arrival_time_ns is the simulated arrival, camera.capture_time_ns the rig's capture
+  // time. Null once the clip (or max_frames) ended. Events come from `pool`; ground truth goes
+  // to `recorder` when given. Run uses it; `mocap bench` drives it without a thread.
+  std::unique_ptr<InputEvent> NextView(InputPool* pool, PipelineStatsCollector* stats,
+                                       Recorder* recorder);
   double fps() const override {
     return (config_.realtime ? config_.speed : 1.0) / rig_->frame_time_s();
   }
@@ -34,8 +41,11 @@ class SyntheticSource : public Source {
   const SyntheticRig& rig() const { return *rig_; }
 
  private:
+  struct Stream;  // generation state: the rig's next frame, views waiting for their arrival
+
   SyntheticInputConfig config_;
   std::unique_ptr<SyntheticRig> rig_;
+  std::unique_ptr<Stream> stream_;
 };
 
 }  // namespace mocap

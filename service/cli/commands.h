@@ -21,6 +21,8 @@ void AddDenoiseCommands(CLI::App& app);
 void AddSessionCommands(CLI::App& app);
 void AddSynthCommands(CLI::App& app);
 void AddIkCommands(CLI::App& app);
+// bench: the pipeline's speed, latency and memory on a synthetic session.
+void AddBenchCommands(CLI::App& app);
 // train, eval-denoise, tune-filters, denoise, model info (service/cli/denoise_commands.cc).
 
 }  // namespace mocap::cli

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   mocap::cli::AddSessionCommands(app);
   mocap::cli::AddSynthCommands(app);
   mocap::cli::AddIkCommands(app);
+  mocap::cli::AddBenchCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

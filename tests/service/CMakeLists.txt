@@ -7,6 +7,7 @@ mocap_add_test(service_tests
     client/coordinates_test.cc
     client/curve_keys_test.cc
     client/wire_test.cc
+    cli/bench_commands_test.cc
     cli/client_commands_test.cc
     cli/replay_commands_test.cc
     config_test.cc

@@ -1,0 +1,400 @@
+// mocap bench: the daemon's pipeline timed on a synthetic session.
+//
+// Throughput (default): the processing stages mocapd runs (service/processor.h, built from the
+// very ProcessorSetup a Daemon makes of the config) driven on one thread as fast as they go,
+// with the synthetic rig's camera views fed in their simulated arrival order (their generation
+// is not timed: it stands in for the detectors), and each output frame encoded for the wire as
+// the publisher does. --live: a whole mocapd (source, processing and publisher threads) on the
+// synthetic rig paced at --fps, with a subscriber measuring what arrives.
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ik/input_error.h"
+#include "service/cli/commands.h"
+#include "service/cli/progress.h"
+#include "service/client/client.h"
+#include "service/client/wire.h"
+#include "service/clock.h"
+#include "service/config.h"
+#include "service/daemon.h"
+#include "service/logging.h"
+#include "service/processor.h"
+#include "service/stats.h"
+#include "service/synthetic_source.h"
+
+namespace mocap::cli {
+namespace {
+
+struct BenchArgs {
+  int cameras = 8;
+  int subjects = 1;
+  int64_t frames = 3000;
+  std::string json;
+  std::string config;
+  bool live = false;
+  double fps = 120.0;
+  std::string filter;  // "": the config's (model), or one_euro where the model cannot run
+  int lookahead = -1;  // -1: the config's
+  bool allow_fps_mismatch = false;
+};
+
+// Peak resident set size of this process (VmHWM), MB; 0 when /proc is not there.
+double PeakRssMb() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;  // kB
+  return 0.0;
+}
+
+// Per-stage samples (ns) -> {name: {p50_us, p99_us}}, in the order stages were first named.
+class StageTimes {
+ public:
+  void Add(const std::string& stage, int64_t ns) {
+    auto [it, fresh] = index_.try_emplace(stage, samples_.size());
+    if (fresh) samples_.emplace_back(stage, std::vector<int64_t>{});
+    samples_[it->second].second.push_back(ns);
+  }
+  nlohmann::ordered_json Json() {
+    nlohmann::ordered_json out = nlohmann::ordered_json::object();
+    for (auto& [name, samples] : samples_) {
+      const size_t n = samples.size();
+      const double p50 = Percentile(&samples, 50) / 1e3, p99 = Percentile(&samples, 99) / 1e3;
+      out[name] = {{"p50_us", std::round(p50 * 10) / 10},
+                   {"p99_us", std::round(p99 * 10) / 10},
+                   {"samples", n}};
+    }
+    return out;
+  }
+
+ private:
+  std::map<std::string, size_t> index_;
+  std::vector<std::pair<std::string, std::vector<int64_t>>> samples_;
+};
+
+// The config the bench runs: the embedded default (or --config) with the synthetic rig at
+// --cameras and the filter options applied.
+Config BenchConfig(const BenchArgs& args) {
+  Config config = args.config.empty() ? DefaultConfig() : LoadConfig(args.config);
+  if (config.input.source != SourceKind::kSynthetic)
+    throw InputError(config.source,
+                     "field 'input.source': mocap bench runs the synthetic rig, not " +
+                         std::string(SourceKindName(config.input.source)));
+  config.input.synthetic.cameras = args.cameras;
+  config.input.synthetic.loop = true;
+  config.input.synthetic.max_frames = args.frames;
+  config.recording.enabled = false;
+  config.publish.data_endpoint = "tcp://127.0.0.1:*";
+  config.publish.control_endpoint = "tcp://127.0.0.1:*";
+  config.logging.level = "warn";
+  config.logging.stats_interval_s = 0;
+  config.logging.file.clear();
+  if (!args.filter.empty()) config.filter.kind = args.filter;
+  if (args.lookahead >= 0) config.filter.lookahead = args.lookahead;
+  if (args.allow_fps_mismatch) config.filter.allow_fps_mismatch = true;
+  return config;
+}
+
+// The bundled model runs at the rate it was trained at (30 fps) only: a live run at another
+// rate without an explicit --filter times the One Euro filter instead, and says so.
+void ChooseLiveFilter(const BenchArgs& args, double clip_fps, Config* config) {
+  if (!args.filter.empty() || config->filter.kind != "model" || args.allow_fps_mismatch) return;
+  if (std::abs(args.fps - clip_fps) < 1e-6) return;
+  std::fprintf(stderr,
+               "mocap bench: the model runs at the rate it was trained at (%.0f fps); timing the "
+               "one_euro filter at %.0f "
+               "fps (--filter model --allow-fps-mismatch to time the model anyway)\n",
+               clip_fps, args.fps);
+  config->filter.kind = "one_euro";
+}
+
+nlohmann::ordered_json RunThroughput(const BenchArgs& args) {
+  const Config config = BenchConfig(args);
+  CheckConfig(config);
+  // A Daemon builds the stages' setup from the config exactly as mocapd does (it binds and
+  // starts nothing here); its own processor gets no filter so the model is loaded only once.
+  Config shell = config;
+  shell.filter = FilterConfig{};
+  shell.filter.kind = "none";
+  shell.input.synthetic.realtime = false;
+  Daemon daemon(shell);
+  ProcessorSetup setup = daemon.processor_setup();
+  setup.filter = config.filter;
+
+  SyntheticInputConfig synthetic = config.input.synthetic;
+  synthetic.realtime = false;  // the simulated arrival times are the pipeline clock
+  SyntheticSource source(synthetic,
+                         MakeSyntheticRig(synthetic, config.skeleton.keypoint_map, RealtimeNs()));
+  PipelineStatsCollector stats;
+  for (const std::string& camera : source.cameras()) stats.RegisterCamera(camera);
+  InputPool input_pool;
+
+  StageTimes stages;
+  std::string wire_bytes;
+  std::unique_ptr<OutputFrame> spare;
+  int64_t frames_out = 0;
+  int64_t encode_ns_in_call = 0;
+  Processor processor(
+      setup, &stats, [&] { return spare ? std::move(spare) : std::make_unique<OutputFrame>(); },
+      [&](std::unique_ptr<OutputFrame> out) {
+        const int64_t start = MonotonicNs();
+        wire::EncodeMessage(wire::kTopicFrame, out->frame, &wire_bytes);
+        const int64_t encode_ns = MonotonicNs() - start;
+        encode_ns_in_call += encode_ns;
+        const pb::StageLatency& l = out->frame.latency();
+        if (out->frame.subjects(0).views() > 0) {
+          stages.Add("triangulate", l.triangulate_ns());
+          stages.Add("ik", l.ik_ns());
+        }
+        stages.Add("filter", l.filter_ns());
+        stages.Add("encode", encode_ns);
+        ++frames_out;
+        spare = std::move(out);
+      });
+  std::fprintf(stderr, "mocap bench: %d cameras, %lld frames, filter %s (lookahead %d)\n",
+               args.cameras, static_cast<long long>(args.frames), processor.filter_name().c_str(),
+               processor.lookahead());
+
+  ProgressBar progress;
+  int64_t busy_ns = 0, clock_ns = std::numeric_limits<int64_t>::min();
+  const int64_t wall_start = MonotonicNs();
+  while (std::unique_ptr<InputEvent> event = source.NextView(&input_pool, &stats, nullptr)) {
+    // As the daemon's processing thread does with a simulated clock (Daemon::RunProcessing).
+    clock_ns = std::max(clock_ns, event->camera.arrival_time_ns);
+    event->arrival_ns = clock_ns;
+    event->camera.arrival_time_ns = clock_ns;
+    const uint64_t sets_before = stats.sets.load();
+    encode_ns_in_call = 0;
+    const int64_t start = MonotonicNs();
+    event->received_ns = start;
+    processor.Process(*event, clock_ns);
+    const int64_t took = MonotonicNs() - start;
+    busy_ns += took;
+    const uint64_t sets = stats.sets.load() - sets_before;
+    // A view that completed no set: the assembler's work for one camera view. One that
+    // completed exactly one set: a frame's whole way through the stages and the encoder.
+    if (sets == 0) stages.Add("assembly_per_view", took);
+    if (sets == 1) stages.Add("frame_total", took);
+    input_pool.Release(std::move(event));
+    progress.Update(static_cast<double>(frames_out), static_cast<double>(args.frames),
+                    frames_out * 1e9 / std::max<int64_t>(1, busy_ns), "frames/s", -1, "bench");
+  }
+  const int64_t flush_start = MonotonicNs();
+  processor.Flush();
+  busy_ns += MonotonicNs() - flush_start;
+  const double wall_s = (MonotonicNs() - wall_start) / 1e9;
+  progress.Clear();
+  if (frames_out == 0) throw std::runtime_error("no frame came out of the pipeline");
+
+  nlohmann::ordered_json out;
+  out["mode"] = "throughput";
+  out["cameras"] = args.cameras;
+  out["subjects"] = args.subjects;
+  out["frames"] = frames_out;
+  out["filter"] = processor.filter_name();
+  out["lookahead"] = processor.lookahead();
+  out["fps"] = std::round(frames_out * 1e10 / static_cast<double>(busy_ns)) / 10;
+  out["pipeline_s"] = busy_ns / 1e9;
+  out["wall_s"] = wall_s;  // also the synthetic rig's generation, not part of the pipeline
+  out["stages"] = stages.Json();
+  out["ik_failures"] = stats.ik_failures.load();
+  out["incomplete_sets"] = stats.incomplete_sets.load();
+  out["rss_mb"] = std::round(PeakRssMb() * 10) / 10;
+  return out;
+}
+
+nlohmann::ordered_json RunLive(const BenchArgs& args) {
+  Config config = BenchConfig(args);
+  // The rig's clip rate decides the playback speed that makes --fps.
+  const std::unique_ptr<SyntheticRig> probe =
+      MakeSyntheticRig(config.input.synthetic, config.skeleton.keypoint_map, 0);
+  const double clip_fps = 1.0 / probe->frame_time_s();
+  config.input.synthetic.realtime = true;
+  config.input.synthetic.speed = args.fps / clip_fps;
+  ChooseLiveFilter(args, clip_fps, &config);
+  CheckConfig(config);
+  spdlog::set_level(spdlog::level::warn);
+
+  Daemon daemon(config);
+  daemon.Bind();
+  std::atomic<bool> stop{false};
+  StageTimes stages;
+  std::vector<int64_t> latencies, compute;  // compute: without the filter's lookahead wait
+  latencies.reserve(static_cast<size_t>(args.frames));
+  compute.reserve(static_cast<size_t>(args.frames));
+  ClientCounters counters;
+  std::thread subscriber([&] {
+    ClientOptions options;
+    options.data_endpoint = daemon.data_endpoint();
+    options.control_endpoint = daemon.control_endpoint();
+    options.receive_hwm = 1000;
+    Client client(options);
+    while (!stop.load()) {
+      std::optional<ClientEvent> event = client.Next(20);
+      if (!event) continue;
+      if (event->kind != ClientEvent::kFrame) continue;
+      const pb::Frame& frame = *event->frame;
+      const pb::StageLatency& l = frame.latency();
+      latencies.push_back(l.pipeline_ns());
+      compute.push_back(l.pipeline_ns() - l.lookahead_ns());
+      stages.Add("assembly_wait", l.assembly_ns());
+      stages.Add("triangulate", l.triangulate_ns());
+      stages.Add("ik", l.ik_ns());
+      stages.Add("filter", l.filter_ns());
+      stages.Add("lookahead_wait", l.lookahead_ns());
+      stages.Add("queue", l.queue_ns());
+    }
+    counters = client.counters();
+  });
+  daemon.Start();
+  std::fprintf(stderr, "mocap bench --live: %d cameras at %.0f fps, %lld frames, filter %s\n",
+               args.cameras, args.fps, static_cast<long long>(args.frames),
+               config.filter.kind.c_str());
+  ProgressBar progress;
+  const int64_t start = MonotonicNs();
+  const double expected_s = args.frames / args.fps;
+  while (!daemon.WaitFinished(100)) {
+    const double t = (MonotonicNs() - start) / 1e9;
+    progress.Update(t, expected_s, daemon.stats().frames_out.load() / std::max(t, 1e-3), "frames/s",
+                    -1, "live");
+    if (t > expected_s * 3 + 30) {
+      progress.Clear();
+      throw std::runtime_error("the daemon did not finish " + std::to_string(args.frames) +
+                               " frames in " + std::to_string(static_cast<int>(t)) + " s");
+    }
+  }
+  const double elapsed_s = (MonotonicNs() - start) / 1e9;
+  progress.Clear();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the last frames in flight
+  stop = true;
+  subscriber.join();
+  const pb::PipelineStats s = daemon.stats().Stats(MonotonicNs());
+  const int lookahead = daemon.config().filter.kind == "none" ? 0 : config.filter.lookahead;
+  daemon.Stop();
+  if (latencies.empty()) throw std::runtime_error("the subscriber received no frame");
+
+  nlohmann::ordered_json out;
+  out["mode"] = "live";
+  out["cameras"] = args.cameras;
+  out["subjects"] = args.subjects;
+  out["frames"] = s.frames_out();
+  out["filter"] = config.filter.kind;
+  out["lookahead"] = lookahead;
+  out["fps"] = std::round(s.frames_out() / elapsed_s * 10) / 10;
+  out["target_fps"] = args.fps;
+  std::vector<int64_t> sorted = latencies;
+  out["latency_p50_ms"] = std::round(Percentile(&sorted, 50) / 1e4) / 100;
+  out["latency_p99_ms"] = std::round(Percentile(&sorted, 99) / 1e4) / 100;
+  out["latency_max_ms"] = std::round(Percentile(&sorted, 100) / 1e4) / 100;
+  // The same less the time a frame waited in the filter for its lookahead frames: the compute
+  // (and late-camera) part of the latency.
+  out["latency_no_lookahead_p50_ms"] = std::round(Percentile(&compute, 50) / 1e4) / 100;
+  out["latency_no_lookahead_p99_ms"] = std::round(Percentile(&compute, 99) / 1e4) / 100;
+  // Frames lost anywhere between the rig and the subscriber: camera views the input queue
+  // dropped, frames the output queue dropped, and sequence numbers the subscriber never saw.
+  const uint64_t missed = counters.missed_frames;
+  out["dropped"] = s.input_queue_drops() + missed;
+  out["input_queue_drops"] = s.input_queue_drops();
+  out["output_queue_drops"] = s.output_queue_drops();
+  out["subscriber_missed"] = missed;
+  out["received"] = latencies.size();
+  out["incomplete_sets"] = s.incomplete_sets();
+  out["stages"] = stages.Json();
+  out["rss_mb"] = std::round(PeakRssMb() * 10) / 10;
+  return out;
+}
+
+void PrintSummary(const nlohmann::ordered_json& r) {
+  std::printf(
+      "%s: %s cameras, %s frames, filter %s (lookahead %s): %.1f frames/s, peak RSS %.1f MB\n",
+      r["mode"].get<std::string>().c_str(), r["cameras"].dump().c_str(), r["frames"].dump().c_str(),
+      r["filter"].get<std::string>().c_str(), r["lookahead"].dump().c_str(), r["fps"].get<double>(),
+      r["rss_mb"].get<double>());
+  for (const auto& [name, s] : r["stages"].items())
+    std::printf("  %-18s p50 %9.1f us   p99 %9.1f us\n", name.c_str(), s["p50_us"].get<double>(),
+                s["p99_us"].get<double>());
+  if (r.contains("latency_p50_ms"))
+    std::printf(
+        "  latency (last camera frame received -> published): p50 %.2f ms p99 %.2f ms "
+        "(without the lookahead wait: p50 %.2f ms p99 %.2f ms), dropped %s\n",
+        r["latency_p50_ms"].get<double>(), r["latency_p99_ms"].get<double>(),
+        r["latency_no_lookahead_p50_ms"].get<double>(),
+        r["latency_no_lookahead_p99_ms"].get<double>(), r["dropped"].dump().c_str());
+}
+
+}  // namespace
+
+void AddBenchCommands(CLI::App& app) {
+  auto args = std::make_shared<BenchArgs>();
+  CLI::App* bench = app.add_subcommand(
+      "bench",
+      "Time mocapd's pipeline on a synthetic session (the embedded default's rig, clip and "
+      "keypoint map).\n"
+      "Default: the processing stages (assembly, triangulation, IK, filter, wire encoding) on "
+      "one thread as fast as they go; fps is frames per second of pipeline time (the rig's "
+      "generation of camera views is not counted). Stages report p50/p99 in us: "
+      "assembly_per_view (one camera view into the assembler), triangulate, ik, filter, encode, "
+      "frame_total (the view that completes a frame, through every stage).\n"
+      "--live: a whole mocapd (source, processing, publisher threads) fed at --fps, with a "
+      "subscriber; latency is last camera frame received -> frame published, including "
+      "waits for late cameras and the lookahead.\n"
+      "The bundled model runs at 30 fps only: --live at another rate times the one_euro filter "
+      "unless --filter says otherwise (--filter model --allow-fps-mismatch times the model at a "
+      "rate it was not trained for: its cost, not its output, is meaningful).\n"
+      "Use taskset -c N for one core. Speed is machine-dependent; nothing is asserted.");
+  bench->add_option("--cameras", args->cameras, "Synthetic cameras")
+      ->check(CLI::Range(2, 32))
+      ->capture_default_str();
+  bench->add_option("--subjects", args->subjects, "Subjects (the pipeline tracks one)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  bench->add_option("--frames", args->frames, "Frames to run")
+      ->check(CLI::Range(int64_t{1}, int64_t{100000000}))
+      ->capture_default_str();
+  bench->add_option("--json", args->json, "Write the figures as JSON to this file");
+  bench->add_option("--config", args->config,
+                    "mocapd config to take the rig and stage settings from (synthetic source; "
+                    "default: the embedded default)");
+  bench->add_flag("--live", args->live, "Run mocapd paced at --fps and measure latency and drops");
+  bench->add_option("--fps", args->fps, "Frame rate of --live")
+      ->check(CLI::Range(1.0, 1000.0))
+      ->capture_default_str();
+  bench->add_option("--filter", args->filter,
+                    "model, one_euro, butterworth, savgol, gaussian or none (default: the "
+                    "config's, the bundled model)");
+  bench
+      ->add_option("--lookahead", args->lookahead,
+                   "Filter lookahead in frames (default: the config's, 4)")
+      ->check(CLI::Range(0, 64));
+  bench->add_flag("--allow-fps-mismatch", args->allow_fps_mismatch,
+                  "Let the model run at a rate other than the one it was trained at");
+  bench->callback([args] {
+    if (args->subjects > 1) {
+      std::cerr << "mocap bench: --subjects " << args->subjects
+                << ": the pipeline tracks one subject per daemon (service/processor.h); "
+                   "several subjects are not supported\n";
+      throw CliExit{2};
+    }
+    const nlohmann::ordered_json result = args->live ? RunLive(*args) : RunThroughput(*args);
+    PrintSummary(result);
+    if (!args->json.empty()) {
+      std::ofstream file(args->json);
+      file << result.dump(2) << "\n";
+      if (!file) throw InputError(args->json, 0, "cannot write the JSON file");
+    }
+  });
+}
+
+}  // namespace mocap::cli

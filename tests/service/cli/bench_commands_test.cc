@@ -1,0 +1,77 @@
+// mocap bench end to end: the figures it reports are there and make sense (their values are
+// the machine's; nothing here asserts a speed).
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "tests/service/cli/run_command.h"
+#include "tests/service/test_util.h"
+
+namespace mocap {
+namespace {
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+void ExpectStage(const nlohmann::json& stages, const std::string& name) {
+  ASSERT_TRUE(stages.contains(name)) << stages.dump();
+  const double p50 = stages[name]["p50_us"], p99 = stages[name]["p99_us"];
+  EXPECT_GE(p50, 0.0) << name;
+  EXPECT_LE(p50, p99) << name;
+  EXPECT_GT(stages[name]["samples"].get<int>(), 0) << name;
+}
+
+TEST(MocapBench, ThroughputReportsEveryStageOfTheDefaultPipeline) {
+  const std::string dir = test::TempDir("bench_cli");
+  const test::CommandResult run =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " bench --cameras 4 --frames 40 --json " +
+                       dir + "/bench.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  const nlohmann::json r = ReadJson(dir + "/bench.json");
+  EXPECT_EQ(r["mode"], "throughput");
+  EXPECT_EQ(r["filter"], "model");  // the embedded default's
+  EXPECT_EQ(r["lookahead"], 4);
+  EXPECT_EQ(r["cameras"], 4);
+  EXPECT_EQ(r["frames"], 40);  // the lookahead's frames come out at the end too
+  EXPECT_GT(r["fps"].get<double>(), 0.0);
+  EXPECT_GT(r["rss_mb"].get<double>(), 0.0);
+  for (const char* stage :
+       {"assembly_per_view", "triangulate", "ik", "filter", "encode", "frame_total"})
+    ExpectStage(r["stages"], stage);
+  EXPECT_NE(run.output.find("frames/s"), std::string::npos) << run.output;
+}
+
+TEST(MocapBench, LiveReportsLatencyAndDrops) {
+  const std::string dir = test::TempDir("bench_live_cli");
+  const test::CommandResult run = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " bench --live --fps 120 --cameras 4 --frames 90 --json " +
+      dir + "/live.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  // The model runs at 30 fps only: a 120 fps run says it times the classical filter.
+  EXPECT_NE(run.output.find("one_euro"), std::string::npos) << run.output;
+  const nlohmann::json r = ReadJson(dir + "/live.json");
+  EXPECT_EQ(r["mode"], "live");
+  EXPECT_EQ(r["filter"], "one_euro");
+  EXPECT_GT(r["fps"].get<double>(), 0.0);
+  EXPECT_GT(r["rss_mb"].get<double>(), 0.0);
+  EXPECT_GT(r["received"].get<int>(), 0);
+  const double p50 = r["latency_p50_ms"], p99 = r["latency_p99_ms"];
+  EXPECT_GT(p50, 0.0);
+  EXPECT_LE(p50, p99);
+  EXPECT_GE(r["dropped"].get<int>(), 0);
+  for (const char* stage : {"triangulate", "ik", "filter", "queue"})
+    ExpectStage(r["stages"], stage);
+}
+
+TEST(MocapBench, RefusesSeveralSubjects) {
+  const test::CommandResult run =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " bench --subjects 2 --frames 5");
+  EXPECT_EQ(run.status, 2) << run.output;
+  EXPECT_NE(run.output.find("one subject"), std::string::npos) << run.output;
+}
+
+}  // namespace
+}  // namespace mocap
