@@ -28,6 +28,12 @@ max_missed_pct="${SOAK_MAX_MISSED_PCT:-1}"
 data="${SOAK_DATA_ENDPOINT:-tcp://127.0.0.1:47670}"
 control="${SOAK_CONTROL_ENDPOINT:-tcp://127.0.0.1:47671}"
 bin="${MOCAP_BUILD_DIR:-build}/service"
+# Debian's python3 has python3-zmq (another python3 first on PATH may not).
+python="${SOAK_PYTHON:-$( [ -x /usr/bin/python3 ] && echo /usr/bin/python3 || echo python3 )}"
+"$python" -c 'import zmq' 2>/dev/null || {
+  echo "soak: $python cannot import zmq (apt-get install python3-zmq, or set SOAK_PYTHON)" >&2
+  exit 2
+}
 for tool in "$bin/mocapd" "$bin/mocap"; do
   [ -x "$tool" ] || { echo "soak: $tool not built (ninja -C build mocapd mocap)" >&2; exit 2; }
 done
@@ -82,7 +88,7 @@ echo "soak: mocapd pid $mocapd_pid, 120 fps synthetic input for $seconds s, work
 echo_pid=$!
 pids+=("$echo_pid")
 # The slow subscriber: a plain SUB socket with a small queue, sleeping on every frame.
-python3 - "$data" "$seconds" "$slow_ms" > "$work/slow.out" 2>&1 <<'EOF' &
+"$python" - "$data" "$seconds" "$slow_ms" > "$work/slow.out" 2>&1 <<'EOF' &
 import sys, time, zmq
 endpoint, seconds, sleep_ms = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 sub = zmq.Context().socket(zmq.SUB)
@@ -129,10 +135,11 @@ echo "soak: the fast subscriber (mocap echo, last report):"
 grep -v '^$' "$work/echo.out" | tail -4 | sed 's/^/  /'
 sed 's/^/  /' "$work/slow.out"
 python3 - "$work/status.json" "$rss_start" "$rss_end" "$rss_peak" "$max_growth_mb" \
-  "$max_missed_pct" "$session_ok" "$session" "$work/session.out" "$work/echo.out" <<'EOF'
+  "$max_missed_pct" "$session_ok" "$session" "$work/session.out" "$work/echo.out" \
+  "$work/slow.out" <<'EOF'
 import json, re, sys
 (status_file, rss_start, rss_end, rss_peak, max_growth, max_missed, session_ok, session, session_out,
- echo) = sys.argv[1:]
+ echo, slow) = sys.argv[1:]
 s = json.load(open(status_file))
 st, rec = s.get("stats", {}), s.get("recording", {})
 n = lambda d, k: int(d.get(k, 0))
@@ -154,7 +161,11 @@ summary = re.search(r"mocap echo: (\d+) frames, (\d+) missed", open(echo).read()
 got, missed = (int(summary[1]), int(summary[2])) if summary else (0, 0)
 missed_pct = 100.0 * missed / max(1, got + missed)
 print(f"soak: fast subscriber: {got} frames, {missed} missed ({missed_pct:.2f}%)")
-ok = growth_mb <= float(max_growth) and session_ok == "1" and got > 0 and missed_pct <= float(max_missed)
+slow_ran = "slow subscriber:" in open(slow).read()
+if not slow_ran:
+    print("soak: FAILED: the slow subscriber did not run")
+ok = (growth_mb <= float(max_growth) and session_ok == "1" and got > 0 and
+      missed_pct <= float(max_missed) and slow_ran)
 if got == 0 or missed_pct > float(max_missed):
     print(f"soak: FAILED: the fast subscriber missed {missed_pct:.2f}% (limit {max_missed}%)")
 if growth_mb > float(max_growth):
