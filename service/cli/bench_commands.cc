@@ -21,6 +21,8 @@
 #include <thread>
 #include <vector>
 
+#include <time.h>
+
 #include "ik/input_error.h"
 #include "service/cli/commands.h"
 #include "service/cli/progress.h"
@@ -48,6 +50,7 @@ struct BenchArgs {
   std::string filter;  // "": the config's (model), or one_euro where the model cannot run
   int lookahead = -1;  // -1: the config's
   bool allow_fps_mismatch = false;
+  double camera_drop = -1;  // -1: the config's (input.synthetic.camera_drop)
 };
 
 // Peak resident set size of this process (VmHWM), MB; 0 when /proc is not there.
@@ -57,6 +60,13 @@ double PeakRssMb() {
   while (std::getline(status, line))
     if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;  // kB
   return 0.0;
+}
+
+// CPU time of the calling thread (ns): preemption by other processes does not count.
+int64_t ThreadCpuNs() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<int64_t>(t.tv_sec) * 1000000000 + t.tv_nsec;
 }
 
 // Per-stage samples (ns) -> {name: {p50_us, p99_us}}, in the order stages were first named.
@@ -95,6 +105,7 @@ Config BenchConfig(const BenchArgs& args) {
   config.input.synthetic.cameras = args.cameras;
   config.input.synthetic.loop = true;
   config.input.synthetic.max_frames = args.frames;
+  if (args.camera_drop >= 0) config.input.synthetic.camera_drop = args.camera_drop;
   config.recording.enabled = false;
   config.publish.data_endpoint = "tcp://127.0.0.1:*";
   config.publish.control_endpoint = "tcp://127.0.0.1:*";
@@ -111,7 +122,7 @@ Config BenchConfig(const BenchArgs& args) {
 // rate without an explicit --filter times the One Euro filter instead, and says so.
 void ChooseLiveFilter(const BenchArgs& args, double clip_fps, Config* config) {
   if (!args.filter.empty() || config->filter.kind != "model" || args.allow_fps_mismatch) return;
-  if (std::abs(args.fps - clip_fps) < 1e-6) return;
+  if (std::abs(args.fps - clip_fps) < 1e-3 * clip_fps) return;  // 1/0.0333333 s is 30 fps
   std::fprintf(stderr,
                "mocap bench: the model runs at the rate it was trained at (%.0f fps); timing the "
                "one_euro filter at %.0f "
@@ -168,7 +179,7 @@ nlohmann::ordered_json RunThroughput(const BenchArgs& args) {
                processor.lookahead());
 
   ProgressBar progress;
-  int64_t busy_ns = 0, clock_ns = std::numeric_limits<int64_t>::min();
+  int64_t busy_ns = 0, busy_cpu_ns = 0, clock_ns = std::numeric_limits<int64_t>::min();
   const int64_t wall_start = MonotonicNs();
   while (std::unique_ptr<InputEvent> event = source.NextView(&input_pool, &stats, nullptr)) {
     // As the daemon's processing thread does with a simulated clock (Daemon::RunProcessing).
@@ -177,23 +188,26 @@ nlohmann::ordered_json RunThroughput(const BenchArgs& args) {
     event->camera.arrival_time_ns = clock_ns;
     const uint64_t sets_before = stats.sets.load();
     encode_ns_in_call = 0;
-    const int64_t start = MonotonicNs();
+    const int64_t start = MonotonicNs(), start_cpu = ThreadCpuNs();
     event->received_ns = start;
     processor.Process(*event, clock_ns);
-    const int64_t took = MonotonicNs() - start;
+    const int64_t took = MonotonicNs() - start, took_cpu = ThreadCpuNs() - start_cpu;
     busy_ns += took;
+    busy_cpu_ns += took_cpu;
     const uint64_t sets = stats.sets.load() - sets_before;
     // A view that completed no set: the assembler's work for one camera view. One that
     // completed exactly one set: a frame's whole way through the stages and the encoder.
     if (sets == 0) stages.Add("assembly_per_view", took);
     if (sets == 1) stages.Add("frame_total", took);
+    if (sets == 1) stages.Add("frame_total_cpu", took_cpu);
     input_pool.Release(std::move(event));
     progress.Update(static_cast<double>(frames_out), static_cast<double>(args.frames),
                     frames_out * 1e9 / std::max<int64_t>(1, busy_ns), "frames/s", -1, "bench");
   }
-  const int64_t flush_start = MonotonicNs();
+  const int64_t flush_start = MonotonicNs(), flush_start_cpu = ThreadCpuNs();
   processor.Flush();
   busy_ns += MonotonicNs() - flush_start;
+  busy_cpu_ns += ThreadCpuNs() - flush_start_cpu;
   const double wall_s = (MonotonicNs() - wall_start) / 1e9;
   progress.Clear();
   if (frames_out == 0) throw std::runtime_error("no frame came out of the pipeline");
@@ -206,6 +220,8 @@ nlohmann::ordered_json RunThroughput(const BenchArgs& args) {
   out["filter"] = processor.filter_name();
   out["lookahead"] = processor.lookahead();
   out["fps"] = std::round(frames_out * 1e10 / static_cast<double>(busy_ns)) / 10;
+  // The same on this thread's CPU time: what other processes on the core took is left out.
+  out["fps_cpu"] = std::round(frames_out * 1e10 / static_cast<double>(busy_cpu_ns)) / 10;
   out["pipeline_s"] = busy_ns / 1e9;
   out["wall_s"] = wall_s;  // also the synthetic rig's generation, not part of the pipeline
   out["stages"] = stages.Json();
@@ -231,7 +247,9 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
   daemon.Bind();
   std::atomic<bool> stop{false};
   StageTimes stages;
-  std::vector<int64_t> latencies, compute;  // compute: without the filter's lookahead wait
+  // compute: without the filter's lookahead wait; complete: sets with every camera (no wait
+  // for a late or lost camera frame until the assembly timeout).
+  std::vector<int64_t> latencies, compute, complete;
   latencies.reserve(static_cast<size_t>(args.frames));
   compute.reserve(static_cast<size_t>(args.frames));
   ClientCounters counters;
@@ -249,6 +267,9 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
       const pb::StageLatency& l = frame.latency();
       latencies.push_back(l.pipeline_ns());
       compute.push_back(l.pipeline_ns() - l.lookahead_ns());
+      if (frame.subjects_size() > 0 &&
+          frame.subjects(0).views() == static_cast<uint32_t>(args.cameras))
+        complete.push_back(l.pipeline_ns() - l.lookahead_ns());
       stages.Add("assembly_wait", l.assembly_ns());
       stages.Add("triangulate", l.triangulate_ns());
       stages.Add("ik", l.ik_ns());
@@ -302,6 +323,11 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
   // (and late-camera) part of the latency.
   out["latency_no_lookahead_p50_ms"] = std::round(Percentile(&compute, 50) / 1e4) / 100;
   out["latency_no_lookahead_p99_ms"] = std::round(Percentile(&compute, 99) / 1e4) / 100;
+  // And of those, the frames whose every camera arrived (the others waited for the assembly
+  // timeout, input.assembly_timeout_frames): the pipeline's compute and queueing alone.
+  out["complete_sets"] = complete.size();
+  out["latency_complete_p50_ms"] = std::round(Percentile(&complete, 50) / 1e4) / 100;
+  out["latency_complete_p99_ms"] = std::round(Percentile(&complete, 99) / 1e4) / 100;
   // Frames lost anywhere between the rig and the subscriber: camera views the input queue
   // dropped, frames the output queue dropped, and sequence numbers the subscriber never saw.
   const uint64_t missed = counters.missed_frames;
@@ -328,10 +354,12 @@ void PrintSummary(const nlohmann::ordered_json& r) {
   if (r.contains("latency_p50_ms"))
     std::printf(
         "  latency (last camera frame received -> published): p50 %.2f ms p99 %.2f ms "
-        "(without the lookahead wait: p50 %.2f ms p99 %.2f ms), dropped %s\n",
+        "(without the lookahead wait: p50 %.2f ms p99 %.2f ms; of those, sets with every camera: "
+        "p50 %.2f ms p99 %.2f ms), dropped %s\n",
         r["latency_p50_ms"].get<double>(), r["latency_p99_ms"].get<double>(),
         r["latency_no_lookahead_p50_ms"].get<double>(),
-        r["latency_no_lookahead_p99_ms"].get<double>(), r["dropped"].dump().c_str());
+        r["latency_no_lookahead_p99_ms"].get<double>(), r["latency_complete_p50_ms"].get<double>(),
+        r["latency_complete_p99_ms"].get<double>(), r["dropped"].dump().c_str());
 }
 
 }  // namespace
@@ -346,7 +374,9 @@ void AddBenchCommands(CLI::App& app) {
       "one thread as fast as they go; fps is frames per second of pipeline time (the rig's "
       "generation of camera views is not counted). Stages report p50/p99 in us: "
       "assembly_per_view (one camera view into the assembler), triangulate, ik, filter, encode, "
-      "frame_total (the view that completes a frame, through every stage).\n"
+      "frame_total (the view that completes a frame, through every stage), frame_total_cpu (the "
+      "same on the thread's CPU clock: time other processes took the core is left out; so is "
+      "fps_cpu).\n"
       "--live: a whole mocapd (source, processing, publisher threads) fed at --fps, with a "
       "subscriber; latency is last camera frame received -> frame published, including "
       "waits for late cameras and the lookahead.\n"
@@ -378,6 +408,11 @@ void AddBenchCommands(CLI::App& app) {
       ->add_option("--lookahead", args->lookahead,
                    "Filter lookahead in frames (default: the config's, 4)")
       ->check(CLI::Range(0, 64));
+  bench
+      ->add_option("--camera-drop", args->camera_drop,
+                   "Probability that the rig loses a camera frame (default: the config's, "
+                   "0.005); a set with a camera missing waits for the assembly timeout")
+      ->check(CLI::Range(0.0, 1.0));
   bench->add_flag("--allow-fps-mismatch", args->allow_fps_mismatch,
                   "Let the model run at a rate other than the one it was trained at");
   bench->callback([args] {
