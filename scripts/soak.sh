@@ -14,7 +14,8 @@
 # Environment: SOAK_SECONDS, SOAK_WARMUP_SECONDS (10), SOAK_SLOW_SLEEP_MS (20),
 # SOAK_MAX_GROWTH_MB (32: more RSS growth than this fails), SOAK_MAX_MISSED_PCT (1: the fast
 # subscriber missing more of the frames than this fails), SOAK_DATA_ENDPOINT /
-# SOAK_CONTROL_ENDPOINT (tcp://127.0.0.1:47670 / 47671), MOCAP_BUILD_DIR (build).
+# SOAK_CONTROL_ENDPOINT (tcp://127.0.0.1:47670 / 47671), MOCAP_BUILD_DIR (build), SOAK_KEEP=1
+# (keep the work folder, recording included, which is otherwise removed after a pass).
 # Exit status 0 when the memory stayed within bounds, the fast subscriber got (nearly) every
 # frame despite the slow one, and the killed recording is readable; 1 otherwise.
 set -euo pipefail
@@ -134,6 +135,7 @@ fi
 echo "soak: the fast subscriber (mocap echo, last report):"
 grep -v '^$' "$work/echo.out" | tail -4 | sed 's/^/  /'
 sed 's/^/  /' "$work/slow.out"
+set +e
 python3 - "$work/status.json" "$rss_start" "$rss_end" "$rss_peak" "$max_growth_mb" \
   "$max_missed_pct" "$session_ok" "$session" "$work/session.out" "$work/echo.out" \
   "$work/slow.out" <<'EOF'
@@ -173,3 +175,11 @@ if growth_mb > float(max_growth):
 print("soak: " + ("PASSED" if ok else "FAILED"))
 sys.exit(0 if ok else 1)
 EOF
+verdict=$?
+# The recording is ~40 MB a minute: kept when the soak failed or SOAK_KEEP=1.
+if [ "$verdict" = 0 ] && [ "${SOAK_KEEP:-0}" != 1 ]; then
+  rm -rf "$work"
+else
+  echo "soak: kept $work"
+fi
+exit "$verdict"
