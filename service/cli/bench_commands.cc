@@ -156,14 +156,12 @@ nlohmann::ordered_json RunThroughput(const BenchArgs& args) {
   std::string wire_bytes;
   std::unique_ptr<OutputFrame> spare;
   int64_t frames_out = 0;
-  int64_t encode_ns_in_call = 0;
   Processor processor(
       setup, &stats, [&] { return spare ? std::move(spare) : std::make_unique<OutputFrame>(); },
       [&](std::unique_ptr<OutputFrame> out) {
         const int64_t start = MonotonicNs();
         wire::EncodeMessage(wire::kTopicFrame, out->frame, &wire_bytes);
         const int64_t encode_ns = MonotonicNs() - start;
-        encode_ns_in_call += encode_ns;
         const pb::StageLatency& l = out->frame.latency();
         if (out->frame.subjects(0).views() > 0) {
           stages.Add("triangulate", l.triangulate_ns());
@@ -187,7 +185,6 @@ nlohmann::ordered_json RunThroughput(const BenchArgs& args) {
     event->arrival_ns = clock_ns;
     event->camera.arrival_time_ns = clock_ns;
     const uint64_t sets_before = stats.sets.load();
-    encode_ns_in_call = 0;
     const int64_t start = MonotonicNs(), start_cpu = ThreadCpuNs();
     event->received_ns = start;
     processor.Process(*event, clock_ns);
@@ -253,32 +250,46 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
   latencies.reserve(static_cast<size_t>(args.frames));
   compute.reserve(static_cast<size_t>(args.frames));
   ClientCounters counters;
+  std::string subscriber_error;
   std::thread subscriber([&] {
-    ClientOptions options;
-    options.data_endpoint = daemon.data_endpoint();
-    options.control_endpoint = daemon.control_endpoint();
-    options.receive_hwm = 1000;
-    Client client(options);
-    while (!stop.load()) {
-      std::optional<ClientEvent> event = client.Next(20);
-      if (!event) continue;
-      if (event->kind != ClientEvent::kFrame) continue;
-      const pb::Frame& frame = *event->frame;
-      const pb::StageLatency& l = frame.latency();
-      latencies.push_back(l.pipeline_ns());
-      compute.push_back(l.pipeline_ns() - l.lookahead_ns());
-      if (frame.subjects_size() > 0 &&
-          frame.subjects(0).views() == static_cast<uint32_t>(args.cameras))
-        complete.push_back(l.pipeline_ns() - l.lookahead_ns());
-      stages.Add("assembly_wait", l.assembly_ns());
-      stages.Add("triangulate", l.triangulate_ns());
-      stages.Add("ik", l.ik_ns());
-      stages.Add("filter", l.filter_ns());
-      stages.Add("lookahead_wait", l.lookahead_ns());
-      stages.Add("queue", l.queue_ns());
+    try {
+      ClientOptions options;
+      options.data_endpoint = daemon.data_endpoint();
+      options.control_endpoint = daemon.control_endpoint();
+      options.receive_hwm = 1000;
+      Client client(options);
+      while (!stop.load()) {
+        std::optional<ClientEvent> event = client.Next(20);
+        if (!event) continue;
+        if (event->kind != ClientEvent::kFrame) continue;
+        const pb::Frame& frame = *event->frame;
+        const pb::StageLatency& l = frame.latency();
+        latencies.push_back(l.pipeline_ns());
+        compute.push_back(l.pipeline_ns() - l.lookahead_ns());
+        if (frame.subjects_size() > 0 &&
+            frame.subjects(0).views() == static_cast<uint32_t>(args.cameras))
+          complete.push_back(l.pipeline_ns() - l.lookahead_ns());
+        stages.Add("assembly_wait", l.assembly_ns());
+        stages.Add("triangulate", l.triangulate_ns());
+        stages.Add("ik", l.ik_ns());
+        stages.Add("filter", l.filter_ns());
+        stages.Add("lookahead_wait", l.lookahead_ns());
+        stages.Add("queue", l.queue_ns());
+      }
+      counters = client.counters();
+    } catch (const std::exception& e) {
+      subscriber_error = e.what();
     }
-    counters = client.counters();
   });
+  // Whatever ends this function, the subscriber is stopped and joined first.
+  struct Joiner {
+    std::atomic<bool>* stop;
+    std::thread* thread;
+    ~Joiner() {
+      *stop = true;
+      if (thread->joinable()) thread->join();
+    }
+  } joiner{&stop, &subscriber};
   daemon.Start();
   std::fprintf(stderr, "mocap bench --live: %d cameras at %.0f fps, %lld frames, filter %s\n",
                args.cameras, args.fps, static_cast<long long>(args.frames),
@@ -301,6 +312,7 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the last frames in flight
   stop = true;
   subscriber.join();
+  if (!subscriber_error.empty()) throw std::runtime_error("subscriber: " + subscriber_error);
   const pb::PipelineStats s = daemon.stats().Stats(MonotonicNs());
   const int lookahead = daemon.config().filter.kind == "none" ? 0 : config.filter.lookahead;
   daemon.Stop();
@@ -391,7 +403,7 @@ void AddBenchCommands(CLI::App& app) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   bench->add_option("--frames", args->frames, "Frames to run")
-      ->check(CLI::Range(int64_t{1}, int64_t{100000000}))
+      ->check(CLI::Range(int64_t{1}, int64_t{1000000}))
       ->capture_default_str();
   bench->add_option("--json", args->json, "Write the figures as JSON to this file");
   bench->add_option("--config", args->config,
