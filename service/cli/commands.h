@@ -25,6 +25,7 @@ void AddSynthCommands(CLI::App& app);
 void AddIkCommands(CLI::App& app);
 // eval-pipeline (service/cli/eval_pipeline_commands.cc).
 void AddEvalPipelineCommands(CLI::App& app);
-// train, eval-denoise, tune-filters, denoise, model info (service/cli/denoise_commands.cc).
+// bench: the pipeline's speed, latency and memory on a synthetic session.
+void AddBenchCommands(CLI::App& app);
 
 }  // namespace mocap::cli

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   mocap::cli::AddSynthCommands(app);
   mocap::cli::AddIkCommands(app);
   mocap::cli::AddEvalPipelineCommands(app);
+  mocap::cli::AddBenchCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
