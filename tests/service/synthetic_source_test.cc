@@ -105,7 +105,7 @@ TEST(SyntheticSource, FramesArriveInSequenceWithTheSkeletonAndMatchTheGroundTrut
 }
 
 // The embedded default's filter: the bundled model (trained at 30 fps, so the clip's own rate).
-// On this nearly clean input (1 px) it smooths more than it needs to: ~38 mm against ~10 mm
+// On this nearly clean input (1 px) it smooths more than it needs to: ~43 mm against ~3 mm
 // without a filter. Before the IK started from the skeleton file's rest pose, the spine's
 // free twist gave the network angles unlike any it was trained on and the error was ~415 mm.
 TEST(SyntheticSource, TheBundledModelStaysNearTheGroundTruth) {
