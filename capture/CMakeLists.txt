@@ -1,5 +1,5 @@
 # capture: cameras, calibration files, 2D keypoint input, frame assembly, triangulation,
-# synthetic rig, session files. See ../shared/DESIGN.md (data flow) and docs/session-format.md.
+# synthetic rig, session files. Session files: docs/session-format.md.
 include(MocapOpenCV)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

@@ -1,7 +1,7 @@
 // Detector keypoints over ZeroMQ: the socket side of capture/keypoint_message.h.
 //
-// Every PUB message is ONE ZeroMQ frame: topic + '\0' + protobuf bytes (DESIGN.md, wire
-// protocol), so subscribers can conflate and topic prefixes never collide ("kp2d/cam_1\0"
+// Every PUB message is ONE ZeroMQ frame: topic + '\0' + protobuf bytes (docs/protocol.md,
+// section 9), so subscribers can conflate and topic prefixes never collide ("kp2d/cam_1\0"
 // does not match "kp2d/cam_10\0"). Detectors publish pb::Keypoints2D on "kp2d/<camera>",
 // one topic per camera; `mocap synth` also publishes its ground truth (pb::GroundTruth) on
 // "synth/truth". Sockets belong to the thread that made them; the caller owns the one
