@@ -183,6 +183,17 @@ void SessionWriter::WriteGroundTruth(int64_t frame_number, int64_t capture_time_
 SessionReader::SessionReader(const std::string& path) : path_(path) {
   file_ = std::fopen(path.c_str(), "rb");
   if (!file_) throw InputError(path, std::string("cannot open: ") + std::strerror(errno));
+  try {
+    ReadHeader();
+  } catch (...) {  // no destructor runs for a constructor that throws: close here
+    std::fclose(file_);
+    file_ = nullptr;
+    throw;
+  }
+}
+
+void SessionReader::ReadHeader() {
+  const std::string& path = path_;
   char magic[sizeof(kSessionMagic)];
   if (std::fread(magic, 1, sizeof(magic), file_) != sizeof(magic) ||
       std::memcmp(magic, kSessionMagic, sizeof(magic)) != 0) {

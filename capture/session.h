@@ -108,6 +108,7 @@ class SessionReader {
  private:
   enum class Read { kRecord, kEnd, kTruncated };
   Read ReadRecord(std::string* payload, uint64_t* record_offset);
+  void ReadHeader();  // the magic and the header record; throws InputError
 
   std::string path_;
   std::FILE* file_ = nullptr;

@@ -208,6 +208,21 @@ TEST(Session, RejectsOtherFilesAndNewerVersions) {
   }
 }
 
+// Found by the session fuzzer: a file refused in the constructor kept its descriptor open (no
+// destructor runs when a constructor throws), so a daemon refusing bad files ran out of them.
+TEST(Session, ARefusedFileIsClosed) {
+  test::TempDir dir("session_refused");
+  WriteBytes(dir.Path("magic_only.mocap"), std::string(kSessionMagic, 8));
+  auto open_descriptors = [] {
+    return std::distance(std::filesystem::directory_iterator("/proc/self/fd"),
+                         std::filesystem::directory_iterator());
+  };
+  const auto before = open_descriptors();
+  for (int i = 0; i < 50; ++i)
+    EXPECT_THROW(SessionReader(dir.Path("magic_only.mocap")), InputError);
+  EXPECT_EQ(open_descriptors(), before);
+}
+
 TEST(Session, WriterLeavesAReadableFileWhileOpen) {
   test::TempDir dir("session_open");
   const std::string path = dir.Path("live.mocap");
