@@ -196,18 +196,19 @@ void Daemon::BuildCameraInput() {
     keypoint_map_yaml_ = session.header.keypoint_map_yaml;
     fps_ = session.header.frame_rate_hz > 0 ? session.header.frame_rate_hz : 30.0;
   }
-  if (!skeleton_bvh_text.empty()) {
-    Bvh bvh = ParseBvh(skeleton_bvh_text, in.replay.files[0] + " (skeleton)");
-    skeleton_ = std::move(bvh.skeleton);
-    if (bvh.motion.num_frames > 0) rest_channels_.assign(bvh.motion.frame(0), bvh.motion.frame(1));
-  } else {
-    const std::string text =
-        WithField("skeleton.bvh", [&] { return ReadFileText(config_.skeleton.bvh); });
-    skeleton_bvh_text = HierarchyAndFirstFrame(text);
-    Bvh bvh = WithField("skeleton.bvh", [&] { return ParseBvh(skeleton_bvh_text, config_.skeleton.bvh); });
-    skeleton_ = std::move(bvh.skeleton);
-    if (bvh.motion.num_frames > 0) rest_channels_.assign(bvh.motion.frame(0), bvh.motion.frame(1));
+  // The skeleton and its rest pose come from one text: the session's, or the file's hierarchy
+  // and first frame (which the recording then keeps).
+  const bool recorded = !skeleton_bvh_text.empty();
+  if (!recorded) {
+    skeleton_bvh_text = HierarchyAndFirstFrame(
+        WithField("skeleton.bvh", [&] { return ReadFileText(config_.skeleton.bvh); }));
   }
+  Bvh bvh = recorded ? ParseBvh(skeleton_bvh_text, in.replay.files[0] + " (skeleton)")
+                     : WithField("skeleton.bvh", [&] {
+                         return ParseBvh(skeleton_bvh_text, config_.skeleton.bvh);
+                       });
+  skeleton_ = std::move(bvh.skeleton);
+  if (bvh.motion.num_frames > 0) rest_channels_.assign(bvh.motion.frame(0), bvh.motion.frame(1));
   skeleton_bvh_text_ = skeleton_bvh_text;
   if (!keypoint_map_yaml_.empty()) {
     keypoint_map_ = ParseKeypointMap(
