@@ -19,6 +19,7 @@ void FrameAssemblerConfig::Check() const {
   }
   if (frame_period_ns <= 0) throw InputError(source, "frame_period_ns: must be positive");
   if (timeout_ns < 0) throw InputError(source, "timeout_ns: must not be negative");
+  if (min_timeout_ns < 0) throw InputError(source, "min_timeout_ns: must not be negative");
   if (timestamp_tolerance_ns < 0)
     throw InputError(source, "timestamp_tolerance_ns: must not be negative");
   if (mode == AssemblyMode::kTimestamp && tolerance() * 2 > frame_period_ns) {
@@ -40,6 +41,23 @@ FrameAssembler::FrameAssembler(const FrameAssemblerConfig& config) : config_(con
   stats_.missing_per_camera.assign(config_.num_cameras, 0);
   last_key_.assign(config_.num_cameras, 0);
   has_last_key_.assign(config_.num_cameras, 0);
+  // Until the rig has shown how far apart its cameras arrive, a set waits the whole timeout.
+  spread_ns_ = config_.timeout();
+  recent_.resize(config_.max_pending);
+}
+
+int64_t FrameAssembler::wait_ns() const {
+  if (!config_.adaptive_timeout) return config_.timeout();
+  return std::clamp(spread_ns_ + spread_ns_ / 2, config_.min_timeout(), config_.timeout());
+}
+
+void FrameAssembler::LearnFromLateFrame(int64_t key, int64_t tolerance, int64_t now_ns) {
+  for (const Emitted& e : recent_) {
+    if (e.used && AbsDiff(e.key, key) <= tolerance) {
+      spread_ns_ = std::max(spread_ns_, now_ns - e.first_arrival_ns);
+      return;
+    }
+  }
 }
 
 int FrameAssembler::num_pending() const {
@@ -82,6 +100,7 @@ int FrameAssembler::NewSlot(int64_t key, int64_t now_ns) {
     s.used = true;
     s.key = key;
     s.first_arrival_ns = now_ns;
+    s.last_arrival_ns = now_ns;
     s.num_present = 0;
     std::fill(s.present.begin(), s.present.end(), 0);
     return i;
@@ -92,6 +111,7 @@ int FrameAssembler::NewSlot(int64_t key, int64_t now_ns) {
 void FrameAssembler::Resync() {
   ++stats_.resyncs;
   for (Slot& s : slots_) s.used = false;
+  for (Emitted& e : recent_) e.used = false;
   emitted_any_ = false;
   std::fill(has_last_key_.begin(), has_last_key_.end(), 0);
 }
@@ -111,6 +131,7 @@ PushResult FrameAssembler::Push(const CameraFrame2D& frame, int64_t now_ns) {
   int slot = FindSlot(frame);
   if (slot < 0 && emitted_any_ && key <= last_emitted_key_ + tolerance) {
     if (last_emitted_key_ - key <= resync_span) {
+      LearnFromLateFrame(key, tolerance, now_ns);
       ++stats_.late;
       return PushResult::kLate;
     }
@@ -130,6 +151,7 @@ PushResult FrameAssembler::Push(const CameraFrame2D& frame, int64_t now_ns) {
   }
   s.present[c] = 1;
   ++s.num_present;
+  s.last_arrival_ns = std::max(s.last_arrival_ns, now_ns);
   s.views[c] = frame;
   ++stats_.accepted;
   PushResult result = PushResult::kAccepted;
@@ -174,6 +196,7 @@ void FrameAssembler::Emit(int index, FrameSet* out) {
   }
   if (s.num_present == n) {
     ++stats_.sets_complete;
+    spread_ns_ = std::max(s.last_arrival_ns - s.first_arrival_ns, spread_ns_ - spread_ns_ / 64);
   } else {
     ++stats_.sets_partial;
     for (int c = 0; c < n; ++c) {
@@ -183,6 +206,8 @@ void FrameAssembler::Emit(int index, FrameSet* out) {
       }
     }
   }
+  recent_[next_recent_] = Emitted{true, s.key, s.first_arrival_ns};
+  next_recent_ = (next_recent_ + 1) % recent_.size();
   last_emitted_key_ = s.key;
   emitted_any_ = true;
   s.used = false;
@@ -196,7 +221,7 @@ bool FrameAssembler::Pop(int64_t now_ns, FrameSet* out) {
   if (oldest < 0) return false;
   const Slot& s = slots_[oldest];
   const bool ready = s.num_present == config_.num_cameras ||
-                     now_ns - s.first_arrival_ns >= config_.timeout() ||
+                     now_ns - s.first_arrival_ns >= wait_ns() ||
                      num_pending() >= config_.max_pending;
   if (!ready) return false;
   Emit(oldest, out);
@@ -217,7 +242,7 @@ std::optional<int64_t> FrameAssembler::NextDeadline() const {
   if (s.num_present == config_.num_cameras || num_pending() >= config_.max_pending) {
     return s.first_arrival_ns;
   }
-  return s.first_arrival_ns + config_.timeout();
+  return s.first_arrival_ns + wait_ns();
 }
 
 }  // namespace mocap

@@ -2,9 +2,17 @@
 //
 // Cameras are grouped by frame number (hardware-synced rigs) or by capture timestamp within
 // a tolerance (free-running cameras on a common clock). A set goes out when every camera has
-// arrived, or when `timeout_ns` has passed since its first frame arrived (default 1.5 frame
-// periods), or when `max_pending` sets are waiting; it then carries the cameras it has. Sets
-// go out in capture order: a newer set waits behind an older one until that one goes out.
+// arrived, or when its wait has passed since its first frame arrived, or when `max_pending`
+// sets are waiting; it then carries the cameras it has. Sets go out in capture order: a newer
+// set waits behind an older one until that one goes out.
+//
+// The wait adapts to the rig (adaptive_timeout): a camera frame that has not come is either
+// lost or late, and how late cameras get is what the last sets show. The assembler keeps the
+// largest spread between a set's first and last camera (the largest lately: it decays by 1/64
+// at every complete set, and a late frame raises it at once) and waits 1.5 times that, at
+// least `min_timeout_ns` and at most `timeout_ns` (default 1.5 frame periods), where it
+// starts. Cameras that arrive within 1 ms of each other then hold a set with a lost camera
+// for about 1 ms, not 1.5 frame periods.
 //
 // Counted: late frames (for a set already gone out: dropped), duplicates (a camera twice in
 // one set: the second dropped), out-of-order frames (older than that camera's previous frame
@@ -17,6 +25,7 @@
 // and tests are deterministic. Not thread-safe: one thread pushes and pops.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -31,7 +40,9 @@ struct FrameAssemblerConfig {
   int num_cameras = 0;
   AssemblyMode mode = AssemblyMode::kFrameNumber;
   int64_t frame_period_ns = 33'333'333;
-  int64_t timeout_ns = 0;              // 0: 1.5 frame periods
+  int64_t timeout_ns = 0;              // the longest wait; 0: 1.5 frame periods
+  bool adaptive_timeout = true;        // false: every set waits timeout()
+  int64_t min_timeout_ns = 0;          // the shortest adaptive wait; 0: 1 ms (or timeout())
   int64_t timestamp_tolerance_ns = 0;  // kTimestamp; 0: half a frame period
   int max_pending = 16;
   int64_t resync_frames = 90;
@@ -39,6 +50,9 @@ struct FrameAssemblerConfig {
   // Throws InputError (source "frame assembler") naming the bad field.
   void Check() const;
   int64_t timeout() const { return timeout_ns > 0 ? timeout_ns : frame_period_ns * 3 / 2; }
+  int64_t min_timeout() const {
+    return std::min(min_timeout_ns > 0 ? min_timeout_ns : int64_t{1'000'000}, timeout());
+  }
   int64_t tolerance() const {
     return timestamp_tolerance_ns > 0 ? timestamp_tolerance_ns : frame_period_ns / 2;
   }
@@ -76,6 +90,8 @@ class FrameAssembler {
   bool Flush(FrameSet* out);
   // When the oldest pending set times out (now, if it is ready); empty when none is pending.
   std::optional<int64_t> NextDeadline() const;
+  // How long a set now waits for missing cameras after its first one arrived.
+  int64_t wait_ns() const;
 
   int num_pending() const;
   const AssemblerStats& stats() const { return stats_; }
@@ -86,6 +102,7 @@ class FrameAssembler {
     bool used = false;
     int64_t key = 0;  // frame number, or reference capture time
     int64_t first_arrival_ns = 0;
+    int64_t last_arrival_ns = 0;
     int num_present = 0;
     std::vector<uint8_t> present;
     std::vector<CameraFrame2D> views;
@@ -96,6 +113,8 @@ class FrameAssembler {
   int NewSlot(int64_t key, int64_t now_ns);
   void Resync();
   void Emit(int slot, FrameSet* out);
+  // A late frame for a set that went out: the spread that set needed.
+  void LearnFromLateFrame(int64_t key, int64_t tolerance, int64_t now_ns);
 
   FrameAssemblerConfig config_;
   std::vector<Slot> slots_;
@@ -104,6 +123,14 @@ class FrameAssembler {
   int64_t last_emitted_key_ = 0;
   std::vector<int64_t> last_key_;  // per camera: newest key accepted
   std::vector<uint8_t> has_last_key_;
+  int64_t spread_ns_ = 0;  // the largest first-to-last camera spread lately (adaptive wait)
+  struct Emitted {
+    bool used = false;
+    int64_t key = 0;
+    int64_t first_arrival_ns = 0;
+  };
+  std::vector<Emitted> recent_;  // the last sets that went out (a ring): late frames' sets
+  size_t next_recent_ = 0;
 };
 
 }  // namespace mocap

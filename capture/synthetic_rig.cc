@@ -167,8 +167,8 @@ Rig MakeRingRig(const RingRigConfig& config) {
 void SynthNoiseConfig::Check() const {
   CheckNonNegative(pixel_sigma_px, "pixel_sigma_px");
   CheckNonNegative(sigma_spread, "sigma_spread");
-  if (!(confidence_sigma_px > 0.0))
-    throw InputError(kSource, "confidence_sigma_px: must be positive");
+  if (!(confidence_sigma_px >= 0.0))
+    throw InputError(kSource, "confidence_sigma_px: must not be negative");
   CheckProbability(dropout_prob, "dropout_prob");
   CheckProbability(swap_prob, "swap_prob");
   CheckProbability(spike_rate, "spike_rate");
@@ -350,6 +350,7 @@ bool SyntheticRig::Next(SynthFrame* out) {
   const int64_t i = next_frame_++;
   const int f = static_cast<int>(i % clip_n);
   const SynthNoiseConfig& nc = config_.noise;
+  const double confidence_sigma = nc.confidence_sigma();
   const KeypointLayout& l = layout();
   const int K = l.size();
   const int C = rig_.size();
@@ -461,7 +462,7 @@ bool SyntheticRig::Next(SynthFrame* out) {
         }
         const double confidence = std::max(
             0.01,
-            std::exp(-sigma * sigma / (2.0 * nc.confidence_sigma_px * nc.confidence_sigma_px)));
+            std::exp(-sigma * sigma / (2.0 * confidence_sigma * confidence_sigma)));
         kp[k] = Keypoint2D{static_cast<float>(x), static_cast<float>(y),
                            static_cast<float>(confidence)};
       }

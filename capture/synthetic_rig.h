@@ -12,8 +12,12 @@
 // Noise, per camera and keypoint:
 //  - Gaussian pixel noise, sigma = pixel_sigma_px * (depth / reference depth) * exp(spread * n)
 //    (n ~ N(0, 1) per keypoint): farther points are noisier, and some keypoints more than others;
-//  - confidence = exp(-sigma^2 / (2 confidence_sigma_px^2)) (at least 0.01): a noisier
-//    keypoint reports a lower confidence, as a detector's heatmap would;
+//  - confidence = exp(-sigma^2 / (2 s^2)) (at least 0.01), s = confidence_sigma_px, by default
+//    the larger of 3 px and 1.5 pixel_sigma_px: a keypoint noisier than the detector's usual
+//    reports a lower confidence, as a heatmap would, while the detector's usual error reports
+//    the same confidence (0.8 from 2 px up) at any noise level (a noisier detector is mostly a
+//    larger image, not a less confident one: with s fixed at 3 px, every 6 px view would fall
+//    below the pipeline's min_confidence);
 //  - dropouts (the keypoint missing, 0, 0, 0), and keypoints outside the image or behind the
 //    camera missing;
 //  - left/right swaps: a view's left and right keypoints exchanged for 1..swap_max_frames;
@@ -28,6 +32,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -66,7 +71,10 @@ Rig MakeRingRig(const RingRigConfig& config);
 struct SynthNoiseConfig {
   double pixel_sigma_px = 1.0;
   double sigma_spread = 0.3;
-  double confidence_sigma_px = 3.0;
+  double confidence_sigma_px = 0;  // 0: max(3 px, 1.5 pixel_sigma_px)
+  double confidence_sigma() const {
+    return confidence_sigma_px > 0 ? confidence_sigma_px : std::max(3.0, 1.5 * pixel_sigma_px);
+  }
   double dropout_prob = 0.02;  // per keypoint and view
   double swap_prob = 0.003;    // per view and frame: a swap starts
   int swap_max_frames = 5;

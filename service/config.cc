@@ -131,6 +131,8 @@ void ReadInput(ConfigNode n, InputConfig* c) {
     n.Fail("layout", "unknown layout '" + c->layout + "' (known: " + KnownKeypointLayouts() + ")");
   n.GetChoice("assembly", &c->assembly, {"frame_number", "timestamp"});
   n.GetDouble("assembly_timeout_frames", &c->assembly_timeout_frames, 0.1, 100);
+  n.GetBool("assembly_adaptive_timeout", &c->assembly_adaptive_timeout);
+  n.GetDouble("assembly_min_timeout_ms", &c->assembly_min_timeout_ms, 0, 10000);
   n.GetInt("assembly_max_pending", &c->assembly_max_pending, 1, 1024);
   n.GetDouble("fps", &c->fps, 0, 1000);
   ReadSynthetic(n.Child("synthetic"), &c->synthetic);
@@ -333,6 +335,9 @@ std::string ProcessingConfigYaml(const Config& c) {
   out << YAML::Key << "layout" << YAML::Value << c.input.layout;
   out << YAML::Key << "assembly" << YAML::Value << c.input.assembly;
   out << YAML::Key << "assembly_timeout_frames" << YAML::Value << c.input.assembly_timeout_frames;
+  out << YAML::Key << "assembly_adaptive_timeout" << YAML::Value
+      << c.input.assembly_adaptive_timeout;
+  out << YAML::Key << "assembly_min_timeout_ms" << YAML::Value << c.input.assembly_min_timeout_ms;
   out << YAML::Key << "assembly_max_pending" << YAML::Value << c.input.assembly_max_pending;
   out << YAML::EndMap;
   out << YAML::Key << "skeleton" << YAML::Value << YAML::BeginMap;
@@ -386,10 +391,15 @@ std::string ProcessingConfigYaml(const Config& c) {
 void ApplyProcessingConfig(const std::string& yaml, const std::string& source, Config* config) {
   Config recorded = BaseConfig();
   recorded.source = source;
+  // Sessions recorded before the adaptive assembly wait have no such key: they waited the
+  // whole timeout, and replay must too.
+  recorded.input.assembly_adaptive_timeout = false;
   ReadConfig(LoadYaml(yaml, source), source, "", &recorded);
   config->input.layout = recorded.input.layout;
   config->input.assembly = recorded.input.assembly;
   config->input.assembly_timeout_frames = recorded.input.assembly_timeout_frames;
+  config->input.assembly_adaptive_timeout = recorded.input.assembly_adaptive_timeout;
+  config->input.assembly_min_timeout_ms = recorded.input.assembly_min_timeout_ms;
   config->input.assembly_max_pending = recorded.input.assembly_max_pending;
   config->skeleton.subject = recorded.skeleton.subject;
   config->skeleton.world_up = recorded.skeleton.world_up;

@@ -79,7 +79,9 @@ struct InputConfig {
   std::string calibration;          // rig calibration (zmq, openpose); synthetic makes its own
   std::string layout = "HALPE_26";  // the detectors' keypoint layout
   std::string assembly = "frame_number";  // group cameras by frame_number or timestamp
-  double assembly_timeout_frames = 1.5;   // wait for late cameras, in frame periods
+  double assembly_timeout_frames = 1.5;   // wait for late cameras at most, in frame periods
+  bool assembly_adaptive_timeout = true;  // wait only as long as the cameras' recent spread needs
+  double assembly_min_timeout_ms = 1.0;   // the shortest adaptive wait
   int assembly_max_pending = 16;          // camera sets waiting at most
   double fps = 0;  // nominal rig rate; 0: from the source (clip, session, openpose.fps)
   SyntheticInputConfig synthetic;

@@ -133,6 +133,8 @@ Daemon::Daemon(Config config)
     setup.keypoint_map = &keypoint_map_;
     setup.assembly = config_.input.assembly;
     setup.assembly_timeout_frames = config_.input.assembly_timeout_frames;
+    setup.assembly_adaptive_timeout = config_.input.assembly_adaptive_timeout;
+    setup.assembly_min_timeout_ms = config_.input.assembly_min_timeout_ms;
     setup.assembly_max_pending = config_.input.assembly_max_pending;
     setup.triangulation = config_.triangulation;
     setup.ik = config_.ik;

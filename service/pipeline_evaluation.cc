@@ -393,7 +393,7 @@ json NoiseJson(const PipelineEvalConfig& c) {
   return {{"cameras", c.ring.num_cameras},
           {"pixel_sigma_px", n.pixel_sigma_px},
           {"sigma_spread", n.sigma_spread},
-          {"confidence_sigma_px", n.confidence_sigma_px},
+          {"confidence_sigma_px", n.confidence_sigma()},
           {"dropout_prob", n.dropout_prob},
           {"swap_prob", n.swap_prob},
           {"spikes", c.spikes},

@@ -35,6 +35,8 @@ Processor::Processor(const ProcessorSetup& setup, PipelineStatsCollector* stats,
   assembly.frame_period_ns = static_cast<int64_t>(std::llround(kNsPerS / setup.fps));
   assembly.timeout_ns =
       static_cast<int64_t>(std::llround(setup.assembly_timeout_frames * kNsPerS / setup.fps));
+  assembly.adaptive_timeout = setup.assembly_adaptive_timeout;
+  assembly.min_timeout_ns = static_cast<int64_t>(std::llround(setup.assembly_min_timeout_ms * 1e6));
   assembly.max_pending = setup.assembly_max_pending;
   assembler_ = std::make_unique<FrameAssembler>(assembly);
   TriangulatorConfig triangulation;

@@ -50,6 +50,8 @@ struct ProcessorSetup {
   const KeypointMap* keypoint_map = nullptr;
   std::string assembly = "frame_number";
   double assembly_timeout_frames = 1.5;
+  bool assembly_adaptive_timeout = true;
+  double assembly_min_timeout_ms = 1.0;
   int assembly_max_pending = 16;
   TriangulationConfig triangulation;
   IkConfig ik;

@@ -51,6 +51,7 @@ struct BenchArgs {
   int lookahead = -1;  // -1: the config's
   bool allow_fps_mismatch = false;
   double camera_drop = -1;  // -1: the config's (input.synthetic.camera_drop)
+  double jitter_ms = -1;    // -1: the config's (input.synthetic.jitter_ms)
 };
 
 // Peak resident set size of this process (VmHWM), MB; 0 when /proc is not there.
@@ -106,6 +107,7 @@ Config BenchConfig(const BenchArgs& args) {
   config.input.synthetic.loop = true;
   config.input.synthetic.max_frames = args.frames;
   if (args.camera_drop >= 0) config.input.synthetic.camera_drop = args.camera_drop;
+  if (args.jitter_ms >= 0) config.input.synthetic.jitter_ms = args.jitter_ms;
   config.recording.enabled = false;
   config.publish.data_endpoint = "tcp://127.0.0.1:*";
   config.publish.control_endpoint = "tcp://127.0.0.1:*";
@@ -245,7 +247,7 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
   std::atomic<bool> stop{false};
   StageTimes stages;
   // compute: without the filter's lookahead wait; complete: sets with every camera (no wait
-  // for a late or lost camera frame until the assembly timeout).
+  // for a late or lost camera frame).
   std::vector<int64_t> latencies, compute, complete;
   latencies.reserve(static_cast<size_t>(args.frames));
   compute.reserve(static_cast<size_t>(args.frames));
@@ -335,8 +337,8 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
   // (and late-camera) part of the latency.
   out["latency_no_lookahead_p50_ms"] = std::round(Percentile(&compute, 50) / 1e4) / 100;
   out["latency_no_lookahead_p99_ms"] = std::round(Percentile(&compute, 99) / 1e4) / 100;
-  // And of those, the frames whose every camera arrived (the others waited for the assembly
-  // timeout, input.assembly_timeout_frames): the pipeline's compute and queueing alone.
+  // And of those, the frames whose every camera arrived (the others waited for the missing
+  // camera as long as the assembly's adaptive wait): the pipeline's compute and queueing alone.
   out["complete_sets"] = complete.size();
   out["latency_complete_p50_ms"] = std::round(Percentile(&complete, 50) / 1e4) / 100;
   out["latency_complete_p99_ms"] = std::round(Percentile(&complete, 99) / 1e4) / 100;
@@ -423,8 +425,13 @@ void AddBenchCommands(CLI::App& app) {
   bench
       ->add_option("--camera-drop", args->camera_drop,
                    "Probability that the rig loses a camera frame (default: the config's, "
-                   "0.005); a set with a camera missing waits for the assembly timeout")
+                   "0.005); a set with a camera missing waits for it as long as the assembly waits")
       ->check(CLI::Range(0.0, 1.0));
+  bench
+      ->add_option("--jitter-ms", args->jitter_ms,
+                   "Standard deviation of the cameras' arrival jitter, ms (default: the "
+                   "config's, 3); the assembly waits 1.5x the spread it sees for a lost camera")
+      ->check(CLI::Range(0.0, 1000.0));
   bench->add_flag("--allow-fps-mismatch", args->allow_fps_mismatch,
                   "Let the model run at a rate other than the one it was trained at");
   bench->callback([args] {

@@ -319,8 +319,8 @@ void AddSynthCommands(CLI::App& app) {
       ->capture_default_str();
   synth
       ->add_option("--confidence-sigma-px", n.confidence_sigma_px,
-                   "confidence = exp(-sigma^2 / (2 s^2)) with this s")
-      ->capture_default_str();
+                   "confidence = exp(-sigma^2 / (2 s^2)) with this s (default: the larger of 3 "
+                   "and 1.5 x --noise-px)");
   synth->add_option("--dropout", n.dropout_prob, "probability a keypoint is missing in a view")
       ->capture_default_str();
   synth

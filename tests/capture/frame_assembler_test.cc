@@ -210,6 +210,67 @@ TEST(FrameAssembler, InvalidFramesAndConfigs) {
   EXPECT_THROW(FrameAssembler{bad}, InputError);
 }
 
+// Feeds `sets` complete sets of `cameras` whose cameras arrive `spread` ns apart in all; returns
+// the time the last one went out.
+int64_t FeedCompleteSets(FrameAssembler* a, int cameras, int64_t first_frame, int sets,
+                         int64_t spread) {
+  FrameSet set;
+  int64_t t = 0;
+  for (int f = 0; f < sets; ++f) {
+    t = (first_frame + f) * kPeriod;
+    for (int c = 0; c < cameras; ++c) a->Push(View(c, first_frame + f), t + spread * c / (cameras - 1));
+    EXPECT_TRUE(a->Pop(t + spread, &set));
+    EXPECT_TRUE(set.complete());
+  }
+  return t + spread;
+}
+
+TEST(FrameAssembler, TheAdaptiveWaitLearnsHowFarApartTheCamerasArrive) {
+  FrameAssemblerConfig config = Config(3);
+  config.min_timeout_ns = 100;
+  FrameAssembler a(config);
+  FrameSet set;
+  // It starts at the whole timeout and comes down as sets show a 300 ns spread.
+  EXPECT_EQ(a.wait_ns(), 15'000);
+  FeedCompleteSets(&a, 3, 0, 40, 300);
+  EXPECT_GT(a.wait_ns(), 450);
+  EXPECT_LT(a.wait_ns(), 15'000);
+  FeedCompleteSets(&a, 3, 40, 400, 300);
+  EXPECT_EQ(a.wait_ns(), 450);  // 1.5 x 300
+  // A set that lost camera 2 now goes out 450 ns after its first camera, not 15'000.
+  const int64_t t = 500 * kPeriod;
+  a.Push(View(0, 500), t);
+  a.Push(View(1, 500), t + 100);
+  EXPECT_EQ(a.NextDeadline(), t + 450);
+  EXPECT_FALSE(a.Pop(t + 449, &set));
+  ASSERT_TRUE(a.Pop(t + 450, &set));
+  EXPECT_EQ(set.num_present, 2);
+  // Camera 2 was only late, by 2'000 ns: the next sets wait for it.
+  EXPECT_EQ(a.Push(View(2, 500), t + 2'000), PushResult::kLate);
+  EXPECT_EQ(a.wait_ns(), 3'000);
+  a.Push(View(0, 501), t + kPeriod);
+  EXPECT_EQ(a.NextDeadline(), t + kPeriod + 3'000);
+}
+
+TEST(FrameAssembler, TheAdaptiveWaitStaysWithinItsBounds) {
+  FrameAssemblerConfig config = Config(3);
+  config.min_timeout_ns = 1'000;
+  FrameAssembler a(config);
+  FeedCompleteSets(&a, 3, 0, 400, 0);  // cameras in step: the floor
+  EXPECT_EQ(a.wait_ns(), 1'000);
+  FeedCompleteSets(&a, 3, 400, 1, 12'000);  // one slow set: 1.5 x 12'000 is past the timeout
+  EXPECT_EQ(a.wait_ns(), 15'000);
+  // Off: the whole timeout, whatever the sets showed.
+  config.adaptive_timeout = false;
+  FrameAssembler fixed(config);
+  FeedCompleteSets(&fixed, 3, 0, 400, 0);
+  EXPECT_EQ(fixed.wait_ns(), 15'000);
+  // The default floor (1 ms) is longer than these 10 us periods' timeout: the timeout it is.
+  FrameAssembler default_floor(Config(3));
+  FeedCompleteSets(&default_floor, 3, 0, 400, 0);
+  EXPECT_EQ(default_floor.wait_ns(), 15'000);
+}
+
 TEST(FrameAssembler, FlushEmptiesEverything) {
   FrameAssembler a(Config(3));
   FrameSet set;

@@ -213,6 +213,41 @@ TEST(SyntheticRig, PixelNoiseGrowsWithDistanceAndConfidenceFollowsIt) {
   EXPECT_GT(low / half, 1.3 * high / (confidence_error.size() - half));
 }
 
+// Median confidence of the subject's detected keypoints over 30 frames at `noise_px`.
+double MedianConfidence(double noise_px) {
+  SyntheticRigConfig config = {};
+  config.noise = SynthNoiseConfig::None();
+  config.noise.pixel_sigma_px = noise_px;
+  config.noise.sigma_spread = 0.3;
+  SyntheticRig rig = MakeRig(config, false);
+  SynthFrame f;
+  std::vector<float> confidences;
+  for (int i = 0; i < 30; ++i) {
+    EXPECT_TRUE(rig.Next(&f));
+    for (const CameraFrame2D& view : f.views)
+      for (const Keypoint2D& kp : view.person(0))
+        if (kp.detected()) confidences.push_back(kp.confidence);
+  }
+  std::nth_element(confidences.begin(), confidences.begin() + confidences.size() / 2,
+                   confidences.end());
+  return confidences[confidences.size() / 2];
+}
+
+TEST(SyntheticRig, ADetectorsUsualErrorReportsTheSameConfidenceAtAnyNoiseLevel) {
+  // From 2 px up the confidence scale grows with the noise: an 8 px rig (a 4K image, say) is
+  // as confident as a 2 px one, not all below the pipeline's min_confidence (0.3).
+  const double at2 = MedianConfidence(2.0), at8 = MedianConfidence(8.0);
+  EXPECT_GT(at2, 0.6);
+  EXPECT_NEAR(at8, at2, 0.05);
+  // Below 2 px the scale stays 3 px: less noise, more confidence.
+  EXPECT_GT(MedianConfidence(1.0), at2 + 0.05);
+  SynthNoiseConfig n;
+  n.pixel_sigma_px = 8.0;
+  EXPECT_DOUBLE_EQ(n.confidence_sigma(), 12.0);
+  n.confidence_sigma_px = 3.0;  // set: used as it is
+  EXPECT_DOUBLE_EQ(n.confidence_sigma(), 3.0);
+}
+
 TEST(SyntheticRig, DropoutsFrameDropsAndArrivalJitter) {
   SyntheticRigConfig config;
   config.noise = SynthNoiseConfig::None();

@@ -145,6 +145,29 @@ TEST(Config, BindingBeyondLoopbackRequiresCurve) {
   EXPECT_EQ(c.publish.curve_secret_key_file, (dir / "server.secret").string());
 }
 
+TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) {
+  Config recording = DefaultConfig();
+  recording.input.assembly_adaptive_timeout = true;
+  recording.input.assembly_min_timeout_ms = 2.5;
+  recording.input.assembly_timeout_frames = 2.0;
+  Config replay = DefaultConfig();
+  replay.input.assembly_adaptive_timeout = false;
+  ApplyProcessingConfig(ProcessingConfigYaml(recording), "session.mcs", &replay);
+  EXPECT_TRUE(replay.input.assembly_adaptive_timeout);
+  EXPECT_EQ(replay.input.assembly_min_timeout_ms, 2.5);
+  EXPECT_EQ(replay.input.assembly_timeout_frames, 2.0);
+  EXPECT_EQ(ProcessingConfigYaml(replay), ProcessingConfigYaml(recording));
+  // A session recorded before the adaptive wait existed has no such key: it waited the whole
+  // timeout, and so does its replay.
+  std::string old_yaml = ProcessingConfigYaml(recording);
+  const size_t at = old_yaml.find("  assembly_adaptive_timeout: true\n");
+  ASSERT_NE(at, std::string::npos) << old_yaml;
+  old_yaml.erase(at, std::string("  assembly_adaptive_timeout: true\n").size());
+  Config old_replay = DefaultConfig();
+  ApplyProcessingConfig(old_yaml, "old.mcs", &old_replay);
+  EXPECT_FALSE(old_replay.input.assembly_adaptive_timeout);
+}
+
 TEST(Config, LocalEndpoints) {
   EXPECT_TRUE(IsLocalEndpoint("tcp://127.0.0.1:5570"));
   EXPECT_TRUE(IsLocalEndpoint("tcp://127.0.0.1:*"));

@@ -61,6 +61,17 @@ TEST(EvaluatePipeline, CleanInputGivesASmallErrorAndNoiseRaisesIt) {
   EXPECT_GT(n.accel_mm, 2 * e.accel_mm);
 }
 
+TEST(EvaluatePipeline, EightPixelsOfNoiseStillTrackEveryFrame) {
+  // At 8 px the rig used to report every view below min_confidence (its confidence scale was
+  // a fixed 3 px): nearly nothing triangulated and 90 % of the frames were lost.
+  PipelineEvalConfig c = BaseConfig();
+  c.noise.pixel_sigma_px = 8.0;
+  const PipelineMetrics m = Row(EvaluatePipeline(Clips(), c), "none", 0);
+  EXPECT_EQ(m.frames, 120);
+  EXPECT_GE(m.tracked_pct, 99.0);
+  EXPECT_LT(m.mpjpe_mm, 60.0);
+}
+
 TEST(EvaluatePipeline, SameSeedSameNumbersOtherSeedOthers) {
   PipelineEvalConfig c = BaseConfig();
   c.noise.pixel_sigma_px = 3.0;
