@@ -164,6 +164,27 @@ int64_t MotionSet::total_frames() const {
   return n;
 }
 
+int MotionSet::AttachPipelineOutputs(const std::string& dir) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) throw InputError(dir, "not a directory");
+  const std::string signature = layout_.Signature();
+  int attached = 0;
+  for (Clip& clip : clips_) {
+    const std::string path = (std::filesystem::path(dir) / clip.name).string();
+    if (!std::filesystem::exists(path, ec)) continue;
+    Bvh bvh = ReadBvh(path);
+    if (ChannelLayout::FromSkeleton(bvh.skeleton).Signature() != signature)
+      throw InputError(path, "skeleton differs from the clip " + clip.name + "'s");
+    if (bvh.motion.num_frames != clip.motion.num_frames) {
+      throw InputError(path, std::to_string(bvh.motion.num_frames) + " frames, the clip " +
+                                 clip.name + " has " + std::to_string(clip.motion.num_frames));
+    }
+    clip.pipeline_angles.push_back(MakeClip(clip.name, layout_, std::move(bvh.motion)).angles);
+    ++attached;
+  }
+  return attached;
+}
+
 std::vector<AngleClip> MotionSet::Donors() const {
   std::vector<AngleClip> donors;
   for (const Clip& c : clips_) donors.push_back({c.angles.data(), c.motion.num_frames});
@@ -198,19 +219,29 @@ void WindowSampler::Sample(Rng& rng, double* clean, double* noisy, uint8_t* spik
   const int start = static_cast<int>(pick - (slot ? cumulative_[slot - 1] : 0));
   const Clip& clip = set_.clips()[clip_id];
 
-  const int pre = std::min(start, config_.preroll);
-  const int frames = pre + T;
-  thread_local std::vector<double> buffer;
-  thread_local std::vector<uint8_t> mask;
-  buffer.assign(clip.angles.begin() + static_cast<size_t>(start - pre) * na,
-                clip.angles.begin() + static_cast<size_t>(start + T) * na);
-  mask.assign(static_cast<size_t>(frames) * na, 0);
   std::copy(clip.angles.begin() + static_cast<size_t>(start) * na,
             clip.angles.begin() + static_cast<size_t>(start + T) * na, clean);
-  CorruptAngles(set_.layout(), config_.noise, donors_, clip_id, buffer.data(), frames, pre,
-                mask.data(), rng);
-  std::copy(buffer.begin() + static_cast<size_t>(pre) * na, buffer.end(), noisy);
-  if (spike_mask) std::copy(mask.begin() + static_cast<size_t>(pre) * na, mask.end(), spike_mask);
+  // (Clips without pipeline outputs draw nothing here: their windows are what they were.)
+  if (!clip.pipeline_angles.empty() && rng.Uniform() < config_.pipeline_prob) {
+    const std::vector<double>& measured =
+        clip.pipeline_angles[rng.UniformInt(static_cast<int>(clip.pipeline_angles.size()))];
+    std::copy(measured.begin() + static_cast<size_t>(start) * na,
+              measured.begin() + static_cast<size_t>(start + T) * na, noisy);
+    if (spike_mask) std::fill(spike_mask, spike_mask + static_cast<size_t>(T) * na, 0);
+  } else {
+    const int pre = std::min(start, config_.preroll);
+    const int frames = pre + T;
+    thread_local std::vector<double> buffer;
+    thread_local std::vector<uint8_t> mask;
+    buffer.assign(clip.angles.begin() + static_cast<size_t>(start - pre) * na,
+                  clip.angles.begin() + static_cast<size_t>(start + T) * na);
+    mask.assign(static_cast<size_t>(frames) * na, 0);
+    CorruptAngles(set_.layout(), config_.noise, donors_, clip_id, buffer.data(), frames, pre,
+                  mask.data(), rng);
+    std::copy(buffer.begin() + static_cast<size_t>(pre) * na, buffer.end(), noisy);
+    if (spike_mask)
+      std::copy(mask.begin() + static_cast<size_t>(pre) * na, mask.end(), spike_mask);
+  }
 
   if (rng.Uniform() < config_.startup_prob) {
     const int k = 1 + rng.UniformInt(T - 1);

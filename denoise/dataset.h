@@ -32,6 +32,9 @@ struct Clip {
   std::string name;            // base name of the file
   Motion motion;               // every channel
   std::vector<double> angles;  // frames x layout.num_angles(), the feature angles
+  // The same motion as a capture pipeline measured it (AttachPipelineOutputs), one entry per
+  // folder that has it: frames x num_angles each.
+  std::vector<std::vector<double>> pipeline_angles;
 };
 
 // Called with (files done, files total).
@@ -55,6 +58,10 @@ class MotionSet {
   int64_t total_frames() const;
   // Views of every clip's angles, for spike donors.
   std::vector<AngleClip> Donors() const;
+  // Pairs each clip with dir/<its file name> where that exists: the clip as the camera
+  // pipeline measured it (`mocap eval-pipeline --write-ik`), the same skeleton and frame
+  // count. Returns how many clips got one; InputError naming the file on a mismatch.
+  int AttachPipelineOutputs(const std::string& dir);
 
  private:
   Skeleton skeleton_;
@@ -75,6 +82,9 @@ struct WindowConfig {
   // frames held at the previous noisy frame, targets unchanged).
   double startup_prob = 0.1;
   double gap_prob = 0.1;
+  // A window of a clip with pipeline outputs takes its noisy input from one of them (picked
+  // uniformly) with this probability, instead of synthetic noise.
+  double pipeline_prob = 0.5;
 };
 
 // Draws windows uniformly over all positions of all clips of at least `window` frames.

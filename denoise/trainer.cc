@@ -271,6 +271,16 @@ TrainResult Train(const TrainConfig& config, const MotionSet& train, const Motio
     state = TrainerState::FromJson(json::parse(value.toStringRef()));
     model.CheckLayout(layout, config.checkpoint);
     log("resuming from " + config.checkpoint + " after epoch " + std::to_string(state.epochs_done));
+  } else if (!config.init_model.empty()) {
+    model = DenoiserModel::Load(config.init_model);
+    model.CheckLayout(layout, config.init_model);
+    if (model.info().window != T || model.info().representation != rep ||
+        model.info().relative_input != config.relative_input) {
+      throw InputError(config.init_model,
+                       "its window, representation or input differ from the training's");
+    }
+    state.lr = config.lr;
+    log("fine-tuning " + config.init_model);
   } else {
     ModelInfo info;
     info.net = config.net;
@@ -298,7 +308,7 @@ TrainResult Train(const TrainConfig& config, const MotionSet& train, const Motio
   TrainResult result;
   result.parameters = model.num_parameters();
   result.flops_per_window = model.flops_per_window();
-  log("model: " + ArchName(config.net.arch) + ", " + std::to_string(result.parameters) +
+  log("model: " + ArchName(model.info().net.arch) + ", " + std::to_string(result.parameters) +
       " parameters, " + std::to_string(result.flops_per_window / 1e6) +
       " MFLOP per window; train " + std::to_string(train.clips().size()) + " files (" +
       std::to_string(sampler.num_windows()) + " windows), dev " +

@@ -52,6 +52,10 @@ struct TrainConfig {
   std::string log_csv;     // one row per epoch
   std::string checkpoint;  // last epoch's state, for resume
   bool resume = false;
+  // Fine-tuning: start from this model's weights and normalisation (its network, window and
+  // representation replace `net`, `windows.window`, `representation`, `relative_input`) with a
+  // fresh optimizer and validation record. "": a new model from `seed`.
+  std::string init_model;
   std::string training_record;  // JSON object merged into the model's training record
   void Check() const;           // throws InputError("train", ...)
 };

@@ -265,6 +265,25 @@ std::vector<std::unique_ptr<InputEvent>> RigEvents(std::unique_ptr<SyntheticRig>
   return events;
 }
 
+// Fills the frames the IK did not output with the nearest earlier one (the first ones with the
+// first output) and writes the motion to dir/<the clip's file name>.
+void WriteIkOutput(const std::string& clip_path, const std::string& dir, const Skeleton& skeleton,
+                   const std::vector<uint8_t>& written, Motion* motion) {
+  const auto first = std::find(written.begin(), written.end(), 1);
+  if (first == written.end()) throw InputError(clip_path, "the IK tracked no frame to write");
+  int held = static_cast<int>(first - written.begin());
+  for (int t = 0; t < motion->num_frames; ++t) {
+    if (written[t]) {
+      held = t;
+    } else {
+      std::copy(motion->frame(held), motion->frame(held) + motion->num_channels,
+                motion->frame(t));
+    }
+  }
+  WriteBvh((std::filesystem::path(dir) / std::filesystem::path(clip_path).filename()).string(),
+           skeleton, *motion);
+}
+
 std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& shared,
                                       int64_t* frames) {
   const PipelineEvalConfig& config = *shared.config;
@@ -347,8 +366,22 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
       SkeletonDefFromSkeleton(skeleton, "actor", unit_m, HumanoidBones(skeleton, {}));
   std::vector<Accumulator> results;
   std::vector<PosePoints> estimate(truth.size());
+  const int num_channels = skeleton.num_channels();
   for (const Run& run : shared.runs) {
     for (PosePoints& p : estimate) p.tracked = false;
+    // The IK output as channels (write_ik_dir). Of the Euler triples that give a measured
+    // rotation, the one nearest the clip's own frame: the pair then differs by the measurement
+    // error, not by 360 degrees or an equivalent triple.
+    const bool write_ik = run.method == "none" && !config.write_ik_dir.empty();
+    Motion ik_motion;
+    std::vector<uint8_t> ik_written;
+    if (write_ik) {
+      ik_motion.frame_time_s = bvh.motion.frame_time_s;
+      ik_motion.num_frames = static_cast<int>(truth.size());
+      ik_motion.num_channels = num_channels;
+      ik_motion.values.assign(truth.size() * static_cast<size_t>(num_channels), 0.0);
+      ik_written.assign(truth.size(), 0);
+    }
     ProcessorSetup setup;
     setup.skeleton = &skeleton;
     setup.unit_m = unit_m;
@@ -372,6 +405,11 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
       if (pose.tracking() == pb::TRACKING_LOST) return;
       if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) return;
       FillPose(skeleton, map, local, angle_joints, &world, &estimate[n]);
+      if (write_ik) {
+        ChannelsFromLocalPose(skeleton, local, bvh.motion.frame(static_cast<int>(n)),
+                              ik_motion.frame(static_cast<int>(n)));
+        ik_written[n] = 1;
+      }
     };
     std::unique_ptr<Processor> processor;
     try {
@@ -382,6 +420,7 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
     }
     for (const std::unique_ptr<InputEvent>& e : events) processor->Process(*e, e->arrival_ns);
     processor->Flush();
+    if (write_ik) WriteIkOutput(path, config.write_ik_dir, skeleton, ik_written, &ik_motion);
     results.push_back(
         Compare(truth, estimate, angle_joints, keypoints, config.bad_frame_mm / 1000));
   }
@@ -450,6 +489,14 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
     } else {
       for (int l : config.lookaheads) shared.runs.push_back({method, l});
     }
+  }
+  if (!config.write_ik_dir.empty()) {
+    if (std::find(config.methods.begin(), config.methods.end(), "none") == config.methods.end())
+      throw InputError("eval-pipeline", "writing the IK output needs the method none");
+    std::error_code ec;
+    std::filesystem::create_directories(config.write_ik_dir, ec);
+    if (!std::filesystem::is_directory(config.write_ik_dir))
+      throw InputError(config.write_ik_dir, "cannot create the folder for the IK output");
   }
   if (!config.skeleton_path.empty()) shared.skeleton = ReadBvh(config.skeleton_path).skeleton;
   if (!config.rest_pose_path.empty()) {

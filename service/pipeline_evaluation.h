@@ -52,6 +52,11 @@ struct PipelineEvalConfig {
   // no cameras, triangulation or IK: what each filter does to a perfect input.
   bool truth_poses = false;
   int threads = 1;  // files evaluated side by side
+  // Also write each file's pipeline output before any filter (method none, which must be among
+  // `methods`) as a BVH file of the same name in this folder: the noisy half of training pairs
+  // for `mocap train --pipeline-data` (the clip itself is the clean half). Frames the IK lost
+  // hold the last tracked pose (the first ones the first tracked pose).
+  std::string write_ik_dir;
 };
 
 struct PipelineMetrics {

@@ -107,7 +107,6 @@ Config BenchConfig(const BenchArgs& args) {
   config.input.synthetic.loop = true;
   config.input.synthetic.max_frames = args.frames;
   if (args.camera_drop >= 0) config.input.synthetic.camera_drop = args.camera_drop;
-  if (args.jitter_ms >= 0) config.input.synthetic.jitter_ms = args.jitter_ms;
   config.recording.enabled = false;
   config.publish.data_endpoint = "tcp://127.0.0.1:*";
   config.publish.control_endpoint = "tcp://127.0.0.1:*";
@@ -238,6 +237,9 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
   const double clip_fps = 1.0 / probe->frame_time_s();
   config.input.synthetic.realtime = true;
   config.input.synthetic.speed = args.fps / clip_fps;
+  // The rig's times run on the clip's clock, `speed` times faster on the wall: --jitter-ms is
+  // wall-clock time at --fps.
+  if (args.jitter_ms >= 0) config.input.synthetic.jitter_ms = args.jitter_ms * config.input.synthetic.speed;
   ChooseLiveFilter(args, clip_fps, &config);
   CheckConfig(config);
   spdlog::set_level(spdlog::level::warn);
@@ -429,8 +431,10 @@ void AddBenchCommands(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0));
   bench
       ->add_option("--jitter-ms", args->jitter_ms,
-                   "Standard deviation of the cameras' arrival jitter, ms (default: the "
-                   "config's, 3); the assembly waits 1.5x the spread it sees for a lost camera")
+                   "--live: standard deviation of the cameras' arrival jitter, wall-clock ms "
+                   "(default: the config's 3 ms at the clip's 30 fps, scaled with the playback "
+                   "speed: 0.75 ms at 120 fps); a lost camera is waited for 1.5x the spread "
+                   "between a set's first and last camera")
       ->check(CLI::Range(0.0, 1000.0));
   bench->add_flag("--allow-fps-mismatch", args->allow_fps_mismatch,
                   "Let the model run at a rate other than the one it was trained at");

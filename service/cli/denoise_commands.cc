@@ -71,7 +71,9 @@ struct TrainArgs {
   int window = 16, epochs = 50, samples_per_epoch = 200000, batch = 512, threads = DefaultThreads();
   int val_windows = 4096, patience = 0, lr_plateau = 0, max_files = 0, max_dev_files = 0;
   double lr = 1e-3, alpha = 1.0 / 900.0, beta = 1.0 / 810000.0, sigma_max = 10.0;
-  double startup_prob = 0.1, gap_prob = 0.1;
+  double startup_prob = 0.1, gap_prob = 0.1, pipeline_prob = 0.5;
+  std::vector<std::string> pipeline_data;
+  std::string init;
   uint64_t seed = 1;
   bool resume = false, spike_top_joint = false;
 };
@@ -96,6 +98,7 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   config.windows.noise = NoiseFromFlags(a.noise, a.random_noise, a.sigma_max, a.spike_top_joint);
   config.windows.startup_prob = a.startup_prob;
   config.windows.gap_prob = a.gap_prob;
+  config.windows.pipeline_prob = a.pipeline_prob;
   if (a.loss != "deriv" && a.loss != "mse")
     throw InputError("--loss", "unknown loss '" + a.loss + "' (deriv, mse)");
   config.loss_name = a.loss;
@@ -112,15 +115,24 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   config.log_csv = a.log.empty() ? a.out + ".csv" : a.log;
   config.checkpoint = a.checkpoint.empty() ? a.out + ".ckpt" : a.checkpoint;
   config.resume = a.resume;
+  config.init_model = a.init;
   config.net.Check();
 
   ProgressBar load_bar;
-  const MotionSet train =
+  MotionSet train =
       MotionSet::Load(a.data, Split::kTrain, a.max_files, a.threads,
                       [&](int d, int t) { PrintLoad(d, t, &load_bar, "train split"); });
-  const MotionSet dev =
+  MotionSet dev =
       MotionSet::Load(a.data, Split::kDev, a.max_dev_files, a.threads,
                       [&](int d, int t) { PrintLoad(d, t, &load_bar, "dev split"); });
+  for (const std::string& dir : a.pipeline_data) {
+    const int train_pairs = train.AttachPipelineOutputs(dir);
+    const int dev_pairs = dev.AttachPipelineOutputs(dir);
+    if (train_pairs == 0)
+      throw InputError(dir, "none of the train split's files is here (--pipeline-data)");
+    std::printf("pipeline data %s: %d train and %d dev clips paired\n", dir.c_str(), train_pairs,
+                dev_pairs);
+  }
   const double fps = 1.0 / train.frame_time_s();
   config.loss =
       a.loss == "mse" ? LossConfig{0.0, 0.0, 1.0 / fps} : LossConfig{a.alpha, a.beta, 1.0 / fps};
@@ -520,6 +532,23 @@ void AddDenoiseCommands(CLI::App& app) {
   train
       ->add_option("--startup-prob", t->startup_prob,
                    "share of windows that imitate a stream's start")
+      ->capture_default_str();
+  train
+      ->add_option("--pipeline-data", t->pipeline_data,
+                   "folders of the same clips as the camera pipeline measured them (`mocap "
+                   "eval-pipeline --split train --methods none --write-ik DIR`, and --split "
+                   "dev for validation): their windows take these as the noisy input "
+                   "(--pipeline-prob of the time), the clip as the target")
+      ->check(CLI::ExistingDirectory);
+  train
+      ->add_option("--init", t->init,
+                   "fine-tune this model (its network, window, representation and input must "
+                   "match the flags'), with a fresh optimizer and validation record")
+      ->check(CLI::ExistingFile);
+  train
+      ->add_option("--pipeline-prob", t->pipeline_prob,
+                   "share of a paired clip's windows whose input is the pipeline's output")
+      ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   train->add_option("--gap-prob", t->gap_prob, "share of windows with a held-frame gap")
       ->capture_default_str();

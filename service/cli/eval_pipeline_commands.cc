@@ -191,6 +191,10 @@ void AddEvalPipelineCommands(CLI::App& app) {
                  "triangulation or IK): what each filter does to a perfect input");
   eval->add_flag("--per-joint", a->per_joint, "also print the angle error of every joint");
   eval->add_option("--json", a->json, "write the results as JSON");
+  eval->add_option("--write-ik", a->config.write_ik_dir,
+                   "also write each file's IK output (before any filter; needs method none) as "
+                   "BVH of the same name in this folder: training input for `mocap train "
+                   "--pipeline-data`");
   eval->callback([a] { throw CliExit{RunEvalPipeline(*a)}; });
 }
 

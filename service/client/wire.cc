@@ -32,6 +32,8 @@ std::string EncodeMessage(std::string_view topic, const google::protobuf::Messag
 }
 
 std::optional<MessageView> SplitMessage(const void* data, size_t size) {
+  // An empty ZeroMQ message may have no buffer at all, and memchr must not see a null pointer.
+  if (size == 0 || data == nullptr) return std::nullopt;
   const char* bytes = static_cast<const char*>(data);
   const size_t search = size < kMaxTopicLength + 1 ? size : kMaxTopicLength + 1;
   const void* nul = std::memchr(bytes, '\0', search);

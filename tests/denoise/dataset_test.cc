@@ -75,6 +75,52 @@ TEST(WindowSampler, CleanWindowsComeFromTheClipsAndNoisyOnesDiffer) {
   }
 }
 
+TEST(WindowSampler, PairedClipsTakeTheirNoisyInputFromThePipelinesOutput) {
+  // The "pipeline output" here: the wave clip's own motion with every angle 2 degrees off.
+  const std::string dir = ::testing::TempDir() + "/pipeline_pairs";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  Bvh measured = test::WaveClip();
+  for (double& v : measured.motion.values) v += 2.0;
+  WriteBvh(dir + "/wave", measured.skeleton, measured.motion);
+  MotionSet set = MotionSet::FromBvh({{"walk", test::WalkClip()}, {"wave", test::WaveClip()}});
+  EXPECT_EQ(set.AttachPipelineOutputs(dir), 1);
+  ASSERT_EQ(set.clips()[1].pipeline_angles.size(), 1u);
+  EXPECT_TRUE(set.clips()[0].pipeline_angles.empty());
+
+  WindowConfig config;
+  config.startup_prob = config.gap_prob = 0.0;
+  config.pipeline_prob = 1.0;
+  const WindowSampler sampler(set, config);
+  const int na = set.layout().num_angles();
+  std::vector<double> clean(16 * na), noisy(16 * na);
+  Rng rng(3);
+  int paired = 0;
+  for (int i = 0; i < 40; ++i) {
+    sampler.Sample(rng, clean.data(), noisy.data(), nullptr);
+    const std::vector<double>& wave = set.clips()[1].angles;
+    bool from_wave = false;
+    for (int s = 0; s + 16 <= 176 && !from_wave; ++s)
+      from_wave = std::equal(clean.begin(), clean.end(), wave.begin() + s * na);
+    if (!from_wave) continue;  // the walk: synthetic noise
+    ++paired;
+    for (size_t j = 0; j < clean.size(); ++j) ASSERT_NEAR(noisy[j] - clean[j], 2.0, 1e-4);
+  }
+  EXPECT_GT(paired, 5);
+
+  // A twin with another frame count is refused, naming the file.
+  Bvh cut = test::WaveClip();
+  cut.motion.num_frames -= 1;
+  cut.motion.values.resize(static_cast<size_t>(cut.motion.num_frames) * cut.motion.num_channels);
+  WriteBvh(dir + "/wave", cut.skeleton, cut.motion);
+  try {
+    set.AttachPipelineOutputs(dir);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("frames"), std::string::npos) << e.what();
+  }
+}
+
 TEST(WindowSampler, StartupWindowsRepeatTheirFirstFrame) {
   const MotionSet set = MotionSet::FromBvh({{"walk", test::WalkClip()}});
   WindowConfig config;

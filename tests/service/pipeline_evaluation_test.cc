@@ -4,7 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
+
+#include "ik/bvh.h"
 
 #include "ik/input_error.h"
 #include "tests/ik/test_paths.h"
@@ -70,6 +74,38 @@ TEST(EvaluatePipeline, EightPixelsOfNoiseStillTrackEveryFrame) {
   EXPECT_EQ(m.frames, 120);
   EXPECT_GE(m.tracked_pct, 99.0);
   EXPECT_LT(m.mpjpe_mm, 60.0);
+}
+
+TEST(EvaluatePipeline, WritesTheIkOutputAsTheClipsTwin) {
+  const std::string dir = ::testing::TempDir() + "/eval_pipeline_ik";
+  std::filesystem::remove_all(dir);
+  PipelineEvalConfig c = BaseConfig();
+  c.write_ik_dir = dir;
+  EvaluatePipeline(Clips(), c);
+  for (const std::string& clip_path : Clips()) {
+    const Bvh clip = ReadBvh(clip_path);
+    const Bvh ik = ReadBvh(dir + "/" + std::filesystem::path(clip_path).filename().string());
+    ASSERT_EQ(ik.motion.num_frames, clip.motion.num_frames);
+    ASSERT_EQ(ik.skeleton.num_channels(), clip.skeleton.num_channels());
+    EXPECT_EQ(ik.skeleton.name(1), clip.skeleton.name(1));
+    // Measured, so not the clip, but near it: same Euler branch, a few degrees off.
+    double sum = 0, exact = 0;
+    int rotations = 0;
+    const std::vector<int> channels = clip.skeleton.RotationChannelIndices();
+    for (int t = 0; t < clip.motion.num_frames; ++t) {
+      for (int ch : channels) {
+        const double d = std::abs(ik.motion.frame(t)[ch] - clip.motion.frame(t)[ch]);
+        sum += d;
+        exact += d < 1e-9;
+        ++rotations;
+      }
+    }
+    EXPECT_LT(sum / rotations, 10.0) << clip_path;
+    EXPECT_LT(exact / rotations, 0.5) << clip_path;
+  }
+  // It is the output of method none: without it, nothing to write.
+  c.methods = {"one_euro"};
+  EXPECT_THROW(EvaluatePipeline(Clips(), c), InputError);
 }
 
 TEST(EvaluatePipeline, SameSeedSameNumbersOtherSeedOthers) {

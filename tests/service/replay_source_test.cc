@@ -44,12 +44,16 @@ uint64_t CountOutputs(const std::vector<std::string>& files) {
   return n;
 }
 
-std::unique_ptr<Daemon> Replay(const std::vector<std::string>& files, bool fast) {
+// A paced replay is a live source: a pipeline that cannot keep up drops frames (and the replay
+// is no longer exact). The paced run goes at the rate it was recorded at (speed 1), which the
+// machine kept up with while recording, also under the sanitizers.
+std::unique_ptr<Daemon> Replay(const std::vector<std::string>& files, bool fast,
+                               double speed = 8.0) {
   Config config = test::SyntheticConfig();
   config.input.source = SourceKind::kReplay;
   config.input.replay.files = files;
   config.input.replay.fast = fast;
-  config.input.replay.speed = 8.0;
+  config.input.replay.speed = speed;
   // Settings that differ from the recording's must not matter: the session's own are used.
   config.filter.kind = "none";
   config.ik.prior_weight = 1.0;
@@ -72,7 +76,7 @@ TEST(ReplaySource, ReplayOfALiveRunReproducesItsOutputExactly) {
   ASSERT_GE(recorded, 140u);
 
   for (bool fast : {true, false}) {
-    auto replay = Replay(files, fast);
+    auto replay = Replay(files, fast, fast ? 8.0 : 1.0);
     const ReplayVerifier& v = *replay->verifier();
     EXPECT_TRUE(v.ok()) << (fast ? "fast: " : "paced: ") << v.mismatched() << " differ, first at "
                         << v.first_mismatch_sequence() << "\n"
