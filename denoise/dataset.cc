@@ -49,14 +49,20 @@ Split SplitOfFile(const std::string& path) {
 
 namespace {
 
+// Every frame's feature angles: frames x layout.num_angles().
+std::vector<double> FeatureAngles(const ChannelLayout& layout, const Motion& motion) {
+  std::vector<double> angles(static_cast<size_t>(motion.num_frames) * layout.num_angles());
+  for (int t = 0; t < motion.num_frames; ++t) {
+    layout.AnglesFromFrame(motion.frame(t),
+                           angles.data() + static_cast<size_t>(t) * layout.num_angles());
+  }
+  return angles;
+}
+
 Clip MakeClip(const std::string& name, const ChannelLayout& layout, Motion motion) {
   Clip clip;
   clip.name = name;
-  clip.angles.resize(static_cast<size_t>(motion.num_frames) * layout.num_angles());
-  for (int t = 0; t < motion.num_frames; ++t) {
-    layout.AnglesFromFrame(motion.frame(t),
-                           clip.angles.data() + static_cast<size_t>(t) * layout.num_angles());
-  }
+  clip.angles = FeatureAngles(layout, motion);
   clip.motion = std::move(motion);
   return clip;
 }
@@ -172,14 +178,14 @@ int MotionSet::AttachPipelineOutputs(const std::string& dir) {
   for (Clip& clip : clips_) {
     const std::string path = (std::filesystem::path(dir) / clip.name).string();
     if (!std::filesystem::exists(path, ec)) continue;
-    Bvh bvh = ReadBvh(path);
+    const Bvh bvh = ReadBvh(path);
     if (ChannelLayout::FromSkeleton(bvh.skeleton).Signature() != signature)
       throw InputError(path, "skeleton differs from the clip " + clip.name + "'s");
     if (bvh.motion.num_frames != clip.motion.num_frames) {
       throw InputError(path, std::to_string(bvh.motion.num_frames) + " frames, the clip " +
                                  clip.name + " has " + std::to_string(clip.motion.num_frames));
     }
-    clip.pipeline_angles.push_back(MakeClip(clip.name, layout_, std::move(bvh.motion)).angles);
+    clip.pipeline_angles.push_back(FeatureAngles(layout_, bvh.motion));
     ++attached;
   }
   return attached;

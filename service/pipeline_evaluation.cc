@@ -265,15 +265,16 @@ std::vector<std::unique_ptr<InputEvent>> RigEvents(std::unique_ptr<SyntheticRig>
   return events;
 }
 
-// Fills the frames the IK did not output with the nearest earlier one (the first ones with the
-// first output) and writes the motion to dir/<the clip's file name>.
+// Fills the frames the pipeline did not track with the nearest earlier one (the first ones with
+// the first tracked) and writes the motion to dir/<the clip's file name>.
 void WriteIkOutput(const std::string& clip_path, const std::string& dir, const Skeleton& skeleton,
-                   const std::vector<uint8_t>& written, Motion* motion) {
-  const auto first = std::find(written.begin(), written.end(), 1);
-  if (first == written.end()) throw InputError(clip_path, "the IK tracked no frame to write");
-  int held = static_cast<int>(first - written.begin());
+                   const std::vector<PosePoints>& estimate, Motion* motion) {
+  const auto first = std::find_if(estimate.begin(), estimate.end(),
+                                  [](const PosePoints& p) { return p.tracked; });
+  if (first == estimate.end()) throw InputError(clip_path, "the IK tracked no frame to write");
+  int held = static_cast<int>(first - estimate.begin());
   for (int t = 0; t < motion->num_frames; ++t) {
-    if (written[t]) {
+    if (estimate[t].tracked) {
       held = t;
     } else {
       std::copy(motion->frame(held), motion->frame(held) + motion->num_channels,
@@ -366,7 +367,6 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
       SkeletonDefFromSkeleton(skeleton, "actor", unit_m, HumanoidBones(skeleton, {}));
   std::vector<Accumulator> results;
   std::vector<PosePoints> estimate(truth.size());
-  const int num_channels = skeleton.num_channels();
   for (const Run& run : shared.runs) {
     for (PosePoints& p : estimate) p.tracked = false;
     // The IK output as channels (write_ik_dir). Of the Euler triples that give a measured
@@ -374,13 +374,11 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
     // error, not by 360 degrees or an equivalent triple.
     const bool write_ik = run.method == "none" && !config.write_ik_dir.empty();
     Motion ik_motion;
-    std::vector<uint8_t> ik_written;
     if (write_ik) {
       ik_motion.frame_time_s = bvh.motion.frame_time_s;
       ik_motion.num_frames = static_cast<int>(truth.size());
-      ik_motion.num_channels = num_channels;
-      ik_motion.values.assign(truth.size() * static_cast<size_t>(num_channels), 0.0);
-      ik_written.assign(truth.size(), 0);
+      ik_motion.num_channels = skeleton.num_channels();
+      ik_motion.values.assign(truth.size() * static_cast<size_t>(ik_motion.num_channels), 0.0);
     }
     ProcessorSetup setup;
     setup.skeleton = &skeleton;
@@ -408,7 +406,6 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
       if (write_ik) {
         ChannelsFromLocalPose(skeleton, local, bvh.motion.frame(static_cast<int>(n)),
                               ik_motion.frame(static_cast<int>(n)));
-        ik_written[n] = 1;
       }
     };
     std::unique_ptr<Processor> processor;
@@ -420,7 +417,7 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
     }
     for (const std::unique_ptr<InputEvent>& e : events) processor->Process(*e, e->arrival_ns);
     processor->Flush();
-    if (write_ik) WriteIkOutput(path, config.write_ik_dir, skeleton, ik_written, &ik_motion);
+    if (write_ik) WriteIkOutput(path, config.write_ik_dir, skeleton, estimate, &ik_motion);
     results.push_back(
         Compare(truth, estimate, angle_joints, keypoints, config.bad_frame_mm / 1000));
   }

@@ -239,7 +239,8 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
   config.input.synthetic.speed = args.fps / clip_fps;
   // The rig's times run on the clip's clock, `speed` times faster on the wall: --jitter-ms is
   // wall-clock time at --fps.
-  if (args.jitter_ms >= 0) config.input.synthetic.jitter_ms = args.jitter_ms * config.input.synthetic.speed;
+  if (args.jitter_ms >= 0)
+    config.input.synthetic.jitter_ms = args.jitter_ms * config.input.synthetic.speed;
   ChooseLiveFilter(args, clip_fps, &config);
   CheckConfig(config);
   spdlog::set_level(spdlog::level::warn);
