@@ -9,16 +9,16 @@ set(MOCAP_INSTALL_SHARE "${CMAKE_INSTALL_FULL_DATADIR}/mocapd")
 
 # Detector keypoints over ZeroMQ: subscribing one topic per camera, publishing (mocap synth).
 mocap_add_library(mocap_kp2d_zmq
-  SOURCES kp2d_zmq.cc
+  SOURCES sources/kp2d_zmq.cc
   PUBLIC_LINKS mocap_capture cppzmq)
 
 # mocap_client: what a C++ subscriber needs (wire framing, the client, coordinate helpers).
 mocap_add_library(mocap_client
   SOURCES
-    client/client.cc
-    client/coordinates.cc
-    client/curve_keys.cc
-    client/wire.cc
+    clients/cpp/client.cc
+    clients/cpp/coordinates.cc
+    clients/cpp/curve_keys.cc
+    clients/cpp/wire.cc
   PUBLIC_LINKS mocap_proto mocap_ik cppzmq)
 
 # mocap_service: the daemon's parts, linked by mocapd, the mocap CLI and the tests.
@@ -28,21 +28,20 @@ mocap_add_library(mocap_service
     config_reader.cc
     daemon.cc
     data_paths.cc
-    ik_stage.cc
     logging.cc
-    notifier.cc
-    openpose_source.cc
-    pipeline_evaluation.cc
-    pose_filter.cc
-    processor.cc
-    publisher.cc
-    recorder.cc
-    replay_source.cc
-    skeleton_wire.cc
-    source.cc
-    stats.cc
-    synthetic_source.cc
-    zmq_source.cc
+    sources/openpose_source.cc
+    sources/replay_source.cc
+    sources/source.cc
+    sources/synthetic_source.cc
+    sources/zmq_source.cc
+    pipeline/ik_stage.cc
+    pipeline/pose_filter.cc
+    pipeline/processor.cc
+    pipeline/stats.cc
+    output/notifier.cc
+    output/publisher.cc
+    output/recorder.cc
+    output/skeleton_wire.cc
   PUBLIC_LINKS mocap_client mocap_kp2d_zmq mocap_denoise mocap_capture mocap_ik mocap_proto cppzmq
                spdlog::spdlog Threads::Threads
   PRIVATE_LINKS yaml-cpp nlohmann_json::nlohmann_json)
@@ -52,6 +51,13 @@ target_compile_definitions(mocap_service PRIVATE
   MOCAP_SOURCE_MODELS_DIR="${MOCAP_MODELS_DIR}"
   MOCAP_INSTALL_DATA_DIR="${MOCAP_INSTALL_SHARE}/data"
   MOCAP_INSTALL_MODELS_DIR="${MOCAP_INSTALL_SHARE}/models")
+
+# mocap_eval: the accuracy harness (the synthetic rig through the daemon's pipeline, against
+# ground truth). Linked by the CLI and the tests, not by mocapd.
+mocap_add_library(mocap_eval
+  SOURCES eval/pipeline_evaluation.cc
+  PUBLIC_LINKS mocap_service
+  PRIVATE_LINKS nlohmann_json::nlohmann_json)
 
 mocap_add_executable(mocapd
   SOURCES mocapd_main.cc
@@ -74,7 +80,7 @@ mocap_add_executable(mocap
     cli/replay_commands.cc
     cli/session_commands.cc
     cli/synth_commands.cc
-  LINKS mocap_ik mocap_capture mocap_kp2d_zmq mocap_denoise mocap_service CLI11::CLI11
+  LINKS mocap_ik mocap_capture mocap_kp2d_zmq mocap_denoise mocap_service mocap_eval CLI11::CLI11
         nlohmann_json::nlohmann_json)
 target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")
 # MOCAP_DATA_DIR, MOCAP_MODELS_DIR: the bundled clips, keypoint maps, default model and filters.

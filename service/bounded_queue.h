@@ -15,7 +15,7 @@
 
 #include "ik/input_error.h"
 #include "service/clock.h"
-#include "service/notifier.h"
+#include "service/output/notifier.h"
 
 namespace mocap {
 

@@ -21,9 +21,9 @@
 #include "ik/skeleton.h"
 #include "mocap.pb.h"
 #include "service/config.h"
-#include "service/publisher.h"
-#include "service/source.h"
-#include "service/stats.h"
+#include "service/output/publisher.h"
+#include "service/sources/source.h"
+#include "service/pipeline/stats.h"
 
 namespace zmq {
 class context_t;

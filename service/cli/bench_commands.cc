@@ -1,6 +1,6 @@
 // mocap bench: the daemon's pipeline timed on a synthetic session.
 //
-// Throughput (default): the processing stages mocapd runs (service/processor.h, built from the
+// Throughput (default): the processing stages mocapd runs (service/pipeline/processor.h, built from the
 // very ProcessorSetup a Daemon makes of the config) driven on one thread as fast as they go,
 // with the synthetic rig's camera views fed in their simulated arrival order (their generation
 // is not timed: it stands in for the detectors), and each output frame encoded for the wire as
@@ -26,15 +26,15 @@
 #include "ik/input_error.h"
 #include "service/cli/commands.h"
 #include "service/cli/progress.h"
-#include "service/client/client.h"
-#include "service/client/wire.h"
+#include "service/clients/cpp/client.h"
+#include "service/clients/cpp/wire.h"
 #include "service/clock.h"
 #include "service/config.h"
 #include "service/daemon.h"
 #include "service/logging.h"
-#include "service/processor.h"
-#include "service/stats.h"
-#include "service/synthetic_source.h"
+#include "service/pipeline/processor.h"
+#include "service/pipeline/stats.h"
+#include "service/sources/synthetic_source.h"
 
 namespace mocap::cli {
 namespace {
@@ -442,7 +442,7 @@ void AddBenchCommands(CLI::App& app) {
   bench->callback([args] {
     if (args->subjects > 1) {
       std::cerr << "mocap bench: --subjects " << args->subjects
-                << ": the pipeline tracks one subject per daemon (service/processor.h); "
+                << ": the pipeline tracks one subject per daemon (service/pipeline/processor.h); "
                    "several subjects are not supported\n";
       throw CliExit{2};
     }

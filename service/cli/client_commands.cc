@@ -17,11 +17,11 @@
 #include "ik/fk.h"
 #include "ik/input_error.h"
 #include "service/cli/commands.h"
-#include "service/client/client.h"
-#include "service/client/curve_keys.h"
+#include "service/clients/cpp/client.h"
+#include "service/clients/cpp/curve_keys.h"
 #include "service/clock.h"
-#include "service/skeleton_wire.h"
-#include "service/stats.h"
+#include "service/output/skeleton_wire.h"
+#include "service/pipeline/stats.h"
 
 namespace mocap::cli {
 namespace {

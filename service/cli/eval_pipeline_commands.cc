@@ -14,7 +14,7 @@
 #include "service/cli/commands.h"
 #include "service/cli/progress.h"
 #include "service/data_paths.h"
-#include "service/pipeline_evaluation.h"
+#include "service/eval/pipeline_evaluation.h"
 
 namespace mocap::cli {
 namespace {

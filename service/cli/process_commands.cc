@@ -27,7 +27,7 @@
 #include "service/cli/progress.h"
 #include "service/config.h"
 #include "service/data_paths.h"
-#include "service/pose_filter.h"
+#include "service/pipeline/pose_filter.h"
 
 namespace mocap::cli {
 namespace {

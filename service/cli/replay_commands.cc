@@ -13,7 +13,7 @@
 #include "service/config.h"
 #include "service/daemon.h"
 #include "service/logging.h"
-#include "service/replay_source.h"
+#include "service/sources/replay_source.h"
 
 namespace mocap::cli {
 namespace {

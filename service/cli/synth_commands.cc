@@ -20,7 +20,7 @@
 #include "ik/input_error.h"
 #include "service/cli/commands.h"
 #include "service/data_paths.h"
-#include "service/kp2d_zmq.h"
+#include "service/sources/kp2d_zmq.h"
 #include "session.pb.h"
 
 namespace mocap::cli {

@@ -3,10 +3,10 @@ find_package(nlohmann_json 3 REQUIRED)
 mocap_add_test(service_tests
   SOURCES
     bounded_queue_test.cc
-    client/client_test.cc
-    client/coordinates_test.cc
-    client/curve_keys_test.cc
-    client/wire_test.cc
+    clients/cpp/client_test.cc
+    clients/cpp/coordinates_test.cc
+    clients/cpp/curve_keys_test.cc
+    clients/cpp/wire_test.cc
     cli/bench_commands_test.cc
     cli/client_commands_test.cc
     cli/eval_pipeline_commands_test.cc
@@ -15,19 +15,19 @@ mocap_add_test(service_tests
     config_test.cc
     mocapd_main_test.cc
     daemon_test.cc
-    kp2d_zmq_test.cc
+    sources/kp2d_zmq_test.cc
     logging_test.cc
-    openpose_source_test.cc
-    pipeline_evaluation_test.cc
-    pose_filter_test.cc
-    python/mocap_subscriber_test.cc
-    recorder_test.cc
-    replay_source_test.cc
-    skeleton_wire_test.cc
-    stats_test.cc
-    synthetic_source_test.cc
-    zmq_source_test.cc
-  LINKS mocap_service mocap_client mocap_kp2d_zmq nlohmann_json::nlohmann_json)
+    sources/openpose_source_test.cc
+    eval/pipeline_evaluation_test.cc
+    pipeline/pose_filter_test.cc
+    clients/python/mocap_subscriber_test.cc
+    output/recorder_test.cc
+    sources/replay_source_test.cc
+    output/skeleton_wire_test.cc
+    pipeline/stats_test.cc
+    sources/synthetic_source_test.cc
+    sources/zmq_source_test.cc
+  LINKS mocap_service mocap_eval mocap_client mocap_kp2d_zmq nlohmann_json::nlohmann_json)
 # The Python example needs Debian's python3 (python3-zmq, python3-protobuf), not another one
 # that happens to come first on PATH.
 find_program(MOCAP_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)

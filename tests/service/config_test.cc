@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "ik/input_error.h"
-#include "service/client/curve_keys.h"
+#include "service/clients/cpp/curve_keys.h"
 #include "service/data_paths.h"
 #include "tests/ik/test_paths.h"
 

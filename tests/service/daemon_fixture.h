@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "ik/input_error.h"
-#include "service/client/client.h"
+#include "service/clients/cpp/client.h"
 #include "service/daemon.h"
 #include "tests/service/test_util.h"
 

@@ -8,10 +8,10 @@
 
 #include "ik/bvh.h"
 #include "ik/fk.h"
-#include "service/client/client.h"
-#include "service/client/wire.h"
+#include "service/clients/cpp/client.h"
+#include "service/clients/cpp/wire.h"
 #include "service/clock.h"
-#include "service/skeleton_wire.h"
+#include "service/output/skeleton_wire.h"
 #include "tests/service/daemon_fixture.h"
 #include "tests/service/test_util.h"
 

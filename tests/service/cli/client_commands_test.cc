@@ -5,7 +5,7 @@
 
 #include "ik/bvh.h"
 #include "ik/fk.h"
-#include "service/client/curve_keys.h"
+#include "service/clients/cpp/curve_keys.h"
 #include "service/daemon.h"
 #include "tests/service/cli/run_command.h"
 #include "tests/service/test_util.h"

@@ -1,0 +1,554 @@
+#include "service/eval/pipeline_evaluation.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <exception>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <utility>
+
+#include "ik/bvh.h"
+#include "ik/fk.h"
+#include "ik/input_error.h"
+#include "ik/keypoint_map.h"
+#include "ik/rotation.h"
+#include "service/pipeline/processor.h"
+#include "service/output/skeleton_wire.h"
+#include "service/sources/source.h"
+#include "service/sources/synthetic_source.h"
+
+namespace mocap {
+namespace {
+
+using json = nlohmann::json;
+
+// FNV-1a (64 bit) of the file's base name: its rig's seed does not depend on what else runs.
+uint64_t NameHash(const std::string& path) {
+  uint64_t h = 14695981039346656037ull;
+  for (unsigned char c : std::filesystem::path(path).filename().string()) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+// The IK's free root (ik/ik_solver.h): the joint nearest above the first branching joint, or
+// that joint, with position channels; the root when none has.
+int FreeRoot(const Skeleton& skeleton) {
+  std::vector<int> children(skeleton.num_joints(), 0);
+  for (int j = 1; j < skeleton.num_joints(); ++j) ++children[skeleton.parent(j)];
+  int branch = 0;
+  while (branch < skeleton.num_joints() && children[branch] < 2) ++branch;
+  if (branch == skeleton.num_joints()) branch = 0;
+  for (int j = branch; j >= 0; j = skeleton.parent(j)) {
+    if (skeleton.channels(j).has_position()) return j;
+  }
+  return 0;
+}
+
+// A joint whose orientation the keypoints constrain: rotation channels, at or below the free
+// root, and carrying keypoints (bound to it off its origin, or its children's origins where
+// their subtree holds a bound keypoint). With two of them not in line with its origin the
+// whole orientation is constrained (`full`); with all of them in line only the direction of
+// `axis` (in the joint's frame): the twist about a bone is not seen by keypoints on the bone.
+struct AngleJoint {
+  int joint = 0;
+  bool full = false;
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
+};
+
+std::vector<AngleJoint> AngleJoints(const Skeleton& skeleton, const KeypointMap& map,
+                                    int free_root) {
+  auto holds_keypoint = [&](int top) {
+    for (const KeypointBinding& b : map.bindings)
+      if (b.bound() && skeleton.IsAncestorOrSelf(top, b.joint)) return true;
+    return false;
+  };
+  std::vector<AngleJoint> joints;
+  for (int j = 0; j < skeleton.num_joints(); ++j) {
+    if (!skeleton.channels(j).has_rotation() || !skeleton.IsAncestorOrSelf(free_root, j)) continue;
+    std::vector<Eigen::Vector3d> anchors;
+    for (const KeypointBinding& b : map.bindings)
+      if (b.joint == j && b.offset.norm() > 0) anchors.push_back(b.offset);
+    for (int c = j + 1; c < skeleton.num_joints(); ++c)
+      if (skeleton.parent(c) == j && skeleton.offset(c).norm() > 0 && holds_keypoint(c))
+        anchors.push_back(skeleton.offset(c));
+    if (anchors.empty()) continue;
+    AngleJoint a;
+    a.joint = j;
+    a.axis = anchors[0].normalized();
+    for (size_t i = 1; i < anchors.size() && !a.full; ++i)
+      a.full = a.axis.cross(anchors[i].normalized()).norm() > 0.1;  // more than ~6 degrees apart
+    joints.push_back(a);
+  }
+  return joints;
+}
+
+// What a pose gives the metrics: keypoints (metres, NaN where unbound) and, per angle joint,
+// its orientation in the world (full) or the world direction of its axis.
+struct PosePoints {
+  bool tracked = false;
+  std::vector<Eigen::Vector3d> keypoints_m;
+  std::vector<Eigen::Quaterniond> orientations;
+  std::vector<Eigen::Vector3d> directions;
+};
+
+void FillPose(const Skeleton& skeleton, const KeypointMap& map, const LocalPose& local,
+              const std::vector<AngleJoint>& angle_joints, WorldPose* world, PosePoints* out) {
+  ForwardKinematics(skeleton, local, world);
+  KeypointsFromPose(map, *world, &out->keypoints_m);
+  out->orientations.resize(angle_joints.size());
+  out->directions.resize(angle_joints.size());
+  for (size_t i = 0; i < angle_joints.size(); ++i) {
+    const Eigen::Quaterniond& q = world->orientation[angle_joints[i].joint];
+    out->orientations[i] = q;
+    out->directions[i] = q * angle_joints[i].axis;
+  }
+  out->tracked = true;
+}
+
+// Degrees between what the keypoints constrain of two poses' joint.
+double AngleError(const PosePoints& a, const PosePoints& b, size_t i, bool full) {
+  if (full) return GeodesicDistanceDeg(a.orientations[i], b.orientations[i]);
+  const double c = std::clamp(a.directions[i].dot(b.directions[i]), -1.0, 1.0);
+  return std::acos(c) * 180.0 / M_PI;
+}
+
+struct Accumulator {
+  double keypoint_m = 0, centred_m = 0, angle_deg = 0, accel_m = 0;
+  std::vector<double> joint_angle_deg;  // per angle joint
+  int64_t keypoints = 0, angles = 0, accels = 0, bad = 0, tracked = 0, frames = 0;
+
+  void Add(const Accumulator& o) {
+    keypoint_m += o.keypoint_m;
+    centred_m += o.centred_m;
+    angle_deg += o.angle_deg;
+    accel_m += o.accel_m;
+    joint_angle_deg.resize(std::max(joint_angle_deg.size(), o.joint_angle_deg.size()), 0.0);
+    for (size_t i = 0; i < o.joint_angle_deg.size(); ++i)
+      joint_angle_deg[i] += o.joint_angle_deg[i];
+    keypoints += o.keypoints;
+    angles += o.angles;
+    accels += o.accels;
+    bad += o.bad;
+    tracked += o.tracked;
+    frames += o.frames;
+  }
+  PipelineMetrics Result() const {
+    auto ratio = [](double a, int64_t n) { return n > 0 ? a / static_cast<double>(n) : 0.0; };
+    PipelineMetrics m;
+    m.mpjpe_mm = 1000 * ratio(keypoint_m, keypoints);
+    m.mpjpe_centred_mm = 1000 * ratio(centred_m, keypoints);
+    m.angle_err_deg = ratio(angle_deg, angles);
+    m.accel_mm = 1000 * ratio(accel_m, accels);
+    m.bad_frame_pct = 100 * ratio(static_cast<double>(bad), frames);
+    m.tracked_pct = 100 * ratio(static_cast<double>(tracked), frames);
+    m.frames = frames;
+    const int64_t tracked_frames = angles / std::max<int64_t>(1, joint_angle_deg.size());
+    for (double a : joint_angle_deg) m.angle_err_per_joint_deg.push_back(ratio(a, tracked_frames));
+    return m;
+  }
+};
+
+// Compares one run's output with the truth, frame by frame.
+Accumulator Compare(const std::vector<PosePoints>& truth, const std::vector<PosePoints>& estimate,
+                    const std::vector<AngleJoint>& angle_joints, const std::vector<int>& keypoints,
+                    double bad_frame_m) {
+  Accumulator acc;
+  const size_t n = truth.size();
+  acc.frames = static_cast<int64_t>(n);
+  acc.joint_angle_deg.assign(angle_joints.size(), 0.0);
+  for (size_t t = 0; t < n; ++t) {
+    const PosePoints& e = estimate[t];
+    if (!e.tracked) {
+      ++acc.bad;
+      continue;
+    }
+    ++acc.tracked;
+    double worst = 0;
+    Eigen::Vector3d mean_offset = Eigen::Vector3d::Zero();
+    for (int k : keypoints) {
+      const double d = (e.keypoints_m[k] - truth[t].keypoints_m[k]).norm();
+      acc.keypoint_m += d;
+      worst = std::max(worst, d);
+      mean_offset += e.keypoints_m[k] - truth[t].keypoints_m[k];
+    }
+    mean_offset /= std::max<double>(1, keypoints.size());
+    for (int k : keypoints)
+      acc.centred_m += (e.keypoints_m[k] - truth[t].keypoints_m[k] - mean_offset).norm();
+    acc.keypoints += static_cast<int64_t>(keypoints.size());
+    if (worst > bad_frame_m) ++acc.bad;
+    for (size_t i = 0; i < angle_joints.size(); ++i) {
+      const double d = AngleError(e, truth[t], i, angle_joints[i].full);
+      acc.angle_deg += d;
+      acc.joint_angle_deg[i] += d;
+    }
+    acc.angles += static_cast<int64_t>(angle_joints.size());
+    if (t >= 2 && estimate[t - 1].tracked && estimate[t - 2].tracked) {
+      for (int k : keypoints) {
+        auto accel = [&](const std::vector<PosePoints>& p) {
+          return p[t].keypoints_m[k] - 2 * p[t - 1].keypoints_m[k] + p[t - 2].keypoints_m[k];
+        };
+        acc.accel_m += (accel(estimate) - accel(truth)).norm();
+      }
+      acc.accels += static_cast<int64_t>(keypoints.size());
+    }
+  }
+  return acc;
+}
+
+// A keypoint map for `skeleton`, its errors naming the BVH file it is for.
+KeypointMap MapFor(const std::string& map_path, const Skeleton& skeleton,
+                   const std::string& bvh_path) {
+  try {
+    return LoadKeypointMap(map_path, skeleton);
+  } catch (const InputError& e) {
+    throw InputError(bvh_path,
+                     std::string("skeleton does not fit the keypoint map (") + e.what() + ")");
+  }
+}
+
+// Same joints (names, order) and channels.
+bool SameLayout(const Skeleton& a, const Skeleton& b) {
+  if (a.num_joints() != b.num_joints() || a.num_channels() != b.num_channels()) return false;
+  for (int j = 0; j < a.num_joints(); ++j) {
+    if (a.name(j) != b.name(j) || a.channel_types(j) != b.channel_types(j)) return false;
+  }
+  return true;
+}
+
+struct Run {
+  std::string method;
+  int lookahead;
+};
+
+struct Shared {
+  const PipelineEvalConfig* config;
+  std::vector<Run> runs;
+  std::optional<Skeleton> skeleton;  // --skeleton
+  std::vector<double> rest_channels;
+};
+
+// Camera events of one file's rig as mocapd's synthetic source makes them (through the
+// detector message, in arrival order, stamped with the pipeline clock).
+std::vector<std::unique_ptr<InputEvent>> RigEvents(std::unique_ptr<SyntheticRig> rig) {
+  const int cameras = static_cast<int>(rig->rig().size());
+  const size_t capacity = static_cast<size_t>(rig->clip_frames() + 8) * cameras;
+  SyntheticInputConfig input;
+  input.loop = false;
+  input.realtime = false;
+  SyntheticSource source(input, std::move(rig));
+  std::atomic<bool> stop{false};
+  InputQueue queue(capacity, FullPolicy::kBlock);
+  InputPool pool;
+  PipelineStatsCollector stats(16);
+  SourceContext ctx;
+  ctx.stop = &stop;
+  ctx.queue = &queue;
+  ctx.pool = &pool;
+  ctx.stats = &stats;
+  source.Run(ctx);
+  std::vector<std::unique_ptr<InputEvent>> events;
+  int64_t clock_ns = std::numeric_limits<int64_t>::min();
+  while (std::optional<std::unique_ptr<InputEvent>> e = queue.TryPop()) {
+    // What the daemon's processing thread does with the clock of a simulated source.
+    clock_ns = std::max(clock_ns, (*e)->arrival_ns);
+    (*e)->arrival_ns = clock_ns;
+    (*e)->camera.arrival_time_ns = clock_ns;
+    events.push_back(std::move(*e));
+  }
+  return events;
+}
+
+// Fills the frames the pipeline did not track with the nearest earlier one (the first ones with
+// the first tracked) and writes the motion to dir/<the clip's file name>.
+void WriteIkOutput(const std::string& clip_path, const std::string& dir, const Skeleton& skeleton,
+                   const std::vector<PosePoints>& estimate, Motion* motion) {
+  const auto first = std::find_if(estimate.begin(), estimate.end(),
+                                  [](const PosePoints& p) { return p.tracked; });
+  if (first == estimate.end()) throw InputError(clip_path, "the IK tracked no frame to write");
+  int held = static_cast<int>(first - estimate.begin());
+  for (int t = 0; t < motion->num_frames; ++t) {
+    if (estimate[t].tracked) {
+      held = t;
+    } else {
+      std::copy(motion->frame(held), motion->frame(held) + motion->num_channels,
+                motion->frame(t));
+    }
+  }
+  WriteBvh((std::filesystem::path(dir) / std::filesystem::path(clip_path).filename()).string(),
+           skeleton, *motion);
+}
+
+std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& shared,
+                                      int64_t* frames) {
+  const PipelineEvalConfig& config = *shared.config;
+  Bvh bvh = ReadBvh(path);
+  const Skeleton& skeleton = shared.skeleton ? *shared.skeleton : bvh.skeleton;
+  if (!SameLayout(skeleton, bvh.skeleton)) {
+    throw InputError(path,
+                     "skeleton differs from " + config.skeleton_path + "'s (joints or channels)");
+  }
+  const KeypointMap truth_map = MapFor(config.keypoint_map_path, bvh.skeleton, path);
+  const KeypointMap map = MapFor(config.keypoint_map_path, skeleton, path);
+  if (bvh.motion.num_frames < 3) throw InputError(path, "fewer than 3 frames");
+  std::vector<double> rest = shared.rest_channels;
+  if (config.rest_pose_path.empty()) {
+    rest.assign(bvh.motion.frame(0), bvh.motion.frame(0) + bvh.motion.num_channels);
+  } else if (static_cast<int>(rest.size()) != skeleton.num_channels()) {
+    throw InputError(path, "skeleton has " + std::to_string(skeleton.num_channels()) +
+                               " channels, the rest pose " + config.rest_pose_path + " " +
+                               std::to_string(rest.size()));
+  }
+  const double fps = 1.0 / bvh.motion.frame_time_s;
+
+  SyntheticRigConfig rig_config;
+  rig_config.ring = config.ring;
+  rig_config.noise = config.noise;
+  if (!config.spikes) rig_config.noise.spike_rate = 0;
+  rig_config.seed = config.seed ^ NameHash(path);
+  rig_config.loop = false;
+  auto make_rig = [&] {
+    SynthMotion subject{bvh, truth_map};
+    std::optional<SynthMotion> distractor;
+    if (config.spikes) distractor = subject;
+    return std::make_unique<SyntheticRig>(std::move(subject), std::move(distractor), rig_config);
+  };
+  std::unique_ptr<SyntheticRig> rig = make_rig();
+  const Rig cameras = rig->rig();
+
+  // Ground truth per frame number (0, 1, ...: the clip is played once).
+  const int free_root = FreeRoot(skeleton);
+  const std::vector<AngleJoint> angle_joints = AngleJoints(skeleton, map, free_root);
+  const std::vector<AngleJoint> truth_joints = AngleJoints(bvh.skeleton, truth_map, free_root);
+  MOCAP_CHECK(truth_joints.size() == angle_joints.size());
+  std::vector<int> keypoints;
+  for (size_t k = 0; k < map.bindings.size(); ++k)
+    if (map.bindings[k].bound() && truth_map.bindings[k].bound())
+      keypoints.push_back(static_cast<int>(k));
+  std::vector<PosePoints> truth;
+  std::vector<std::vector<double>> truth_channels;  // for truth_poses
+  LocalPose local;
+  WorldPose world;
+  {
+    SynthFrame frame;
+    while (rig->Next(&frame)) {
+      MOCAP_CHECK(frame.frame_number == static_cast<int64_t>(truth.size()));
+      LocalPoseFromChannels(bvh.skeleton, frame.channels.data(), &local);
+      if (config.truth_poses) truth_channels.push_back(frame.channels);
+      truth.emplace_back();
+      FillPose(bvh.skeleton, truth_map, local, truth_joints, &world, &truth.back());
+      truth.back().keypoints_m = frame.keypoints_m;  // the rig's own truth
+    }
+  }
+  std::vector<std::unique_ptr<InputEvent>> events;
+  if (config.truth_poses) {
+    const int64_t period_ns = rig->frame_period_ns();
+    for (size_t t = 0; t < truth_channels.size(); ++t) {
+      auto e = std::make_unique<InputEvent>();
+      e->kind = InputEvent::Kind::kPose;
+      e->frame_number = static_cast<int64_t>(t);
+      e->capture_time_ns = e->arrival_ns = static_cast<int64_t>(t) * period_ns;
+      e->channels = std::move(truth_channels[t]);
+      events.push_back(std::move(e));
+    }
+  } else {
+    events = RigEvents(make_rig());
+  }
+  *frames = static_cast<int64_t>(truth.size());
+
+  const double unit_m = map.skeleton_unit_m;
+  const pb::SkeletonDef def =
+      SkeletonDefFromSkeleton(skeleton, "actor", unit_m, HumanoidBones(skeleton, {}));
+  std::vector<Accumulator> results;
+  std::vector<PosePoints> estimate(truth.size());
+  for (const Run& run : shared.runs) {
+    for (PosePoints& p : estimate) p.tracked = false;
+    // The IK output as channels (write_ik_dir). Of the Euler triples that give a measured
+    // rotation, the one nearest the clip's own frame: the pair then differs by the measurement
+    // error, not by 360 degrees or an equivalent triple.
+    const bool write_ik = run.method == "none" && !config.write_ik_dir.empty();
+    Motion ik_motion;
+    if (write_ik) {
+      ik_motion.frame_time_s = bvh.motion.frame_time_s;
+      ik_motion.num_frames = static_cast<int>(truth.size());
+      ik_motion.num_channels = skeleton.num_channels();
+      ik_motion.values.assign(truth.size() * static_cast<size_t>(ik_motion.num_channels), 0.0);
+    }
+    ProcessorSetup setup;
+    setup.skeleton = &skeleton;
+    setup.unit_m = unit_m;
+    setup.fps = fps;
+    setup.filter.kind = run.method;
+    setup.filter.model = config.model_path;
+    setup.filter.lookahead = run.lookahead;
+    if (!config.truth_poses) {
+      setup.rig = &cameras;
+      setup.keypoint_map = &map;
+    }
+    setup.triangulation = config.triangulation;
+    setup.ik = config.ik;
+    setup.rest_channels = rest;
+    PipelineStatsCollector stats(16);
+    auto emit = [&](std::unique_ptr<OutputFrame> out) {
+      const pb::Frame& frame = out->frame;
+      const int64_t n = frame.frame_number();
+      if (n < 0 || n >= static_cast<int64_t>(estimate.size()) || frame.subjects_size() != 1) return;
+      const pb::SubjectPose& pose = frame.subjects(0);
+      if (pose.tracking() == pb::TRACKING_LOST) return;
+      if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) return;
+      FillPose(skeleton, map, local, angle_joints, &world, &estimate[n]);
+      if (write_ik) {
+        ChannelsFromLocalPose(skeleton, local, bvh.motion.frame(static_cast<int>(n)),
+                              ik_motion.frame(static_cast<int>(n)));
+      }
+    };
+    std::unique_ptr<Processor> processor;
+    try {
+      processor = std::make_unique<Processor>(
+          setup, &stats, [] { return std::make_unique<OutputFrame>(); }, emit);
+    } catch (const InputError& e) {
+      throw InputError(path, std::string(run.method) + ": " + e.what());
+    }
+    for (const std::unique_ptr<InputEvent>& e : events) processor->Process(*e, e->arrival_ns);
+    processor->Flush();
+    if (write_ik) WriteIkOutput(path, config.write_ik_dir, skeleton, estimate, &ik_motion);
+    results.push_back(
+        Compare(truth, estimate, angle_joints, keypoints, config.bad_frame_mm / 1000));
+  }
+  return results;
+}
+
+json NoiseJson(const PipelineEvalConfig& c) {
+  const SynthNoiseConfig& n = c.noise;
+  return {{"cameras", c.ring.num_cameras},
+          {"pixel_sigma_px", n.pixel_sigma_px},
+          {"sigma_spread", n.sigma_spread},
+          {"confidence_sigma_px", n.confidence_sigma()},
+          {"dropout_prob", n.dropout_prob},
+          {"swap_prob", n.swap_prob},
+          {"spikes", c.spikes},
+          {"spike_rate", c.spikes ? n.spike_rate : 0.0},
+          {"max_spikes", n.max_spikes},
+          {"max_spike_views", n.max_spike_views},
+          {"frame_drop_prob", n.frame_drop_prob},
+          {"latency_ms", n.latency_ms},
+          {"jitter_ms", n.jitter_ms},
+          {"seed", c.seed}};
+}
+
+}  // namespace
+
+std::string PipelineEvalReport::ToJson() const {
+  json results = json::array();
+  for (const PipelineEvalRow& r : rows) {
+    results.push_back({{"method", r.method},
+                       {"lookahead", r.lookahead},
+                       {"mpjpe_mm", r.metrics.mpjpe_mm},
+                       {"mpjpe_centred_mm", r.metrics.mpjpe_centred_mm},
+                       {"angle_err_deg", r.metrics.angle_err_deg},
+                       {"accel_mm", r.metrics.accel_mm},
+                       {"bad_frame_pct", r.metrics.bad_frame_pct},
+                       {"tracked_pct", r.metrics.tracked_pct},
+                       {"angle_err_per_joint_deg", r.metrics.angle_err_per_joint_deg}});
+  }
+  json j = {{"data", {{"files", files}, {"frames", frames}}},
+            {"noise", NoiseJson(config)},
+            {"pipeline",
+             {{"keypoint_map", config.keypoint_map_path},
+              {"model", config.model_path},
+              {"skeleton", config.skeleton_path.empty() ? "each clip's own" : config.skeleton_path},
+              {"rest_pose",
+               config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path},
+              {"angle_joints", angle_joints},
+              {"bad_frame_mm", config.bad_frame_mm},
+              {"input", config.truth_poses ? "truth poses (no cameras, no IK)" : "cameras"}}},
+            {"results", results}};
+  return j.dump(2);
+}
+
+PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
+                                    const PipelineEvalConfig& config,
+                                    const PipelineEvalProgress& progress) {
+  if (files.empty()) throw InputError("eval-pipeline", "no files to evaluate");
+  config.ring.Check();
+  config.noise.Check();
+  Shared shared;
+  shared.config = &config;
+  for (const std::string& method : config.methods) {
+    if (method == "none") {
+      shared.runs.push_back({method, 0});
+    } else {
+      for (int l : config.lookaheads) shared.runs.push_back({method, l});
+    }
+  }
+  if (!config.write_ik_dir.empty()) {
+    if (std::find(config.methods.begin(), config.methods.end(), "none") == config.methods.end())
+      throw InputError("eval-pipeline", "writing the IK output needs the method none");
+    std::error_code ec;
+    std::filesystem::create_directories(config.write_ik_dir, ec);
+    if (!std::filesystem::is_directory(config.write_ik_dir))
+      throw InputError(config.write_ik_dir, "cannot create the folder for the IK output");
+  }
+  if (!config.skeleton_path.empty()) shared.skeleton = ReadBvh(config.skeleton_path).skeleton;
+  if (!config.rest_pose_path.empty()) {
+    const Bvh rest = ReadBvh(config.rest_pose_path);
+    if (rest.motion.num_frames < 1) throw InputError(config.rest_pose_path, "no frames");
+    shared.rest_channels.assign(rest.motion.frame(0),
+                                rest.motion.frame(0) + rest.motion.num_channels);
+  }
+
+  const int n = static_cast<int>(files.size());
+  std::vector<std::vector<Accumulator>> per_file(n);
+  std::vector<int64_t> frames(n, 0);
+  std::vector<std::exception_ptr> errors(n);
+  std::atomic<int> next{0}, done{0};
+  std::atomic<bool> failed{false};
+  std::mutex progress_mutex;
+  auto worker = [&] {
+    for (int i = next++; i < n && !failed; i = next++) {
+      try {
+        per_file[i] = EvaluateFile(files[i], shared, &frames[i]);
+      } catch (...) {
+        errors[i] = std::current_exception();
+        failed = true;
+      }
+      const int d = ++done;
+      if (progress) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        progress(d, n, files[i]);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min(std::max(1, config.threads), n); ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  // The first file that failed, in file order (its error names it).
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+
+  PipelineEvalReport report;
+  report.files = n;
+  report.config = config;
+  {
+    const Skeleton skeleton = shared.skeleton ? *shared.skeleton : ReadBvh(files[0]).skeleton;
+    const KeypointMap map = MapFor(config.keypoint_map_path, skeleton, files[0]);
+    for (const AngleJoint& a : AngleJoints(skeleton, map, FreeRoot(skeleton)))
+      report.angle_joints.push_back(skeleton.name(a.joint) + (a.full ? "" : " (direction)"));
+  }
+  for (size_t r = 0; r < shared.runs.size(); ++r) {
+    Accumulator acc;
+    for (int i = 0; i < n; ++i) acc.Add(per_file[i][r]);
+    report.rows.push_back({shared.runs[r].method, shared.runs[r].lookahead, acc.Result()});
+  }
+  for (int64_t f : frames) report.frames += f;
+  return report;
+}
+
+}  // namespace mocap

@@ -1,0 +1,114 @@
+#include "service/pipeline/pose_filter.h"
+
+#include <filesystem>
+
+#include "denoise/evaluation.h"
+#include "denoise/model.h"
+#include "denoise/streaming_denoiser.h"
+#include "ik/input_error.h"
+#include "service/config_reader.h"
+#include "service/data_paths.h"
+
+namespace mocap {
+
+struct PoseFilter::Impl {
+  StreamingDenoiser denoiser;
+  explicit Impl(StreamingDenoiser d) : denoiser(std::move(d)) {}
+};
+
+namespace {
+
+template <typename F>
+auto InField(const std::string& field, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const InputError& e) {
+    throw WithFieldName(e, field);
+  }
+}
+
+// The tuned parameters shipped with the models (`mocap tune-filters`), else the defaults.
+TunedFilters ShippedTunedFilters() {
+  const std::string path = BundledModelsDir() + "/filters-paper.json";
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec)) return TunedFilters::Load(path);
+  return TunedFilters::Defaults();
+}
+
+}  // namespace
+
+PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double fps)
+    : name_(c.kind) {
+  StreamingConfig config;
+  config.lookahead = c.lookahead;
+  config.fps = fps;
+  config.window = c.window;
+  config.max_subjects = 1;
+  config.allow_fps_mismatch = c.allow_fps_mismatch;
+  std::shared_ptr<const DenoiserModel> model;
+  if (c.kind == "model") {
+    config.backend = StreamingConfig::Backend::kModel;
+    model = InField("filter.model", [&] {
+      return std::make_shared<const DenoiserModel>(DenoiserModel::Load(c.model));
+    });
+  } else {
+    config.backend = StreamingConfig::Backend::kFilter;
+    const std::optional<FilterKind> kind = ParseFilterKind(c.kind);
+    MOCAP_CHECK(kind.has_value());  // the config only lets known names through
+    FilterParams params =
+        InField("filter.kind", [&] { return ShippedTunedFilters().Get(*kind, c.lookahead); });
+    params.kind = *kind;
+    if (c.min_cutoff_hz) params.min_cutoff_hz = *c.min_cutoff_hz;
+    if (c.beta) params.beta = *c.beta;
+    if (c.d_cutoff_hz) params.d_cutoff_hz = *c.d_cutoff_hz;
+    if (c.order) params.order = *c.order;
+    if (c.cutoff_hz) params.cutoff_hz = *c.cutoff_hz;
+    if (c.past) params.past = *c.past;
+    if (c.degree) params.degree = *c.degree;
+    if (c.sigma_frames) params.sigma_frames = *c.sigma_frames;
+    InField("filter", [&] {
+      params.Check(fps);
+      return 0;
+    });
+    config.filter = params;
+    // "none" means none: the root channels pass unchanged too (the bvh source, tests).
+    if (*kind == FilterKind::kNone) config.root_filter.kind = FilterKind::kNone;
+  }
+  impl_ = std::make_unique<Impl>(InField(c.kind == "model" ? "filter.model" : "filter", [&] {
+    return StreamingDenoiser(skeleton, config, model);
+  }));
+}
+
+PoseFilter::~PoseFilter() = default;
+
+int PoseFilter::lookahead() const { return impl_->denoiser.lookahead(); }
+
+int PoseFilter::waiting() const { return impl_->denoiser.waiting(0); }
+
+bool PoseFilter::Push(const double* channels, bool valid, bool reset, double* out, bool* out_valid,
+                      int64_t* out_index) {
+  StreamInput input;
+  input.kind = valid ? StreamInputKind::kFrame : StreamInputKind::kInvalid;
+  input.channels = valid ? channels : nullptr;
+  input.reset = reset;
+  StreamOutput output;
+  output.channels = out;
+  impl_->denoiser.Push(Span<const StreamInput>(&input, 1), Span<StreamOutput>(&output, 1));
+  *out_valid = output.valid;
+  *out_index = output.frame;
+  return output.ready;
+}
+
+bool PoseFilter::Flush(double* out, bool* out_valid, int64_t* out_index) {
+  if (impl_->denoiser.waiting(0) == 0) return false;
+  StreamInput input;
+  input.kind = StreamInputKind::kFlush;
+  StreamOutput output;
+  output.channels = out;
+  impl_->denoiser.Push(Span<const StreamInput>(&input, 1), Span<StreamOutput>(&output, 1));
+  *out_valid = output.valid;
+  *out_index = output.frame;
+  return output.ready;
+}
+
+}  // namespace mocap

@@ -1,0 +1,205 @@
+// The client library against a scripted server (XPUB + ROUTER in the test), so every gap,
+// stale frame and restart is exactly the one the test sends.
+#include "service/clients/cpp/client.h"
+
+#include <gtest/gtest.h>
+
+#include <zmq.hpp>
+
+#include "service/clients/cpp/wire.h"
+#include "tests/service/test_util.h"
+
+namespace mocap {
+namespace {
+
+class FakeServer {
+ public:
+  explicit FakeServer(uint64_t instance_id)
+      : instance_id_(instance_id),
+        pub_(context_, zmq::socket_type::xpub),
+        router_(context_, zmq::socket_type::router) {
+    pub_.set(zmq::sockopt::linger, 0);
+    router_.set(zmq::sockopt::linger, 0);
+    pub_.bind("tcp://127.0.0.1:*");
+    router_.bind("tcp://127.0.0.1:*");
+  }
+  void set_instance(uint64_t id) { instance_id_ = id; }
+  std::string data_endpoint() { return pub_.get(zmq::sockopt::last_endpoint); }
+  std::string control_endpoint() { return router_.get(zmq::sockopt::last_endpoint); }
+
+  // Waits for the client's subscription (XPUB shows it as a message).
+  bool WaitSubscriber() {
+    pub_.set(zmq::sockopt::rcvtimeo, 10000);
+    zmq::message_t m;
+    return static_cast<bool>(pub_.recv(m));
+  }
+  // Answers one snapshot request with `sequence` (0: no last frame), running `client` meanwhile
+  // (it asks once its subscription is live).
+  bool AnswerSnapshot(Client& client, uint64_t sequence, double timeout_s = 10) {
+    zmq::message_t identity, payload;
+    const bool got = test::WaitFor(
+        [&] {
+          client.Next(2);
+          if (!router_.recv(identity, zmq::recv_flags::dontwait)) return false;
+          return static_cast<bool>(router_.recv(payload));
+        },
+        timeout_s);
+    if (!got) return false;
+    pb::ControlRequest request;
+    if (!request.ParseFromArray(payload.data(), static_cast<int>(payload.size()))) return false;
+    pb::ControlReply reply;
+    reply.set_request_id(request.request_id());
+    reply.set_ok(true);
+    pb::Snapshot* snapshot = reply.mutable_snapshot();
+    snapshot->mutable_info()->set_instance_id(instance_id_);
+    snapshot->mutable_info()->set_frame_rate_hz(30);
+    snapshot->add_skeletons()->set_subject("actor");
+    if (sequence > 0) *snapshot->mutable_last_frame() = MakeFrame(sequence);
+    snapshot->set_sequence(sequence);
+    router_.send(identity, zmq::send_flags::sndmore);
+    router_.send(zmq::buffer(reply.SerializeAsString()), zmq::send_flags::none);
+    return true;
+  }
+  pb::Frame MakeFrame(uint64_t sequence, uint64_t instance = 0) const {
+    pb::Frame f;
+    f.set_sequence(sequence);
+    f.set_frame_number(static_cast<int64_t>(sequence) + 1000);
+    f.set_instance_id(instance ? instance : instance_id_);
+    f.add_subjects()->set_subject("actor");
+    return f;
+  }
+  void SendFrame(uint64_t sequence, uint64_t instance = 0) {
+    pub_.send(zmq::buffer(wire::EncodeMessage(wire::kTopicFrame, MakeFrame(sequence, instance))),
+              zmq::send_flags::none);
+  }
+  void SendRaw(const std::string& bytes) { pub_.send(zmq::buffer(bytes), zmq::send_flags::none); }
+  void SendHeartbeat(uint64_t instance) {
+    pb::Heartbeat h;
+    h.set_instance_id(instance);
+    pub_.send(zmq::buffer(wire::EncodeMessage(wire::kTopicHeartbeat, h)), zmq::send_flags::none);
+  }
+
+ private:
+  uint64_t instance_id_;
+  zmq::context_t context_{1};
+  zmq::socket_t pub_, router_;
+};
+
+ClientOptions OptionsFor(FakeServer& server) {
+  ClientOptions options;
+  options.data_endpoint = server.data_endpoint();
+  options.control_endpoint = server.control_endpoint();
+  options.silence_timeout_ms = 60000;
+  options.request_timeout_ms = 60000;
+  return options;
+}
+
+// Drains events for up to timeout_s or until `frames` frames came.
+std::vector<ClientEvent> Drain(Client& client, size_t frames, std::vector<pb::Frame>* out,
+                               double timeout_s = 10) {
+  std::vector<ClientEvent> events;
+  test::WaitFor(
+      [&] {
+        while (auto e = client.Next(5)) {
+          if (e->kind == ClientEvent::kFrame) out->push_back(*e->frame);
+          events.push_back(*e);
+        }
+        return out->size() >= frames;
+      },
+      timeout_s);
+  return events;
+}
+
+TEST(Client, HeldFramesFollowTheSnapshotAndGapsAreCounted) {
+  FakeServer server(111);
+  Client client(OptionsFor(server));
+  ASSERT_TRUE(server.WaitSubscriber());
+  // Frames that arrive before the snapshot are held; those the snapshot covers are dropped.
+  server.SendFrame(9);
+  server.SendFrame(10);
+  server.SendFrame(11);
+  ASSERT_TRUE(server.AnswerSnapshot(client, 10));
+  server.SendFrame(12);
+  server.SendFrame(15);  // 13 and 14 lost
+  server.SendFrame(14);  // late: older than the last delivered
+  server.SendFrame(16);
+  std::vector<pb::Frame> frames;
+  const auto events = Drain(client, 4, &frames);
+  ASSERT_EQ(frames.size(), 4u);
+  EXPECT_EQ(frames[0].sequence(), 11u);
+  EXPECT_EQ(frames[1].sequence(), 12u);
+  EXPECT_EQ(frames[2].sequence(), 15u);
+  EXPECT_EQ(frames[3].sequence(), 16u);
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events[0].kind, ClientEvent::kSynced);
+  uint64_t missed_before_15 = 0;
+  for (const ClientEvent& e : events)
+    if (e.kind == ClientEvent::kFrame && e.frame == nullptr)
+      FAIL() << "frame event without a frame";
+  for (size_t i = 0, f = 0; i < events.size(); ++i)
+    if (events[i].kind == ClientEvent::kFrame && frames[f++].sequence() == 15)
+      missed_before_15 = events[i].missed_before;
+  EXPECT_EQ(missed_before_15, 2u);
+  EXPECT_EQ(client.counters().gaps, 1u);
+  EXPECT_EQ(client.counters().missed_frames, 2u);
+  EXPECT_EQ(client.counters().stale_frames, 3u);  // 9, 10 (covered by the snapshot) and 14
+  EXPECT_EQ(client.info().instance_id(), 111u);
+  EXPECT_NE(client.skeleton("actor"), nullptr);
+}
+
+TEST(Client, MalformedMessagesAreCountedNotFatal) {
+  FakeServer server(5);
+  Client client(OptionsFor(server));
+  ASSERT_TRUE(server.WaitSubscriber());
+  ASSERT_TRUE(server.AnswerSnapshot(client, 0));
+  server.SendRaw("no terminator at all");
+  server.SendRaw(std::string("frame\0", 6) + "\x0a\xff\xff\xff\xff garbage");
+  server.SendRaw(std::string("heartbeat\0", 10) + "\xff");
+  server.SendRaw(std::string("some/new/topic\0", 15) + "whatever");  // unknown topics: ignored
+  server.SendFrame(1);
+  std::vector<pb::Frame> frames;
+  Drain(client, 1, &frames);
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0].sequence(), 1u);
+  EXPECT_EQ(client.counters().malformed, 3u);
+}
+
+TEST(Client, NewInstanceIdMeansRestartAndResync) {
+  FakeServer server(1);
+  Client client(OptionsFor(server));
+  ASSERT_TRUE(server.WaitSubscriber());
+  ASSERT_TRUE(server.AnswerSnapshot(client, 0));
+  server.SendFrame(1);
+  server.SendFrame(2);
+  std::vector<pb::Frame> frames;
+  Drain(client, 2, &frames);
+  ASSERT_EQ(frames.size(), 2u);
+  // Same endpoints, another daemon: its heartbeat carries a new instance id.
+  server.SendHeartbeat(2);
+  bool restart = false;
+  ASSERT_TRUE(test::WaitFor([&] {
+    while (auto e = client.Next(5)) restart |= e->kind == ClientEvent::kRestart;
+    return restart;
+  }));
+  EXPECT_FALSE(client.synced());
+  EXPECT_EQ(client.counters().restarts, 1u);
+  // The client asked for a new snapshot: answer as the new instance, whose sequence starts over.
+  server.set_instance(2);
+  ASSERT_TRUE(server.AnswerSnapshot(client, 0));
+  server.SendFrame(3, 1);  // a straggler of the old instance: stale, not another restart
+  server.SendFrame(1, 2);
+  server.SendFrame(2, 2);
+  frames.clear();
+  Drain(client, 2, &frames);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].instance_id(), 2u);
+  EXPECT_EQ(frames[0].sequence(), 1u);
+  EXPECT_EQ(frames[1].sequence(), 2u);
+  EXPECT_TRUE(client.synced());
+  EXPECT_EQ(client.info().instance_id(), 2u);
+  EXPECT_EQ(client.counters().restarts, 1u);
+  EXPECT_EQ(client.counters().stale_frames, 1u);
+}
+
+}  // namespace
+}  // namespace mocap

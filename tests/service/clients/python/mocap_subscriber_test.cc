@@ -1,0 +1,27 @@
+// The Python example subscriber (service/clients/python/mocap_subscriber.py) against a running daemon,
+// with Debian's python3-zmq and python3-protobuf.
+#include <gtest/gtest.h>
+
+#include "service/daemon.h"
+#include "tests/service/cli/run_command.h"
+#include "tests/service/test_util.h"
+
+namespace mocap {
+namespace {
+
+TEST(MocapSubscriberPy, ReceivesFramesAfterTheSnapshot) {
+  Daemon daemon(test::BvhConfig(test::DataPath("bvh/walk_turn_left_90f.bvh")));
+  daemon.Start();
+  const test::CommandResult run = test::RunCommand(
+      std::string(MOCAP_PYTHON3) + " " + MOCAP_SOURCE_DIR + "/service/clients/python/mocap_subscriber.py" +
+      " --frames 20 --unity --data-endpoint " + daemon.data_endpoint() + " --control-endpoint " +
+      daemon.control_endpoint());
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("synced with instance"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("bvh source"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("actor TRACKING_OK Hips at"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("20 frames, 0 missed, 0 restarts"), std::string::npos) << run.output;
+}
+
+}  // namespace
+}  // namespace mocap

@@ -1,0 +1,196 @@
+// The whole camera pipeline against the synthetic rig's ground truth, on the committed clips.
+#include "service/eval/pipeline_evaluation.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "ik/bvh.h"
+
+#include "ik/input_error.h"
+#include "tests/ik/test_paths.h"
+
+namespace mocap {
+namespace {
+
+std::vector<std::string> Clips() {
+  return {test::DataPath("bvh/bow_active_30f.bvh"), test::DataPath("bvh/walk_turn_left_90f.bvh")};
+}
+
+PipelineEvalConfig BaseConfig() {
+  PipelineEvalConfig c;
+  c.keypoint_map_path = test::ShippedDataPath("keypoint_maps/bandai_namco_halpe26.yaml");
+  c.rest_pose_path = test::ShippedDataPath("clips/walk_normal.bvh");
+  c.model_path = std::string(MOCAP_MODELS_DIR) + "/default.pt";
+  c.methods = {"none"};
+  c.lookaheads = {0};
+  return c;
+}
+
+const PipelineMetrics& Row(const PipelineEvalReport& report, const std::string& method,
+                           int lookahead) {
+  for (const PipelineEvalRow& r : report.rows)
+    if (r.method == method && r.lookahead == lookahead) return r.metrics;
+  ADD_FAILURE() << "no row " << method << " L" << lookahead;
+  static const PipelineMetrics none;
+  return none;
+}
+
+TEST(EvaluatePipeline, CleanInputGivesASmallErrorAndNoiseRaisesIt) {
+  PipelineEvalConfig clean = BaseConfig();
+  clean.noise = SynthNoiseConfig::None();
+  clean.spikes = false;
+  const PipelineEvalReport exact = EvaluatePipeline(Clips(), clean);
+  ASSERT_EQ(exact.rows.size(), 1u);
+  const PipelineMetrics& e = Row(exact, "none", 0);
+  EXPECT_EQ(e.frames, 120);
+  EXPECT_DOUBLE_EQ(e.tracked_pct, 100.0);
+  EXPECT_DOUBLE_EQ(e.bad_frame_pct, 0.0);
+  EXPECT_GT(e.mpjpe_mm, 0.0);
+  EXPECT_LT(e.mpjpe_mm, 15.0) << "triangulation + IK of exact projections";
+  EXPECT_LT(e.angle_err_deg, 15.0);
+
+  PipelineEvalConfig noisy = BaseConfig();
+  noisy.noise.pixel_sigma_px = 6.0;
+  noisy.spikes = true;
+  noisy.noise.spike_rate = 0.1;
+  const PipelineEvalReport report = EvaluatePipeline(Clips(), noisy);
+  const PipelineMetrics& n = Row(report, "none", 0);
+  EXPECT_EQ(n.frames, 120);
+  EXPECT_GT(n.mpjpe_mm, 1.5 * e.mpjpe_mm);
+  EXPECT_GT(n.angle_err_deg, e.angle_err_deg);
+  EXPECT_GT(n.accel_mm, 2 * e.accel_mm);
+}
+
+TEST(EvaluatePipeline, EightPixelsOfNoiseStillTrackEveryFrame) {
+  // At 8 px the rig used to report every view below min_confidence (its confidence scale was
+  // a fixed 3 px): nearly nothing triangulated and 90 % of the frames were lost.
+  PipelineEvalConfig c = BaseConfig();
+  c.noise.pixel_sigma_px = 8.0;
+  const PipelineMetrics m = Row(EvaluatePipeline(Clips(), c), "none", 0);
+  EXPECT_EQ(m.frames, 120);
+  EXPECT_GE(m.tracked_pct, 99.0);
+  EXPECT_LT(m.mpjpe_mm, 60.0);
+}
+
+TEST(EvaluatePipeline, WritesTheIkOutputAsTheClipsTwin) {
+  const std::string dir = ::testing::TempDir() + "/eval_pipeline_ik";
+  std::filesystem::remove_all(dir);
+  PipelineEvalConfig c = BaseConfig();
+  c.write_ik_dir = dir;
+  EvaluatePipeline(Clips(), c);
+  for (const std::string& clip_path : Clips()) {
+    const Bvh clip = ReadBvh(clip_path);
+    const Bvh ik = ReadBvh(dir + "/" + std::filesystem::path(clip_path).filename().string());
+    ASSERT_EQ(ik.motion.num_frames, clip.motion.num_frames);
+    ASSERT_EQ(ik.skeleton.num_channels(), clip.skeleton.num_channels());
+    EXPECT_EQ(ik.skeleton.name(1), clip.skeleton.name(1));
+    // Measured, so not the clip, but near it: same Euler branch, a few degrees off.
+    double sum = 0, exact = 0;
+    int rotations = 0;
+    const std::vector<int> channels = clip.skeleton.RotationChannelIndices();
+    for (int t = 0; t < clip.motion.num_frames; ++t) {
+      for (int ch : channels) {
+        const double d = std::abs(ik.motion.frame(t)[ch] - clip.motion.frame(t)[ch]);
+        sum += d;
+        exact += d < 1e-9;
+        ++rotations;
+      }
+    }
+    EXPECT_LT(sum / rotations, 10.0) << clip_path;
+    EXPECT_LT(exact / rotations, 0.5) << clip_path;
+  }
+  // It is the output of method none: without it, nothing to write.
+  c.methods = {"one_euro"};
+  EXPECT_THROW(EvaluatePipeline(Clips(), c), InputError);
+}
+
+TEST(EvaluatePipeline, SameSeedSameNumbersOtherSeedOthers) {
+  PipelineEvalConfig c = BaseConfig();
+  c.noise.pixel_sigma_px = 3.0;
+  const PipelineMetrics a = Row(EvaluatePipeline(Clips(), c), "none", 0);
+  c.threads = 2;  // files side by side: the same result
+  const PipelineMetrics b = Row(EvaluatePipeline(Clips(), c), "none", 0);
+  EXPECT_DOUBLE_EQ(a.mpjpe_mm, b.mpjpe_mm);
+  EXPECT_DOUBLE_EQ(a.accel_mm, b.accel_mm);
+  c.seed = 2;
+  const PipelineMetrics other = Row(EvaluatePipeline(Clips(), c), "none", 0);
+  EXPECT_NE(a.mpjpe_mm, other.mpjpe_mm);
+}
+
+TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {
+  PipelineEvalConfig c = BaseConfig();
+  c.methods = {"none", "one_euro", "model"};
+  c.lookaheads = {0, 4};
+  const PipelineEvalReport report = EvaluatePipeline(Clips(), c);
+  const nlohmann::json j = nlohmann::json::parse(report.ToJson());
+  EXPECT_EQ(j["data"]["files"], 2);
+  EXPECT_EQ(j["data"]["frames"], 120);
+  EXPECT_EQ(j["noise"]["pixel_sigma_px"], c.noise.pixel_sigma_px);
+  EXPECT_EQ(j["noise"]["cameras"], 8);
+  ASSERT_EQ(j["results"].size(), 5u);  // none once, the others at each lookahead
+  EXPECT_EQ(j["results"][0]["method"], "none");
+  EXPECT_EQ(j["results"][4]["method"], "model");
+  EXPECT_EQ(j["results"][4]["lookahead"], 4);
+  for (const nlohmann::json& r : j["results"]) {
+    for (const char* key : {"mpjpe_mm", "angle_err_deg", "accel_mm"}) {
+      ASSERT_TRUE(r.contains(key)) << key;
+      EXPECT_GT(r[key].get<double>(), 0.0) << r["method"] << " " << key;
+    }
+    ASSERT_TRUE(r.contains("bad_frame_pct"));
+    EXPECT_GE(r["bad_frame_pct"].get<double>(), 0.0);
+    EXPECT_LE(r["bad_frame_pct"].get<double>(), 100.0);
+  }
+  const auto& joints = report.angle_joints;
+  // Joints the keypoints constrain: the whole orientation of the hips, chest, head and feet;
+  // only the direction of the bones (arms, legs) carrying keypoints on one line; nothing of
+  // the hands (no finger keypoints) or of joint_Root (above the IK's free root).
+  auto has = [&](const std::string& name) {
+    return std::find(joints.begin(), joints.end(), name) != joints.end();
+  };
+  EXPECT_TRUE(has("Hips"));
+  EXPECT_TRUE(has("Head"));
+  EXPECT_TRUE(has("Foot_L"));
+  EXPECT_TRUE(has("UpperArm_L (direction)"));
+  EXPECT_TRUE(has("LowerLeg_R (direction)"));
+  EXPECT_FALSE(has("Hand_L") || has("Hand_L (direction)"));
+  EXPECT_FALSE(has("joint_Root") || has("joint_Root (direction)"));
+  // Filters smooth the IK's jitter: less acceleration error than none.
+  EXPECT_LT(Row(report, "one_euro", 4).accel_mm, Row(report, "none", 0).accel_mm);
+}
+
+// The true poses straight into the filter stage: unfiltered output is the truth itself, so
+// frames are matched to their own truth (frame numbers through the filter's delay, both
+// skeletons' keypoints alike); a smoothing filter moves away from it.
+TEST(EvaluatePipeline, TruthPosesUnfilteredAreExact) {
+  PipelineEvalConfig c = BaseConfig();
+  c.truth_poses = true;
+  c.methods = {"none", "gaussian"};
+  c.lookaheads = {4};
+  const PipelineEvalReport report = EvaluatePipeline(Clips(), c);
+  const PipelineMetrics& none = Row(report, "none", 0);
+  EXPECT_LT(none.mpjpe_mm, 1e-3);
+  EXPECT_LT(none.angle_err_deg, 1e-3);
+  EXPECT_DOUBLE_EQ(none.tracked_pct, 100.0);
+  const PipelineMetrics& gaussian = Row(report, "gaussian", 4);
+  EXPECT_GT(gaussian.mpjpe_mm, 0.1);
+  EXPECT_DOUBLE_EQ(gaussian.tracked_pct, 100.0);
+}
+
+TEST(EvaluatePipeline, AFileOfAnotherSkeletonIsNamed) {
+  PipelineEvalConfig c = BaseConfig();
+  try {
+    EvaluatePipeline({Clips()[0], test::DataPath("bvh/tiny.bvh")}, c);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("tiny.bvh: skeleton does not fit the keypoint map"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace mocap

@@ -1,0 +1,120 @@
+#include "service/pipeline/pose_filter.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "ik/bvh.h"
+#include "ik/input_error.h"
+#include "tests/ik/test_paths.h"
+
+namespace mocap {
+namespace {
+
+Bvh Clip() { return ReadBvh(test::DataPath("bvh/walk_turn_left_90f.bvh")); }
+
+TEST(PoseFilter, NoneDelaysByTheLookaheadAndFlushes) {
+  const Bvh bvh = Clip();
+  FilterConfig config;
+  config.kind = "none";
+  config.lookahead = 3;
+  PoseFilter filter(config, bvh.skeleton, 30);
+  EXPECT_EQ(filter.lookahead(), 3);
+  const int n = bvh.skeleton.num_channels();
+  std::vector<double> out(n);
+  bool valid;
+  int64_t index;
+  std::vector<int64_t> emitted;
+  for (int f = 0; f < 10; ++f) {
+    if (filter.Push(bvh.motion.frame(f), true, false, out.data(), &valid, &index)) {
+      emitted.push_back(index);
+      EXPECT_TRUE(valid);
+      // "none": every channel passes unchanged.
+      for (int c = 0; c < n; ++c)
+        EXPECT_NEAR(out[c], bvh.motion.frame(static_cast<int>(index))[c], 1e-9);
+    }
+  }
+  EXPECT_EQ(filter.waiting(), 3);
+  while (filter.Flush(out.data(), &valid, &index)) emitted.push_back(index);
+  EXPECT_EQ(emitted, (std::vector<int64_t>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9}));
+}
+
+TEST(PoseFilter, OneEuroSmoothsNoisyRotations) {
+  const Bvh bvh = Clip();
+  FilterConfig config;
+  config.kind = "one_euro";
+  config.min_cutoff_hz = 1.5;
+  config.beta = 0.3;
+  PoseFilter filter(config, bvh.skeleton, 30);
+  const int n = bvh.skeleton.num_channels();
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 3.0);
+  const std::vector<int> rotations = bvh.skeleton.RotationChannelIndices();
+  std::vector<double> in(n), out(n);
+  bool valid;
+  int64_t index;
+  double raw = 0, filtered = 0;
+  for (int f = 0; f < bvh.motion.num_frames; ++f) {
+    const double* clean = bvh.motion.frame(f);
+    std::copy(clean, clean + n, in.begin());
+    for (int c : rotations) in[c] += noise(rng);
+    ASSERT_TRUE(filter.Push(in.data(), true, false, out.data(), &valid, &index));
+    ASSERT_EQ(index, f);
+    if (f < 10) continue;
+    for (int c : rotations) {
+      raw += std::pow(in[c] - clean[c], 2);
+      filtered += std::pow(out[c] - clean[c], 2);
+    }
+  }
+  EXPECT_LT(filtered, 0.7 * raw);
+}
+
+TEST(PoseFilter, LostFramesHoldTheLastPoseAndResetsStartOver) {
+  const Bvh bvh = Clip();
+  FilterConfig config;
+  config.kind = "none";
+  config.lookahead = 2;
+  PoseFilter filter(config, bvh.skeleton, 30);
+  const int n = bvh.skeleton.num_channels();
+  std::vector<double> out(n);
+  bool valid;
+  int64_t index;
+  std::vector<std::pair<int64_t, bool>> emitted;
+  for (int f = 0; f < 12; ++f) {
+    const bool lost = f == 5;
+    const bool reset = f == 8;
+    if (filter.Push(bvh.motion.frame(f), !lost, reset, out.data(), &valid, &index))
+      emitted.emplace_back(index, valid);
+  }
+  // Frame 5 comes out invalid; the reset at 8 discards the frames still waiting (6, 7).
+  bool saw_invalid = false;
+  for (const auto& [i, v] : emitted) {
+    if (i == 5) {
+      EXPECT_FALSE(v);
+      saw_invalid = true;
+    }
+    EXPECT_TRUE(i != 6 && i != 7) << "frame " << i << " came out after a reset discarded it";
+  }
+  EXPECT_TRUE(saw_invalid);
+  EXPECT_EQ(emitted.back().first, 9);
+}
+
+TEST(PoseFilter, BadSettingsNameTheField) {
+  const Bvh bvh = Clip();
+  FilterConfig config;
+  config.kind = "model";
+  config.model = test::DataPath("bvh/tiny.bvh");  // not a model
+  try {
+    PoseFilter filter(config, bvh.skeleton, 30);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("field 'filter.model'"), std::string::npos) << e.what();
+  }
+  config.kind = "gaussian";
+  config.lookahead = 20;  // beyond the window
+  EXPECT_THROW(PoseFilter(config, bvh.skeleton, 30), InputError);
+}
+
+}  // namespace
+}  // namespace mocap

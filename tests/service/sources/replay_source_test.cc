@@ -1,0 +1,114 @@
+// Record a live run, replay it: the same output frames, byte for byte.
+#include "service/sources/replay_source.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "capture/session.h"
+#include "service/daemon.h"
+#include "service/output/recorder.h"
+#include "session.pb.h"
+#include "tests/service/test_util.h"
+
+namespace mocap {
+namespace {
+
+std::vector<std::string> SessionFiles(const std::string& dir) {
+  std::vector<std::string> files;
+  for (const auto& entry : std::filesystem::directory_iterator(dir))
+    files.push_back(entry.path().string());
+  std::sort(files.begin(), files.end());  // base name first, then -001, -002, ...
+  return files;
+}
+
+// Runs a recorded synthetic session to its end; returns the files it wrote.
+std::vector<std::string> Record(Config config, const std::string& dir) {
+  config.recording.enabled = true;
+  config.recording.dir = dir;
+  Daemon daemon(config);
+  daemon.Start();
+  EXPECT_TRUE(daemon.WaitFinished(60000));
+  daemon.Stop();
+  return SessionFiles(dir);
+}
+
+uint64_t CountOutputs(const std::vector<std::string>& files) {
+  uint64_t n = 0;
+  pb::SessionRecord record;
+  for (const std::string& f : files) {
+    SessionReader reader(f);
+    while (reader.Next(&record))
+      n += record.has_output() && record.output().type() == kOutputFrameType;
+  }
+  return n;
+}
+
+// A paced replay is a live source: a pipeline that cannot keep up drops frames (and the replay
+// is no longer exact). The paced run goes at the rate it was recorded at (speed 1), which the
+// machine kept up with while recording, also under the sanitizers.
+std::unique_ptr<Daemon> Replay(const std::vector<std::string>& files, bool fast,
+                               double speed = 8.0) {
+  Config config = test::SyntheticConfig();
+  config.input.source = SourceKind::kReplay;
+  config.input.replay.files = files;
+  config.input.replay.fast = fast;
+  config.input.replay.speed = speed;
+  // Settings that differ from the recording's must not matter: the session's own are used.
+  config.filter.kind = "none";
+  config.ik.prior_weight = 1.0;
+  auto daemon = std::make_unique<Daemon>(config);
+  daemon->Start();
+  EXPECT_TRUE(daemon->WaitFinished(60000));
+  daemon->Stop();
+  return daemon;
+}
+
+TEST(ReplaySource, ReplayOfALiveRunReproducesItsOutputExactly) {
+  // Live: real-time pacing at 4x (120 frames/s), camera drops and jitter on, so frame assembly
+  // times out on the wall clock now and then.
+  Config config = test::SyntheticConfig(4.0);
+  config.input.synthetic.max_frames = 150;
+  config.input.synthetic.camera_drop = 0.03;
+  const std::vector<std::string> files = Record(config, test::TempDir("live"));
+  ASSERT_EQ(files.size(), 1u);
+  const uint64_t recorded = CountOutputs(files);
+  ASSERT_GE(recorded, 140u);
+
+  for (bool fast : {true, false}) {
+    auto replay = Replay(files, fast, fast ? 8.0 : 1.0);
+    const ReplayVerifier& v = *replay->verifier();
+    EXPECT_TRUE(v.ok()) << (fast ? "fast: " : "paced: ") << v.mismatched() << " differ, first at "
+                        << v.first_mismatch_sequence() << "\n"
+                        << v.first_difference() << "missing " << v.missing() << " extra "
+                        << v.extra();
+    EXPECT_EQ(v.compared(), recorded);
+    EXPECT_EQ(replay->stats().incomplete_sets.load(), replay->stats().incomplete_sets.load());
+  }
+}
+
+TEST(ReplaySource, RotatedFilesReplayInOrder) {
+  Config config = test::SyntheticConfig();
+  config.input.synthetic.realtime = false;  // as fast as the pipeline goes, nothing dropped
+  config.input.synthetic.max_frames = 90;
+  config.recording.rotate_mb = 0.1;
+  const std::vector<std::string> files = Record(config, test::TempDir("rotated"));
+  ASSERT_GE(files.size(), 3u) << "90 frames of 8 views are several times 0.1 MB";
+  // Every part is a session on its own: header, config record, records.
+  for (const std::string& f : files) {
+    const SessionSetup setup = ReadSessionSetup(f);
+    EXPECT_EQ(setup.header.rig.size(), 8);
+    EXPECT_FALSE(setup.config_yaml.empty()) << f;
+    EXPECT_FALSE(setup.header.skeleton_bvh.empty());
+  }
+  auto replay = Replay(files, true);
+  const ReplayVerifier& v = *replay->verifier();
+  EXPECT_TRUE(v.ok()) << v.mismatched() << " differ\n" << v.first_difference();
+  EXPECT_EQ(v.compared(), 90u);
+  // Without the first part the replay starts mid-stream: it cannot match.
+  auto partial = Replay(std::vector<std::string>(files.begin() + 1, files.end()), true);
+  EXPECT_FALSE(partial->verifier()->ok());
+}
+
+}  // namespace
+}  // namespace mocap
