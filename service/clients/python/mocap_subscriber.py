@@ -22,7 +22,7 @@ import time
 import zmq
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-PROTO_DIR = os.path.join(HERE, "..", "..", "proto")
+PROTO_DIR = os.path.join(HERE, "..", "..", "..", "proto")
 
 
 def import_mocap_pb2():
