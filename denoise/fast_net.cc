@@ -198,20 +198,28 @@ FastNet::FastNet(const Unet1dSpec& spec)
   relative_std_ = spec.relative_std;
   for (float s : relative_std_) inv_relative_std_.push_back(1.0f / s);
   MOCAP_CHECK(!relative_ || static_cast<int>(relative_std_.size()) == features_);
+  // Every dimension the scratch buffers of Run() depend on.
+  shape_ = {window_, inputs_padded_, outputs_padded_, levels};
+  for (int l = 0; l < levels; ++l) {
+    shape_.push_back(lengths_[l]);
+    shape_.push_back(Pad(widths_[l]));
+  }
 }
 
 void FastNet::Run(const float* in, int batch, float* out) const {
   const int levels = static_cast<int>(widths_.size());
   const int T = window_, F = features_, Fp = inputs_padded_;
-  // Per-thread scratch, sized once.
+  // Per-thread scratch, shared by every FastNet run on the thread: resized whenever this
+  // network's shape differs from the last one's in any dimension (a scratch sized for another
+  // network's widths would be read and written with the wrong row strides, or overrun).
   struct Scratch {
+    std::vector<int> shape;  // FastNet::shape_ of the network the buffers are sized for
     Act x, y, up;
     std::vector<Act> h, r, u;
   };
   thread_local Scratch s;
-  if (static_cast<int>(s.h.size()) != levels || s.x.rows != T || s.x.channels != Fp ||
-      s.y.channels != outputs_padded_ || s.h[0].channels != Pad(widths_[0]) ||
-      s.h.back().channels != Pad(widths_.back())) {
+  if (s.shape != shape_) {
+    s.shape = shape_;
     s.x.Resize(T, Fp);
     s.y.Resize(T, outputs_padded_);
     s.up.Resize(2 * lengths_[0], Pad(*std::max_element(widths_.begin(), widths_.end())));

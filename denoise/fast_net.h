@@ -53,6 +53,7 @@ class FastNet {
   int features_ = 0, inputs_padded_ = 0, outputs_padded_ = 0, window_ = 0;
   bool relative_ = false;
   std::vector<int> widths_, blocks_, lengths_;
+  std::vector<int> shape_;  // the scratch buffers' dimensions (see Run)
   Conv stem_, head_;
   std::vector<std::vector<Conv>> encoder_, decoder_;
   std::vector<Conv> down_, up_;

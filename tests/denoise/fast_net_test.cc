@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <thread>
 
 #include "denoise/model.h"
 #include "denoise/random.h"
@@ -73,6 +74,83 @@ TEST(FastNet, MatchesATrainedNetwork) {
   model.Run(x.data(), 2, a.data(), DenoiserModel::Engine::kTorch);
   model.Run(x.data(), 2, b.data(), DenoiserModel::Engine::kAuto);
   for (size_t i = 0; i < x.size(); ++i) ASSERT_NEAR(a[i], b[i], 2e-3) << i;
+}
+
+// A unet1d network with random weights, built directly (no libtorch), so every layer counts.
+Unet1dSpec RandomSpec(const std::vector<int>& widths, int features, int window, uint64_t seed) {
+  Rng rng(seed);
+  auto conv = [&](int in, int out, int kernel, int stride, bool transpose) {
+    ConvSpec c;
+    c.in = in;
+    c.out = out;
+    c.kernel = kernel;
+    c.stride = stride;
+    c.transpose = transpose;
+    c.weight.resize(static_cast<size_t>(in) * out * kernel);
+    for (float& w : c.weight) w = static_cast<float>(rng.Normal() / std::sqrt(in * kernel));
+    c.bias.resize(out);
+    for (float& b : c.bias) b = static_cast<float>(0.1 * rng.Normal());
+    return c;
+  };
+  Unet1dSpec spec;
+  spec.features = features;
+  spec.window = window;
+  spec.widths = widths;
+  const int levels = static_cast<int>(widths.size());
+  spec.blocks.assign(levels, 1);
+  spec.stem = conv(features, widths[0], 3, 1, false);
+  spec.head = conv(widths[0], features, 1, 1, false);
+  for (int l = 0; l < levels; ++l) {
+    spec.encoder.push_back({conv(widths[l], widths[l], 3, 1, false),
+                            conv(widths[l], widths[l], 3, 1, false)});
+    if (l + 1 < levels) {
+      spec.decoder.push_back({conv(widths[l], widths[l], 3, 1, false),
+                              conv(widths[l], widths[l], 3, 1, false)});
+      spec.down.push_back(conv(widths[l], widths[l + 1], 3, 2, false));
+      spec.up.push_back(conv(widths[l + 1], widths[l], 2, 2, true));
+    }
+  }
+  spec.mean.assign(features, 0.5f);
+  spec.stddev.assign(features, 2.0f);
+  return spec;
+}
+
+std::vector<float> RunOnAFreshThread(const FastNet& net, const std::vector<float>& x, int batch) {
+  std::vector<float> y(x.size());
+  std::thread([&] { net.Run(x.data(), batch, y.data()); }).join();
+  return y;
+}
+
+// Two networks that agree in levels, window, features and first and last width but not in
+// the inner width share the thread's scratch buffers: each must still compute what it computes
+// on a thread of its own (the scratch was once kept for the other's inner width: wrong strides
+// one way round, a buffer overrun the other).
+TEST(FastNet, NetworksOfDifferentInnerWidthsShareAThread) {
+  const int F = 10, T = 16, batch = 2;
+  const FastNet wide(RandomSpec({16, 48, 16}, F, T, 1));
+  const FastNet narrow(RandomSpec({16, 32, 16}, F, T, 2));
+  Rng rng(3);
+  std::vector<float> x(static_cast<size_t>(batch) * T * F);
+  for (float& v : x) v = static_cast<float>(rng.Normal());
+  const std::vector<float> wide_alone = RunOnAFreshThread(wide, x, batch);
+  const std::vector<float> narrow_alone = RunOnAFreshThread(narrow, x, batch);
+  ASSERT_NE(wide_alone, narrow_alone);
+  // Wider first: the narrower network then ran on buffers with the wider one's row strides.
+  std::vector<float> wide_first(x.size()), narrow_second(x.size());
+  std::thread([&] {
+    wide.Run(x.data(), batch, wide_first.data());
+    narrow.Run(x.data(), batch, narrow_second.data());
+  }).join();
+  EXPECT_EQ(wide_first, wide_alone);
+  EXPECT_EQ(narrow_second, narrow_alone);
+  // Narrower first: the wider network then wrote past the narrower one's buffers.
+  std::vector<float> narrow_first(x.size()), wide_second(x.size());
+  std::thread([&] {
+    narrow.Run(x.data(), batch, narrow_first.data());
+    wide.Run(x.data(), batch, wide_second.data());
+  }).join();
+  EXPECT_EQ(narrow_first, narrow_alone);
+  EXPECT_EQ(wide_second, wide_alone);
 }
 
 }  // namespace
