@@ -7,8 +7,8 @@
 #include <fstream>
 #include <future>
 #include <nlohmann/json.hpp>
-#include <thread>
 
+#include "denoise/parallel_for.h"
 #include "denoise/torch_net.h"
 #include "ik/input_error.h"
 
@@ -38,20 +38,6 @@ torch::Tensor LossTensor(const LossConfig& c, const torch::Tensor& prediction,
     sum = sum + c.beta * d2.pow(2).mean();
   }
   return sum / 3.0;
-}
-
-// Runs fn(i) for i in [0, n) on `threads` threads.
-template <typename Fn>
-void ParallelFor(int n, int threads, Fn fn) {
-  threads = std::max(1, std::min(threads, n));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) {
-    pool.emplace_back([&, t] {
-      for (int i = t; i < n; i += threads) fn(i);
-    });
-  }
-  for (int i = 0; i < n; i += threads) fn(i);
-  for (std::thread& th : pool) th.join();
 }
 
 // A batch of training pairs: encoded noisy input and encoded target.
@@ -225,61 +211,65 @@ double WindowAngleMse(const DenoiserModel& model, const ChannelLayout& layout, c
   return sum / (static_cast<double>(count) * T * na);
 }
 
-TrainResult Train(const TrainConfig& config, const MotionSet& train, const MotionSet& dev,
-                  const TrainCallbacks& callbacks) {
-  config.Check();
-  auto log = [&](const std::string& line) {
-    if (callbacks.log) callbacks.log(line);
-  };
-  const ChannelLayout& layout = train.layout();
-  if (dev.layout().Signature() != layout.Signature())
-    throw InputError("train", "dev and train skeletons differ");
-  SetTorchThreads(config.threads);
-  const int T = config.windows.window;
-  const int na = layout.num_angles();
-  const Representation rep = config.representation;
+namespace {
 
-  WindowSampler sampler(train, config.windows);
-  WindowConfig val_windows = config.windows;
-  val_windows.startup_prob = val_windows.gap_prob = 0.0;
-  WindowSampler val_sampler(dev, val_windows);
+using LogFn = std::function<void(const std::string&)>;
 
-  // Fixed validation windows.
-  std::vector<double> val_clean(static_cast<size_t>(config.val_windows) * T * na),
-      val_noisy(val_clean.size());
+// Fixed validation windows (count x window x num_angles), the same every epoch: the dev split
+// with the training's noise, no start-up or gap augmentation.
+struct ValidationWindows {
+  std::vector<double> clean, noisy;
+};
+
+ValidationWindows MakeValidationWindows(const TrainConfig& config, const MotionSet& dev) {
+  const int T = config.windows.window, na = dev.layout().num_angles();
+  WindowConfig windows = config.windows;
+  windows.startup_prob = windows.gap_prob = 0.0;
+  const WindowSampler sampler(dev, windows);
+  ValidationWindows val;
+  val.clean.resize(static_cast<size_t>(config.val_windows) * T * na);
+  val.noisy.resize(val.clean.size());
   ParallelFor(config.val_windows, config.threads, [&](int i) {
     Rng rng;
     rng.Seed(config.seed, 2000003, static_cast<uint64_t>(i));
-    val_sampler.Sample(rng, val_clean.data() + static_cast<size_t>(i) * T * na,
-                       val_noisy.data() + static_cast<size_t>(i) * T * na, nullptr);
+    sampler.Sample(rng, val.clean.data() + static_cast<size_t>(i) * T * na,
+                   val.noisy.data() + static_cast<size_t>(i) * T * na, nullptr);
   });
+  return val;
+}
 
-  DenoiserModel model;
-  TrainerState state;
-  torch::serialize::InputArchive resume_archive;
+// The model to train and the trainer's state: the checkpoint's (--resume, when it exists; its
+// archive is kept in *resume_archive for the optimizer), the initial model's (fine-tuning) or
+// a new network with the training data's normalisation.
+void StartModel(const TrainConfig& config, const MotionSet& train, const WindowSampler& sampler,
+                const LogFn& log, DenoiserModel* model, TrainerState* state,
+                torch::serialize::InputArchive* resume_archive) {
+  const ChannelLayout& layout = train.layout();
+  const int T = config.windows.window;
+  const Representation rep = config.representation;
   if (config.resume && std::filesystem::exists(config.checkpoint)) {
     try {
-      resume_archive.load_from(config.checkpoint);
+      resume_archive->load_from(config.checkpoint);
     } catch (const c10::Error&) {
       throw InputError(config.checkpoint, "not a training checkpoint");
     }
-    model = ReadModel(resume_archive, config.checkpoint);
+    *model = ReadModel(*resume_archive, config.checkpoint);
     c10::IValue value;
-    if (!resume_archive.try_read("trainer_state", value) || !value.isString()) {
+    if (!resume_archive->try_read("trainer_state", value) || !value.isString()) {
       throw InputError(config.checkpoint, "checkpoint lacks the trainer state");
     }
-    state = TrainerState::FromJson(json::parse(value.toStringRef()));
-    model.CheckLayout(layout, config.checkpoint);
-    log("resuming from " + config.checkpoint + " after epoch " + std::to_string(state.epochs_done));
+    *state = TrainerState::FromJson(json::parse(value.toStringRef()));
+    model->CheckLayout(layout, config.checkpoint);
+    log("resuming from " + config.checkpoint + " after epoch " + std::to_string(state->epochs_done));
   } else if (!config.init_model.empty()) {
-    model = DenoiserModel::Load(config.init_model);
-    model.CheckLayout(layout, config.init_model);
-    if (model.info().window != T || model.info().representation != rep ||
-        model.info().relative_input != config.relative_input) {
+    *model = DenoiserModel::Load(config.init_model);
+    model->CheckLayout(layout, config.init_model);
+    if (model->info().window != T || model->info().representation != rep ||
+        model->info().relative_input != config.relative_input) {
       throw InputError(config.init_model,
                        "its window, representation or input differ from the training's");
     }
-    state.lr = config.lr;
+    state->lr = config.lr;
     log("fine-tuning " + config.init_model);
   } else {
     ModelInfo info;
@@ -292,12 +282,146 @@ TrainResult Train(const TrainConfig& config, const MotionSet& train, const Motio
     info.relative_input = config.relative_input;
     Normalisation(sampler, layout, rep, T, config.seed, config.threads, config.samples_per_epoch,
                   &info.feature_mean, &info.feature_std, &info.relative_std);
-    model = DenoiserModel::Create(info, config.seed);
-    state.lr = config.lr;
+    *model = DenoiserModel::Create(info, config.seed);
+    state->lr = config.lr;
   }
+}
+
+// Samples of the whole run so far and when it started: the progress callback's rate and ETA.
+struct RunClock {
+  Clock::time_point start = Clock::now();
+  int64_t samples = 0;
+};
+
+struct EpochLoss {
+  double sum = 0.0;  // loss times samples, over the epoch's batches
+  int64_t samples = 0;
+};
+
+// One epoch of optimizer steps over config.samples_per_epoch fresh noisy windows. Batches are
+// made one step ahead on a background thread while libtorch computes.
+EpochLoss TrainEpoch(const TrainConfig& config, const WindowSampler& sampler,
+                     const ChannelLayout& layout, int epoch, DenoiserModel::Impl& impl,
+                     torch::optim::Adam& optimizer, const TrainCallbacks& callbacks,
+                     RunClock* run) {
+  const int T = config.windows.window;
+  const int steps = (config.samples_per_epoch + config.batch - 1) / config.batch;
+  EpochLoss epoch_loss;
+  double running = 0.0;
+  Batch batches[2];
+  auto make = [&](int step) {
+    const int n = std::min(config.batch, config.samples_per_epoch - step * config.batch);
+    MakeBatch(sampler, layout, config.representation, T, config.seed,
+              static_cast<uint64_t>(epoch), static_cast<int64_t>(step) * config.batch, n, 1,
+              &batches[step % 2]);
+  };
+  make(0);
+  for (int step = 0; step < steps; ++step) {
+    std::future<void> next;
+    if (step + 1 < steps) next = std::async(std::launch::async, make, step + 1);
+    const int n = std::min(config.batch, config.samples_per_epoch - step * config.batch);
+    Batch& batch = batches[step % 2];
+    const int64_t F = impl.info.num_features();
+    const torch::Tensor x = torch::from_blob(batch.input.data(), {n, T, F}, torch::kFloat32);
+    const torch::Tensor y = torch::from_blob(batch.target.data(), {n, T, F}, torch::kFloat32);
+    const torch::Tensor loss = LossTensor(config.loss, impl.Forward(x), y);
+    optimizer.zero_grad();
+    loss.backward();
+    optimizer.step();
+    if (next.valid()) next.get();
+    const double l = loss.item<double>();
+    epoch_loss.sum += l * n;
+    epoch_loss.samples += n;
+    run->samples += n;
+    running = step == 0 ? l : 0.95 * running + 0.05 * l;
+    if (callbacks.progress) {
+      TrainProgress p;
+      p.epoch = epoch + 1;
+      p.epochs = config.epochs;
+      p.samples = epoch_loss.samples;
+      p.samples_per_epoch = config.samples_per_epoch;
+      p.samples_per_s = run->samples / std::max(1e-9, Seconds(run->start));
+      const double remaining = static_cast<double>(config.epochs - epoch) *
+                                   config.samples_per_epoch -
+                               epoch_loss.samples;
+      p.eta_s = remaining / std::max(1e-9, p.samples_per_s);
+      p.running_loss = running;
+      callbacks.progress(p);
+    }
+  }
+  return epoch_loss;
+}
+
+// The best model's training record: the caller's record, the run's settings and this epoch's
+// validation.
+json ModelRecord(const json& record, const TrainConfig& config, const MotionSet& train,
+                 const MotionSet& dev, const EpochStats& stats, const TrainerState& state) {
+  json r = record;
+  r["seed"] = config.seed;
+  r["loss"] = config.loss_name;
+  r["alpha"] = config.loss.alpha;
+  r["beta"] = config.loss.beta;
+  r["epochs_planned"] = config.epochs;
+  r["epoch"] = stats.epoch;
+  r["samples_per_epoch"] = config.samples_per_epoch;
+  r["batch"] = config.batch;
+  r["lr"] = config.lr;
+  r["window"] = config.windows.window;
+  r["input"] = config.relative_input ? "relative" : "absolute";
+  r["noise"] = {{"random", RandomNoiseName(config.windows.noise.random)},
+                {"sigma_max_deg", config.windows.noise.sigma_max_deg},
+                {"spikes", config.windows.noise.spikes}};
+  r["train_files"] = train.clips().size();
+  r["dev_files"] = dev.clips().size();
+  r["val_angle_mse"] = stats.val_angle_mse;
+  r["val_angle_rmse_deg"] = std::sqrt(stats.val_angle_mse);
+  r["train_samples_per_s"] = state.samples / std::max(1e-9, state.train_seconds);
+  return r;
+}
+
+void AppendCsvRow(const std::string& path, const EpochStats& stats, const TrainerState& state) {
+  std::ofstream csv(path, std::ios::app);
+  csv << stats.epoch << ',' << stats.train_loss << ',' << stats.val_angle_mse << ','
+      << std::sqrt(stats.val_angle_mse) << ',' << stats.lr << ',' << state.samples << ','
+      << stats.samples_per_s << ',' << stats.seconds << '\n';
+}
+
+// The model, the optimizer and the trainer's state, for --resume.
+void SaveCheckpoint(const DenoiserModel::Impl& impl, torch::optim::Adam& optimizer,
+                    const TrainerState& state, const std::string& path) {
+  torch::serialize::OutputArchive archive;
+  WriteModel(impl, archive);
+  torch::serialize::OutputArchive opt_archive;
+  optimizer.save(opt_archive);
+  archive.write("optimizer", opt_archive);
+  archive.write("trainer_state", c10::IValue(state.ToJson().dump()));
+  SaveAtomically(archive, path);
+}
+
+}  // namespace
+
+TrainResult Train(const TrainConfig& config, const MotionSet& train, const MotionSet& dev,
+                  const TrainCallbacks& callbacks) {
+  config.Check();
+  const LogFn log = [&](const std::string& line) {
+    if (callbacks.log) callbacks.log(line);
+  };
+  const ChannelLayout& layout = train.layout();
+  if (dev.layout().Signature() != layout.Signature())
+    throw InputError("train", "dev and train skeletons differ");
+  SetTorchThreads(config.threads);
+
+  const WindowSampler sampler(train, config.windows);
+  const ValidationWindows val = MakeValidationWindows(config, dev);
+
+  DenoiserModel model;
+  TrainerState state;
+  torch::serialize::InputArchive resume_archive;
+  StartModel(config, train, sampler, log, &model, &state, &resume_archive);
   DenoiserModel::Impl& impl = *model.impl();
   torch::optim::Adam optimizer(impl.net->parameters(), torch::optim::AdamOptions(state.lr));
-  if (config.resume && state.epochs_done > 0) {
+  const bool resumed = config.resume && state.epochs_done > 0;
+  if (resumed) {
     torch::serialize::InputArchive opt_archive;
     if (!resume_archive.try_read("optimizer", opt_archive))
       throw InputError(config.checkpoint, "checkpoint lacks the optimizer");
@@ -314,73 +438,30 @@ TrainResult Train(const TrainConfig& config, const MotionSet& train, const Motio
       std::to_string(sampler.num_windows()) + " windows), dev " +
       std::to_string(dev.clips().size()) + " files");
 
-  if (!config.log_csv.empty() && !(config.resume && state.epochs_done > 0)) {
+  if (!config.log_csv.empty() && !resumed) {
     std::ofstream csv(config.log_csv);
     if (!csv) throw InputError(config.log_csv, "cannot write");
     csv << "epoch,train_loss,val_angle_mse,val_angle_rmse_deg,lr,samples,samples_per_s,seconds\n";
   }
-  json record = json::parse(config.training_record.empty() ? "{}" : config.training_record);
+  const json record = json::parse(config.training_record.empty() ? "{}" : config.training_record);
 
-  const int steps = (config.samples_per_epoch + config.batch - 1) / config.batch;
-  const Clock::time_point run_start = Clock::now();
-  int64_t run_samples = 0;
+  RunClock run;
   for (int epoch = state.epochs_done; epoch < config.epochs; ++epoch) {
     const Clock::time_point epoch_start = Clock::now();
     impl.net->train();
-    double loss_sum = 0.0;
-    int64_t epoch_samples = 0;
-    double running = 0.0;
-    // Batches are made one step ahead on a background thread while libtorch computes.
-    Batch batches[2];
-    auto make = [&](int step) {
-      const int n = std::min(config.batch, config.samples_per_epoch - step * config.batch);
-      MakeBatch(sampler, layout, rep, T, config.seed, static_cast<uint64_t>(epoch),
-                static_cast<int64_t>(step) * config.batch, n, 1, &batches[step % 2]);
-    };
-    make(0);
-    for (int step = 0; step < steps; ++step) {
-      std::future<void> next;
-      if (step + 1 < steps) next = std::async(std::launch::async, make, step + 1);
-      const int n = std::min(config.batch, config.samples_per_epoch - step * config.batch);
-      Batch& batch = batches[step % 2];
-      const int64_t F = impl.info.num_features();
-      const torch::Tensor x = torch::from_blob(batch.input.data(), {n, T, F}, torch::kFloat32);
-      const torch::Tensor y = torch::from_blob(batch.target.data(), {n, T, F}, torch::kFloat32);
-      const torch::Tensor loss = LossTensor(config.loss, impl.Forward(x), y);
-      optimizer.zero_grad();
-      loss.backward();
-      optimizer.step();
-      if (next.valid()) next.get();
-      const double l = loss.item<double>();
-      loss_sum += l * n;
-      epoch_samples += n;
-      run_samples += n;
-      running = step == 0 ? l : 0.95 * running + 0.05 * l;
-      if (callbacks.progress) {
-        TrainProgress p;
-        p.epoch = epoch + 1;
-        p.epochs = config.epochs;
-        p.samples = epoch_samples;
-        p.samples_per_epoch = config.samples_per_epoch;
-        p.samples_per_s = run_samples / std::max(1e-9, Seconds(run_start));
-        const double remaining =
-            static_cast<double>(config.epochs - epoch) * config.samples_per_epoch - epoch_samples;
-        p.eta_s = remaining / std::max(1e-9, p.samples_per_s);
-        p.running_loss = running;
-        callbacks.progress(p);
-      }
-    }
+    const EpochLoss loss =
+        TrainEpoch(config, sampler, layout, epoch, impl, optimizer, callbacks, &run);
     const double train_seconds = Seconds(epoch_start);
     impl.net->eval();
     EpochStats stats;
     stats.epoch = epoch + 1;
-    stats.train_loss = loss_sum / std::max<int64_t>(1, epoch_samples);
+    stats.train_loss = loss.sum / std::max<int64_t>(1, loss.samples);
     stats.val_angle_mse =
-        WindowAngleMse(model, layout, val_noisy.data(), val_clean.data(), config.val_windows);
+        WindowAngleMse(model, layout, val.noisy.data(), val.clean.data(), config.val_windows);
     stats.lr = state.lr;
-    stats.samples_per_s = epoch_samples / std::max(1e-9, train_seconds);
+    stats.samples_per_s = loss.samples / std::max(1e-9, train_seconds);
     stats.seconds = Seconds(epoch_start);
-    state.samples += epoch_samples;
+    state.samples += loss.samples;
     state.train_seconds += train_seconds;
     state.epochs_done = epoch + 1;
     stats.improved = stats.val_angle_mse < state.best_val;
@@ -392,35 +473,10 @@ TrainResult Train(const TrainConfig& config, const MotionSet& train, const Motio
       ++state.bad_epochs;
     }
     if (stats.improved && !config.out.empty()) {
-      json r = record;
-      r["seed"] = config.seed;
-      r["loss"] = config.loss_name;
-      r["alpha"] = config.loss.alpha;
-      r["beta"] = config.loss.beta;
-      r["epochs_planned"] = config.epochs;
-      r["epoch"] = epoch + 1;
-      r["samples_per_epoch"] = config.samples_per_epoch;
-      r["batch"] = config.batch;
-      r["lr"] = config.lr;
-      r["window"] = T;
-      r["input"] = config.relative_input ? "relative" : "absolute";
-      r["noise"] = {{"random", RandomNoiseName(config.windows.noise.random)},
-                    {"sigma_max_deg", config.windows.noise.sigma_max_deg},
-                    {"spikes", config.windows.noise.spikes}};
-      r["train_files"] = train.clips().size();
-      r["dev_files"] = dev.clips().size();
-      r["val_angle_mse"] = stats.val_angle_mse;
-      r["val_angle_rmse_deg"] = std::sqrt(stats.val_angle_mse);
-      r["train_samples_per_s"] = state.samples / std::max(1e-9, state.train_seconds);
-      model.set_training_json(r.dump());
+      model.set_training_json(ModelRecord(record, config, train, dev, stats, state).dump());
       model.Save(config.out);
     }
-    if (!config.log_csv.empty()) {
-      std::ofstream csv(config.log_csv, std::ios::app);
-      csv << stats.epoch << ',' << stats.train_loss << ',' << stats.val_angle_mse << ','
-          << std::sqrt(stats.val_angle_mse) << ',' << stats.lr << ',' << state.samples << ','
-          << stats.samples_per_s << ',' << stats.seconds << '\n';
-    }
+    if (!config.log_csv.empty()) AppendCsvRow(config.log_csv, stats, state);
     if (callbacks.epoch) callbacks.epoch(stats);
     if (config.lr_plateau > 0 && state.bad_epochs > 0 &&
         state.bad_epochs % config.lr_plateau == 0) {
@@ -429,16 +485,7 @@ TrainResult Train(const TrainConfig& config, const MotionSet& train, const Motio
       log("validation has not improved for " + std::to_string(state.bad_epochs) + " epochs: lr " +
           std::to_string(state.lr));
     }
-    if (!config.checkpoint.empty()) {
-      torch::serialize::OutputArchive archive;
-      WriteModel(impl, archive);
-      torch::serialize::OutputArchive opt_archive;
-      optimizer.save(opt_archive);
-      archive.write("optimizer", opt_archive);
-      archive.write("trainer_state", c10::IValue(state.ToJson().dump()));
-      SaveAtomically(archive, config.checkpoint);
-    }
-    result.epochs_run = epoch + 1;
+    if (!config.checkpoint.empty()) SaveCheckpoint(impl, optimizer, state, config.checkpoint);
     if (config.patience > 0 && state.bad_epochs >= config.patience) {
       log("validation has not improved for " + std::to_string(config.patience) +
           " epochs: stopping");
