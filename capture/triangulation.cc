@@ -52,6 +52,11 @@ Eigen::Matrix4d Adjugate(const Eigen::Matrix4d& m) {
   return a;
 }
 
+// SolveDltNormal: normalisations of the adjugate's power iteration (the first on one of its
+// columns), and the largest turn of the unit vector in the last step that counts as converged.
+constexpr int kPowerSteps = 4;
+constexpr double kPowerConvergedTurn = 1e-9;
+
 int Popcount(uint32_t mask) { return static_cast<int>(std::bitset<32>(mask).count()); }
 
 }  // namespace
@@ -64,15 +69,22 @@ bool SolveDltNormal(const Eigen::Matrix4d& normal, Eigen::Vector3d* point) {
   const Eigen::Matrix4d adj = Adjugate(normal);
   int start;
   adj.diagonal().maxCoeff(&start);
-  Eigen::Vector4d v = adj.col(start);
+  Eigen::Vector4d v = adj.col(start), previous = Eigen::Vector4d::Zero();
   bool ok = true;
-  for (int i = 0; i < 4 && ok; ++i) {
+  for (int i = 0; i < kPowerSteps && ok; ++i) {
     const double norm = v.norm();
     ok = norm > 1e-300 && std::isfinite(norm);
     if (!ok) break;
     v /= norm;
-    if (i < 3) v = adj * v;
+    if (i + 1 < kPowerSteps) {
+      previous = v;
+      v = adj * v;
+    }
   }
+  // Converged when the last product barely turned v (adj(M) is positive semi-definite: no sign
+  // flips). The two smallest eigenvalues of M close together (nearly parallel rays, large
+  // noise) make the iteration slow: the eigensolver answers instead.
+  ok = ok && (v - previous).squaredNorm() <= kPowerConvergedTurn * kPowerConvergedTurn;
   if (!ok) {
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> solver(normal);
     v = solver.eigenvectors().col(0);
@@ -130,10 +142,10 @@ Triangulator::Triangulator(const Rig& rig, const KeypointLayout& layout,
   normalized_.resize(n);
   person_.assign(n, -1);
   hypothesis_person_.assign(n, -1);
-  normal_.resize(n);
-  active_.resize(n);
-  observed_.resize(n);
-  error2_.resize(n);
+  slot_camera_.resize(n);
+  slot_normal_.resize(n);
+  slot_observed_.resize(n);
+  slot_error2_.resize(n);
   scratch_.reserve(layout.size());
   for (KeypointFrame3D* f : {&reference_, &hypothesis_, &previous_}) {
     f->layout = &layout_;
@@ -161,11 +173,10 @@ void Triangulator::Undistort(const FrameSet& set) {
   }
 }
 
-bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<int>& person,
-                                 bool count_stats, const Keypoint3D* prior, Keypoint3D* out) {
+int Triangulator::CollectSlots(int k, const FrameSet& set, const std::vector<int>& person,
+                               Eigen::Matrix4d* sum) {
   const int K = layout_.size();
-  *out = Keypoint3D{};
-  Eigen::Matrix4d sum = Eigen::Matrix4d::Zero();
+  *sum = Eigen::Matrix4d::Zero();
   int n = 0;
   for (int c = 0; c < rig_.size(); ++c) {
     const int p = person[c];
@@ -177,142 +188,141 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
     const Eigen::Matrix<double, 1, 4> r1 = x.x() * P.row(2) - P.row(0);
     const Eigen::Matrix<double, 1, 4> r2 = x.y() * P.row(2) - P.row(1);
     const double w = config_.weight_by_confidence ? kp.confidence : 1.0;
-    normal_[n].noalias() = (w * w) * (r1.transpose() * r1 + r2.transpose() * r2);
-    sum += normal_[n];
-    active_[n] = c;
-    observed_[n] = x;
+    slot_normal_[n].noalias() = (w * w) * (r1.transpose() * r1 + r2.transpose() * r2);
+    *sum += slot_normal_[n];
+    slot_camera_[n] = c;
+    slot_observed_[n] = x;
     ++n;
   }
-  if (n < config_.min_views) {
-    if (count_stats) ++stats_.keypoints_unseen;
-    return false;
-  }
+  num_slots_ = n;
+  return n;
+}
 
+Triangulator::Fit Triangulator::FitPoint(const Eigen::Vector3d& X, SlotMask mask) {
   const double max_error2 = config_.max_reprojection_error_px * config_.max_reprojection_error_px;
-  // Squared pixel errors of every view for point X (error2_), returns how many views in
-  // `mask` fit and the largest error among them.
-  auto errors = [&](const Eigen::Vector3d& X, uint32_t mask, double* worst, double* fit_sum,
-                    uint32_t* fit_mask) {
-    *worst = 0.0;
-    *fit_sum = 0.0;
-    *fit_mask = 0;
-    int fits = 0;
-    for (int i = 0; i < n; ++i) {
-      const View& v = views_[active_[i]];
-      const Eigen::Vector3d q = v.P.leftCols<3>() * X + v.P.col(3);
-      const double e2 = q.z() > 1e-9 ? (q.head<2>() / q.z() - observed_[i]).squaredNorm() *
-                                           v.focal_px * v.focal_px
-                                     : kInf;
-      error2_[i] = e2;
-      if (!(mask & (1u << i))) continue;
-      *worst = std::max(*worst, e2);
-      if (e2 <= max_error2) {
-        ++fits;
-        *fit_sum += e2;
-        *fit_mask |= 1u << i;
-      }
+  Fit fit;
+  for (int i = 0; i < num_slots_; ++i) {
+    const View& v = views_[slot_camera_[i]];
+    const Eigen::Vector3d q = v.P.leftCols<3>() * X + v.P.col(3);
+    const double e2 = q.z() > 1e-9 ? (q.head<2>() / q.z() - slot_observed_[i]).squaredNorm() *
+                                         v.focal_px * v.focal_px
+                                   : kInf;
+    slot_error2_[i] = e2;
+    if (!(mask & (1u << i))) continue;
+    fit.worst_error2 = std::max(fit.worst_error2, e2);
+    if (e2 <= max_error2) {
+      ++fit.count;
+      fit.fit_error2 += e2;
+      fit.fits |= 1u << i;
     }
-    return fits;
-  };
-  auto solve = [&](uint32_t mask, Eigen::Vector3d* X) {
-    Eigen::Matrix4d m = Eigen::Matrix4d::Zero();
-    for (int i = 0; i < n; ++i) {
-      if (mask & (1u << i)) m += normal_[i];
-    }
-    return SolveDltNormal(m, X);
-  };
-  auto near_prior = [&](const Eigen::Vector3d& X) {
-    return !prior || (X - prior->position_m).norm() <= config_.max_keypoint_jump_m;
-  };
+  }
+  return fit;
+}
 
-  const uint32_t all = n == 32 ? 0xFFFFFFFFu : (1u << n) - 1;
-  uint32_t chosen = 0;
+bool Triangulator::SolveSlots(SlotMask mask, Eigen::Vector3d* X) const {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Zero();
+  for (int i = 0; i < num_slots_; ++i) {
+    if (mask & (1u << i)) m += slot_normal_[i];
+  }
+  return SolveDltNormal(m, X);
+}
+
+bool Triangulator::NearPrior(const Eigen::Vector3d& X, const Keypoint3D* prior) const {
+  return !prior || (X - prior->position_m).norm() <= config_.max_keypoint_jump_m;
+}
+
+Triangulator::SlotMask Triangulator::AllSlotsIfTheyFit(const Eigen::Matrix4d& sum) {
+  const SlotMask all = num_slots_ == 32 ? 0xFFFFFFFFu : (1u << num_slots_) - 1;
+  const double max_error2 = config_.max_reprojection_error_px * config_.max_reprojection_error_px;
   Eigen::Vector3d X;
-  double worst, fit_sum;
-  uint32_t fit_mask;
-  // 1. Every view.
-  if (SolveDltNormal(sum, &X)) {
-    errors(X, all, &worst, &fit_sum, &fit_mask);
-    if (worst <= max_error2) chosen = all;
+  if (!SolveDltNormal(sum, &X)) return 0;
+  return FitPoint(X, all).worst_error2 <= max_error2 ? all : 0;
+}
+
+Triangulator::SlotMask Triangulator::LeaveOneSlotOut(const Eigen::Matrix4d& sum,
+                                                     const Keypoint3D* prior) {
+  const SlotMask all = num_slots_ == 32 ? 0xFFFFFFFFu : (1u << num_slots_) - 1;
+  const double max_error2 = config_.max_reprojection_error_px * config_.max_reprojection_error_px;
+  SlotMask chosen = 0;
+  double best = kInf;
+  bool best_near = false;
+  for (int d = 0; d < num_slots_; ++d) {
+    Eigen::Vector3d X;
+    const SlotMask mask = all & ~(1u << d);
+    if (!SolveDltNormal(sum - slot_normal_[d], &X)) continue;
+    const Fit fit = FitPoint(X, mask);
+    if (fit.worst_error2 > max_error2) continue;
+    const bool is_near = NearPrior(X, prior);
+    if ((is_near && !best_near) || (is_near == best_near && fit.fit_error2 < best)) {
+      best = fit.fit_error2;
+      best_near = is_near;
+      chosen = mask;
+    }
   }
-  // 2. One bad view: leave each out in turn.
-  if (!chosen && n > config_.min_views) {
-    double best = kInf;
-    bool best_near = false;
-    for (int d = 0; d < n; ++d) {
-      Eigen::Vector3d Xd;
-      const uint32_t mask = all & ~(1u << d);
-      if (!SolveDltNormal(sum - normal_[d], &Xd)) continue;
-      errors(Xd, mask, &worst, &fit_sum, &fit_mask);
-      if (worst > max_error2) continue;
-      const bool is_near = near_prior(Xd);
-      if ((is_near && !best_near) || (is_near == best_near && fit_sum < best)) {
-        best = fit_sum;
+  return chosen;
+}
+
+Triangulator::SlotMask Triangulator::SlotsByConsensus(const Keypoint3D* prior) {
+  const int n = num_slots_;
+  const SlotMask all = n == 32 ? 0xFFFFFFFFu : (1u << n) - 1;
+  const double max_error2 = config_.max_reprojection_error_px * config_.max_reprojection_error_px;
+  // Every pair of slots is a hypothesis; the one most other slots agree with wins.
+  int best_fits = 0;
+  bool best_near = false;
+  double best_sum = kInf;
+  SlotMask best_mask = 0;
+  for (int a = 0; a < n; ++a) {
+    for (int b = a + 1; b < n; ++b) {
+      Eigen::Vector3d X;
+      if (!SolveDltNormal(slot_normal_[a] + slot_normal_[b], &X)) continue;
+      const Fit fit = FitPoint(X, all);
+      if (fit.count < config_.min_views || !(fit.fits & (1u << a)) || !(fit.fits & (1u << b)))
+        continue;
+      const bool is_near = NearPrior(X, prior);
+      if (std::make_tuple(is_near, fit.count, -fit.fit_error2) >
+          std::make_tuple(best_near, best_fits, -best_sum)) {
         best_near = is_near;
-        chosen = mask;
+        best_fits = fit.count;
+        best_sum = fit.fit_error2;
+        best_mask = fit.fits;
       }
     }
   }
-  // 3. Consensus: every pair of views is a hypothesis; the most agreeing views win.
-  if (!chosen && n > config_.min_views) {
-    int best_fits = 0;
-    bool best_near = false;
-    double best_sum = kInf;
-    uint32_t best_mask = 0;
-    for (int a = 0; a < n; ++a) {
-      for (int b = a + 1; b < n; ++b) {
-        Eigen::Vector3d Xab;
-        if (!SolveDltNormal(normal_[a] + normal_[b], &Xab)) continue;
-        const int fits = errors(Xab, all, &worst, &fit_sum, &fit_mask);
-        if (fits < config_.min_views || !(fit_mask & (1u << a)) || !(fit_mask & (1u << b)))
-          continue;
-        const bool is_near = near_prior(Xab);
-        if (std::make_tuple(is_near, fits, -fit_sum) >
-            std::make_tuple(best_near, best_fits, -best_sum)) {
-          best_near = is_near;
-          best_fits = fits;
-          best_sum = fit_sum;
-          best_mask = fit_mask;
-        }
-      }
+  // Refit on the agreeing slots until they stop changing, then drop any that no longer fit.
+  SlotMask mask = best_mask;
+  Eigen::Vector3d X;
+  for (int round = 0; round < 4 && mask; ++round) {
+    if (!SolveSlots(mask, &X)) {
+      mask = 0;
+      break;
     }
-    // Refit on the agreeing views until they stop changing, then drop any that no longer fit.
-    uint32_t mask = best_mask;
-    for (int round = 0; round < 4 && mask; ++round) {
-      if (!solve(mask, &X)) {
-        mask = 0;
-        break;
-      }
-      errors(X, all, &worst, &fit_sum, &fit_mask);
-      if (fit_mask == mask) break;
-      if (Popcount(fit_mask) < config_.min_views) break;
-      mask = fit_mask;
-    }
-    while (mask && Popcount(mask) >= config_.min_views) {
-      if (!solve(mask, &X)) break;
-      errors(X, mask, &worst, &fit_sum, &fit_mask);
-      if (worst <= max_error2) {
-        chosen = mask;
-        break;
-      }
-      int drop = -1;
-      for (int i = 0; i < n; ++i) {
-        if ((mask & (1u << i)) && (drop < 0 || error2_[i] > error2_[drop])) drop = i;
-      }
-      mask &= ~(1u << drop);
-    }
+    const Fit fit = FitPoint(X, all);
+    if (fit.fits == mask) break;
+    if (fit.count < config_.min_views) break;
+    mask = fit.fits;
   }
-  if (!chosen || !solve(chosen, &X)) {
-    if (count_stats) ++stats_.keypoints_failed;
-    return false;
+  while (mask && Popcount(mask) >= config_.min_views) {
+    if (!SolveSlots(mask, &X)) break;
+    if (FitPoint(X, mask).worst_error2 <= max_error2) return mask;
+    int drop = -1;
+    for (int i = 0; i < n; ++i) {
+      if ((mask & (1u << i)) && (drop < 0 || slot_error2_[i] > slot_error2_[drop])) drop = i;
+    }
+    mask &= ~(1u << drop);
   }
-  errors(X, chosen, &worst, &fit_sum, &fit_mask);
+  return 0;
+}
+
+void Triangulator::WriteKeypoint(int k, const FrameSet& set, const std::vector<int>& person,
+                                 SlotMask chosen, const Eigen::Vector3d& X,
+                                 Keypoint3D* out) const {
+  const int K = layout_.size();
   const int count = Popcount(chosen);
   double error_sum = 0.0, confidence = 0.0;
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < num_slots_; ++i) {
     if (!(chosen & (1u << i))) continue;
-    const int c = active_[i];
-    error_sum += std::sqrt(error2_[i]);
+    const int c = slot_camera_[i];
+    error_sum += std::sqrt(slot_error2_[i]);
     out->view_mask |= 1u << c;
     confidence += set.views[c].keypoints[static_cast<size_t>(person[c]) * K + k].confidence;
   }
@@ -320,9 +330,31 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
   out->num_views = count;
   out->reprojection_error_px = static_cast<float>(error_sum / count);
   out->confidence = static_cast<float>(confidence / count * std::min(1.0, (count - 1) / 2.0));
+}
+
+bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<int>& person,
+                                 bool count_stats, const Keypoint3D* prior, Keypoint3D* out) {
+  *out = Keypoint3D{};
+  Eigen::Matrix4d sum;
+  const int n = CollectSlots(k, set, person, &sum);
+  if (n < config_.min_views) {
+    if (count_stats) ++stats_.keypoints_unseen;
+    return false;
+  }
+  // 1. Every view; 2. one bad view: leave each out in turn; 3. consensus of pairs.
+  SlotMask chosen = AllSlotsIfTheyFit(sum);
+  if (!chosen && n > config_.min_views) chosen = LeaveOneSlotOut(sum, prior);
+  if (!chosen && n > config_.min_views) chosen = SlotsByConsensus(prior);
+  Eigen::Vector3d X;
+  if (!chosen || !SolveSlots(chosen, &X)) {
+    if (count_stats) ++stats_.keypoints_failed;
+    return false;
+  }
+  FitPoint(X, chosen);
+  WriteKeypoint(k, set, person, chosen, X, out);
   if (count_stats) {
     ++stats_.keypoints_triangulated;
-    stats_.views_rejected += n - count;
+    stats_.views_rejected += n - Popcount(chosen);
   }
   return true;
 }

@@ -71,8 +71,9 @@ struct TriangulationStats {
 // The homogeneous DLT solution from the rows' normal matrix M = A^T A: the right singular
 // vector of A's smallest singular value (M's eigenvector of the smallest eigenvalue), found by
 // power iteration on M's adjugate (a 4x4 cofactor matrix and three products: several times
-// faster than Eigen's eigensolver, which remains the fallback for degenerate systems) and
-// dehomogenised. False for a point at infinity.
+// faster than Eigen's eigensolver) and dehomogenised. Eigen's eigensolver answers instead when
+// the iteration has not converged in those steps (M's two smallest eigenvalues close together:
+// nearly parallel rays, large noise) or the system is degenerate. False for a point at infinity.
 bool SolveDltNormal(const Eigen::Matrix4d& normal, Eigen::Vector3d* point);
 
 class Triangulator {
@@ -110,6 +111,31 @@ class Triangulator {
   bool SolveKeypoint(int k, const FrameSet& set, const std::vector<int>& person, bool count_stats,
                      const Keypoint3D* prior, Keypoint3D* out);
 
+  // One keypoint's views live in slots 0..num_slots_-1 (the cameras that saw it confidently,
+  // in rig order); a SlotMask has bit i for slot i. Camera indices appear only where a slot is
+  // read (slot_camera_) and in the output's view_mask.
+  using SlotMask = uint32_t;
+  struct Fit {
+    double worst_error2 = 0.0;  // largest squared pixel error among the mask's slots
+    double fit_error2 = 0.0;    // sum of the squared errors of the mask's slots that fit
+    SlotMask fits = 0;          // the mask's slots within max_reprojection_error_px
+    int count = 0;              // how many
+  };
+  // Fills the slots of keypoint k; returns their number and the sum of their normal matrices.
+  int CollectSlots(int k, const FrameSet& set, const std::vector<int>& person,
+                   Eigen::Matrix4d* sum);
+  // Squared pixel errors of point X in every slot (slot_error2_), and how the slots in `mask` fit.
+  Fit FitPoint(const Eigen::Vector3d& X, SlotMask mask);
+  bool SolveSlots(SlotMask mask, Eigen::Vector3d* X) const;
+  bool NearPrior(const Eigen::Vector3d& X, const Keypoint3D* prior) const;
+  // The three ways of choosing the views, tried in turn; each returns 0 when it finds none.
+  SlotMask AllSlotsIfTheyFit(const Eigen::Matrix4d& sum);
+  SlotMask LeaveOneSlotOut(const Eigen::Matrix4d& sum, const Keypoint3D* prior);
+  SlotMask SlotsByConsensus(const Keypoint3D* prior);
+  // The keypoint from point X and its chosen slots (slot_error2_ holds X's errors).
+  void WriteKeypoint(int k, const FrameSet& set, const std::vector<int>& person, SlotMask chosen,
+                     const Eigen::Vector3d& X, Keypoint3D* out) const;
+
   const Rig& rig_;
   const KeypointLayout& layout_;
   TriangulatorConfig config_;
@@ -122,10 +148,13 @@ class Triangulator {
   std::vector<std::vector<Eigen::Vector2d>> normalized_;  // undistorted, same layout
   std::vector<int> person_;
   std::vector<int> hypothesis_person_;
-  std::vector<Eigen::Matrix4d> normal_;  // per view of one keypoint: its DLT normal matrix
-  std::vector<int> active_;
-  std::vector<Eigen::Vector2d> observed_;
-  std::vector<double> error2_;
+  // Per slot of the keypoint being solved: camera, DLT normal matrix, undistorted observation,
+  // squared pixel error of the last point fitted.
+  int num_slots_ = 0;
+  std::vector<int> slot_camera_;
+  std::vector<Eigen::Matrix4d> slot_normal_;
+  std::vector<Eigen::Vector2d> slot_observed_;
+  std::vector<double> slot_error2_;
   mutable std::vector<double> scratch_;
   KeypointFrame3D reference_;
   KeypointFrame3D hypothesis_;

@@ -46,6 +46,24 @@ FrameSet Project(const Rig& rig, const std::vector<std::vector<Eigen::Vector3d>>
   return set;
 }
 
+// Two cameras 20 cm apart, 3 m in front of (0, 1, 0) and looking at it along +Z (a stereo
+// bar): the depth of a point rests on a disparity of about 67 px.
+Rig NarrowBaselineRig() {
+  Rig rig;
+  for (double x : {-0.1, 0.1}) {
+    Camera c;
+    c.name = x < 0 ? "left" : "right";
+    c.width = 1920;
+    c.height = 1080;
+    c.fx = c.fy = 1000.0;
+    c.cx = 959.5;
+    c.cy = 539.5;
+    c.translation_m = -Eigen::Vector3d(x, 1.0, -3.0);  // R = I: t = -centre
+    rig.cameras.push_back(c);
+  }
+  return rig;
+}
+
 // Keypoints travel as float pixels (rounding up to ~6e-5 px at x = 1900): far below the
 // 0.1 mm asked for here.
 TEST(Triangulator, ExactProjectionsTriangulateBackWithinATenthOfAMillimetre) {
@@ -140,6 +158,43 @@ TEST(Triangulator, OnePixelNoiseGivesTheExpectedDltError) {
   EXPECT_LT(expected, 5e-3);
   EXPECT_NEAR(rms / expected, 1.0, 0.05) << "rms " << rms << " expected " << expected;
   EXPECT_EQ(t.stats().views_rejected, 0u);
+}
+
+TEST(Triangulator, ANarrowBaselineGivesTheExpectedDepthError) {
+  const Rig rig = NarrowBaselineRig();
+  Triangulator t(rig, Halpe26());
+  const Eigen::Vector3d X(0.2, 1.1, 0.1);
+  const double expected = ExpectedDltRmsError(rig, X, 1.0);
+  std::vector<Eigen::Vector3d> truth(26, X);
+  const FrameSet clean = Project(rig, {truth});
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  double sum2 = 0.0, depth2 = 0.0;
+  const int trials = 200;
+  KeypointFrame3D out;
+  for (int i = 0; i < trials; ++i) {
+    FrameSet noisy = clean;
+    for (CameraFrame2D& v : noisy.views) {
+      for (Keypoint2D& kp : v.keypoints) {
+        kp.x += static_cast<float>(noise(rng));
+        kp.y += static_cast<float>(noise(rng));
+      }
+    }
+    t.Triangulate(noisy, &out);
+    for (const Keypoint3D& k : out.keypoints) {
+      ASSERT_TRUE(k.valid());
+      ASSERT_EQ(k.num_views, 2);
+      sum2 += (k.position_m - X).squaredNorm();
+      depth2 += (k.position_m.z() - X.z()) * (k.position_m.z() - X.z());
+    }
+  }
+  const double rms = std::sqrt(sum2 / (trials * 26));
+  // About z^2 / (baseline * f) = 3.1^2 / (0.2 * 1000) = 4.8 cm per pixel, nearly all of it in
+  // depth: an order of magnitude above the 8-camera ring's.
+  EXPECT_GT(expected, 0.03);
+  EXPECT_LT(expected, 0.07);
+  EXPECT_NEAR(rms / expected, 1.0, 0.05) << "rms " << rms << " expected " << expected;
+  EXPECT_GT(depth2 / sum2, 0.95);
 }
 
 TEST(Triangulator, AWrongPersonViewIsRejectedPerKeypoint) {
@@ -321,6 +376,40 @@ TEST(SolveDltNormal, MatchesTheSvdOfTheStackedRows) {
   Eigen::Vector3d got;
   ASSERT_TRUE(SolveDltNormal(exact, &got));
   EXPECT_LT((got - X).norm(), 1e-9);
+}
+
+// Two views 20 cm apart and a detector's large error (30 px, about 3 % of the image height):
+// the two smallest eigenvalues of the normal matrix come close, the power iteration on the
+// adjugate has not converged after its fixed steps, and the eigensolver must take over.
+TEST(SolveDltNormal, NarrowBaselineWithLargeNoiseMatchesTheSvd) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const Rig rig = NarrowBaselineRig();
+  int checked = 0;
+  for (int trial = 0; trial < 500; ++trial) {
+    const Eigen::Vector3d X(0.5 * n(rng), 1.0 + 0.5 * n(rng), 0.5 * n(rng));
+    Eigen::Matrix<double, 4, 4> A;
+    for (int v = 0; v < 2; ++v) {
+      const Camera& c = rig.cameras[v];
+      Eigen::Matrix<double, 3, 4> P;
+      P << c.Rotation(), c.translation_m;
+      const Eigen::Vector3d q = P.leftCols<3>() * X + P.col(3);
+      const Eigen::Vector2d x = q.head<2>() / q.z() + 0.03 * Eigen::Vector2d(n(rng), n(rng));
+      const double w = 0.3 + 0.7 * std::abs(n(rng));
+      A.row(2 * v) = w * (x.x() * P.row(2) - P.row(0));
+      A.row(2 * v + 1) = w * (x.y() * P.row(2) - P.row(1));
+    }
+    const Eigen::JacobiSVD<Eigen::Matrix4d> svd(A, Eigen::ComputeFullV);
+    const Eigen::Vector4d v = svd.matrixV().col(3);
+    if (!(std::abs(v[3]) > 1e-6)) continue;  // a point at infinity: nothing to compare
+    const Eigen::Vector3d expected = v.head<3>() / v[3];
+    Eigen::Vector3d got;
+    ASSERT_TRUE(SolveDltNormal(A.transpose() * A, &got)) << "trial " << trial;
+    EXPECT_LT((got - expected).norm(), 1e-6 * std::max(1.0, expected.norm()))
+        << "trial " << trial << ": " << got.transpose() << " vs " << expected.transpose();
+    ++checked;
+  }
+  EXPECT_GT(checked, 450);
 }
 
 TEST(TriangulatorConfig, ChecksItsFields) {
