@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "ik/input_error.h"
 #include "tests/denoise/test_clips.h"
@@ -81,8 +82,24 @@ TEST(Train, LearnsAndWritesModelLogAndCheckpoint) {
   while (std::getline(csv, line)) ++lines;
   EXPECT_EQ(lines, 4);
   EXPECT_TRUE(std::filesystem::exists(config.checkpoint));
-  EXPECT_GE(result.best_epoch, 1);
-  for (const EpochStats& s : epochs) EXPECT_GE(s.val_angle_mse, result.best_val_angle_mse);
+  // The best epoch is the one of the lowest validation error, each epoch says whether it beat
+  // those before it, and the model on disk is the best epoch's.
+  double best = INFINITY;
+  int best_epoch = 0;
+  for (const EpochStats& s : epochs) {
+    EXPECT_EQ(s.improved, s.val_angle_mse < best) << "epoch " << s.epoch;
+    if (s.val_angle_mse < best) {
+      best = s.val_angle_mse;
+      best_epoch = s.epoch;
+    }
+  }
+  EXPECT_EQ(result.best_epoch, best_epoch);
+  EXPECT_EQ(result.best_val_angle_mse, best);
+  const nlohmann::json record = nlohmann::json::parse(model.info().training_json);
+  EXPECT_EQ(record["epoch"], best_epoch);
+  EXPECT_EQ(record["val_angle_mse"].get<double>(), best);
+  // Learning shows on the held-out clip too.
+  EXPECT_LT(best, epochs.front().val_angle_mse);
 }
 
 TEST(Train, IsDeterministicAndResumesExactly) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <map>
 
 #include "ik/bvh.h"
 #include "ik/input_error.h"
@@ -98,17 +99,28 @@ TEST(KeypointMap, ErrorsNameLineAndField) {
   EXPECT_NE(ErrorOf("layout: COCO_17\nskeleton_units: cm\nkeypoints: {}\n").find("no keypoint is bound"), std::string::npos);
 }
 
-// Inputs that once crashed the fuzzer (tests/fuzz/regressions): now a clean InputError or a map.
+// Inputs that once crashed the fuzzer (tests/fuzz/regressions): each now gives the InputError
+// listed here, naming the file, its line and the field. A new regression file needs its entry.
 TEST(KeypointMap, FuzzRegressionsAreRejectedCleanly) {
-  int count = 0;
+  const std::map<std::string, std::string> expected = {
+      {"keypoint_map_fuzz-crash-56f8f6f538dbee88610fc0cd5eff87de9b3b7b71",
+       "22: keypoints.left_knee.joint: expected a single value"},
+  };
+  int checked = 0;
   for (const auto& entry : std::filesystem::directory_iterator(test::SourcePath("tests/fuzz/regressions/keypoint_map"))) {
+    const std::string path = entry.path().string();
+    const auto it = expected.find(entry.path().filename().string());
+    ASSERT_NE(it, expected.end()) << path << ": no expected outcome listed";
     try {
-      ParseKeypointMap(ReadFileText(entry.path().string()), entry.path().string(), SharedSkeleton());
-    } catch (const InputError&) {
+      ParseKeypointMap(ReadFileText(path), path, SharedSkeleton());
+      ADD_FAILURE() << path << ": accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.source(), path);
+      EXPECT_EQ(std::string(e.what()), path + ":" + it->second);
     }
-    ++count;
+    ++checked;
   }
-  EXPECT_GE(count, 1);
+  EXPECT_EQ(checked, static_cast<int>(expected.size()));
 }
 
 TEST(KeypointMap, UnlistedKeypointsAreUnboundAndNaN) {

@@ -36,11 +36,15 @@ TEST(MocapBench, ThroughputReportsEveryStageOfTheDefaultPipeline) {
   EXPECT_EQ(r["lookahead"], 4);
   EXPECT_EQ(r["cameras"], 4);
   EXPECT_EQ(r["frames"], 40);  // the lookahead's frames come out at the end too
-  EXPECT_GT(r["fps"].get<double>(), 0.0);
-  EXPECT_GT(r["rss_mb"].get<double>(), 0.0);
+  // fps is frames over the pipeline's busy time (rounded to 0.1).
+  EXPECT_NEAR(r["fps"].get<double>(), 40 / r["pipeline_s"].get<double>(), 0.051);
+  EXPECT_GT(r["rss_mb"].get<double>(), 0.0);  // 0: /proc/self/status was not read
   for (const char* stage :
        {"assembly_per_view", "triangulate", "ik", "filter", "encode", "frame_total"})
     ExpectStage(r["stages"], stage);
+  // Every frame that came out went through the filter and the encoder once.
+  EXPECT_EQ(r["stages"]["filter"]["samples"], 40);
+  EXPECT_EQ(r["stages"]["encode"]["samples"], 40);
   EXPECT_NE(run.output.find("frames/s"), std::string::npos) << run.output;
 }
 
@@ -55,13 +59,26 @@ TEST(MocapBench, LiveReportsLatencyAndDrops) {
   const nlohmann::json r = ReadJson(dir + "/live.json");
   EXPECT_EQ(r["mode"], "live");
   EXPECT_EQ(r["filter"], "one_euro");
-  EXPECT_GT(r["fps"].get<double>(), 0.0);
-  EXPECT_GT(r["rss_mb"].get<double>(), 0.0);
-  EXPECT_GT(r["received"].get<int>(), 0);
-  const double p50 = r["latency_p50_ms"], p99 = r["latency_p99_ms"];
+  EXPECT_GT(r["rss_mb"].get<double>(), 0.0);  // 0: /proc/self/status was not read
+  // The subscriber saw frames, and never more than the daemon sent.
+  const int frames = r["frames"], received = r["received"], missed = r["subscriber_missed"];
+  EXPECT_GT(received, 0);
+  EXPECT_LE(received + missed, frames);
+  EXPECT_LE(r["complete_sets"].get<int>(), received);
+  // Latency: ordered percentiles; the lookahead wait is part of it, so the latency without it
+  // is at most the latency, percentile for percentile.
+  const double p50 = r["latency_p50_ms"], p99 = r["latency_p99_ms"], max = r["latency_max_ms"];
   EXPECT_GT(p50, 0.0);
   EXPECT_LE(p50, p99);
-  EXPECT_GE(r["dropped"].get<int>(), 0);
+  EXPECT_LE(p99, max);
+  EXPECT_LE(r["latency_no_lookahead_p50_ms"].get<double>(), p50);
+  EXPECT_LE(r["latency_no_lookahead_p99_ms"].get<double>(), p99);
+  ASSERT_GT(r["lookahead"].get<int>(), 0);
+  ExpectStage(r["stages"], "lookahead_wait");
+  EXPECT_GT(r["stages"]["lookahead_wait"]["p50_us"].get<double>(), 0.0);
+  // Drops: camera views the input queue dropped plus frames the subscriber never saw.
+  EXPECT_EQ(r["dropped"].get<int>(),
+            r["input_queue_drops"].get<int>() + r["subscriber_missed"].get<int>());
   for (const char* stage : {"triangulate", "ik", "filter", "queue"})
     ExpectStage(r["stages"], stage);
 }

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <regex>
 
 #include "ik/bvh.h"
 #include "ik/fk.h"
@@ -28,8 +29,15 @@ TEST(MocapEcho, ShowsWhatArrivesAndStopsByItself) {
   EXPECT_NE(run.output.find("actor"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find(" fps"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("synced yes"), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("mocap echo: 3"), std::string::npos)
-      << run.output;  // 30 frames or a few more
+  // The summary line counts the frames the client took in: it stops once 30 were shown, and a
+  // few more may have come in the same receive (frames held while the snapshot was pending
+  // arrive at once), never a second run's worth (the clip has 90 frames at 30 fps).
+  std::smatch summary;
+  ASSERT_TRUE(std::regex_search(run.output, summary, std::regex(R"(mocap echo: (\d+) frames,)")))
+      << run.output;
+  const int frames = std::stoi(summary[1]);
+  EXPECT_GE(frames, 30) << run.output;
+  EXPECT_LT(frames, 90) << run.output;
 }
 
 TEST(MocapEcho, FailsWhenNothingArrives) {

@@ -49,9 +49,11 @@ TEST(EvaluatePipeline, CleanInputGivesASmallErrorAndNoiseRaisesIt) {
   EXPECT_EQ(e.frames, 120);
   EXPECT_DOUBLE_EQ(e.tracked_pct, 100.0);
   EXPECT_DOUBLE_EQ(e.bad_frame_pct, 0.0);
+  // Triangulation + IK of exact projections: 1.4 mm and 1.5 degrees measured (the rig is
+  // seeded; the headroom is for floating-point differences between builds).
   EXPECT_GT(e.mpjpe_mm, 0.0);
-  EXPECT_LT(e.mpjpe_mm, 15.0) << "triangulation + IK of exact projections";
-  EXPECT_LT(e.angle_err_deg, 15.0);
+  EXPECT_LT(e.mpjpe_mm, 1.7);
+  EXPECT_LT(e.angle_err_deg, 1.9);
 
   PipelineEvalConfig noisy = BaseConfig();
   noisy.noise.pixel_sigma_px = 6.0;
@@ -63,6 +65,9 @@ TEST(EvaluatePipeline, CleanInputGivesASmallErrorAndNoiseRaisesIt) {
   EXPECT_GT(n.mpjpe_mm, 1.5 * e.mpjpe_mm);
   EXPECT_GT(n.angle_err_deg, e.angle_err_deg);
   EXPECT_GT(n.accel_mm, 2 * e.accel_mm);
+  // 12.1 mm, 6.4 degrees measured; the README's 6 px row (210 dev files): 14.1 mm, 6.8 degrees.
+  EXPECT_LT(n.mpjpe_mm, 14.5);
+  EXPECT_LT(n.angle_err_deg, 7.5);
 }
 
 TEST(EvaluatePipeline, EightPixelsOfNoiseStillTrackEveryFrame) {
@@ -73,7 +78,9 @@ TEST(EvaluatePipeline, EightPixelsOfNoiseStillTrackEveryFrame) {
   const PipelineMetrics m = Row(EvaluatePipeline(Clips(), c), "none", 0);
   EXPECT_EQ(m.frames, 120);
   EXPECT_GE(m.tracked_pct, 99.0);
-  EXPECT_LT(m.mpjpe_mm, 60.0);
+  // 17.8 mm, 8.9 degrees measured; the README's 8 px row (210 dev files): 20.2 mm, 9.1 degrees.
+  EXPECT_LT(m.mpjpe_mm, 21.0);
+  EXPECT_LT(m.angle_err_deg, 10.5);
 }
 
 TEST(EvaluatePipeline, WritesTheIkOutputAsTheClipsTwin) {

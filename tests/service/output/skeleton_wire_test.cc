@@ -108,6 +108,11 @@ TEST(PoseEncoder, WirePosesReproduceTheClip) {
     for (int j = 0; j < s.num_joints(); ++j)
       ASSERT_LT((actual.position[j] - expected.position[j] * 0.01).norm(), 1e-9)
           << "frame " << f << " joint " << j;
+    // The root translation is joint 0's position in the world, in metres.
+    const pb::Vec3& root = pose.root_translation_m();
+    ASSERT_LT((Eigen::Vector3d(root.x(), root.y(), root.z()) - expected.position[0] * 0.01).norm(),
+              1e-12)
+        << "frame " << f;
     if (f > 0) {
       for (int j = 0; j < s.num_joints(); ++j) {
         const pb::Quat& a = pose.local_rotations(j);
@@ -117,7 +122,6 @@ TEST(PoseEncoder, WirePosesReproduceTheClip) {
     }
     previous = pose;
   }
-  EXPECT_EQ(pose.root_translation_m().x(), pose.local_translations_m(0).x());
 }
 
 TEST(PoseEncoder, ZUpWorldsAreTurnedYUp) {

@@ -81,23 +81,33 @@ TEST(PoseFilter, LostFramesHoldTheLastPoseAndResetsStartOver) {
   bool valid;
   int64_t index;
   std::vector<std::pair<int64_t, bool>> emitted;
+  std::vector<std::vector<double>> poses;
   for (int f = 0; f < 12; ++f) {
     const bool lost = f == 5;
     const bool reset = f == 8;
-    if (filter.Push(bvh.motion.frame(f), !lost, reset, out.data(), &valid, &index))
+    if (filter.Push(bvh.motion.frame(f), !lost, reset, out.data(), &valid, &index)) {
       emitted.emplace_back(index, valid);
-  }
-  // Frame 5 comes out invalid; the reset at 8 discards the frames still waiting (6, 7).
-  bool saw_invalid = false;
-  for (const auto& [i, v] : emitted) {
-    if (i == 5) {
-      EXPECT_FALSE(v);
-      saw_invalid = true;
+      poses.push_back(out);
     }
-    EXPECT_TRUE(i != 6 && i != 7) << "frame " << i << " came out after a reset discarded it";
   }
-  EXPECT_TRUE(saw_invalid);
-  EXPECT_EQ(emitted.back().first, 9);
+  // Frames 0-5 come out, 5 invalid; the reset at 8 discards the frames still waiting (6, 7);
+  // then 8 and 9 (10 and 11 wait for their lookahead).
+  EXPECT_EQ(emitted, (std::vector<std::pair<int64_t, bool>>{
+                         {0, true}, {1, true}, {2, true}, {3, true}, {4, true}, {5, false},
+                         {8, true}, {9, true}}));
+  ASSERT_EQ(poses.size(), emitted.size());
+  for (size_t e = 0; e < emitted.size(); ++e) {
+    // "none" passes every solved frame unchanged; the lost frame 5 holds frame 4's pose.
+    const int64_t i = emitted[e].first;
+    const double* expected = bvh.motion.frame(static_cast<int>(i == 5 ? 4 : i));
+    for (int c = 0; c < n; ++c)
+      ASSERT_NEAR(poses[e][c], expected[c], 1e-9) << "frame " << i << " channel " << c;
+  }
+  // And frame 4's pose is not frame 5's: holding it is visible.
+  double differ = 0;
+  for (int c = 0; c < n; ++c)
+    differ = std::max(differ, std::abs(bvh.motion.frame(4)[c] - bvh.motion.frame(5)[c]));
+  EXPECT_GT(differ, 1e-3);
 }
 
 TEST(PoseFilter, BadSettingsNameTheField) {

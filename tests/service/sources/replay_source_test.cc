@@ -22,14 +22,17 @@ std::vector<std::string> SessionFiles(const std::string& dir) {
   return files;
 }
 
-// Runs a recorded synthetic session to its end; returns the files it wrote.
-std::vector<std::string> Record(Config config, const std::string& dir) {
+// Runs a recorded synthetic session to its end; returns the files it wrote (and, when asked,
+// how many frame sets the live run's assembly closed with a camera missing).
+std::vector<std::string> Record(Config config, const std::string& dir,
+                                uint64_t* incomplete_sets = nullptr) {
   config.recording.enabled = true;
   config.recording.dir = dir;
   Daemon daemon(config);
   daemon.Start();
   EXPECT_TRUE(daemon.WaitFinished(60000));
   daemon.Stop();
+  if (incomplete_sets) *incomplete_sets = daemon.stats().incomplete_sets.load();
   return SessionFiles(dir);
 }
 
@@ -70,10 +73,13 @@ TEST(ReplaySource, ReplayOfALiveRunReproducesItsOutputExactly) {
   Config config = test::SyntheticConfig(4.0);
   config.input.synthetic.max_frames = 150;
   config.input.synthetic.camera_drop = 0.03;
-  const std::vector<std::string> files = Record(config, test::TempDir("live"));
+  uint64_t live_incomplete = 0;
+  const std::vector<std::string> files = Record(config, test::TempDir("live"), &live_incomplete);
   ASSERT_EQ(files.size(), 1u);
   const uint64_t recorded = CountOutputs(files);
   ASSERT_GE(recorded, 140u);
+  // Dropped camera frames left sets incomplete: the replay must close the same ones.
+  ASSERT_GT(live_incomplete, 0u);
 
   for (bool fast : {true, false}) {
     auto replay = Replay(files, fast, fast ? 8.0 : 1.0);
@@ -83,7 +89,8 @@ TEST(ReplaySource, ReplayOfALiveRunReproducesItsOutputExactly) {
                         << v.first_difference() << "missing " << v.missing() << " extra "
                         << v.extra();
     EXPECT_EQ(v.compared(), recorded);
-    EXPECT_EQ(replay->stats().incomplete_sets.load(), replay->stats().incomplete_sets.load());
+    EXPECT_EQ(replay->stats().incomplete_sets.load(), live_incomplete)
+        << (fast ? "fast" : "paced");
   }
 }
 
