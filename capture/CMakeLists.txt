@@ -3,6 +3,7 @@
 include(MocapOpenCV)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(ZLIB REQUIRED)
 
 mocap_add_library(mocap_capture
   SOURCES
@@ -16,4 +17,4 @@ mocap_add_library(mocap_capture
     synthetic_rig.cc
     triangulation.cc
   PUBLIC_LINKS mocap_ik mocap_proto
-  PRIVATE_LINKS mocap::opencv tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+  PRIVATE_LINKS mocap::opencv tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json ZLIB::ZLIB)

@@ -1,4 +1,5 @@
-// CRC-32 (IEEE 802.3, the checksum of zlib, PNG and gzip), for session-file records.
+// CRC-32 (IEEE 802.3, the checksum of zlib, PNG and gzip), for session-file records: zlib's,
+// behind a header that does not pull zlib.h into its users.
 #pragma once
 
 #include <cstddef>

@@ -9,7 +9,7 @@ packages=(
   libopencv-core-dev libopencv-calib3d-dev libopencv-imgproc-dev
   libtorch-dev
   libzmq3-dev cppzmq-dev
-  libprotobuf-dev protobuf-compiler
+  libprotobuf-dev protobuf-compiler zlib1g-dev
   libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libtomlplusplus-dev nlohmann-json3-dev libcli11-dev
