@@ -133,32 +133,26 @@ ceres::CostFunction* KeypointResidual::Create(const ChainState* state, const Cha
   return cost;
 }
 
-void WeightedRobustLoss::Evaluate(double s, double rho[3]) const {
-  switch (kernel_) {
+WeightedRobustLoss::WeightedRobustLoss(Kernel kernel, double scale_m) {
+  switch (kernel) {
     case Kernel::kSquared:
-      rho[0] = s;
-      rho[1] = 1.0;
-      rho[2] = 0.0;
       break;
     case Kernel::kHuber:
-      if (s <= a2_) {
-        rho[0] = s;
-        rho[1] = 1.0;
-        rho[2] = 0.0;
-      } else {
-        const double a = std::sqrt(a2_), r = std::sqrt(s);
-        rho[0] = 2.0 * a * r - a2_;
-        rho[1] = a / r;
-        rho[2] = -0.5 * rho[1] / s;
-      }
+      kernel_ = std::make_unique<ceres::HuberLoss>(scale_m);
       break;
-    case Kernel::kCauchy: {
-      const double inv = 1.0 / (1.0 + s / a2_);
-      rho[0] = a2_ * std::log1p(s / a2_);
-      rho[1] = inv;
-      rho[2] = -inv * inv / a2_;
+    case Kernel::kCauchy:
+      kernel_ = std::make_unique<ceres::CauchyLoss>(scale_m);
       break;
-    }
+  }
+}
+
+void WeightedRobustLoss::Evaluate(double s, double rho[3]) const {
+  if (kernel_) {
+    kernel_->Evaluate(s, rho);
+  } else {
+    rho[0] = s;
+    rho[1] = 1.0;
+    rho[2] = 0.0;
   }
   for (int n = 0; n < 3; ++n) rho[n] *= weight_;
 }

@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <memory>
 #include <vector>
 
 namespace mocap::internal {
@@ -209,19 +210,20 @@ struct ScalePrior {
   double sqrt_weight;
 };
 
-// rho(s) = weight * kernel(s), s = |r|^2 in m^2: Huber or Cauchy with scale a (metres), or
-// the plain square. The weight (a keypoint's confidence) changes from frame to frame.
+// rho(s) = weight * kernel(s), s = |r|^2 in m^2: Ceres' Huber or Cauchy loss with scale a
+// (metres), or the plain square. The weight (a keypoint's confidence) changes from frame to
+// frame, in place: ceres::ScaledLoss fixes its weight at construction, so a LossFunctionWrapper
+// would need a new ScaledLoss per keypoint and frame.
 class WeightedRobustLoss : public ceres::LossFunction {
  public:
   enum class Kernel { kSquared, kHuber, kCauchy };
 
-  WeightedRobustLoss(Kernel kernel, double scale_m) : kernel_(kernel), a2_(scale_m * scale_m) {}
+  WeightedRobustLoss(Kernel kernel, double scale_m);
   void set_weight(double weight) { weight_ = weight; }
   void Evaluate(double s, double rho[3]) const override;
 
  private:
-  Kernel kernel_;
-  double a2_;
+  std::unique_ptr<ceres::LossFunction> kernel_;  // null: the plain square
   double weight_ = 1.0;
 };
 

@@ -169,6 +169,11 @@ TEST(WeightedRobustLoss, DerivativesAndWeight) {
   double rho[3];
   huber.Evaluate(0.01, rho);
   EXPECT_NEAR(rho[0], 2 * 0.03 * 0.1 - 0.0009, 1e-12);
+  // Cauchy: rho(s) = a^2 log(1 + s / a^2), times the weight.
+  WeightedRobustLoss cauchy(Kernel::kCauchy, 0.03);
+  cauchy.set_weight(0.5);
+  cauchy.Evaluate(0.01, rho);
+  EXPECT_NEAR(rho[0], 0.5 * 0.0009 * std::log(1 + 0.01 / 0.0009), 1e-12);
 }
 
 TEST(RotationPrior, ResidualIsScaledIncrement) {
