@@ -53,9 +53,9 @@ Eigen::Matrix4d Adjugate(const Eigen::Matrix4d& m) {
 }
 
 // SolveDltNormal: normalisations of the adjugate's power iteration (the first on one of its
-// columns), and the largest turn of the unit vector in the last step that counts as converged.
+// columns), and the largest error left in the point (metres) that counts as converged.
 constexpr int kPowerSteps = 4;
-constexpr double kPowerConvergedTurn = 1e-9;
+constexpr double kPowerToleranceM = 1e-6;
 
 int Popcount(uint32_t mask) { return static_cast<int>(std::bitset<32>(mask).count()); }
 
@@ -70,21 +70,29 @@ bool SolveDltNormal(const Eigen::Matrix4d& normal, Eigen::Vector3d* point) {
   int start;
   adj.diagonal().maxCoeff(&start);
   Eigen::Vector4d v = adj.col(start), previous = Eigen::Vector4d::Zero();
+  double turn = 0.0, previous_turn = 0.0;  // |v_k - v_k-1| of the last two steps
   bool ok = true;
   for (int i = 0; i < kPowerSteps && ok; ++i) {
     const double norm = v.norm();
     ok = norm > 1e-300 && std::isfinite(norm);
     if (!ok) break;
     v /= norm;
-    if (i + 1 < kPowerSteps) {
-      previous = v;
-      v = adj * v;
+    if (i > 0) {
+      previous_turn = turn;
+      turn = (v - previous).norm();
     }
+    previous = v;
+    if (i + 1 < kPowerSteps) v = adj * v;
   }
-  // Converged when the last product barely turned v (adj(M) is positive semi-definite: no sign
-  // flips). The two smallest eigenvalues of M close together (nearly parallel rays, large
-  // noise) make the iteration slow: the eigensolver answers instead.
-  ok = ok && (v - previous).squaredNorm() <= kPowerConvergedTurn * kPowerConvergedTurn;
+  // Convergence (adj(M) is positive semi-definite: no sign flips): each step turns v by the
+  // rate r times the last turn, so the error left is about turn * r / (1 - r), and the point
+  // X = v.head(3) / v[3] moves by at most that times (1 + |X|)^2. M's two smallest eigenvalues
+  // close together (nearly parallel rays, large noise) make r large: the eigensolver answers.
+  if (ok && turn > 1e-15) {
+    const double rate = turn / previous_turn;
+    const double reach = 1.0 + v.head<3>().norm() / std::abs(v[3]);
+    ok = rate < 0.5 && turn * rate / (1.0 - rate) * reach * reach <= kPowerToleranceM;
+  }
   if (!ok) {
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> solver(normal);
     v = solver.eigenvectors().col(0);

@@ -72,8 +72,9 @@ struct TriangulationStats {
 // vector of A's smallest singular value (M's eigenvector of the smallest eigenvalue), found by
 // power iteration on M's adjugate (a 4x4 cofactor matrix and three products: several times
 // faster than Eigen's eigensolver) and dehomogenised. Eigen's eigensolver answers instead when
-// the iteration has not converged in those steps (M's two smallest eigenvalues close together:
-// nearly parallel rays, large noise) or the system is degenerate. False for a point at infinity.
+// the iteration has not converged to 1 micrometre in those steps (M's two smallest eigenvalues
+// close together: nearly parallel rays, large noise) or the system is degenerate. False for a
+// point at infinity.
 bool SolveDltNormal(const Eigen::Matrix4d& normal, Eigen::Vector3d* point);
 
 class Triangulator {

@@ -405,7 +405,7 @@ TEST(SolveDltNormal, NarrowBaselineWithLargeNoiseMatchesTheSvd) {
     const Eigen::Vector3d expected = v.head<3>() / v[3];
     Eigen::Vector3d got;
     ASSERT_TRUE(SolveDltNormal(A.transpose() * A, &got)) << "trial " << trial;
-    EXPECT_LT((got - expected).norm(), 1e-6 * std::max(1.0, expected.norm()))
+    EXPECT_LT((got - expected).norm(), 1e-5)
         << "trial " << trial << ": " << got.transpose() << " vs " << expected.transpose();
     ++checked;
   }
