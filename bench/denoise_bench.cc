@@ -1,10 +1,13 @@
 // Per-frame cost of streaming denoising: the network (shipped model when present, else a
 // fresh network of the default configuration: same cost) for 1..16 subjects, and the
-// classical filters. Single-threaded (libtorch intra-op threads = 1), as in the daemon.
+// classical filters; and one forward pass of the same network through FastNet (the
+// libtorch-free engine streaming uses) and through libtorch, window for window.
+// Single-threaded (libtorch intra-op threads = 1), as in the daemon.
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
 #include <memory>
+#include <random>
 
 #include "denoise/model.h"
 #include "denoise/streaming_denoiser.h"
@@ -71,6 +74,41 @@ BENCHMARK(BM_StreamModel)
     ->ArgsProduct({{1, 4, 16}, {0, 8}})
     ->ArgNames({"subjects", "lookahead"})
     ->UseRealTime();
+
+// One forward pass over `batch` windows of the same model and input: arg 0 = engine (0:
+// FastNet, DenoiserModel::Engine::kAuto; 1: libtorch, kTorch), arg 1 = windows per call.
+void BM_NetworkForward(benchmark::State& state) {
+  SetTorchThreads(1);
+  const std::shared_ptr<const DenoiserModel> model = Model();
+  const DenoiserModel::Engine engine =
+      state.range(0) == 0 ? DenoiserModel::Engine::kAuto : DenoiserModel::Engine::kTorch;
+  const int batch = static_cast<int>(state.range(1));
+  const ModelInfo& info = model->info();
+  const int F = info.num_features(), T = info.window;
+  std::mt19937_64 rng(1);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  std::vector<float> in(static_cast<size_t>(batch) * T * F), out(in.size());
+  for (size_t i = 0; i < in.size(); ++i) {
+    const int f = static_cast<int>(i % F);
+    in[i] = info.feature_mean.empty() ? normal(rng)
+                                      : info.feature_mean[f] + info.feature_std[f] * normal(rng);
+  }
+  model->Run(in.data(), batch, out.data(), engine);  // FastNet is built at first use
+  for (auto _ : state) {
+    model->Run(in.data(), batch, out.data(), engine);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+  state.counters["per_window"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * batch,
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["GFLOPs"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * batch * model->flops_per_window() / 1e9,
+      benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_NetworkForward)
+    ->ArgsProduct({{0, 1}, {1, 16}})
+    ->ArgNames({"torch", "windows"});
 
 void BM_StreamFilter(benchmark::State& state) {
   StreamingConfig config;
