@@ -99,16 +99,14 @@ void BM_NetworkForward(benchmark::State& state) {
     benchmark::DoNotOptimize(out.data());
   }
   state.SetItemsProcessed(state.iterations() * batch);
-  state.counters["per_window"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * batch,
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["per_window"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * batch,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["GFLOPs"] = benchmark::Counter(
       static_cast<double>(state.iterations()) * batch * model->flops_per_window() / 1e9,
       benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_NetworkForward)
-    ->ArgsProduct({{0, 1}, {1, 16}})
-    ->ArgNames({"torch", "windows"});
+BENCHMARK(BM_NetworkForward)->ArgsProduct({{0, 1}, {1, 16}})->ArgNames({"torch", "windows"});
 
 void BM_StreamFilter(benchmark::State& state) {
   StreamingConfig config;

@@ -322,8 +322,7 @@ Triangulator::SlotMask Triangulator::SlotsByConsensus(const Keypoint3D* prior) {
 }
 
 void Triangulator::WriteKeypoint(int k, const FrameSet& set, const std::vector<int>& person,
-                                 SlotMask chosen, const Eigen::Vector3d& X,
-                                 Keypoint3D* out) const {
+                                 SlotMask chosen, const Eigen::Vector3d& X, Keypoint3D* out) const {
   const int K = layout_.size();
   const int count = Popcount(chosen);
   double error_sum = 0.0, confidence = 0.0;

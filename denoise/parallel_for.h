@@ -45,8 +45,8 @@ void ParallelFor(int n, int threads, Fn fn) {
     for (int t = 1; t < threads; ++t) pool.threads.emplace_back(run, t);
     run(0);
   }
-  const int first = static_cast<int>(std::min_element(failed_at.begin(), failed_at.end()) -
-                                     failed_at.begin());
+  const int first =
+      static_cast<int>(std::min_element(failed_at.begin(), failed_at.end()) - failed_at.begin());
   if (errors[first]) std::rethrow_exception(errors[first]);
 }
 

@@ -260,7 +260,8 @@ void StartModel(const TrainConfig& config, const MotionSet& train, const WindowS
     }
     *state = TrainerState::FromJson(json::parse(value.toStringRef()));
     model->CheckLayout(layout, config.checkpoint);
-    log("resuming from " + config.checkpoint + " after epoch " + std::to_string(state->epochs_done));
+    log("resuming from " + config.checkpoint + " after epoch " +
+        std::to_string(state->epochs_done));
   } else if (!config.init_model.empty()) {
     *model = DenoiserModel::Load(config.init_model);
     model->CheckLayout(layout, config.init_model);
@@ -311,9 +312,8 @@ EpochLoss TrainEpoch(const TrainConfig& config, const WindowSampler& sampler,
   Batch batches[2];
   auto make = [&](int step) {
     const int n = std::min(config.batch, config.samples_per_epoch - step * config.batch);
-    MakeBatch(sampler, layout, config.representation, T, config.seed,
-              static_cast<uint64_t>(epoch), static_cast<int64_t>(step) * config.batch, n, 1,
-              &batches[step % 2]);
+    MakeBatch(sampler, layout, config.representation, T, config.seed, static_cast<uint64_t>(epoch),
+              static_cast<int64_t>(step) * config.batch, n, 1, &batches[step % 2]);
   };
   make(0);
   for (int step = 0; step < steps; ++step) {
@@ -341,9 +341,9 @@ EpochLoss TrainEpoch(const TrainConfig& config, const WindowSampler& sampler,
       p.samples = epoch_loss.samples;
       p.samples_per_epoch = config.samples_per_epoch;
       p.samples_per_s = run->samples / std::max(1e-9, Seconds(run->start));
-      const double remaining = static_cast<double>(config.epochs - epoch) *
-                                   config.samples_per_epoch -
-                               epoch_loss.samples;
+      const double remaining =
+          static_cast<double>(config.epochs - epoch) * config.samples_per_epoch -
+          epoch_loss.samples;
       p.eta_s = remaining / std::max(1e-9, p.samples_per_s);
       p.running_loss = running;
       callbacks.progress(p);

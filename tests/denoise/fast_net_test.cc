@@ -101,11 +101,11 @@ Unet1dSpec RandomSpec(const std::vector<int>& widths, int features, int window, 
   spec.stem = conv(features, widths[0], 3, 1, false);
   spec.head = conv(widths[0], features, 1, 1, false);
   for (int l = 0; l < levels; ++l) {
-    spec.encoder.push_back({conv(widths[l], widths[l], 3, 1, false),
-                            conv(widths[l], widths[l], 3, 1, false)});
+    spec.encoder.push_back(
+        {conv(widths[l], widths[l], 3, 1, false), conv(widths[l], widths[l], 3, 1, false)});
     if (l + 1 < levels) {
-      spec.decoder.push_back({conv(widths[l], widths[l], 3, 1, false),
-                              conv(widths[l], widths[l], 3, 1, false)});
+      spec.decoder.push_back(
+          {conv(widths[l], widths[l], 3, 1, false), conv(widths[l], widths[l], 3, 1, false)});
       spec.down.push_back(conv(widths[l], widths[l + 1], 3, 2, false));
       spec.up.push_back(conv(widths[l + 1], widths[l], 2, 2, true));
     }
