@@ -96,119 +96,178 @@ nlohmann::json PointsJson(const std::vector<Eigen::Vector3d>& points) {
   return out;
 }
 
-void RunProcess(const ProcessArgs& a) {
-  // Inputs: calibration, detections, skeleton and keypoint map.
+// The take's inputs: calibration, skeleton and keypoint map (the detections are read by
+// Triangulate).
+struct ProcessInputs {
+  Rig rig;
+  const KeypointLayout* layout = nullptr;
+  Bvh skeleton_file;
+  KeypointMap map;
+};
+
+ProcessInputs LoadInputs(const ProcessArgs& a) {
+  ProcessInputs in;
   CalibrationOptions calibration_options;
   calibration_options.file_unit_m = LengthUnitFromName(a.calib_units);
-  const Rig rig = ReadCalibration(a.calib, calibration_options);
-  const KeypointLayout* layout = FindKeypointLayout(a.layout);
-  if (!layout)
+  in.rig = ReadCalibration(a.calib, calibration_options);
+  in.layout = FindKeypointLayout(a.layout);
+  if (!in.layout)
     throw InputError("--layout", "unknown layout '" + a.layout + "' (" + KnownKeypointLayouts() + ")");
-  const OpenPoseFolders folders(a.openpose, rig, *layout);
-  if (folders.frame_numbers().empty()) throw InputError(a.openpose, "no keypoint files");
   std::string skeleton_path = a.skeleton;
   if (skeleton_path.empty()) skeleton_path = BundledDataDir() + "/clips/walk_normal.bvh";
-  const Bvh skeleton_file = ReadBvh(skeleton_path);
+  in.skeleton_file = ReadBvh(skeleton_path);
   std::string map_path = a.map;
   if (map_path.empty()) {
     std::string lower;
-    for (char c : layout->name)
+    for (char c : in.layout->name)
       if (c != '_') lower += static_cast<char>(std::tolower(c));
     map_path = BundledDataDir() + "/keypoint_maps/bandai_namco_" + lower + ".yaml";
   }
-  const KeypointMap map = LoadKeypointMap(map_path, skeleton_file.skeleton);
-  if (map.layout != layout)
-    throw InputError(map_path, "keypoint map is for " + map.layout->name + ", the take is " +
-                                   layout->name + " (--layout)");
+  in.map = LoadKeypointMap(map_path, in.skeleton_file.skeleton);
+  if (in.map.layout != in.layout)
+    throw InputError(map_path, "keypoint map is for " + in.map.layout->name + ", the take is " +
+                                   in.layout->name + " (--layout)");
+  return in;
+}
 
-  // 1. Triangulation, every frame number from the first to the last (a missing one is a gap).
-  const int64_t first = folders.frame_numbers().front(), last = folders.frame_numbers().back();
-  const int num_frames = static_cast<int>(last - first + 1);
-  const int num_keypoints = layout->size();
-  Triangulator triangulator(rig, *layout);
+// Triangulated keypoints of every frame number from the first to the last (a missing one is
+// a gap): NaN and weight 0 where missing.
+struct Take {
+  int64_t first = 0, last = 0;
+  int num_frames = 0;
+  std::vector<std::vector<Eigen::Vector3d>> triangulated;  // per frame, per keypoint
+  std::vector<std::vector<double>> weights;
+};
+
+Take Triangulate(const std::string& openpose, const Rig& rig, const KeypointLayout& layout) {
+  const OpenPoseFolders folders(openpose, rig, layout);
+  if (folders.frame_numbers().empty()) throw InputError(openpose, "no keypoint files");
+  Take take;
+  take.first = folders.frame_numbers().front();
+  take.last = folders.frame_numbers().back();
+  take.num_frames = static_cast<int>(take.last - take.first + 1);
+  take.triangulated.resize(take.num_frames);
+  take.weights.resize(take.num_frames);
+  const int num_keypoints = layout.size();
+  Triangulator triangulator(rig, layout);
   FrameSet set;
   set.views.resize(rig.size());
   set.present.assign(rig.size(), 0);
   KeypointFrame3D points3d;
-  std::vector<std::vector<Eigen::Vector3d>> triangulated(num_frames);
-  std::vector<std::vector<double>> weights(num_frames);
   ProgressBar progress;
-  auto start = std::chrono::steady_clock::now();
-  for (int f = 0; f < num_frames; ++f) {
-    set.frame_number = first + f;
+  const auto start = std::chrono::steady_clock::now();
+  for (int f = 0; f < take.num_frames; ++f) {
+    set.frame_number = take.first + f;
     set.num_present = 0;
     for (int c = 0; c < rig.size(); ++c) {
       set.present[c] = folders.Read(c, set.frame_number, &set.views[c]);
       set.num_present += set.present[c];
     }
-    triangulated[f].assign(num_keypoints, Eigen::Vector3d::Constant(kNaN));
-    weights[f].assign(num_keypoints, 0.0);
+    take.triangulated[f].assign(num_keypoints, Eigen::Vector3d::Constant(kNaN));
+    take.weights[f].assign(num_keypoints, 0.0);
     if (set.num_present >= 2) {
       triangulator.Triangulate(set, &points3d);
       for (int k = 0; k < num_keypoints; ++k) {
         if (!points3d.keypoints[k].valid()) continue;
-        triangulated[f][k] = points3d.keypoints[k].position_m;
-        weights[f][k] = points3d.keypoints[k].confidence;
+        take.triangulated[f][k] = points3d.keypoints[k].position_m;
+        take.weights[f][k] = points3d.keypoints[k].confidence;
       }
     }
-    progress.Update(f + 1, num_frames, Rate(f + 1, start), "frames/s", -1, "triangulate");
+    progress.Update(f + 1, take.num_frames, Rate(f + 1, start), "frames/s", -1, "triangulate");
   }
   progress.Clear();
+  return take;
+}
 
-  // 2. The skeleton's world is Y up: solve in a frame where the calibration's up is +Y.
-  Eigen::Vector3d up;
+// The take's keypoints, frame-major, in a frame where the calibration's up is +Y (the
+// skeleton's world is Y up).
+struct YUpTake {
+  Eigen::Vector3d up;  // the calibration world's up axis
+  Eigen::Matrix3d yup_from_world;
+  std::vector<Eigen::Vector3d> points;  // frame f's keypoints at [f * keypoints, ...)
+  std::vector<double> weights;
+};
+
+YUpTake ToYUp(const ProcessArgs& a, const KeypointLayout& layout, const Take& take) {
+  YUpTake out;
   if (a.world_up == "auto")
-    up = EstimateUp(*layout, triangulated);
+    out.up = EstimateUp(layout, take.triangulated);
   else
-    up = a.world_up == "z" ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
-  const Eigen::Matrix3d yup_from_world =
-      Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  std::vector<Eigen::Vector3d> flat_points(static_cast<size_t>(num_frames) * num_keypoints);
-  std::vector<double> flat_weights(flat_points.size());
-  for (int f = 0; f < num_frames; ++f) {
+    out.up = a.world_up == "z" ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
+  out.yup_from_world =
+      Eigen::Quaterniond::FromTwoVectors(out.up, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const int num_keypoints = layout.size();
+  out.points.resize(static_cast<size_t>(take.num_frames) * num_keypoints);
+  out.weights.resize(out.points.size());
+  for (int f = 0; f < take.num_frames; ++f) {
     for (int k = 0; k < num_keypoints; ++k) {
-      flat_points[f * num_keypoints + k] = yup_from_world * triangulated[f][k];
-      flat_weights[f * num_keypoints + k] = weights[f][k];
+      out.points[f * num_keypoints + k] = out.yup_from_world * take.triangulated[f][k];
+      out.weights[f * num_keypoints + k] = take.weights[f][k];
     }
   }
+  return out;
+}
 
-  // 3. Bone lengths of this performer, then IK frame by frame from the file's rest pose.
+// The IK output: the skeleton scaled to the performer and its channels, frame by frame.
+struct SolvedTake {
+  BoneScaleResult scales;
+  Skeleton skeleton;
+  std::vector<double> channels;  // frame-major
+  std::vector<uint8_t> ok;       // per frame: a pose was solved
+  int failures = 0;
+};
+
+// Bone lengths of this performer, then IK frame by frame from the file's rest pose.
+SolvedTake SolveTake(const ProcessArgs& a, const ProcessInputs& in, const YUpTake& points,
+                     int num_frames) {
+  const int num_keypoints = in.layout->size();
   IkOptions ik_options;
   ik_options.twist_prior_weight = a.twist_prior;
-  IkSolver solver(skeleton_file.skeleton, map, ik_options);
-  if (skeleton_file.motion.num_frames > 0)
-    solver.SetReferenceChannels(Span<const double>(skeleton_file.motion.frame(0),
-                                                   skeleton_file.skeleton.num_channels()));
+  IkSolver solver(in.skeleton_file.skeleton, in.map, ik_options);
+  if (in.skeleton_file.motion.num_frames > 0)
+    solver.SetReferenceChannels(Span<const double>(in.skeleton_file.motion.frame(0),
+                                                   in.skeleton_file.skeleton.num_channels()));
   BoneScaleOptions scale_options;
   scale_options.max_frames = 120;
-  const BoneScaleResult scales = solver.CalibrateBoneScales(flat_points, flat_weights, scale_options);
-  if (scales.status != IkStatus::kOk)
+  SolvedTake out;
+  out.scales = solver.CalibrateBoneScales(points.points, points.weights, scale_options);
+  if (out.scales.status != IkStatus::kOk)
     std::fprintf(stderr, "process: too few frames track to fit bone lengths; using the skeleton's own\n");
-  const Skeleton skeleton = solver.ScaledSkeleton();
-  const int num_channels = skeleton.num_channels();
-  std::vector<double> solved(static_cast<size_t>(num_frames) * num_channels);
-  std::vector<uint8_t> solved_ok(num_frames, 0);
-  int ik_failures = 0;
-  start = std::chrono::steady_clock::now();
-
+  out.skeleton = solver.ScaledSkeleton();
+  const int num_channels = out.skeleton.num_channels();
+  out.channels.resize(static_cast<size_t>(num_frames) * num_channels);
+  out.ok.assign(num_frames, 0);
+  ProgressBar progress;
+  const auto start = std::chrono::steady_clock::now();
   for (int f = 0; f < num_frames; ++f) {
     const IkResult r = solver.Solve(
-        Span<const Eigen::Vector3d>(flat_points.data() + f * num_keypoints, num_keypoints),
-        Span<const double>(flat_weights.data() + f * num_keypoints, num_keypoints),
-        Span<double>(solved.data() + static_cast<size_t>(f) * num_channels, num_channels));
-    solved_ok[f] = r.status == IkStatus::kOk;
-    ik_failures += !solved_ok[f];
+        Span<const Eigen::Vector3d>(points.points.data() + f * num_keypoints, num_keypoints),
+        Span<const double>(points.weights.data() + f * num_keypoints, num_keypoints),
+        Span<double>(out.channels.data() + static_cast<size_t>(f) * num_channels, num_channels));
+    out.ok[f] = r.status == IkStatus::kOk;
+    out.failures += !out.ok[f];
     progress.Update(f + 1, num_frames, Rate(f + 1, start), "frames/s", -1, "ik");
   }
   progress.Clear();
+  return out;
+}
 
-  // 4. The temporal filter. A model runs at the rate it was trained at: a take at k times
-  // that rate is k interleaved streams at the model's rate (frames p, p + k, ...).
+// The temporal filter's output. A model runs at the rate it was trained at: a take at k times
+// that rate is k interleaved streams at the model's rate (frames p, p + k, ...).
+struct FilteredTake {
+  std::string kind;
+  int streams = 1;
+  std::vector<double> channels;  // frame-major
+  std::vector<uint8_t> ok;
+};
+
+FilteredTake FilterTake(const ProcessArgs& a, const SolvedTake& solved, int num_frames) {
   FilterConfig filter;
   filter.kind = a.filter;
   filter.model = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
   filter.lookahead = a.lookahead;
-  int streams = 1;
+  FilteredTake out;
+  out.kind = filter.kind;
   double stream_fps = a.fps;
   if (filter.kind == "model") {
     const double model_fps = 30.0;
@@ -216,72 +275,97 @@ void RunProcess(const ProcessArgs& a) {
     if (std::fabs(ratio - std::round(ratio)) > 1e-3 || ratio < 1)
       throw InputError("--fps", "the model runs at 30 fps and a " + std::to_string(a.fps) +
                                     " fps take is not a whole multiple of it: use --filter");
-    streams = static_cast<int>(std::lround(ratio));
+    out.streams = static_cast<int>(std::lround(ratio));
     stream_fps = model_fps;
   }
-  std::vector<double> filtered(solved.size());
-  std::vector<uint8_t> filtered_ok(num_frames, 0);
-  std::vector<double> out(num_channels);
-  for (int p = 0; p < streams; ++p) {
-    PoseFilter pose_filter(filter, skeleton, stream_fps);
+  const int num_channels = solved.skeleton.num_channels();
+  out.channels.resize(solved.channels.size());
+  out.ok.assign(num_frames, 0);
+  std::vector<double> frame(num_channels);
+  for (int p = 0; p < out.streams; ++p) {
+    PoseFilter pose_filter(filter, solved.skeleton, stream_fps);
     auto take = [&](int64_t index, bool valid) {
-      const int f = p + static_cast<int>(index) * streams;
-      std::copy(out.begin(), out.end(), filtered.begin() + static_cast<size_t>(f) * num_channels);
-      filtered_ok[f] = valid;
+      const int f = p + static_cast<int>(index) * out.streams;
+      std::copy(frame.begin(), frame.end(), out.channels.begin() + static_cast<size_t>(f) * num_channels);
+      out.ok[f] = valid;
     };
     bool valid;
     int64_t index;
-    for (int f = p; f < num_frames; f += streams) {
-      if (pose_filter.Push(solved.data() + static_cast<size_t>(f) * num_channels, solved_ok[f],
-                           /*reset=*/false, out.data(), &valid, &index))
+    for (int f = p; f < num_frames; f += out.streams) {
+      if (pose_filter.Push(solved.channels.data() + static_cast<size_t>(f) * num_channels,
+                           solved.ok[f], /*reset=*/false, frame.data(), &valid, &index))
         take(index, valid);
     }
-    while (pose_filter.Flush(out.data(), &valid, &index)) take(index, valid);
+    while (pose_filter.Flush(frame.data(), &valid, &index)) take(index, valid);
   }
+  return out;
+}
 
-  // 5. Outputs: the BVH (Y up, the skeleton's units), and per frame the triangulated and the
-  // fitted keypoints in the calibration's world.
-  Motion motion;
-  motion.frame_time_s = 1.0 / a.fps;
-  motion.num_frames = num_frames;
-  motion.num_channels = num_channels;
-  motion.values = filtered;
-  WriteBvh(a.out_bvh, skeleton, motion);
-
+// Per frame the triangulated and the fitted keypoints in the calibration's world; returns the
+// number of frames with fitted keypoints.
+int WritePoints(const std::string& path, const ProcessArgs& a, const ProcessInputs& in,
+                const Take& take, const YUpTake& points, const SolvedTake& solved,
+                const FilteredTake& filtered) {
+  const int num_keypoints = in.layout->size();
+  const int num_channels = solved.skeleton.num_channels();
   nlohmann::json frames = nlohmann::json::array();
   WorldPose world;
   std::vector<Eigen::Vector3d> fitted;
   bool tracking = false;
   int fitted_frames = 0;
-  for (int f = 0; f < num_frames; ++f) {
-    tracking = tracking || solved_ok[f];
+  for (int f = 0; f < take.num_frames; ++f) {
+    tracking = tracking || solved.ok[f];
     std::vector<Eigen::Vector3d> fitted_world(num_keypoints, Eigen::Vector3d::Constant(kNaN));
     if (tracking) {  // held through IK failures once tracking started
-      ForwardKinematics(skeleton, filtered.data() + static_cast<size_t>(f) * num_channels, &world);
-      KeypointsFromPose(map, world, &fitted);
-      for (int k = 0; k < num_keypoints; ++k) fitted_world[k] = yup_from_world.transpose() * fitted[k];
+      ForwardKinematics(solved.skeleton,
+                        filtered.channels.data() + static_cast<size_t>(f) * num_channels, &world);
+      KeypointsFromPose(in.map, world, &fitted);
+      for (int k = 0; k < num_keypoints; ++k)
+        fitted_world[k] = points.yup_from_world.transpose() * fitted[k];
       ++fitted_frames;
     }
-    frames.push_back({{"frame", first + f},
-                      {"triangulated_m", PointsJson(triangulated[f])},
+    frames.push_back({{"frame", take.first + f},
+                      {"triangulated_m", PointsJson(take.triangulated[f])},
                       {"fitted_m", PointsJson(fitted_world)}});
   }
-  nlohmann::json doc = {{"fps", a.fps}, {"layout", layout->name}, {"frames", std::move(frames)}};
-  std::ofstream file(a.out_points);
-  if (!file) throw InputError(a.out_points, "cannot write");
+  nlohmann::json doc = {{"fps", a.fps}, {"layout", in.layout->name}, {"frames", std::move(frames)}};
+  std::ofstream file(path);
+  if (!file) throw InputError(path, "cannot write");
   file << doc.dump() << "\n";
-  if (!file) throw InputError(a.out_points, "write failed");
+  if (!file) throw InputError(path, "write failed");
+  return fitted_frames;
+}
+
+void RunProcess(const ProcessArgs& a) {
+  const ProcessInputs in = LoadInputs(a);
+  const Take take = Triangulate(a.openpose, in.rig, *in.layout);
+  const YUpTake points = ToYUp(a, *in.layout, take);
+  const SolvedTake solved = SolveTake(a, in, points, take.num_frames);
+  const FilteredTake filtered = FilterTake(a, solved, take.num_frames);
+
+  // Outputs: the BVH (Y up, the skeleton's units) and the keypoints.
+  Motion motion;
+  motion.frame_time_s = 1.0 / a.fps;
+  motion.num_frames = take.num_frames;
+  motion.num_channels = solved.skeleton.num_channels();
+  motion.values = filtered.channels;
+  WriteBvh(a.out_bvh, solved.skeleton, motion);
+  const int fitted_frames = WritePoints(a.out_points, a, in, take, points, solved, filtered);
 
   double scale_min = 1, scale_max = 1;
-  for (double s : scales.bone_scale) scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
+  for (double s : solved.scales.bone_scale)
+    scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
   std::printf(
       "process: %d frames (%lld..%lld) of %d cameras at %g fps; world up %s; bone scales %.2f..%.2f "
       "(fit RMS %.1f mm over %d frames); IK failed on %d frames; filter %s, lookahead %d%s; "
       "fitted keypoints on %d frames\n",
-      num_frames, static_cast<long long>(first), static_cast<long long>(last), rig.size(), a.fps,
-      AxisName(up), scale_min, scale_max, 1000 * scales.rms_error_m, scales.frames_used, ik_failures,
-      filter.kind.c_str(), a.lookahead,
-      streams > 1 ? (" (" + std::to_string(streams) + " interleaved 30 fps streams)").c_str() : "",
+      take.num_frames, static_cast<long long>(take.first), static_cast<long long>(take.last),
+      in.rig.size(), a.fps, AxisName(points.up), scale_min, scale_max,
+      1000 * solved.scales.rms_error_m, solved.scales.frames_used, solved.failures,
+      filtered.kind.c_str(), a.lookahead,
+      filtered.streams > 1
+          ? (" (" + std::to_string(filtered.streams) + " interleaved 30 fps streams)").c_str()
+          : "",
       fitted_frames);
   std::printf("wrote %s and %s\n", a.out_bvh.c_str(), a.out_points.c_str());
 }
