@@ -82,6 +82,8 @@ void IkOptions::Check() const {
           "init_prior_factor must be >= 0");
   Require(function_tolerance > 0 && parameter_tolerance > 0, src, "tolerances must be positive");
   Require(min_keypoints >= 1, src, "min_keypoints must be >= 1");
+  Require(partial_min_keypoints >= 0 && partial_min_keypoints <= min_keypoints, src,
+          "partial_min_keypoints must be 0 (off) or between 1 and min_keypoints");
   Require(std::isfinite(max_rms_error_m) && max_rms_error_m > 0, src,
           "max_rms_error_m must be positive");
 }
@@ -108,6 +110,8 @@ const char* IkStatusName(IkStatus status) {
       return "invalid input";
     case IkStatus::kNoConvergence:
       return "no convergence";
+    case IkStatus::kPartial:
+      return "partial";
   }
   return "?";
 }
@@ -135,6 +139,7 @@ struct IkSolver::Impl {
   // Reference pose (channels the solver does not solve) and bone scales.
   std::vector<double> reference;
   LocalPose reference_pose;
+  std::vector<Eigen::Matrix3d> reference_rotation;  // per joint, of reference_pose
   std::vector<Eigen::Vector3d> unscaled_translation_m;
   std::vector<double> bone_scale;
 
@@ -149,7 +154,11 @@ struct IkSolver::Impl {
   std::unique_ptr<ceres::Problem> problem;
   ceres::Solver::Options solver_options;
   ceres::Solver::Summary summary;
-  bool needs_init = true;
+  // What the next solve starts from: nothing (initialise), a partial fit from the reference
+  // pose with its root only moved onto the keypoints or also turned (a warm start for partial
+  // fits, solved with the initialisation's weak prior; a frame with a torso initialises
+  // afresh, one that can turn a moved root partially), or a tracked pose.
+  enum class Start { kNone, kWeakMoved, kWeakTurned, kTracked } start = Start::kNone;
 
   // Output and scratch, sized once.
   LocalPose pose;
@@ -161,6 +170,7 @@ struct IkSolver::Impl {
   std::vector<double> weights;  // effective, 0 for missing
   std::vector<Eigen::Vector3d> fit_a, fit_b;
   std::vector<double> fit_w;
+  std::vector<double> joint_confidence;  // per joint, of the last solve
 
   Impl(const Skeleton& s, const KeypointMap& m, IkOptions o);
   void FindRoot();
@@ -178,10 +188,25 @@ struct IkSolver::Impl {
     return world_position[b] + world_rotation[b] * offsets_m[k];
   }
   double RmsError(int* used);
+  void AddFitPoint(int k);
+  std::optional<RigidTransform> FitTorso();
+  void AddTorsoPoints();
+  void StartFromReference();
+  void PlaceRoot(const RigidTransform& fit);
+  void AlignToGuides();
   bool Initialise();
+  bool InitialisePartial();
+  bool CanTurnRoot();
   void RunSolve(int max_iterations, double prior_factor, IkResult* result);
+  void UpdateJointConfidence(bool solved_pose);
   void WriteOutput(Span<double> channels_out);
   void Hold(Span<double> channels_out) const;
+  // Writes the solved pose and the joint confidences of a solve that ended with `result`.
+  IkResult Finish(const IkResult& result, Span<double> channels_out) {
+    WriteOutput(channels_out);
+    UpdateJointConfidence(IkSolved(result.status));
+    return result;
+  }
 };
 
 IkSolver::Impl::Impl(const Skeleton& s, const KeypointMap& m, IkOptions o)
@@ -231,6 +256,7 @@ IkSolver::Impl::Impl(const Skeleton& s, const KeypointMap& m, IkOptions o)
   fit_w.reserve(num_keypoints + 1);
   pose.Resize(num_joints);
   previous_channels.assign(skeleton.num_channels(), 0.0);
+  joint_confidence.assign(num_joints, 0.0);
 
   std::vector<double> channels(skeleton.num_channels(), 0.0);
   for (int j = 0; j < num_joints; ++j) {
@@ -424,6 +450,9 @@ void IkSolver::Impl::SetReference(Span<const double> channels) {
   MOCAP_CHECK(channels.size() == static_cast<size_t>(skeleton.num_channels()));
   reference.assign(channels.begin(), channels.end());
   LocalPoseFromChannels(skeleton, reference.data(), &reference_pose);
+  reference_rotation.resize(num_joints);
+  for (int j = 0; j < num_joints; ++j)
+    reference_rotation[j] = reference_pose.rotation[j].toRotationMatrix();
   unscaled_translation_m.resize(num_joints);
   for (int j = 0; j < num_joints; ++j) {
     unscaled_translation_m[j] = reference_pose.translation[j] * map.skeleton_unit_m;
@@ -472,46 +501,61 @@ double IkSolver::Impl::RmsError(int* used) {
   return n ? std::sqrt(sum / n) : 0.0;
 }
 
-bool IkSolver::Impl::Initialise() {
-  for (int j = 0; j < num_joints; ++j)
-    state.rotation0[j] = reference_pose.rotation[j].toRotationMatrix();
+void IkSolver::Impl::AddFitPoint(int k) {
+  if (k < 0 || weights[k] <= 0) return;
+  fit_a.push_back(KeypointPosition(k));
+  fit_b.push_back(targets[k]);
+  fit_w.push_back(weights[k]);
+}
+
+// The reference pose with the root at its reference translation (world_* follow).
+void IkSolver::Impl::StartFromReference() {
+  for (int j = 0; j < num_joints; ++j) state.rotation0[j] = reference_rotation[j];
   for (int a = 0; a < 3; ++a) root_translation[a] = state.translation_m[root][a];
   ComputeWorld(state.rotation0, state.translation_m, root_translation);
+}
 
-  // Root pose: rigid fit of the torso points of the reference pose onto the measured ones.
-  // Pairs enter as points (hips) or as a midpoint (shoulders: on many skeletons the
-  // reference pose's clavicles point elsewhere than the subject's).
+// Rigid fit of the torso points of the reference pose onto the measured ones. Pairs enter as
+// points (hips) or as a midpoint (shoulders: on many skeletons the reference pose's clavicles
+// point elsewhere than the subject's). Empty without three non-collinear points.
+std::optional<RigidTransform> IkSolver::Impl::FitTorso() {
+  const double reference_t[3] = {state.translation_m[root][0], state.translation_m[root][1],
+                                 state.translation_m[root][2]};
+  ComputeWorld(reference_rotation, state.translation_m, reference_t);
+  AddTorsoPoints();
+  return FitRigid(fit_a, fit_b, fit_w);
+}
+
+// The torso points (see FitTorso) of the current world pose and their targets, as fit_a, fit_b.
+void IkSolver::Impl::AddTorsoPoints() {
   fit_a.clear();
   fit_b.clear();
   fit_w.clear();
-  auto add = [&](int k) {
-    if (k < 0 || weights[k] <= 0) return;
-    fit_a.push_back(KeypointPosition(k));
-    fit_b.push_back(targets[k]);
-    fit_w.push_back(weights[k]);
-  };
-  auto add_midpoint = [&](int k1, int k2) {
-    if (k1 < 0 || k2 < 0 || weights[k1] <= 0 || weights[k2] <= 0) return;
-    fit_a.push_back(0.5 * (KeypointPosition(k1) + KeypointPosition(k2)));
-    fit_b.push_back(0.5 * (targets[k1] + targets[k2]));
-    fit_w.push_back(std::min(weights[k1], weights[k2]));
-  };
-  add(left_hip);
-  add(right_hip);
-  add(mid_hip);
-  add(neck);
-  add_midpoint(left_shoulder, right_shoulder);
-  const std::optional<RigidTransform> fit = FitRigid(fit_a, fit_b, fit_w);
-  if (!fit) return false;
-  // world_from_root' = fit * world_from_root, expressed in the root's parent frame.
-  const Eigen::Matrix3d root_world = fit->rotation * world_rotation[root];
-  const Eigen::Vector3d root_position = (*fit) * world_position[root];
+  AddFitPoint(left_hip);
+  AddFitPoint(right_hip);
+  AddFitPoint(mid_hip);
+  AddFitPoint(neck);
+  if (left_shoulder >= 0 && right_shoulder >= 0 && weights[left_shoulder] > 0 &&
+      weights[right_shoulder] > 0) {
+    fit_a.push_back(0.5 * (KeypointPosition(left_shoulder) + KeypointPosition(right_shoulder)));
+    fit_b.push_back(0.5 * (targets[left_shoulder] + targets[right_shoulder]));
+    fit_w.push_back(std::min(weights[left_shoulder], weights[right_shoulder]));
+  }
+}
+
+// world_from_root' = fit * world_from_root (the current world pose), in the root's parent frame.
+void IkSolver::Impl::PlaceRoot(const RigidTransform& fit) {
+  const Eigen::Matrix3d root_world = fit.rotation * world_rotation[root];
+  const Eigen::Vector3d root_position = fit * world_position[root];
   const Eigen::Vector3d t = state.base_rotation.transpose() * (root_position - state.base_position);
   for (int a = 0; a < 3; ++a) root_translation[a] = t[a];
   if (solved[root]) state.rotation0[root] = state.base_rotation.transpose() * root_world;
+  ComputeWorld(state.rotation0, state.translation_m, root_translation);
+}
 
-  // Every other joint, parents first: the rotation about its origin that best points it
-  // toward its guide keypoints.
+// Every joint below the root, parents first: the rotation about its origin that best points
+// it toward its guide keypoints (joints without a used guide keep their rotation).
+void IkSolver::Impl::AlignToGuides() {
   for (int j : solved_joints) {
     if (j == root || guides[j].empty()) continue;
     ComputeWorld(state.rotation0, state.translation_m, root_translation);
@@ -530,8 +574,77 @@ bool IkSolver::Impl::Initialise() {
     state.rotation0[j] = parent_world.transpose() * turn * parent_world * state.rotation0[j];
   }
   ComputeWorld(state.rotation0, state.translation_m, root_translation);
-  needs_init = false;
+}
+
+bool IkSolver::Impl::Initialise() {
+  const std::optional<RigidTransform> fit = FitTorso();
+  if (!fit) return false;
+  StartFromReference();
+  PlaceRoot(*fit);
+  AlignToGuides();
   return true;
+}
+
+// True when three or more torso points (taken one by one) are not collinear: the keypoints
+// give the root an orientation, if not as well as a torso fit does.
+bool IkSolver::Impl::CanTurnRoot() {
+  fit_a.clear();
+  fit_b.clear();
+  fit_w.clear();
+  for (int k : {left_hip, right_hip, mid_hip, neck, left_shoulder, right_shoulder}) AddFitPoint(k);
+  return FitRigid(fit_a, fit_b, fit_w).has_value();
+}
+
+// No torso to fit as a whole: the root from the torso points taken one by one when three or
+// more are not collinear (returns true), else the reference orientation translated so that
+// the used keypoints' (weighted) centroid lands on theirs.
+bool IkSolver::Impl::InitialisePartial() {
+  StartFromReference();
+  fit_a.clear();
+  fit_b.clear();
+  fit_w.clear();
+  for (int k : {left_hip, right_hip, mid_hip, neck, left_shoulder, right_shoulder}) AddFitPoint(k);
+  std::optional<RigidTransform> fit = FitRigid(fit_a, fit_b, fit_w);
+  const bool turned = fit.has_value();
+  if (!fit) {
+    Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+    double total = 0;
+    for (int k = 0; k < num_keypoints; ++k) {
+      if (weights[k] <= 0) continue;
+      shift += weights[k] * (targets[k] - KeypointPosition(k));
+      total += weights[k];
+    }
+    fit = RigidTransform{};
+    if (total > 0) fit->translation = shift / total;
+  }
+  PlaceRoot(*fit);
+  AlignToGuides();
+  return turned;
+}
+
+void IkSolver::Impl::UpdateJointConfidence(bool solved_pose) {
+  if (!solved_pose) {
+    std::fill(joint_confidence.begin(), joint_confidence.end(), 0.0);
+    return;
+  }
+  AddTorsoPoints();
+  const bool root_constrained = FitRigid(fit_a, fit_b, fit_w).has_value();
+  for (int j = 0; j < num_joints; ++j) {  // parents first (depth-first order)
+    double c;
+    if (!below_root[j]) {
+      c = 1.0;
+    } else if (j == root) {
+      c = root_constrained ? 1.0 : kUnconstrainedJointConfidence;
+    } else if (solved[j]) {
+      c = kUnconstrainedJointConfidence;
+      for (int k : guides[j]) {
+        if (weights[k] > 0) c = 1.0;
+      }
+    } else {
+      c = joint_confidence[skeleton.parent(j)];
+    }
+    joint_confidence[j] = c;
+  }
 }
 
 void IkSolver::Impl::RunSolve(int max_iterations, double prior_factor, IkResult* result) {
@@ -599,6 +712,7 @@ IkResult IkSolver::Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const dou
     if (!std::isfinite(w) || w < 0) {
       result.status = IkStatus::kInvalidInput;
       m.Hold(channels_out);
+      m.UpdateJointConfidence(false);
       return result;
     }
     const bool use = m.costs[k] && w > 0 && Finite(keypoints_m[k]);
@@ -609,11 +723,6 @@ IkResult IkSolver::Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const dou
     }
   }
   result.keypoints_used = usable;
-  if (usable < m.options.min_keypoints) {
-    result.status = IkStatus::kTooFewKeypoints;
-    m.Hold(channels_out);
-    return result;
-  }
   for (int k = 0; k < m.num_keypoints; ++k) {
     if (!m.costs[k]) continue;
     m.costs[k]->set_active(m.weights[k] > 0);
@@ -621,26 +730,49 @@ IkResult IkSolver::Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const dou
     m.losses[k]->set_weight(m.weights[k] > 0 ? m.weights[k] : 1.0);
   }
 
-  if (!m.needs_init) {
-    m.RunSolve(m.options.max_iterations, 1.0, &result);
-    if (result.status != IkStatus::kOk) m.needs_init = true;  // lost: try afresh
-  }
-  if (m.needs_init) {
-    if (!m.Initialise()) {
-      result.status = IkStatus::kTooFewKeypoints;
-      m.Hold(channels_out);
-      return result;
+  using Start = Impl::Start;
+  if (usable >= m.options.min_keypoints) {
+    if (m.start == Start::kTracked) {
+      m.RunSolve(m.options.max_iterations, 1.0, &result);
+      if (result.status == IkStatus::kOk) return m.Finish(result, channels_out);
+      m.start = Start::kNone;  // lost: try afresh
     }
+    if (m.Initialise()) {
+      result.initialised = true;
+      m.RunSolve(m.options.init_max_iterations, m.options.init_prior_factor, &result);
+      m.start = result.status == IkStatus::kOk ? Start::kTracked : Start::kNone;
+      return m.Finish(result, channels_out);
+    }
+  }
+  // Too few keypoints for a full solve, or no torso to initialise from.
+  if (m.options.partial_min_keypoints == 0 || usable < m.options.partial_min_keypoints) {
+    result.status = IkStatus::kTooFewKeypoints;
+    m.Hold(channels_out);
+    m.UpdateJointConfidence(false);
+    return result;
+  }
+  Start next = m.start;
+  if (m.start == Start::kNone || (m.start == Start::kWeakMoved && m.CanTurnRoot())) {
+    next = m.InitialisePartial() ? Start::kWeakTurned : Start::kWeakMoved;
     result.initialised = true;
     m.RunSolve(m.options.init_max_iterations, m.options.init_prior_factor, &result);
-    if (result.status != IkStatus::kOk) m.needs_init = true;
+  } else if (m.start != Start::kTracked) {  // a guess: the keypoints may pull it far
+    m.RunSolve(m.options.init_max_iterations, m.options.init_prior_factor, &result);
+  } else {
+    m.RunSolve(m.options.max_iterations, 1.0, &result);
   }
-  m.WriteOutput(channels_out);
-  return result;
+  if (result.status == IkStatus::kOk) {
+    result.status = IkStatus::kPartial;
+    m.start = next;
+  } else {
+    m.start = Start::kNone;
+  }
+  return m.Finish(result, channels_out);
 }
 
 const LocalPose& IkSolver::pose() const { return impl_->pose; }
-void IkSolver::Reset() { impl_->needs_init = true; }
+void IkSolver::Reset() { impl_->start = Impl::Start::kNone; }
+const std::vector<double>& IkSolver::joint_confidence() const { return impl_->joint_confidence; }
 void IkSolver::SetReferenceChannels(Span<const double> channels) { impl_->SetReference(channels); }
 const std::vector<double>& IkSolver::bone_scale() const { return impl_->bone_scale; }
 int IkSolver::root_joint() const { return impl_->root; }

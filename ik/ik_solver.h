@@ -18,6 +18,15 @@
 // rigid fit of the torso keypoints (hips, mid-hip, neck, shoulders' midpoint) to the
 // reference pose, then by aligning each joint toward its keypoints top-down, so any world
 // (Y-up, Z-up) and any starting place work.
+//
+// A frame with fewer than min_keypoints usable keypoints, or with no torso to initialise
+// from (a performer entering the volume, half of them seen), but at least
+// partial_min_keypoints, gets a partial fit (kPartial): from the warm start when there is
+// one, else from the reference pose with the root placed by what the keypoints allow (a rigid
+// fit of three or more torso points, else the reference orientation moved onto the keypoints'
+// centroid). The prior holds every joint the keypoints leave free at its start, and
+// joint_confidence() marks it kUnconstrainedJointConfidence. A partial fit from the reference
+// pose is a weak start: the next frame with a torso is initialised afresh.
 #pragma once
 
 #include <Eigen/Core>
@@ -54,7 +63,10 @@ struct IkOptions {
   double init_prior_factor = 1e-2;  // prior_weight is scaled by this on initialisation
   double function_tolerance = 1e-5;
   double parameter_tolerance = 1e-8;
-  int min_keypoints = 6;          // fewer usable keypoints: kTooFewKeypoints
+  int min_keypoints = 6;  // fewer usable keypoints: a partial fit, or kTooFewKeypoints
+  // Fewer usable keypoints than this: kTooFewKeypoints (the previous output held). From here
+  // to min_keypoints, and with no torso to initialise from: kPartial. 0: no partial fits.
+  int partial_min_keypoints = 2;
   double max_rms_error_m = 0.10;  // above this after a solve: re-initialise, then kNoConvergence
 
   // Throws InputError (source "ik options") naming the field that is out of range.
@@ -63,11 +75,21 @@ struct IkOptions {
 
 enum class IkStatus {
   kOk,
-  kTooFewKeypoints,  // fewer than min_keypoints usable, or no torso to initialise from
+  kTooFewKeypoints,  // fewer than partial_min_keypoints usable (partial fits off: fewer than
+                     // min_keypoints, or no torso to initialise from)
   kInvalidInput,     // a negative or non-finite weight
   kNoConvergence,    // the solve failed or ended above max_rms_error_m
+  kPartial,          // a pose fitted to the keypoints there are; see joint_confidence()
 };
 const char* IkStatusName(IkStatus status);
+// True when the status comes with a solved pose (kOk, kPartial).
+inline bool IkSolved(IkStatus status) {
+  return status == IkStatus::kOk || status == IkStatus::kPartial;
+}
+
+// joint_confidence() of a joint whose rotation no keypoint of the frame constrains (held at
+// its warm start or reference pose by the prior).
+constexpr double kUnconstrainedJointConfidence = 0.1;
 
 struct IkResult {
   IkStatus status = IkStatus::kOk;
@@ -120,6 +142,15 @@ class IkSolver {
   // The last solved pose: local rotations (sign-continuous from frame to frame) and
   // translations, file units.
   const LocalPose& pose() const;
+  // Per joint, of the last Solve: 1 where the frame's keypoints constrain the joint's rotation,
+  // kUnconstrainedJointConfidence where the prior alone holds it, 0 for every joint when no
+  // pose was solved (kTooFewKeypoints, kInvalidInput, kNoConvergence). A solved joint is
+  // constrained when a keypoint that orients it (on its nearest descendants bearing keypoints,
+  // or off its own origin) was used; the free root when the torso could be fitted as on
+  // initialisation (three non-collinear of: hips, mid-hip, neck, the shoulders' midpoint);
+  // joints the solver does not rotate take
+  // their parent's value, joints above the free root 1 (they are the reference's).
+  const std::vector<double>& joint_confidence() const;
   // Tracking lost: the next Solve initialises from scratch (Euler output stays continuous).
   void Reset();
 

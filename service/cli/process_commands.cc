@@ -3,6 +3,7 @@
 // IK, the temporal filter (the bundled model by default); out as BVH and per-frame keypoints.
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -212,12 +213,37 @@ YUpTake ToYUp(const ProcessArgs& a, const KeypointLayout& layout, const Take& ta
 struct SolvedTake {
   BoneScaleResult scales;
   Skeleton skeleton;
-  std::vector<double> channels;  // frame-major
-  std::vector<uint8_t> ok;       // per frame: a pose was solved
-  int failures = 0;
+  std::vector<double> channels;          // frame-major
+  std::vector<IkStatus> status;          // per frame
+  std::vector<uint8_t> ok;               // per frame: a pose was solved (fully or partially)
+  std::vector<double> joint_confidence;  // frame-major, per joint (IkSolver::joint_confidence)
+  int failures = 0;                      // frames without a pose
+  int partial = 0;                       // frames with a partial fit
+  int backward = 0;                      // frames solved backward from the first full solve
 };
 
-// Bone lengths of this performer, then IK frame by frame from the file's rest pose.
+// Frame f's keypoints through the solver into `channels`.
+IkStatus SolveFrame(IkSolver& solver, const YUpTake& points, int num_keypoints, int f,
+                    Span<double> channels) {
+  const size_t offset = static_cast<size_t>(f) * num_keypoints;
+  return solver
+      .Solve(Span<const Eigen::Vector3d>(points.points.data() + offset, num_keypoints),
+             Span<const double>(points.weights.data() + offset, num_keypoints), channels)
+      .status;
+}
+
+// Frame f's status and the solver's joint confidences of its last solve.
+void RecordFrame(const IkSolver& solver, IkStatus status, int f, SolvedTake* out) {
+  out->status[f] = status;
+  out->ok[f] = IkSolved(status);
+  const std::vector<double>& confidence = solver.joint_confidence();
+  std::copy(confidence.begin(), confidence.end(),
+            out->joint_confidence.begin() + static_cast<size_t>(f) * confidence.size());
+}
+
+// Bone lengths of this performer, then IK frame by frame from the file's rest pose. The frames
+// before the first full solve (a performer entering the volume: partial fits from the rest
+// pose) are solved again backward from it, each from the next one's pose.
 SolvedTake SolveTake(const ProcessArgs& a, const ProcessInputs& in, const YUpTake& points,
                      int num_frames) {
   const int num_keypoints = in.layout->size();
@@ -235,20 +261,51 @@ SolvedTake SolveTake(const ProcessArgs& a, const ProcessInputs& in, const YUpTak
     std::fprintf(stderr, "process: too few frames track to fit bone lengths; using the skeleton's own\n");
   out.skeleton = solver.ScaledSkeleton();
   const int num_channels = out.skeleton.num_channels();
+  const int num_joints = out.skeleton.num_joints();
   out.channels.resize(static_cast<size_t>(num_frames) * num_channels);
+  out.status.assign(num_frames, IkStatus::kTooFewKeypoints);
   out.ok.assign(num_frames, 0);
+  out.joint_confidence.assign(static_cast<size_t>(num_frames) * num_joints, 0.0);
+  auto frame_channels = [&](int f) {
+    return Span<double>(out.channels.data() + static_cast<size_t>(f) * num_channels, num_channels);
+  };
   ProgressBar progress;
   const auto start = std::chrono::steady_clock::now();
   for (int f = 0; f < num_frames; ++f) {
-    const IkResult r = solver.Solve(
-        Span<const Eigen::Vector3d>(points.points.data() + f * num_keypoints, num_keypoints),
-        Span<const double>(points.weights.data() + f * num_keypoints, num_keypoints),
-        Span<double>(out.channels.data() + static_cast<size_t>(f) * num_channels, num_channels));
-    out.ok[f] = r.status == IkStatus::kOk;
-    out.failures += !out.ok[f];
+    RecordFrame(solver, SolveFrame(solver, points, num_keypoints, f, frame_channels(f)), f, &out);
     progress.Update(f + 1, num_frames, Rate(f + 1, start), "frames/s", -1, "ik");
   }
   progress.Clear();
+
+  // Backward from the first full solve to the first frame with any keypoint.
+  auto seen = [&](int f) {
+    const double* w = points.weights.data() + static_cast<size_t>(f) * num_keypoints;
+    return std::any_of(w, w + num_keypoints, [](double x) { return x > 0; });
+  };
+  int first_seen = 0;
+  while (first_seen < num_frames && !seen(first_seen)) ++first_seen;
+  int first_full = first_seen;
+  while (first_full < num_frames && out.status[first_full] != IkStatus::kOk) ++first_full;
+  if (first_full < num_frames && first_full > first_seen) {
+    solver.Reset();
+    std::vector<double> frame(num_channels);
+    SolveFrame(solver, points, num_keypoints, first_full, frame);  // the warm start
+    LocalPose pose;
+    for (int f = first_full - 1; f >= first_seen; --f) {
+      const IkStatus status = SolveFrame(solver, points, num_keypoints, f, frame);
+      if (!IkSolved(status)) continue;  // the forward pass's result stays
+      // Euler angles nearest the next frame's.
+      LocalPoseFromChannels(out.skeleton, frame.data(), &pose);
+      ChannelsFromLocalPose(out.skeleton, pose, frame_channels(f + 1).data(),
+                            frame_channels(f).data());
+      RecordFrame(solver, status, f, &out);
+      ++out.backward;
+    }
+  }
+  for (int f = 0; f < num_frames; ++f) {
+    out.failures += !out.ok[f];
+    out.partial += out.status[f] == IkStatus::kPartial;
+  }
   return out;
 }
 
@@ -301,8 +358,8 @@ FilteredTake FilterTake(const ProcessArgs& a, const SolvedTake& solved, int num_
   return out;
 }
 
-// Per frame the triangulated and the fitted keypoints in the calibration's world; returns the
-// number of frames with fitted keypoints.
+// Per frame the triangulated and the fitted keypoints in the calibration's world, the IK's
+// status and its confidence per joint; returns the number of frames with fitted keypoints.
 int WritePoints(const std::string& path, const ProcessArgs& a, const ProcessInputs& in,
                 const Take& take, const YUpTake& points, const SolvedTake& solved,
                 const FilteredTake& filtered) {
@@ -313,6 +370,9 @@ int WritePoints(const std::string& path, const ProcessArgs& a, const ProcessInpu
   std::vector<Eigen::Vector3d> fitted;
   bool tracking = false;
   int fitted_frames = 0;
+  const int num_joints = solved.skeleton.num_joints();
+  nlohmann::json joints = nlohmann::json::array();
+  for (int j = 0; j < num_joints; ++j) joints.push_back(solved.skeleton.name(j));
   for (int f = 0; f < take.num_frames; ++f) {
     tracking = tracking || solved.ok[f];
     std::vector<Eigen::Vector3d> fitted_world(num_keypoints, Eigen::Vector3d::Constant(kNaN));
@@ -324,11 +384,18 @@ int WritePoints(const std::string& path, const ProcessArgs& a, const ProcessInpu
         fitted_world[k] = points.yup_from_world.transpose() * fitted[k];
       ++fitted_frames;
     }
-    frames.push_back({{"frame", take.first + f},
-                      {"triangulated_m", PointsJson(take.triangulated[f])},
-                      {"fitted_m", PointsJson(fitted_world)}});
+    const double* confidence = solved.joint_confidence.data() + static_cast<size_t>(f) * num_joints;
+    frames.push_back(
+        {{"frame", take.first + f},
+         {"triangulated_m", PointsJson(take.triangulated[f])},
+         {"fitted_m", PointsJson(fitted_world)},
+         {"ik", IkStatusName(solved.status[f])},
+         {"joint_confidence", std::vector<double>(confidence, confidence + num_joints)}});
   }
-  nlohmann::json doc = {{"fps", a.fps}, {"layout", in.layout->name}, {"frames", std::move(frames)}};
+  nlohmann::json doc = {{"fps", a.fps},
+                        {"layout", in.layout->name},
+                        {"joints", std::move(joints)},
+                        {"frames", std::move(frames)}};
   std::ofstream file(path);
   if (!file) throw InputError(path, "cannot write");
   file << doc.dump() << "\n";
@@ -356,13 +423,14 @@ void RunProcess(const ProcessArgs& a) {
   for (double s : solved.scales.bone_scale)
     scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
   std::printf(
-      "process: %d frames (%lld..%lld) of %d cameras at %g fps; world up %s; bone scales %.2f..%.2f "
-      "(fit RMS %.1f mm over %d frames); IK failed on %d frames; filter %s, lookahead %d%s; "
-      "fitted keypoints on %d frames\n",
+      "process: %d frames (%lld..%lld) of %d cameras at %g fps; world up %s; bone scales "
+      "%.2f..%.2f (fit RMS %.1f mm over %d frames); IK failed on %d frames, partial fits on %d "
+      "(%d solved backward from the first full solve); filter %s, lookahead %d%s; fitted "
+      "keypoints on %d frames\n",
       take.num_frames, static_cast<long long>(take.first), static_cast<long long>(take.last),
       in.rig.size(), a.fps, AxisName(points.up), scale_min, scale_max,
-      1000 * solved.scales.rms_error_m, solved.scales.frames_used, solved.failures,
-      filtered.kind.c_str(), a.lookahead,
+      1000 * solved.scales.rms_error_m, solved.scales.frames_used, solved.failures, solved.partial,
+      solved.backward, filtered.kind.c_str(), a.lookahead,
       filtered.streams > 1
           ? (" (" + std::to_string(filtered.streams) + " interleaved 30 fps streams)").c_str()
           : "",

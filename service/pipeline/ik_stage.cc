@@ -33,7 +33,8 @@ IkStageResult IkStage::Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const
                              Span<double> channels_out) {
   const IkResult r = impl_->solver.Solve(keypoints_m, weights, channels_out);
   IkStageResult out;
-  out.ok = r.status == IkStatus::kOk;
+  out.ok = IkSolved(r.status);
+  out.partial = r.status == IkStatus::kPartial;
   out.initialised = r.initialised;
   out.cost = r.cost;
   out.rms_error_m = r.rms_error_m;
@@ -43,5 +44,7 @@ IkStageResult IkStage::Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const
 }
 
 void IkStage::Reset() { impl_->solver.Reset(); }
+
+Span<const double> IkStage::joint_confidence() const { return impl_->solver.joint_confidence(); }
 
 }  // namespace mocap

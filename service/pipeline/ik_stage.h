@@ -14,7 +14,9 @@
 namespace mocap {
 
 struct IkStageResult {
-  bool ok = false;           // a pose was solved this frame
+  bool ok = false;           // a pose was solved this frame (fully or partially)
+  bool partial = false;      // fitted to fewer keypoints than a full solve needs, or without a
+                             // torso to initialise from: see IkStage::joint_confidence()
   bool initialised = false;  // solved from scratch (first frame, or after tracking was lost)
   double cost = 0;
   double rms_error_m = 0;
@@ -34,6 +36,9 @@ class IkStage {
   IkStageResult Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const double> weights,
                       Span<double> channels_out);
   void Reset();
+  // Per joint, of the last Solve: 1 where the keypoints constrained the joint, low (0.1) where
+  // only the prior held it (partial fits), 0 when no pose was solved. See IkSolver.
+  Span<const double> joint_confidence() const;
 
  private:
   struct Impl;

@@ -179,12 +179,14 @@ void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {
     meta.tracking = pb::TRACKING_LOST;
   } else if (ik.initialised || !tracking_) {
     meta.tracking = pb::TRACKING_INITIALIZING;
-  } else if (!set.complete() || valid_points < bound_keypoints_) {
+  } else if (ik.partial || !set.complete() || valid_points < bound_keypoints_) {
     meta.tracking = pb::TRACKING_DEGRADED;
   } else {
     meta.tracking = pb::TRACKING_OK;
   }
   tracking_ = ik.ok;
+  // The keypoints' confidence, times the solver's: low where only its prior held the joint.
+  const Span<const double> ik_confidence = ik_->joint_confidence();
   for (size_t j = 0; j < joint_keypoints_.size(); ++j) {
     float sum = 0;
     for (int k : joint_keypoints_[j]) sum += points_.keypoints[k].confidence;
@@ -195,6 +197,8 @@ void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {
                                : parent >= 0 ? meta.joint_confidence[parent]
                                              : 0.0f;
   }
+  for (size_t j = 0; j < joint_keypoints_.size(); ++j)
+    meta.joint_confidence[j] *= static_cast<float>(ik_confidence[j]);
   if (valid_points > 0) stats_->AddSolve(meta.reprojection_error_px, ik.cost);
   // Re-acquired after tracking was lost: the filter starts a new segment (no blending across).
   PushPose(meta, channels_.data(), ik.ok && ik.initialised && inputs_ > 0);

@@ -145,8 +145,8 @@ TEST(IkSolver, ThirtyPercentMissingStillConverges) {
   for (int f = 0; f < clip.frames(); ++f) {
     for (double w : clip.frame_weights(f)) missing += w == 0;
     const IkResult r = solver.Solve(clip.frame_keypoints(f), clip.frame_weights(f), out);
-    // Until the torso is seen the solver may refuse to start; once started it keeps going.
-    if (tracked == 0 && r.status == IkStatus::kTooFewKeypoints) continue;
+    // Until the torso is seen the solver may only fit part of the pose; then it keeps going.
+    if (tracked == 0 && r.status == IkStatus::kPartial) continue;
     ASSERT_EQ(r.status, IkStatus::kOk) << "frame " << f;
     ++tracked;
     EXPECT_LT(r.keypoints_used, 26);
@@ -312,7 +312,9 @@ TEST(IkSolver, TwistPriorKeepsFreeTwistsNearTheRestPose) {
 
 TEST(IkSolver, InfeasibleInputReturnsAStatus) {
   const Clip clip("bow_active_30f.bvh");
-  IkSolver solver(clip.skeleton(), clip.map);
+  IkOptions no_partial;  // the partial fits have their own test
+  no_partial.partial_min_keypoints = 0;
+  IkSolver solver(clip.skeleton(), clip.map, no_partial);
   const size_t n = clip.size();
   std::vector<double> out(clip.skeleton().num_channels(), 123.0);
   std::vector<Eigen::Vector3d> nan(
@@ -376,6 +378,100 @@ TEST(IkSolver, InfeasibleInputReturnsAStatus) {
   // Wrong buffer sizes are a programmer error.
   std::vector<double> short_out(3);
   EXPECT_THROW(solver.Solve(kp, ones, short_out), CheckError);
+}
+
+// The limb keypoints a performer walking in from the right shows first, in that order: the
+// right arm and leg, then the left arm. No torso to fit until the left hip shows.
+const char* const kEnteringOrder[] = {"right_wrist",   "right_elbow", "right_shoulder",
+                                      "right_hip",     "right_knee",  "right_ankle",
+                                      "left_shoulder", "left_elbow",  "left_wrist"};
+
+// Frame f < 15 of an entering performer keeps 2 + 7 f / 14 of those (2 to 9) and nothing else.
+int EnteringShown(int f) { return 2 + 7 * f / 14; }
+std::vector<double> EnteringWeights(Span<const double> weights, int f) {
+  std::vector<double> out(weights.begin(), weights.end());
+  if (f >= 15) return out;
+  std::fill(out.begin(), out.end(), 0.0);
+  for (int i = 0; i < EnteringShown(f); ++i) {
+    const int k = Halpe26().Find(kEnteringOrder[i]);
+    out[k] = weights[k];
+  }
+  return out;
+}
+
+int JointIndex(const Skeleton& s, const std::string& name) {
+  for (int j = 0; j < s.num_joints(); ++j)
+    if (s.name(j) == name) return j;
+  ADD_FAILURE() << "no joint " << name;
+  return 0;
+}
+
+TEST(IkSolver, PerformerEnteringGetsAPartialPoseWithLowConfidenceWhereUnconstrained) {
+  const Clip clip("walk_turn_left_90f.bvh", {0.005, 0.0, 3});
+  const Skeleton& s = clip.skeleton();
+  IkSolver solver(s, clip.map);
+  // Its rest pose is another frame of the clip, 60 degrees of turn away.
+  solver.SetReferenceChannels(Span<const double>(clip.bvh.motion.frame(60), s.num_channels()));
+  std::vector<double> out(s.num_channels());
+  WorldPose world;
+  std::vector<Eigen::Vector3d> fitted;
+  const int hips = JointIndex(s, "Hips"), lower_arm_r = JointIndex(s, "LowerArm_R"),
+            upper_leg_l = JointIndex(s, "UpperLeg_L"), lower_leg_l = JointIndex(s, "LowerLeg_L"),
+            neck = JointIndex(s, "Neck");
+  double worst_mm = 0;
+  for (int f = 0; f < 20; ++f) {
+    const std::vector<double> w = EnteringWeights(clip.frame_weights(f), f);
+    const IkResult r = solver.Solve(clip.frame_keypoints(f), w, out);
+    const std::vector<double>& confidence = solver.joint_confidence();
+    if (f >= 15) {  // the whole body: initialised on the first such frame, then tracked
+      ASSERT_EQ(r.status, IkStatus::kOk) << f;
+      EXPECT_EQ(r.initialised, f == 15) << f;
+      for (int j : {hips, lower_arm_r, upper_leg_l, lower_leg_l, neck})
+        EXPECT_EQ(confidence[j], 1.0) << f << " " << s.name(j);
+      continue;
+    }
+    ASSERT_EQ(r.status, IkStatus::kPartial) << f;
+    // From the reference pose on the first frame, its root moved onto the keypoints; turned
+    // too on the first with three torso points (both shoulders and the right hip); else
+    // from the frame before.
+    EXPECT_EQ(r.initialised, f == 0 || (EnteringShown(f) == 7 && EnteringShown(f - 1) == 6)) << f;
+    EXPECT_EQ(r.keypoints_used, EnteringShown(f));
+    // It fits what it was given.
+    ForwardKinematics(s, out.data(), &world);
+    KeypointsFromPose(clip.map, world, &fitted);
+    for (size_t k = 0; k < w.size(); ++k) {
+      if (w[k] <= 0) continue;
+      const double d_mm = 1000 * (fitted[k] - clip.frame_keypoints(f)[k]).norm();
+      worst_mm = std::max(worst_mm, d_mm);
+      EXPECT_LT(d_mm, 20.0) << "frame " << f << " keypoint " << Halpe26().keypoints[k];
+    }
+    // The right forearm is seen (wrist and elbow); the left leg, the neck and the root's
+    // orientation are not.
+    EXPECT_EQ(confidence[lower_arm_r], 1.0) << f;
+    for (int j : {hips, upper_leg_l, lower_leg_l, neck})
+      EXPECT_EQ(confidence[j], kUnconstrainedJointConfidence) << f << " " << s.name(j);
+  }
+  RecordProperty("worst_fitted_mm", std::to_string(worst_mm));
+
+  // Tracking, then a frame with only the right arm: the unseen joints hold their last pose.
+  const LocalPose before = solver.pose();
+  std::vector<double> arm(clip.size(), 0.0);
+  for (const char* name : {"right_wrist", "right_elbow", "right_shoulder"})
+    arm[Halpe26().Find(name)] = 1.0;
+  const IkResult r = solver.Solve(clip.frame_keypoints(20), arm, out);
+  ASSERT_EQ(r.status, IkStatus::kPartial);
+  EXPECT_FALSE(r.initialised);
+  for (int j : {upper_leg_l, lower_leg_l, neck}) {
+    EXPECT_LT(solver.pose().rotation[j].angularDistance(before.rotation[j]), 1e-6) << s.name(j);
+    EXPECT_EQ(solver.joint_confidence()[j], kUnconstrainedJointConfidence);
+  }
+  // One keypoint is not enough for anything: the last output is held, and nothing is trusted.
+  std::vector<double> one(clip.size(), 0.0);
+  one[Halpe26().Find("right_wrist")] = 1.0;
+  const std::vector<double> held = out;
+  EXPECT_EQ(solver.Solve(clip.frame_keypoints(21), one, out).status, IkStatus::kTooFewKeypoints);
+  EXPECT_EQ(out, held);
+  EXPECT_EQ(solver.joint_confidence()[lower_arm_r], 0.0);
 }
 
 TEST(IkSolver, CalibrationRecoversBoneScales) {
@@ -452,6 +548,14 @@ TEST(IkOptions, CheckNamesTheField) {
   options = {};
   options.min_keypoints = 0;
   EXPECT_THROW(options.Check(), InputError);
+  options = {};
+  options.partial_min_keypoints = options.min_keypoints + 1;
+  try {
+    options.Check();
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("partial_min_keypoints"), std::string::npos);
+  }
   BoneScaleOptions calibration;
   calibration.min_scale = 1.5;
   EXPECT_THROW(calibration.Check(), InputError);

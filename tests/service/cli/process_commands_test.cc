@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -17,6 +18,7 @@
 #include "capture/calibration.h"
 #include "denoise/filters.h"
 #include "ik/bvh.h"
+#include "ik/keypoint_layout.h"
 #include "tests/service/cli/run_command.h"
 #include "tests/service/test_util.h"
 
@@ -158,6 +160,130 @@ TEST(MocapProcess, FitsATallerPerformerInAZUpWorldBetterThanFilteredTriangulatio
   EXPECT_LT(fitted_mm, baseline_mm) << "fitted " << fitted_mm << " mm, triangulated + Butterworth "
                                     << baseline_mm << " mm";
   EXPECT_LT(fitted_mm, 15.0);
+}
+
+// A performer walking into the volume: in the first 15 frames every camera sees only 2 to 9
+// of the 12 limb keypoints (the right arm and leg first, then the left arm; never the torso
+// as a whole) and nothing else. Rewrites the OpenPose files of those frames.
+constexpr int kEnteringFrames = 15;
+const char* const kEnteringOrder[] = {"right_wrist",   "right_elbow", "right_shoulder",
+                                      "right_hip",     "right_knee",  "right_ankle",
+                                      "left_shoulder", "left_elbow",  "left_wrist"};
+int EnteringShown(int f) { return 2 + 7 * f / (kEnteringFrames - 1); }
+
+void DropEnteringKeypoints(const std::string& pose_dir, const KeypointLayout& layout) {
+  const std::regex frame_of(R"(_(\d+)_keypoints\.json$)");
+  for (const auto& folder : std::filesystem::directory_iterator(pose_dir)) {
+    std::vector<std::pair<long, std::string>> files;
+    for (const auto& file : std::filesystem::directory_iterator(folder.path())) {
+      std::smatch m;
+      const std::string name = file.path().filename().string();
+      if (std::regex_search(name, m, frame_of))
+        files.emplace_back(std::stol(m[1]), file.path().string());
+    }
+    std::sort(files.begin(), files.end());
+    for (int f = 0; f < kEnteringFrames && f < static_cast<int>(files.size()); ++f) {
+      nlohmann::json doc;
+      std::ifstream(files[f].second) >> doc;
+      std::vector<bool> keep(layout.size(), false);
+      for (int i = 0; i < EnteringShown(f); ++i) keep[layout.Find(kEnteringOrder[i])] = true;
+      for (nlohmann::json& person : doc["people"]) {
+        nlohmann::json& values = person["pose_keypoints_2d"];
+        for (int k = 0; k < layout.size(); ++k)
+          if (!keep[k])
+            for (int c = 0; c < 3; ++c) values[3 * k + c] = 0.0;
+      }
+      std::ofstream(files[f].second) << doc.dump();
+    }
+  }
+}
+
+TEST(MocapProcess, PerformerEnteringTheVolumeIsFittedFromTheFirstDetection) {
+  const std::string dir = test::TempDir("process_entering");
+  const std::string mocap = MOCAP_EXECUTABLE;
+  const int frames = 45;
+  test::CommandResult run =
+      test::RunCommand(mocap + " synth --bvh " + std::string(MOCAP_SOURCE_DIR) +
+                       "/tests/data/bvh/walk_turn_left_90f.bvh --frames " + std::to_string(frames) +
+                       " --noise-px 2 --seed 5 --no-distractor --json-out " + dir + "/take");
+  ASSERT_EQ(run.status, 0) << run.output;
+  const KeypointLayout& layout = Halpe26();
+  DropEnteringKeypoints(dir + "/take/pose", layout);
+
+  run = test::RunCommand(
+      mocap + " process --calib " + dir + "/take/calibration/Calib.toml --openpose " + dir +
+      "/take/pose --out-bvh " + dir + "/out.bvh --out-points " + dir + "/out.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("IK failed on 0 frames"), std::string::npos) << run.output;
+
+  nlohmann::json doc;
+  std::ifstream(dir + "/out.json") >> doc;
+  ASSERT_EQ(doc["frames"].size(), static_cast<size_t>(frames));
+  const std::vector<std::vector<Eigen::Vector3d>> truth =
+      ReadTruth(dir + "/take/ground_truth_keypoints.csv");
+  ASSERT_EQ(truth.size(), static_cast<size_t>(frames));
+  auto point = [](const nlohmann::json& p) {
+    return p.is_null()
+               ? Eigen::Vector3d::Constant(NAN)
+               : Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+  };
+  auto joint = [&](const std::string& name) {
+    for (size_t j = 0; j < doc["joints"].size(); ++j)
+      if (doc["joints"][j] == name) return j;
+    ADD_FAILURE() << "no joint " << name;
+    return size_t{0};
+  };
+  const size_t hips = joint("Hips"), lower_arm_r = joint("LowerArm_R"),
+               upper_leg_l = joint("UpperLeg_L"), lower_leg_l = joint("LowerLeg_L"),
+               head = joint("Head");
+  double fit_sum = 0, truth_sum = 0, all_sum = 0;
+  int fit_n = 0, entering_triangulated = 0, partial = 0, all_n = 0;
+  for (int f = 0; f < frames; ++f) {
+    const nlohmann::json& frame = doc["frames"][f];
+    const nlohmann::json& confidence = frame["joint_confidence"];
+    for (int k = 0; k < layout.size(); ++k) {
+      const Eigen::Vector3d fitted = point(frame["fitted_m"][k]);
+      ASSERT_TRUE(fitted.allFinite()) << "frame " << f << " keypoint " << layout.keypoints[k];
+      if (f < kEnteringFrames && truth[f][k].allFinite())
+        all_sum += 1000 * (fitted - truth[f][k]).norm(), ++all_n;
+      const Eigen::Vector3d triangulated = point(frame["triangulated_m"][k]);
+      if (f >= kEnteringFrames || !triangulated.allFinite()) continue;
+      ++entering_triangulated;
+      // The fitted keypoints are those that were triangulated.
+      const double d_mm = 1000 * (fitted - triangulated).norm();
+      EXPECT_LT(d_mm, 30.0) << "frame " << f << " keypoint " << layout.keypoints[k];
+      fit_sum += d_mm;
+      truth_sum += 1000 * (fitted - truth[f][k]).norm();
+      ++fit_n;
+    }
+    if (f < kEnteringFrames) {
+      // Partial fits, or full ones from the next frame's pose where there are keypoints enough.
+      EXPECT_TRUE(frame["ik"] == "partial" || frame["ik"] == "ok") << f << " " << frame["ik"];
+      partial += frame["ik"] == "partial";
+      EXPECT_EQ(confidence[lower_arm_r], 1.0) << f;
+      for (size_t j : {hips, upper_leg_l, lower_leg_l, head})
+        EXPECT_LE(confidence[j].get<double>(), 0.1) << f << " " << doc["joints"][j];
+    } else {
+      EXPECT_EQ(frame["ik"], "ok") << f;
+      for (size_t j : {hips, lower_arm_r, upper_leg_l, lower_leg_l, head})
+        EXPECT_EQ(confidence[j], 1.0) << f << " " << doc["joints"][j];
+    }
+  }
+  EXPECT_GT(partial, 0);
+  int shown = 0;
+  for (int f = 0; f < kEnteringFrames; ++f) shown += EnteringShown(f);
+  EXPECT_GE(entering_triangulated, shown - 5) << "what the cameras saw was triangulated";
+  ASSERT_GT(fit_n, 0);
+  std::printf(
+      "entering, %d triangulated keypoints: fitted %.1f mm from the triangulated, %.1f mm from the "
+      "truth; all %d keypoints of those frames %.1f mm from the truth\n",
+      fit_n, fit_sum / fit_n, truth_sum / fit_n, all_n, all_sum / all_n);
+  RecordProperty("entering_all_truth_mm", std::to_string(all_sum / all_n));
+  // The joints no keypoint constrains are the next frames' (solved backward): measured 63 mm
+  // over every keypoint, against 146 mm for a forward pass alone from the rest pose.
+  EXPECT_LT(all_sum / all_n, 100.0);
+  RecordProperty("entering_fit_mm", std::to_string(fit_sum / fit_n));
+  RecordProperty("entering_truth_mm", std::to_string(truth_sum / fit_n));
 }
 
 TEST(MocapProcess, FoldersThatMatchNoCameraNameTheFolder) {
