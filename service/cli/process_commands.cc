@@ -19,6 +19,7 @@
 #include "capture/openpose_json.h"
 #include "capture/triangulation.h"
 #include "denoise/filters.h"
+#include "denoise/model.h"
 #include "ik/bvh.h"
 #include "ik/fk.h"
 #include "ik/ik_solver.h"
@@ -78,6 +79,13 @@ const char* AxisName(const Eigen::Vector3d& up) {
   for (int a = 0; a < 3; ++a)
     if (up[a] != 0) return names[2 * a + (up[a] > 0)];
   return "?";
+}
+
+// A rate as a message shows it: "30", "59.94".
+std::string FormatFps(double fps) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", fps);
+  return text;
 }
 
 // Frames per second since `start`, for the progress line.
@@ -313,6 +321,7 @@ SolvedTake SolveTake(const ProcessArgs& a, const ProcessInputs& in, const YUpTak
 // that rate is k interleaved streams at the model's rate (frames p, p + k, ...).
 struct FilteredTake {
   std::string kind;
+  double model_fps = 0;  // kind "model": the rate the model was trained at
   int streams = 1;
   std::vector<double> channels;  // frame-major
   std::vector<uint8_t> ok;
@@ -327,13 +336,14 @@ FilteredTake FilterTake(const ProcessArgs& a, const SolvedTake& solved, int num_
   out.kind = filter.kind;
   double stream_fps = a.fps;
   if (filter.kind == "model") {
-    const double model_fps = 30.0;
-    const double ratio = a.fps / model_fps;
+    out.model_fps = DenoiserModel::Load(filter.model).info().fps;
+    const double ratio = a.fps / out.model_fps;
     if (std::fabs(ratio - std::round(ratio)) > 1e-3 || ratio < 1)
-      throw InputError("--fps", "the model runs at 30 fps and a " + std::to_string(a.fps) +
+      throw InputError("--fps", "the model (" + filter.model + ") runs at " +
+                                    FormatFps(out.model_fps) + " fps and a " + FormatFps(a.fps) +
                                     " fps take is not a whole multiple of it: use --filter");
     out.streams = static_cast<int>(std::lround(ratio));
-    stream_fps = model_fps;
+    stream_fps = out.model_fps;
   }
   const int num_channels = solved.skeleton.num_channels();
   out.channels.resize(solved.channels.size());
@@ -422,6 +432,10 @@ void RunProcess(const ProcessArgs& a) {
   double scale_min = 1, scale_max = 1;
   for (double s : solved.scales.bone_scale)
     scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
+  const std::string streams = filtered.streams > 1
+                                  ? " (" + std::to_string(filtered.streams) + " interleaved " +
+                                        FormatFps(filtered.model_fps) + " fps streams)"
+                                  : "";
   std::printf(
       "process: %d frames (%lld..%lld) of %d cameras at %g fps; world up %s; bone scales "
       "%.2f..%.2f (fit RMS %.1f mm over %d frames); IK failed on %d frames, partial fits on %d "
@@ -430,11 +444,7 @@ void RunProcess(const ProcessArgs& a) {
       take.num_frames, static_cast<long long>(take.first), static_cast<long long>(take.last),
       in.rig.size(), a.fps, AxisName(points.up), scale_min, scale_max,
       1000 * solved.scales.rms_error_m, solved.scales.frames_used, solved.failures, solved.partial,
-      solved.backward, filtered.kind.c_str(), a.lookahead,
-      filtered.streams > 1
-          ? (" (" + std::to_string(filtered.streams) + " interleaved 30 fps streams)").c_str()
-          : "",
-      fitted_frames);
+      solved.backward, filtered.kind.c_str(), a.lookahead, streams.c_str(), fitted_frames);
   std::printf("wrote %s and %s\n", a.out_bvh.c_str(), a.out_points.c_str());
 }
 
@@ -461,7 +471,7 @@ void AddProcessCommands(CLI::App& app) {
   process->add_option("--fps", args->fps, "the take's frame rate")->capture_default_str();
   process
       ->add_option("--lookahead", args->lookahead,
-                   "frames of lookahead of the filter (at the model's 30 fps for the model)")
+                   "frames of lookahead of the filter (for the model: at the model's own rate)")
       ->capture_default_str();
   process
       ->add_option("--filter", args->filter,

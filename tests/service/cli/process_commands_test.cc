@@ -17,6 +17,7 @@
 
 #include "capture/calibration.h"
 #include "denoise/filters.h"
+#include "denoise/model.h"
 #include "ik/bvh.h"
 #include "ik/keypoint_layout.h"
 #include "tests/service/cli/run_command.h"
@@ -284,6 +285,43 @@ TEST(MocapProcess, PerformerEnteringTheVolumeIsFittedFromTheFirstDetection) {
   EXPECT_LT(all_sum / all_n, 100.0);
   RecordProperty("entering_fit_mm", std::to_string(fit_sum / fit_n));
   RecordProperty("entering_truth_mm", std::to_string(truth_sum / fit_n));
+}
+
+// --filter model runs the model at the rate it stores: a 60 fps model runs a 60 fps take as
+// one stream, a 30 fps model as two interleaved ones; a rate that is no whole multiple of the
+// model's is refused, naming it.
+TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
+  const std::string dir = test::TempDir("process_model_fps");
+  const std::string mocap = MOCAP_EXECUTABLE;
+  test::CommandResult run =
+      test::RunCommand(mocap + " synth --frames 40 --seed 2 --json-out " + dir + "/take");
+  ASSERT_EQ(run.status, 0) << run.output;
+  const std::string bundled = std::string(MOCAP_SOURCE_DIR) + "/models/default.pt";
+  ModelInfo info = DenoiserModel::Load(bundled).info();
+  ASSERT_NEAR(info.fps, 30.0, 1e-3);
+  info.fps = 60.0;
+  DenoiserModel::Create(info, 1).Save(dir + "/m60.pt");
+
+  auto process = [&](const std::string& model, const std::string& fps) {
+    return test::RunCommand(mocap + " process --calib " + dir +
+                            "/take/calibration/Calib.toml --openpose " + dir +
+                            "/take/pose --out-bvh " + dir + "/out.bvh --out-points " + dir +
+                            "/out.json --filter model --model " + model + " --fps " + fps);
+  };
+  run = process(dir + "/m60.pt", "60");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("filter model, lookahead 4;"), std::string::npos) << run.output;
+  EXPECT_EQ(run.output.find("interleaved"), std::string::npos) << run.output;
+  EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
+
+  run = process(bundled, "60");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("(2 interleaved 30 fps streams)"), std::string::npos) << run.output;
+
+  run = process(dir + "/m60.pt", "90");
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find("--fps"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("runs at 60 fps and a 90 fps take"), std::string::npos) << run.output;
 }
 
 TEST(MocapProcess, FoldersThatMatchNoCameraNameTheFolder) {
