@@ -26,7 +26,9 @@
 // fit of three or more torso points, else the reference orientation moved onto the keypoints'
 // centroid). The prior holds every joint the keypoints leave free at its start, and
 // joint_confidence() marks it kUnconstrainedJointConfidence. A partial fit from the reference
-// pose is a weak start: the next frame with a torso is initialised afresh.
+// pose is a weak start: later partial fits go on from it with the initialisation's weak prior
+// (and start over from the reference pose once three torso points can turn a root that was
+// only moved), and the next frame with a torso is initialised afresh.
 #pragma once
 
 #include <Eigen/Core>
@@ -148,8 +150,8 @@ class IkSolver {
   // constrained when a keypoint that orients it (on its nearest descendants bearing keypoints,
   // or off its own origin) was used; the free root when the torso could be fitted as on
   // initialisation (three non-collinear of: hips, mid-hip, neck, the shoulders' midpoint);
-  // joints the solver does not rotate take
-  // their parent's value, joints above the free root 1 (they are the reference's).
+  // joints the solver does not rotate take their parent's value, joints above the free root 1
+  // (they are the reference's).
   const std::vector<double>& joint_confidence() const;
   // Tracking lost: the next Solve initialises from scratch (Euler output stays continuous).
   void Reset();
