@@ -3,6 +3,7 @@
 // IK, the temporal filter (the bundled model by default); out as BVH and per-frame keypoints.
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -18,6 +19,7 @@
 #include "capture/openpose_json.h"
 #include "capture/triangulation.h"
 #include "denoise/filters.h"
+#include "denoise/model.h"
 #include "ik/bvh.h"
 #include "ik/fk.h"
 #include "ik/ik_solver.h"
@@ -79,6 +81,13 @@ const char* AxisName(const Eigen::Vector3d& up) {
   return "?";
 }
 
+// A rate as a message shows it: "30", "59.94".
+std::string FormatFps(double fps) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", fps);
+  return text;
+}
+
 // Frames per second since `start`, for the progress line.
 double Rate(int done, std::chrono::steady_clock::time_point start) {
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -96,193 +105,346 @@ nlohmann::json PointsJson(const std::vector<Eigen::Vector3d>& points) {
   return out;
 }
 
-void RunProcess(const ProcessArgs& a) {
-  // Inputs: calibration, detections, skeleton and keypoint map.
+// The take's inputs: calibration, skeleton and keypoint map (the detections are read by
+// Triangulate).
+struct ProcessInputs {
+  Rig rig;
+  const KeypointLayout* layout = nullptr;
+  Bvh skeleton_file;
+  KeypointMap map;
+};
+
+ProcessInputs LoadInputs(const ProcessArgs& a) {
+  ProcessInputs in;
   CalibrationOptions calibration_options;
   calibration_options.file_unit_m = LengthUnitFromName(a.calib_units);
-  const Rig rig = ReadCalibration(a.calib, calibration_options);
-  const KeypointLayout* layout = FindKeypointLayout(a.layout);
-  if (!layout)
+  in.rig = ReadCalibration(a.calib, calibration_options);
+  in.layout = FindKeypointLayout(a.layout);
+  if (!in.layout)
     throw InputError("--layout", "unknown layout '" + a.layout + "' (" + KnownKeypointLayouts() + ")");
-  const OpenPoseFolders folders(a.openpose, rig, *layout);
-  if (folders.frame_numbers().empty()) throw InputError(a.openpose, "no keypoint files");
   std::string skeleton_path = a.skeleton;
   if (skeleton_path.empty()) skeleton_path = BundledDataDir() + "/clips/walk_normal.bvh";
-  const Bvh skeleton_file = ReadBvh(skeleton_path);
+  in.skeleton_file = ReadBvh(skeleton_path);
   std::string map_path = a.map;
   if (map_path.empty()) {
     std::string lower;
-    for (char c : layout->name)
+    for (char c : in.layout->name)
       if (c != '_') lower += static_cast<char>(std::tolower(c));
     map_path = BundledDataDir() + "/keypoint_maps/bandai_namco_" + lower + ".yaml";
   }
-  const KeypointMap map = LoadKeypointMap(map_path, skeleton_file.skeleton);
-  if (map.layout != layout)
-    throw InputError(map_path, "keypoint map is for " + map.layout->name + ", the take is " +
-                                   layout->name + " (--layout)");
+  in.map = LoadKeypointMap(map_path, in.skeleton_file.skeleton);
+  if (in.map.layout != in.layout)
+    throw InputError(map_path, "keypoint map is for " + in.map.layout->name + ", the take is " +
+                                   in.layout->name + " (--layout)");
+  return in;
+}
 
-  // 1. Triangulation, every frame number from the first to the last (a missing one is a gap).
-  const int64_t first = folders.frame_numbers().front(), last = folders.frame_numbers().back();
-  const int num_frames = static_cast<int>(last - first + 1);
-  const int num_keypoints = layout->size();
-  Triangulator triangulator(rig, *layout);
+// Triangulated keypoints of every frame number from the first to the last (a missing one is
+// a gap): NaN and weight 0 where missing.
+struct Take {
+  int64_t first = 0, last = 0;
+  int num_frames = 0;
+  std::vector<std::vector<Eigen::Vector3d>> triangulated;  // per frame, per keypoint
+  std::vector<std::vector<double>> weights;
+};
+
+Take Triangulate(const std::string& openpose, const Rig& rig, const KeypointLayout& layout) {
+  const OpenPoseFolders folders(openpose, rig, layout);
+  if (folders.frame_numbers().empty()) throw InputError(openpose, "no keypoint files");
+  Take take;
+  take.first = folders.frame_numbers().front();
+  take.last = folders.frame_numbers().back();
+  take.num_frames = static_cast<int>(take.last - take.first + 1);
+  take.triangulated.resize(take.num_frames);
+  take.weights.resize(take.num_frames);
+  const int num_keypoints = layout.size();
+  Triangulator triangulator(rig, layout);
   FrameSet set;
   set.views.resize(rig.size());
   set.present.assign(rig.size(), 0);
   KeypointFrame3D points3d;
-  std::vector<std::vector<Eigen::Vector3d>> triangulated(num_frames);
-  std::vector<std::vector<double>> weights(num_frames);
   ProgressBar progress;
-  auto start = std::chrono::steady_clock::now();
-  for (int f = 0; f < num_frames; ++f) {
-    set.frame_number = first + f;
+  const auto start = std::chrono::steady_clock::now();
+  for (int f = 0; f < take.num_frames; ++f) {
+    set.frame_number = take.first + f;
     set.num_present = 0;
     for (int c = 0; c < rig.size(); ++c) {
       set.present[c] = folders.Read(c, set.frame_number, &set.views[c]);
       set.num_present += set.present[c];
     }
-    triangulated[f].assign(num_keypoints, Eigen::Vector3d::Constant(kNaN));
-    weights[f].assign(num_keypoints, 0.0);
+    take.triangulated[f].assign(num_keypoints, Eigen::Vector3d::Constant(kNaN));
+    take.weights[f].assign(num_keypoints, 0.0);
     if (set.num_present >= 2) {
       triangulator.Triangulate(set, &points3d);
       for (int k = 0; k < num_keypoints; ++k) {
         if (!points3d.keypoints[k].valid()) continue;
-        triangulated[f][k] = points3d.keypoints[k].position_m;
-        weights[f][k] = points3d.keypoints[k].confidence;
+        take.triangulated[f][k] = points3d.keypoints[k].position_m;
+        take.weights[f][k] = points3d.keypoints[k].confidence;
       }
     }
-    progress.Update(f + 1, num_frames, Rate(f + 1, start), "frames/s", -1, "triangulate");
+    progress.Update(f + 1, take.num_frames, Rate(f + 1, start), "frames/s", -1, "triangulate");
   }
   progress.Clear();
+  return take;
+}
 
-  // 2. The skeleton's world is Y up: solve in a frame where the calibration's up is +Y.
-  Eigen::Vector3d up;
+// The take's keypoints, frame-major, in a frame where the calibration's up is +Y (the
+// skeleton's world is Y up).
+struct YUpTake {
+  Eigen::Vector3d up;  // the calibration world's up axis
+  Eigen::Matrix3d yup_from_world;
+  std::vector<Eigen::Vector3d> points;  // frame f's keypoints at [f * keypoints, ...)
+  std::vector<double> weights;
+};
+
+YUpTake ToYUp(const ProcessArgs& a, const KeypointLayout& layout, const Take& take) {
+  YUpTake out;
   if (a.world_up == "auto")
-    up = EstimateUp(*layout, triangulated);
+    out.up = EstimateUp(layout, take.triangulated);
   else
-    up = a.world_up == "z" ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
-  const Eigen::Matrix3d yup_from_world =
-      Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  std::vector<Eigen::Vector3d> flat_points(static_cast<size_t>(num_frames) * num_keypoints);
-  std::vector<double> flat_weights(flat_points.size());
-  for (int f = 0; f < num_frames; ++f) {
+    out.up = a.world_up == "z" ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
+  out.yup_from_world =
+      Eigen::Quaterniond::FromTwoVectors(out.up, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const int num_keypoints = layout.size();
+  out.points.resize(static_cast<size_t>(take.num_frames) * num_keypoints);
+  out.weights.resize(out.points.size());
+  for (int f = 0; f < take.num_frames; ++f) {
     for (int k = 0; k < num_keypoints; ++k) {
-      flat_points[f * num_keypoints + k] = yup_from_world * triangulated[f][k];
-      flat_weights[f * num_keypoints + k] = weights[f][k];
+      out.points[f * num_keypoints + k] = out.yup_from_world * take.triangulated[f][k];
+      out.weights[f * num_keypoints + k] = take.weights[f][k];
     }
   }
+  return out;
+}
 
-  // 3. Bone lengths of this performer, then IK frame by frame from the file's rest pose.
+// The IK output: the skeleton scaled to the performer and its channels, frame by frame.
+struct SolvedTake {
+  BoneScaleResult scales;
+  Skeleton skeleton;
+  std::vector<double> channels;          // frame-major
+  std::vector<IkStatus> status;          // per frame
+  std::vector<uint8_t> ok;               // per frame: a pose was solved (fully or partially)
+  std::vector<double> joint_confidence;  // frame-major, per joint (IkSolver::joint_confidence)
+  int failures = 0;                      // frames without a pose
+  int partial = 0;                       // frames with a partial fit
+  int backward = 0;                      // frames solved backward from the first full solve
+};
+
+// Frame f's keypoints through the solver into `channels`.
+IkStatus SolveFrame(IkSolver& solver, const YUpTake& points, int num_keypoints, int f,
+                    Span<double> channels) {
+  const size_t offset = static_cast<size_t>(f) * num_keypoints;
+  return solver
+      .Solve(Span<const Eigen::Vector3d>(points.points.data() + offset, num_keypoints),
+             Span<const double>(points.weights.data() + offset, num_keypoints), channels)
+      .status;
+}
+
+// Frame f's status and the solver's joint confidences of its last solve.
+void RecordFrame(const IkSolver& solver, IkStatus status, int f, SolvedTake* out) {
+  out->status[f] = status;
+  out->ok[f] = IkSolved(status);
+  const std::vector<double>& confidence = solver.joint_confidence();
+  std::copy(confidence.begin(), confidence.end(),
+            out->joint_confidence.begin() + static_cast<size_t>(f) * confidence.size());
+}
+
+// Bone lengths of this performer, then IK frame by frame from the file's rest pose. The frames
+// before the first full solve (a performer entering the volume: partial fits from the rest
+// pose) are solved again backward from it, each from the next one's pose.
+SolvedTake SolveTake(const ProcessArgs& a, const ProcessInputs& in, const YUpTake& points,
+                     int num_frames) {
+  const int num_keypoints = in.layout->size();
   IkOptions ik_options;
   ik_options.twist_prior_weight = a.twist_prior;
-  IkSolver solver(skeleton_file.skeleton, map, ik_options);
-  if (skeleton_file.motion.num_frames > 0)
-    solver.SetReferenceChannels(Span<const double>(skeleton_file.motion.frame(0),
-                                                   skeleton_file.skeleton.num_channels()));
+  IkSolver solver(in.skeleton_file.skeleton, in.map, ik_options);
+  if (in.skeleton_file.motion.num_frames > 0)
+    solver.SetReferenceChannels(Span<const double>(in.skeleton_file.motion.frame(0),
+                                                   in.skeleton_file.skeleton.num_channels()));
   BoneScaleOptions scale_options;
   scale_options.max_frames = 120;
-  const BoneScaleResult scales = solver.CalibrateBoneScales(flat_points, flat_weights, scale_options);
-  if (scales.status != IkStatus::kOk)
+  SolvedTake out;
+  out.scales = solver.CalibrateBoneScales(points.points, points.weights, scale_options);
+  if (out.scales.status != IkStatus::kOk)
     std::fprintf(stderr, "process: too few frames track to fit bone lengths; using the skeleton's own\n");
-  const Skeleton skeleton = solver.ScaledSkeleton();
-  const int num_channels = skeleton.num_channels();
-  std::vector<double> solved(static_cast<size_t>(num_frames) * num_channels);
-  std::vector<uint8_t> solved_ok(num_frames, 0);
-  int ik_failures = 0;
-  start = std::chrono::steady_clock::now();
-
+  out.skeleton = solver.ScaledSkeleton();
+  const int num_channels = out.skeleton.num_channels();
+  const int num_joints = out.skeleton.num_joints();
+  out.channels.resize(static_cast<size_t>(num_frames) * num_channels);
+  out.status.assign(num_frames, IkStatus::kTooFewKeypoints);
+  out.ok.assign(num_frames, 0);
+  out.joint_confidence.assign(static_cast<size_t>(num_frames) * num_joints, 0.0);
+  auto frame_channels = [&](int f) {
+    return Span<double>(out.channels.data() + static_cast<size_t>(f) * num_channels, num_channels);
+  };
+  ProgressBar progress;
+  const auto start = std::chrono::steady_clock::now();
   for (int f = 0; f < num_frames; ++f) {
-    const IkResult r = solver.Solve(
-        Span<const Eigen::Vector3d>(flat_points.data() + f * num_keypoints, num_keypoints),
-        Span<const double>(flat_weights.data() + f * num_keypoints, num_keypoints),
-        Span<double>(solved.data() + static_cast<size_t>(f) * num_channels, num_channels));
-    solved_ok[f] = r.status == IkStatus::kOk;
-    ik_failures += !solved_ok[f];
+    RecordFrame(solver, SolveFrame(solver, points, num_keypoints, f, frame_channels(f)), f, &out);
     progress.Update(f + 1, num_frames, Rate(f + 1, start), "frames/s", -1, "ik");
   }
   progress.Clear();
 
-  // 4. The temporal filter. A model runs at the rate it was trained at: a take at k times
-  // that rate is k interleaved streams at the model's rate (frames p, p + k, ...).
+  // Backward from the first full solve to the first frame with any keypoint.
+  auto seen = [&](int f) {
+    const double* w = points.weights.data() + static_cast<size_t>(f) * num_keypoints;
+    return std::any_of(w, w + num_keypoints, [](double x) { return x > 0; });
+  };
+  int first_seen = 0;
+  while (first_seen < num_frames && !seen(first_seen)) ++first_seen;
+  int first_full = first_seen;
+  while (first_full < num_frames && out.status[first_full] != IkStatus::kOk) ++first_full;
+  if (first_full < num_frames && first_full > first_seen) {
+    solver.Reset();
+    std::vector<double> frame(num_channels);
+    SolveFrame(solver, points, num_keypoints, first_full, frame);  // the warm start
+    LocalPose pose;
+    for (int f = first_full - 1; f >= first_seen; --f) {
+      const IkStatus status = SolveFrame(solver, points, num_keypoints, f, frame);
+      if (!IkSolved(status)) continue;  // the forward pass's result stays
+      // Euler angles nearest the next frame's.
+      LocalPoseFromChannels(out.skeleton, frame.data(), &pose);
+      ChannelsFromLocalPose(out.skeleton, pose, frame_channels(f + 1).data(),
+                            frame_channels(f).data());
+      RecordFrame(solver, status, f, &out);
+      ++out.backward;
+    }
+  }
+  for (int f = 0; f < num_frames; ++f) {
+    out.failures += !out.ok[f];
+    out.partial += out.status[f] == IkStatus::kPartial;
+  }
+  return out;
+}
+
+// The temporal filter's output. A model runs at the rate it was trained at: a take at k times
+// that rate is k interleaved streams at the model's rate (frames p, p + k, ...).
+struct FilteredTake {
+  std::string kind;
+  double model_fps = 0;  // kind "model": the rate the model was trained at
+  int streams = 1;
+  std::vector<double> channels;  // frame-major
+  std::vector<uint8_t> ok;
+};
+
+FilteredTake FilterTake(const ProcessArgs& a, const SolvedTake& solved, int num_frames) {
   FilterConfig filter;
   filter.kind = a.filter;
   filter.model = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
   filter.lookahead = a.lookahead;
-  int streams = 1;
+  FilteredTake out;
+  out.kind = filter.kind;
   double stream_fps = a.fps;
   if (filter.kind == "model") {
-    const double model_fps = 30.0;
-    const double ratio = a.fps / model_fps;
+    out.model_fps = DenoiserModel::Load(filter.model).info().fps;
+    const double ratio = a.fps / out.model_fps;
     if (std::fabs(ratio - std::round(ratio)) > 1e-3 || ratio < 1)
-      throw InputError("--fps", "the model runs at 30 fps and a " + std::to_string(a.fps) +
+      throw InputError("--fps", "the model (" + filter.model + ") runs at " +
+                                    FormatFps(out.model_fps) + " fps and a " + FormatFps(a.fps) +
                                     " fps take is not a whole multiple of it: use --filter");
-    streams = static_cast<int>(std::lround(ratio));
-    stream_fps = model_fps;
+    out.streams = static_cast<int>(std::lround(ratio));
+    stream_fps = out.model_fps;
   }
-  std::vector<double> filtered(solved.size());
-  std::vector<uint8_t> filtered_ok(num_frames, 0);
-  std::vector<double> out(num_channels);
-  for (int p = 0; p < streams; ++p) {
-    PoseFilter pose_filter(filter, skeleton, stream_fps);
+  const int num_channels = solved.skeleton.num_channels();
+  out.channels.resize(solved.channels.size());
+  out.ok.assign(num_frames, 0);
+  std::vector<double> frame(num_channels);
+  for (int p = 0; p < out.streams; ++p) {
+    PoseFilter pose_filter(filter, solved.skeleton, stream_fps);
     auto take = [&](int64_t index, bool valid) {
-      const int f = p + static_cast<int>(index) * streams;
-      std::copy(out.begin(), out.end(), filtered.begin() + static_cast<size_t>(f) * num_channels);
-      filtered_ok[f] = valid;
+      const int f = p + static_cast<int>(index) * out.streams;
+      std::copy(frame.begin(), frame.end(), out.channels.begin() + static_cast<size_t>(f) * num_channels);
+      out.ok[f] = valid;
     };
     bool valid;
     int64_t index;
-    for (int f = p; f < num_frames; f += streams) {
-      if (pose_filter.Push(solved.data() + static_cast<size_t>(f) * num_channels, solved_ok[f],
-                           /*reset=*/false, out.data(), &valid, &index))
+    for (int f = p; f < num_frames; f += out.streams) {
+      if (pose_filter.Push(solved.channels.data() + static_cast<size_t>(f) * num_channels,
+                           solved.ok[f], /*reset=*/false, frame.data(), &valid, &index))
         take(index, valid);
     }
-    while (pose_filter.Flush(out.data(), &valid, &index)) take(index, valid);
+    while (pose_filter.Flush(frame.data(), &valid, &index)) take(index, valid);
   }
+  return out;
+}
 
-  // 5. Outputs: the BVH (Y up, the skeleton's units), and per frame the triangulated and the
-  // fitted keypoints in the calibration's world.
-  Motion motion;
-  motion.frame_time_s = 1.0 / a.fps;
-  motion.num_frames = num_frames;
-  motion.num_channels = num_channels;
-  motion.values = filtered;
-  WriteBvh(a.out_bvh, skeleton, motion);
-
+// Per frame the triangulated and the fitted keypoints in the calibration's world, the IK's
+// status and its confidence per joint; returns the number of frames with fitted keypoints.
+int WritePoints(const std::string& path, const ProcessArgs& a, const ProcessInputs& in,
+                const Take& take, const YUpTake& points, const SolvedTake& solved,
+                const FilteredTake& filtered) {
+  const int num_keypoints = in.layout->size();
+  const int num_channels = solved.skeleton.num_channels();
   nlohmann::json frames = nlohmann::json::array();
   WorldPose world;
   std::vector<Eigen::Vector3d> fitted;
   bool tracking = false;
   int fitted_frames = 0;
-  for (int f = 0; f < num_frames; ++f) {
-    tracking = tracking || solved_ok[f];
+  const int num_joints = solved.skeleton.num_joints();
+  nlohmann::json joints = nlohmann::json::array();
+  for (int j = 0; j < num_joints; ++j) joints.push_back(solved.skeleton.name(j));
+  for (int f = 0; f < take.num_frames; ++f) {
+    tracking = tracking || solved.ok[f];
     std::vector<Eigen::Vector3d> fitted_world(num_keypoints, Eigen::Vector3d::Constant(kNaN));
     if (tracking) {  // held through IK failures once tracking started
-      ForwardKinematics(skeleton, filtered.data() + static_cast<size_t>(f) * num_channels, &world);
-      KeypointsFromPose(map, world, &fitted);
-      for (int k = 0; k < num_keypoints; ++k) fitted_world[k] = yup_from_world.transpose() * fitted[k];
+      ForwardKinematics(solved.skeleton,
+                        filtered.channels.data() + static_cast<size_t>(f) * num_channels, &world);
+      KeypointsFromPose(in.map, world, &fitted);
+      for (int k = 0; k < num_keypoints; ++k)
+        fitted_world[k] = points.yup_from_world.transpose() * fitted[k];
       ++fitted_frames;
     }
-    frames.push_back({{"frame", first + f},
-                      {"triangulated_m", PointsJson(triangulated[f])},
-                      {"fitted_m", PointsJson(fitted_world)}});
+    const double* confidence = solved.joint_confidence.data() + static_cast<size_t>(f) * num_joints;
+    frames.push_back(
+        {{"frame", take.first + f},
+         {"triangulated_m", PointsJson(take.triangulated[f])},
+         {"fitted_m", PointsJson(fitted_world)},
+         {"ik", IkStatusName(solved.status[f])},
+         {"joint_confidence", std::vector<double>(confidence, confidence + num_joints)}});
   }
-  nlohmann::json doc = {{"fps", a.fps}, {"layout", layout->name}, {"frames", std::move(frames)}};
-  std::ofstream file(a.out_points);
-  if (!file) throw InputError(a.out_points, "cannot write");
+  nlohmann::json doc = {{"fps", a.fps},
+                        {"layout", in.layout->name},
+                        {"joints", std::move(joints)},
+                        {"frames", std::move(frames)}};
+  std::ofstream file(path);
+  if (!file) throw InputError(path, "cannot write");
   file << doc.dump() << "\n";
-  if (!file) throw InputError(a.out_points, "write failed");
+  if (!file) throw InputError(path, "write failed");
+  return fitted_frames;
+}
+
+void RunProcess(const ProcessArgs& a) {
+  const ProcessInputs in = LoadInputs(a);
+  const Take take = Triangulate(a.openpose, in.rig, *in.layout);
+  const YUpTake points = ToYUp(a, *in.layout, take);
+  const SolvedTake solved = SolveTake(a, in, points, take.num_frames);
+  const FilteredTake filtered = FilterTake(a, solved, take.num_frames);
+
+  // Outputs: the BVH (Y up, the skeleton's units) and the keypoints.
+  Motion motion;
+  motion.frame_time_s = 1.0 / a.fps;
+  motion.num_frames = take.num_frames;
+  motion.num_channels = solved.skeleton.num_channels();
+  motion.values = filtered.channels;
+  WriteBvh(a.out_bvh, solved.skeleton, motion);
+  const int fitted_frames = WritePoints(a.out_points, a, in, take, points, solved, filtered);
 
   double scale_min = 1, scale_max = 1;
-  for (double s : scales.bone_scale) scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
+  for (double s : solved.scales.bone_scale)
+    scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
+  const std::string streams = filtered.streams > 1
+                                  ? " (" + std::to_string(filtered.streams) + " interleaved " +
+                                        FormatFps(filtered.model_fps) + " fps streams)"
+                                  : "";
   std::printf(
-      "process: %d frames (%lld..%lld) of %d cameras at %g fps; world up %s; bone scales %.2f..%.2f "
-      "(fit RMS %.1f mm over %d frames); IK failed on %d frames; filter %s, lookahead %d%s; "
-      "fitted keypoints on %d frames\n",
-      num_frames, static_cast<long long>(first), static_cast<long long>(last), rig.size(), a.fps,
-      AxisName(up), scale_min, scale_max, 1000 * scales.rms_error_m, scales.frames_used, ik_failures,
-      filter.kind.c_str(), a.lookahead,
-      streams > 1 ? (" (" + std::to_string(streams) + " interleaved 30 fps streams)").c_str() : "",
-      fitted_frames);
+      "process: %d frames (%lld..%lld) of %d cameras at %g fps; world up %s; bone scales "
+      "%.2f..%.2f (fit RMS %.1f mm over %d frames); IK failed on %d frames, partial fits on %d "
+      "(%d solved backward from the first full solve); filter %s, lookahead %d%s; fitted "
+      "keypoints on %d frames\n",
+      take.num_frames, static_cast<long long>(take.first), static_cast<long long>(take.last),
+      in.rig.size(), a.fps, AxisName(points.up), scale_min, scale_max,
+      1000 * solved.scales.rms_error_m, solved.scales.frames_used, solved.failures, solved.partial,
+      solved.backward, filtered.kind.c_str(), a.lookahead, streams.c_str(), fitted_frames);
   std::printf("wrote %s and %s\n", a.out_bvh.c_str(), a.out_points.c_str());
 }
 
@@ -309,7 +471,7 @@ void AddProcessCommands(CLI::App& app) {
   process->add_option("--fps", args->fps, "the take's frame rate")->capture_default_str();
   process
       ->add_option("--lookahead", args->lookahead,
-                   "frames of lookahead of the filter (at the model's 30 fps for the model)")
+                   "frames of lookahead of the filter (for the model: at the model's own rate)")
       ->capture_default_str();
   process
       ->add_option("--filter", args->filter,
