@@ -1,6 +1,7 @@
 #include "service/clients/cpp/client.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <vector>
 #include <zmq.hpp>
@@ -25,6 +26,19 @@ int64_t RealNowNs() {
 
 constexpr int64_t kMs = 1000000;
 constexpr int64_t kNsPerSecond = 1000 * kMs;
+
+// zmq::poll on the data and control sockets; false when a signal interrupted the wait (cppzmq
+// throws on EINTR, which would turn a caller's Ctrl-C handler into an error).
+bool PollSockets(zmq::socket_t& sub, zmq::socket_t& dealer, int64_t wait_ms) {
+  zmq::pollitem_t items[] = {{sub.handle(), 0, ZMQ_POLLIN, 0}, {dealer.handle(), 0, ZMQ_POLLIN, 0}};
+  try {
+    zmq::poll(items, 2, std::chrono::milliseconds(std::max<int64_t>(1, wait_ms)));
+  } catch (const zmq::error_t& e) {
+    if (e.num() == EINTR) return false;
+    throw;
+  }
+  return true;
+}
 
 ClientEvent MakeEvent(ClientEvent::Kind kind) {
   ClientEvent event;
@@ -134,9 +148,7 @@ std::optional<ClientEvent> Client::Next(int timeout_ms) {
 
     int64_t wait_ns = deadline - now;
     wait_ns = std::min<int64_t>(wait_ns, options_.request_timeout_ms * kMs);
-    zmq::pollitem_t items[] = {{sub_->handle(), 0, ZMQ_POLLIN, 0},
-                               {dealer_->handle(), 0, ZMQ_POLLIN, 0}};
-    zmq::poll(items, 2, std::chrono::milliseconds(std::max<int64_t>(1, wait_ns / kMs)));
+    if (!PollSockets(*sub_, *dealer_, wait_ns / kMs)) return std::nullopt;  // a signal
     zmq::message_t message;
     while (sub_->recv(message, zmq::recv_flags::dontwait))
       HandleData(message.data(), message.size());
@@ -293,9 +305,7 @@ std::optional<pb::ControlReply> Client::WaitReply(uint64_t request_id, int timeo
     }
     const int64_t now = NowNs();
     if (now >= deadline) return std::nullopt;
-    zmq::pollitem_t items[] = {{sub_->handle(), 0, ZMQ_POLLIN, 0},
-                               {dealer_->handle(), 0, ZMQ_POLLIN, 0}};
-    zmq::poll(items, 2, std::chrono::milliseconds(std::max<int64_t>(1, (deadline - now) / kMs)));
+    PollSockets(*sub_, *dealer_, (deadline - now) / kMs);  // interrupted: the deadline decides
     zmq::message_t message;
     while (sub_->recv(message, zmq::recv_flags::dontwait))
       HandleData(message.data(), message.size());

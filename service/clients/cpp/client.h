@@ -80,7 +80,7 @@ class Client {
   Client& operator=(const Client&) = delete;
 
   // Processes what arrived and returns the next event, waiting up to timeout_ms; empty on
-  // timeout. Frames arriving before the first snapshot are held back and delivered after it.
+  // timeout or when a signal interrupts the wait (so a caller's signal flag is seen). Frames arriving before the first snapshot are held back and delivered after it.
   std::optional<ClientEvent> Next(int timeout_ms);
 
   bool synced() const { return synced_; }

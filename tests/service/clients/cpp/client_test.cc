@@ -3,7 +3,11 @@
 #include "service/clients/cpp/client.h"
 
 #include <gtest/gtest.h>
+#include <pthread.h>
 
+#include <atomic>
+#include <csignal>
+#include <thread>
 #include <zmq.hpp>
 
 #include "service/clients/cpp/wire.h"
@@ -145,6 +149,32 @@ TEST(Client, HeldFramesFollowTheSnapshotAndGapsAreCounted) {
   EXPECT_EQ(client.counters().stale_frames, 3u);  // 9, 10 (covered by the snapshot) and 14
   EXPECT_EQ(client.info().instance_id(), 111u);
   EXPECT_NE(client.skeleton("actor"), nullptr);
+}
+
+void IgnoreSignal(int) {}
+
+// A Ctrl-C handler's signal interrupts zmq_poll with EINTR: Next returns empty (the caller then
+// sees its flag) instead of throwing, as `mocap record-bvh` needs to write its file at Ctrl-C.
+TEST(Client, SignalDuringTheWaitReturnsEmpty) {
+  FakeServer server(111);
+  Client client(OptionsFor(server));
+  struct sigaction action = {}, previous = {};
+  action.sa_handler = IgnoreSignal;
+  ASSERT_EQ(sigaction(SIGUSR1, &action, &previous), 0);
+  const pthread_t waiter = pthread_self();
+  std::atomic<bool> done{false};
+  std::thread signaller([&] {
+    while (!done) {
+      pthread_kill(waiter, SIGUSR1);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  std::optional<ClientEvent> event;
+  EXPECT_NO_THROW(event = client.Next(10000));
+  done = true;
+  signaller.join();
+  sigaction(SIGUSR1, &previous, nullptr);
+  EXPECT_FALSE(event.has_value());
 }
 
 TEST(Client, MalformedMessagesAreCountedNotFatal) {
