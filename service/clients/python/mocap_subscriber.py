@@ -58,10 +58,38 @@ def to_unity_quat(q):
     return (q[0], -q[1], -q[2], q[3])
 
 
+def read_server_key(path):
+    """The server's CURVE public key (Z85, 40 characters) from a key file: ZeroMQ's certificate
+    layout (`public-key = "..."`, as `mocap keygen` writes server.pub) or a bare 40-character
+    line. Raises ValueError naming the file when there is none."""
+    with open(path) as f:
+        for number, line in enumerate(f, 1):
+            text = line.strip()
+            if not text or text.startswith("#"):
+                continue
+            if text.startswith("public-key"):
+                key = text.partition("=")[2].strip().strip('"')
+                if len(key) != 40:
+                    raise ValueError("%s:%d: public-key: expected 40 Z85 characters, got %d"
+                                     % (path, number, len(key)))
+                return key
+            if len(text) == 40 and "=" not in text:
+                return text
+    raise ValueError("%s: no public key (neither a public-key line nor a bare 40-character line)"
+                     % path)
+
+
 class Subscriber:
-    def __init__(self, data_endpoint, control_endpoint):
+    """Clone-pattern client. Blocking use: `for frame, missed in s.frames()`. Event-loop use
+    (a UI timer): `s.poll()` returns every frame that has arrived, without waiting.
+
+    server_key: the server's CURVE public key (Z85) when mocapd binds beyond loopback."""
+
+    def __init__(self, data_endpoint, control_endpoint, server_key=None, snapshot_timeout_s=5.0):
         self.ctx = zmq.Context.instance()
-        self.sub = self.ctx.socket(zmq.SUB)
+        self.server_key = server_key
+        self.client_keys = zmq.curve_keypair() if server_key else None
+        self.sub = self._socket(zmq.SUB)
         self.sub.setsockopt(zmq.SUBSCRIBE, b"")  # all topics; or b"frame\0" etc.
         self.sub.setsockopt(zmq.RCVHWM, 100)
         self.sub.connect(data_endpoint)
@@ -70,24 +98,43 @@ class Subscriber:
         self.request_id = 0
         self.instance_id = None
         self.last_sequence = 0
+        self.last_frame = None  # the snapshot's last frame (None before the first)
         self.skeletons = {}
         self.info = None
         self.missed = 0
         self.restarts = 0
-        self.snapshot()
+        self.last_message_time = time.monotonic()
+        self.snapshot(snapshot_timeout_s)
+
+    def _socket(self, kind):
+        socket = self.ctx.socket(kind)
+        socket.setsockopt(zmq.LINGER, 0)
+        if self.server_key:
+            socket.curve_serverkey = self.server_key.encode()
+            socket.curve_publickey, socket.curve_secretkey = self.client_keys
+        return socket
+
+    def close(self):
+        for socket in (self.sub, self.dealer):
+            if socket is not None:
+                socket.close(linger=0)
+        self.sub = self.dealer = None
 
     def snapshot(self, timeout_s=5.0):
         """Asks for a snapshot; frames arriving meanwhile stay queued on the SUB socket."""
         if self.dealer is not None:
             self.dealer.close(linger=0)
-        self.dealer = self.ctx.socket(zmq.DEALER)
+        self.dealer = self._socket(zmq.DEALER)
         self.dealer.connect(self.control_endpoint)
         self.request_id += 1
         request = pb.ControlRequest(request_id=self.request_id)
         request.snapshot.SetInParent()
         self.dealer.send(request.SerializeToString())
         if not self.dealer.poll(int(timeout_s * 1000)):
-            raise TimeoutError("no snapshot from " + self.control_endpoint)
+            raise TimeoutError("no snapshot from %s within %g s (is mocapd running there%s?)"
+                               % (self.control_endpoint, timeout_s,
+                                  ", with this CURVE key" if self.server_key
+                                  else ", and does it need a CURVE server key"))
         reply = pb.ControlReply()
         reply.ParseFromString(self.dealer.recv())
         snap = reply.snapshot
@@ -95,14 +142,26 @@ class Subscriber:
         self.instance_id = snap.info.instance_id
         self.skeletons = {s.subject: s for s in snap.skeletons}
         self.last_sequence = snap.sequence
+        self.last_frame = snap.last_frame if snap.HasField("last_frame") else None
+        self.last_message_time = time.monotonic()
         print("synced with instance %016x: %s source, %.1f fps, subjects %s, sequence %d"
               % (self.instance_id, snap.info.source, snap.info.frame_rate_hz,
                  list(self.skeletons), snap.sequence), flush=True)
 
-    def frames(self):
-        """Yields (frame, missed_before) forever, handling gaps, restarts and skeletons."""
+    def poll(self, timeout_ms=0):
+        """Every frame received so far, as [(frame, missed_before)], oldest first: waits up to
+        timeout_ms (-1: forever) for the first message, then drains the socket without
+        waiting. Handles heartbeats, skeletons, gaps and restarts like frames()."""
+        out = []
+        if not self.sub.poll(timeout_ms):
+            return out
         while True:
-            topic, payload = split(self.sub.recv())
+            try:
+                message = self.sub.recv(zmq.NOBLOCK)
+            except zmq.Again:
+                return out
+            self.last_message_time = time.monotonic()
+            topic, payload = split(message)
             if topic is None:
                 continue
             if topic == "heartbeat":
@@ -122,6 +181,12 @@ class Subscriber:
                 missed = frame.sequence - self.last_sequence - 1
                 self.missed += missed
                 self.last_sequence = frame.sequence
+                out.append((frame, missed))
+
+    def frames(self):
+        """Yields (frame, missed_before) forever, handling gaps, restarts and skeletons."""
+        while True:
+            for frame, missed in self.poll(-1):
                 yield frame, missed
 
     def restart(self):
@@ -137,11 +202,18 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data-endpoint", default="tcp://127.0.0.1:5570")
     parser.add_argument("--control-endpoint", default="tcp://127.0.0.1:5571")
+    parser.add_argument("--server-key", metavar="FILE",
+                        help="mocapd's CURVE public key file (when it binds beyond loopback)")
     parser.add_argument("--frames", type=int, default=0, help="stop after this many frames (0: Ctrl-C)")
     parser.add_argument("--unity", action="store_true", help="print positions in Unity coordinates")
     args = parser.parse_args()
 
-    subscriber = Subscriber(args.data_endpoint, args.control_endpoint)
+    try:
+        server_key = read_server_key(args.server_key) if args.server_key else None
+        subscriber = Subscriber(args.data_endpoint, args.control_endpoint, server_key)
+    except (OSError, ValueError, TimeoutError) as e:
+        print("mocap_subscriber: %s" % e, file=sys.stderr)
+        return 1
     count = 0
     try:
         for frame, missed in subscriber.frames():

@@ -2,6 +2,7 @@
 // with Debian's python3-zmq and python3-protobuf.
 #include <gtest/gtest.h>
 
+#include "service/clients/cpp/curve_keys.h"
 #include "service/daemon.h"
 #include "tests/service/cli/run_command.h"
 #include "tests/service/test_util.h"
@@ -21,6 +22,28 @@ TEST(MocapSubscriberPy, ReceivesFramesAfterTheSnapshot) {
   EXPECT_NE(run.output.find("bvh source"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("actor TRACKING_OK Hips at"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("20 frames, 0 missed, 0 restarts"), std::string::npos) << run.output;
+}
+
+// CURVE: with the server's public key file (as mocap keygen writes it) frames arrive; without
+// it the snapshot never comes and the script says so.
+TEST(MocapSubscriberPy, ServerKeyFileSecuresTheLink) {
+  const std::string base = test::TempDir("py_curve") + "/server";
+  WriteCurveKeyFiles(base, GenerateCurveKeyPair());
+  Config config = test::BvhConfig(test::DataPath("bvh/walk_turn_left_90f.bvh"));
+  config.publish.curve_secret_key_file = base + ".secret";
+  Daemon daemon(config);
+  daemon.Start();
+  const std::string script = std::string(MOCAP_PYTHON3) + " " + MOCAP_SOURCE_DIR +
+                             "/service/clients/python/mocap_subscriber.py --data-endpoint " +
+                             daemon.data_endpoint() + " --control-endpoint " +
+                             daemon.control_endpoint();
+  test::CommandResult run = test::RunCommand(script + " --frames 5 --server-key " + base + ".pub");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("5 frames, 0 missed"), std::string::npos) << run.output;
+  run = test::RunCommand(script + " --frames 5");
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find("no snapshot from " + daemon.control_endpoint()), std::string::npos)
+      << run.output;
 }
 
 }  // namespace
