@@ -14,6 +14,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libtomlplusplus-dev nlohmann-json3-dev libcli11-dev
   python3 python3-zmq python3-protobuf python3-numpy
+  # The Blender add-on's test (service/clients/blender): 79 MB, 86 s to download and install here.
+  blender
   clang libclang-rt-14-dev
 )
 

@@ -99,3 +99,17 @@ set_tests_properties(demo_script PROPERTIES
   ENVIRONMENT "MOCAP_BUILD_DIR=${PROJECT_BINARY_DIR};MOCAPD_DATA_ENDPOINT=tcp://127.0.0.1:47590;MOCAPD_CONTROL_ENDPOINT=tcp://127.0.0.1:47591"
   PASS_REGULAR_EXPRESSION "actor +[0-9.]+ fps.*views 8"
   TIMEOUT 120)
+
+# The Blender add-on (service/clients/blender) against a running mocapd, with `mocap record-bvh`
+# side by side: registered when Blender is installed (scripts/install-deps.sh installs it).
+# Not in sanitizer builds: what it adds over the rest of the suite is Python in Blender.
+find_program(MOCAP_BLENDER blender)
+if(MOCAP_BLENDER AND NOT MOCAP_SANITIZE)
+  add_test(NAME blender_addon
+    COMMAND ${MOCAP_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/service/clients/blender/blender_addon_test.py
+            --blender ${MOCAP_BLENDER} --mocapd $<TARGET_FILE:mocapd> --mocap $<TARGET_FILE:mocap>
+            --work-dir ${CMAKE_CURRENT_BINARY_DIR}/blender_addon_test --port 47594)
+  set_tests_properties(blender_addon PROPERTIES TIMEOUT 300)
+elseif(NOT MOCAP_BLENDER)
+  message(STATUS "blender not found: the blender_addon test is not registered")
+endif()
