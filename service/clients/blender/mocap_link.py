@@ -17,6 +17,7 @@ M_j * [B_j | 0] gives
     basis_j = [B_j^-1 R_j B_j | B_j^-1 (t_j - o_j)]
 so the bones may point anywhere at rest (here: at their first child) and FK still matches.
 """
+import array
 import os
 import sys
 import time
@@ -156,13 +157,20 @@ class Take:
         self.first_frame = first_frame
         self.first_sequence = None
         self.sequences = []
-        self.values = []  # per frame: [(quaternion, location)] per bone
+        self.values = []  # per frame: per bone w, x, y, z of the quaternion, then the location
 
     def add(self, frame, pose):
         if self.first_sequence is None:
             self.first_sequence = frame.sequence
         self.sequences.append(frame.sequence)
-        self.values.append(self.rig.basis(pose))
+        # Flat arrays, not mathutils objects: a take of minutes would otherwise hold millions
+        # of objects that Python's cyclic GC walks, stalling the live pose (measured: one
+        # 120 ms pause per few hundred frames).
+        values = array.array("d")
+        for rotation, location in self.rig.basis(pose):
+            values.extend(rotation)
+            values.extend(location)
+        self.values.append(values)
 
     def frame_of(self, sequence):
         return self.first_frame + (sequence - self.first_sequence)
@@ -172,15 +180,15 @@ class Take:
         action = bpy.data.actions.new(name or "%s_take" % rig.subject)
         frames = [float(self.frame_of(s)) for s in self.sequences]
         for b, bone_name in enumerate(rig.bone_names):
-            for path, size, part in (("rotation_quaternion", 4, 0), ("location", 3, 1)):
+            for path, size, start in (("rotation_quaternion", 4, 0), ("location", 3, 4)):
                 for k in range(size):
                     curve = action.fcurves.new('pose.bones["%s"].%s' % (bone_name, path),
                                                index=k, action_group=bone_name)
                     curve.keyframe_points.add(len(frames))
                     co = []
+                    i = 7 * b + start + k
                     for f, values in zip(frames, self.values):
-                        v = values[b][part]
-                        co += (f, v[k])
+                        co += (f, values[i])
                     curve.keyframe_points.foreach_set("co", co)
                     for point in curve.keyframe_points:
                         point.interpolation = "LINEAR"
