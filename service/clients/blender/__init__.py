@@ -63,6 +63,7 @@ class MOCAP_OT_connect(bpy.types.Operator):
     bl_label = "Connect"
 
     _timer = None
+    _owned = None  # the link this operator's timer drives
 
     def execute(self, context):
         global _link
@@ -82,13 +83,14 @@ class MOCAP_OT_connect(bpy.types.Operator):
             return {"CANCELLED"}
         _status["text"] = "connected: %s, %.0f fps" % (", ".join(_link.subjects()) or "no subject",
                                                        _link.fps)
+        self._owned = _link
         self._timer = context.window_manager.event_timer_add(1.0 / settings.update_hz,
                                                              window=context.window)
         context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
-        if _link is None:  # disconnected
+        if _link is None or _link is not self._owned:  # disconnected (and maybe reconnected)
             context.window_manager.event_timer_remove(self._timer)
             return {"FINISHED"}
         if event.type != "TIMER":
