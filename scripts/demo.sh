@@ -7,8 +7,9 @@
 #   bash scripts/demo.sh --duration 10    # stop by itself after 10 s
 #   bash scripts/demo.sh --no-setup ...   # skip install-deps and the build (already done)
 #
-# MOCAPD_DATA_ENDPOINT / MOCAPD_CONTROL_ENDPOINT move it off the default ports; MOCAP_BUILD_DIR
-# names another build folder than build/.
+# MOCAPD_DATA_ENDPOINT / MOCAPD_CONTROL_ENDPOINT / MOCAPD_VIEWER_LISTEN move it off the default
+# ports (the live viewer: http://127.0.0.1:8080/); MOCAP_BUILD_DIR names another build folder
+# than build/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -19,7 +20,7 @@ while [ $# -gt 0 ]; do
     --duration) duration="$2"; shift 2 ;;
     --duration=*) duration="${1#*=}"; shift ;;
     --no-setup) setup=0; shift ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "demo.sh: unknown argument '$1' (try --help)" >&2; exit 2 ;;
   esac
 done
@@ -35,8 +36,11 @@ fi
 bin="${MOCAP_BUILD_DIR:-build}/service"
 data="${MOCAPD_DATA_ENDPOINT:-tcp://127.0.0.1:5570}"
 control="${MOCAPD_CONTROL_ENDPOINT:-tcp://127.0.0.1:5571}"
+viewer="${MOCAPD_VIEWER_LISTEN:-127.0.0.1:8080}"
 echo "demo: mocapd (embedded default: synthetic rig, bundled walk clip) on $data, control $control"
-"$bin/mocapd" --data-endpoint "$data" --control-endpoint "$control" --log-level warn &
+echo "demo: the live 3D viewer: open http://$viewer/ in a browser"
+"$bin/mocapd" --data-endpoint "$data" --control-endpoint "$control" --viewer-listen "$viewer" \
+  --log-level warn &
 mocapd_pid=$!
 stop_mocapd() {
   if kill -0 "$mocapd_pid" 2>/dev/null; then

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs every build and test dependency of mocapd from Debian's archive.
+# Installs every build and test dependency of mocapd from Debian's archive, and the browser
+# test's one npm package (playwright-core, pinned in tests/browser/package-lock.json).
 # Idempotent: packages already present are left alone. Run as root (or with sudo).
 set -euo pipefail
 
@@ -13,6 +14,8 @@ packages=(
   libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libtomlplusplus-dev nlohmann-json3-dev libcli11-dev
+  libwebsocketpp-dev libasio-dev
+  nodejs chromium
   python3 python3-zmq python3-protobuf python3-numpy
   clang libclang-rt-14-dev
 )
@@ -21,15 +24,25 @@ missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
+# Debian's npm, unless an npm came with the installed Node.js (NodeSource's does).
+command -v npm >/dev/null || missing+=(npm)
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#packages[@]} packages already installed"
-  exit 0
+else
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-SUDO=""
-[ "$(id -u)" -eq 0 ] || SUDO="sudo"
-echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+# The viewer's browser test drives Chromium with playwright-core (tests/browser/node_modules,
+# not committed); installed again only when the lock file changed.
+browser_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/browser"
+if ! cmp -s "$browser_dir/package-lock.json" "$browser_dir/node_modules/.mocap-installed-lock.json"; then
+  echo "install-deps: npm ci in tests/browser (playwright-core)"
+  (cd "$browser_dir" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
+  cp "$browser_dir/package-lock.json" "$browser_dir/node_modules/.mocap-installed-lock.json"
+fi

@@ -7,6 +7,9 @@ find_package(yaml-cpp REQUIRED)
 include(GNUInstallDirs)
 set(MOCAP_INSTALL_SHARE "${CMAKE_INSTALL_FULL_DATADIR}/mocapd")
 
+# The viewer's parsing of client input (also built alone by the fuzzers).
+add_subdirectory(output/viewer)
+
 # Detector keypoints over ZeroMQ: subscribing one topic per camera, publishing (mocap synth).
 mocap_add_library(mocap_kp2d_zmq
   SOURCES sources/kp2d_zmq.cc
@@ -42,15 +45,19 @@ mocap_add_library(mocap_service
     output/publisher.cc
     output/recorder.cc
     output/skeleton_wire.cc
+    output/viewer/viewer_messages.cc
+    output/viewer/viewer_server.cc
   PUBLIC_LINKS mocap_client mocap_kp2d_zmq mocap_denoise mocap_capture mocap_ik mocap_proto cppzmq
                spdlog::spdlog Threads::Threads
-  PRIVATE_LINKS yaml-cpp nlohmann_json::nlohmann_json)
+  PRIVATE_LINKS mocap_viewer_request yaml-cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(mocap_service PRIVATE
   MOCAP_VERSION="${PROJECT_VERSION}"
   MOCAP_SOURCE_DATA_DIR="${MOCAP_DATA_DIR}"
   MOCAP_SOURCE_MODELS_DIR="${MOCAP_MODELS_DIR}"
   MOCAP_INSTALL_DATA_DIR="${MOCAP_INSTALL_SHARE}/data"
-  MOCAP_INSTALL_MODELS_DIR="${MOCAP_INSTALL_SHARE}/models")
+  MOCAP_INSTALL_MODELS_DIR="${MOCAP_INSTALL_SHARE}/models"
+  MOCAP_SOURCE_WEB_DIR="${CMAKE_CURRENT_SOURCE_DIR}/clients/web"
+  MOCAP_INSTALL_WEB_DIR="${MOCAP_INSTALL_SHARE}/web")
 
 # mocap_eval: the accuracy harness (the synthetic rig through the daemon's pipeline, against
 # ground truth). Linked by the CLI and the tests, not by mocapd.
@@ -88,4 +95,5 @@ mocap_add_data_paths(mocap)
 
 install(TARGETS mocapd mocap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY "${MOCAP_DATA_DIR}/" DESTINATION "${MOCAP_INSTALL_SHARE}/data")
+install(DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/clients/web/" DESTINATION "${MOCAP_INSTALL_SHARE}/web")
 install(DIRECTORY "${MOCAP_MODELS_DIR}/" DESTINATION "${MOCAP_INSTALL_SHARE}/models" OPTIONAL)

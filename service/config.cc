@@ -20,7 +20,8 @@ constexpr int kIntMax = std::numeric_limits<int>::max();
 const char kDefaultYaml[] =
     R"(# mocapd's embedded default: the synthetic rig plays the bundled walk clip (looping)
 # through 8 simulated cameras; the pipeline triangulates, fits the skeleton, denoises with
-# the bundled model (4 frames of lookahead) and publishes on loopback.
+# the bundled model (4 frames of lookahead) and publishes on loopback; the live 3D viewer is
+# at http://127.0.0.1:8080/.
 input:
   source: synthetic
   layout: HALPE_26
@@ -42,6 +43,8 @@ filter:
 publish:
   data_endpoint: tcp://127.0.0.1:5570
   control_endpoint: tcp://127.0.0.1:5571
+viewer:
+  listen: "127.0.0.1:8080"
 logging:
   level: info
   stats_interval_s: 5
@@ -221,6 +224,20 @@ void ReadPublish(ConfigNode n, PublishConfig* c) {
   n.CheckKnown();
 }
 
+void ReadViewer(ConfigNode n, ViewerConfig* c) {
+  if (n.GetString("listen", &c->listen) && !c->listen.empty()) {
+    std::string host;
+    int port = 0;
+    if (!SplitListenAddress(c->listen, &host, &port))
+      n.Fail("listen", "'" + c->listen +
+                           "' is not HOST:PORT (e.g. 127.0.0.1:8080; \"\" turns the viewer off)");
+  }
+  n.GetBool("allow_remote", &c->allow_remote);
+  n.GetInt("max_clients", &c->max_clients, 1, 1024);
+  n.GetPath("web_root", &c->web_root, true);
+  n.CheckKnown();
+}
+
 void ReadRecording(ConfigNode n, RecordingConfig* c) {
   n.GetBool("enabled", &c->enabled);
   n.GetPath("dir", &c->dir, false);
@@ -257,6 +274,7 @@ void ReadConfig(const YAML::Node& root, const std::string& source, const std::st
   ReadIk(n.Child("ik"), &config->ik);
   ReadFilter(n.Child("filter"), &config->filter);
   ReadPublish(n.Child("publish"), &config->publish);
+  ReadViewer(n.Child("viewer"), &config->viewer);
   ReadRecording(n.Child("recording"), &config->recording);
   ReadLogging(n.Child("logging"), &config->logging);
   ReadPipeline(n.Child("pipeline"), &config->pipeline);
@@ -425,6 +443,30 @@ bool IsLocalEndpoint(const std::string& endpoint) {
   return host.rfind("127.", 0) == 0;
 }
 
+bool SplitListenAddress(const std::string& listen, std::string* host, int* port) {
+  const size_t colon = listen.rfind(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 == listen.size()) return false;
+  std::string h = listen.substr(0, colon);
+  if (h.front() == '[') {
+    if (h.size() < 3 || h.back() != ']') return false;
+    h = h.substr(1, h.size() - 2);
+  } else if (h.find(':') != std::string::npos) {
+    return false;  // an IPv6 address needs brackets
+  }
+  const std::string digits = listen.substr(colon + 1);
+  if (digits.size() > 5 || digits.find_first_not_of("0123456789") != std::string::npos)
+    return false;
+  const int p = std::stoi(digits);
+  if (p > 65535) return false;
+  *host = h;
+  *port = p;
+  return true;
+}
+
+bool IsLoopbackHost(const std::string& host) {
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
 void CheckConfig(const Config& c) {
   const std::string& src = c.source;
   auto fail = [&](const std::string& field, const std::string& message) {
@@ -477,6 +519,16 @@ void CheckConfig(const Config& c) {
              (!IsLocalEndpoint(c.publish.data_endpoint) ? c.publish.data_endpoint
                                                         : c.publish.control_endpoint) +
              "); make one with `mocap keygen FILE`");
+  if (!c.viewer.listen.empty()) {
+    std::string host;
+    int port = 0;
+    if (!SplitListenAddress(c.viewer.listen, &host, &port))
+      fail("viewer.listen", "'" + c.viewer.listen + "' is not HOST:PORT (e.g. 127.0.0.1:8080)");
+    if (!IsLoopbackHost(host) && !c.viewer.allow_remote)
+      fail("viewer.allow_remote",
+           "required to serve the viewer beyond loopback (" + c.viewer.listen +
+               "): the page and its WebSocket have no authentication or encryption");
+  }
 }
 
 }  // namespace mocap

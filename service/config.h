@@ -144,6 +144,14 @@ struct PublishConfig {
   std::string curve_secret_key_file;  // required when binding beyond loopback
 };
 
+// The live 3D viewer: a web page and its frames (JSON over a WebSocket) served from one port.
+struct ViewerConfig {
+  std::string listen = "127.0.0.1:8080";  // HOST:PORT ("": no viewer; port 0: the system picks)
+  bool allow_remote = false;              // required to listen beyond loopback (no auth, no TLS)
+  int max_clients = 8;                    // WebSocket clients at once; more are refused
+  std::string web_root;                   // the page's files ("": the bundled ones)
+};
+
 struct RecordingConfig {
   bool enabled = false;  // record from start
   std::string dir = "recordings";
@@ -174,6 +182,7 @@ struct Config {
   IkConfig ik;
   FilterConfig filter;
   PublishConfig publish;
+  ViewerConfig viewer;
   RecordingConfig recording;
   LoggingConfig logging;
   PipelineConfig pipeline;
@@ -202,5 +211,12 @@ void ApplyProcessingConfig(const std::string& yaml, const std::string& source, C
 // True for endpoints that cannot be reached from another host: tcp on 127.0.0.0/8, ::1 or
 // localhost, and ipc:// and inproc://.
 bool IsLocalEndpoint(const std::string& endpoint);
+
+// viewer.listen split into host and port: "127.0.0.1:8080", "localhost:0", "[::1]:8080",
+// "0.0.0.0:8080". False when it is not HOST:PORT with a port in 0..65535.
+bool SplitListenAddress(const std::string& listen, std::string* host, int* port);
+// True for a viewer host that cannot be reached from another machine (127.0.0.0/8, ::1,
+// localhost).
+bool IsLoopbackHost(const std::string& host);
 
 }  // namespace mocap

@@ -14,6 +14,7 @@
 #include "service/output/recorder.h"
 #include "service/sources/replay_source.h"
 #include "service/output/skeleton_wire.h"
+#include "service/output/viewer/viewer_server.h"
 #include "service/sources/synthetic_source.h"
 #include "service/sources/zmq_source.h"
 #include "session.pb.h"
@@ -169,6 +170,10 @@ Daemon::Daemon(Config config)
 
   publisher_ = std::make_unique<Publisher>(*context_, config_.publish, config_.logging, &stats_,
                                            this, output_queue_.get(), &output_pool_);
+  if (!config_.viewer.listen.empty()) {
+    viewer_ = std::make_unique<ViewerServer>(config_.viewer, [this] { return GetStatus(); });
+    viewer_->SetCameras(rig_, setup.wire_from_world);
+  }
 }
 
 void Daemon::BuildCameraInput() {
@@ -294,6 +299,7 @@ const std::string& Daemon::control_endpoint() const { return publisher_->control
 void Daemon::Bind() {
   MOCAP_CHECK(!bound_);
   publisher_->Bind();
+  if (viewer_) viewer_->Bind();
   bound_ = true;
 }
 
@@ -314,6 +320,13 @@ void Daemon::Start() {
       throw InputError(config_.source, "field 'recording.dir': " + error);
   }
   started_ = true;
+  if (viewer_) {
+    viewer_->SetInfo(info_);
+    viewer_->SetSkeleton(skeleton_def_);
+    viewer_->Start();
+    publisher_->SetFrameTap(viewer_.get());
+    spdlog::info("viewer: {}", viewer_->url());
+  }
   publisher_->Start();
   processing_thread_ = std::thread([this] { RunProcessing(); });
   source_thread_ = std::thread([this] {
@@ -408,6 +421,7 @@ void Daemon::Stop() {
   stopped_ = true;
   if (recorder_) recorder_->Stop();
   publisher_->Stop();
+  if (viewer_) viewer_->Stop();
   spdlog::info("mocapd instance {:016x} stopped: {}", instance_id_,
                stats_.StatsLine(MonotonicNs()));
 }
@@ -426,6 +440,19 @@ pb::Status Daemon::GetStatus() {
   status.set_uptime_ns(started_ ? now - start_mono_ns_ : 0);
   status.set_last_sequence(publisher_->last_sequence());
   if (recorder_) *status.mutable_recording() = recorder_->Status();
+  if (viewer_) {
+    const ViewerCounters c = viewer_->counters();
+    pb::ViewerStatus* v = status.mutable_viewer();
+    v->set_enabled(true);
+    v->set_url(viewer_->url());
+    v->set_clients(static_cast<uint32_t>(c.clients));
+    v->set_frames_sent(c.frames_sent);
+    v->set_frames_dropped(c.frames_dropped);
+    v->set_refused_connections(c.refused_connections);
+    v->set_malformed_messages(c.malformed_messages);
+    v->set_http_requests(c.http_requests);
+    v->set_bad_requests(c.bad_requests);
+  }
   return status;
 }
 

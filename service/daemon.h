@@ -35,6 +35,7 @@ class Processor;
 struct ProcessorSetup;
 class Recorder;
 class ReplayVerifier;
+class ViewerServer;
 
 class Daemon : public ControlHandler {
  public:
@@ -68,6 +69,8 @@ class Daemon : public ControlHandler {
   const ProcessorSetup& processor_setup() const { return *setup_; }
   // Replays (input.source: replay) compare what they produce with the recorded outputs.
   const ReplayVerifier* verifier() const { return verifier_.get(); }
+  // The live viewer (nullptr when viewer.listen is "").
+  ViewerServer* viewer() { return viewer_.get(); }
 
   // ControlHandler (also callable from any thread).
   pb::Status GetStatus() override;
@@ -106,6 +109,7 @@ class Daemon : public ControlHandler {
   std::unique_ptr<Publisher> publisher_;
   std::unique_ptr<Recorder> recorder_;
   std::unique_ptr<ReplayVerifier> verifier_;
+  std::unique_ptr<ViewerServer> viewer_;
 
   std::atomic<bool> stop_source_{false};
   std::atomic<bool> source_done_{false};

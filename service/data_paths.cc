@@ -23,4 +23,8 @@ std::string BundledModelsDir() {
   return Locate("MOCAPD_MODELS_DIR", MOCAP_SOURCE_MODELS_DIR, MOCAP_INSTALL_MODELS_DIR);
 }
 
+std::string BundledWebDir() {
+  return Locate("MOCAPD_WEB_DIR", MOCAP_SOURCE_WEB_DIR, MOCAP_INSTALL_WEB_DIR);
+}
+
 }  // namespace mocap

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include "ik/input_error.h"
 #include "service/clock.h"
@@ -18,10 +19,11 @@ namespace {
 void PrintSummary(const mocap::Config& c, const mocap::Daemon& d) {
   std::printf(
       "%s: OK\n  input: %s, %d cameras\n  skeleton: %d joints, subject %s\n"
-      "  publish: %s (control %s)%s\n  filter: %s (lookahead %d)\n  recording: %s\n",
+      "  publish: %s (control %s)%s\n  viewer: %s\n  filter: %s (lookahead %d)\n  recording: %s\n",
       c.source.c_str(), mocap::SourceKindName(c.input.source), d.rig().size(),
       d.skeleton().num_joints(), c.skeleton.subject.c_str(), c.publish.data_endpoint.c_str(),
       c.publish.control_endpoint.c_str(), c.publish.curve_secret_key_file.empty() ? "" : ", CURVE",
+      c.viewer.listen.empty() ? "off" : ("http://" + c.viewer.listen + "/").c_str(),
       c.filter.kind.c_str(), c.filter.lookahead,
       c.recording.enabled ? c.recording.dir.c_str() : "off");
 }
@@ -33,9 +35,11 @@ int main(int argc, char** argv) {
       "mocapd: real-time markerless motion capture. 2D keypoints from per-camera detectors are "
       "triangulated, fitted to a skeleton and filtered, and the skeleton is published over "
       "ZeroMQ (see docs/protocol.md). Without --config it runs the embedded default: the "
-      "synthetic rig on a bundled clip, published on tcp://127.0.0.1:5570 (control 5571)."};
+      "synthetic rig on a bundled clip, published on tcp://127.0.0.1:5570 (control 5571), with the "
+      "live 3D viewer at http://127.0.0.1:8080/."};
   app.set_version_flag("--version", std::string("mocapd ") + MOCAP_VERSION);
   std::string config_path, check_path, data_endpoint, control_endpoint, log_level;
+  std::optional<std::string> viewer_listen;
   bool print_default = false, log_json = false, record = false;
   double duration_s = 0;
   app.add_option("--config", config_path, "YAML config file (default: the embedded default)");
@@ -48,6 +52,8 @@ int main(int argc, char** argv) {
   app.add_option("--data-endpoint", data_endpoint, "override publish.data_endpoint (PUB)");
   app.add_option("--control-endpoint", control_endpoint,
                  "override publish.control_endpoint (ROUTER)");
+  app.add_option("--viewer-listen", viewer_listen,
+                 "override viewer.listen (HOST:PORT of the live 3D viewer; \"\" turns it off)");
   app.add_option("--log-level", log_level, "override logging.level")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   app.add_flag("--log-json", log_json, "log JSON lines (overrides logging.json)");
@@ -72,6 +78,7 @@ int main(int argc, char** argv) {
         config_path.empty() ? mocap::DefaultConfig() : mocap::LoadConfig(config_path);
     if (!data_endpoint.empty()) config.publish.data_endpoint = data_endpoint;
     if (!control_endpoint.empty()) config.publish.control_endpoint = control_endpoint;
+    if (viewer_listen) config.viewer.listen = *viewer_listen;
     if (!log_level.empty()) config.logging.level = log_level;
     if (log_json) config.logging.json = true;
     if (record) config.recording.enabled = true;

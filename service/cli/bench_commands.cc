@@ -32,6 +32,7 @@
 #include "service/config.h"
 #include "service/daemon.h"
 #include "service/logging.h"
+#include "service/output/viewer/viewer_server.h"
 #include "service/pipeline/processor.h"
 #include "service/pipeline/stats.h"
 #include "service/sources/synthetic_source.h"
@@ -46,6 +47,7 @@ struct BenchArgs {
   std::string json;
   std::string config;
   bool live = false;
+  std::string viewer_listen;  // --live: serve the viewer there ("": none)
   double fps = 120.0;
   std::string filter;  // "": the config's (model), or one_euro where the model cannot run
   int lookahead = -1;  // -1: the config's
@@ -61,6 +63,13 @@ double PeakRssMb() {
   while (std::getline(status, line))
     if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;  // kB
   return 0.0;
+}
+
+// CPU time of the whole process (ns), every thread.
+int64_t ProcessCpuNs() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<int64_t>(t.tv_sec) * 1000000000 + t.tv_nsec;
 }
 
 // CPU time of the calling thread (ns): preemption by other processes does not count.
@@ -110,6 +119,7 @@ Config BenchConfig(const BenchArgs& args) {
   config.recording.enabled = false;
   config.publish.data_endpoint = "tcp://127.0.0.1:*";
   config.publish.control_endpoint = "tcp://127.0.0.1:*";
+  config.viewer.listen = args.viewer_listen;
   config.logging.level = "warn";
   config.logging.stats_interval_s = 0;
   config.logging.file.clear();
@@ -296,11 +306,12 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
     }
   } joiner{&stop, &subscriber};
   daemon.Start();
-  std::fprintf(stderr, "mocap bench --live: %d cameras at %.0f fps, %lld frames, filter %s\n",
+  std::fprintf(stderr, "mocap bench --live: %d cameras at %.0f fps, %lld frames, filter %s%s\n",
                args.cameras, args.fps, static_cast<long long>(args.frames),
-               config.filter.kind.c_str());
+               config.filter.kind.c_str(),
+               daemon.viewer() ? (", viewer " + daemon.viewer()->url()).c_str() : "");
   ProgressBar progress;
-  const int64_t start = MonotonicNs();
+  const int64_t start = MonotonicNs(), start_cpu = ProcessCpuNs();
   const double expected_s = args.frames / args.fps;
   while (!daemon.WaitFinished(100)) {
     const double t = (MonotonicNs() - start) / 1e9;
@@ -313,6 +324,7 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
     }
   }
   const double elapsed_s = (MonotonicNs() - start) / 1e9;
+  const double cpu_s = (ProcessCpuNs() - start_cpu) / 1e9;
   progress.Clear();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the last frames in flight
   stop = true;
@@ -332,6 +344,13 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
   out["lookahead"] = lookahead;
   out["fps"] = std::round(s.frames_out() / elapsed_s * 10) / 10;
   out["target_fps"] = args.fps;
+  // The whole process (daemon threads, the subscriber, a viewer) while frames flowed: cores busy.
+  out["cpu_percent"] = std::round(cpu_s / elapsed_s * 1000) / 10;
+  if (daemon.viewer()) {
+    const ViewerCounters v = daemon.viewer()->counters();
+    out["viewer_frames_sent"] = v.frames_sent;
+    out["viewer_frames_dropped"] = v.frames_dropped;
+  }
   std::vector<int64_t> sorted = latencies;
   out["latency_p50_ms"] = std::round(Percentile(&sorted, 50) / 1e4) / 100;
   out["latency_p99_ms"] = std::round(Percentile(&sorted, 99) / 1e4) / 100;
@@ -377,6 +396,14 @@ void PrintSummary(const nlohmann::ordered_json& r) {
         r["latency_no_lookahead_p50_ms"].get<double>(),
         r["latency_no_lookahead_p99_ms"].get<double>(), r["latency_complete_p50_ms"].get<double>(),
         r["latency_complete_p99_ms"].get<double>(), r["dropped"].dump().c_str());
+  if (r.contains("cpu_percent"))
+    std::printf("  cpu: %.1f %% of one core (the whole process)%s\n",
+                r["cpu_percent"].get<double>(),
+                r.contains("viewer_frames_sent")
+                    ? (", viewer: " + r["viewer_frames_sent"].dump() + " frames sent, " +
+                       r["viewer_frames_dropped"].dump() + " dropped")
+                          .c_str()
+                    : "");
 }
 
 }  // namespace
@@ -415,6 +442,9 @@ void AddBenchCommands(CLI::App& app) {
                     "mocapd config to take the rig and stage settings from (synthetic source; "
                     "default: the embedded default)");
   bench->add_flag("--live", args->live, "Run mocapd paced at --fps and measure latency and drops");
+  bench->add_option("--viewer-listen", args->viewer_listen,
+                    "--live: serve the live viewer on HOST:PORT (to measure its cost with a "
+                    "browser connected; default: no viewer)");
   bench->add_option("--fps", args->fps, "Frame rate of --live")
       ->check(CLI::Range(1.0, 1000.0))
       ->capture_default_str();

@@ -318,6 +318,19 @@ void PrintStatus(const pb::Status& s) {
                 static_cast<unsigned long long>(c.frames_received()),
                 static_cast<unsigned long long>(c.frames_used()),
                 c.last_frame_age_ns() < 0 ? -1.0 : c.last_frame_age_ns() / 1e6);
+  const pb::ViewerStatus& v = s.viewer();
+  if (v.enabled())
+    std::printf(
+        "viewer: %s  clients %u  frames sent %llu dropped %llu  refused connections %llu  "
+        "malformed messages %llu  http requests %llu (bad %llu)\n",
+        v.url().c_str(), v.clients(), static_cast<unsigned long long>(v.frames_sent()),
+        static_cast<unsigned long long>(v.frames_dropped()),
+        static_cast<unsigned long long>(v.refused_connections()),
+        static_cast<unsigned long long>(v.malformed_messages()),
+        static_cast<unsigned long long>(v.http_requests()),
+        static_cast<unsigned long long>(v.bad_requests()));
+  else
+    std::printf("viewer: off\n");
   const pb::RecordingStatus& r = s.recording();
   if (r.active())
     std::printf("recording: %s (%llu records, %.1f MB, %llu files)\n", r.path().c_str(),

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "ik/input_error.h"
 #include "service/cli/commands.h"
@@ -26,6 +27,7 @@ struct ReplayArgs {
   bool verify = false;
   std::string config;
   std::string data_endpoint, control_endpoint;
+  std::optional<std::string> viewer_listen;
   std::string log_level = "warn";
 };
 
@@ -39,6 +41,7 @@ int RunReplay(const ReplayArgs& args) {
   config.recording.enabled = false;
   if (!args.data_endpoint.empty()) config.publish.data_endpoint = args.data_endpoint;
   if (!args.control_endpoint.empty()) config.publish.control_endpoint = args.control_endpoint;
+  if (args.viewer_listen) config.viewer.listen = *args.viewer_listen;
   config.logging.level = args.log_level;
   CheckConfig(config);
   SetUpLogging(config.logging, "mocap replay");
@@ -136,6 +139,8 @@ void AddReplayCommands(CLI::App& app) {
                      "PUB endpoint (default: the config's)");
   replay->add_option("--control-endpoint", args->control_endpoint,
                      "ROUTER endpoint (default: the config's)");
+  replay->add_option("--viewer-listen", args->viewer_listen,
+                     "HOST:PORT of the live viewer (default: the config's; \"\": none)");
   replay->add_option("--log-level", args->log_level, "log level")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();

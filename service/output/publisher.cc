@@ -136,6 +136,7 @@ void Publisher::PublishFrame(std::unique_ptr<OutputFrame> out) {
   const int64_t pipeline_ns = now - out->last_arrival_ns;
   latency->set_pipeline_ns(pipeline_ns);
   Send(wire::kTopicFrame, frame);
+  if (tap_ != nullptr) tap_->OnFrame(frame);
   stats_->AddLatency(pipeline_ns);
   stats_->frames_out.fetch_add(1);
   last_sequence_ = frame.sequence();

@@ -15,6 +15,7 @@
 #include "service/bounded_queue.h"
 #include "service/clients/cpp/curve_keys.h"
 #include "service/config.h"
+#include "service/output/frame_tap.h"
 #include "service/pipeline/output_frame.h"
 #include "service/pipeline/stats.h"
 
@@ -66,6 +67,9 @@ class Publisher {
   // Adds or replaces a subject's definition; published at once and every info interval.
   void SetSkeleton(const pb::SkeletonDef& def);
 
+  // Shown every frame right after it is sent (nullptr: none). Set before Start.
+  void SetFrameTap(FrameTap* tap) { tap_ = tap; }
+
   void Start();
   // Publishes what is left in the queue, then stops the thread.
   void Stop();
@@ -88,6 +92,7 @@ class Publisher {
   ControlHandler* handler_;
   OutputQueue* queue_;
   OutputPool* pool_;
+  FrameTap* tap_ = nullptr;
   std::unique_ptr<CurveKeyPair> curve_;  // when binding with CURVE
   std::unique_ptr<zmq::socket_t> pub_;
   std::unique_ptr<zmq::socket_t> router_;

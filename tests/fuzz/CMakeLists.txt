@@ -15,3 +15,7 @@ mocap_add_fuzzer(calibration_fuzz SOURCES calibration_fuzz.cc LINKS mocap_captur
 mocap_add_fuzzer(openpose_json_fuzz SOURCES openpose_json_fuzz.cc LINKS mocap_capture)
 mocap_add_fuzzer(keypoints2d_fuzz SOURCES keypoints2d_fuzz.cc LINKS mocap_capture)
 mocap_add_fuzzer(session_fuzz SOURCES session_fuzz.cc LINKS mocap_capture)
+
+# The viewer's parsing of client messages and HTTP resources (service/output/viewer), built alone.
+add_subdirectory(${PROJECT_SOURCE_DIR}/service/output/viewer ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+mocap_add_fuzzer(viewer_request_fuzz SOURCES viewer_request_fuzz.cc LINKS mocap_viewer_request)

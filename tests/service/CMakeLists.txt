@@ -24,10 +24,14 @@ mocap_add_test(service_tests
     output/recorder_test.cc
     sources/replay_source_test.cc
     output/skeleton_wire_test.cc
+    output/viewer/viewer_messages_test.cc
+    output/viewer/viewer_request_test.cc
+    output/viewer/viewer_server_test.cc
     pipeline/stats_test.cc
     sources/synthetic_source_test.cc
     sources/zmq_source_test.cc
-  LINKS mocap_service mocap_eval mocap_client mocap_kp2d_zmq nlohmann_json::nlohmann_json)
+  LINKS mocap_service mocap_eval mocap_client mocap_kp2d_zmq mocap_viewer_request
+        nlohmann_json::nlohmann_json)
 # The Python example needs Debian's python3 (python3-zmq, python3-protobuf), not another one
 # that happens to come first on PATH.
 find_program(MOCAP_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
@@ -96,6 +100,17 @@ set_tests_properties(mocap_train_without_dev_files PROPERTIES PASS_REGULAR_EXPRE
 add_test(NAME demo_script
   COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh --no-setup --duration 3)
 set_tests_properties(demo_script PROPERTIES
-  ENVIRONMENT "MOCAP_BUILD_DIR=${PROJECT_BINARY_DIR};MOCAPD_DATA_ENDPOINT=tcp://127.0.0.1:47590;MOCAPD_CONTROL_ENDPOINT=tcp://127.0.0.1:47591"
+  ENVIRONMENT "MOCAP_BUILD_DIR=${PROJECT_BINARY_DIR};MOCAPD_DATA_ENDPOINT=tcp://127.0.0.1:47590;MOCAPD_CONTROL_ENDPOINT=tcp://127.0.0.1:47591;MOCAPD_VIEWER_LISTEN=127.0.0.1:47592"
   PASS_REGULAR_EXPRESSION "actor +[0-9.]+ fps.*views 8"
   TIMEOUT 120)
+
+# The live viewer in a real browser (Debian's headless chromium driven by playwright-core, both
+# installed by scripts/install-deps.sh): the skeleton moves, frames arrive at the stream's rate
+# (printed as MEASURE lines), bad input is refused and counted; leaves a screenshot in
+# viewer_test/viewer.png. Ports 47600-47607.
+find_program(MOCAP_NODE node REQUIRED)
+add_test(NAME viewer_browser
+  COMMAND ${MOCAP_NODE} ${PROJECT_SOURCE_DIR}/tests/browser/viewer_test.mjs
+          --mocapd $<TARGET_FILE:mocapd> --mocap $<TARGET_FILE:mocap>
+          --out ${CMAKE_CURRENT_BINARY_DIR}/viewer_test --port 47600)
+set_tests_properties(viewer_browser PROPERTIES TIMEOUT 240 PASS_REGULAR_EXPRESSION "all checks passed")

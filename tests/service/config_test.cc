@@ -145,6 +145,37 @@ TEST(Config, BindingBeyondLoopbackRequiresCurve) {
   EXPECT_EQ(c.publish.curve_secret_key_file, (dir / "server.secret").string());
 }
 
+TEST(Config, ViewerListensOnLoopbackByDefaultAndBeyondOnlyWhenAllowed) {
+  EXPECT_EQ(DefaultConfig().viewer.listen, "127.0.0.1:8080");
+  EXPECT_EQ(ParseConfig("", "empty.yaml", "").viewer.listen, "127.0.0.1:8080");
+  EXPECT_EQ(ParseConfig("viewer:\n  listen: ''\n", "off.yaml", "").viewer.listen, "");
+  EXPECT_EQ(ParseConfig("viewer:\n  listen: '[::1]:0'\n", "v6.yaml", "").viewer.listen, "[::1]:0");
+  std::string e = ErrorOf("viewer:\n  listen: '0.0.0.0:8080'\n");
+  EXPECT_NE(
+      e.find("'viewer.allow_remote': required to serve the viewer beyond loopback (0.0.0.0:8080)"),
+      std::string::npos)
+      << e;
+  const Config c =
+      ParseConfig("viewer:\n  listen: '0.0.0.0:8080'\n  allow_remote: true\n", "t.yaml", "");
+  EXPECT_TRUE(c.viewer.allow_remote);
+  for (const char* bad :
+       {"8080", "localhost", "127.0.0.1:", "127.0.0.1:99999", "::1:8080", "127.0.0.1:80a"}) {
+    e = ErrorOf(std::string("viewer:\n  listen: '") + bad + "'\n");
+    EXPECT_NE(
+        e.find("test.yaml:2: field 'viewer.listen': '" + std::string(bad) + "' is not HOST:PORT"),
+        std::string::npos)
+        << e;
+  }
+  e = ErrorOf("viewer:\n  max_clients: 0\n");
+  EXPECT_NE(e.find("'viewer.max_clients'"), std::string::npos) << e;
+  e = ErrorOf("viewer:\n  web_root: /no/such/folder\n");
+  EXPECT_NE(e.find("'viewer.web_root'"), std::string::npos) << e;
+  // Set in code, checked again.
+  Config code = DefaultConfig();
+  code.viewer.listen = "192.168.1.10:8080";
+  EXPECT_THROW(CheckConfig(code), InputError);
+}
+
 TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) {
   Config recording = DefaultConfig();
   recording.input.assembly_adaptive_timeout = true;

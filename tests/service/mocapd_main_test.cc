@@ -67,6 +67,7 @@ TEST(MocapdMain, SigtermStopsCleanlyAndClosesTheRecording) {
                                        "filter:\n  kind: one_euro\n"
                                        "publish:\n  data_endpoint: 'tcp://127.0.0.1:*'\n"
                                        "  control_endpoint: 'tcp://127.0.0.1:*'\n"
+                                       "viewer:\n  listen: '127.0.0.1:0'\n"
                                        "recording:\n  dir: rec_sigterm\n"
                                        "logging:\n  level: warn\n");
   std::filesystem::remove_all(dir / "rec_sigterm");

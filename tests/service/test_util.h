@@ -16,8 +16,8 @@
 
 namespace mocap::test {
 
-// The embedded default, bound to ports the system picks, heartbeats every 0.2 s, logging
-// quietly without a stats line.
+// The embedded default, bound to ports the system picks, heartbeats every 0.2 s, no viewer,
+// logging quietly without a stats line.
 inline Config QuietLoopbackConfig() {
   spdlog::set_level(spdlog::level::warn);
   Config c = DefaultConfig();
@@ -25,6 +25,7 @@ inline Config QuietLoopbackConfig() {
   c.publish.data_endpoint = "tcp://127.0.0.1:*";
   c.publish.control_endpoint = "tcp://127.0.0.1:*";
   c.publish.heartbeat_interval_s = 0.2;
+  c.viewer.listen = "";  // tests that want the viewer give it a port of its own
   c.logging.stats_interval_s = 0;
   c.logging.level = "warn";
   // The service's mechanics, not the denoiser: the classical filter runs at any stream rate

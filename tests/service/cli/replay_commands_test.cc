@@ -17,6 +17,7 @@ TEST(MocapReplay, VerifiesARecordingOfTheDaemon) {
       << "\n    loop: false\n    speed: 3\n"
          "filter:\n  kind: one_euro\n"
          "publish:\n  data_endpoint: 'tcp://127.0.0.1:*'\n  control_endpoint: 'tcp://127.0.0.1:*'\n"
+         "viewer:\n  listen: '127.0.0.1:0'\n"
          "recording:\n  dir: rec\nlogging:\n  level: warn\n";
   test::CommandResult run = test::RunCommand(std::string(MOCAPD_EXECUTABLE) +
                                              " --record --config " + dir + "/mocapd.yaml");
@@ -27,7 +28,7 @@ TEST(MocapReplay, VerifiesARecordingOfTheDaemon) {
   const std::string replay =
       std::string(MOCAP_EXECUTABLE) +
       " replay --fast --verify --data-endpoint 'tcp://127.0.0.1:*' --control-endpoint "
-      "'tcp://127.0.0.1:*' ";
+      "'tcp://127.0.0.1:*' --viewer-listen 127.0.0.1:0 ";
   run = test::RunCommand(replay + file);
   EXPECT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("output frames identical to the recording"), std::string::npos)

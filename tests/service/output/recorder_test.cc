@@ -77,6 +77,7 @@ TEST(Recorder, KilledDaemonLeavesAReadableFile) {
   std::ofstream(config_path)
       << "input:\n  synthetic:\n    speed: 4\nfilter:\n  kind: one_euro\n"
          "publish:\n  data_endpoint: 'tcp://127.0.0.1:*'\n  control_endpoint: 'tcp://127.0.0.1:*'\n"
+         "viewer:\n  listen: '127.0.0.1:0'\n"
          "recording:\n  enabled: true\n  dir: "
       << dir << "/rec\nlogging:\n  level: warn\n  stats_interval_s: 0\n";
   // Wait until the recording has some size, then SIGKILL: no chance to flush or close.

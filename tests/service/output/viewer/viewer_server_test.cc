@@ -1,0 +1,209 @@
+// The viewer's server over real sockets: HTTP from the web root, the WebSocket handshake, and
+// what a stalled, a surplus or a misbehaving client gets. The client side is raw TCP (the
+// browser test, tests/browser, drives it with a real browser).
+#include "service/output/viewer/viewer_server.h"
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <string>
+
+#include "ik/input_error.h"
+#include "tests/service/test_util.h"
+
+namespace mocap {
+namespace {
+
+class Socket {
+ public:
+  explicit Socket(int port) : fd_(socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<uint16_t>(port));
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    connected_ = connect(fd_, reinterpret_cast<sockaddr*>(&address), sizeof(address)) == 0;
+    timeval timeout{5, 0};
+    setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof(timeout));
+  }
+  ~Socket() { close(fd_); }
+  bool connected() const { return connected_; }
+  void Send(const std::string& bytes) {
+    ASSERT_EQ(send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL),
+              static_cast<ssize_t>(bytes.size()));
+  }
+  // Reads until the end of the HTTP head (and `body_bytes` more), the peer closes, or 5 s pass.
+  std::string ReadResponse() {
+    std::string reply;
+    char buffer[4096];
+    for (;;) {
+      const ssize_t n = recv(fd_, buffer, sizeof(buffer), 0);
+      if (n <= 0) break;
+      reply.append(buffer, static_cast<size_t>(n));
+      const size_t head = reply.find("\r\n\r\n");
+      if (head == std::string::npos) continue;
+      const size_t length = reply.find("Content-Length: ");
+      if (length == std::string::npos || length > head) break;
+      if (reply.size() >= head + 4 + std::stoul(reply.substr(length + 16))) break;
+    }
+    return reply;
+  }
+
+ private:
+  int fd_;
+  bool connected_ = false;
+};
+
+const char kUpgrade[] =
+    "GET /ws HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+    "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
+
+// One client -> server WebSocket text message (masked, as RFC 6455 requires of clients).
+std::string MaskedTextFrame(const std::string& payload) {
+  std::string frame = {static_cast<char>(0x81), static_cast<char>(0x80 | payload.size())};
+  const char mask[4] = {1, 2, 3, 4};
+  frame.append(mask, 4);
+  for (size_t i = 0; i < payload.size(); ++i) frame.push_back(payload[i] ^ mask[i % 4]);
+  return frame;
+}
+
+class ViewerServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string dir = test::TempDir("viewer_web");
+    std::ofstream(dir + "/index.html") << "<p>mocapd</p>";
+    std::ofstream(dir + "/viewer.js") << "console.log(1);";
+    config_.listen = "127.0.0.1:0";
+    config_.web_root = dir;
+    config_.max_clients = 2;
+  }
+  std::unique_ptr<ViewerServer> StartServer() {
+    auto server = std::make_unique<ViewerServer>(config_, [] { return pb::Status(); });
+    server->Bind();
+    server->Start();
+    return server;
+  }
+  // A frame of 300 joints (about 12 KB of JSON).
+  static pb::Frame BigFrame(uint64_t sequence) {
+    pb::Frame frame;
+    frame.set_sequence(sequence);
+    pb::SubjectPose* pose = frame.add_subjects();
+    pose->set_subject("actor");
+    for (int j = 0; j < 300; ++j) {
+      pb::Quat* q = pose->add_local_rotations();
+      q->set_x(0.123456);
+      q->set_w(0.987654);
+      pose->add_joint_confidence(0.9f);
+    }
+    return frame;
+  }
+  ViewerConfig config_;
+};
+
+TEST_F(ViewerServerTest, ServesTheWebRootAndRefusesEverythingElse) {
+  auto server = StartServer();
+  ASSERT_GT(server->port(), 0);
+  {
+    Socket s(server->port());
+    s.Send("GET / HTTP/1.1\r\nHost: x\r\n\r\n");
+    const std::string reply = s.ReadResponse();
+    EXPECT_EQ(reply.rfind("HTTP/1.1 200", 0), 0u) << reply;
+    EXPECT_NE(reply.find("text/html"), std::string::npos) << reply;
+    EXPECT_NE(reply.find("<p>mocapd</p>"), std::string::npos) << reply;
+  }
+  for (const char* request : {"GET /../index.html HTTP/1.1\r\nHost: x\r\n\r\n",
+                              "GET /missing.js HTTP/1.1\r\nHost: x\r\n\r\n",
+                              "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\n\r\n",
+                              "\x01\x02garbage that is no HTTP\r\n\r\n"}) {
+    Socket s(server->port());
+    s.Send(request);
+    const std::string reply = s.ReadResponse();
+    EXPECT_EQ(reply.rfind("HTTP/1.1 4", 0), 0u) << request << " -> " << reply;
+  }
+  ASSERT_TRUE(test::WaitFor([&] { return server->counters().bad_requests == 4; }))
+      << server->counters().bad_requests;
+  // Still serving.
+  Socket s(server->port());
+  s.Send("GET /viewer.js HTTP/1.1\r\nHost: x\r\n\r\n");
+  EXPECT_NE(s.ReadResponse().find("console.log(1);"), std::string::npos);
+}
+
+TEST_F(ViewerServerTest, BindNamesTheFieldWhenThePortIsTaken) {
+  auto first = StartServer();
+  config_.listen = "127.0.0.1:" + std::to_string(first->port());
+  ViewerServer second(config_, nullptr);
+  try {
+    second.Bind();
+    FAIL() << "bound a port in use";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("viewer.listen"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(ViewerServerTest, AWebRootWithoutIndexIsRefused) {
+  config_.web_root = test::TempDir("viewer_empty_web");
+  ViewerServer server(config_, nullptr);
+  EXPECT_THROW(server.Bind(), InputError);
+}
+
+TEST_F(ViewerServerTest, ClientsBeyondMaxClientsAreRefusedAndCounted) {
+  auto server = StartServer();
+  Socket a(server->port()), b(server->port()), c(server->port());
+  a.Send(kUpgrade);
+  EXPECT_EQ(a.ReadResponse().rfind("HTTP/1.1 101", 0), 0u);
+  b.Send(kUpgrade);
+  EXPECT_EQ(b.ReadResponse().rfind("HTTP/1.1 101", 0), 0u);
+  c.Send(kUpgrade);
+  EXPECT_EQ(c.ReadResponse().rfind("HTTP/1.1 503", 0), 0u);
+  EXPECT_TRUE(test::WaitFor([&] { return server->counters().refused_connections == 1; }));
+  EXPECT_EQ(server->counters().clients, 2u);
+  EXPECT_EQ(server->counters().bad_requests, 0u);  // a refusal is not a bad request
+}
+
+TEST_F(ViewerServerTest, MalformedMessagesAreCountedAndTheClientStaysConnected) {
+  auto server = StartServer();
+  Socket a(server->port());
+  a.Send(kUpgrade);
+  ASSERT_EQ(a.ReadResponse().rfind("HTTP/1.1 101", 0), 0u);
+  a.Send(MaskedTextFrame("not json"));
+  a.Send(MaskedTextFrame(R"({"type":"shutdown"})"));
+  EXPECT_TRUE(test::WaitFor([&] { return server->counters().malformed_messages == 2; }));
+  EXPECT_EQ(server->counters().clients, 1u);
+}
+
+TEST_F(ViewerServerTest, AStalledClientMissesFramesAndNeverBlocksThePublisher) {
+  auto server = StartServer();
+  Socket stalled(server->port());  // handshakes, then never reads again
+  stalled.Send(kUpgrade);
+  ASSERT_EQ(stalled.ReadResponse().rfind("HTTP/1.1 101", 0), 0u);
+  ASSERT_TRUE(test::WaitFor([&] { return server->counters().clients == 1; }));
+  // Far more than the socket buffers hold (36 MB), paced so that the viewer's thread takes
+  // each one: every OnFrame returns at once, and the frames the client cannot take are dropped,
+  // not queued.
+  const pb::Frame frame = BigFrame(1);
+  const int kFrames = 3000;
+  for (int i = 0; i < kFrames; ++i) {
+    server->OnFrame(frame);
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  ASSERT_TRUE(test::WaitFor([&] {
+    const ViewerCounters c = server->counters();
+    return c.frames_sent + c.frames_dropped == kFrames;
+  })) << server->counters().frames_sent
+      << " + " << server->counters().frames_dropped;
+  EXPECT_GT(server->counters().frames_dropped, kFrames / 2);
+  EXPECT_GT(server->counters().frames_sent, 0u);
+}
+
+TEST_F(ViewerServerTest, WithoutClientsFramesCostNothingAndCountNothing) {
+  auto server = StartServer();
+  for (int i = 0; i < 100; ++i) server->OnFrame(BigFrame(i));
+  const ViewerCounters c = server->counters();
+  EXPECT_EQ(c.frames_sent + c.frames_dropped, 0u);
+}
+
+}  // namespace
+}  // namespace mocap
