@@ -18,4 +18,5 @@ mocap_add_fuzzer(session_fuzz SOURCES session_fuzz.cc LINKS mocap_capture)
 
 # The viewer's parsing of client messages and HTTP resources (service/output/viewer), built alone.
 add_subdirectory(${PROJECT_SOURCE_DIR}/service/output/viewer ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+target_compile_options(mocap_viewer_request PRIVATE -fsanitize=fuzzer-no-link)  # coverage
 mocap_add_fuzzer(viewer_request_fuzz SOURCES viewer_request_fuzz.cc LINKS mocap_viewer_request)
