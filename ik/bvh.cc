@@ -1,9 +1,10 @@
 #include "ik/bvh.h"
 
+#include <algorithm>
 #include <charconv>
-#include <functional>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "ik/input_error.h"
@@ -83,6 +84,8 @@ class BvhLexer {
   }
 
   int line() const { return token_line_; }
+  // Bytes not read yet.
+  size_t remaining() const { return text_.size() - pos_; }
 
   [[noreturn]] void Fail(const std::string& message) const {
     throw InputError(source_, token_line_, message);
@@ -257,11 +260,15 @@ Bvh ParseBvh(std::string_view text, const std::string& source) {
   if (motion.frame_time_s <= 0) lex.Fail("Frame Time must be positive");
   if (!lex.AtLineEnd()) lex.Fail("unexpected text after Frame Time");
 
-  motion.values.resize(static_cast<size_t>(motion.num_frames) * motion.num_channels);
+  // 'Frames:' is only a claim: the values grow as frames are read, reserved up to what the
+  // bytes that follow can hold (every value takes a character and a separator, but the last).
+  const size_t declared = static_cast<size_t>(motion.num_frames) * motion.num_channels;
+  motion.values.reserve(std::min(declared, lex.remaining() / 2 + 1));
   for (int f = 0; f < motion.num_frames; ++f) {
     if (!lex.NextNonBlankLine())
       lex.Fail("file ends after " + std::to_string(f) + " of " + std::to_string(motion.num_frames) +
                " frames");
+    motion.values.resize(static_cast<size_t>(f + 1) * motion.num_channels);
     double* values = motion.frame(f);
     int count = 0;
     while (!lex.AtLineEnd()) {

@@ -96,6 +96,34 @@ TEST(ReadBvh, ExtraFrameLinesAreAnError) {
   EXPECT_THROW(ParseBvh(text, "extra.bvh"), InputError);
 }
 
+// tiny.bvh's hierarchy (lines 1-25) with another motion header.
+std::string TinyWithFrames(const std::string& frames) {
+  const std::string base = ReadFileText(DataPath("bvh/tiny.bvh"));
+  return base.substr(0, base.find("Frames:")) + "Frames: " + frames + "\nFrame Time: 0.0333333\n";
+}
+
+TEST(ReadBvh, AFrameCountBeyondWhatTheFileHoldsIsAnInputError) {
+  // 99,999,999 frames of 12 values declared, none there: an error naming the file and the
+  // last line, not the ~9.6 GB the header asks for (std::bad_alloc).
+  try {
+    ParseBvh(TinyWithFrames("99999999"), "huge.bvh");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), "huge.bvh");
+    EXPECT_EQ(e.line(), 27);
+    EXPECT_NE(std::string(e.what()).find("file ends after 0 of 99999999 frames"), std::string::npos)
+        << e.what();
+  }
+  // Frames that are there still read, whatever the count says beyond them.
+  try {
+    ParseBvh(TinyWithFrames("99999999") + "1 2 3 0 0 0 0 0 0 0 0 0\n", "huge.bvh");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("file ends after 1 of 99999999 frames"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(ReadBvh, GarbageNeverCrashes) {
   const std::string base = ReadFileText(DataPath("bvh/tiny.bvh"));
   // Every prefix of a valid file is either rejected with an InputError or (only the whole
