@@ -197,7 +197,7 @@ SynthNoiseConfig SynthNoiseConfig::None() {
 
 SynthMotion LoadSynthMotion(const std::string& bvh_path, const std::string& keypoint_map_path) {
   SynthMotion m;
-  m.bvh = ReadBvh(bvh_path);
+  m.bvh = ReadBvhClip(bvh_path);
   m.map = LoadKeypointMap(keypoint_map_path, m.bvh.skeleton);
   return m;
 }

@@ -106,7 +106,7 @@ MotionSet MotionSet::Load(const std::string& dir, std::optional<Split> split, in
   auto worker = [&] {
     for (int i = next++; i < static_cast<int>(paths.size()); i = next++) {
       try {
-        parsed[i] = ReadBvh(paths[i]);
+        parsed[i] = ReadBvhClip(paths[i]);
       } catch (const InputError& e) {
         errors[i] = e.what();
       }
@@ -159,6 +159,7 @@ MotionSet MotionSet::FromBvh(const std::vector<std::pair<std::string, Bvh>>& fil
     if (ChannelLayout::FromSkeleton(bvh.skeleton).Signature() != set.layout_.Signature()) {
       throw InputError(name, "skeleton differs from " + files[0].first + "'s");
     }
+    if (bvh.motion.num_frames < 1) throw InputError(name, "the clip has no frames");
     set.clips_.push_back(MakeClip(name, set.layout_, bvh.motion));
   }
   return set;
@@ -178,7 +179,7 @@ int MotionSet::AttachPipelineOutputs(const std::string& dir) {
   for (Clip& clip : clips_) {
     const std::string path = (std::filesystem::path(dir) / clip.name).string();
     if (!std::filesystem::exists(path, ec)) continue;
-    const Bvh bvh = ReadBvh(path);
+    const Bvh bvh = ReadBvhClip(path);
     if (ChannelLayout::FromSkeleton(bvh.skeleton).Signature() != signature)
       throw InputError(path, "skeleton differs from the clip " + clip.name + "'s");
     if (bvh.motion.num_frames != clip.motion.num_frames) {

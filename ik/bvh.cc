@@ -223,7 +223,9 @@ std::string ReadFileText(const std::string& path) {
   return text.str();
 }
 
-Bvh ParseBvh(std::string_view text, const std::string& source) {
+namespace {
+
+Bvh Parse(std::string_view text, const std::string& source, bool require_frames) {
   BvhLexer lex(text, source);
   lex.ExpectKeyword("HIERARCHY");
   lex.ExpectKeyword("ROOT");
@@ -253,6 +255,7 @@ Bvh ParseBvh(std::string_view text, const std::string& source) {
   const double frames = lex.ExpectNumber("frame count");
   if (frames < 0 || frames != std::floor(frames) || frames > 1e8)
     lex.Fail("frame count must be a non-negative integer");
+  if (require_frames && frames == 0) lex.Fail("the clip has no frames ('Frames: 0')");
   motion.num_frames = static_cast<int>(frames);
   if (lex.Next() != "Frame") lex.Fail("missing 'Frame Time:' after 'Frames:'");
   lex.ExpectKeyword("Time:");
@@ -292,7 +295,19 @@ Bvh ParseBvh(std::string_view text, const std::string& source) {
   return bvh;
 }
 
+}  // namespace
+
+Bvh ParseBvh(std::string_view text, const std::string& source) {
+  return Parse(text, source, /*require_frames=*/false);
+}
+
+Bvh ParseBvhClip(std::string_view text, const std::string& source) {
+  return Parse(text, source, /*require_frames=*/true);
+}
+
 Bvh ReadBvh(const std::string& path) { return ParseBvh(ReadFileText(path), path); }
+
+Bvh ReadBvhClip(const std::string& path) { return ParseBvhClip(ReadFileText(path), path); }
 
 std::string FormatBvh(const Skeleton& skeleton, const Motion& motion) {
   if (motion.num_channels != skeleton.num_channels())

@@ -31,10 +31,15 @@ struct Bvh {
 // Parses BVH text. Throws InputError "source:line: message" on malformed input: unknown
 // keyword, unbalanced braces, a CHANNELS count that does not match its names, a frame line
 // with the wrong number of values, a missing Frames or Frame Time, a non-numeric or
-// non-finite value, a file that ends early. Accepts tabs, CRLF and trailing blanks.
+// non-finite value, a file that ends early. Accepts tabs, CRLF and trailing blanks. A file
+// with no frames is a skeleton: use the Clip variants where the motion is used.
 Bvh ParseBvh(std::string_view text, const std::string& source);
 // Reads a file; errors name the path.
 Bvh ReadBvh(const std::string& path);
+// As ParseBvh and ReadBvh, for a clip that is played, trained on, evaluated or read a pose
+// from: also refuses 'Frames: 0', naming the source and the line.
+Bvh ParseBvhClip(std::string_view text, const std::string& source);
+Bvh ReadBvhClip(const std::string& path);
 
 // BVH text for a skeleton and its motion (tab-indented, as Blender writes and reads it).
 // Values keep 6 decimals, so a read -> write -> read round trip agrees within 1e-6.

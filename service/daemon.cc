@@ -76,7 +76,7 @@ Daemon::Daemon(Config config)
       context_(std::make_unique<zmq::context_t>(1)) {
   CheckConfig(config_);
   if (config_.input.source == SourceKind::kBvh) {
-    Bvh clip = WithField("input.bvh.clip", [&] { return ReadBvh(config_.input.bvh.clip); });
+    Bvh clip = WithField("input.bvh.clip", [&] { return ReadBvhClip(config_.input.bvh.clip); });
     skeleton_ = clip.skeleton;
     unit_m_ = UnitMetres(config_.skeleton.units, 0.01);
     source_ =

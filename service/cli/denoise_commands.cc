@@ -400,7 +400,7 @@ struct DenoiseArgs {
 };
 
 int RunDenoise(const DenoiseArgs& a) {
-  Bvh bvh = ReadBvh(a.in);
+  Bvh bvh = ReadBvhClip(a.in);
   const ChannelLayout layout = ChannelLayout::FromSkeleton(bvh.skeleton);
   Motion& motion = bvh.motion;
   const int C = motion.num_channels;
@@ -413,7 +413,7 @@ int RunDenoise(const DenoiseArgs& a) {
       if (a.spike_donor.empty())
         throw InputError("--add-noise",
                          "spikes borrow from another motion: give --spike-donor FILE");
-      const Bvh donor = ReadBvh(a.spike_donor);
+      const Bvh donor = ReadBvhClip(a.spike_donor);
       if (ChannelLayout::FromSkeleton(donor.skeleton).Signature() != layout.Signature()) {
         throw InputError(a.spike_donor, "skeleton differs from " + a.in + "'s");
       }

@@ -38,7 +38,7 @@ int RunEval(const EvalArgs& args) {
   int total_frames = 0, failures = 0;
   for (const std::string& path : args.files) {
     try {
-      const Bvh bvh = ReadBvh(path);
+      const Bvh bvh = ReadBvhClip(path);
       const KeypointMap map = LoadKeypointMap(args.map, bvh.skeleton);
       const IkEvaluation e = EvaluateIk(bvh, map, args.options, synthetic);
       std::printf("%s %d %d %d %.2f %.2f %.2f %.2f %.1f %.3f %.3f\n", path.c_str(), e.frames,

@@ -288,7 +288,7 @@ void WriteIkOutput(const std::string& clip_path, const std::string& dir, const S
 std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& shared,
                                       int64_t* frames) {
   const PipelineEvalConfig& config = *shared.config;
-  Bvh bvh = ReadBvh(path);
+  Bvh bvh = ReadBvhClip(path);
   const Skeleton& skeleton = shared.skeleton ? *shared.skeleton : bvh.skeleton;
   if (!SameLayout(skeleton, bvh.skeleton)) {
     throw InputError(path,
@@ -497,8 +497,7 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
   }
   if (!config.skeleton_path.empty()) shared.skeleton = ReadBvh(config.skeleton_path).skeleton;
   if (!config.rest_pose_path.empty()) {
-    const Bvh rest = ReadBvh(config.rest_pose_path);
-    if (rest.motion.num_frames < 1) throw InputError(config.rest_pose_path, "no frames");
+    const Bvh rest = ReadBvhClip(config.rest_pose_path);
     shared.rest_channels.assign(rest.motion.frame(0),
                                 rest.motion.frame(0) + rest.motion.num_channels);
   }
@@ -537,7 +536,7 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
   report.files = n;
   report.config = config;
   {
-    const Skeleton skeleton = shared.skeleton ? *shared.skeleton : ReadBvh(files[0]).skeleton;
+    const Skeleton skeleton = shared.skeleton ? *shared.skeleton : ReadBvhClip(files[0]).skeleton;
     const KeypointMap map = MapFor(config.keypoint_map_path, skeleton, files[0]);
     for (const AngleJoint& a : AngleJoints(skeleton, map, FreeRoot(skeleton)))
       report.angle_joints.push_back(skeleton.name(a.joint) + (a.full ? "" : " (direction)"));

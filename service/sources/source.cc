@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <thread>
 
+#include "ik/input_error.h"
 #include "service/clock.h"
 
 namespace mocap {
@@ -45,7 +46,9 @@ BvhSource::BvhSource(const BvhInputConfig& config, const Skeleton& skeleton,
       num_channels_(skeleton.num_channels()),
       values_(std::move(values)),
       frame_time_s_(frame_time_s),
-      num_frames_(num_frames) {}
+      num_frames_(num_frames) {
+  MOCAP_CHECK(num_frames_ > 0);  // ReadBvhClip refuses a clip without frames
+}
 
 void BvhSource::Run(const SourceContext& ctx) {
   const int64_t start_mono = MonotonicNs();

@@ -4,10 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <map>
 
 #include "capture/frame_assembler.h"
 #include "capture/triangulation.h"
+#include "ik/bvh.h"
 #include "ik/fk.h"
 #include "ik/input_error.h"
 #include "tests/capture/test_util.h"
@@ -35,6 +37,19 @@ FrameSet AsSet(const SynthFrame& f) {
   set.num_present = 0;
   for (uint8_t d : f.delivered) set.num_present += d;
   return set;
+}
+
+TEST(SyntheticRig, AClipWithNoFramesIsRefusedNamingTheFile) {
+  const std::string text = ReadFileText(test::DataPath("bvh/walk_turn_left_90f.bvh"));
+  const std::string path = ::testing::TempDir() + "/rig_no_frames.bvh";
+  { std::ofstream(path) << text.substr(0, text.find("Frames:")) << "Frames: 0\nFrame Time: 0.0333333\n"; }
+  try {
+    LoadSynthMotion(path, test::ShippedDataPath("keypoint_maps/bandai_namco_halpe26.yaml"));
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), path);
+    EXPECT_NE(std::string(e.what()).find("no frames"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SyntheticRig, BuildsARingLookingAtTheVolume) {

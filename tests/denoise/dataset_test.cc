@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 
+#include "ik/bvh.h"
 #include "ik/input_error.h"
 #include "tests/denoise/test_clips.h"
 
@@ -32,6 +34,23 @@ TEST(MotionSet, LoadRefusesFilesOfAnotherSkeletonNamingThem) {
     EXPECT_NE(std::string(e.what()).find(".bvh"), std::string::npos) << e.what();
   }
   EXPECT_THROW(MotionSet::Load(test::DataPath("bvh/none"), std::nullopt), InputError);
+}
+
+TEST(MotionSet, LoadRefusesAClipWithNoFramesNamingIt) {
+  const std::string dir = ::testing::TempDir() + "/motion_set_no_frames";
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(test::ShippedDataPath("clips/walk_normal.bvh"), dir + "/a.bvh",
+                             std::filesystem::copy_options::overwrite_existing);
+  const std::string text = ReadFileText(dir + "/a.bvh");
+  std::ofstream(dir + "/b.bvh") << text.substr(0, text.find("Frames:"))
+                                << "Frames: 0\nFrame Time: 0.0333333\n";
+  try {
+    MotionSet::Load(dir, std::nullopt);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(dir + "/b.bvh:"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no frames"), std::string::npos) << e.what();
+  }
 }
 
 TEST(MotionSet, LoadReadsAFolderSpreadOverItsFiles) {

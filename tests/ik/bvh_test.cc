@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <regex>
 
 #include "ik/fk.h"
@@ -122,6 +123,28 @@ TEST(ReadBvh, AFrameCountBeyondWhatTheFileHoldsIsAnInputError) {
     EXPECT_NE(std::string(e.what()).find("file ends after 1 of 99999999 frames"), std::string::npos)
         << e.what();
   }
+}
+
+TEST(ReadBvhClip, AClipWithNoFramesIsRefusedNamingFileAndLine) {
+  const std::string text = TinyWithFrames("0");
+  EXPECT_EQ(ParseBvh(text, "skeleton.bvh").motion.num_frames, 0);  // a skeleton: fine
+  try {
+    ParseBvhClip(text, "empty.bvh");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), "empty.bvh");
+    EXPECT_EQ(e.line(), 26);
+    EXPECT_NE(std::string(e.what()).find("no frames"), std::string::npos) << e.what();
+  }
+  const std::string path = testing::TempDir() + "/no_frames.bvh";
+  { std::ofstream(path) << text; }
+  try {
+    ReadBvhClip(path);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), path);
+  }
+  EXPECT_EQ(ReadBvhClip(DataPath("bvh/tiny.bvh")).motion.num_frames, 2);
 }
 
 TEST(ReadBvh, GarbageNeverCrashes) {

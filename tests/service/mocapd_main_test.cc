@@ -4,12 +4,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
 #include "capture/session.h"
+#include "ik/bvh.h"
 #include "session.pb.h"
 #include "tests/service/cli/run_command.h"
 #include "tests/service/daemon_fixture.h"
@@ -57,6 +59,25 @@ TEST(MocapdMain, CheckConfigAcceptsAValidFileAndTheDefault) {
       RunCommand(std::string(MOCAPD_EXECUTABLE) + " --print-default-config > " + defaults);
   EXPECT_EQ(print.status, 0);
   EXPECT_EQ(RunCommand(std::string(MOCAPD_EXECUTABLE) + " --check-config " + defaults).status, 0);
+}
+
+// The bundled-style clip's header with 'Frames: 0' (the bvh source divided by it: SIGFPE).
+TEST(MocapdMain, ABvhClipWithNoFramesIsRefusedNamingTheFile) {
+  const std::string text = mocap::ReadFileText(mocap::test::DataPath("bvh/walk_turn_left_90f.bvh"));
+  const std::string hierarchy = text.substr(0, text.find("Frames:"));
+  const std::string clip = WriteTemp("no_frames.bvh", hierarchy + "Frames: 0\nFrame Time: 0.0333333\n");
+  const std::string frames_line =
+      std::to_string(std::count(hierarchy.begin(), hierarchy.end(), '\n') + 1);
+  const std::string config = WriteTemp("no_frames.yaml", "input:\n  source: bvh\n  bvh:\n    clip: " +
+                                                             clip + "\nfilter:\n  kind: none\n");
+  for (const char* flag : {" --check-config ", " --duration 2 --config "}) {
+    const CommandResult run = RunCommand(std::string(MOCAPD_EXECUTABLE) + flag + config);
+    EXPECT_EQ(run.status, 1) << run.output;
+    EXPECT_NE(run.output.find(clip + ":" + frames_line +
+                              ": field 'input.bvh.clip': the clip has no frames"),
+              std::string::npos)
+        << run.output;
+  }
 }
 
 TEST(MocapdMain, SigtermStopsCleanlyAndClosesTheRecording) {

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "ik/bvh.h"
@@ -178,6 +179,21 @@ TEST(EvaluatePipeline, TruthPosesUnfilteredAreExact) {
   const PipelineMetrics& gaussian = Row(report, "gaussian", 4);
   EXPECT_GT(gaussian.mpjpe_mm, 0.1);
   EXPECT_DOUBLE_EQ(gaussian.tracked_pct, 100.0);
+}
+
+TEST(EvaluatePipeline, ARestPoseWithNoFramesIsRefusedNamingIt) {
+  PipelineEvalConfig c = BaseConfig();
+  const std::string text = ReadFileText(c.rest_pose_path);
+  c.rest_pose_path = ::testing::TempDir() + "/rest_no_frames.bvh";
+  std::ofstream(c.rest_pose_path) << text.substr(0, text.find("Frames:"))
+                                  << "Frames: 0\nFrame Time: 0.0333333\n";
+  try {
+    EvaluatePipeline(Clips(), c);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), c.rest_pose_path);
+    EXPECT_NE(std::string(e.what()).find("no frames"), std::string::npos) << e.what();
+  }
 }
 
 TEST(EvaluatePipeline, AFileOfAnotherSkeletonIsNamed) {
