@@ -302,7 +302,7 @@ Bvh ParseBvh(std::string_view text, const std::string& source) {
 }
 
 Bvh ParseBvhClip(std::string_view text, const std::string& source) {
-  return Parse(text, source, /*require_frames=*/true);
+  return WithoutOffsetPositions(Parse(text, source, /*require_frames=*/true));
 }
 
 Bvh ReadBvh(const std::string& path) { return ParseBvh(ReadFileText(path), path); }
@@ -340,28 +340,14 @@ void WriteBvh(const std::string& path, const Skeleton& skeleton, const Motion& m
   if (!out) throw InputError(path, "write failed");
 }
 
-Bvh RotationsOnly(const Bvh& bvh) {
+namespace {
+
+// `bvh` without the position channels of the joints marked in `drop`, with `offsets` as the
+// joints' OFFSETs.
+Bvh WithoutPositions(const Bvh& bvh, const std::vector<bool>& drop,
+                     const std::vector<Eigen::Vector3d>& offsets) {
   const Skeleton& s = bvh.skeleton;
   const Motion& m = bvh.motion;
-  std::vector<bool> drop(s.num_joints(), false);
-  std::vector<Eigen::Vector3d> offsets(s.num_joints());
-  for (int j = 0; j < s.num_joints(); ++j) {
-    offsets[j] = s.offset(j);
-    const JointChannels& layout = s.channels(j);
-    if (j == 0 || !layout.has_position()) continue;
-    bool constant = true;
-    for (int f = 1; f < m.num_frames && constant; ++f) {
-      for (int a = 0; a < 3; ++a) {
-        if (std::abs(m.frame(f)[layout.position[a]] - m.frame(0)[layout.position[a]]) > 1e-9) constant = false;
-      }
-    }
-    if (!constant) continue;
-    drop[j] = true;
-    if (m.num_frames > 0) {
-      for (int a = 0; a < 3; ++a) offsets[j][a] = m.frame(0)[layout.position[a]];
-    }
-  }
-
   RawSkeleton raw = s.WithOffsets(offsets).ToRaw();
   std::vector<int> kept;  // old channel indices kept, in new order
   std::function<void(RawJoint&, int&)> strip = [&](RawJoint& joint, int& j) {
@@ -392,6 +378,57 @@ Bvh RotationsOnly(const Bvh& bvh) {
     for (size_t c = 0; c < kept.size(); ++c) out.motion.frame(f)[c] = m.frame(f)[kept[c]];
   }
   return out;
+}
+
+}  // namespace
+
+Bvh RotationsOnly(const Bvh& bvh) {
+  const Skeleton& s = bvh.skeleton;
+  const Motion& m = bvh.motion;
+  std::vector<bool> drop(s.num_joints(), false);
+  std::vector<Eigen::Vector3d> offsets(s.num_joints());
+  for (int j = 0; j < s.num_joints(); ++j) {
+    offsets[j] = s.offset(j);
+    const JointChannels& layout = s.channels(j);
+    if (j == 0 || !layout.has_position()) continue;
+    bool constant = true;
+    for (int f = 1; f < m.num_frames && constant; ++f) {
+      for (int a = 0; a < 3; ++a) {
+        if (std::abs(m.frame(f)[layout.position[a]] - m.frame(0)[layout.position[a]]) > 1e-9) constant = false;
+      }
+    }
+    if (!constant) continue;
+    drop[j] = true;
+    if (m.num_frames > 0) {
+      for (int a = 0; a < 3; ++a) offsets[j][a] = m.frame(0)[layout.position[a]];
+    }
+  }
+  return WithoutPositions(bvh, drop, offsets);
+}
+
+Bvh WithoutOffsetPositions(const Bvh& bvh) {
+  const Skeleton& s = bvh.skeleton;
+  const Motion& m = bvh.motion;
+  if (m.num_frames == 0) return bvh;
+  constexpr double kTolerance = 1e-4;  // file units; exporters print both in ~6 digits
+  std::vector<bool> drop(s.num_joints(), false);
+  std::vector<Eigen::Vector3d> offsets(s.num_joints());
+  bool any = false;
+  for (int j = 0; j < s.num_joints(); ++j) {
+    offsets[j] = s.offset(j);
+    const JointChannels& layout = s.channels(j);
+    if (j == 0 || layout.count == 0) continue;
+    if (!layout.has_position()) return bvh;  // not a file with positions on every joint
+    bool at_offset = true;
+    for (int f = 0; f < m.num_frames && at_offset; ++f) {
+      for (int a = 0; a < 3; ++a) {
+        if (!(std::abs(m.frame(f)[layout.position[a]] - offsets[j][a]) <= kTolerance)) at_offset = false;
+      }
+    }
+    drop[j] = at_offset;
+    any = any || at_offset;
+  }
+  return any ? WithoutPositions(bvh, drop, offsets) : bvh;
 }
 
 }  // namespace mocap

@@ -37,7 +37,8 @@ Bvh ParseBvh(std::string_view text, const std::string& source);
 // Reads a file; errors name the path.
 Bvh ReadBvh(const std::string& path);
 // As ParseBvh and ReadBvh, for a clip that is played, trained on, evaluated or read a pose
-// from: also refuses 'Frames: 0', naming the source and the line.
+// from: also refuses 'Frames: 0', naming the source and the line, and binds as the skeleton it
+// means (WithoutOffsetPositions).
 Bvh ParseBvhClip(std::string_view text, const std::string& source);
 Bvh ReadBvhClip(const std::string& path);
 
@@ -52,6 +53,15 @@ void WriteBvh(const std::string& path, const Skeleton& skeleton, const Motion& m
 // joint's OFFSET, so the motion is unchanged. Position channels that move are kept (e.g.
 // Hips under a static joint_Root).
 Bvh RotationsOnly(const Bvh& bvh);
+
+// Some exporters write position channels on every joint, holding the joint's OFFSET: the
+// same skeleton as one without them. For a file with position channels on every joint below
+// the root (and at least one frame), the same clip without those that hold their joint's
+// OFFSET on every frame (within 1e-4 file units); any other file as it is. Unlike
+// RotationsOnly, a file in the usual layout (positions on the root, or on a root and its
+// child, only) is never changed, whatever its motion: a model or rest pose in that layout
+// binds to both.
+Bvh WithoutOffsetPositions(const Bvh& bvh);
 
 // Reads `path` into a string; throws InputError naming the path when it cannot.
 std::string ReadFileText(const std::string& path);

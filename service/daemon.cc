@@ -205,10 +205,12 @@ void Daemon::BuildCameraInput() {
     skeleton_bvh_text = HierarchyAndFirstFrame(
         WithField("skeleton.bvh", [&] { return ReadFileText(config_.skeleton.bvh); }));
   }
-  Bvh bvh = recorded ? ParseBvh(skeleton_bvh_text, in.replay.files[0] + " (skeleton)")
-                     : WithField("skeleton.bvh", [&] {
-                         return ParseBvh(skeleton_bvh_text, config_.skeleton.bvh);
-                       });
+  // Position channels that only repeat the offsets (WithoutOffsetPositions) are the same
+  // skeleton: it binds to the models and rest poses of the usual layout.
+  Bvh bvh = WithoutOffsetPositions(
+      recorded ? ParseBvh(skeleton_bvh_text, in.replay.files[0] + " (skeleton)")
+               : WithField("skeleton.bvh",
+                           [&] { return ParseBvh(skeleton_bvh_text, config_.skeleton.bvh); }));
   skeleton_ = std::move(bvh.skeleton);
   if (bvh.motion.num_frames > 0) rest_channels_.assign(bvh.motion.frame(0), bvh.motion.frame(1));
   skeleton_bvh_text_ = skeleton_bvh_text;

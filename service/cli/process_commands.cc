@@ -108,7 +108,7 @@ void RunProcess(const ProcessArgs& a) {
   if (folders.frame_numbers().empty()) throw InputError(a.openpose, "no keypoint files");
   std::string skeleton_path = a.skeleton;
   if (skeleton_path.empty()) skeleton_path = BundledDataDir() + "/clips/walk_normal.bvh";
-  const Bvh skeleton_file = ReadBvh(skeleton_path);
+  const Bvh skeleton_file = WithoutOffsetPositions(ReadBvh(skeleton_path));
   std::string map_path = a.map;
   if (map_path.empty()) {
     std::string lower;

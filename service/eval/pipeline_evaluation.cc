@@ -495,7 +495,7 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
     if (!std::filesystem::is_directory(config.write_ik_dir))
       throw InputError(config.write_ik_dir, "cannot create the folder for the IK output");
   }
-  if (!config.skeleton_path.empty()) shared.skeleton = ReadBvh(config.skeleton_path).skeleton;
+  if (!config.skeleton_path.empty()) shared.skeleton = WithoutOffsetPositions(ReadBvh(config.skeleton_path)).skeleton;
   if (!config.rest_pose_path.empty()) {
     const Bvh rest = ReadBvhClip(config.rest_pose_path);
     shared.rest_channels.assign(rest.motion.frame(0),

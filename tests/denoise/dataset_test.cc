@@ -53,6 +53,22 @@ TEST(MotionSet, LoadRefusesAClipWithNoFramesNamingIt) {
   }
 }
 
+// Files that write a position channel on every joint (the offset, on every frame) are the
+// shared skeleton: they train alongside the usual layout's.
+TEST(MotionSet, PositionChannelsThatRepeatTheOffsetsAreTheSameSkeleton) {
+  const std::string dir = ::testing::TempDir() + "/motion_set_original";
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(test::DataPath("bvh/wave_left_original_20f.bvh"), dir + "/a.bvh",
+                             std::filesystem::copy_options::overwrite_existing);
+  std::filesystem::copy_file(test::DataPath("bvh/bow_active_30f.bvh"), dir + "/b.bvh",
+                             std::filesystem::copy_options::overwrite_existing);
+  const MotionSet set = MotionSet::Load(dir, std::nullopt);
+  ASSERT_EQ(set.clips().size(), 2u);
+  EXPECT_EQ(set.skeleton().num_channels(), 72);
+  EXPECT_EQ(set.layout().num_angles(), 63);
+  EXPECT_EQ(set.total_frames(), 20 + 30);
+}
+
 TEST(MotionSet, LoadReadsAFolderSpreadOverItsFiles) {
   const std::string dir = ::testing::TempDir() + "/motion_set";
   std::filesystem::create_directories(dir);

@@ -222,5 +222,37 @@ TEST(RotationsOnly, DropsConstantPositionChannelsLosslessly) {
   }
 }
 
+TEST(WithoutOffsetPositions, PositionsOnEveryJointHoldingTheOffsetAreTheSameSkeleton) {
+  const Bvh original = ReadBvh(DataPath("bvh/wave_left_original_20f.bvh"));
+  ASSERT_EQ(original.skeleton.num_channels(), 22 * 6);
+  const Bvh bound = ReadBvhClip(DataPath("bvh/wave_left_original_20f.bvh"));
+  const Bvh paper = RotationsOnly(original);
+  ASSERT_EQ(bound.skeleton.num_channels(), 6 + 6 + 20 * 3);
+  for (int j = 0; j < paper.skeleton.num_joints(); ++j) {
+    EXPECT_EQ(bound.skeleton.channel_types(j), paper.skeleton.channel_types(j));
+    EXPECT_EQ(bound.skeleton.offset(j), original.skeleton.offset(j));  // offsets kept
+  }
+  WorldPose a, b;
+  for (int f = 0; f < original.motion.num_frames; ++f) {
+    ForwardKinematics(original.skeleton, original.motion.frame(f), &a);
+    ForwardKinematics(bound.skeleton, bound.motion.frame(f), &b);
+    for (int j = 0; j < original.skeleton.num_joints(); ++j)
+      EXPECT_LT((a.position[j] - b.position[j]).norm(), 1e-3);
+  }
+  // A file in the usual layout is left alone, even where RotationsOnly would change it.
+  Bvh still = ReadBvh(DataPath("bvh/bow_active_30f.bvh"));
+  const JointChannels& hips = still.skeleton.channels(still.skeleton.Find("Hips"));
+  ASSERT_TRUE(hips.has_position());
+  for (int f = 0; f < still.motion.num_frames; ++f)
+    for (int axis = 0; axis < 3; ++axis) still.motion.frame(f)[hips.position[axis]] = 1.0;
+  EXPECT_EQ(WithoutOffsetPositions(still).skeleton.num_channels(), still.skeleton.num_channels());
+  EXPECT_LT(RotationsOnly(still).skeleton.num_channels(), still.skeleton.num_channels());
+  // A position that is constant but not the offset is motion: kept.
+  Bvh moved = original;
+  const JointChannels& spine = moved.skeleton.channels(moved.skeleton.Find("Spine"));
+  for (int f = 0; f < moved.motion.num_frames; ++f) moved.motion.frame(f)[spine.position[1]] += 2.0;
+  EXPECT_EQ(WithoutOffsetPositions(moved).skeleton.num_channels(), 6 + 6 + 20 * 3 + 3);
+}
+
 }  // namespace
 }  // namespace mocap

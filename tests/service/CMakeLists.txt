@@ -79,6 +79,11 @@ add_test(NAME mocap_denoise_file
   COMMAND mocap denoise ${PROJECT_SOURCE_DIR}/data/clips/wave_both_hands.bvh
           ${CMAKE_CURRENT_BINARY_DIR}/wave_denoised.bvh --lookahead 4 --add-noise random --seed 3)
 set_tests_properties(mocap_denoise_file PROPERTIES PASS_REGULAR_EXPRESSION "176 frames denoised \\(model, lookahead 4\\)")
+# A clip that writes a position channel on every joint (holding its offset) is the model's skeleton.
+add_test(NAME mocap_denoise_positions_on_every_joint
+  COMMAND mocap denoise ${PROJECT_SOURCE_DIR}/tests/data/bvh/wave_left_original_20f.bvh
+          ${CMAKE_CURRENT_BINARY_DIR}/wave_original_denoised.bvh --lookahead 4)
+set_tests_properties(mocap_denoise_positions_on_every_joint PROPERTIES PASS_REGULAR_EXPRESSION "20 frames denoised \\(model, lookahead 4\\)")
 add_test(NAME mocap_denoise_paper_noise_needs_donor
   COMMAND mocap denoise ${PROJECT_SOURCE_DIR}/data/clips/wave_both_hands.bvh
           ${CMAKE_CURRENT_BINARY_DIR}/unused.bvh --add-noise paper)

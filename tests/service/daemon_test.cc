@@ -85,6 +85,18 @@ TEST(Daemon, BvhClipArrivesInSequenceWithItsSkeleton) {
   }
 }
 
+// A skeleton file that writes a position channel on every joint, holding its offset, is the
+// skeleton the bundled model was trained on.
+TEST(Daemon, PositionChannelsThatRepeatTheOffsetsBindToTheModel) {
+  Config config = test::SyntheticConfig();
+  config.skeleton.bvh = test::DataPath("bvh/wave_left_original_20f.bvh");
+  config.filter.kind = "model";
+  config.filter.lookahead = 4;
+  Daemon daemon(config);
+  EXPECT_EQ(daemon.skeleton().num_channels(), 72);
+  EXPECT_EQ(daemon.skeleton().num_joints(), ReadBvh(config.skeleton.bvh).skeleton.num_joints());
+}
+
 TEST(Daemon, LateJoinerGetsTheSnapshot) {
   Config config = test::BvhConfig(test::DataPath("bvh/walk_turn_left_90f.bvh"));
   config.input.bvh.speed = 2.0;

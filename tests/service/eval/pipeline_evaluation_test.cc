@@ -181,6 +181,18 @@ TEST(EvaluatePipeline, TruthPosesUnfilteredAreExact) {
   EXPECT_DOUBLE_EQ(gaussian.tracked_pct, 100.0);
 }
 
+// A clip that writes a position channel on every joint, holding its offset, is the rest pose's
+// skeleton (it was refused: "skeleton has 132 channels, the rest pose 72").
+TEST(EvaluatePipeline, PositionChannelsThatRepeatTheOffsetsBindToTheRestPose) {
+  PipelineEvalConfig c = BaseConfig();
+  c.truth_poses = true;
+  const PipelineEvalReport report =
+      EvaluatePipeline({test::DataPath("bvh/wave_left_original_20f.bvh")}, c);
+  const PipelineMetrics& none = Row(report, "none", 0);
+  EXPECT_LT(none.mpjpe_mm, 1e-2);
+  EXPECT_DOUBLE_EQ(none.tracked_pct, 100.0);
+}
+
 TEST(EvaluatePipeline, ARestPoseWithNoFramesIsRefusedNamingIt) {
   PipelineEvalConfig c = BaseConfig();
   const std::string text = ReadFileText(c.rest_pose_path);
