@@ -52,9 +52,14 @@ void PipelineStatsCollector::CameraUsed(int camera) {
 
 void PipelineStatsCollector::AddSolve(double reprojection_error_px, double ik_cost) {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (std::isfinite(reprojection_error_px)) reprojection_sum_ += reprojection_error_px;
-  if (std::isfinite(ik_cost)) ik_cost_sum_ += ik_cost;
-  ++solves_;
+  if (std::isfinite(reprojection_error_px)) {
+    reprojection_sum_ += reprojection_error_px;
+    ++reprojections_;
+  }
+  if (std::isfinite(ik_cost)) {
+    ik_cost_sum_ += ik_cost;
+    ++ik_costs_;
+  }
 }
 
 void PipelineStatsCollector::AddLatency(int64_t pipeline_ns) {
@@ -71,8 +76,8 @@ void PipelineStatsCollector::CloseInterval(int64_t now_ns) {
     closed_.set_fps_out((out_now - frames_out_at_start_) / dt_s);
     closed_.set_latency_p50_ns(Percentile(&latencies_, 50));
     closed_.set_latency_p99_ns(Percentile(&latencies_, 99));
-    closed_.set_reprojection_error_px(solves_ ? reprojection_sum_ / solves_ : 0.0);
-    closed_.set_ik_cost(solves_ ? ik_cost_sum_ / solves_ : 0.0);
+    closed_.set_reprojection_error_px(reprojections_ ? reprojection_sum_ / reprojections_ : 0.0);
+    closed_.set_ik_cost(ik_costs_ ? ik_cost_sum_ / ik_costs_ : 0.0);
     any_closed_ = true;
   }
   interval_start_ns_ = now_ns;
@@ -80,7 +85,7 @@ void PipelineStatsCollector::CloseInterval(int64_t now_ns) {
   frames_out_at_start_ = out_now;
   latencies_.clear();
   reprojection_sum_ = ik_cost_sum_ = 0;
-  solves_ = 0;
+  reprojections_ = ik_costs_ = 0;
 }
 
 pb::PipelineStats PipelineStatsCollector::Stats(int64_t now_ns) const {
@@ -95,8 +100,8 @@ pb::PipelineStats PipelineStatsCollector::Stats(int64_t now_ns) const {
       std::vector<int64_t> latencies = latencies_;
       s.set_latency_p50_ns(Percentile(&latencies, 50));
       s.set_latency_p99_ns(Percentile(&latencies, 99));
-      s.set_reprojection_error_px(solves_ ? reprojection_sum_ / solves_ : 0.0);
-      s.set_ik_cost(solves_ ? ik_cost_sum_ / solves_ : 0.0);
+      s.set_reprojection_error_px(reprojections_ ? reprojection_sum_ / reprojections_ : 0.0);
+      s.set_ik_cost(ik_costs_ ? ik_cost_sum_ / ik_costs_ : 0.0);
     }
   }
   s.set_frames_in(camera_frames.load());

@@ -68,8 +68,9 @@ class PipelineStatsCollector {
   std::vector<Camera> cameras_;
   std::vector<int64_t> latencies_;
   size_t max_latency_samples_;
+  // Sums and counts of the finite values only (a non-finite one is no measurement).
   double reprojection_sum_ = 0, ik_cost_sum_ = 0;
-  uint64_t solves_ = 0;
+  uint64_t reprojections_ = 0, ik_costs_ = 0;
   // Interval bookkeeping.
   int64_t interval_start_ns_ = -1;
   uint64_t sets_at_start_ = 0, frames_out_at_start_ = 0;

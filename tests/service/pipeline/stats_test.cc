@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "service/clock.h"
 
 namespace mocap {
@@ -42,6 +44,27 @@ TEST(PipelineStatsCollector, IntervalRatesAndLatencies) {
   stats.CloseInterval(3 * kNsPerS);
   EXPECT_DOUBLE_EQ(stats.Stats().fps_out(), 0.0);
   EXPECT_EQ(stats.Stats().frames_out(), 60u);
+}
+
+TEST(PipelineStatsCollector, NonFiniteValuesDoNotPullTheAveragesDown) {
+  PipelineStatsCollector stats;
+  stats.CloseInterval(0);
+  stats.AddSolve(2.0, 0.5);
+  stats.AddSolve(std::numeric_limits<double>::quiet_NaN(), 0.25);
+  stats.AddSolve(4.0, std::numeric_limits<double>::infinity());
+  // Before the first interval closes, and after.
+  pb::PipelineStats s = stats.Stats(kNsPerS);
+  EXPECT_DOUBLE_EQ(s.reprojection_error_px(), 3.0);
+  EXPECT_DOUBLE_EQ(s.ik_cost(), 0.375);
+  stats.CloseInterval(2 * kNsPerS);
+  s = stats.Stats();
+  EXPECT_DOUBLE_EQ(s.reprojection_error_px(), 3.0);
+  EXPECT_DOUBLE_EQ(s.ik_cost(), 0.375);
+  // An interval with nothing finite reports 0, as one with no solves.
+  stats.AddSolve(std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN());
+  stats.CloseInterval(3 * kNsPerS);
+  EXPECT_DOUBLE_EQ(stats.Stats().reprojection_error_px(), 0.0);
+  EXPECT_DOUBLE_EQ(stats.Stats().ik_cost(), 0.0);
 }
 
 TEST(PipelineStatsCollector, CameraActivity) {
