@@ -443,6 +443,8 @@ void CheckConfig(const Config& c) {
           if (c.input.zmq.cameras[i].name == c.input.zmq.cameras[j].name)
             fail("input.zmq.cameras[" + std::to_string(i) + "].name",
                  "camera '" + c.input.zmq.cameras[i].name + "' is listed twice");
+      if (!(c.input.fps > 0))
+        fail("input.fps", "required with input.source: zmq (the cameras' frame rate)");
       break;
     case SourceKind::kReplay:
       if (c.input.replay.files.empty())

@@ -83,7 +83,8 @@ struct InputConfig {
   bool assembly_adaptive_timeout = true;  // wait only as long as the cameras' recent spread needs
   double assembly_min_timeout_ms = 1.0;   // the shortest adaptive wait
   int assembly_max_pending = 16;          // camera sets waiting at most
-  double fps = 0;  // nominal rig rate; 0: from the source (clip, session, openpose.fps)
+  double fps = 0;  // nominal rig rate; 0: from the source (clip, session, openpose.fps;
+                   // zmq: required)
   SyntheticInputConfig synthetic;
   ZmqInputConfig zmq;
   ReplayInputConfig replay;

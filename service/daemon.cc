@@ -28,27 +28,29 @@ uint64_t NewInstanceId() {
   return id;
 }
 
-// BVH text cut after its hierarchy, with an empty motion section.
-// The skeleton file's hierarchy and its first frame (the rest pose the IK starts from), text
-// exactly as written: the session header keeps it, so a replay builds the very same skeleton
-// and rest pose.
+// The skeleton file's hierarchy, its 'Frame Time' line and its first frame (the rest pose the
+// IK starts from), text exactly as written: the session header keeps it, so a replay builds
+// the very same skeleton and rest pose. Text without them comes back as it is (for ParseBvh to
+// name what is missing).
 std::string HierarchyAndFirstFrame(const std::string& text) {
   const size_t motion = text.find("\nMOTION");
   if (motion == std::string::npos) return text;
   const size_t frame_time = text.find("Frame Time", motion);
+  if (frame_time == std::string::npos) return text;
+  const size_t frame_time_end = text.find('\n', frame_time);
   std::string first;
-  if (frame_time != std::string::npos) {
-    size_t line = text.find('\n', frame_time);
-    while (line != std::string::npos && line + 1 < text.size()) {
-      const size_t end = text.find('\n', line + 1);
-      first = text.substr(line + 1, end == std::string::npos ? std::string::npos : end - line - 1);
-      if (first.find_first_not_of(" \t\r") != std::string::npos) break;
-      first.clear();
-      line = end;
-    }
+  size_t line = frame_time_end;
+  while (line != std::string::npos && line + 1 < text.size()) {
+    const size_t end = text.find('\n', line + 1);
+    first = text.substr(line + 1, end == std::string::npos ? std::string::npos : end - line - 1);
+    if (first.find_first_not_of(" \t\r") != std::string::npos) break;
+    first.clear();
+    line = end;
   }
-  if (first.empty()) return text.substr(0, motion + 1) + "MOTION\nFrames: 0\nFrame Time: 0.0333333\n";
-  return text.substr(0, motion + 1) + "MOTION\nFrames: 1\nFrame Time: 0.0333333\n" + first + "\n";
+  return text.substr(0, motion + 1) + "MOTION\nFrames: " + (first.empty() ? "0" : "1") + "\n" +
+         text.substr(frame_time, frame_time_end == std::string::npos ? std::string::npos
+                                                                      : frame_time_end - frame_time) +
+         "\n" + (first.empty() ? "" : first + "\n");
 }
 
 double UnitMetres(const std::string& units, double otherwise) {
@@ -196,7 +198,10 @@ void Daemon::BuildCameraInput() {
     config_.input.layout = session.header.keypoint_layout;
     skeleton_bvh_text = session.header.skeleton_bvh;
     keypoint_map_yaml_ = session.header.keypoint_map_yaml;
-    fps_ = session.header.frame_rate_hz > 0 ? session.header.frame_rate_hz : 30.0;
+    if (!(session.header.frame_rate_hz > 0))
+      throw WithFieldName(InputError(in.replay.files[0], "the session header has no frame rate"),
+                          "input.replay.files");
+    fps_ = session.header.frame_rate_hz;
   }
   // The skeleton and its rest pose come from one text: the session's, or the file's hierarchy
   // and first frame (which the recording then keeps).
@@ -255,7 +260,7 @@ void Daemon::BuildCameraInput() {
                                     return names;
                                   }() +
                                   ")");
-      fps_ = in.fps > 0 ? in.fps : 30.0;
+      fps_ = in.fps;  // CheckConfig: required
       source_ = std::make_unique<ZmqSource>(in.zmq, rig_, *layout, fps_);
       break;
     }

@@ -122,6 +122,11 @@ TEST(Config, SourceSpecificRequirements) {
       "'tcp://127.0.0.1:7001'}\n");
   EXPECT_NE(e.find("'input.zmq.cameras[1].name': camera 'a' is listed twice"), std::string::npos)
       << e;
+  // No rate for live cameras is no reason to assume 30 fps.
+  e = ErrorOf(
+      "input:\n  source: zmq\n  calibration: ${MOCAP_DATA}/clips/walk_normal.bvh\n  zmq:\n    "
+      "cameras:\n      - {name: a, endpoint: 'tcp://127.0.0.1:7000'}\n");
+  EXPECT_NE(e.find("'input.fps': required with input.source: zmq"), std::string::npos) << e;
   e = ErrorOf("input:\n  source: replay\n");
   EXPECT_NE(e.find("'input.replay.files'"), std::string::npos) << e;
   e = ErrorOf("publish:\n  data_endpoint: 127.0.0.1:5570\n");

@@ -4,8 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "capture/session.h"
+#include "ik/bvh.h"
+#include "ik/input_error.h"
 #include "service/daemon.h"
 #include "service/output/recorder.h"
 #include "session.pb.h"
@@ -108,6 +111,60 @@ TEST(ReplaySource, RotatedFilesReplayInOrder) {
   // Without the first part the replay starts mid-stream: it cannot match.
   auto partial = Replay(std::vector<std::string>(files.begin() + 1, files.end()), true);
   EXPECT_FALSE(partial->verifier()->ok());
+}
+
+// A session without a frame rate is refused (it was replayed at 30 fps, whatever it was).
+TEST(ReplaySource, ASessionWithoutAFrameRateIsRefused) {
+  const std::string dir = test::TempDir("no_rate");
+  Config config = test::SyntheticConfig();
+  config.input.synthetic.realtime = false;
+  config.input.synthetic.max_frames = 3;
+  const std::vector<std::string> files = Record(config, dir + "/rec");
+  ASSERT_EQ(files.size(), 1u);
+  SessionHeader header = ReadSessionSetup(files[0]).header;
+  header.frame_rate_hz = 0;
+  const std::string rateless = dir + "/rateless.mocap";
+  { SessionWriter writer(rateless, header); }
+  Config replay = test::SyntheticConfig();
+  replay.input.source = SourceKind::kReplay;
+  replay.input.replay.files = {rateless};
+  try {
+    Daemon daemon(replay);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(rateless + ": field 'input.replay.files': "),
+              std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("no frame rate"), std::string::npos) << e.what();
+  }
+}
+
+// The session keeps the skeleton file's own frame time with its rest pose (it wrote 30 fps
+// whatever the file said).
+TEST(ReplaySource, TheSessionsRestPoseKeepsTheSkeletonFilesFrameTime) {
+  const std::string dir = test::TempDir("rest_pose_rate");
+  const std::string text = ReadFileText(test::DataPath("bvh/walk_turn_left_90f.bvh"));
+  const std::string hierarchy = text.substr(0, text.find("Frames:"));
+  const size_t first = text.find('\n', text.find("Frame Time:")) + 1;
+  const std::string first_frame = text.substr(first, text.find('\n', first) + 1 - first);
+  for (const bool with_frame : {true, false}) {
+    const std::string skeleton = dir + (with_frame ? "/60fps.bvh" : "/60fps_no_frames.bvh");
+    std::ofstream(skeleton) << hierarchy << "Frames: " << (with_frame ? "1" : "0")
+                            << "\nFrame Time:\t0.0166667\n"
+                            << (with_frame ? first_frame : "");
+    Config config = test::SyntheticConfig();
+    config.input.synthetic.realtime = false;
+    config.input.synthetic.max_frames = 5;
+    config.skeleton.bvh = skeleton;
+    const std::vector<std::string> files =
+        Record(config, dir + (with_frame ? "/rec" : "/rec_no_frames"));
+    ASSERT_EQ(files.size(), 1u);
+    const std::string stored = ReadSessionSetup(files[0]).header.skeleton_bvh;
+    EXPECT_NE(stored.find("Frame Time:\t0.0166667\n"), std::string::npos) << stored;
+    const Bvh rest = ParseBvh(stored, "stored");
+    EXPECT_DOUBLE_EQ(rest.motion.frame_time_s, 0.0166667);
+    EXPECT_EQ(rest.motion.num_frames, with_frame ? 1 : 0);
+  }
 }
 
 }  // namespace
