@@ -335,6 +335,8 @@ void Daemon::Start() {
       source_->Run(ctx);
     } catch (const std::exception& e) {
       spdlog::error("source {}: {}", source_->name(), e.what());
+      std::lock_guard<std::mutex> lock(source_error_mutex_);
+      source_error_ = "source " + source_->name() + ": " + e.what();
     }
     source_done_ = true;
     input_queue_->Close();
@@ -433,7 +435,13 @@ pb::Status Daemon::GetStatus() {
   status.set_uptime_ns(started_ ? now - start_mono_ns_ : 0);
   status.set_last_sequence(publisher_->last_sequence());
   if (recorder_) *status.mutable_recording() = recorder_->Status();
+  status.set_source_error(source_error());
   return status;
+}
+
+std::string Daemon::source_error() const {
+  std::lock_guard<std::mutex> lock(source_error_mutex_);
+  return source_error_;
 }
 
 bool Daemon::StartRecording(const std::string& path, pb::RecordingStatus* status,

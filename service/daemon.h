@@ -54,6 +54,10 @@ class Daemon : public ControlHandler {
   bool finished() const { return finished_.load(); }
   // Waits up to timeout_ms for finished(); returns it.
   bool WaitFinished(int64_t timeout_ms);
+  // Why the source stopped ("source NAME: what", e.g. a corrupt record in a replayed session):
+  // it ended the input, and mocapd exits non-zero. Empty while it runs, or when its input
+  // ended as it should. Also in GetStatus().
+  std::string source_error() const;
 
   const std::string& data_endpoint() const;
   const std::string& control_endpoint() const;
@@ -109,6 +113,8 @@ class Daemon : public ControlHandler {
 
   std::atomic<bool> stop_source_{false};
   std::atomic<bool> source_done_{false};
+  mutable std::mutex source_error_mutex_;
+  std::string source_error_;
   std::atomic<bool> finished_{false};
   std::mutex finished_mutex_;
   std::condition_variable finished_cv_;

@@ -105,6 +105,12 @@ int main(int argc, char** argv) {
     }
     daemon.Stop();
     spdlog::default_logger()->flush();
+    // An input that failed is no success, however cleanly the rest stopped.
+    const std::string source_error = daemon.source_error();
+    if (!source_error.empty()) {
+      std::cerr << "mocapd: " << source_error << "\n";
+      return 1;
+    }
     return 0;
   } catch (const mocap::InputError& e) {
     std::cerr << "mocapd: " << e.what() << "\n";

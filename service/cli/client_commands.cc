@@ -296,6 +296,7 @@ void PrintStatus(const pb::Status& s) {
               static_cast<unsigned long long>(s.info().instance_id()), s.info().source().c_str(),
               s.info().filter().c_str(), s.uptime_ns() / 1e9,
               static_cast<unsigned long long>(s.last_sequence()));
+  if (!s.source_error().empty()) std::printf("input stopped: %s\n", s.source_error().c_str());
   std::printf(
       "fps in %.1f out %.1f  latency p50 %.2f ms p99 %.2f ms  reproj %.2f px  ik cost %.3g\n",
       st.fps_in(), st.fps_out(), st.latency_p50_ns() / 1e6, st.latency_p99_ns() / 1e6,

@@ -79,6 +79,11 @@ int RunReplay(const ReplayArgs& args) {
               static_cast<unsigned long long>(daemon.stats().camera_frames.load()),
               static_cast<unsigned long long>(frames), seconds,
               seconds > 0 ? frames / seconds : 0.0, interrupted ? ", interrupted" : "");
+  // A corrupt record ended the input early: no success, verified or not.
+  if (const std::string error = daemon.source_error(); !error.empty()) {
+    std::fprintf(stderr, "mocap replay: %s\n", error.c_str());
+    return 1;
+  }
   if (!args.verify) return 0;
   const ReplayVerifier& v = *daemon.verifier();
   if (interrupted) {

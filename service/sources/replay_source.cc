@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include "capture/keypoint_message.h"
+#include "ik/input_error.h"
 #include "service/clock.h"
 #include "service/output/recorder.h"
 #include "session.pb.h"
@@ -34,11 +35,16 @@ bool ReplayVerifier::NextRecorded(std::string* bytes) {
       if (file_ >= files_.size()) return false;
       reader_ = std::make_unique<SessionReader>(files_[file_++]);
     }
-    while (reader_->Next(record_.get())) {
-      if (record_->has_output() && record_->output().type() == kOutputFrameType) {
-        *bytes = record_->output().data();
-        return true;
+    try {
+      while (reader_->Next(record_.get())) {
+        if (record_->has_output() && record_->output().type() == kOutputFrameType) {
+          *bytes = record_->output().data();
+          return true;
+        }
       }
+    } catch (const InputError& e) {
+      error_ = e.what();
+      file_ = files_.size();
     }
     reader_.reset();
   }

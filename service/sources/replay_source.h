@@ -54,7 +54,12 @@ class ReplayVerifier {
   uint64_t first_mismatch_sequence() const { return first_mismatch_sequence_; }
   // What differs in the first mismatch, field by field ("" when none).
   const std::string& first_difference() const { return first_difference_; }
-  bool ok() const { return compared_ > 0 && mismatched_ == 0 && missing_ == 0 && extra_ == 0; }
+  // A corrupt record ends the recorded outputs (the source, reading the same file, stops there
+  // and reports it): what the reader said ("" when none).
+  const std::string& error() const { return error_; }
+  bool ok() const {
+    return compared_ > 0 && mismatched_ == 0 && missing_ == 0 && extra_ == 0 && error_.empty();
+  }
 
  private:
   bool NextRecorded(std::string* bytes);
@@ -68,6 +73,7 @@ class ReplayVerifier {
   uint64_t compared_ = 0, matched_ = 0, mismatched_ = 0, extra_ = 0, missing_ = 0;
   uint64_t first_mismatch_sequence_ = 0;
   std::string first_difference_;
+  std::string error_;
 };
 
 // What a session's first file says about the recording daemon.

@@ -80,6 +80,45 @@ TEST(MocapdMain, ABvhClipWithNoFramesIsRefusedNamingTheFile) {
   }
 }
 
+// A replayed session with a corrupt record: the input ends there, and the run is no success.
+TEST(MocapdMain, ASourceThatFailsExitsNonZeroSayingWhy) {
+  const std::string dir = mocap::test::TempDir("mocapd_main_corrupt");
+  mocap::Config record = mocap::test::SyntheticConfig();
+  record.input.synthetic.realtime = false;
+  record.input.synthetic.max_frames = 40;
+  record.recording.enabled = true;
+  record.recording.dir = dir;
+  {
+    mocap::Daemon daemon(record);
+    daemon.Start();
+    ASSERT_TRUE(daemon.WaitFinished(60000));
+    daemon.Stop();
+  }
+  std::string session;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) session = e.path().string();
+  ASSERT_FALSE(session.empty());
+  // The last record's last payload byte (its 4-byte checksum follows): a checksum mismatch.
+  {
+    std::fstream f(session, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(-5, std::ios::end);
+    const char byte = static_cast<char>(f.get() ^ 0x55);
+    f.seekp(-5, std::ios::end);
+    f.put(byte);
+  }
+  const std::string config =
+      WriteTemp("corrupt.yaml", "input:\n  source: replay\n  replay:\n    files: [" + session +
+                                    "]\n    fast: true\n"
+                                    "publish:\n  data_endpoint: 'tcp://127.0.0.1:*'\n"
+                                    "  control_endpoint: 'tcp://127.0.0.1:*'\n");
+  const CommandResult run =
+      RunCommand(std::string(MOCAPD_EXECUTABLE) + " --duration 60 --config " + config);
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find("mocapd: source replay: " + session + ": byte "), std::string::npos)
+      << run.output;
+  EXPECT_NE(run.output.find("corrupt record (checksum mismatch)"), std::string::npos)
+      << run.output;
+}
+
 TEST(MocapdMain, SigtermStopsCleanlyAndClosesTheRecording) {
   const auto dir =
       std::filesystem::temp_directory_path() / ("mocapd_main_" + std::to_string(getpid()));

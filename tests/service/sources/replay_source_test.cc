@@ -12,6 +12,7 @@
 #include "service/daemon.h"
 #include "service/output/recorder.h"
 #include "session.pb.h"
+#include "tests/service/cli/run_command.h"
 #include "tests/service/test_util.h"
 
 namespace mocap {
@@ -111,6 +112,43 @@ TEST(ReplaySource, RotatedFilesReplayInOrder) {
   // Without the first part the replay starts mid-stream: it cannot match.
   auto partial = Replay(std::vector<std::string>(files.begin() + 1, files.end()), true);
   EXPECT_FALSE(partial->verifier()->ok());
+}
+
+// A corrupt record ends the replay: the daemon says why (status, source_error), the verifier
+// stops at it, `mocap status` prints it.
+TEST(ReplaySource, ACorruptRecordIsASourceErrorInTheStatus) {
+  Config config = test::SyntheticConfig();
+  config.input.synthetic.realtime = false;
+  config.input.synthetic.max_frames = 30;
+  const std::vector<std::string> files = Record(config, test::TempDir("corrupt"));
+  ASSERT_EQ(files.size(), 1u);
+  {
+    // The last record's last payload byte (its 4-byte checksum follows).
+    std::fstream f(files[0], std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(-5, std::ios::end);
+    const char byte = static_cast<char>(f.get() ^ 0x55);
+    f.seekp(-5, std::ios::end);
+    f.put(byte);
+  }
+  Config replay = test::SyntheticConfig();
+  replay.input.source = SourceKind::kReplay;
+  replay.input.replay.files = files;
+  replay.input.replay.fast = true;
+  Daemon daemon(replay);
+  daemon.Start();
+  ASSERT_TRUE(daemon.WaitFinished(60000));
+  const std::string expected = "source replay: " + files[0] + ": byte ";
+  EXPECT_EQ(daemon.source_error().rfind(expected, 0), 0u) << daemon.source_error();
+  EXPECT_NE(daemon.source_error().find("corrupt record (checksum mismatch)"), std::string::npos);
+  EXPECT_EQ(daemon.GetStatus().source_error(), daemon.source_error());
+  EXPECT_NE(daemon.verifier()->error().find("checksum mismatch"), std::string::npos);
+  EXPECT_FALSE(daemon.verifier()->ok());
+  const test::CommandResult run =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " status --control-endpoint " +
+                       daemon.control_endpoint());
+  EXPECT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("input stopped: " + expected), std::string::npos) << run.output;
+  daemon.Stop();
 }
 
 // A session without a frame rate is refused (it was replayed at 30 fps, whatever it was).
