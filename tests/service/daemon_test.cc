@@ -88,7 +88,7 @@ TEST(Daemon, BvhClipArrivesInSequenceWithItsSkeleton) {
 // A skeleton file that writes a position channel on every joint, holding its offset, is the
 // skeleton the bundled model was trained on.
 TEST(Daemon, PositionChannelsThatRepeatTheOffsetsBindToTheModel) {
-  Config config = test::SyntheticConfig();
+  Config config = test::SyntheticConfig(1.0);  // 30 fps, the model's rate
   config.skeleton.bvh = test::DataPath("bvh/wave_left_original_20f.bvh");
   config.filter.kind = "model";
   config.filter.lookahead = 4;
