@@ -7,6 +7,7 @@
 
 #include "capture/keypoint_message.h"
 #include "capture/synthetic_rig.h"
+#include "tests/fuzz/fuzz_check.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const mocap::Rig rig = [] {
@@ -19,7 +20,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       rig, mocap::Halpe26(), mocap::DecoderOptions{2.0, [](const std::string&) {}, 1'000'000'000});
   static mocap::CameraFrame2D frame;
   const uint64_t before = decoder.stats().accepted + decoder.stats().total_dropped();
-  const bool accepted = decoder.Decode(data, size, 0, &frame);
+  bool accepted = false;  // Decode never throws, not even an InputError
+  mocap::fuzz::MustNotThrow([&] { accepted = decoder.Decode(data, size, 0, &frame); });
   if (decoder.stats().accepted + decoder.stats().total_dropped() != before + 1) __builtin_trap();
   if (!accepted) return 0;
   if (frame.camera < 0 || frame.camera >= rig.size()) __builtin_trap();

@@ -6,17 +6,15 @@
 #include <string_view>
 
 #include "capture/openpose_json.h"
-#include "ik/input_error.h"
+#include "tests/fuzz/fuzz_check.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   mocap::CameraFrame2D frame;
   for (const mocap::KeypointLayout* layout : {&mocap::Body25(), &mocap::Halpe26()}) {
-    try {
-      mocap::ParseOpenPoseJson(text, "fuzz.json", *layout, &frame);
-    } catch (const mocap::InputError&) {
+    if (!mocap::fuzz::AcceptedOrInputError(
+            [&] { mocap::ParseOpenPoseJson(text, "fuzz.json", *layout, &frame); }))
       continue;
-    }
     if (frame.keypoints.size() != static_cast<size_t>(frame.num_people) * layout->size())
       __builtin_trap();
     for (const mocap::Keypoint2D& k : frame.keypoints) {

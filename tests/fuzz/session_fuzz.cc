@@ -8,8 +8,8 @@
 #include <string>
 
 #include "capture/session.h"
-#include "ik/input_error.h"
 #include "session.pb.h"
+#include "tests/fuzz/fuzz_check.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const std::string path = "/tmp/mocap_session_fuzz_" + std::to_string(getpid()) + ".mocap";
@@ -17,14 +17,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!f) return 0;
   std::fwrite(data, 1, size, f);
   std::fclose(f);
-  try {
+  mocap::fuzz::AcceptedOrInputError([&] {
     mocap::SessionReader reader(path);
     mocap::pb::SessionRecord record;
     uint64_t n = 0;
     while (reader.Next(&record)) {
       if (++n > size) __builtin_trap();  // every record takes at least one byte
     }
-  } catch (const mocap::InputError&) {
-  }
+  });
   return 0;
 }
