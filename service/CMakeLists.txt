@@ -21,36 +21,51 @@ mocap_add_library(mocap_client
     clients/cpp/wire.cc
   PUBLIC_LINKS mocap_proto mocap_ik cppzmq)
 
-# mocap_service: the daemon's parts, linked by mocapd, the mocap CLI and the tests.
-mocap_add_library(mocap_service
-  SOURCES
-    config.cc
-    config_reader.cc
-    daemon.cc
-    data_paths.cc
-    logging.cc
-    sources/openpose_source.cc
-    sources/replay_source.cc
-    sources/source.cc
-    sources/synthetic_source.cc
-    sources/zmq_source.cc
-    pipeline/ik_stage.cc
-    pipeline/pose_filter.cc
-    pipeline/processor.cc
-    pipeline/stats.cc
-    output/notifier.cc
-    output/publisher.cc
-    output/recorder.cc
-    output/skeleton_wire.cc
-  PUBLIC_LINKS mocap_client mocap_kp2d_zmq mocap_denoise mocap_capture mocap_ik mocap_proto cppzmq
-               spdlog::spdlog Threads::Threads
-  PRIVATE_LINKS yaml-cpp nlohmann_json::nlohmann_json)
-target_compile_definitions(mocap_service PRIVATE
+set(MOCAP_SERVICE_DEFINITIONS
   MOCAP_VERSION="${PROJECT_VERSION}"
   MOCAP_SOURCE_DATA_DIR="${MOCAP_DATA_DIR}"
   MOCAP_SOURCE_MODELS_DIR="${MOCAP_MODELS_DIR}"
   MOCAP_INSTALL_DATA_DIR="${MOCAP_INSTALL_SHARE}/data"
   MOCAP_INSTALL_MODELS_DIR="${MOCAP_INSTALL_SHARE}/models")
+
+# mocap_input: the config and the daemon's input (the sources and what they load, built by
+# BuildInput), without the processing stages: no libtorch, so the fuzz build has it too.
+mocap_add_library(mocap_input
+  SOURCES
+    config.cc
+    config_reader.cc
+    data_paths.cc
+    input_setup.cc
+    sources/openpose_source.cc
+    sources/replay_source.cc
+    sources/source.cc
+    sources/synthetic_source.cc
+    sources/zmq_source.cc
+    pipeline/stats.cc
+    output/recorder.cc
+  PUBLIC_LINKS mocap_kp2d_zmq mocap_capture mocap_ik mocap_proto cppzmq spdlog::spdlog
+               Threads::Threads
+  PRIVATE_LINKS yaml-cpp)
+target_compile_definitions(mocap_input PRIVATE ${MOCAP_SERVICE_DEFINITIONS})
+if(MOCAP_FUZZ)
+  return()  # the rest needs libtorch
+endif()
+
+# mocap_service: the daemon's parts, linked by mocapd, the mocap CLI and the tests.
+mocap_add_library(mocap_service
+  SOURCES
+    daemon.cc
+    logging.cc
+    pipeline/ik_stage.cc
+    pipeline/pose_filter.cc
+    pipeline/processor.cc
+    output/notifier.cc
+    output/publisher.cc
+    output/skeleton_wire.cc
+  PUBLIC_LINKS mocap_input mocap_client mocap_kp2d_zmq mocap_denoise mocap_capture mocap_ik
+               mocap_proto cppzmq spdlog::spdlog Threads::Threads
+  PRIVATE_LINKS yaml-cpp nlohmann_json::nlohmann_json)
+target_compile_definitions(mocap_service PRIVATE ${MOCAP_SERVICE_DEFINITIONS})
 
 # mocap_eval: the accuracy harness (the synthetic rig through the daemon's pipeline, against
 # ground truth). Linked by the CLI and the tests, not by mocapd.

@@ -67,6 +67,16 @@ class ConfigNode {
 // `e` again with "field 'FIELD': " in front of its message (its file and line kept).
 InputError WithFieldName(const InputError& e, const std::string& field);
 
+// Runs `f`; an InputError it throws (a file the field names) gets the field in front.
+template <typename F>
+auto WithField(const std::string& field, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const InputError& e) {
+    throw WithFieldName(e, field);
+  }
+}
+
 // Expands ${VAR}: built-ins MOCAP_DATA / MOCAP_MODELS, then the environment. Unknown
 // variables throw std::invalid_argument naming them.
 std::string ExpandVariables(const std::string& text);

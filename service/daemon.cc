@@ -5,17 +5,14 @@
 #include <random>
 #include <zmq.hpp>
 
-#include "ik/bvh.h"
 #include "ik/input_error.h"
 #include "service/clock.h"
 #include "service/config_reader.h"
-#include "service/sources/openpose_source.h"
-#include "service/pipeline/processor.h"
+#include "service/input_setup.h"
 #include "service/output/recorder.h"
-#include "service/sources/replay_source.h"
 #include "service/output/skeleton_wire.h"
-#include "service/sources/synthetic_source.h"
-#include "service/sources/zmq_source.h"
+#include "service/pipeline/processor.h"
+#include "service/sources/replay_source.h"
 #include "session.pb.h"
 
 namespace mocap {
@@ -28,48 +25,6 @@ uint64_t NewInstanceId() {
   return id;
 }
 
-// The skeleton file's hierarchy, its 'Frame Time' line and its first frame (the rest pose the
-// IK starts from), text exactly as written: the session header keeps it, so a replay builds
-// the very same skeleton and rest pose. Text without them comes back as it is (for ParseBvh to
-// name what is missing).
-std::string HierarchyAndFirstFrame(const std::string& text) {
-  const size_t motion = text.find("\nMOTION");
-  if (motion == std::string::npos) return text;
-  const size_t frame_time = text.find("Frame Time", motion);
-  if (frame_time == std::string::npos) return text;
-  const size_t frame_time_end = text.find('\n', frame_time);
-  std::string first;
-  size_t line = frame_time_end;
-  while (line != std::string::npos && line + 1 < text.size()) {
-    const size_t end = text.find('\n', line + 1);
-    first = text.substr(line + 1, end == std::string::npos ? std::string::npos : end - line - 1);
-    if (first.find_first_not_of(" \t\r") != std::string::npos) break;
-    first.clear();
-    line = end;
-  }
-  return text.substr(0, motion + 1) + "MOTION\nFrames: " + (first.empty() ? "0" : "1") + "\n" +
-         text.substr(frame_time, frame_time_end == std::string::npos ? std::string::npos
-                                                                      : frame_time_end - frame_time) +
-         "\n" + (first.empty() ? "" : first + "\n");
-}
-
-double UnitMetres(const std::string& units, double otherwise) {
-  if (units == "m") return 1.0;
-  if (units == "cm") return 0.01;
-  if (units == "mm") return 0.001;
-  return otherwise;
-}
-
-// Errors of files named by a field get the field in front.
-template <typename F>
-auto WithField(const std::string& field, F&& f) -> decltype(f()) {
-  try {
-    return f();
-  } catch (const InputError& e) {
-    throw WithFieldName(e, field);
-  }
-}
-
 }  // namespace
 
 Daemon::Daemon(Config config)
@@ -77,18 +32,17 @@ Daemon::Daemon(Config config)
       instance_id_(NewInstanceId()),
       context_(std::make_unique<zmq::context_t>(1)) {
   CheckConfig(config_);
-  if (config_.input.source == SourceKind::kBvh) {
-    Bvh clip = WithField("input.bvh.clip", [&] { return ReadBvhClip(config_.input.bvh.clip); });
-    skeleton_ = clip.skeleton;
-    unit_m_ = UnitMetres(config_.skeleton.units, 0.01);
-    source_ =
-        std::make_unique<BvhSource>(config_.input.bvh, skeleton_, std::move(clip.motion.values),
-                                    clip.motion.frame_time_s, clip.motion.num_frames);
-    fps_ = source_->fps();
-  } else {
-    BuildCameraInput();
-  }
-  if (config_.input.fps > 0) fps_ = config_.input.fps;
+  InputSetup input = BuildInput(&config_);
+  skeleton_ = std::move(input.skeleton);
+  rest_channels_ = std::move(input.rest_channels);
+  unit_m_ = input.unit_m;
+  rig_ = std::move(input.rig);
+  recorded_rig_ = std::move(input.recorded_rig);
+  keypoint_map_ = std::move(input.keypoint_map);
+  keypoint_map_yaml_ = std::move(input.keypoint_map_yaml);
+  skeleton_bvh_text_ = std::move(input.skeleton_bvh_text);
+  fps_ = input.fps;
+  source_ = std::move(input.source);
   for (const std::string& camera : source_->cameras()) stats_.RegisterCamera(camera);
 
   const std::vector<std::string> bones = WithField("skeleton.humanoid_bones", [&] {
@@ -171,126 +125,6 @@ Daemon::Daemon(Config config)
 
   publisher_ = std::make_unique<Publisher>(*context_, config_.publish, config_.logging, &stats_,
                                            this, output_queue_.get(), &output_pool_);
-}
-
-void Daemon::BuildCameraInput() {
-  const InputConfig& in = config_.input;
-  const std::string* map_path = &config_.skeleton.keypoint_map;
-  std::string skeleton_bvh_text;
-  if (in.source == SourceKind::kReplay) {
-    // Rotated parts go in the order they were written, whatever order the shell listed them in.
-    std::vector<std::pair<int64_t, std::string>> parts;
-    for (const std::string& file : config_.input.replay.files)
-      parts.emplace_back(
-          WithField("input.replay.files",
-                    [&] { return SessionReader(file).header().creation_time_unix_ns; }),
-          file);
-    std::stable_sort(parts.begin(), parts.end(),
-                     [](const auto& a, const auto& b) { return a.first < b.first; });
-    for (size_t i = 0; i < parts.size(); ++i) config_.input.replay.files[i] = parts[i].second;
-    // The session says what the recording daemon ran: rig, layout, skeleton, keypoint map and
-    // its processing settings.
-    const SessionSetup session =
-        WithField("input.replay.files", [&] { return ReadSessionSetup(in.replay.files[0]); });
-    if (!session.config_yaml.empty())
-      ApplyProcessingConfig(session.config_yaml, in.replay.files[0] + " (config record)", &config_);
-    rig_ = session.header.rig;
-    config_.input.layout = session.header.keypoint_layout;
-    skeleton_bvh_text = session.header.skeleton_bvh;
-    keypoint_map_yaml_ = session.header.keypoint_map_yaml;
-    if (!(session.header.frame_rate_hz > 0))
-      throw WithFieldName(InputError(in.replay.files[0], "the session header has no frame rate"),
-                          "input.replay.files");
-    fps_ = session.header.frame_rate_hz;
-  }
-  // The skeleton and its rest pose come from one text: the session's, or the file's hierarchy
-  // and first frame (which the recording then keeps).
-  const bool recorded = !skeleton_bvh_text.empty();
-  if (!recorded) {
-    skeleton_bvh_text = HierarchyAndFirstFrame(
-        WithField("skeleton.bvh", [&] { return ReadFileText(config_.skeleton.bvh); }));
-  }
-  // Position channels that only repeat the offsets (WithoutOffsetPositions) are the same
-  // skeleton: it binds to the models and rest poses of the usual layout.
-  Bvh bvh = WithoutOffsetPositions(
-      recorded ? ParseBvh(skeleton_bvh_text, in.replay.files[0] + " (skeleton)")
-               : WithField("skeleton.bvh",
-                           [&] { return ParseBvh(skeleton_bvh_text, config_.skeleton.bvh); }));
-  skeleton_ = std::move(bvh.skeleton);
-  if (bvh.motion.num_frames > 0) rest_channels_.assign(bvh.motion.frame(0), bvh.motion.frame(1));
-  skeleton_bvh_text_ = skeleton_bvh_text;
-  if (!keypoint_map_yaml_.empty()) {
-    keypoint_map_ = ParseKeypointMap(
-        keypoint_map_yaml_,
-        in.source == SourceKind::kReplay ? in.replay.files[0] + " (keypoint map)" : *map_path,
-        skeleton_);
-  } else {
-    keypoint_map_yaml_ =
-        WithField("skeleton.keypoint_map", [&] { return ReadFileText(*map_path); });
-    keypoint_map_ = WithField("skeleton.keypoint_map", [&] {
-      return ParseKeypointMap(keypoint_map_yaml_, *map_path, skeleton_);
-    });
-  }
-  unit_m_ = UnitMetres(config_.skeleton.units, keypoint_map_.skeleton_unit_m);
-
-  const KeypointLayout* layout = FindKeypointLayout(config_.input.layout);
-  MOCAP_CHECK(layout != nullptr);
-  switch (in.source) {
-    case SourceKind::kSynthetic: {
-      auto rig = WithField("input.synthetic",
-                           [&] { return MakeSyntheticRig(in.synthetic, *map_path, RealtimeNs()); });
-      rig_ = rig->rig();
-      layout = &rig->layout();
-      source_ = std::make_unique<SyntheticSource>(in.synthetic, std::move(rig));
-      fps_ = source_->fps();
-      break;
-    }
-    case SourceKind::kZmq: {
-      rig_ = WithField("input.calibration", [&] { return ReadCalibration(in.calibration); });
-      for (size_t i = 0; i < in.zmq.cameras.size(); ++i)
-        if (rig_.Find(in.zmq.cameras[i].name) < 0)
-          throw InputError(
-              config_.source, "field 'input.zmq.cameras[" + std::to_string(i) +
-                                  "].name': camera '" + in.zmq.cameras[i].name + "' is not in " +
-                                  in.calibration + " (cameras there: " +
-                                  [&] {
-                                    std::string names;
-                                    for (const std::string& n : rig_.Names())
-                                      names += (names.empty() ? "" : ", ") + n;
-                                    return names;
-                                  }() +
-                                  ")");
-      fps_ = in.fps;  // CheckConfig: required
-      source_ = std::make_unique<ZmqSource>(in.zmq, rig_, *layout, fps_);
-      break;
-    }
-    case SourceKind::kOpenPose:
-      rig_ = WithField("input.calibration", [&] { return ReadCalibration(in.calibration); });
-      fps_ = in.openpose.fps;
-      source_ = std::make_unique<OpenPoseSource>(in.openpose, rig_, *layout);
-      break;
-    case SourceKind::kReplay:
-      source_ = std::make_unique<ReplaySource>(in.replay, rig_, *layout, fps_);
-      break;
-    case SourceKind::kBvh:
-      break;
-  }
-  // The stages use the rig exactly as a replay will read it back from a session header (the
-  // file stores Rodrigues vectors, so rotations round-trip only to the last bit): live and
-  // replayed runs then compute with the same numbers.
-  recorded_rig_ = rig_;
-  if (in.source != SourceKind::kReplay) {
-    SessionHeader h;
-    h.rig = rig_;
-    pb::SessionHeader message;
-    ToProto(h, &message);
-    rig_ = FromProto(message, "rig").rig;
-  }
-  if (keypoint_map_.layout != layout)
-    throw InputError(config_.source, "field 'skeleton.keypoint_map': the map is for " +
-                                         keypoint_map_.layout->name +
-                                         " keypoints but the input delivers " + layout->name);
-  if (rig_.size() > 32) throw InputError(config_.source, "the rig has more than 32 cameras");
 }
 
 Daemon::~Daemon() { Stop(); }

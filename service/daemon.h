@@ -80,7 +80,6 @@ class Daemon : public ControlHandler {
   bool StopRecording(pb::RecordingStatus* status, std::string* error) override;
 
  private:
-  void BuildCameraInput();
   void RunProcessing();
 
   Config config_;

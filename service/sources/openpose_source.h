@@ -25,7 +25,7 @@ class OpenPoseSource : public Source {
 
  private:
   OpenPoseInputConfig config_;
-  const Rig& rig_;
+  const Rig rig_;  // a copy: the caller's may move
   std::unique_ptr<OpenPoseFolders> folders_;
 };
 

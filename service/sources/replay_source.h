@@ -32,7 +32,7 @@ class ReplaySource : public Source {
 
  private:
   ReplayInputConfig config_;
-  const Rig& rig_;
+  const Rig rig_;  // a copy: the caller's may move
   const KeypointLayout& layout_;
   double fps_;
 };

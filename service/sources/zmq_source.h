@@ -27,7 +27,7 @@ class ZmqSource : public Source {
 
  private:
   ZmqInputConfig config_;
-  const Rig& rig_;
+  const Rig rig_;  // a copy: the caller's may move
   const KeypointLayout& layout_;
   double fps_;
 };
