@@ -40,10 +40,12 @@ find_package(Threads REQUIRED)
 add_subdirectory(proto)
 add_subdirectory(ik)
 if(MOCAP_FUZZ)
-  # The readers under fuzz live in the modules below denoise; nothing else is built.
+  # The readers under fuzz live in the modules below denoise, and in the service's input
+  # (mocap_input: config and sources, no libtorch); nothing else is built.
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/capture/CMakeLists.txt")
     add_subdirectory(capture)
   endif()
+  add_subdirectory(service)
   add_subdirectory(tests/fuzz)
   return()
 endif()

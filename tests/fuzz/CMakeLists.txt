@@ -5,7 +5,8 @@ function(mocap_add_fuzzer name)
   add_executable(${name} ${ARG_SOURCES})
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
-  target_compile_definitions(${name} PRIVATE MOCAP_DATA_DIR="${MOCAP_DATA_DIR}")
+  target_compile_definitions(${name} PRIVATE MOCAP_DATA_DIR="${MOCAP_DATA_DIR}"
+                                             MOCAP_FUZZ_TESTS_DIR="${PROJECT_SOURCE_DIR}/tests")
   target_link_libraries(${name} PRIVATE ${ARG_LINKS})
 endfunction()
 
@@ -15,3 +16,5 @@ mocap_add_fuzzer(calibration_fuzz SOURCES calibration_fuzz.cc LINKS mocap_captur
 mocap_add_fuzzer(openpose_json_fuzz SOURCES openpose_json_fuzz.cc LINKS mocap_capture)
 mocap_add_fuzzer(keypoints2d_fuzz SOURCES keypoints2d_fuzz.cc LINKS mocap_capture)
 mocap_add_fuzzer(session_fuzz SOURCES session_fuzz.cc LINKS mocap_capture)
+# A whole daemon config: YAML -> ParseConfig -> BuildInput (every file it names, the source).
+mocap_add_fuzzer(config_fuzz SOURCES config_fuzz.cc LINKS mocap_input)
