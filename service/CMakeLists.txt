@@ -42,6 +42,7 @@ mocap_add_library(mocap_input
     sources/synthetic_source.cc
     sources/zmq_source.cc
     pipeline/stats.cc
+    output/notifier.cc
     output/recorder.cc
   PUBLIC_LINKS mocap_kp2d_zmq mocap_capture mocap_ik mocap_proto cppzmq spdlog::spdlog
                Threads::Threads
@@ -59,7 +60,6 @@ mocap_add_library(mocap_service
     pipeline/ik_stage.cc
     pipeline/pose_filter.cc
     pipeline/processor.cc
-    output/notifier.cc
     output/publisher.cc
     output/skeleton_wire.cc
   PUBLIC_LINKS mocap_input mocap_client mocap_kp2d_zmq mocap_denoise mocap_capture mocap_ik
