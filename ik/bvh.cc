@@ -1,9 +1,10 @@
 #include "ik/bvh.h"
 
+#include <algorithm>
 #include <charconv>
-#include <functional>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "ik/input_error.h"
@@ -83,6 +84,8 @@ class BvhLexer {
   }
 
   int line() const { return token_line_; }
+  // Bytes not read yet.
+  size_t remaining() const { return text_.size() - pos_; }
 
   [[noreturn]] void Fail(const std::string& message) const {
     throw InputError(source_, token_line_, message);
@@ -220,7 +223,9 @@ std::string ReadFileText(const std::string& path) {
   return text.str();
 }
 
-Bvh ParseBvh(std::string_view text, const std::string& source) {
+namespace {
+
+Bvh Parse(std::string_view text, const std::string& source, bool require_frames) {
   BvhLexer lex(text, source);
   lex.ExpectKeyword("HIERARCHY");
   lex.ExpectKeyword("ROOT");
@@ -250,6 +255,7 @@ Bvh ParseBvh(std::string_view text, const std::string& source) {
   const double frames = lex.ExpectNumber("frame count");
   if (frames < 0 || frames != std::floor(frames) || frames > 1e8)
     lex.Fail("frame count must be a non-negative integer");
+  if (require_frames && frames == 0) lex.Fail("the clip has no frames ('Frames: 0')");
   motion.num_frames = static_cast<int>(frames);
   if (lex.Next() != "Frame") lex.Fail("missing 'Frame Time:' after 'Frames:'");
   lex.ExpectKeyword("Time:");
@@ -257,11 +263,15 @@ Bvh ParseBvh(std::string_view text, const std::string& source) {
   if (motion.frame_time_s <= 0) lex.Fail("Frame Time must be positive");
   if (!lex.AtLineEnd()) lex.Fail("unexpected text after Frame Time");
 
-  motion.values.resize(static_cast<size_t>(motion.num_frames) * motion.num_channels);
+  // 'Frames:' is only a claim: the values grow as frames are read, reserved up to what the
+  // bytes that follow can hold (every value takes a character and a separator, but the last).
+  const size_t declared = static_cast<size_t>(motion.num_frames) * motion.num_channels;
+  motion.values.reserve(std::min(declared, lex.remaining() / 2 + 1));
   for (int f = 0; f < motion.num_frames; ++f) {
     if (!lex.NextNonBlankLine())
       lex.Fail("file ends after " + std::to_string(f) + " of " + std::to_string(motion.num_frames) +
                " frames");
+    motion.values.resize(static_cast<size_t>(f + 1) * motion.num_channels);
     double* values = motion.frame(f);
     int count = 0;
     while (!lex.AtLineEnd()) {
@@ -285,7 +295,19 @@ Bvh ParseBvh(std::string_view text, const std::string& source) {
   return bvh;
 }
 
+}  // namespace
+
+Bvh ParseBvh(std::string_view text, const std::string& source) {
+  return Parse(text, source, /*require_frames=*/false);
+}
+
+Bvh ParseBvhClip(std::string_view text, const std::string& source) {
+  return WithoutOffsetPositions(Parse(text, source, /*require_frames=*/true));
+}
+
 Bvh ReadBvh(const std::string& path) { return ParseBvh(ReadFileText(path), path); }
+
+Bvh ReadBvhClip(const std::string& path) { return ParseBvhClip(ReadFileText(path), path); }
 
 std::string FormatBvh(const Skeleton& skeleton, const Motion& motion) {
   if (motion.num_channels != skeleton.num_channels())
@@ -318,28 +340,14 @@ void WriteBvh(const std::string& path, const Skeleton& skeleton, const Motion& m
   if (!out) throw InputError(path, "write failed");
 }
 
-Bvh RotationsOnly(const Bvh& bvh) {
+namespace {
+
+// `bvh` without the position channels of the joints marked in `drop`, with `offsets` as the
+// joints' OFFSETs.
+Bvh WithoutPositions(const Bvh& bvh, const std::vector<bool>& drop,
+                     const std::vector<Eigen::Vector3d>& offsets) {
   const Skeleton& s = bvh.skeleton;
   const Motion& m = bvh.motion;
-  std::vector<bool> drop(s.num_joints(), false);
-  std::vector<Eigen::Vector3d> offsets(s.num_joints());
-  for (int j = 0; j < s.num_joints(); ++j) {
-    offsets[j] = s.offset(j);
-    const JointChannels& layout = s.channels(j);
-    if (j == 0 || !layout.has_position()) continue;
-    bool constant = true;
-    for (int f = 1; f < m.num_frames && constant; ++f) {
-      for (int a = 0; a < 3; ++a) {
-        if (std::abs(m.frame(f)[layout.position[a]] - m.frame(0)[layout.position[a]]) > 1e-9) constant = false;
-      }
-    }
-    if (!constant) continue;
-    drop[j] = true;
-    if (m.num_frames > 0) {
-      for (int a = 0; a < 3; ++a) offsets[j][a] = m.frame(0)[layout.position[a]];
-    }
-  }
-
   RawSkeleton raw = s.WithOffsets(offsets).ToRaw();
   std::vector<int> kept;  // old channel indices kept, in new order
   std::function<void(RawJoint&, int&)> strip = [&](RawJoint& joint, int& j) {
@@ -370,6 +378,57 @@ Bvh RotationsOnly(const Bvh& bvh) {
     for (size_t c = 0; c < kept.size(); ++c) out.motion.frame(f)[c] = m.frame(f)[kept[c]];
   }
   return out;
+}
+
+}  // namespace
+
+Bvh RotationsOnly(const Bvh& bvh) {
+  const Skeleton& s = bvh.skeleton;
+  const Motion& m = bvh.motion;
+  std::vector<bool> drop(s.num_joints(), false);
+  std::vector<Eigen::Vector3d> offsets(s.num_joints());
+  for (int j = 0; j < s.num_joints(); ++j) {
+    offsets[j] = s.offset(j);
+    const JointChannels& layout = s.channels(j);
+    if (j == 0 || !layout.has_position()) continue;
+    bool constant = true;
+    for (int f = 1; f < m.num_frames && constant; ++f) {
+      for (int a = 0; a < 3; ++a) {
+        if (std::abs(m.frame(f)[layout.position[a]] - m.frame(0)[layout.position[a]]) > 1e-9) constant = false;
+      }
+    }
+    if (!constant) continue;
+    drop[j] = true;
+    if (m.num_frames > 0) {
+      for (int a = 0; a < 3; ++a) offsets[j][a] = m.frame(0)[layout.position[a]];
+    }
+  }
+  return WithoutPositions(bvh, drop, offsets);
+}
+
+Bvh WithoutOffsetPositions(const Bvh& bvh) {
+  const Skeleton& s = bvh.skeleton;
+  const Motion& m = bvh.motion;
+  if (m.num_frames == 0) return bvh;
+  constexpr double kTolerance = 1e-4;  // file units; exporters print both in ~6 digits
+  std::vector<bool> drop(s.num_joints(), false);
+  std::vector<Eigen::Vector3d> offsets(s.num_joints());
+  bool any = false;
+  for (int j = 0; j < s.num_joints(); ++j) {
+    offsets[j] = s.offset(j);
+    const JointChannels& layout = s.channels(j);
+    if (j == 0 || layout.count == 0) continue;
+    if (!layout.has_position()) return bvh;  // not a file with positions on every joint
+    bool at_offset = true;
+    for (int f = 0; f < m.num_frames && at_offset; ++f) {
+      for (int a = 0; a < 3; ++a) {
+        if (!(std::abs(m.frame(f)[layout.position[a]] - offsets[j][a]) <= kTolerance)) at_offset = false;
+      }
+    }
+    drop[j] = at_offset;
+    any = any || at_offset;
+  }
+  return any ? WithoutPositions(bvh, drop, offsets) : bvh;
 }
 
 }  // namespace mocap

@@ -124,7 +124,7 @@ ProcessInputs LoadInputs(const ProcessArgs& a) {
     throw InputError("--layout", "unknown layout '" + a.layout + "' (" + KnownKeypointLayouts() + ")");
   std::string skeleton_path = a.skeleton;
   if (skeleton_path.empty()) skeleton_path = BundledDataDir() + "/clips/walk_normal.bvh";
-  in.skeleton_file = ReadBvh(skeleton_path);
+  in.skeleton_file = WithoutOffsetPositions(ReadBvh(skeleton_path));
   std::string map_path = a.map;
   if (map_path.empty()) {
     std::string lower;

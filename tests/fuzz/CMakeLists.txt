@@ -5,7 +5,8 @@ function(mocap_add_fuzzer name)
   add_executable(${name} ${ARG_SOURCES})
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
-  target_compile_definitions(${name} PRIVATE MOCAP_DATA_DIR="${MOCAP_DATA_DIR}")
+  target_compile_definitions(${name} PRIVATE MOCAP_DATA_DIR="${MOCAP_DATA_DIR}"
+                                             MOCAP_FUZZ_TESTS_DIR="${PROJECT_SOURCE_DIR}/tests")
   target_link_libraries(${name} PRIVATE ${ARG_LINKS})
 endfunction()
 
@@ -15,8 +16,10 @@ mocap_add_fuzzer(calibration_fuzz SOURCES calibration_fuzz.cc LINKS mocap_captur
 mocap_add_fuzzer(openpose_json_fuzz SOURCES openpose_json_fuzz.cc LINKS mocap_capture)
 mocap_add_fuzzer(keypoints2d_fuzz SOURCES keypoints2d_fuzz.cc LINKS mocap_capture)
 mocap_add_fuzzer(session_fuzz SOURCES session_fuzz.cc LINKS mocap_capture)
+# A whole daemon config: YAML -> ParseConfig -> BuildInput (every file it names, the source).
+mocap_add_fuzzer(config_fuzz SOURCES config_fuzz.cc LINKS mocap_input)
 
-# The viewer's parsing of client messages and HTTP resources (service/output/viewer), built alone.
-add_subdirectory(${PROJECT_SOURCE_DIR}/service/output/viewer ${CMAKE_CURRENT_BINARY_DIR}/viewer)
-target_compile_options(mocap_viewer_request PRIVATE -fsanitize=fuzzer-no-link)  # coverage
+# The viewer's parsing of client messages and HTTP resources (service/output/viewer, which
+# service/CMakeLists.txt adds before the fuzz build stops), instrumented for coverage.
+target_compile_options(mocap_viewer_request PRIVATE -fsanitize=fuzzer-no-link)
 mocap_add_fuzzer(viewer_request_fuzz SOURCES viewer_request_fuzz.cc LINKS mocap_viewer_request)

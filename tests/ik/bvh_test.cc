@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <regex>
 
 #include "ik/fk.h"
@@ -96,6 +97,56 @@ TEST(ReadBvh, ExtraFrameLinesAreAnError) {
   EXPECT_THROW(ParseBvh(text, "extra.bvh"), InputError);
 }
 
+// tiny.bvh's hierarchy (lines 1-25) with another motion header.
+std::string TinyWithFrames(const std::string& frames) {
+  const std::string base = ReadFileText(DataPath("bvh/tiny.bvh"));
+  return base.substr(0, base.find("Frames:")) + "Frames: " + frames + "\nFrame Time: 0.0333333\n";
+}
+
+TEST(ReadBvh, AFrameCountBeyondWhatTheFileHoldsIsAnInputError) {
+  // 99,999,999 frames of 12 values declared, none there: an error naming the file and the
+  // last line, not the ~9.6 GB the header asks for (std::bad_alloc).
+  try {
+    ParseBvh(TinyWithFrames("99999999"), "huge.bvh");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), "huge.bvh");
+    EXPECT_EQ(e.line(), 27);
+    EXPECT_NE(std::string(e.what()).find("file ends after 0 of 99999999 frames"), std::string::npos)
+        << e.what();
+  }
+  // Frames that are there still read, whatever the count says beyond them.
+  try {
+    ParseBvh(TinyWithFrames("99999999") + "1 2 3 0 0 0 0 0 0 0 0 0\n", "huge.bvh");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("file ends after 1 of 99999999 frames"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(ReadBvhClip, AClipWithNoFramesIsRefusedNamingFileAndLine) {
+  const std::string text = TinyWithFrames("0");
+  EXPECT_EQ(ParseBvh(text, "skeleton.bvh").motion.num_frames, 0);  // a skeleton: fine
+  try {
+    ParseBvhClip(text, "empty.bvh");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), "empty.bvh");
+    EXPECT_EQ(e.line(), 26);
+    EXPECT_NE(std::string(e.what()).find("no frames"), std::string::npos) << e.what();
+  }
+  const std::string path = testing::TempDir() + "/no_frames.bvh";
+  { std::ofstream(path) << text; }
+  try {
+    ReadBvhClip(path);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), path);
+  }
+  EXPECT_EQ(ReadBvhClip(DataPath("bvh/tiny.bvh")).motion.num_frames, 2);
+}
+
 TEST(ReadBvh, GarbageNeverCrashes) {
   const std::string base = ReadFileText(DataPath("bvh/tiny.bvh"));
   // Every prefix of a valid file is either rejected with an InputError or (only the whole
@@ -169,6 +220,38 @@ TEST(RotationsOnly, DropsConstantPositionChannelsLosslessly) {
     ForwardKinematics(s, paper.motion.frame(f), &b);
     for (int j = 0; j < s.num_joints(); ++j) EXPECT_LT((a.position[j] - b.position[j]).norm(), 1e-9);
   }
+}
+
+TEST(WithoutOffsetPositions, PositionsOnEveryJointHoldingTheOffsetAreTheSameSkeleton) {
+  const Bvh original = ReadBvh(DataPath("bvh/wave_left_original_20f.bvh"));
+  ASSERT_EQ(original.skeleton.num_channels(), 22 * 6);
+  const Bvh bound = ReadBvhClip(DataPath("bvh/wave_left_original_20f.bvh"));
+  const Bvh paper = RotationsOnly(original);
+  ASSERT_EQ(bound.skeleton.num_channels(), 6 + 6 + 20 * 3);
+  for (int j = 0; j < paper.skeleton.num_joints(); ++j) {
+    EXPECT_EQ(bound.skeleton.channel_types(j), paper.skeleton.channel_types(j));
+    EXPECT_EQ(bound.skeleton.offset(j), original.skeleton.offset(j));  // offsets kept
+  }
+  WorldPose a, b;
+  for (int f = 0; f < original.motion.num_frames; ++f) {
+    ForwardKinematics(original.skeleton, original.motion.frame(f), &a);
+    ForwardKinematics(bound.skeleton, bound.motion.frame(f), &b);
+    for (int j = 0; j < original.skeleton.num_joints(); ++j)
+      EXPECT_LT((a.position[j] - b.position[j]).norm(), 1e-3);
+  }
+  // A file in the usual layout is left alone, even where RotationsOnly would change it.
+  Bvh still = ReadBvh(DataPath("bvh/bow_active_30f.bvh"));
+  const JointChannels& hips = still.skeleton.channels(still.skeleton.Find("Hips"));
+  ASSERT_TRUE(hips.has_position());
+  for (int f = 0; f < still.motion.num_frames; ++f)
+    for (int axis = 0; axis < 3; ++axis) still.motion.frame(f)[hips.position[axis]] = 1.0;
+  EXPECT_EQ(WithoutOffsetPositions(still).skeleton.num_channels(), still.skeleton.num_channels());
+  EXPECT_LT(RotationsOnly(still).skeleton.num_channels(), still.skeleton.num_channels());
+  // A position that is constant but not the offset is motion: kept.
+  Bvh moved = original;
+  const JointChannels& spine = moved.skeleton.channels(moved.skeleton.Find("Spine"));
+  for (int f = 0; f < moved.motion.num_frames; ++f) moved.motion.frame(f)[spine.position[1]] += 2.0;
+  EXPECT_EQ(WithoutOffsetPositions(moved).skeleton.num_channels(), 6 + 6 + 20 * 3 + 3);
 }
 
 }  // namespace

@@ -4,12 +4,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
 #include "capture/session.h"
+#include "ik/bvh.h"
 #include "session.pb.h"
 #include "tests/service/cli/run_command.h"
 #include "tests/service/daemon_fixture.h"
@@ -57,6 +59,64 @@ TEST(MocapdMain, CheckConfigAcceptsAValidFileAndTheDefault) {
       RunCommand(std::string(MOCAPD_EXECUTABLE) + " --print-default-config > " + defaults);
   EXPECT_EQ(print.status, 0);
   EXPECT_EQ(RunCommand(std::string(MOCAPD_EXECUTABLE) + " --check-config " + defaults).status, 0);
+}
+
+// The bundled-style clip's header with 'Frames: 0' (the bvh source divided by it: SIGFPE).
+TEST(MocapdMain, ABvhClipWithNoFramesIsRefusedNamingTheFile) {
+  const std::string text = mocap::ReadFileText(mocap::test::DataPath("bvh/walk_turn_left_90f.bvh"));
+  const std::string hierarchy = text.substr(0, text.find("Frames:"));
+  const std::string clip = WriteTemp("no_frames.bvh", hierarchy + "Frames: 0\nFrame Time: 0.0333333\n");
+  const std::string frames_line =
+      std::to_string(std::count(hierarchy.begin(), hierarchy.end(), '\n') + 1);
+  const std::string config = WriteTemp("no_frames.yaml", "input:\n  source: bvh\n  bvh:\n    clip: " +
+                                                             clip + "\nfilter:\n  kind: none\n");
+  for (const char* flag : {" --check-config ", " --duration 2 --config "}) {
+    const CommandResult run = RunCommand(std::string(MOCAPD_EXECUTABLE) + flag + config);
+    EXPECT_EQ(run.status, 1) << run.output;
+    EXPECT_NE(run.output.find(clip + ":" + frames_line +
+                              ": field 'input.bvh.clip': the clip has no frames"),
+              std::string::npos)
+        << run.output;
+  }
+}
+
+// A replayed session with a corrupt record: the input ends there, and the run is no success.
+TEST(MocapdMain, ASourceThatFailsExitsNonZeroSayingWhy) {
+  const std::string dir = mocap::test::TempDir("mocapd_main_corrupt");
+  mocap::Config record = mocap::test::SyntheticConfig();
+  record.input.synthetic.realtime = false;
+  record.input.synthetic.max_frames = 40;
+  record.recording.enabled = true;
+  record.recording.dir = dir;
+  {
+    mocap::Daemon daemon(record);
+    daemon.Start();
+    ASSERT_TRUE(daemon.WaitFinished(60000));
+    daemon.Stop();
+  }
+  std::string session;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) session = e.path().string();
+  ASSERT_FALSE(session.empty());
+  // The last record's last payload byte (its 4-byte checksum follows): a checksum mismatch.
+  {
+    std::fstream f(session, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(-5, std::ios::end);
+    const char byte = static_cast<char>(f.get() ^ 0x55);
+    f.seekp(-5, std::ios::end);
+    f.put(byte);
+  }
+  const std::string config =
+      WriteTemp("corrupt.yaml", "input:\n  source: replay\n  replay:\n    files: [" + session +
+                                    "]\n    fast: true\n"
+                                    "publish:\n  data_endpoint: 'tcp://127.0.0.1:*'\n"
+                                    "  control_endpoint: 'tcp://127.0.0.1:*'\n");
+  const CommandResult run =
+      RunCommand(std::string(MOCAPD_EXECUTABLE) + " --duration 60 --config " + config);
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find("mocapd: source replay: " + session + ": byte "), std::string::npos)
+      << run.output;
+  EXPECT_NE(run.output.find("corrupt record (checksum mismatch)"), std::string::npos)
+      << run.output;
 }
 
 TEST(MocapdMain, SigtermStopsCleanlyAndClosesTheRecording) {

@@ -4,11 +4,15 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "capture/session.h"
+#include "ik/bvh.h"
+#include "ik/input_error.h"
 #include "service/daemon.h"
 #include "service/output/recorder.h"
 #include "session.pb.h"
+#include "tests/service/cli/run_command.h"
 #include "tests/service/test_util.h"
 
 namespace mocap {
@@ -115,6 +119,97 @@ TEST(ReplaySource, RotatedFilesReplayInOrder) {
   // Without the first part the replay starts mid-stream: it cannot match.
   auto partial = Replay(std::vector<std::string>(files.begin() + 1, files.end()), true);
   EXPECT_FALSE(partial->verifier()->ok());
+}
+
+// A corrupt record ends the replay: the daemon says why (status, source_error), the verifier
+// stops at it, `mocap status` prints it.
+TEST(ReplaySource, ACorruptRecordIsASourceErrorInTheStatus) {
+  Config config = test::SyntheticConfig();
+  config.input.synthetic.realtime = false;
+  config.input.synthetic.max_frames = 30;
+  const std::vector<std::string> files = Record(config, test::TempDir("corrupt"));
+  ASSERT_EQ(files.size(), 1u);
+  {
+    // The last record's last payload byte (its 4-byte checksum follows).
+    std::fstream f(files[0], std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(-5, std::ios::end);
+    const char byte = static_cast<char>(f.get() ^ 0x55);
+    f.seekp(-5, std::ios::end);
+    f.put(byte);
+  }
+  Config replay = test::SyntheticConfig();
+  replay.input.source = SourceKind::kReplay;
+  replay.input.replay.files = files;
+  replay.input.replay.fast = true;
+  Daemon daemon(replay);
+  daemon.Start();
+  ASSERT_TRUE(daemon.WaitFinished(60000));
+  const std::string expected = "source replay: " + files[0] + ": byte ";
+  EXPECT_EQ(daemon.source_error().rfind(expected, 0), 0u) << daemon.source_error();
+  EXPECT_NE(daemon.source_error().find("corrupt record (checksum mismatch)"), std::string::npos);
+  EXPECT_EQ(daemon.GetStatus().source_error(), daemon.source_error());
+  EXPECT_NE(daemon.verifier()->error().find("checksum mismatch"), std::string::npos);
+  EXPECT_FALSE(daemon.verifier()->ok());
+  const test::CommandResult run =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " status --control-endpoint " +
+                       daemon.control_endpoint());
+  EXPECT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("input stopped: " + expected), std::string::npos) << run.output;
+  daemon.Stop();
+}
+
+// A session without a frame rate is refused (it was replayed at 30 fps, whatever it was).
+TEST(ReplaySource, ASessionWithoutAFrameRateIsRefused) {
+  const std::string dir = test::TempDir("no_rate");
+  Config config = test::SyntheticConfig();
+  config.input.synthetic.realtime = false;
+  config.input.synthetic.max_frames = 3;
+  const std::vector<std::string> files = Record(config, dir + "/rec");
+  ASSERT_EQ(files.size(), 1u);
+  SessionHeader header = ReadSessionSetup(files[0]).header;
+  header.frame_rate_hz = 0;
+  const std::string rateless = dir + "/rateless.mocap";
+  { SessionWriter writer(rateless, header); }
+  Config replay = test::SyntheticConfig();
+  replay.input.source = SourceKind::kReplay;
+  replay.input.replay.files = {rateless};
+  try {
+    Daemon daemon(replay);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(rateless + ": field 'input.replay.files': "),
+              std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("no frame rate"), std::string::npos) << e.what();
+  }
+}
+
+// The session keeps the skeleton file's own frame time with its rest pose (it wrote 30 fps
+// whatever the file said).
+TEST(ReplaySource, TheSessionsRestPoseKeepsTheSkeletonFilesFrameTime) {
+  const std::string dir = test::TempDir("rest_pose_rate");
+  const std::string text = ReadFileText(test::DataPath("bvh/walk_turn_left_90f.bvh"));
+  const std::string hierarchy = text.substr(0, text.find("Frames:"));
+  const size_t first = text.find('\n', text.find("Frame Time:")) + 1;
+  const std::string first_frame = text.substr(first, text.find('\n', first) + 1 - first);
+  for (const bool with_frame : {true, false}) {
+    const std::string skeleton = dir + (with_frame ? "/60fps.bvh" : "/60fps_no_frames.bvh");
+    std::ofstream(skeleton) << hierarchy << "Frames: " << (with_frame ? "1" : "0")
+                            << "\nFrame Time:\t0.0166667\n"
+                            << (with_frame ? first_frame : "");
+    Config config = test::SyntheticConfig();
+    config.input.synthetic.realtime = false;
+    config.input.synthetic.max_frames = 5;
+    config.skeleton.bvh = skeleton;
+    const std::vector<std::string> files =
+        Record(config, dir + (with_frame ? "/rec" : "/rec_no_frames"));
+    ASSERT_EQ(files.size(), 1u);
+    const std::string stored = ReadSessionSetup(files[0]).header.skeleton_bvh;
+    EXPECT_NE(stored.find("Frame Time:\t0.0166667\n"), std::string::npos) << stored;
+    const Bvh rest = ParseBvh(stored, "stored");
+    EXPECT_DOUBLE_EQ(rest.motion.frame_time_s, 0.0166667);
+    EXPECT_EQ(rest.motion.num_frames, with_frame ? 1 : 0);
+  }
 }
 
 }  // namespace
