@@ -109,11 +109,81 @@ Eigen::Vector3d MeanHorizontal(const std::vector<Eigen::Vector3d>& path) {
   return mean;
 }
 
+// The realistic detector's error factor of a keypoint, by its name.
+double KeypointFactor(const std::string& n, const SynthKeypointFactors& f) {
+  if (Contains(n, "wrist")) return f.wrist;
+  if (Contains(n, "elbow")) return f.elbow;
+  if (Contains(n, "shoulder")) return f.shoulder;
+  if (Contains(n, "hip")) return f.hip;
+  if (Contains(n, "knee")) return f.knee;
+  if (Contains(n, "ankle")) return f.ankle;
+  if (Contains(n, "toe") || Contains(n, "heel")) return f.foot;
+  if (Contains(n, "nose") || Contains(n, "eye") || Contains(n, "ear") || n == "head" ||
+      n == "neck")
+    return f.face;
+  return 1.0;
+}
+
+// Parameters (s on p0-p1, t on q0-q1, both clamped to [0, 1]) of the closest points of two
+// segments.
+void ClosestOnSegments(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                       const Eigen::Vector3d& q0, const Eigen::Vector3d& q1, double* s,
+                       double* t) {
+  const Eigen::Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  constexpr double kEps = 1e-12;
+  if (a <= kEps && e <= kEps) {
+    *s = *t = 0.0;
+    return;
+  }
+  if (a <= kEps) {
+    *s = 0.0;
+    *t = std::clamp(f / e, 0.0, 1.0);
+    return;
+  }
+  const double c = d1.dot(r);
+  if (e <= kEps) {
+    *t = 0.0;
+    *s = std::clamp(-c / a, 0.0, 1.0);
+    return;
+  }
+  const double b = d1.dot(d2), denom = a * e - b * b;
+  *s = denom > kEps ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+  *t = (b * *s + f) / e;
+  if (*t < 0.0) {
+    *t = 0.0;
+    *s = std::clamp(-c / a, 0.0, 1.0);
+  } else if (*t > 1.0) {
+    *t = 1.0;
+    *s = std::clamp((b - c) / a, 0.0, 1.0);
+  }
+}
+
 }  // namespace
 
+const char* SynthDetectorName(SynthDetector detector) {
+  return detector == SynthDetector::kWhite ? "white" : "realistic";
+}
+
+std::optional<SynthDetector> ParseSynthDetector(const std::string& name) {
+  if (name == "white") return SynthDetector::kWhite;
+  if (name == "realistic") return SynthDetector::kRealistic;
+  return std::nullopt;
+}
+
 struct SyntheticRig::CameraStreams {
-  std::mt19937_64 noise, dropout, swap, drop, jitter;
+  std::mt19937_64 noise, dropout, swap, drop, jitter, realistic;
   int swap_left = 0;
+  // Realistic detector: the offset's direction, and per (person, keypoint) the drift (in
+  // units of its sigma) and the gross error under way.
+  Eigen::Vector2d offset_direction = Eigen::Vector2d::UnitX();
+  std::vector<Eigen::Vector2d> drift;
+  std::vector<Eigen::Vector2d> gross_px;
+  std::vector<int> gross_left;
+  // Occlusion episodes: 0 visible, 1 hidden and reported, 2 hidden and dropped (decided when
+  // the episode starts, kept until it ends: a detector misses a hidden point for a while).
+  std::vector<uint8_t> occlusion;
+  bool drift_started = false;
 };
 
 void RingRigConfig::Check() const {
@@ -165,6 +235,35 @@ Rig MakeRingRig(const RingRigConfig& config) {
 }
 
 void SynthNoiseConfig::Check() const {
+  if (!(noise_scale > 0.0) || !std::isfinite(noise_scale))
+    throw InputError(kSource, "noise_scale: must be a finite number > 0");
+  if (!(error_height_frac > 0.0) || !std::isfinite(error_height_frac))
+    throw InputError(kSource, "error_height_frac: must be a finite number > 0");
+  if (!(drift_time_s > 0.0) || !std::isfinite(drift_time_s))
+    throw InputError(kSource, "drift_time_s: must be a finite number > 0 (seconds)");
+  CheckProbability(drift_share, "drift_share");
+  const SynthKeypointFactors& f = keypoint_factors;
+  for (const auto& [value, name] :
+       {std::pair{f.face, "face"}, {f.shoulder, "shoulder"}, {f.elbow, "elbow"},
+        {f.wrist, "wrist"}, {f.hip, "hip"}, {f.knee, "knee"}, {f.ankle, "ankle"},
+        {f.foot, "foot"}})
+    CheckNonNegative(value, std::string("keypoint_factors.") + name);
+  CheckNonNegative(offset_front_frac, "offset_front_frac");
+  CheckNonNegative(offset_back_frac, "offset_back_frac");
+  CheckProbability(gross_rate, "gross_rate");
+  if (gross_max_frames < 1) throw InputError(kSource, "gross_max_frames: must be at least 1");
+  CheckNonNegative(gross_min_frac, "gross_min_frac");
+  CheckNonNegative(gross_max_frac, "gross_max_frac");
+  if (gross_max_frac < gross_min_frac)
+    throw InputError(kSource, "gross_max_frac: must not be below gross_min_frac");
+  CheckProbability(occluded_drop_prob, "occluded_drop_prob");
+  CheckNonNegative(occluded_error_factor, "occluded_error_factor");
+  CheckProbability(occluded_confidence_factor, "occluded_confidence_factor");
+  CheckNonNegative(torso_radius_m, "torso_radius_m");
+  CheckNonNegative(limb_radius_m, "limb_radius_m");
+  CheckProbability(confidence_mean, "confidence_mean");
+  CheckNonNegative(confidence_spread, "confidence_spread");
+  CheckNonNegative(confidence_error_slope, "confidence_error_slope");
   CheckNonNegative(pixel_sigma_px, "pixel_sigma_px");
   CheckNonNegative(sigma_spread, "sigma_spread");
   if (!(confidence_sigma_px >= 0.0))
@@ -192,6 +291,16 @@ SynthNoiseConfig SynthNoiseConfig::None() {
   n.frame_drop_prob = 0.0;
   n.latency_ms = 0.0;
   n.jitter_ms = 0.0;
+  return n;
+}
+
+SynthNoiseConfig SynthNoiseConfig::Realistic() {
+  SynthNoiseConfig n;
+  n.detector = SynthDetector::kRealistic;
+  // A detector that reports every keypoint (BlazePose does, with a visibility): few dropouts,
+  // and swaps as rare as the take's gross errors allow.
+  n.dropout_prob = kRealisticDropoutProb;
+  n.swap_prob = kRealisticSwapProb;
   return n;
 }
 
@@ -280,8 +389,10 @@ SyntheticRig::SyntheticRig(SynthMotion subject, std::optional<SynthMotion> distr
     Precompute(*distractor_, Eigen::Vector3d::Zero(), &distractor_kp_);
   }
   limbs_ = Limbs(layout());
+  SetUpRealistic();
 
   streams_.resize(rig_.size());
+  const int K = layout().size();
   for (int c = 0; c < rig_.size(); ++c) {
     CameraStreams& st = streams_[c];
     st.noise.seed(StreamSeed(config_.seed, c, 0));
@@ -289,8 +400,52 @@ SyntheticRig::SyntheticRig(SynthMotion subject, std::optional<SynthMotion> distr
     st.swap.seed(StreamSeed(config_.seed, c, 2));
     st.drop.seed(StreamSeed(config_.seed, c, 3));
     st.jitter.seed(StreamSeed(config_.seed, c, 4));
+    st.realistic.seed(StreamSeed(config_.seed, c, 6));
+    std::mt19937_64 direction(StreamSeed(config_.seed, c, 7));
+    const double angle = 2.0 * kPi * Uniform(direction);
+    st.offset_direction = Eigen::Vector2d(std::cos(angle), std::sin(angle));
+    st.drift.assign(2 * K, Eigen::Vector2d::Zero());
+    st.gross_px.assign(2 * K, Eigen::Vector2d::Zero());
+    st.gross_left.assign(2 * K, 0);
+    st.occlusion.assign(2 * K, 0);
   }
   spike_rng_.seed(StreamSeed(config_.seed, -1, 5));
+}
+
+void SyntheticRig::SetUpRealistic() {
+  const KeypointLayout& l = layout();
+  const SynthNoiseConfig& nc = config_.noise;
+  keypoint_factor_.resize(l.size());
+  for (int k = 0; k < l.size(); ++k)
+    keypoint_factor_[k] = KeypointFactor(l.keypoints[k], nc.keypoint_factors);
+  auto find = [&](const char* name) {
+    const auto it = std::find(l.keypoints.begin(), l.keypoints.end(), name);
+    return it == l.keypoints.end() ? -1 : static_cast<int>(it - l.keypoints.begin());
+  };
+  left_hip_ = find("left_hip");
+  right_hip_ = find("right_hip");
+  left_shoulder_ = find("left_shoulder");
+  right_shoulder_ = find("right_shoulder");
+  // Bones between keypoints (both ends present): limbs, torso sides and centre, head.
+  auto add = [&](int a1, int a2, int b1, int b2, double radius_m) {
+    if (a1 < 0 || a2 < 0 || b1 < 0 || b2 < 0) return;
+    capsules_.push_back({a1, a2, b1, b2, radius_m});
+  };
+  auto bone = [&](const char* a, const char* b, double radius_m) {
+    add(find(a), find(a), find(b), find(b), radius_m);
+  };
+  for (const char* side : {"left_", "right_"}) {
+    const std::string s(side);
+    bone((s + "shoulder").c_str(), (s + "elbow").c_str(), nc.limb_radius_m);
+    bone((s + "elbow").c_str(), (s + "wrist").c_str(), nc.limb_radius_m);
+    bone((s + "hip").c_str(), (s + "knee").c_str(), nc.limb_radius_m * 1.4);
+    bone((s + "knee").c_str(), (s + "ankle").c_str(), nc.limb_radius_m);
+    bone((s + "shoulder").c_str(), (s + "hip").c_str(), nc.torso_radius_m * 0.6);
+  }
+  add(left_shoulder_, right_shoulder_, left_hip_, right_hip_, nc.torso_radius_m);
+  bone("neck", "head", nc.torso_radius_m * 0.75);
+  camera_centres_.clear();
+  for (const Camera& c : rig_.cameras) camera_centres_.push_back(c.Centre());
 }
 
 SyntheticRig::~SyntheticRig() = default;
@@ -344,17 +499,9 @@ void SyntheticRig::StepSpikes() {
   spikes_.push_back(s);
 }
 
-bool SyntheticRig::Next(SynthFrame* out) {
-  const int clip_n = clip_frames();
-  if (!config_.loop && next_frame_ >= clip_n) return false;
-  const int64_t i = next_frame_++;
-  const int f = static_cast<int>(i % clip_n);
-  const SynthNoiseConfig& nc = config_.noise;
-  const double confidence_sigma = nc.confidence_sigma();
-  const KeypointLayout& l = layout();
-  const int K = l.size();
+const std::vector<Eigen::Vector3d>* SyntheticRig::BeginFrame(int64_t i, int f, SynthFrame* out) {
+  const int K = layout().size();
   const int C = rig_.size();
-
   out->frame_number = i;
   out->capture_time_ns =
       config_.start_time_ns +
@@ -368,56 +515,242 @@ bool SyntheticRig::Next(SynthFrame* out) {
 
   StepSpikes();
   out->active_spikes = static_cast<int>(spikes_.size());
+  if (!distractor_) return nullptr;
+  const double t = i * subject_.bvh.motion.frame_time_s;
+  const int dn = distractor_->bvh.motion.num_frames;
+  // Half a clip ahead, so the same clip as distractor shows a different pose.
+  const size_t df =
+      static_cast<size_t>((std::llround(t / distractor_->bvh.motion.frame_time_s) + dn / 2) % dn);
+  Eigen::Vector3d shift = subject_root_m_[f] - distractor_root_m_[df];
+  shift.y() = 0.0;
+  shift += distractor_offset_m_;
+  distractor_points_.resize(K);
+  for (int k = 0; k < K; ++k) distractor_points_[k] = distractor_kp_[df][k] + shift;
+  return &distractor_points_;
+}
 
-  const std::vector<Eigen::Vector3d>* distractor = nullptr;
-  if (distractor_) {
-    const double t = i * subject_.bvh.motion.frame_time_s;
-    const int dn = distractor_->bvh.motion.num_frames;
-    // Half a clip ahead, so the same clip as distractor shows a different pose.
-    const size_t df =
-        static_cast<size_t>((std::llround(t / distractor_->bvh.motion.frame_time_s) + dn / 2) % dn);
-    Eigen::Vector3d shift = subject_root_m_[f] - distractor_root_m_[df];
-    shift.y() = 0.0;
-    shift += distractor_offset_m_;
-    distractor_points_.resize(K);
-    for (int k = 0; k < K; ++k) distractor_points_[k] = distractor_kp_[df][k] + shift;
-    distractor = &distractor_points_;
+bool SyntheticRig::StepView(int c, const SynthFrame& frame, CameraFrame2D* view,
+                            uint8_t* delivered) {
+  const SynthNoiseConfig& nc = config_.noise;
+  CameraStreams& st = streams_[c];
+  view->camera = c;
+  view->frame_number = frame.frame_number;
+  view->capture_time_ns = frame.capture_time_ns;
+  // Frame drop and arrival: one draw each per frame.
+  *delivered = Uniform(st.drop) >= nc.frame_drop_prob;
+  const double jitter = Normal(st.jitter);
+  const double arrival_ms = std::max(0.0, nc.latency_ms + nc.jitter_ms * jitter);
+  view->arrival_time_ns =
+      frame.capture_time_ns + static_cast<int64_t>(std::llround(arrival_ms * 1e6));
+  // Swap state: two draws per frame.
+  const double swap_start = Uniform(st.swap);
+  const double swap_length = Uniform(st.swap);
+  if (st.swap_left == 0 && swap_start < nc.swap_prob) {
+    st.swap_left =
+        1 + std::min(static_cast<int>(swap_length * nc.swap_max_frames), nc.swap_max_frames - 1);
   }
+  const bool swapped = st.swap_left > 0;
+  if (swapped) --st.swap_left;
+  return swapped;
+}
+
+void SyntheticRig::WhiteKeypoints(int c, int person, const std::vector<Eigen::Vector2d>& px,
+                                  const std::vector<double>& depth, SynthFrame* out) {
+  const SynthNoiseConfig& nc = config_.noise;
+  const Camera& cam = rig_.cameras[c];
+  CameraStreams& st = streams_[c];
+  const double confidence_sigma = nc.confidence_sigma();
+  const int K = layout().size();
+  Span<Keypoint2D> kp = out->views[c].person(person);
+  for (int k = 0; k < K; ++k) {
+    // Fixed draws per keypoint: two for the noise, one for its spread, one for dropout.
+    const double n1 = Normal(st.noise), n2 = Normal(st.noise), spread = Normal(st.noise);
+    const double u_drop = Uniform(st.dropout);
+    uint8_t& flags = out->corruption[static_cast<size_t>(c) * K + k];
+    const double sigma = nc.noise_scale * nc.pixel_sigma_px * std::max(depth[k], 0.0) /
+                         radius_m_ * std::exp(nc.sigma_spread * spread);
+    const double x = px[k].x() + sigma * n1;
+    const double y = px[k].y() + sigma * n2;
+    if (!std::isfinite(x) || !std::isfinite(y) || !(depth[k] > 0.0) || !cam.InImage(x, y)) {
+      kp[k] = Keypoint2D{};
+      if (person == 0) flags |= kSynthOutOfImage;
+      continue;
+    }
+    if (u_drop < nc.dropout_prob) {
+      kp[k] = Keypoint2D{};
+      if (person == 0) flags |= kSynthDropout;
+      continue;
+    }
+    const double confidence = std::max(
+        0.01, std::exp(-sigma * sigma / (2.0 * confidence_sigma * confidence_sigma)));
+    kp[k] = Keypoint2D{static_cast<float>(x), static_cast<float>(y),
+                       static_cast<float>(confidence)};
+  }
+}
+
+double SyntheticRig::ImageHeightPx(const std::vector<Eigen::Vector2d>& px,
+                                   const std::vector<double>& depth) const {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (size_t k = 0; k < px.size(); ++k) {
+    if (!(depth[k] > 0.0) || !std::isfinite(px[k].y())) continue;
+    lo = std::min(lo, px[k].y());
+    hi = std::max(hi, px[k].y());
+  }
+  return hi > lo ? std::max(hi - lo, 1.0) : 1.0;
+}
+
+bool SyntheticRig::Occluded(int c, const std::vector<Eigen::Vector3d>& points, int k) const {
+  const Eigen::Vector3d& origin = camera_centres_[c];
+  const Eigen::Vector3d& p = points[k];
+  if (!p.allFinite()) return false;
+  const double length = (p - origin).norm();
+  for (const Capsule& b : capsules_) {
+    if (k == b.a1 || k == b.a2 || k == b.b1 || k == b.b2) continue;
+    const Eigen::Vector3d a = 0.5 * (points[b.a1] + points[b.a2]);
+    const Eigen::Vector3d e = 0.5 * (points[b.b1] + points[b.b2]);
+    if (!a.allFinite() || !e.allFinite()) continue;
+    double s = 0, t = 0;
+    ClosestOnSegments(origin, p, a, e, &s, &t);
+    const double distance = ((origin + s * (p - origin)) - (a + t * (e - a))).norm();
+    // The ray comes within the capsule's radius of its axis, well before the keypoint: the
+    // capsule's surface is in front of it.
+    if (distance < b.radius_m && (1.0 - s) * length > 0.75 * b.radius_m) return true;
+  }
+  return false;
+}
+
+double SyntheticRig::OffsetPx(int c, const std::vector<Eigen::Vector3d>& points,
+                              double height_px) const {
+  const SynthNoiseConfig& nc = config_.noise;
+  const double front = nc.offset_front_frac, back = nc.offset_back_frac;
+  double cos_view = 1.0;
+  if (left_hip_ >= 0 && right_hip_ >= 0 && left_shoulder_ >= 0 && right_shoulder_ >= 0) {
+    // Facing direction: (left - right) x up (Y up, right-handed).
+    const Eigen::Vector3d across = points[left_hip_] - points[right_hip_] +
+                                   points[left_shoulder_] - points[right_shoulder_];
+    Eigen::Vector3d forward = across.cross(Eigen::Vector3d::UnitY());
+    forward.y() = 0.0;
+    const Eigen::Vector3d mid = 0.5 * (points[left_hip_] + points[right_hip_]);
+    Eigen::Vector3d to_camera = camera_centres_[c] - mid;
+    to_camera.y() = 0.0;
+    if (forward.allFinite() && forward.norm() > 1e-9 && to_camera.norm() > 1e-9)
+      cos_view = forward.normalized().dot(to_camera.normalized());
+  }
+  return nc.noise_scale * height_px * (front + (back - front) * (1.0 - cos_view) / 2.0);
+}
+
+void SyntheticRig::RealisticKeypoints(int c, int person, const PersonView& pv,
+                                      SynthFrame* out) {
+  const SynthNoiseConfig& nc = config_.noise;
+  const Camera& cam = rig_.cameras[c];
+  CameraStreams& st = streams_[c];
+  const int K = layout().size();
+  const double rho = std::exp(-subject_.bvh.motion.frame_time_s / nc.drift_time_s);
+  const double innovation = std::sqrt(1.0 - rho * rho);
+  const double drift_weight = std::sqrt(nc.drift_share);
+  const double white_weight = std::sqrt(1.0 - nc.drift_share);
+  const Eigen::Vector2d offset = pv.offset_px * st.offset_direction;
+  Span<Keypoint2D> kp = out->views[c].person(person);
+  for (int k = 0; k < K; ++k) {
+    // Fixed draws per keypoint: drift (2), white (2), gross error (4), confidence, occlusion;
+    // and one for dropout.
+    const double d1 = Normal(st.realistic), d2 = Normal(st.realistic);
+    const double w1 = Normal(st.realistic), w2 = Normal(st.realistic);
+    const double g_start = Uniform(st.realistic), g_length = Uniform(st.realistic);
+    const double g_angle = Uniform(st.realistic), g_size = Uniform(st.realistic);
+    const double n_confidence = Normal(st.realistic), u_occluded = Uniform(st.realistic);
+    const double u_drop = Uniform(st.dropout);
+    const size_t state = static_cast<size_t>(person) * K + k;
+    Eigen::Vector2d& drift = st.drift[state];
+    drift = st.drift_started ? Eigen::Vector2d(rho * drift + innovation * Eigen::Vector2d(d1, d2))
+                             : Eigen::Vector2d(d1, d2);
+    if (st.gross_left[state] == 0 && g_start < nc.gross_rate) {
+      st.gross_left[state] =
+          1 + std::min(static_cast<int>(g_length * nc.gross_max_frames), nc.gross_max_frames - 1);
+      const double size = nc.noise_scale * pv.height_px *
+                          (nc.gross_min_frac + (nc.gross_max_frac - nc.gross_min_frac) * g_size);
+      st.gross_px[state] =
+          size * Eigen::Vector2d(std::cos(2.0 * kPi * g_angle), std::sin(2.0 * kPi * g_angle));
+    }
+    Eigen::Vector2d gross = Eigen::Vector2d::Zero();
+    if (st.gross_left[state] > 0) {
+      gross = st.gross_px[state];
+      --st.gross_left[state];
+    }
+
+    uint8_t& flags = out->corruption[static_cast<size_t>(c) * K + k];
+    const bool occluded = Occluded(c, *pv.points, k);
+    if (person == 0 && occluded) flags |= kSynthOccluded;
+    uint8_t& episode = st.occlusion[state];
+    if (!occluded) {
+      episode = 0;
+    } else if (episode == 0) {
+      episode = u_occluded < nc.occluded_drop_prob ? 2 : 1;
+    }
+    const double sigma = nc.noise_scale * nc.error_height_frac * pv.height_px * keypoint_factor_[k];
+    Eigen::Vector2d error =
+        sigma * (drift_weight * drift + white_weight * Eigen::Vector2d(w1, w2));
+    if (occluded) error *= nc.occluded_error_factor;
+    error += offset + gross;
+    const double x = (*pv.px)[k].x() + error.x();
+    const double y = (*pv.px)[k].y() + error.y();
+    if (!std::isfinite(x) || !std::isfinite(y) || !((*pv.depth)[k] > 0.0) || !cam.InImage(x, y)) {
+      kp[k] = Keypoint2D{};
+      if (person == 0) flags |= kSynthOutOfImage;
+      continue;
+    }
+    if (u_drop < nc.dropout_prob || episode == 2) {
+      kp[k] = Keypoint2D{};
+      if (person == 0 && u_drop < nc.dropout_prob) flags |= kSynthDropout;
+      continue;
+    }
+    double confidence = nc.confidence_mean -
+                        nc.confidence_error_slope * std::min(3.0, error.norm() / sigma) +
+                        nc.confidence_spread * n_confidence;
+    if (occluded) confidence *= nc.occluded_confidence_factor;
+    kp[k] = Keypoint2D{static_cast<float>(x), static_cast<float>(y),
+                       static_cast<float>(std::clamp(confidence, 0.02, 1.0))};
+  }
+}
+
+void SyntheticRig::ApplySwap(int c, SynthFrame* out) const {
+  const KeypointLayout& l = layout();
+  const size_t base = static_cast<size_t>(c) * l.size();
+  Span<Keypoint2D> kp = out->views[c].person(0);
+  for (const auto& [left, right] : l.left_right) {
+    std::swap(kp[left], kp[right]);
+    std::swap(out->corruption[base + left], out->corruption[base + right]);
+    out->corruption[base + left] |= kSynthSwapped;
+    out->corruption[base + right] |= kSynthSwapped;
+  }
+}
+
+bool SyntheticRig::Next(SynthFrame* out) {
+  const int clip_n = clip_frames();
+  if (!config_.loop && next_frame_ >= clip_n) return false;
+  const int64_t i = next_frame_++;
+  const int f = static_cast<int>(i % clip_n);
+  const SynthNoiseConfig& nc = config_.noise;
+  const bool realistic = nc.detector == SynthDetector::kRealistic;
+  const KeypointLayout& l = layout();
+  const int K = l.size();
+  const std::vector<Eigen::Vector3d>* distractor = BeginFrame(i, f, out);
   const int people = distractor && nc.distractor_visible ? 2 : 1;
 
   subject_px_.resize(K);
   subject_depth_.resize(K);
   distractor_px_.resize(K);
   distractor_depth_.resize(K);
-  const double reference_depth = radius_m_;
-
-  for (int c = 0; c < C; ++c) {
+  mixed_px_.resize(K);
+  mixed_depth_.resize(K);
+  mixed_points_.resize(K);
+  for (int c = 0; c < rig_.size(); ++c) {
     const Camera& cam = rig_.cameras[c];
-    CameraStreams& st = streams_[c];
     CameraFrame2D& view = out->views[c];
-    view.camera = c;
-    view.frame_number = i;
-    view.capture_time_ns = out->capture_time_ns;
+    const bool swapped = StepView(c, *out, &view, &out->delivered[c]);
     view.Resize(&l, people);
     view.track_ids[0] = 1;
     if (people > 1) view.track_ids[1] = 2;
-
-    // Frame drop and arrival: one draw each per frame.
-    out->delivered[c] = Uniform(st.drop) >= nc.frame_drop_prob;
-    const double jitter = Normal(st.jitter);
-    const double arrival_ms = std::max(0.0, nc.latency_ms + nc.jitter_ms * jitter);
-    view.arrival_time_ns =
-        out->capture_time_ns + static_cast<int64_t>(std::llround(arrival_ms * 1e6));
-
-    // Swap state: one draw per frame.
-    const double swap_start = Uniform(st.swap);
-    const double swap_length = Uniform(st.swap);
-    if (st.swap_left == 0 && swap_start < nc.swap_prob) {
-      st.swap_left =
-          1 + std::min(static_cast<int>(swap_length * nc.swap_max_frames), nc.swap_max_frames - 1);
-    }
-    const bool swapped = st.swap_left > 0;
-    if (swapped) --st.swap_left;
 
     const Eigen::Matrix3d R = cam.Rotation();
     auto project = [&](const std::vector<Eigen::Vector3d>& points, std::vector<Eigen::Vector2d>* px,
@@ -428,55 +761,40 @@ bool SyntheticRig::Next(SynthFrame* out) {
     project(subject_kp_[f], &subject_px_, &subject_depth_);
     if (distractor) project(*distractor, &distractor_px_, &distractor_depth_);
 
-    // Which keypoints of this view a spike hands to the distractor.
+    // Which keypoints of this view a spike hands to the distractor: the subject's view then
+    // shows the distractor's.
     uint32_t spiked = 0;
     for (const Spike& s : spikes_) {
       if (!(s.views & (1u << c))) continue;
       for (int k : limbs_[s.limb]) spiked |= 1u << k;
     }
+    for (int k = 0; k < K; ++k) {
+      const bool from_distractor = (spiked & (1u << k)) != 0;
+      mixed_px_[k] = from_distractor ? distractor_px_[k] : subject_px_[k];
+      mixed_depth_[k] = from_distractor ? distractor_depth_[k] : subject_depth_[k];
+      mixed_points_[k] = from_distractor ? (*distractor)[k] : subject_kp_[f][k];
+      if (from_distractor) out->corruption[static_cast<size_t>(c) * K + k] |= kSynthSpike;
+    }
 
     for (int p = 0; p < people; ++p) {
-      Span<Keypoint2D> kp = view.person(p);
-      for (int k = 0; k < K; ++k) {
-        // Fixed draws per keypoint: two for the noise, one for its spread, one for dropout.
-        const double n1 = Normal(st.noise), n2 = Normal(st.noise), spread = Normal(st.noise);
-        const double u_drop = Uniform(st.dropout);
-        const bool from_distractor = p == 1 || (p == 0 && (spiked & (1u << k)));
-        const Eigen::Vector2d& clean = from_distractor ? distractor_px_[k] : subject_px_[k];
-        const double depth = from_distractor ? distractor_depth_[k] : subject_depth_[k];
-        uint8_t& flags = out->corruption[static_cast<size_t>(c) * K + k];
-        if (p == 0 && from_distractor) flags |= kSynthSpike;
-        const double sigma = nc.pixel_sigma_px * std::max(depth, 0.0) / reference_depth *
-                             std::exp(nc.sigma_spread * spread);
-        const double x = clean.x() + sigma * n1;
-        const double y = clean.y() + sigma * n2;
-        if (!std::isfinite(x) || !std::isfinite(y) || !(depth > 0.0) || !cam.InImage(x, y)) {
-          kp[k] = Keypoint2D{};
-          if (p == 0) flags |= kSynthOutOfImage;
-          continue;
-        }
-        if (u_drop < nc.dropout_prob) {
-          kp[k] = Keypoint2D{};
-          if (p == 0) flags |= kSynthDropout;
-          continue;
-        }
-        const double confidence = std::max(
-            0.01,
-            std::exp(-sigma * sigma / (2.0 * confidence_sigma * confidence_sigma)));
-        kp[k] = Keypoint2D{static_cast<float>(x), static_cast<float>(y),
-                           static_cast<float>(confidence)};
+      const std::vector<Eigen::Vector2d>& px = p == 0 ? mixed_px_ : distractor_px_;
+      const std::vector<double>& depth = p == 0 ? mixed_depth_ : distractor_depth_;
+      if (!realistic) {
+        WhiteKeypoints(c, p, px, depth, out);
+        continue;
       }
+      PersonView pv;
+      pv.px = &px;
+      pv.depth = &depth;
+      pv.points = p == 0 ? &mixed_points_ : distractor;
+      const std::vector<Eigen::Vector3d>& own = p == 0 ? subject_kp_[f] : *distractor;
+      pv.height_px = p == 0 ? ImageHeightPx(subject_px_, subject_depth_)
+                            : ImageHeightPx(distractor_px_, distractor_depth_);
+      pv.offset_px = OffsetPx(c, own, pv.height_px);
+      RealisticKeypoints(c, p, pv, out);
     }
-    if (swapped) {
-      Span<Keypoint2D> kp = view.person(0);
-      for (const auto& [left, right] : l.left_right) {
-        std::swap(kp[left], kp[right]);
-        std::swap(out->corruption[static_cast<size_t>(c) * K + left],
-                  out->corruption[static_cast<size_t>(c) * K + right]);
-        out->corruption[static_cast<size_t>(c) * K + left] |= kSynthSwapped;
-        out->corruption[static_cast<size_t>(c) * K + right] |= kSynthSwapped;
-      }
-    }
+    if (realistic) streams_[c].drift_started = true;
+    if (swapped) ApplySwap(c, out);
   }
   return true;
 }

@@ -9,15 +9,41 @@
 // direction of travel), its own motion played half a clip ahead. It is the source of
 // mis-association spikes.
 //
-// Noise, per camera and keypoint:
+// Noise, per camera and keypoint, in one of two detector models (SynthNoiseConfig::detector);
+// noise_scale multiplies every error of either:
+//
+// `white` (the rig's first model):
 //  - Gaussian pixel noise, sigma = pixel_sigma_px * (depth / reference depth) * exp(spread * n)
 //    (n ~ N(0, 1) per keypoint): farther points are noisier, and some keypoints more than others;
 //  - confidence = exp(-sigma^2 / (2 s^2)) (at least 0.01), s = confidence_sigma_px, by default
 //    the larger of 3 px and 1.5 pixel_sigma_px: a keypoint noisier than the detector's usual
 //    reports a lower confidence, as a heatmap would, while the detector's usual error reports
-//    the same confidence (0.8 from 2 px up) at any noise level (a noisier detector is mostly a
-//    larger image, not a less confident one: with s fixed at 3 px, every 6 px view would fall
-//    below the pipeline's min_confidence);
+//    the same confidence (0.8 from 2 px up) at any noise level. This confidence is computed
+//    from the injected sigma: an oracle no real detector has.
+//
+// `realistic` (the default of the commands and of mocapd; figures measured on a real
+// 4-camera take, BlazePose, docs/mocapd.md): errors are fractions of the person's image height
+// h (the vertical extent of the subject's projected keypoints in that view), so a farther
+// person has a smaller error in pixels, as with a detector that works on a crop:
+//  - sigma_k = error_height_frac * h * factor(k) per axis (per-keypoint factors: wrists lower,
+//    hips higher), split into a drift and a white part: drift_share of the variance is an
+//    AR(1) process per (camera, person, keypoint), e_t = rho e_{t-1} + sqrt(1 - rho^2) sigma n,
+//    rho = exp(-dt / drift_time_s) (the same drift in seconds at 30, 60 or 120 fps), the rest
+//    white;
+//  - a per-camera systematic offset: a fixed direction per camera (drawn from the seed), of
+//    size h * (offset_front_frac + (offset_back_frac - offset_front_frac) * (1 - cos a) / 2),
+//    a the angle between the subject's facing direction and the camera: larger from behind;
+//  - gross errors: per keypoint view, one starts with gross_rate per frame and lasts
+//    1..gross_max_frames frames, a displacement of gross_min_frac..gross_max_frac of h in a
+//    random direction;
+//  - self-occlusion: a keypoint whose ray to the camera passes through a capsule around a bone
+//    (torso, head, upper and lower limbs; bones ending at the keypoint excluded) in front of it
+//    is dropped with occluded_drop_prob, else reported with occluded_error_factor times its
+//    error and occluded_confidence_factor times its confidence;
+//  - confidence only weakly tied to the error: confidence_mean - confidence_error_slope *
+//    min(3, |e| / sigma_k) + confidence_spread * n, clamped to [0.02, 1].
+//
+// Both models:
 //  - dropouts (the keypoint missing, 0, 0, 0), and keypoints outside the image or behind the
 //    camera missing;
 //  - left/right swaps: a view's left and right keypoints exchanged for 1..swap_max_frames;
@@ -43,6 +69,7 @@
 
 #include "capture/calibration.h"
 #include "capture/keypoint_frame.h"
+#include "capture/synth_noise.h"
 #include "ik/bvh.h"
 #include "ik/keypoint_map.h"
 
@@ -67,31 +94,6 @@ struct RingRigConfig {
 // N cameras evenly spaced on a circle of `radius_m` (must be > 0 here) around the volume
 // centre, at camera_height_m, each looking at the target point.
 Rig MakeRingRig(const RingRigConfig& config);
-
-struct SynthNoiseConfig {
-  double pixel_sigma_px = 1.0;
-  double sigma_spread = 0.3;
-  double confidence_sigma_px = 0;  // 0: max(3 px, 1.5 pixel_sigma_px)
-  double confidence_sigma() const {
-    return confidence_sigma_px > 0 ? confidence_sigma_px : std::max(3.0, 1.5 * pixel_sigma_px);
-  }
-  double dropout_prob = 0.02;  // per keypoint and view
-  double swap_prob = 0.003;    // per view and frame: a swap starts
-  int swap_max_frames = 5;
-  double spike_rate = 0.02;  // per frame: a spike starts (while fewer than max_spikes)
-  double spike_duration_sigma_frames = 16.0;
-  int max_spikes = 3;
-  int max_spike_views = 2;
-  double frame_drop_prob = 0.005;  // per view and frame
-  double latency_ms = 8.0;
-  double jitter_ms = 3.0;
-  bool distractor_visible = false;  // also report the distractor as a second person per view
-  double distractor_offset_m = 1.5;
-
-  void Check() const;  // throws InputError (source "synthetic rig") naming the field
-  // Every process off: exact projections, every frame delivered on time.
-  static SynthNoiseConfig None();
-};
 
 struct SyntheticRigConfig {
   RingRigConfig ring;
@@ -119,6 +121,7 @@ enum SynthCorruption : uint8_t {
   kSynthSwapped = 2,
   kSynthSpike = 4,       // the keypoint is the distractor's
   kSynthOutOfImage = 8,  // outside the image or behind the camera: missing
+  kSynthOccluded = 16,   // realistic detector: hidden behind the body (dropped or worse)
 };
 
 struct SynthFrame {
@@ -170,10 +173,40 @@ class SyntheticRig {
     int frames_left = 0;
   };
   struct CameraStreams;
+  // A capsule of the occlusion test: its axis runs between the midpoints of keypoints
+  // (a1, a2) and (b1, b2) (a1 == a2: the keypoint itself).
+  struct Capsule {
+    int a1 = 0, a2 = 0, b1 = 0, b2 = 0;
+    double radius_m = 0.0;
+  };
+  // One person as camera c sees it this frame, for the realistic detector.
+  struct PersonView {
+    const std::vector<Eigen::Vector2d>* px = nullptr;  // exact projections
+    const std::vector<double>* depth = nullptr;
+    const std::vector<Eigen::Vector3d>* points = nullptr;  // world, metres
+    double height_px = 1.0;                                // the person's image height
+    double offset_px = 0.0;                                // the camera's offset, this view
+  };
 
   void Precompute(const SynthMotion& motion, const Eigen::Vector3d& shift_m,
                   std::vector<std::vector<Eigen::Vector3d>>* keypoints) const;
+  void SetUpRealistic();
   void StepSpikes();
+  // Frame-level state: truth, spikes, the distractor's points (returned; null without one).
+  const std::vector<Eigen::Vector3d>* BeginFrame(int64_t i, int f, SynthFrame* out);
+  // Delivery, arrival and swap state of camera c for this frame; true when swapped.
+  bool StepView(int c, const SynthFrame& frame, CameraFrame2D* view, uint8_t* delivered);
+  void WhiteKeypoints(int c, int person, const std::vector<Eigen::Vector2d>& px,
+                      const std::vector<double>& depth, SynthFrame* out);
+  void RealisticKeypoints(int c, int person, const PersonView& view, SynthFrame* out);
+  void ApplySwap(int c, SynthFrame* out) const;
+  // The vertical extent (pixels) of the projections in front of the camera, at least 1.
+  double ImageHeightPx(const std::vector<Eigen::Vector2d>& px,
+                       const std::vector<double>& depth) const;
+  // True when keypoint k is hidden from camera c behind a capsule of `points`.
+  bool Occluded(int c, const std::vector<Eigen::Vector3d>& points, int k) const;
+  // Size (pixels) of camera c's systematic offset for a person with these points.
+  double OffsetPx(int c, const std::vector<Eigen::Vector3d>& points, double height_px) const;
 
   SynthMotion subject_;
   std::optional<SynthMotion> distractor_;
@@ -189,6 +222,10 @@ class SyntheticRig {
   std::vector<Eigen::Vector3d> distractor_root_m_;           // per distractor frame
   Eigen::Vector3d distractor_offset_m_ = Eigen::Vector3d::Zero();
   std::vector<std::vector<int>> limbs_;  // keypoint indices per limb
+  std::vector<double> keypoint_factor_;  // realistic: per keypoint
+  std::vector<Capsule> capsules_;        // realistic: the occlusion test's bodies
+  std::vector<Eigen::Vector3d> camera_centres_;
+  int left_hip_ = -1, right_hip_ = -1, left_shoulder_ = -1, right_shoulder_ = -1;
   std::vector<CameraStreams> streams_;
   std::mt19937_64 spike_rng_;
   std::vector<Spike> spikes_;
@@ -197,6 +234,10 @@ class SyntheticRig {
   std::vector<Eigen::Vector2d> subject_px_, distractor_px_;
   std::vector<double> subject_depth_, distractor_depth_;
   std::vector<Eigen::Vector3d> distractor_points_;
+  // The subject's view with spiked keypoints taken from the distractor.
+  std::vector<Eigen::Vector2d> mixed_px_;
+  std::vector<double> mixed_depth_;
+  std::vector<Eigen::Vector3d> mixed_points_;
 };
 
 }  // namespace mocap

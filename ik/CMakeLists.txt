@@ -11,6 +11,7 @@ mocap_add_library(mocap_ik
     input_error.cc
     keypoint_layout.cc
     keypoint_map.cc
+    resample.cc
     rigid_fit.cc
     rotation.cc
     skeleton.cc

@@ -9,6 +9,7 @@
 #include "capture/frame_assembler.h"
 #include "capture/triangulation.h"
 #include "ik/fk.h"
+#include "ik/resample.h"
 #include "ik/input_error.h"
 #include "tests/capture/test_util.h"
 #include "tests/ik/test_paths.h"
@@ -479,6 +480,448 @@ TEST(SyntheticRig, StreamAssemblesAndTriangulates) {
   EXPECT_GE(static_cast<int>(s.missing), dropped_views);  // every dropped view missing from its set
   EXPECT_GT(partial, 40);
   EXPECT_LT(error_sum / errors, 0.012);  // mean 3D error under 12 mm with the default noise
+}
+
+// --- The realistic detector --------------------------------------------------------------
+
+// The subject's walk resampled to `fps` (the rig films at the clip's rate).
+SynthMotion WalkAt(double fps) {
+  SynthMotion m = Motion("walk_turn_left_90f.bvh");
+  m.bvh.motion = ResampleMotion(m.bvh.skeleton, m.bvh.motion, fps);
+  return m;
+}
+
+int Find(const KeypointLayout& l, const std::string& name) {
+  const auto it = std::find(l.keypoints.begin(), l.keypoints.end(), name);
+  return it == l.keypoints.end() ? -1 : static_cast<int>(it - l.keypoints.begin());
+}
+
+// The 12 limb keypoints: shoulders, elbows, wrists, hips, knees, ankles.
+std::vector<int> LimbKeypoints(const KeypointLayout& l) {
+  std::vector<int> out;
+  for (const char* side : {"left_", "right_"})
+    for (const char* part : {"shoulder", "elbow", "wrist", "hip", "knee", "ankle"})
+      out.push_back(Find(l, std::string(side) + part));
+  return out;
+}
+
+// The person's image height in a view: vertical extent of the exact projections.
+double HeightPx(const Camera& cam, const std::vector<Eigen::Vector3d>& points) {
+  double lo = 1e300, hi = -1e300;
+  for (const Eigen::Vector3d& p : points) {
+    if (!p.allFinite() || (cam.Rotation() * p + cam.translation_m).z() <= 0) continue;
+    const double y = ProjectPoint(cam, p).y();
+    lo = std::min(lo, y);
+    hi = std::max(hi, y);
+  }
+  return hi - lo;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// Lag-`lag` autocorrelation of a series (NaN: missing), its mean removed.
+double Autocorrelation(const std::vector<double>& x, int lag) {
+  double mean = 0;
+  int n = 0;
+  for (double v : x)
+    if (std::isfinite(v)) mean += v, ++n;
+  if (n < 10) return NAN;
+  mean /= n;
+  double num = 0, den = 0;
+  for (size_t t = 0; t < x.size(); ++t) {
+    if (!std::isfinite(x[t])) continue;
+    den += (x[t] - mean) * (x[t] - mean);
+    if (t >= static_cast<size_t>(lag) && std::isfinite(x[t - lag]))
+      num += (x[t] - mean) * (x[t - lag] - mean);
+  }
+  return den > 0 ? num / den : NAN;
+}
+
+// What the real take's figures are: each view's detection against the point triangulated from
+// the other views, reprojected; per (view, limb keypoint) series over time.
+struct LeaveOneOut {
+  std::vector<double> residual_frac;                   // |residual| / image height, all
+  std::map<int, std::vector<double>> per_keypoint;     // keypoint -> |residual| / height
+  std::vector<std::vector<double>> series;             // (view, keypoint, axis) -> px over time
+};
+
+LeaveOneOut MeasureLeaveOneOut(SyntheticRig* rig, int frames) {
+  const int C = rig->rig().size();
+  const std::vector<int> limbs = LimbKeypoints(rig->layout());
+  TriangulatorConfig tc;
+  tc.min_confidence = 0.0;
+  tc.max_reprojection_error_px = 1e9;  // plain DLT of the other views, as measured on the take
+  std::vector<std::unique_ptr<Triangulator>> triangulators;
+  for (int c = 0; c < C; ++c)
+    triangulators.push_back(std::make_unique<Triangulator>(rig->rig(), rig->layout(), tc));
+  LeaveOneOut out;
+  out.series.assign(static_cast<size_t>(C) * limbs.size() * 2, std::vector<double>(frames, NAN));
+  SynthFrame f;
+  KeypointFrame3D points;
+  for (int t = 0; t < frames; ++t) {
+    EXPECT_TRUE(rig->Next(&f));
+    for (int c = 0; c < C; ++c) {
+      if (!f.delivered[c]) continue;
+      FrameSet set = AsSet(f);
+      set.present[c] = 0;
+      --set.num_present;
+      triangulators[c]->Triangulate(set, &points);
+      const Camera& cam = rig->rig().cameras[c];
+      const double height = HeightPx(cam, f.keypoints_m);
+      for (size_t i = 0; i < limbs.size(); ++i) {
+        const int k = limbs[i];
+        const Keypoint2D& kp = f.views[c].person(0)[k];
+        if (!kp.detected() || !points.keypoints[k].valid()) continue;
+        const Eigen::Vector2d r =
+            Eigen::Vector2d(kp.x, kp.y) - ProjectPoint(cam, points.keypoints[k].position_m);
+        out.residual_frac.push_back(r.norm() / height);
+        out.per_keypoint[k].push_back(r.norm() / height);
+        // Gross errors (> 10 % of the height) are counted apart, as on the take: the
+        // autocorrelation describes the detector's usual error.
+        if (r.norm() > 0.1 * height) continue;
+        out.series[(c * limbs.size() + i) * 2][t] = r.x();
+        out.series[(c * limbs.size() + i) * 2 + 1][t] = r.y();
+      }
+    }
+  }
+  return out;
+}
+
+TEST(SyntheticRig, RealisticDetectorMeasuresLikeTheRealTake) {
+  // The real take (docs/mocapd.md): 4 cameras at 60 fps; leave-one-view-out residuals of the
+  // 12 limb keypoints: median 2.9 % of the person's height, lag-1 autocorrelation about 0.85,
+  // hips 3.7-4.0 % against wrists 2.0-2.7 %. Each must land within 25 %.
+  SyntheticRigConfig config;
+  config.ring.num_cameras = 4;
+  config.noise = SynthNoiseConfig::Realistic();
+  SyntheticRig rig(WalkAt(60.0), std::nullopt, config);
+  const LeaveOneOut m = MeasureLeaveOneOut(&rig, 3 * rig.clip_frames());
+  const double median_pct = 100 * Median(m.residual_frac);
+  EXPECT_GT(median_pct, 0.75 * 2.9);
+  EXPECT_LT(median_pct, 1.25 * 2.9);
+
+  std::vector<double> lag1;
+  for (const std::vector<double>& s : m.series) {
+    const double r = Autocorrelation(s, 1);
+    if (std::isfinite(r)) lag1.push_back(r);
+  }
+  ASSERT_GT(lag1.size(), 80u);
+  EXPECT_GT(Median(lag1), 0.75 * 0.85);
+  EXPECT_LT(Median(lag1), 1.25 * 0.85);
+
+  const KeypointLayout& l = rig.layout();
+  auto median_of = [&](const char* a, const char* b) {
+    return 0.5 * (Median(m.per_keypoint.at(Find(l, a))) + Median(m.per_keypoint.at(Find(l, b))));
+  };
+  const double ratio = median_of("left_hip", "right_hip") / median_of("left_wrist", "right_wrist");
+  const double real_ratio = 3.85 / 2.35;
+  EXPECT_GT(ratio, 0.75 * real_ratio);
+  EXPECT_LT(ratio, 1.25 * real_ratio);
+  std::printf("leave-one-view-out: median %.2f %% of height, lag-1 %.3f, hip/wrist %.2f\n",
+              median_pct, Median(lag1), ratio);
+}
+
+// Per (view, keypoint, axis): the detection minus the exact projection, over `frames` frames.
+std::vector<std::vector<double>> InjectedErrors(SyntheticRig* rig, int frames,
+                                                std::vector<double>* per_height = nullptr) {
+  const int C = rig->rig().size(), K = rig->layout().size();
+  std::vector<std::vector<double>> series(static_cast<size_t>(C) * K * 2,
+                                          std::vector<double>(frames, NAN));
+  SynthFrame f;
+  for (int t = 0; t < frames; ++t) {
+    EXPECT_TRUE(rig->Next(&f));
+    for (int c = 0; c < C; ++c) {
+      const Camera& cam = rig->rig().cameras[c];
+      const double height = HeightPx(cam, f.keypoints_m);
+      for (int k = 0; k < K; ++k) {
+        const Keypoint2D& kp = f.views[c].person(0)[k];
+        if (!kp.detected()) continue;
+        const Eigen::Vector2d e = Eigen::Vector2d(kp.x, kp.y) - ProjectPoint(cam, f.keypoints_m[k]);
+        series[(c * K + k) * 2][t] = e.x();
+        series[(c * K + k) * 2 + 1][t] = e.y();
+        if (per_height) per_height->push_back(e.norm() / height);
+      }
+    }
+  }
+  return series;
+}
+
+// The drift only: no offsets, gross errors, occlusion, dropouts or swaps.
+SynthNoiseConfig DriftOnly() {
+  SynthNoiseConfig n = SynthNoiseConfig::Realistic();
+  n.offset_front_frac = n.offset_back_frac = 0;
+  n.gross_rate = 0;
+  n.occluded_error_factor = 1;
+  n.occluded_drop_prob = 0;
+  n.dropout_prob = n.swap_prob = n.frame_drop_prob = 0;
+  return n;
+}
+
+TEST(SyntheticRig, RealisticDriftIsTheSameInSecondsAtAnyRate) {
+  // Correlation over 1/30 s: lag 1 at 30 fps, 2 at 60, 4 at 120.
+  std::vector<double> at;
+  for (const auto& [fps, lag] : {std::pair{30.0, 1}, {60.0, 2}, {120.0, 4}}) {
+    SyntheticRigConfig config;
+    config.noise = DriftOnly();
+    SyntheticRig rig(WalkAt(fps), std::nullopt, config);
+    std::vector<double> r;
+    for (const std::vector<double>& s : InjectedErrors(&rig, 2 * rig.clip_frames())) {
+      const double a = Autocorrelation(s, lag);
+      if (std::isfinite(a)) r.push_back(a);
+    }
+    at.push_back(Median(r));
+  }
+  // rho = exp(-dt / drift_time_s) of the drift, drift_share of the variance.
+  const SynthNoiseConfig n = DriftOnly();
+  EXPECT_NEAR(at[0], n.drift_share * std::exp(-1.0 / 30 / n.drift_time_s), 0.05);
+  EXPECT_NEAR(at[1], at[0], 0.05);
+  EXPECT_NEAR(at[2], at[0], 0.05);
+  // At 30 fps lag 1 is the same time as lag 4 at 120 fps; lag 1 at 120 fps is far smoother.
+  SyntheticRigConfig config;
+  config.noise = DriftOnly();
+  config.noise.drift_share = 1.0;
+  SyntheticRig rig(WalkAt(120.0), std::nullopt, config);
+  std::vector<double> r;
+  for (const std::vector<double>& s : InjectedErrors(&rig, 2 * rig.clip_frames()))
+    if (std::isfinite(Autocorrelation(s, 1))) r.push_back(Autocorrelation(s, 1));
+  EXPECT_NEAR(Median(r), std::exp(-1.0 / 120 / n.drift_time_s), 0.01);
+  EXPECT_GT(Median(r), at[0] + 0.05);
+}
+
+TEST(SyntheticRig, RealisticErrorIsAShareOfTheImageHeight) {
+  // A ring twice as far: the person half as tall in the image, the error in pixels halved,
+  // the same share of the height.
+  std::vector<double> px_median, share_median;
+  for (double radius : {4.0, 8.0}) {
+    SyntheticRigConfig config;
+    config.ring.radius_m = radius;
+    config.noise = DriftOnly();
+    SyntheticRig rig(WalkAt(30.0), std::nullopt, config);
+    std::vector<double> share;
+    std::vector<double> px;
+    for (const std::vector<double>& s : InjectedErrors(&rig, rig.clip_frames(), &share))
+      for (double v : s)
+        if (std::isfinite(v)) px.push_back(std::abs(v));
+    px_median.push_back(Median(px));
+    share_median.push_back(Median(share));
+  }
+  EXPECT_NEAR(px_median[1] / px_median[0], 0.5, 0.08);
+  EXPECT_NEAR(share_median[1], share_median[0], 0.1 * share_median[0]);
+  // noise_scale multiplies it.
+  SyntheticRigConfig config;
+  config.noise = DriftOnly();
+  config.noise.noise_scale = 2.0;
+  SyntheticRig rig(WalkAt(30.0), std::nullopt, config);
+  std::vector<double> share;
+  InjectedErrors(&rig, rig.clip_frames(), &share);
+  EXPECT_NEAR(Median(share), 2 * share_median[0], 0.1 * share_median[0]);
+}
+
+// Facing direction of the subject (Y up): (left - right) x up, horizontal.
+double CosView(const KeypointLayout& l, const std::vector<Eigen::Vector3d>& p,
+               const Eigen::Vector3d& camera) {
+  const Eigen::Vector3d across = p[Find(l, "left_hip")] - p[Find(l, "right_hip")] +
+                                 p[Find(l, "left_shoulder")] - p[Find(l, "right_shoulder")];
+  Eigen::Vector3d forward = across.cross(Eigen::Vector3d::UnitY());
+  forward.y() = 0;
+  Eigen::Vector3d to_camera = camera - 0.5 * (p[Find(l, "left_hip")] + p[Find(l, "right_hip")]);
+  to_camera.y() = 0;
+  return forward.normalized().dot(to_camera.normalized());
+}
+
+TEST(SyntheticRig, RealisticOffsetPerCameraIsLargerFromBehind) {
+  // Offsets alone: every keypoint of a view shifted alike, by more when the camera sees the
+  // subject's back.
+  SyntheticRigConfig config;
+  config.noise = DriftOnly();
+  config.noise.error_height_frac = 1e-9;
+  config.noise.offset_front_frac = 0.01;
+  config.noise.offset_back_frac = 0.04;
+  config.noise.occluded_error_factor = 1;
+  SyntheticRig rig(WalkAt(30.0), std::nullopt, config);
+  SynthFrame f;
+  double front = 0, back = 0;
+  int n_front = 0, n_back = 0;
+  for (int t = 0; t < rig.clip_frames(); ++t) {
+    ASSERT_TRUE(rig.Next(&f));
+    for (int c = 0; c < rig.rig().size(); ++c) {
+      const Camera& cam = rig.rig().cameras[c];
+      const double height = HeightPx(cam, f.keypoints_m);
+      std::vector<Eigen::Vector2d> shifts;
+      for (int k = 0; k < rig.layout().size(); ++k) {
+        const Keypoint2D& kp = f.views[c].person(0)[k];
+        if (kp.detected())
+          shifts.push_back(Eigen::Vector2d(kp.x, kp.y) - ProjectPoint(cam, f.keypoints_m[k]));
+      }
+      ASSERT_FALSE(shifts.empty());
+      for (const Eigen::Vector2d& s : shifts) EXPECT_LT((s - shifts[0]).norm(), 1e-3);
+      const double share = shifts[0].norm() / height;
+      EXPECT_GE(share, 0.01 - 1e-3);
+      EXPECT_LE(share, 0.04 + 1e-3);
+      const double cos_view = CosView(rig.layout(), f.keypoints_m, cam.Centre());
+      if (cos_view > 0.5) front += share, ++n_front;
+      if (cos_view < -0.5) back += share, ++n_back;
+    }
+  }
+  ASSERT_GT(n_front, 0);
+  ASSERT_GT(n_back, 0);
+  EXPECT_GT(back / n_back, 2.0 * front / n_front);
+}
+
+TEST(SyntheticRig, RealisticGrossErrorsAreRareAndLastAFewFrames) {
+  SyntheticRigConfig config;
+  config.noise = DriftOnly();
+  config.noise.gross_rate = 0.01;
+  config.noise.gross_max_frames = 4;
+  SyntheticRig rig(WalkAt(30.0), std::nullopt, config);
+  std::vector<double> share;
+  const std::vector<std::vector<double>> series = InjectedErrors(&rig, 3 * rig.clip_frames(), &share);
+  const double gross = std::count_if(share.begin(), share.end(), [](double s) { return s > 0.1; });
+  // 1 % starts per view and frame, 2.5 frames each: about 2.5 % of keypoint views (the
+  // drift alone passes 10 % of the height almost never).
+  EXPECT_NEAR(gross / share.size(), 0.025, 0.008);
+  // The default is as rare as measured on the take: 0.2 % of keypoint views.
+  SyntheticRigConfig real;
+  real.noise = SynthNoiseConfig::Realistic();
+  real.noise.occluded_error_factor = 1;
+  SyntheticRig take(WalkAt(30.0), std::nullopt, real);
+  share.clear();
+  InjectedErrors(&take, 3 * take.clip_frames(), &share);
+  const double rare = std::count_if(share.begin(), share.end(), [](double s) { return s > 0.1; });
+  EXPECT_GT(rare / share.size(), 0.0005);
+  EXPECT_LT(rare / share.size(), 0.006);
+}
+
+TEST(SyntheticRig, RealisticConfidenceBarelyPredictsTheError) {
+  // On the take: 21.8 px in the lowest confidence quartile, 20.1 px in the highest.
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::Realistic();
+  SyntheticRig rig(WalkAt(30.0), std::nullopt, config);
+  SynthFrame f;
+  std::vector<std::pair<float, double>> confidence_error;
+  for (int t = 0; t < 2 * rig.clip_frames(); ++t) {
+    ASSERT_TRUE(rig.Next(&f));
+    for (int c = 0; c < rig.rig().size(); ++c) {
+      const Camera& cam = rig.rig().cameras[c];
+      for (int k = 0; k < rig.layout().size(); ++k) {
+        const Keypoint2D& kp = f.views[c].person(0)[k];
+        if (!kp.detected()) continue;
+        const double e = (Eigen::Vector2d(kp.x, kp.y) - ProjectPoint(cam, f.keypoints_m[k])).norm();
+        confidence_error.emplace_back(kp.confidence, e);
+      }
+    }
+  }
+  std::sort(confidence_error.begin(), confidence_error.end());
+  const size_t q = confidence_error.size() / 4;
+  std::vector<double> low, high, confidences;
+  for (size_t i = 0; i < q; ++i) low.push_back(confidence_error[i].second);
+  for (size_t i = confidence_error.size() - q; i < confidence_error.size(); ++i)
+    high.push_back(confidence_error[i].second);
+  const double ratio = Median(low) / Median(high);
+  EXPECT_GT(ratio, 1.0);  // weakly tied, still tied
+  EXPECT_LT(ratio, 1.3);  // not the white rig's oracle (the take: 1.08)
+  std::printf("confidence quartiles: median error %.2f px lowest, %.2f px highest\n", Median(low),
+              Median(high));
+  // And it does not sink below the triangulation's min_confidence (0.3).
+  const double below = std::count_if(confidence_error.begin(), confidence_error.end(),
+                                     [](const auto& p) { return p.first < 0.3f; });
+  EXPECT_LT(below / confidence_error.size(), 0.05);
+}
+
+TEST(SyntheticRig, RealisticSelfOcclusionHidesKeypointsBehindTheBody) {
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::Realistic();
+  config.noise.dropout_prob = 0;
+  config.noise.swap_prob = 0;
+  config.noise.occluded_drop_prob = 0.5;
+  SyntheticRig rig(WalkAt(30.0), std::nullopt, config);
+  const KeypointLayout& l = rig.layout();
+  const int K = l.size();
+  SynthFrame f;
+  int occluded = 0, dropped = 0, behind = 0, views = 0;
+  for (int t = 0; t < rig.clip_frames(); ++t) {
+    ASSERT_TRUE(rig.Next(&f));
+    for (int c = 0; c < rig.rig().size(); ++c) {
+      const Camera& cam = rig.rig().cameras[c];
+      const Eigen::Vector3d torso =
+          0.25 * (f.keypoints_m[Find(l, "left_hip")] + f.keypoints_m[Find(l, "right_hip")] +
+                  f.keypoints_m[Find(l, "left_shoulder")] + f.keypoints_m[Find(l, "right_shoulder")]);
+      const double torso_depth = (cam.Rotation() * torso + cam.translation_m).z();
+      for (int k = 0; k < K; ++k) {
+        const uint8_t flags = f.corruption[c * K + k];
+        if (flags & kSynthOutOfImage) continue;
+        ++views;
+        if (!(flags & kSynthOccluded)) continue;
+        ++occluded;
+        dropped += !f.views[c].person(0)[k].detected();
+        behind += (cam.Rotation() * f.keypoints_m[k] + cam.translation_m).z() > torso_depth;
+      }
+    }
+  }
+  // Some keypoints are hidden from some cameras, half of those dropped, and they lie behind
+  // the body from that camera.
+  EXPECT_GT(occluded, views / 50);
+  EXPECT_LT(occluded, views / 3);
+  EXPECT_NEAR(static_cast<double>(dropped) / occluded, 0.5, 0.1);
+  EXPECT_GT(static_cast<double>(behind) / occluded, 0.8);
+}
+
+TEST(SyntheticRig, RealisticSameSeedSameFramesOtherSeedOtherFrames) {
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::Realistic();
+  SyntheticRig a = MakeRig(config), b = MakeRig(config);
+  config.seed = 2;
+  SyntheticRig other = MakeRig(config);
+  SynthFrame fa, fb, fo;
+  int differ = 0;
+  for (int i = 0; i < 40; ++i) {
+    ASSERT_TRUE(a.Next(&fa));
+    ASSERT_TRUE(b.Next(&fb));
+    ASSERT_TRUE(other.Next(&fo));
+    for (int c = 0; c < a.rig().size(); ++c) {
+      for (int k = 0; k < a.layout().size(); ++k) {
+        EXPECT_EQ(fa.views[c].person(0)[k].x, fb.views[c].person(0)[k].x);
+        EXPECT_EQ(fa.views[c].person(0)[k].confidence, fb.views[c].person(0)[k].confidence);
+        differ += fa.views[c].person(0)[k].x != fo.views[c].person(0)[k].x;
+      }
+    }
+  }
+  EXPECT_GT(differ, 40 * 8 * 20);
+}
+
+TEST(SyntheticRig, RealisticParametersOutOfRangeAreRefusedByName) {
+  auto message = [](const std::function<void(SynthNoiseConfig*)>& change) {
+    SynthNoiseConfig n = SynthNoiseConfig::Realistic();
+    change(&n);
+    try {
+      n.Check();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message([](SynthNoiseConfig* n) { n->noise_scale = 0; }).find("noise_scale"),
+            std::string::npos);
+  EXPECT_NE(message([](SynthNoiseConfig* n) { n->drift_time_s = 0; }).find("drift_time_s"),
+            std::string::npos);
+  EXPECT_NE(message([](SynthNoiseConfig* n) { n->drift_share = 1.5; }).find("drift_share"),
+            std::string::npos);
+  EXPECT_NE(message([](SynthNoiseConfig* n) { n->error_height_frac = -0.01; })
+                .find("error_height_frac"),
+            std::string::npos);
+  EXPECT_NE(message([](SynthNoiseConfig* n) { n->keypoint_factors.hip = -1; })
+                .find("keypoint_factors.hip"),
+            std::string::npos);
+  EXPECT_NE(message([](SynthNoiseConfig* n) { n->gross_max_frac = 0.01; }).find("gross_max_frac"),
+            std::string::npos);
+  EXPECT_NE(message([](SynthNoiseConfig* n) { n->offset_back_frac = NAN; })
+                .find("offset_back_frac"),
+            std::string::npos);
+  EXPECT_EQ(message([](SynthNoiseConfig*) {}), "");
 }
 
 TEST(SyntheticRig, RejectsBadConfigurations) {

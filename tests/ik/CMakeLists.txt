@@ -9,6 +9,7 @@ mocap_add_test(ik_tests
     ik_solver_test.cc
     keypoint_layout_test.cc
     keypoint_map_test.cc
+    resample_test.cc
     rigid_fit_test.cc
     rotation_test.cc
     skeleton_test.cc
