@@ -191,6 +191,13 @@ int MotionSet::AttachPipelineOutputs(const std::string& dir) {
   return attached;
 }
 
+int MotionSet::KeepPaired() {
+  clips_.erase(std::remove_if(clips_.begin(), clips_.end(),
+                              [](const Clip& c) { return c.pipeline_angles.empty(); }),
+               clips_.end());
+  return static_cast<int>(clips_.size());
+}
+
 std::vector<AngleClip> MotionSet::Donors() const {
   std::vector<AngleClip> donors;
   for (const Clip& c : clips_) donors.push_back({c.angles.data(), c.motion.num_frames});

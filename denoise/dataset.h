@@ -62,6 +62,8 @@ class MotionSet {
   // pipeline measured it (`mocap eval-pipeline --write-ik`), the same skeleton and frame
   // count. Returns how many clips got one; InputError naming the file on a mismatch.
   int AttachPipelineOutputs(const std::string& dir);
+  // Drops the clips without a pipeline output; returns how many remain.
+  int KeepPaired();
 
  private:
   Skeleton skeleton_;

@@ -444,11 +444,37 @@ std::vector<FilterParams> FilterGrid(FilterKind kind, int lookahead) {
   return grid;
 }
 
+std::vector<CorruptedClip> PipelineClips(const MotionSet& set) {
+  const ChannelLayout& layout = set.layout();
+  const int na = layout.num_angles();
+  std::vector<CorruptedClip> out(set.clips().size());
+  for (size_t i = 0; i < set.clips().size(); ++i) {
+    const Clip& clip = set.clips()[i];
+    MOCAP_CHECK(!clip.pipeline_angles.empty());
+    const std::vector<double>& angles = clip.pipeline_angles[0];
+    const int frames = clip.motion.num_frames;
+    CorruptedClip& c = out[i];
+    c.channels = clip.motion.values;
+    c.spike_mask.assign(static_cast<size_t>(frames) * na, 0);
+    for (int t = 0; t < frames; ++t) {
+      layout.AnglesToFrame(angles.data() + static_cast<size_t>(t) * na,
+                           c.channels.data() + static_cast<size_t>(t) * layout.num_channels);
+    }
+  }
+  return out;
+}
+
 TunedFilters TuneFilters(const MotionSet& set, const TuneConfig& config, std::vector<TuneRow>* rows,
                          const EvalProgress& progress) {
   config.noise.Check();
+  return TuneFilters(set, CorruptClips(set, config.noise, config.seed), config, rows, progress);
+}
+
+TunedFilters TuneFilters(const MotionSet& set, const std::vector<CorruptedClip>& clips,
+                         const TuneConfig& config, std::vector<TuneRow>* rows,
+                         const EvalProgress& progress) {
+  MOCAP_CHECK(clips.size() == set.clips().size());
   const double fps = 1.0 / set.frame_time_s();
-  const std::vector<CorruptedClip> clips = CorruptClips(set, config.noise, config.seed);
   TunedFilters tuned = TunedFilters::Defaults();
   double total = 0, done = 0;
   for (FilterKind kind : config.filters) {
@@ -457,60 +483,68 @@ TunedFilters TuneFilters(const MotionSet& set, const TuneConfig& config, std::ve
     for (int i = 0; i < ls; ++i) total += FilterGrid(kind, config.lookaheads[i]).size();
   }
   if (config.zero_phase) total += FilterGrid(FilterKind::kButterworth, 0).size();
+  // Each candidate's metrics; the score is its MPJPE (by_mpjpe) or angle RMSE.
+  auto score_of = [&](const DenoiseMetrics& m) {
+    return config.by_mpjpe ? m.mpjpe_mm : m.angle_rmse_deg;
+  };
   auto best_of = [&](const std::vector<FilterParams>& grid,
-                     const std::function<double(const FilterParams&)>& score,
+                     const std::function<DenoiseMetrics(const FilterParams&)>& run,
                      const std::string& what, FilterParams* best) {
+    DenoiseMetrics best_metrics;
     double best_score = INFINITY;
     for (const FilterParams& p : grid) {
       if (progress) progress(what, done, total);
-      const double s = score(p);
+      const DenoiseMetrics m = run(p);
       ++done;
-      if (s < best_score) {
-        best_score = s;
+      if (score_of(m) < best_score) {
+        best_score = score_of(m);
+        best_metrics = m;
         *best = p;
       }
     }
-    return best_score;
+    return best_metrics;
+  };
+  const bool angles_only = !config.by_mpjpe;
+  auto row = [&](FilterKind kind, int l, const FilterParams& p, const DenoiseMetrics& m,
+                 int candidates) {
+    if (rows)
+      rows->push_back({kind, l, p, m.angle_rmse_deg, candidates,
+                       config.by_mpjpe ? m.mpjpe_mm : -1.0});
   };
   for (FilterKind kind : config.filters) {
     FilterParams causal_best;
-    double causal_score = 0;
+    DenoiseMetrics causal_metrics;
     for (size_t i = 0; i < config.lookaheads.size(); ++i) {
       const int l = config.lookaheads[i];
       FilterParams best;
-      double score;
+      DenoiseMetrics metrics;
       if (kind == FilterKind::kOneEuro && i > 0) {
         best = causal_best;
-        score = causal_score;
+        metrics = causal_metrics;
       } else {
-        score = best_of(
+        metrics = best_of(
             FilterGrid(kind, l),
             [&](const FilterParams& p) {
               return RunStreaming(set, clips, FilterStreaming(p, l, fps), nullptr, 10.0,
-                                  config.threads, true)
-                  .angle_rmse_deg;
+                                  config.threads, angles_only);
             },
             FilterName(kind) + " L=" + std::to_string(l), &best);
         causal_best = best;
-        causal_score = score;
+        causal_metrics = metrics;
       }
-      tuned.Set(kind, l, best, score);
-      if (rows)
-        rows->push_back({kind, l, best, score, static_cast<int>(FilterGrid(kind, l).size())});
+      tuned.Set(kind, l, best, metrics.angle_rmse_deg);
+      row(kind, l, best, metrics, static_cast<int>(FilterGrid(kind, l).size()));
     }
   }
   if (config.zero_phase) {
     FilterParams best;
-    const double score = best_of(
+    const DenoiseMetrics metrics = best_of(
         FilterGrid(FilterKind::kButterworth, 0),
-        [&](const FilterParams& p) {
-          return RunZeroPhase(set, clips, p, 10.0, true).angle_rmse_deg;
-        },
+        [&](const FilterParams& p) { return RunZeroPhase(set, clips, p, 10.0, angles_only); },
         "butterworth zero phase", &best);
     tuned.zero_phase = best;
-    if (rows)
-      rows->push_back({FilterKind::kButterworth, -1, best, score,
-                       static_cast<int>(FilterGrid(FilterKind::kButterworth, 0).size())});
+    row(FilterKind::kButterworth, -1, best, metrics,
+        static_cast<int>(FilterGrid(FilterKind::kButterworth, 0).size()));
   }
   if (progress) progress("done", total, total);
   return tuned;

@@ -32,6 +32,11 @@ struct CorruptedClip {
 std::vector<CorruptedClip> CorruptClips(const MotionSet& set, const NoiseConfig& noise,
                                         uint64_t seed);
 
+// Every clip of `set` as the camera pipeline measured it: its first pipeline output's angles
+// (MotionSet::AttachPipelineOutputs) over the clip's channels, no spike mask. Every clip must
+// have one (MotionSet::KeepPaired).
+std::vector<CorruptedClip> PipelineClips(const MotionSet& set);
+
 // Tuned parameters of the classical filters, per filter and lookahead.
 class TunedFilters {
  public:
@@ -114,6 +119,10 @@ struct TuneConfig {
                                      FilterKind::kSavgol, FilterKind::kGaussian};
   bool zero_phase = true;
   int threads = 2;
+  // Score candidates by joint position error (FK, clean root) instead of angle RMSE: on the
+  // camera chain's output the angles the keypoints do not constrain (bone twists) dominate the
+  // RMSE, and no filter changes them.
+  bool by_mpjpe = false;
 };
 
 struct TuneRow {
@@ -122,10 +131,15 @@ struct TuneRow {
   FilterParams params;
   double angle_rmse_deg;
   int candidates;
+  double mpjpe_mm = -1;  // with by_mpjpe: the score
 };
 
 // Grid search by angle RMSE; returns the best per filter and lookahead in `rows`.
 TunedFilters TuneFilters(const MotionSet& set, const TuneConfig& config, std::vector<TuneRow>* rows,
+                         const EvalProgress& progress = nullptr);
+// The same on inputs given (aligned with set.clips(): e.g. PipelineClips); config.noise unused.
+TunedFilters TuneFilters(const MotionSet& set, const std::vector<CorruptedClip>& clips,
+                         const TuneConfig& config, std::vector<TuneRow>* rows,
                          const EvalProgress& progress = nullptr);
 
 // The grid tune-filters searches for `kind` at `lookahead`.

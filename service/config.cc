@@ -30,7 +30,8 @@ input:
     loop: true
     cameras: 8
     seed: 1
-    noise_px: 1.0
+    detector: realistic
+    noise_scale: 1.0
 skeleton:
   bvh: "${MOCAP_DATA}/clips/walk_normal.bvh"
   keypoint_map: "${MOCAP_DATA}/keypoint_maps/bandai_namco_halpe26.yaml"
@@ -47,6 +48,39 @@ logging:
   stats_interval_s: 5
 )";
 
+// The realistic detector's parameters (capture/synthetic_rig.h), each refused out of range
+// with its field's name.
+void ReadRealistic(ConfigNode n, SynthNoiseConfig* c) {
+  n.GetDouble("error_height_frac", &c->error_height_frac, 1e-6, 1);
+  ConfigNode f = n.Child("keypoint_factors");
+  SynthKeypointFactors& k = c->keypoint_factors;
+  for (const auto& [key, value] :
+       {std::pair{"face", &k.face}, {"shoulder", &k.shoulder}, {"elbow", &k.elbow},
+        {"wrist", &k.wrist}, {"hip", &k.hip}, {"knee", &k.knee}, {"ankle", &k.ankle},
+        {"foot", &k.foot}})
+    f.GetDouble(key, value, 0, 100);
+  f.CheckKnown();
+  n.GetDouble("drift_share", &c->drift_share, 0, 1);
+  n.GetDouble("drift_time_s", &c->drift_time_s, 1e-4, 1000);
+  n.GetDouble("offset_front_frac", &c->offset_front_frac, 0, 1);
+  n.GetDouble("offset_back_frac", &c->offset_back_frac, 0, 1);
+  n.GetDouble("gross_rate", &c->gross_rate, 0, 1);
+  n.GetInt("gross_max_frames", &c->gross_max_frames, 1, 10000);
+  n.GetDouble("gross_min_frac", &c->gross_min_frac, 0, 10);
+  n.GetDouble("gross_max_frac", &c->gross_max_frac, 0, 10);
+  if (c->gross_max_frac < c->gross_min_frac)
+    n.Fail("gross_max_frac", "must not be below gross_min_frac");
+  n.GetDouble("occluded_drop_prob", &c->occluded_drop_prob, 0, 1);
+  n.GetDouble("occluded_error_factor", &c->occluded_error_factor, 0, 100);
+  n.GetDouble("occluded_confidence_factor", &c->occluded_confidence_factor, 0, 1);
+  n.GetDouble("torso_radius_m", &c->torso_radius_m, 0, 10);
+  n.GetDouble("limb_radius_m", &c->limb_radius_m, 0, 10);
+  n.GetDouble("confidence_mean", &c->confidence_mean, 0, 1);
+  n.GetDouble("confidence_spread", &c->confidence_spread, 0, 1);
+  n.GetDouble("confidence_error_slope", &c->confidence_error_slope, 0, 1);
+  n.CheckKnown();
+}
+
 void ReadSynthetic(ConfigNode n, SyntheticInputConfig* c) {
   n.GetPath("clip", &c->clip, true);
   n.GetPath("distractor_clip", &c->distractor_clip, true);
@@ -55,6 +89,11 @@ void ReadSynthetic(ConfigNode n, SyntheticInputConfig* c) {
   n.GetDouble("speed", &c->speed, 0.01, 100);
   n.GetInt("cameras", &c->cameras, 2, 32);
   n.GetUint64("seed", &c->seed);
+  std::string detector;
+  if (n.GetChoice("detector", &detector, {"white", "realistic"}))
+    c->detector = *ParseSynthDetector(detector);
+  n.GetDouble("noise_scale", &c->noise_scale, 1e-6, 1000);
+  ReadRealistic(n.Child("realistic"), &c->realistic);
   n.GetDouble("noise_px", &c->noise_px, 0, 100);
   n.GetDouble("dropout", &c->dropout, 0, 1);
   n.GetDouble("swap_probability", &c->swap_probability, 0, 1);

@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include "capture/synth_noise.h"
+
 namespace mocap {
 
 enum class SourceKind { kSynthetic, kZmq, kReplay, kOpenPose, kBvh };
@@ -29,9 +31,16 @@ struct SyntheticInputConfig {
   double speed = 1.0;    // realtime playback speed factor
   int cameras = 8;
   uint64_t seed = 1;
-  double noise_px = 1.0;            // 2D Gaussian noise, pixels (at the reference depth)
-  double dropout = 0.02;            // probability a keypoint goes undetected, per view
-  double swap_probability = 0.003;  // a left/right swap starts in a view, per frame
+  // The detector model: realistic (errors scaled to the person's image height, drifting,
+  // per-camera offsets, gross errors, self-occlusion) or white (Gaussian noise_px).
+  SynthDetector detector = SynthDetector::kRealistic;
+  double noise_scale = 1.0;  // multiplies every error of either model
+  // The realistic model's parameters (input.synthetic.realistic; the other processes come
+  // from the fields here).
+  SynthNoiseConfig realistic = SynthNoiseConfig::Realistic();
+  double noise_px = 1.0;            // white: 2D Gaussian noise, pixels (at the reference depth)
+  double dropout = kRealisticDropoutProb;         // a keypoint goes undetected, per view
+  double swap_probability = kRealisticSwapProb;  // a left/right swap starts in a view, per frame
   double spike_rate = 0.02;    // a mis-association spike starts, per frame (needs a distractor)
   double camera_drop = 0.005;  // probability a camera frame is lost
   double latency_ms = 8.0;     // detector latency

@@ -52,6 +52,8 @@ struct BenchArgs {
   bool allow_fps_mismatch = false;
   double camera_drop = -1;  // -1: the config's (input.synthetic.camera_drop)
   double jitter_ms = -1;    // -1: the config's (input.synthetic.jitter_ms)
+  std::string detector;     // "": the config's (input.synthetic.detector, realistic)
+  double noise_scale = -1;  // -1: the config's (input.synthetic.noise_scale)
 };
 
 // Peak resident set size of this process (VmHWM), MB; 0 when /proc is not there.
@@ -107,6 +109,16 @@ Config BenchConfig(const BenchArgs& args) {
   config.input.synthetic.loop = true;
   config.input.synthetic.max_frames = args.frames;
   if (args.camera_drop >= 0) config.input.synthetic.camera_drop = args.camera_drop;
+  if (!args.detector.empty()) {
+    const std::optional<SynthDetector> d = ParseSynthDetector(args.detector);
+    if (!d) throw InputError("--detector", "'" + args.detector + "' is neither white nor realistic");
+    config.input.synthetic.detector = *d;
+  }
+  if (args.noise_scale != -1) {
+    if (!(args.noise_scale > 0.0) || !std::isfinite(args.noise_scale))
+      throw InputError("--noise-scale", "must be a finite number > 0");
+    config.input.synthetic.noise_scale = args.noise_scale;
+  }
   config.recording.enabled = false;
   config.publish.data_endpoint = "tcp://127.0.0.1:*";
   config.publish.control_endpoint = "tcp://127.0.0.1:*";
@@ -437,6 +449,11 @@ void AddBenchCommands(CLI::App& app) {
                    "speed: 0.75 ms at 120 fps); a lost camera is waited for 1.5x the spread "
                    "between a set's first and last camera")
       ->check(CLI::Range(0.0, 1000.0));
+  bench->add_option("--detector", args->detector,
+                    "Detector model of the rig: realistic or white (default: the config's, "
+                    "realistic)");
+  bench->add_option("--noise-scale", args->noise_scale,
+                    "Multiplies every detector error (default: the config's, 1)");
   bench->add_flag("--allow-fps-mismatch", args->allow_fps_mismatch,
                   "Let the model run at a rate other than the one it was trained at");
   bench->callback([args] {

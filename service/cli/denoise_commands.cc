@@ -344,6 +344,8 @@ int RunEval(const EvalArgs& a) {
 
 struct TuneArgs {
   std::string data, out, noise = "paper", random_noise = "corrected", split = "dev";
+  std::string pipeline_data;  // twins from `mocap eval-pipeline --write-ik`: tune on them
+  bool split_given = false;
   std::vector<int> lookaheads = {0, 2, 4, 8};
   std::vector<std::string> filters = {"one_euro", "butterworth", "savgol", "gaussian"};
   uint64_t seed = 1;
@@ -359,23 +361,39 @@ int RunTune(const TuneArgs& a, const std::string& command) {
   config.lookaheads = a.lookaheads;
   config.filters = ParseFilterList(a.filters);
   config.threads = a.threads;
-  const MotionSet set = LoadSplit(a.data, a.split, a.max_files, a.threads);
-  std::printf("data: %zu %s files, %lld frames; noise %s, seed %llu\n", set.clips().size(),
-              a.split.c_str(), static_cast<long long>(set.total_frames()), a.noise.c_str(),
-              static_cast<unsigned long long>(a.seed));
+  const bool pipeline = !a.pipeline_data.empty();
+  config.by_mpjpe = pipeline;  // the chain's bone twists dominate its angle RMSE (TuneConfig)
+  // The twins are made from train files (`eval-pipeline --split train`): tune on those.
+  const std::string split = pipeline && !a.split_given ? "train" : a.split;
+  MotionSet set = LoadSplit(a.data, split, a.max_files, a.threads);
+  if (pipeline) {
+    set.AttachPipelineOutputs(a.pipeline_data);
+    if (set.KeepPaired() == 0)
+      throw InputError(a.pipeline_data, "none of the " + split + " split's files is here");
+    std::printf("data: %zu %s files paired with their pipeline output in %s, %lld frames\n",
+                set.clips().size(), split.c_str(), a.pipeline_data.c_str(),
+                static_cast<long long>(set.total_frames()));
+  } else {
+    std::printf("data: %zu %s files, %lld frames; noise %s, seed %llu\n", set.clips().size(),
+                split.c_str(), static_cast<long long>(set.total_frames()), a.noise.c_str(),
+                static_cast<unsigned long long>(a.seed));
+  }
   ProgressBar bar;
   std::vector<TuneRow> rows;
-  const TunedFilters tuned =
-      TuneFilters(set, config, &rows, [&](const std::string& what, double done, double total) {
-        bar.Update(done, total, done, "candidates", -1, "tune " + what);
-      });
+  const EvalProgress progress = [&](const std::string& what, double done, double total) {
+    bar.Update(done, total, done, "candidates", -1, "tune " + what);
+  };
+  const TunedFilters tuned = pipeline ? TuneFilters(set, PipelineClips(set), config, &rows, progress)
+                                      : TuneFilters(set, config, &rows, progress);
   bar.Clear();
-  std::printf("%-12s %3s %10s %5s  %s\n", "filter", "L", "angle_deg", "grid", "parameters");
+  std::printf("%-12s %3s %10s %9s %5s  %s\n", "filter", "L", "angle_deg",
+              pipeline ? "mpjpe_mm" : "", "grid", "parameters");
   for (const TuneRow& r : rows) {
-    std::printf("%-12s %3s %10.3f %5d  %s\n",
+    std::printf("%-12s %3s %10.3f %9s %5d  %s\n",
                 r.lookahead < 0 ? "zero_phase" : FilterName(r.kind).c_str(),
                 r.lookahead < 0 ? "off" : std::to_string(r.lookahead).c_str(), r.angle_rmse_deg,
-                r.candidates, r.params.Describe().c_str());
+                pipeline ? std::to_string(r.mpjpe_mm).substr(0, 7).c_str() : "", r.candidates,
+                r.params.Describe().c_str());
   }
   if (!a.out.empty()) {
     std::string escaped;
@@ -385,7 +403,8 @@ int RunTune(const TuneArgs& a, const std::string& command) {
     }
     tuned.Save(a.out, "{\"command\": \"" + escaped +
                           "\", \"files\": " + std::to_string(set.clips().size()) +
-                          ", \"split\": \"" + a.split + "\", \"noise\": \"" + a.noise +
+                          ", \"split\": \"" + split + "\", \"noise\": \"" +
+                          (pipeline ? std::string("pipeline") : a.noise) +
                           "\", \"seed\": " + std::to_string(a.seed) + "}");
     std::printf("wrote %s\n", a.out.c_str());
   }
@@ -627,10 +646,17 @@ void AddDenoiseCommands(CLI::App& app) {
   CLI::App* tune = app.add_subcommand(
       "tune-filters",
       "Grid-search the classical filters' parameters on a split (dev) by angle RMSE under "
-      "seeded noise, per lookahead; prints the best and writes them as JSON");
+      "seeded noise, per lookahead, or on the camera chain's own output (--pipeline-data); "
+      "prints the best and writes them as JSON");
   tune->add_option("--data", u->data, "folder of BVH files")->required();
   tune->add_option("--out", u->out,
                    "write the tuned parameters (JSON, read by eval-denoise --tuned)");
+  tune->add_option("--pipeline-data", u->pipeline_data,
+                   "folder of the clips as the camera pipeline measured them (`mocap "
+                   "eval-pipeline --split train --methods none --write-ik DIR`): tune on those "
+                   "instead of --noise (split train unless --split says otherwise); the result "
+                   "shipped as models/filters-pipeline.json is what mocapd, `mocap process` and "
+                   "eval-pipeline use");
   tune->add_option("--noise", u->noise, "paper or random")->capture_default_str();
   tune->add_option("--random-noise", u->random_noise, "corrected or naive")->capture_default_str();
   tune->add_option("--sigma-max", u->sigma_max, "random noise sigma max")->capture_default_str();
@@ -645,7 +671,10 @@ void AddDenoiseCommands(CLI::App& app) {
   tune->add_option("--max-files", u->max_files, "at most this many files (0: all)")
       ->capture_default_str();
   tune->add_option("--threads", u->threads, "threads (default: all cores)");
-  tune->callback([u, tune] { throw CliExit{RunTune(*u, CommandLine(*tune))}; });
+  tune->callback([u, tune] {
+    u->split_given = tune->count("--split") > 0;
+    throw CliExit{RunTune(*u, CommandLine(*tune))};
+  });
 
   auto d = std::make_shared<DenoiseArgs>();
   CLI::App* denoise = app.add_subcommand(

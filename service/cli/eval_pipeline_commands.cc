@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 
 #include "denoise/dataset.h"
@@ -22,6 +24,9 @@ namespace {
 struct EvalPipelineArgs {
   std::string data, split = "dev", json, model, keypoint_map, rest_pose, skeleton, spikes = "on";
   std::vector<int> lookaheads = {0, 4, 8};
+  std::string detector = "realistic";
+  std::vector<double> noise_scales = {1.0};
+  std::vector<double> fps = {0.0};
   std::vector<std::string> methods = {"none",   "one_euro", "butterworth",
                                       "savgol", "gaussian", "model"};
   int max_files = 0, threads = 1;
@@ -30,59 +35,18 @@ struct EvalPipelineArgs {
 };
 
 void PrintTable(const PipelineEvalReport& report) {
-  std::printf("%-12s %3s %9s %11s %10s %9s %8s %8s\n", "method", "L", "mpjpe_mm", "centred_mm",
-              "angle_deg", "accel_mm", "bad_%", "tracked%");
+  std::printf("%-12s %3s %9s %11s %10s %9s %9s %8s %8s\n", "method", "L", "mpjpe_mm",
+              "centred_mm", "angle_deg", "accel_mm", "jitter_mm", "bad_%", "tracked%");
   for (const PipelineEvalRow& r : report.rows) {
     const PipelineMetrics& m = r.metrics;
-    std::printf("%-12s %3d %9.2f %11.2f %10.2f %9.2f %8.2f %8.2f\n", r.method.c_str(), r.lookahead,
-                m.mpjpe_mm, m.mpjpe_centred_mm, m.angle_err_deg, m.accel_mm, m.bad_frame_pct,
-                m.tracked_pct);
+    std::printf("%-12s %3d %9.2f %11.2f %10.2f %9.2f %9.2f %8.2f %8.2f\n", r.method.c_str(),
+                r.lookahead, m.mpjpe_mm, m.mpjpe_centred_mm, m.angle_err_deg, m.accel_mm,
+                m.jitter_mm, m.bad_frame_pct, m.tracked_pct);
   }
 }
 
-int RunEvalPipeline(EvalPipelineArgs a) {
-  PipelineEvalConfig& config = a.config;
-  if (a.spikes != "on" && a.spikes != "off")
-    throw InputError("--spikes", "'" + a.spikes + "' is neither on nor off");
-  config.spikes = a.spikes == "on";
-  for (const std::string& m : a.methods) {
-    if (m != "none" && m != "one_euro" && m != "butterworth" && m != "savgol" && m != "gaussian" &&
-        m != "model") {
-      throw InputError("--methods", "unknown method '" + m +
-                                        "' (none, one_euro, butterworth, savgol, gaussian, model)");
-    }
-  }
-  for (int l : a.lookaheads)
-    if (l < 0) throw InputError("--lookahead", std::to_string(l) + " is negative");
-  config.methods = a.methods;
-  config.lookaheads = a.lookaheads;
-  config.threads = a.threads;
-  config.model_path = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
-  config.keypoint_map_path =
-      a.keypoint_map.empty() ? BundledDataDir() + "/" + kDefaultSynthKeypointMap : a.keypoint_map;
-  config.rest_pose_path = a.rest_pose == "own"  ? ""
-                          : a.rest_pose.empty() ? BundledDataDir() + "/" + kDefaultSynthClip
-                                                : a.rest_pose;
-  config.skeleton_path = a.skeleton;
-
-  std::optional<Split> split;
-  if (a.split != "all") {
-    split = ParseSplit(a.split);
-    if (!split)
-      throw InputError("--split", "unknown split '" + a.split + "' (train, dev, test, all)");
-  }
-  const std::vector<std::string> files = SplitFiles(a.data, split, a.max_files);
-  std::printf("data: %zu %s files of %s; %d cameras, noise %g px, spikes %s, seed %llu\n",
-              files.size(), a.split.c_str(), a.data.c_str(), config.ring.num_cameras,
-              config.noise.pixel_sigma_px, a.spikes.c_str(),
-              static_cast<unsigned long long>(config.seed));
-  std::printf(
-      "keypoint map: %s\nrest pose: %s\n", config.keypoint_map_path.c_str(),
-      config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path.c_str());
-  if (std::find(a.methods.begin(), a.methods.end(), "model") != a.methods.end())
-    std::printf("model: %s\n", config.model_path.c_str());
-  std::fflush(stdout);
-
+PipelineEvalReport EvaluateOnce(const std::vector<std::string>& files,
+                                const PipelineEvalConfig& config, const EvalPipelineArgs& a) {
   const bool tty = isatty(fileno(stderr)) != 0;
   const auto start = std::chrono::steady_clock::now();
   ProgressBar bar;
@@ -118,10 +82,82 @@ int RunEvalPipeline(EvalPipelineArgs a) {
       std::printf("\n");
     }
   }
+  return report;
+}
+
+int RunEvalPipeline(EvalPipelineArgs a) {
+  PipelineEvalConfig& config = a.config;
+  if (a.spikes != "on" && a.spikes != "off")
+    throw InputError("--spikes", "'" + a.spikes + "' is neither on nor off");
+  config.spikes = a.spikes == "on";
+  for (const std::string& m : a.methods) {
+    if (m != "none" && m != "one_euro" && m != "butterworth" && m != "savgol" && m != "gaussian" &&
+        m != "model") {
+      throw InputError("--methods", "unknown method '" + m +
+                                        "' (none, one_euro, butterworth, savgol, gaussian, model)");
+    }
+  }
+  for (int l : a.lookaheads)
+    if (l < 0) throw InputError("--lookahead", std::to_string(l) + " is negative");
+  const std::optional<SynthDetector> detector = ParseSynthDetector(a.detector);
+  if (!detector) throw InputError("--detector", "'" + a.detector + "' is neither white nor realistic");
+  config.noise.detector = *detector;
+  for (double x : a.noise_scales)
+    if (!(x > 0.0) || !std::isfinite(x))
+      throw InputError("--noise-scale", std::to_string(x) + ": must be a finite number > 0");
+  for (double x : a.fps)
+    if (!(x >= 0.0) || !std::isfinite(x))
+      throw InputError("--fps", std::to_string(x) + ": must be a finite number >= 0 (0: the clip's)");
+  config.methods = a.methods;
+  config.lookaheads = a.lookaheads;
+  config.threads = a.threads;
+  config.model_path = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
+  config.keypoint_map_path =
+      a.keypoint_map.empty() ? BundledDataDir() + "/" + kDefaultSynthKeypointMap : a.keypoint_map;
+  config.rest_pose_path = a.rest_pose == "own"  ? ""
+                          : a.rest_pose.empty() ? BundledDataDir() + "/" + kDefaultSynthClip
+                                                : a.rest_pose;
+  config.skeleton_path = a.skeleton;
+
+  std::optional<Split> split;
+  if (a.split != "all") {
+    split = ParseSplit(a.split);
+    if (!split)
+      throw InputError("--split", "unknown split '" + a.split + "' (train, dev, test, all)");
+  }
+  const std::vector<std::string> files = SplitFiles(a.data, split, a.max_files);
+  std::printf("data: %zu %s files of %s; %d cameras, %s detector%s, spikes %s, seed %llu\n",
+              files.size(), a.split.c_str(), a.data.c_str(), config.ring.num_cameras,
+              a.detector.c_str(),
+              *detector == SynthDetector::kWhite
+                  ? (" (" + std::to_string(config.noise.pixel_sigma_px) + " px)").c_str()
+                  : "",
+              a.spikes.c_str(), static_cast<unsigned long long>(config.seed));
+  std::printf(
+      "keypoint map: %s\nrest pose: %s\n", config.keypoint_map_path.c_str(),
+      config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path.c_str());
+  if (std::find(a.methods.begin(), a.methods.end(), "model") != a.methods.end())
+    std::printf("model: %s\n", config.model_path.c_str());
+  std::fflush(stdout);
+
+  // One evaluation per (noise scale, rate); a table each, the JSON a list when several.
+  nlohmann::json sweep = nlohmann::json::array();
+  for (double fps : a.fps) {
+    for (double scale : a.noise_scales) {
+      config.noise.noise_scale = scale;
+      config.fps = fps;
+      if (a.fps.size() > 1 || a.noise_scales.size() > 1 || fps > 0 || scale != 1.0) {
+        std::printf("\nnoise scale %g, %s\n", scale,
+                    fps > 0 ? (std::to_string(fps) + " fps").c_str() : "the clips' rate");
+      }
+      const PipelineEvalReport report = EvaluateOnce(files, config, a);
+      sweep.push_back(nlohmann::json::parse(report.ToJson()));
+    }
+  }
   if (!a.json.empty()) {
     std::ofstream out(a.json);
     if (!out) throw InputError(a.json, "cannot write");
-    out << report.ToJson() << "\n";
+    out << (sweep.size() == 1 ? sweep[0] : sweep).dump(2) << "\n";
     if (!out) throw InputError(a.json, "cannot write");
     std::printf("wrote %s\n", a.json.c_str());
   }
@@ -133,6 +169,7 @@ int RunEvalPipeline(EvalPipelineArgs a) {
 void AddEvalPipelineCommands(CLI::App& app) {
   auto a = std::make_shared<EvalPipelineArgs>();
   SynthNoiseConfig& n = a->config.noise;
+  n = SynthNoiseConfig::Realistic();
   n.pixel_sigma_px = 2.0;
   CLI::App* eval = app.add_subcommand(
       "eval-pipeline",
@@ -151,7 +188,22 @@ void AddEvalPipelineCommands(CLI::App& app) {
       ->capture_default_str();
   eval->add_option("--cameras", a->config.ring.num_cameras, "cameras on the ring (2..32)")
       ->capture_default_str();
-  eval->add_option("--noise-px", n.pixel_sigma_px, "2D Gaussian detector noise (pixels)")
+  eval->add_option("--detector", a->detector,
+                   "detector model of the rig: realistic (errors scaled to the person's image "
+                   "height, drifting, per-camera offsets, gross errors, self-occlusion) or white "
+                   "(Gaussian --noise-px)")
+      ->capture_default_str();
+  eval->add_option("--noise-scale", a->noise_scales,
+                   "multiplies every detector error; several (0.5,1,2): one evaluation each")
+      ->delimiter(',')
+      ->capture_default_str();
+  eval->add_option("--fps", a->fps,
+                   "the rate the rig films at, each clip resampled to it (slerp); 0: the clip's "
+                   "own; several (30,60,120): one evaluation each (the model runs at its "
+                   "training rate only)")
+      ->delimiter(',')
+      ->capture_default_str();
+  eval->add_option("--noise-px", n.pixel_sigma_px, "white detector: 2D Gaussian noise (pixels)")
       ->capture_default_str();
   eval->add_option("--spikes", a->spikes,
                    "on: a distractor (the clip half a clip ahead) gives mis-association spikes")

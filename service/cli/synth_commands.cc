@@ -41,7 +41,8 @@ struct SynthArgs {
   int64_t frames = 0;
   bool loop = false;
   bool clean = false;
-  SynthNoiseConfig noise;
+  std::string detector = "realistic";
+  SynthNoiseConfig noise = SynthNoiseConfig::Realistic();
   std::string rig_out, json_out, session_out, zmq_endpoint;
   bool fast = false;
 };
@@ -194,10 +195,15 @@ int Run(const SynthArgs& args) {
     throw InputError("mocap synth",
                      "--loop without --frames only makes sense with --zmq (files would never end)");
   }
+  const std::optional<SynthDetector> detector = ParseSynthDetector(args.detector);
+  if (!detector) throw InputError("--detector", "'" + args.detector + "' is neither white nor realistic");
+  if (!(args.noise.noise_scale > 0.0) || !std::isfinite(args.noise.noise_scale))
+    throw InputError("--noise-scale", "must be a finite number > 0");
   SyntheticRigConfig config;
   config.ring.num_cameras = args.cameras;
   config.ring.radius_m = args.radius_m;
   config.noise = args.clean ? SynthNoiseConfig::None() : args.noise;
+  if (!args.clean) config.noise.detector = *detector;
   config.noise.distractor_visible = args.noise.distractor_visible;
   config.seed = args.seed;
   config.loop = true;  // --frames decides where to stop
@@ -279,8 +285,8 @@ void AddSynthCommands(CLI::App& app) {
                                        "kinematics and a keypoint map, projects the "
                                        "keypoints into a ring of cameras (1920x1080, mild "
                                        "distortion, looking at the volume centre) and adds "
-                                       "detector noise: pixel noise growing with distance, "
-                                       "confidence that follows it, dropouts, left/right swaps, "
+                                       "detector noise (realistic by default, "
+                                       "see --detector), dropouts, left/right swaps, "
                                        "mis-association spikes (a limb taken from a distractor "
                                        "motion placed beside the subject), camera frame "
                                        "drops and arrival jitter. Deterministic for a seed. Writes "
@@ -314,8 +320,16 @@ void AddSynthCommands(CLI::App& app) {
                   "no noise at all: exact projections, every view delivered on time");
   SynthNoiseConfig& n = args->noise;
   synth
+      ->add_option("--detector", args->detector,
+                   "detector model: realistic (errors about 3 % of the person's image height, "
+                   "drifting, per-camera offsets, gross errors, self-occlusion, weak confidence) "
+                   "or white (Gaussian --noise-px, confidence from its sigma)")
+      ->capture_default_str();
+  synth->add_option("--noise-scale", n.noise_scale, "multiplies every detector error")
+      ->capture_default_str();
+  synth
       ->add_option("--noise-px", n.pixel_sigma_px,
-                   "pixel noise sigma at the ring radius (grows with depth)")
+                   "white detector: pixel noise sigma at the ring radius (grows with depth)")
       ->capture_default_str();
   synth
       ->add_option("--confidence-sigma-px", n.confidence_sigma_px,

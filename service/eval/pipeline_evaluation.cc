@@ -16,6 +16,7 @@
 #include "ik/fk.h"
 #include "ik/input_error.h"
 #include "ik/keypoint_map.h"
+#include "ik/resample.h"
 #include "ik/rotation.h"
 #include "service/pipeline/processor.h"
 #include "service/output/skeleton_wire.h"
@@ -120,7 +121,7 @@ double AngleError(const PosePoints& a, const PosePoints& b, size_t i, bool full)
 }
 
 struct Accumulator {
-  double keypoint_m = 0, centred_m = 0, angle_deg = 0, accel_m = 0;
+  double keypoint_m = 0, centred_m = 0, angle_deg = 0, accel_m = 0, jitter_m = 0;
   std::vector<double> joint_angle_deg;  // per angle joint
   int64_t keypoints = 0, angles = 0, accels = 0, bad = 0, tracked = 0, frames = 0;
 
@@ -129,6 +130,7 @@ struct Accumulator {
     centred_m += o.centred_m;
     angle_deg += o.angle_deg;
     accel_m += o.accel_m;
+    jitter_m += o.jitter_m;
     joint_angle_deg.resize(std::max(joint_angle_deg.size(), o.joint_angle_deg.size()), 0.0);
     for (size_t i = 0; i < o.joint_angle_deg.size(); ++i)
       joint_angle_deg[i] += o.joint_angle_deg[i];
@@ -146,6 +148,7 @@ struct Accumulator {
     m.mpjpe_centred_mm = 1000 * ratio(centred_m, keypoints);
     m.angle_err_deg = ratio(angle_deg, angles);
     m.accel_mm = 1000 * ratio(accel_m, accels);
+    m.jitter_mm = 1000 * ratio(jitter_m, accels);
     m.bad_frame_pct = 100 * ratio(static_cast<double>(bad), frames);
     m.tracked_pct = 100 * ratio(static_cast<double>(tracked), frames);
     m.frames = frames;
@@ -195,6 +198,7 @@ Accumulator Compare(const std::vector<PosePoints>& truth, const std::vector<Pose
           return p[t].keypoints_m[k] - 2 * p[t - 1].keypoints_m[k] + p[t - 2].keypoints_m[k];
         };
         acc.accel_m += (accel(estimate) - accel(truth)).norm();
+        acc.jitter_m += accel(estimate).norm();
       }
       acc.accels += static_cast<int64_t>(keypoints.size());
     }
@@ -285,28 +289,148 @@ void WriteIkOutput(const std::string& clip_path, const std::string& dir, const S
            skeleton, *motion);
 }
 
-std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& shared,
-                                      int64_t* frames) {
+// One file made ready: its clip (at the evaluation's rate), skeleton, maps, rest pose.
+struct FileSetup {
+  Bvh bvh;
+  const Skeleton* skeleton = nullptr;  // the pipeline's: --skeleton or the clip's own
+  KeypointMap truth_map, map;
+  std::vector<double> rest;
+  int free_root = 0;
+  std::vector<AngleJoint> angle_joints, truth_joints;
+  std::vector<int> keypoints;  // bound in both maps
+};
+
+FileSetup PrepareFile(const std::string& path, const Shared& shared) {
   const PipelineEvalConfig& config = *shared.config;
-  Bvh bvh = ReadBvh(path);
-  const Skeleton& skeleton = shared.skeleton ? *shared.skeleton : bvh.skeleton;
-  if (!SameLayout(skeleton, bvh.skeleton)) {
+  FileSetup f;
+  f.bvh = ReadBvh(path);
+  if (config.fps > 0) {
+    // The rig films at the clip's rate: the clip resampled to the rate under test.
+    f.bvh.motion = ResampleMotion(f.bvh.skeleton, f.bvh.motion, config.fps);
+  }
+  f.skeleton = shared.skeleton ? &*shared.skeleton : &f.bvh.skeleton;
+  const Skeleton& skeleton = *f.skeleton;
+  if (!SameLayout(skeleton, f.bvh.skeleton)) {
     throw InputError(path,
                      "skeleton differs from " + config.skeleton_path + "'s (joints or channels)");
   }
-  const KeypointMap truth_map = MapFor(config.keypoint_map_path, bvh.skeleton, path);
-  const KeypointMap map = MapFor(config.keypoint_map_path, skeleton, path);
-  if (bvh.motion.num_frames < 3) throw InputError(path, "fewer than 3 frames");
-  std::vector<double> rest = shared.rest_channels;
+  f.truth_map = MapFor(config.keypoint_map_path, f.bvh.skeleton, path);
+  f.map = MapFor(config.keypoint_map_path, skeleton, path);
+  if (f.bvh.motion.num_frames < 3) throw InputError(path, "fewer than 3 frames");
+  f.rest = shared.rest_channels;
   if (config.rest_pose_path.empty()) {
-    rest.assign(bvh.motion.frame(0), bvh.motion.frame(0) + bvh.motion.num_channels);
-  } else if (static_cast<int>(rest.size()) != skeleton.num_channels()) {
+    f.rest.assign(f.bvh.motion.frame(0), f.bvh.motion.frame(0) + f.bvh.motion.num_channels);
+  } else if (static_cast<int>(f.rest.size()) != skeleton.num_channels()) {
     throw InputError(path, "skeleton has " + std::to_string(skeleton.num_channels()) +
                                " channels, the rest pose " + config.rest_pose_path + " " +
-                               std::to_string(rest.size()));
+                               std::to_string(f.rest.size()));
   }
-  const double fps = 1.0 / bvh.motion.frame_time_s;
+  f.free_root = FreeRoot(skeleton);
+  f.angle_joints = AngleJoints(skeleton, f.map, f.free_root);
+  f.truth_joints = AngleJoints(f.bvh.skeleton, f.truth_map, f.free_root);
+  MOCAP_CHECK(f.truth_joints.size() == f.angle_joints.size());
+  for (size_t k = 0; k < f.map.bindings.size(); ++k)
+    if (f.map.bindings[k].bound() && f.truth_map.bindings[k].bound())
+      f.keypoints.push_back(static_cast<int>(k));
+  return f;
+}
 
+// The rig's ground truth per frame number (0, 1, ...: the clip is played once), and the true
+// channels when the true poses are the input.
+std::vector<PosePoints> RigTruth(SyntheticRig* rig, const FileSetup& f, bool keep_channels,
+                                 std::vector<std::vector<double>>* channels) {
+  std::vector<PosePoints> truth;
+  LocalPose local;
+  WorldPose world;
+  SynthFrame frame;
+  while (rig->Next(&frame)) {
+    MOCAP_CHECK(frame.frame_number == static_cast<int64_t>(truth.size()));
+    LocalPoseFromChannels(f.bvh.skeleton, frame.channels.data(), &local);
+    if (keep_channels) channels->push_back(frame.channels);
+    truth.emplace_back();
+    FillPose(f.bvh.skeleton, f.truth_map, local, f.truth_joints, &world, &truth.back());
+    truth.back().keypoints_m = frame.keypoints_m;  // the rig's own truth
+  }
+  return truth;
+}
+
+// The true poses as the bvh source would deliver them, one per frame period.
+std::vector<std::unique_ptr<InputEvent>> PoseEvents(std::vector<std::vector<double>> channels,
+                                                    int64_t period_ns) {
+  std::vector<std::unique_ptr<InputEvent>> events;
+  for (size_t t = 0; t < channels.size(); ++t) {
+    auto e = std::make_unique<InputEvent>();
+    e->kind = InputEvent::Kind::kPose;
+    e->frame_number = static_cast<int64_t>(t);
+    e->capture_time_ns = e->arrival_ns = static_cast<int64_t>(t) * period_ns;
+    e->channels = std::move(channels[t]);
+    events.push_back(std::move(e));
+  }
+  return events;
+}
+
+// One filter method and lookahead through mocapd's Processor: the estimate per frame number;
+// with `ik_motion`, also the output as channels.
+std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, const FileSetup& f,
+                                    const Shared& shared, const Rig& cameras,
+                                    const std::vector<std::unique_ptr<InputEvent>>& events,
+                                    size_t frames, Motion* ik_motion) {
+  const PipelineEvalConfig& config = *shared.config;
+  const Skeleton& skeleton = *f.skeleton;
+  const double unit_m = f.map.skeleton_unit_m;
+  const pb::SkeletonDef def =
+      SkeletonDefFromSkeleton(skeleton, "actor", unit_m, HumanoidBones(skeleton, {}));
+  std::vector<PosePoints> estimate(frames);
+  ProcessorSetup setup;
+  setup.skeleton = &skeleton;
+  setup.unit_m = unit_m;
+  setup.fps = 1.0 / f.bvh.motion.frame_time_s;
+  setup.filter.kind = run.method;
+  setup.filter.model = config.model_path;
+  setup.filter.lookahead = run.lookahead;
+  if (!config.truth_poses) {
+    setup.rig = &cameras;
+    setup.keypoint_map = &f.map;
+  }
+  setup.triangulation = config.triangulation;
+  setup.ik = config.ik;
+  setup.rest_channels = f.rest;
+  PipelineStatsCollector stats(16);
+  LocalPose local;
+  WorldPose world;
+  // The IK output as channels: of the Euler triples that give a measured rotation, the one
+  // nearest the previous output (the rest pose before the first), as the live IK chooses.
+  const double* previous = f.rest.data();
+  auto emit = [&](std::unique_ptr<OutputFrame> out) {
+    const pb::Frame& frame = out->frame;
+    const int64_t n = frame.frame_number();
+    if (n < 0 || n >= static_cast<int64_t>(estimate.size()) || frame.subjects_size() != 1) return;
+    const pb::SubjectPose& pose = frame.subjects(0);
+    if (pose.tracking() == pb::TRACKING_LOST) return;
+    if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) return;
+    FillPose(skeleton, f.map, local, f.angle_joints, &world, &estimate[n]);
+    if (ik_motion) {
+      double* channels = ik_motion->frame(static_cast<int>(n));
+      ChannelsFromLocalPose(skeleton, local, previous, channels);
+      previous = channels;
+    }
+  };
+  std::unique_ptr<Processor> processor;
+  try {
+    processor = std::make_unique<Processor>(
+        setup, &stats, [] { return std::make_unique<OutputFrame>(); }, emit);
+  } catch (const InputError& e) {
+    throw InputError(path, std::string(run.method) + ": " + e.what());
+  }
+  for (const std::unique_ptr<InputEvent>& e : events) processor->Process(*e, e->arrival_ns);
+  processor->Flush();
+  return estimate;
+}
+
+std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& shared,
+                                      int64_t* frames) {
+  const PipelineEvalConfig& config = *shared.config;
+  const FileSetup f = PrepareFile(path, shared);
   SyntheticRigConfig rig_config;
   rig_config.ring = config.ring;
   rig_config.noise = config.noise;
@@ -314,112 +438,36 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
   rig_config.seed = config.seed ^ NameHash(path);
   rig_config.loop = false;
   auto make_rig = [&] {
-    SynthMotion subject{bvh, truth_map};
+    SynthMotion subject{f.bvh, f.truth_map};
     std::optional<SynthMotion> distractor;
     if (config.spikes) distractor = subject;
     return std::make_unique<SyntheticRig>(std::move(subject), std::move(distractor), rig_config);
   };
   std::unique_ptr<SyntheticRig> rig = make_rig();
   const Rig cameras = rig->rig();
-
-  // Ground truth per frame number (0, 1, ...: the clip is played once).
-  const int free_root = FreeRoot(skeleton);
-  const std::vector<AngleJoint> angle_joints = AngleJoints(skeleton, map, free_root);
-  const std::vector<AngleJoint> truth_joints = AngleJoints(bvh.skeleton, truth_map, free_root);
-  MOCAP_CHECK(truth_joints.size() == angle_joints.size());
-  std::vector<int> keypoints;
-  for (size_t k = 0; k < map.bindings.size(); ++k)
-    if (map.bindings[k].bound() && truth_map.bindings[k].bound())
-      keypoints.push_back(static_cast<int>(k));
-  std::vector<PosePoints> truth;
   std::vector<std::vector<double>> truth_channels;  // for truth_poses
-  LocalPose local;
-  WorldPose world;
-  {
-    SynthFrame frame;
-    while (rig->Next(&frame)) {
-      MOCAP_CHECK(frame.frame_number == static_cast<int64_t>(truth.size()));
-      LocalPoseFromChannels(bvh.skeleton, frame.channels.data(), &local);
-      if (config.truth_poses) truth_channels.push_back(frame.channels);
-      truth.emplace_back();
-      FillPose(bvh.skeleton, truth_map, local, truth_joints, &world, &truth.back());
-      truth.back().keypoints_m = frame.keypoints_m;  // the rig's own truth
-    }
-  }
-  std::vector<std::unique_ptr<InputEvent>> events;
-  if (config.truth_poses) {
-    const int64_t period_ns = rig->frame_period_ns();
-    for (size_t t = 0; t < truth_channels.size(); ++t) {
-      auto e = std::make_unique<InputEvent>();
-      e->kind = InputEvent::Kind::kPose;
-      e->frame_number = static_cast<int64_t>(t);
-      e->capture_time_ns = e->arrival_ns = static_cast<int64_t>(t) * period_ns;
-      e->channels = std::move(truth_channels[t]);
-      events.push_back(std::move(e));
-    }
-  } else {
-    events = RigEvents(make_rig());
-  }
+  const std::vector<PosePoints> truth =
+      RigTruth(rig.get(), f, config.truth_poses, &truth_channels);
+  const std::vector<std::unique_ptr<InputEvent>> events =
+      config.truth_poses ? PoseEvents(std::move(truth_channels), rig->frame_period_ns())
+                         : RigEvents(make_rig());
   *frames = static_cast<int64_t>(truth.size());
 
-  const double unit_m = map.skeleton_unit_m;
-  const pb::SkeletonDef def =
-      SkeletonDefFromSkeleton(skeleton, "actor", unit_m, HumanoidBones(skeleton, {}));
   std::vector<Accumulator> results;
-  std::vector<PosePoints> estimate(truth.size());
   for (const Run& run : shared.runs) {
-    for (PosePoints& p : estimate) p.tracked = false;
-    // The IK output as channels (write_ik_dir). Of the Euler triples that give a measured
-    // rotation, the one nearest the clip's own frame: the pair then differs by the measurement
-    // error, not by 360 degrees or an equivalent triple.
     const bool write_ik = run.method == "none" && !config.write_ik_dir.empty();
     Motion ik_motion;
     if (write_ik) {
-      ik_motion.frame_time_s = bvh.motion.frame_time_s;
+      ik_motion.frame_time_s = f.bvh.motion.frame_time_s;
       ik_motion.num_frames = static_cast<int>(truth.size());
-      ik_motion.num_channels = skeleton.num_channels();
+      ik_motion.num_channels = f.skeleton->num_channels();
       ik_motion.values.assign(truth.size() * static_cast<size_t>(ik_motion.num_channels), 0.0);
     }
-    ProcessorSetup setup;
-    setup.skeleton = &skeleton;
-    setup.unit_m = unit_m;
-    setup.fps = fps;
-    setup.filter.kind = run.method;
-    setup.filter.model = config.model_path;
-    setup.filter.lookahead = run.lookahead;
-    if (!config.truth_poses) {
-      setup.rig = &cameras;
-      setup.keypoint_map = &map;
-    }
-    setup.triangulation = config.triangulation;
-    setup.ik = config.ik;
-    setup.rest_channels = rest;
-    PipelineStatsCollector stats(16);
-    auto emit = [&](std::unique_ptr<OutputFrame> out) {
-      const pb::Frame& frame = out->frame;
-      const int64_t n = frame.frame_number();
-      if (n < 0 || n >= static_cast<int64_t>(estimate.size()) || frame.subjects_size() != 1) return;
-      const pb::SubjectPose& pose = frame.subjects(0);
-      if (pose.tracking() == pb::TRACKING_LOST) return;
-      if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) return;
-      FillPose(skeleton, map, local, angle_joints, &world, &estimate[n]);
-      if (write_ik) {
-        ChannelsFromLocalPose(skeleton, local, bvh.motion.frame(static_cast<int>(n)),
-                              ik_motion.frame(static_cast<int>(n)));
-      }
-    };
-    std::unique_ptr<Processor> processor;
-    try {
-      processor = std::make_unique<Processor>(
-          setup, &stats, [] { return std::make_unique<OutputFrame>(); }, emit);
-    } catch (const InputError& e) {
-      throw InputError(path, std::string(run.method) + ": " + e.what());
-    }
-    for (const std::unique_ptr<InputEvent>& e : events) processor->Process(*e, e->arrival_ns);
-    processor->Flush();
-    if (write_ik) WriteIkOutput(path, config.write_ik_dir, skeleton, estimate, &ik_motion);
+    std::vector<PosePoints> estimate = RunPipeline(path, run, f, shared, cameras, events,
+                                                   truth.size(), write_ik ? &ik_motion : nullptr);
+    if (write_ik) WriteIkOutput(path, config.write_ik_dir, *f.skeleton, estimate, &ik_motion);
     results.push_back(
-        Compare(truth, estimate, angle_joints, keypoints, config.bad_frame_mm / 1000));
+        Compare(truth, estimate, f.angle_joints, f.keypoints, config.bad_frame_mm / 1000));
   }
   return results;
 }
@@ -427,6 +475,9 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
 json NoiseJson(const PipelineEvalConfig& c) {
   const SynthNoiseConfig& n = c.noise;
   return {{"cameras", c.ring.num_cameras},
+          {"detector", SynthDetectorName(n.detector)},
+          {"noise_scale", n.noise_scale},
+          {"fps", c.fps},
           {"pixel_sigma_px", n.pixel_sigma_px},
           {"sigma_spread", n.sigma_spread},
           {"confidence_sigma_px", n.confidence_sigma()},
@@ -453,6 +504,7 @@ std::string PipelineEvalReport::ToJson() const {
                        {"mpjpe_centred_mm", r.metrics.mpjpe_centred_mm},
                        {"angle_err_deg", r.metrics.angle_err_deg},
                        {"accel_mm", r.metrics.accel_mm},
+                       {"jitter_mm", r.metrics.jitter_mm},
                        {"bad_frame_pct", r.metrics.bad_frame_pct},
                        {"tracked_pct", r.metrics.tracked_pct},
                        {"angle_err_per_joint_deg", r.metrics.angle_err_per_joint_deg}});
@@ -478,6 +530,8 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
   if (files.empty()) throw InputError("eval-pipeline", "no files to evaluate");
   config.ring.Check();
   config.noise.Check();
+  if (!(config.fps >= 0.0) || !std::isfinite(config.fps))
+    throw InputError("eval-pipeline", "fps: must be a finite number >= 0 (0: each clip's rate)");
   Shared shared;
   shared.config = &config;
   for (const std::string& method : config.methods) {

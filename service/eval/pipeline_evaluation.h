@@ -13,6 +13,8 @@
 //    free root); local rotations, the free root's in the world;
 //  - accel_mm: mean |second difference| error of the keypoints, mm/frame^2 (three consecutive
 //    tracked frames);
+//  - jitter_mm: mean |second difference| of the output's keypoints, mm/frame^2, over the same
+//    frames: what one can measure without ground truth (on a real take, too);
 //  - bad_frame_pct: share of the truth frames with any keypoint more than bad_frame_mm off,
 //    or not tracked.
 #pragma once
@@ -33,6 +35,8 @@ struct PipelineEvalConfig {
   SynthNoiseConfig noise;  // spike_rate is used only with `spikes`
   bool spikes = true;      // a distractor (the clip itself, half a clip ahead) gives spikes
   uint64_t seed = 1;       // each file's rig: seed mixed with the file's base name
+  // The rate the rig films at: each clip resampled to it first (ik/resample.h); 0: the clip's.
+  double fps = 0;
   // Filter methods: none, one_euro, butterworth, savgol, gaussian, model. `none` runs once
   // (lookahead 0: it delays nothing); the others at every lookahead.
   std::vector<std::string> methods = {"none",   "one_euro", "butterworth",
@@ -55,12 +59,14 @@ struct PipelineEvalConfig {
   // Also write each file's pipeline output before any filter (method none, which must be among
   // `methods`) as a BVH file of the same name in this folder: the noisy half of training pairs
   // for `mocap train --pipeline-data` (the clip itself is the clean half). Frames the IK lost
-  // hold the last tracked pose (the first ones the first tracked pose).
+  // hold the last tracked pose (the first ones the first tracked pose). Euler angles are
+  // chosen nearest the previous output (the rest pose before the first), as the live IK does.
   std::string write_ik_dir;
 };
 
 struct PipelineMetrics {
   double mpjpe_mm = 0, angle_err_deg = 0, accel_mm = 0, bad_frame_pct = 0;
+  double jitter_mm = 0;  // mean |second difference| of the output keypoints (no truth needed)
   double mpjpe_centred_mm = 0;  // with each frame's mean keypoint offset removed (pose alone)
   double tracked_pct = 0;       // truth frames the pipeline output a tracked pose for
   int64_t frames = 0;           // truth frames

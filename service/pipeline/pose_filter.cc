@@ -27,11 +27,15 @@ auto InField(const std::string& field, F&& f) -> decltype(f()) {
   }
 }
 
-// The tuned parameters shipped with the models (`mocap tune-filters`), else the defaults.
+// The parameters shipped with the models: tuned on the camera chain's own output
+// (`mocap tune-filters --pipeline-data`, realistic detector), else those tuned for the paper's
+// noise, else the defaults.
 TunedFilters ShippedTunedFilters() {
-  const std::string path = BundledModelsDir() + "/filters-paper.json";
   std::error_code ec;
-  if (std::filesystem::exists(path, ec)) return TunedFilters::Load(path);
+  for (const char* name : {"/filters-pipeline.json", "/filters-paper.json"}) {
+    const std::string path = BundledModelsDir() + name;
+    if (std::filesystem::exists(path, ec)) return TunedFilters::Load(path);
+  }
   return TunedFilters::Defaults();
 }
 

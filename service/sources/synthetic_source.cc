@@ -14,6 +14,9 @@ namespace mocap {
 SyntheticRigConfig MakeSyntheticRigConfig(const SyntheticInputConfig& c, int64_t start_time_ns) {
   SyntheticRigConfig rig;
   rig.ring.num_cameras = c.cameras;
+  rig.noise = c.realistic;
+  rig.noise.detector = c.detector;
+  rig.noise.noise_scale = c.noise_scale;
   rig.noise.pixel_sigma_px = c.noise_px;
   rig.noise.dropout_prob = c.dropout;
   rig.noise.swap_prob = c.swap_probability;

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -92,6 +94,46 @@ TEST(TuneFilters, FindsTheGridsBestAndRoundTripsThroughJson) {
             tuned.Get(FilterKind::kGaussian, 0).sigma_frames);
   EXPECT_TRUE(loaded.Has(FilterKind::kOneEuro));
   EXPECT_FALSE(loaded.Has(FilterKind::kSavgol));
+}
+
+TEST(TuneFilters, OnThePipelinesOutputScoresThatOutput) {
+  // The "pipeline output": the walk with every angle 2 degrees off; the turn has none and is
+  // left out. No filter can remove a constant offset: every tuned score is about 2 degrees.
+  const std::string dir = ::testing::TempDir() + "/tune_pipeline";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  Bvh measured = test::WalkClip();
+  for (double& v : measured.motion.values) v += 2.0;
+  WriteBvh(dir + "/walk.bvh", measured.skeleton, measured.motion);
+  MotionSet set = Set();
+  EXPECT_EQ(set.AttachPipelineOutputs(dir), 1);
+  EXPECT_EQ(set.KeepPaired(), 1);
+  ASSERT_EQ(set.clips().size(), 1u);
+  EXPECT_EQ(set.clips()[0].name, "walk.bvh");
+  const std::vector<CorruptedClip> clips = PipelineClips(set);
+  ASSERT_EQ(clips.size(), 1u);
+  const ChannelLayout& layout = set.layout();
+  for (int a = 0; a < layout.num_angles(); ++a) {
+    const int ch = layout.angle_channels[a];
+    EXPECT_NEAR(clips[0].channels[ch] - set.clips()[0].motion.values[ch], 2.0, 1e-9);
+  }
+  TuneConfig config;
+  config.lookaheads = {0, 4};
+  config.filters = {FilterKind::kGaussian};
+  config.zero_phase = false;
+  std::vector<TuneRow> rows;
+  TuneFilters(set, clips, config, &rows);
+  ASSERT_EQ(rows.size(), 2u);
+  for (const TuneRow& r : rows) {
+    EXPECT_NEAR(r.angle_rmse_deg, 2.0, 0.2);
+    EXPECT_LT(r.mpjpe_mm, 0.0);  // not scored by position
+  }
+  // Scored by joint position error, as on the chain: every joint 2 degrees off moves them.
+  config.by_mpjpe = true;
+  rows.clear();
+  TuneFilters(set, clips, config, &rows);
+  ASSERT_EQ(rows.size(), 2u);
+  for (const TuneRow& r : rows) EXPECT_GT(r.mpjpe_mm, 1.0);
 }
 
 }  // namespace

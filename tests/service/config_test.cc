@@ -77,6 +77,43 @@ TEST(Config, OutOfRangeAndUnknownChoicesAreRefused) {
   EXPECT_NE(e.find("'logging.level'"), std::string::npos) << e;
 }
 
+TEST(Config, TheEmbeddedDefaultsRigHasTheRealisticDetector) {
+  const Config c = DefaultConfig();
+  EXPECT_EQ(c.input.synthetic.detector, SynthDetector::kRealistic);
+  EXPECT_DOUBLE_EQ(c.input.synthetic.noise_scale, 1.0);
+  const SyntheticInputConfig white =
+      ParseConfig("input:\n  synthetic:\n    detector: white\n    noise_scale: 2\n"
+                  "    realistic:\n      drift_time_s: 0.5\n      keypoint_factors: {hip: 2}\n",
+                  "test.yaml", test::ShippedDataPath(""))
+          .input.synthetic;
+  EXPECT_EQ(white.detector, SynthDetector::kWhite);
+  EXPECT_DOUBLE_EQ(white.noise_scale, 2.0);
+  EXPECT_DOUBLE_EQ(white.realistic.drift_time_s, 0.5);
+  EXPECT_DOUBLE_EQ(white.realistic.keypoint_factors.hip, 2.0);
+}
+
+TEST(Config, OutOfRangeDetectorParametersAreRefusedByName) {
+  std::string e = ErrorOf("input:\n  synthetic:\n    detector: pink\n");
+  EXPECT_NE(e.find("'input.synthetic.detector': 'pink' is not one of"), std::string::npos) << e;
+  e = ErrorOf("input:\n  synthetic:\n    noise_scale: 0\n");
+  EXPECT_NE(e.find("'input.synthetic.noise_scale': must be in"), std::string::npos) << e;
+  e = ErrorOf("input:\n  synthetic:\n    realistic:\n      drift_time_s: 0\n");
+  EXPECT_NE(e.find("'input.synthetic.realistic.drift_time_s': must be in"), std::string::npos)
+      << e;
+  e = ErrorOf("input:\n  synthetic:\n    realistic:\n      drift_share: 1.5\n");
+  EXPECT_NE(e.find("'input.synthetic.realistic.drift_share'"), std::string::npos) << e;
+  e = ErrorOf("input:\n  synthetic:\n    realistic:\n      offset_back_frac: -0.1\n");
+  EXPECT_NE(e.find("'input.synthetic.realistic.offset_back_frac'"), std::string::npos) << e;
+  e = ErrorOf("input:\n  synthetic:\n    realistic:\n      keypoint_factors: {hip: -1}\n");
+  EXPECT_NE(e.find("'input.synthetic.realistic.keypoint_factors.hip'"), std::string::npos) << e;
+  e = ErrorOf("input:\n  synthetic:\n    realistic:\n      gross_min_frac: 0.3\n");
+  EXPECT_NE(e.find("'input.synthetic.realistic.gross_max_frac': must not be below"),
+            std::string::npos)
+      << e;
+  e = ErrorOf("input:\n  synthetic:\n    realistic:\n      drift: 1\n");
+  EXPECT_NE(e.find("'input.synthetic.realistic.drift': unknown key"), std::string::npos) << e;
+}
+
 TEST(Config, MissingFileNamesTheField) {
   const std::string e = ErrorOf("skeleton:\n  bvh: no/such/skeleton.bvh\n");
   EXPECT_NE(e.find("'skeleton.bvh': no such file"), std::string::npos) << e;

@@ -44,5 +44,69 @@ TEST(MocapEvalPipeline, SaysWhenTheSplitHasNoFiles) {
   EXPECT_NE(run.output.find("no .bvh files in the dev split"), std::string::npos) << run.output;
 }
 
+std::string ClipsDir(const std::string& name) {
+  const std::string dir = test::TempDir(name);
+  std::filesystem::create_directories(dir + "/clips");
+  for (const char* clip : {"bow_active_30f.bvh", "walk_turn_left_90f.bvh"})
+    std::filesystem::copy_file(test::DataPath(std::string("bvh/") + clip), dir + "/clips/" + clip);
+  return dir;
+}
+
+TEST(MocapEvalPipeline, SweepsNoiseScalesOnTheRealisticDetectorAndReportsJitter) {
+  const std::string dir = ClipsDir("eval_pipeline_sweep");
+  const test::CommandResult run = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir +
+      "/clips --split all --methods none --noise-scale 0.5,2 --json " + dir + "/out.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("jitter_mm"), std::string::npos) << run.output;
+  std::ifstream in(dir + "/out.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_TRUE(j.is_array());
+  ASSERT_EQ(j.size(), 2u);
+  EXPECT_EQ(j[0]["noise"]["detector"], "realistic");  // the default
+  EXPECT_EQ(j[0]["noise"]["noise_scale"], 0.5);
+  EXPECT_EQ(j[1]["noise"]["noise_scale"], 2.0);
+  const nlohmann::json& low = j[0]["results"][0];
+  const nlohmann::json& high = j[1]["results"][0];
+  // Four times the detector's error: more error, and more jitter in the output.
+  EXPECT_GT(high["mpjpe_mm"].get<double>(), 1.5 * low["mpjpe_mm"].get<double>());
+  EXPECT_GT(high["jitter_mm"].get<double>(), 1.5 * low["jitter_mm"].get<double>());
+  // The output's jitter holds the motion's own second difference too: never zero.
+  EXPECT_GT(low["jitter_mm"].get<double>(), 0.0);
+}
+
+TEST(MocapEvalPipeline, FilmsAtTheRateAsked) {
+  const std::string dir = ClipsDir("eval_pipeline_fps");
+  const test::CommandResult run = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir +
+      "/clips --split all --methods none,gaussian --lookahead 4 --fps 60 --json " + dir +
+      "/out.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  std::ifstream in(dir + "/out.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  // 30 and 90 frames at 30 fps resampled to 60: 59 and 179 frames.
+  EXPECT_EQ(j["data"]["frames"], 59 + 179);
+  EXPECT_EQ(j["noise"]["fps"], 60.0);
+  EXPECT_GT(j["results"][0]["tracked_pct"].get<double>(), 90.0);
+}
+
+TEST(MocapEvalPipeline, RefusesOutOfRangeNoiseParametersByName) {
+  const std::string dir = ClipsDir("eval_pipeline_refuse");
+  const std::string base =
+      std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir + "/clips --split all ";
+  for (const auto& [flags, name] :
+       {std::pair{"--noise-scale 0", "--noise-scale"}, {"--noise-scale 1,-2", "--noise-scale"},
+        {"--detector pink", "--detector"}, {"--fps -30", "--fps"},
+        {"--dropout 1.5", "dropout_prob"}}) {
+    const test::CommandResult run = test::RunCommand(base + flags);
+    EXPECT_EQ(run.status, 1) << flags;
+    EXPECT_NE(run.output.find(name), std::string::npos) << flags << ": " << run.output;
+  }
+  const test::CommandResult synth = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " synth --noise-scale 0 --rig-out " + dir + "/rig.toml");
+  EXPECT_EQ(synth.status, 1);
+  EXPECT_NE(synth.output.find("--noise-scale"), std::string::npos) << synth.output;
+}
+
 }  // namespace
 }  // namespace mocap

@@ -20,8 +20,10 @@ namespace {
 // `lookahead`), the clip streamed at `speed` times its rate; checks sequence, skeleton and the
 // keypoints' error against the rig's ground truth (mean, mm) to be under `max_mpjpe_mm`.
 void CheckAgainstGroundTruth(const std::string& filter, int lookahead, double speed,
-                             double max_mpjpe_mm) {
+                             double max_mpjpe_mm,
+                             SynthDetector detector = SynthDetector::kWhite) {
   Config config = test::SyntheticConfig(speed);
+  config.input.synthetic.detector = detector;
   config.filter.kind = filter;
   config.filter.lookahead = lookahead;
   config.input.synthetic.max_frames = 90;
@@ -101,11 +103,34 @@ void CheckAgainstGroundTruth(const std::string& filter, int lookahead, double sp
 }
 
 TEST(SyntheticSource, FramesArriveInSequenceWithTheSkeletonAndMatchTheGroundTruth) {
-  CheckAgainstGroundTruth("none", 0, 2.0, 15.0);  // the accuracy of triangulation + IK alone
+  // The white detector at 1 px: the accuracy of triangulation + IK alone.
+  CheckAgainstGroundTruth("none", 0, 2.0, 15.0);
+}
+
+TEST(SyntheticSource, TheRealisticDetectorIsTrackedThroughTheDaemon) {
+  // The embedded default's detector: errors about 3 % of the person's image height, so the IK
+  // output is several times the white rig's error (16 mm over 100 train files of the shared
+  // data at 8 cameras, `mocap eval-pipeline`), yet every frame is tracked.
+  CheckAgainstGroundTruth("none", 0, 2.0, 40.0, SynthDetector::kRealistic);
+}
+
+TEST(SyntheticSource, TheRigConfigCarriesTheDetectorModel) {
+  SyntheticInputConfig c;
+  c.detector = SynthDetector::kWhite;
+  c.noise_scale = 2.5;
+  c.realistic.drift_time_s = 0.7;
+  c.noise_px = 3.0;
+  SyntheticRigConfig rig = MakeSyntheticRigConfig(c, 0);
+  EXPECT_EQ(rig.noise.detector, SynthDetector::kWhite);
+  EXPECT_DOUBLE_EQ(rig.noise.noise_scale, 2.5);
+  EXPECT_DOUBLE_EQ(rig.noise.drift_time_s, 0.7);
+  EXPECT_DOUBLE_EQ(rig.noise.pixel_sigma_px, 3.0);
+  EXPECT_EQ(MakeSyntheticRigConfig(SyntheticInputConfig{}, 0).noise.detector,
+            SynthDetector::kRealistic);
 }
 
 // The embedded default's filter: the bundled model (trained at 30 fps, so the clip's own rate).
-// On this nearly clean input (1 px) it smooths more than it needs to: ~43 mm against ~3 mm
+// With the white detector at 1 px (nearly clean input) it smooths more than it needs to: ~43 mm against ~3 mm
 // without a filter. Before the IK started from the skeleton file's rest pose, the spine's
 // free twist gave the network angles unlike any it was trained on and the error was ~415 mm.
 TEST(SyntheticSource, TheBundledModelStaysNearTheGroundTruth) {
