@@ -17,8 +17,8 @@ Motion ResampleMotion(const Skeleton& skeleton, const Motion& motion, double fps
   out.frame_time_s = 1.0 / fps;
   out.num_channels = motion.num_channels;
   // A small tolerance so that a duration that is a whole number of output frames keeps its
-  // last frame despite rounding.
-  out.num_frames = 1 + static_cast<int>(std::floor(duration_s * fps + 1e-6));
+  // last frame despite rounding (BVH files round the frame time: 0.0333333).
+  out.num_frames = 1 + static_cast<int>(std::floor(duration_s * fps + 1e-3));
   out.values.resize(static_cast<size_t>(out.num_frames) * out.num_channels);
   LocalPose a, b, mixed;
   mixed.Resize(skeleton.num_joints());

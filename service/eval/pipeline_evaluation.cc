@@ -399,8 +399,8 @@ std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, con
   LocalPose local;
   WorldPose world;
   // The IK output as channels: of the Euler triples that give a measured rotation, the one
-  // nearest the previous output (the rest pose before the first), as the live IK chooses.
-  const double* previous = f.rest.data();
+  // nearest the clip's own frame: the pair then differs by the measurement error, not by 360
+  // degrees or an equivalent triple.
   auto emit = [&](std::unique_ptr<OutputFrame> out) {
     const pb::Frame& frame = out->frame;
     const int64_t n = frame.frame_number();
@@ -410,9 +410,8 @@ std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, con
     if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) return;
     FillPose(skeleton, f.map, local, f.angle_joints, &world, &estimate[n]);
     if (ik_motion) {
-      double* channels = ik_motion->frame(static_cast<int>(n));
-      ChannelsFromLocalPose(skeleton, local, previous, channels);
-      previous = channels;
+      ChannelsFromLocalPose(skeleton, local, f.bvh.motion.frame(static_cast<int>(n)),
+                            ik_motion->frame(static_cast<int>(n)));
     }
   };
   std::unique_ptr<Processor> processor;

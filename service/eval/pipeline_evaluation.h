@@ -59,8 +59,7 @@ struct PipelineEvalConfig {
   // Also write each file's pipeline output before any filter (method none, which must be among
   // `methods`) as a BVH file of the same name in this folder: the noisy half of training pairs
   // for `mocap train --pipeline-data` (the clip itself is the clean half). Frames the IK lost
-  // hold the last tracked pose (the first ones the first tracked pose). Euler angles are
-  // chosen nearest the previous output (the rest pose before the first), as the live IK does.
+  // hold the last tracked pose (the first ones the first tracked pose).
   std::string write_ik_dir;
 };
 
