@@ -27,7 +27,7 @@ void ExpectStage(const nlohmann::json& stages, const std::string& name) {
 TEST(MocapBench, ThroughputReportsEveryStageOfTheDefaultPipeline) {
   const std::string dir = test::TempDir("bench_cli");
   const test::CommandResult run =
-      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " bench --cameras 4 --frames 40 --json " +
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " bench --detector white --cameras 4 --frames 40 --json " +
                        dir + "/bench.json");
   ASSERT_EQ(run.status, 0) << run.output;
   const nlohmann::json r = ReadJson(dir + "/bench.json");

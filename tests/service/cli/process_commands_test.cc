@@ -70,7 +70,7 @@ TEST(MocapProcess, FitsATallerPerformerInAZUpWorldBetterThanFilteredTriangulatio
   const int frames = 90;
   test::CommandResult run = test::RunCommand(
       mocap + " synth --bvh " + ScaledClip(dir) + " --frames " + std::to_string(frames) +
-      " --noise-px 2 --seed 5 --json-out " + dir + "/take");
+      " --detector white --noise-px 2 --seed 5 --json-out " + dir + "/take");
   ASSERT_EQ(run.status, 0) << run.output;
 
   // The same rig in a Z-up world: world_z = R * world_y.

@@ -19,6 +19,7 @@ namespace {
 TEST(OpenPoseSource, PlaysATakeThroughThePipeline) {
   // A take: the synthetic rig's views written as OpenPose files, one <camera>_json folder each.
   Config config = test::SyntheticConfig();
+  config.input.synthetic.detector = SynthDetector::kWhite;  // the take's figures are the white rig's
   auto rig = MakeSyntheticRig(config.input.synthetic, config.skeleton.keypoint_map, 0);
   const std::string dir = test::TempDir("openpose");
   WriteCalibration(dir + "/Calib.toml", rig->rig());
