@@ -115,7 +115,8 @@ TEST(TuneFilters, OnThePipelinesOutputScoresThatOutput) {
   const ChannelLayout& layout = set.layout();
   for (int a = 0; a < layout.num_angles(); ++a) {
     const int ch = layout.angle_channels[a];
-    EXPECT_NEAR(clips[0].channels[ch] - set.clips()[0].motion.values[ch], 2.0, 1e-9);
+    // Both sides went through BVH text (6 decimals): the offset survives to its rounding.
+    EXPECT_NEAR(clips[0].channels[ch] - set.clips()[0].motion.values[ch], 2.0, 1e-5);
   }
   TuneConfig config;
   config.lookaheads = {0, 4};
