@@ -70,21 +70,6 @@ struct StopArgs {
   }
 };
 
-const char* TrackingName(pb::TrackingState state) {
-  switch (state) {
-    case pb::TRACKING_OK:
-      return "ok";
-    case pb::TRACKING_DEGRADED:
-      return "degraded";
-    case pb::TRACKING_LOST:
-      return "lost";
-    case pb::TRACKING_INITIALIZING:
-      return "initializing";
-    default:
-      return "unknown";
-  }
-}
-
 // ---------------------------------------------------------------------------------- echo
 
 struct SubjectView {
@@ -129,7 +114,7 @@ int RunEcho(const EndpointArgs& endpoints, const StopArgs& stop, double interval
           "drops %-6llu %-12s views %u  reproj %.2f px",
           name.c_str(), fps, Percentile(&s.e2e_ns, 50) / 1e6, Percentile(&s.e2e_ns, 99) / 1e6,
           Percentile(&s.pipeline_ns, 50) / 1e6, Percentile(&s.network_ns, 50) / 1e6,
-          static_cast<unsigned long long>(s.missed), TrackingName(s.tracking), s.views,
+          static_cast<unsigned long long>(s.missed), TrackingStateName(s.tracking), s.views,
           s.reprojection_px);
       lines.push_back(line);
       s.frames_in_interval = 0;

@@ -273,4 +273,19 @@ bool LocalPoseFromWire(const Skeleton& skeleton, const pb::SkeletonDef& def,
   return true;
 }
 
+const char* TrackingStateName(pb::TrackingState state) {
+  switch (state) {
+    case pb::TRACKING_OK:
+      return "ok";
+    case pb::TRACKING_DEGRADED:
+      return "degraded";
+    case pb::TRACKING_LOST:
+      return "lost";
+    case pb::TRACKING_INITIALIZING:
+      return "initializing";
+    default:
+      return "unknown";
+  }
+}
+
 }  // namespace mocap

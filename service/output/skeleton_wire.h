@@ -70,4 +70,8 @@ std::vector<int> TranslatingJoints(const Skeleton& skeleton);
 bool LocalPoseFromWire(const Skeleton& skeleton, const pb::SkeletonDef& def,
                        const pb::SubjectPose& pose, double scale, LocalPose* local);
 
+// The tracking state as a word ("ok", "degraded", "lost", "initializing"; "unknown" otherwise),
+// as `mocap echo` prints it and the viewer's messages carry it.
+const char* TrackingStateName(pb::TrackingState state);
+
 }  // namespace mocap

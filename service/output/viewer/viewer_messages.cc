@@ -16,21 +16,6 @@ using nlohmann::json;
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-const char* TrackingName(pb::TrackingState state) {
-  switch (state) {
-    case pb::TRACKING_OK:
-      return "ok";
-    case pb::TRACKING_DEGRADED:
-      return "degraded";
-    case pb::TRACKING_LOST:
-      return "lost";
-    case pb::TRACKING_INITIALIZING:
-      return "initializing";
-    default:
-      return "unknown";
-  }
-}
-
 // JSON has no NaN or infinity: they go out as null.
 void AppendNumber(double value, const char* format, std::string* out) {
   if (!std::isfinite(value)) {
@@ -175,7 +160,7 @@ void ViewerFrameEncoder::Encode(const pb::Frame& frame, std::string* out) {
     out->append("{\"name\":");
     AppendString(pose.subject(), out);
     fmt::format_to(it, ",\"tracking\":\"{}\",\"views\":{},\"reprojection_error_px\":",
-                   TrackingName(pose.tracking()), pose.views());
+                   TrackingStateName(pose.tracking()), pose.views());
     AppendNumber(pose.reprojection_error_px(), "{:.3f}", out);
     const pb::Vec3& root = pose.root_translation_m();
     out->append(",\"root_m\":[");

@@ -138,5 +138,13 @@ TEST(PoseEncoder, ZUpWorldsAreTurnedYUp) {
   EXPECT_NEAR(pose.root_translation_m().z(), 0.0, 1e-12);
 }
 
+TEST(TrackingStateName, NamesEveryStateAndNothingElse) {
+  EXPECT_STREQ(TrackingStateName(pb::TRACKING_OK), "ok");
+  EXPECT_STREQ(TrackingStateName(pb::TRACKING_DEGRADED), "degraded");
+  EXPECT_STREQ(TrackingStateName(pb::TRACKING_LOST), "lost");
+  EXPECT_STREQ(TrackingStateName(pb::TRACKING_INITIALIZING), "initializing");
+  EXPECT_STREQ(TrackingStateName(pb::TRACKING_UNKNOWN), "unknown");
+}
+
 }  // namespace
 }  // namespace mocap
