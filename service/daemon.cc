@@ -51,11 +51,12 @@ Daemon::Daemon(Config config)
   });
   skeleton_def_ = SkeletonDefFromSkeleton(skeleton_, config_.skeleton.subject, unit_m_, bones);
 
-  input_queue_ = std::make_unique<InputQueue>(
-      config_.pipeline.input_queue,
-      source_->lossless() ? FullPolicy::kBlock : FullPolicy::kDropOldest);
-  output_queue_ =
-      std::make_unique<OutputQueue>(config_.pipeline.output_queue, FullPolicy::kDropOldest);
+  // A lossless source (a file played as fast as possible) loses nothing on either side of the
+  // pipeline: the stages wait for room instead. A live source drops the oldest, so a slow stage
+  // costs old frames, never latency.
+  const FullPolicy full = source_->lossless() ? FullPolicy::kBlock : FullPolicy::kDropOldest;
+  input_queue_ = std::make_unique<InputQueue>(config_.pipeline.input_queue, full);
+  output_queue_ = std::make_unique<OutputQueue>(config_.pipeline.output_queue, full);
 
   if (config_.input.source != SourceKind::kBvh) {
     SessionHeader header;

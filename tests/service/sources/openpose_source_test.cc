@@ -38,6 +38,7 @@ TEST(OpenPoseSource, PlaysATakeThroughThePipeline) {
   config.input.calibration = dir + "/Calib.toml";
   config.input.openpose.dir = dir + "/pose";
   config.input.openpose.realtime = false;
+  config.pipeline.output_queue = 1;  // the publisher lags the pipeline often: it must wait, not drop
   Daemon daemon(config);
   daemon.Bind();
   Client client(test::ClientFor(daemon));
@@ -52,6 +53,8 @@ TEST(OpenPoseSource, PlaysATakeThroughThePipeline) {
   EXPECT_EQ(daemon.stats().camera_frames.load(), static_cast<uint64_t>(frames * 8));
   EXPECT_EQ(daemon.stats().sets.load(), static_cast<uint64_t>(frames));
   EXPECT_EQ(daemon.stats().incomplete_sets.load(), 0u);  // offline: nothing times out
+  EXPECT_EQ(daemon.stats().input_queue_drops.load(), 0u);
+  EXPECT_EQ(daemon.stats().output_queue_drops.load(), 0u);
   // Every frame of the take was published (the subscriber may have missed some: as fast as
   // possible outruns the small send high-water mark), the last one last.
   const std::optional<pb::Status> status = client.Status(2000);
