@@ -37,6 +37,11 @@ set(MOCAP_MODELS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models")
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 
+if(MOCAP_FUZZ)
+  # Coverage for libFuzzer in every library under fuzz, not just in each target's own file:
+  # without it the fuzzer cannot see which branch of a reader an input reached.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 add_subdirectory(proto)
 add_subdirectory(ik)
 if(MOCAP_FUZZ)

@@ -20,6 +20,5 @@ mocap_add_fuzzer(session_fuzz SOURCES session_fuzz.cc LINKS mocap_capture)
 mocap_add_fuzzer(config_fuzz SOURCES config_fuzz.cc LINKS mocap_input)
 
 # The viewer's parsing of client messages and HTTP resources (service/output/viewer, which
-# service/CMakeLists.txt adds before the fuzz build stops), instrumented for coverage.
-target_compile_options(mocap_viewer_request PRIVATE -fsanitize=fuzzer-no-link)
+# service/CMakeLists.txt adds before the fuzz build stops).
 mocap_add_fuzzer(viewer_request_fuzz SOURCES viewer_request_fuzz.cc LINKS mocap_viewer_request)
