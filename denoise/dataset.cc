@@ -30,7 +30,61 @@ std::optional<Split> ParseSplit(std::string_view name) {
   return std::nullopt;
 }
 
-Split SplitOfFile(const std::string& path) {
+std::string SplitRuleName(SplitRule rule) { return rule == SplitRule::kStyle ? "style" : "file"; }
+
+std::optional<SplitRule> ParseSplitRule(std::string_view name) {
+  for (SplitRule r : {SplitRule::kStyle, SplitRule::kFile}) {
+    if (SplitRuleName(r) == name) return r;
+  }
+  return std::nullopt;
+}
+
+std::vector<std::string> SplitScheme::DefaultHeldOutStyles() {
+  return {"dataset-1_childish", "dataset-1_proud", "dataset-2_elderly"};
+}
+
+std::string SplitScheme::Describe() const {
+  if (rule == SplitRule::kFile) return "file";
+  std::string out = "style (held out:";
+  for (size_t i = 0; i < held_out_styles.size(); ++i)
+    out += (i ? ", " : " ") + held_out_styles[i];
+  return out + ")";
+}
+
+std::string StyleOfFile(const std::string& path) {
+  const std::filesystem::path p(path);
+  if (p.extension() != ".bvh") return "";
+  const std::string stem = p.stem().string();
+  // <set>_<motion>_<style>_<take>: at least four fields, the take all digits.
+  std::vector<std::string> fields;
+  size_t start = 0;
+  for (size_t i = 0; i <= stem.size(); ++i) {
+    if (i == stem.size() || stem[i] == '_') {
+      fields.push_back(stem.substr(start, i - start));
+      start = i + 1;
+    }
+  }
+  if (fields.size() < 4) return "";
+  const std::string& take = fields.back();
+  const std::string& style = fields[fields.size() - 2];
+  if (take.empty() || style.empty() || fields.front().empty() ||
+      !std::all_of(take.begin(), take.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return "";
+  return fields.front() + "_" + style;
+}
+
+bool IsHeldOutStyle(const std::string& style, const SplitScheme& scheme) {
+  if (style.empty()) return false;
+  const std::string bare = style.substr(style.find('_') + 1);
+  for (const std::string& held : scheme.held_out_styles) {
+    if (held == style || held == bare) return true;
+  }
+  return false;
+}
+
+namespace {
+
+Split SplitByHash(const std::string& path) {
   const std::string name = std::filesystem::path(path).filename().string();
   uint64_t h = 14695981039346656037ull;
   for (unsigned char c : name) {
@@ -45,6 +99,17 @@ Split SplitOfFile(const std::string& path) {
     default:
       return Split::kTrain;
   }
+}
+
+}  // namespace
+
+Split SplitOfFile(const std::string& path, const SplitScheme& scheme) {
+  const Split by_hash = SplitByHash(path);
+  if (scheme.rule == SplitRule::kFile) return by_hash;
+  const std::string style = StyleOfFile(path);
+  if (style.empty()) return by_hash;
+  if (IsHeldOutStyle(style, scheme)) return Split::kDev;
+  return by_hash == Split::kTrain ? Split::kTrain : Split::kTest;
 }
 
 namespace {
@@ -70,14 +135,14 @@ Clip MakeClip(const std::string& name, const ChannelLayout& layout, Motion motio
 }  // namespace
 
 std::vector<std::string> SplitFiles(const std::string& dir, std::optional<Split> split,
-                                    int max_files) {
+                                    int max_files, const SplitScheme& scheme) {
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) throw InputError(dir, "not a directory");
   std::vector<std::string> paths;
   for (const auto& entry : std::filesystem::directory_iterator(dir)) {
     if (entry.is_regular_file() && entry.path().extension() == ".bvh") {
       const std::string path = entry.path().string();
-      if (!split || SplitOfFile(path) == *split) paths.push_back(path);
+      if (!split || SplitOfFile(path, scheme) == *split) paths.push_back(path);
     }
   }
   std::sort(paths.begin(), paths.end());
@@ -96,8 +161,8 @@ std::vector<std::string> SplitFiles(const std::string& dir, std::optional<Split>
 }
 
 MotionSet MotionSet::Load(const std::string& dir, std::optional<Split> split, int max_files,
-                          int threads, const LoadProgress& progress) {
-  const std::vector<std::string> paths = SplitFiles(dir, split, max_files);
+                          int threads, const LoadProgress& progress, const SplitScheme& scheme) {
+  const std::vector<std::string> paths = SplitFiles(dir, split, max_files, scheme);
 
   std::vector<std::optional<Bvh>> parsed(paths.size());
   std::vector<std::string> errors(paths.size());

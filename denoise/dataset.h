@@ -15,18 +15,49 @@
 
 namespace mocap {
 
-// Split by file: FNV-1a (64 bit) of the file's base name, modulo 10: 0 -> dev, 1 -> test,
-// everything else -> train. Stable across machines and independent of the folder's contents.
+// Which files train a model and which measure it. Every file is in exactly one split.
+//
+// A file's style is read from its name, `<set>_<motion>_<style>_<take>.bvh` (the Bandai Namco
+// datasets' naming: "dataset-2_walk_elderly_004.bvh" has the style "dataset-2_elderly").
+//
+// SplitRule::kStyle, the default, holds whole styles out: every file of a held-out style is
+// `dev`, so dev measures motion the model never saw in kind (another way of moving, in the
+// Bandai Namco data other performers too). Of the other styles, the files that the file hash
+// puts in dev or test are `test`: other takes of styles the model trained on, a secondary
+// figure that measures memory more than denoising. The rest is `train`. A file whose name
+// does not follow the naming falls back to the file hash.
+//
+// SplitRule::kFile: the file hash alone, FNV-1a (64 bit) of the base name modulo 10: 0 -> dev,
+// 1 -> test, everything else -> train. Stable across machines and independent of the folder.
 enum class Split { kTrain, kDev, kTest };
 std::string SplitName(Split split);
 std::optional<Split> ParseSplit(std::string_view name);
-Split SplitOfFile(const std::string& path);
+
+enum class SplitRule { kStyle, kFile };
+std::string SplitRuleName(SplitRule rule);
+std::optional<SplitRule> ParseSplitRule(std::string_view name);
+
+struct SplitScheme {
+  SplitRule rule = SplitRule::kStyle;
+  // "<set>_<style>" ("dataset-1_proud") or a bare style ("proud": that style in every set).
+  std::vector<std::string> held_out_styles = DefaultHeldOutStyles();
+
+  // dataset-1 childish and proud, dataset-2 elderly: 336 of the 2,192 files.
+  static std::vector<std::string> DefaultHeldOutStyles();
+  // "style (held out: a, b, c)" or "file".
+  std::string Describe() const;
+};
+
+// "<set>_<style>" of a file named <set>_<motion>_<style>_<take>.bvh, "" for any other name.
+std::string StyleOfFile(const std::string& path);
+bool IsHeldOutStyle(const std::string& style, const SplitScheme& scheme);
+Split SplitOfFile(const std::string& path, const SplitScheme& scheme = {});
 
 // The *.bvh files of `dir` (in name order) that belong to `split` (all when empty); with
 // max_files > 0, that many spread evenly over the name order. Throws InputError when `dir` is
 // not a folder or holds no such file.
 std::vector<std::string> SplitFiles(const std::string& dir, std::optional<Split> split,
-                                    int max_files = 0);
+                                    int max_files = 0, const SplitScheme& scheme = {});
 
 struct Clip {
   std::string name;            // base name of the file
@@ -47,7 +78,8 @@ class MotionSet {
   // the first one's skeleton layout and frame time (InputError naming the file otherwise).
   // Uses up to `threads` threads.
   static MotionSet Load(const std::string& dir, std::optional<Split> split, int max_files = 0,
-                        int threads = 2, const LoadProgress& progress = nullptr);
+                        int threads = 2, const LoadProgress& progress = nullptr,
+                        const SplitScheme& scheme = {});
   // From clips already in memory (tests): all must share `skeleton`.
   static MotionSet FromBvh(const std::vector<std::pair<std::string, Bvh>>& files);
 

@@ -101,6 +101,7 @@ mocap_add_executable(mocap
     cli/progress.cc
     cli/replay_commands.cc
     cli/session_commands.cc
+    cli/split_options.cc
     cli/synth_commands.cc
   LINKS mocap_ik mocap_capture mocap_kp2d_zmq mocap_denoise mocap_service mocap_eval CLI11::CLI11
         nlohmann_json::nlohmann_json)

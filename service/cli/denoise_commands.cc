@@ -15,8 +15,10 @@
 #include "denoise/trainer.h"
 #include "ik/bvh.h"
 #include "ik/input_error.h"
+#include <nlohmann/json.hpp>
 #include "service/cli/commands.h"
 #include "service/cli/progress.h"
+#include "service/cli/split_options.h"
 #include "service/data_paths.h"
 
 namespace mocap::cli {
@@ -76,6 +78,7 @@ struct TrainArgs {
   std::string init;
   uint64_t seed = 1;
   bool resume = false, spike_top_joint = false;
+  SplitArgs split;
 };
 
 int RunTrain(const TrainArgs& a, const std::string& command) {
@@ -118,13 +121,15 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   config.init_model = a.init;
   config.net.Check();
 
+  const SplitScheme scheme = a.split.Scheme();
+  std::printf("split by %s\n", scheme.Describe().c_str());
   ProgressBar load_bar;
-  MotionSet train =
-      MotionSet::Load(a.data, Split::kTrain, a.max_files, a.threads,
-                      [&](int d, int t) { PrintLoad(d, t, &load_bar, "train split"); });
-  MotionSet dev =
-      MotionSet::Load(a.data, Split::kDev, a.max_dev_files, a.threads,
-                      [&](int d, int t) { PrintLoad(d, t, &load_bar, "dev split"); });
+  MotionSet train = MotionSet::Load(
+      a.data, Split::kTrain, a.max_files, a.threads,
+      [&](int d, int t) { PrintLoad(d, t, &load_bar, "train split"); }, scheme);
+  MotionSet dev = MotionSet::Load(
+      a.data, Split::kDev, a.max_dev_files, a.threads,
+      [&](int d, int t) { PrintLoad(d, t, &load_bar, "dev split"); }, scheme);
   for (const std::string& dir : a.pipeline_data) {
     const int train_pairs = train.AttachPipelineOutputs(dir);
     const int dev_pairs = dev.AttachPipelineOutputs(dir);
@@ -140,17 +145,11 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
               train.clips().size(), static_cast<long long>(train.total_frames()),
               dev.clips().size(), static_cast<long long>(dev.total_frames()), fps);
 
-  std::string record = "{\"command\": " + std::string("\"") +
-                       [&] {
-                         std::string escaped;
-                         for (char c : command) {
-                           if (c == '"' || c == '\\') escaped += '\\';
-                           escaped += c;
-                         }
-                         return escaped;
-                       }() +
-                       "\", \"data\": \"" + a.data + "\", \"data_license\": \"" + a.data_license +
-                       "\"}";
+  const std::string record = nlohmann::ordered_json{{"command", command},
+                                             {"data", a.data},
+                                             {"split_by", scheme.Describe()},
+                                             {"data_license", a.data_license}}
+                                 .dump();
   config.training_record = record;
 
   TrainCallbacks callbacks;
@@ -231,15 +230,19 @@ struct EvalArgs {
   double sigma_max = 10.0, units_to_mm = 10.0;
   bool no_model = false, offline = false, spike_top_joint = false, per_joint = false,
        no_ensemble = false;
+  SplitArgs split_by;
 };
 
 MotionSet LoadSplit(const std::string& data, const std::string& split_name, int max_files,
-                    int threads) {
+                    int threads, const SplitArgs& split_by) {
   const auto split = ParseSplit(split_name);
   if (!split) throw InputError("--split", "unknown split '" + split_name + "' (train, dev, test)");
+  const SplitScheme scheme = split_by.Scheme();
+  std::printf("split by %s\n", scheme.Describe().c_str());
   ProgressBar bar;
-  return MotionSet::Load(data, *split, max_files, threads,
-                         [&](int d, int t) { PrintLoad(d, t, &bar, split_name + " split"); });
+  return MotionSet::Load(
+      data, *split, max_files, threads,
+      [&](int d, int t) { PrintLoad(d, t, &bar, split_name + " split"); }, scheme);
 }
 
 void PrintTable(const EvalReport& report) {
@@ -302,7 +305,7 @@ int RunEval(const EvalArgs& a) {
     }
     std::printf("model: %s\n", path.c_str());
   }
-  const MotionSet set = LoadSplit(a.data, a.split, a.max_files, a.threads);
+  const MotionSet set = LoadSplit(a.data, a.split, a.max_files, a.threads, a.split_by);
   if (model) model->CheckLayout(set.layout(), a.data);
   std::printf("data: %zu %s files, %lld frames; noise %s (%s, sigma_max %g deg), seed %llu\n",
               set.clips().size(), a.split.c_str(), static_cast<long long>(set.total_frames()),
@@ -352,6 +355,7 @@ struct TuneArgs {
   int max_files = 0, threads = DefaultThreads();
   double sigma_max = 10.0;
   bool spike_top_joint = false;
+  SplitArgs split_by;
 };
 
 int RunTune(const TuneArgs& a, const std::string& command) {
@@ -365,7 +369,7 @@ int RunTune(const TuneArgs& a, const std::string& command) {
   config.by_mpjpe = pipeline;  // the chain's bone twists dominate its angle RMSE (TuneConfig)
   // The twins are made from train files (`eval-pipeline --split train`): tune on those.
   const std::string split = pipeline && !a.split_given ? "train" : a.split;
-  MotionSet set = LoadSplit(a.data, split, a.max_files, a.threads);
+  MotionSet set = LoadSplit(a.data, split, a.max_files, a.threads, a.split_by);
   if (pipeline) {
     set.AttachPipelineOutputs(a.pipeline_data);
     if (set.KeepPaired() == 0)
@@ -396,16 +400,13 @@ int RunTune(const TuneArgs& a, const std::string& command) {
                 r.params.Describe().c_str());
   }
   if (!a.out.empty()) {
-    std::string escaped;
-    for (char c : command) {
-      if (c == '"' || c == '\\') escaped += '\\';
-      escaped += c;
-    }
-    tuned.Save(a.out, "{\"command\": \"" + escaped +
-                          "\", \"files\": " + std::to_string(set.clips().size()) +
-                          ", \"split\": \"" + split + "\", \"noise\": \"" +
-                          (pipeline ? std::string("pipeline") : a.noise) +
-                          "\", \"seed\": " + std::to_string(a.seed) + "}");
+    tuned.Save(a.out, nlohmann::ordered_json{{"command", command},
+                                     {"files", set.clips().size()},
+                                     {"split", split},
+                                     {"split_by", a.split_by.Scheme().Describe()},
+                                     {"noise", pipeline ? std::string("pipeline") : a.noise},
+                                     {"seed", a.seed}}
+                          .dump());
     std::printf("wrote %s\n", a.out.c_str());
   }
   return 0;
@@ -597,6 +598,7 @@ void AddDenoiseCommands(CLI::App& app) {
   train->add_option("--log", t->log, "CSV log (default OUT.csv)");
   train->add_option("--checkpoint", t->checkpoint,
                     "checkpoint written after every epoch (default OUT.ckpt)");
+  AddSplitOptions(train, &t->split);
   train->add_flag("--resume", t->resume,
                   "continue from the checkpoint (same flags give the same result)");
   train->add_option("--data-license", t->data_license,
@@ -628,6 +630,7 @@ void AddDenoiseCommands(CLI::App& app) {
   eval->add_flag("--offline", e->offline,
                  "add the offline zero-phase Butterworth (lookahead -1: whole file)");
   eval->add_option("--split", e->split, "train, dev or test")->capture_default_str();
+  AddSplitOptions(eval, &e->split_by);
   eval->add_option("--max-files", e->max_files,
                    "at most this many files, spread over the split (0: all)")
       ->capture_default_str();
@@ -668,6 +671,7 @@ void AddDenoiseCommands(CLI::App& app) {
       ->delimiter(',')
       ->capture_default_str();
   tune->add_option("--split", u->split, "train, dev or test")->capture_default_str();
+  AddSplitOptions(tune, &u->split_by);
   tune->add_option("--max-files", u->max_files, "at most this many files (0: all)")
       ->capture_default_str();
   tune->add_option("--threads", u->threads, "threads (default: all cores)");

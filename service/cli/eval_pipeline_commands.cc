@@ -15,6 +15,7 @@
 #include "ik/input_error.h"
 #include "service/cli/commands.h"
 #include "service/cli/progress.h"
+#include "service/cli/split_options.h"
 #include "service/data_paths.h"
 #include "service/eval/pipeline_evaluation.h"
 
@@ -31,6 +32,7 @@ struct EvalPipelineArgs {
                                       "savgol", "gaussian", "model"};
   int max_files = 0, threads = 1;
   bool per_joint = false;
+  SplitArgs split_by;
   PipelineEvalConfig config;
 };
 
@@ -125,9 +127,12 @@ int RunEvalPipeline(EvalPipelineArgs a) {
     if (!split)
       throw InputError("--split", "unknown split '" + a.split + "' (train, dev, test, all)");
   }
-  const std::vector<std::string> files = SplitFiles(a.data, split, a.max_files);
-  std::printf("data: %zu %s files of %s; %d cameras, %s detector%s, spikes %s, seed %llu\n",
-              files.size(), a.split.c_str(), a.data.c_str(), config.ring.num_cameras,
+  const SplitScheme scheme = a.split_by.Scheme();
+  const std::vector<std::string> files = SplitFiles(a.data, split, a.max_files, scheme);
+  std::printf("data: %zu %s files of %s (split by %s); %d cameras, %s detector%s, spikes %s, "
+              "seed %llu\n",
+              files.size(), a.split.c_str(), a.data.c_str(), scheme.Describe().c_str(),
+              config.ring.num_cameras,
               a.detector.c_str(),
               *detector == SynthDetector::kWhite
                   ? (" (" + std::to_string(config.noise.pixel_sigma_px) + " px)").c_str()
@@ -181,8 +186,9 @@ void AddEvalPipelineCommands(CLI::App& app) {
   eval->add_option("--data", a->data, "folder of BVH files (30 fps for the bundled model)")
       ->required();
   eval->add_option("--split", a->split,
-                   "train, dev, test (by file name, as the denoiser's training splits) or all")
+                   "train, dev, test (as the denoiser's training splits: --split-by) or all")
       ->capture_default_str();
+  AddSplitOptions(eval, &a->split_by);
   eval->add_option("--max-files", a->max_files,
                    "at most this many files, spread over the split (0: all)")
       ->capture_default_str();

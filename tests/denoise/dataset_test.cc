@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -23,6 +24,85 @@ TEST(Split, ByFileNameIsStableAndRoughlyEightyTenTen) {
   EXPECT_NEAR(counts[static_cast<int>(Split::kDev)], 300, 60);
   EXPECT_NEAR(counts[static_cast<int>(Split::kTest)], 300, 60);
   EXPECT_EQ(ParseSplit("dev"), Split::kDev);
+}
+
+TEST(Split, StyleIsReadFromTheDatasetsNaming) {
+  EXPECT_EQ(StyleOfFile("/d/dataset-2_walk_elderly_004.bvh"), "dataset-2_elderly");
+  EXPECT_EQ(StyleOfFile("dataset-2_wave-both-hands_active_026.bvh"), "dataset-2_active");
+  EXPECT_EQ(StyleOfFile("dataset-1_walk-turn-left_proud_001.bvh"), "dataset-1_proud");
+  // Not <set>_<motion>_<style>_<take>.bvh: no style.
+  EXPECT_EQ(StyleOfFile("walk.bvh"), "");
+  EXPECT_EQ(StyleOfFile("tiny_walk_001.bvh"), "");            // three fields
+  EXPECT_EQ(StyleOfFile("a_walk_proud_take.bvh"), "");        // the take is not a number
+  EXPECT_EQ(StyleOfFile("a_walk__001.bvh"), "");              // empty style
+  EXPECT_EQ(StyleOfFile("dataset-1_walk_proud_001.txt"), "");  // not BVH
+}
+
+TEST(Split, ByStyleHoldsWholeStylesOutAndKeepsTheHashForTheRest) {
+  const SplitScheme scheme;  // the default: style, dataset-1 childish and proud, dataset-2 elderly
+  ASSERT_EQ(scheme.rule, SplitRule::kStyle);
+  // Every take of a held-out style is dev, whatever its hash says.
+  for (int take = 1; take <= 40; ++take) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "dataset-2_run_elderly_%03d.bvh", take);
+    EXPECT_EQ(SplitOfFile(name, scheme), Split::kDev) << name;
+    std::snprintf(name, sizeof(name), "dataset-1_bow_proud_%03d.bvh", take);
+    EXPECT_EQ(SplitOfFile(name, scheme), Split::kDev) << name;
+  }
+  // dataset-2 has no childish or proud; dataset-1's "active" is not dataset-2's elderly.
+  int counts[3] = {0, 0, 0};
+  for (int take = 1; take <= 3000; ++take) {
+    const std::string name = "dataset-2_walk_active_" + std::to_string(take) + ".bvh";
+    const Split by_style = SplitOfFile(name, scheme);
+    ++counts[static_cast<int>(by_style)];
+    // Seen styles: the hash's dev and test files become test (memory), the rest train.
+    const Split by_file = SplitOfFile(name, SplitScheme{SplitRule::kFile, {}});
+    EXPECT_EQ(by_style, by_file == Split::kTrain ? Split::kTrain : Split::kTest) << name;
+  }
+  EXPECT_EQ(counts[static_cast<int>(Split::kDev)], 0);
+  EXPECT_NEAR(counts[static_cast<int>(Split::kTest)], 600, 90);
+  // A name without a style keeps the file hash.
+  for (int i = 0; i < 200; ++i) {
+    const std::string name = "clip_" + std::to_string(i) + ".bvh";
+    EXPECT_EQ(SplitOfFile(name, scheme), SplitOfFile(name, SplitScheme{SplitRule::kFile, {}}));
+  }
+  // A bare style holds it out in every set.
+  const SplitScheme bare{SplitRule::kStyle, {"active"}};
+  EXPECT_EQ(SplitOfFile("dataset-1_bow_active_001.bvh", bare), Split::kDev);
+  EXPECT_EQ(SplitOfFile("dataset-2_walk_active_001.bvh", bare), Split::kDev);
+  EXPECT_NE(SplitOfFile("dataset-2_run_elderly_001.bvh", bare), Split::kDev);
+  EXPECT_EQ(ParseSplitRule("style"), SplitRule::kStyle);
+  EXPECT_EQ(ParseSplitRule("file"), SplitRule::kFile);
+  EXPECT_FALSE(ParseSplitRule("hash").has_value());
+  EXPECT_EQ(scheme.Describe(),
+            "style (held out: dataset-1_childish, dataset-1_proud, dataset-2_elderly)");
+}
+
+TEST(Split, SplitFilesListsEachFileInExactlyOneSplit) {
+  const std::string dir = ::testing::TempDir() + "/split_by_style";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::vector<std::string> names;
+  for (const char* style : {"proud", "normal", "angry"}) {
+    for (int take = 1; take <= 30; ++take) {
+      char name[64];
+      std::snprintf(name, sizeof(name), "dataset-1_kick_%s_%03d.bvh", style, take);
+      std::ofstream(dir + "/" + name) << "not read by SplitFiles\n";
+      names.push_back(name);
+    }
+  }
+  const SplitScheme scheme;
+  size_t total = 0;
+  for (Split split : {Split::kTrain, Split::kDev, Split::kTest}) {
+    const std::vector<std::string> files = SplitFiles(dir, split, 0, scheme);
+    total += files.size();
+    for (const std::string& f : files) {
+      const bool proud = f.find("_proud_") != std::string::npos;
+      EXPECT_EQ(proud, split == Split::kDev) << f << " in " << SplitName(split);
+    }
+  }
+  EXPECT_EQ(total, names.size());
+  EXPECT_EQ(SplitFiles(dir, Split::kDev, 0, scheme).size(), 30u);
 }
 
 TEST(MotionSet, LoadRefusesFilesOfAnotherSkeletonNamingThem) {

@@ -100,6 +100,13 @@ set_tests_properties(mocap_eval_denoise_mixed_skeletons PROPERTIES PASS_REGULAR_
 add_test(NAME mocap_train_without_dev_files
   COMMAND mocap train --data ${PROJECT_SOURCE_DIR}/data/clips --out ${CMAKE_CURRENT_BINARY_DIR}/never.pt)
 set_tests_properties(mocap_train_without_dev_files PROPERTIES PASS_REGULAR_EXPRESSION "no .bvh files in the dev split")
+# The split's rule and styles are checked before any file is read, naming the option.
+add_test(NAME mocap_split_by_unknown_rule
+  COMMAND mocap eval-denoise --data ${PROJECT_SOURCE_DIR}/data/clips --no-model --split-by hash)
+set_tests_properties(mocap_split_by_unknown_rule PROPERTIES PASS_REGULAR_EXPRESSION "--split-by: unknown rule 'hash' \\(style, file\\)")
+add_test(NAME mocap_held_out_style_not_a_style
+  COMMAND mocap eval-pipeline --data ${PROJECT_SOURCE_DIR}/data/clips --held-out-styles a/b)
+set_tests_properties(mocap_held_out_style_not_a_style PROPERTIES PASS_REGULAR_EXPRESSION "--held-out-styles: 'a/b' is not a style")
 
 # The README's main job, non-interactively: mocapd on its embedded default and mocap echo for a
 # few seconds (ports of its own, so it runs beside the other tests).
