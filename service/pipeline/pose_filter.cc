@@ -39,6 +39,20 @@ TunedFilters ShippedTunedFilters() {
   return TunedFilters::Defaults();
 }
 
+// The root's translation (and a placement root's rotation) as the chain measures it: with a
+// linear filter that uses the lookahead (Butterworth, Savitzky–Golay, Gaussian, whose parameters
+// are in Hz and frames, not in the data's units), the rotations' own; with One Euro (its beta is
+// in units per second) and with the model, the Savitzky–Golay tuned on the chain at this
+// lookahead, which passes the IK's root through at L = 0. The fixed causal One Euro the library
+// defaults to cost 2–3 mm of MPJPE at every lookahead (docs/mocapd.md, *The filter stage*).
+// `rotations`: the rotations' classical filter, null for the model.
+FilterParams RootFilter(const FilterParams* rotations, int lookahead) {
+  if (rotations != nullptr && rotations->kind != FilterKind::kOneEuro) return *rotations;
+  FilterParams root = ShippedTunedFilters().Get(FilterKind::kSavgol, lookahead);
+  root.kind = FilterKind::kSavgol;
+  return root;
+}
+
 }  // namespace
 
 PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double fps)
@@ -52,6 +66,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
   std::shared_ptr<const DenoiserModel> model;
   if (c.kind == "model") {
     config.backend = StreamingConfig::Backend::kModel;
+    config.root_filter = RootFilter(nullptr, c.lookahead);
     model = InField("filter.model", [&] {
       return std::make_shared<const DenoiserModel>(DenoiserModel::Load(c.model));
     });
@@ -76,7 +91,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
     });
     config.filter = params;
     // "none" means none: the root channels pass unchanged too (the bvh source, tests).
-    if (*kind == FilterKind::kNone) config.root_filter.kind = FilterKind::kNone;
+    config.root_filter = RootFilter(&params, c.lookahead);
   }
   impl_ = std::make_unique<Impl>(InField(c.kind == "model" ? "filter.model" : "filter", [&] {
     return StreamingDenoiser(skeleton, config, model);

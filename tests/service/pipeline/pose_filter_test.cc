@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -68,6 +69,54 @@ TEST(PoseFilter, OneEuroSmoothsNoisyRotations) {
     }
   }
   EXPECT_LT(filtered, 0.7 * raw);
+}
+
+// The root's translation goes through a filter that uses the lookahead: a performer walking
+// at 1 m/s comes out where it is, with less noise, not behind (a causal One Euro on the root
+// trailed it by about 2 cm).
+TEST(PoseFilter, TheRootFollowsAWalkingPerformerWithoutLag) {
+  const Bvh bvh = Clip();
+  const int n = bvh.skeleton.num_channels();
+  const std::vector<int> rotations = bvh.skeleton.RotationChannelIndices();
+  std::vector<int> positions;
+  for (int c = 0; c < n; ++c) {
+    if (std::find(rotations.begin(), rotations.end(), c) == rotations.end()) positions.push_back(c);
+  }
+  ASSERT_FALSE(positions.empty());
+  for (const char* kind : {"gaussian", "butterworth", "savgol", "one_euro"}) {
+    FilterConfig config;
+    config.kind = kind;
+    config.lookahead = 4;
+    PoseFilter filter(config, bvh.skeleton, 30);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> noise(0.0, 1.0);  // cm
+    std::vector<std::vector<double>> clean;
+    std::vector<double> in(n), out(n);
+    bool valid;
+    int64_t index;
+    double raw = 0, filtered = 0;
+    int counted = 0;
+    auto score = [&](int64_t f) {
+      if (f < 15 || f >= bvh.motion.num_frames - 4) return;  // settled, with its lookahead
+      for (int c : positions) filtered += std::abs(out[c] - clean[f][c]);
+      ++counted;
+    };
+    for (int f = 0; f < bvh.motion.num_frames; ++f) {
+      clean.emplace_back(bvh.motion.frame(f), bvh.motion.frame(f) + n);
+      clean.back()[positions[0]] += 100.0 * f / 30.0;  // 100 cm/s along the first axis
+      in = clean.back();
+      for (int c : positions) {
+        const double e = noise(rng);
+        in[c] += e;
+        if (f >= 15 && f < bvh.motion.num_frames - 4) raw += std::abs(e);
+      }
+      if (filter.Push(in.data(), true, false, out.data(), &valid, &index)) score(index);
+    }
+    while (filter.Flush(out.data(), &valid, &index)) score(index);
+    ASSERT_GT(counted, 50) << kind;
+    EXPECT_LT(filtered, 0.8 * raw) << kind << ": root error " << filtered / counted
+                                   << " cm per frame, noise " << raw / counted;
+  }
 }
 
 TEST(PoseFilter, LostFramesHoldTheLastPoseAndResetsStartOver) {
