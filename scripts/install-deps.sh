@@ -19,6 +19,8 @@ packages=(
   python3 python3-zmq python3-protobuf python3-numpy
   # The Blender add-on's test (service/clients/blender): 79 MB, 86 s to download and install here.
   blender
+  # The Godot client's test (service/clients/godot), headless Godot 3: 64 MB installed.
+  godot3-server
   clang libclang-rt-14-dev
 )
 
