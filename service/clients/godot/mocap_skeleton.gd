@@ -58,10 +58,13 @@ var _offsets := []  # Vector3 per joint
 var _translating := PoolIntArray()  # joint index per entry of translations_m
 var _warned_missing := false
 
-# Clock: local wall time in ns from OS.get_ticks_usec() (monotonic), anchored once to
-# OS.get_system_time_msecs() at a millisecond edge (Godot 3 has no sub-ms wall clock).
-var _wall_base_ns := 0
-var _ticks_base_us := 0
+# Clock: local wall time in ns from OS.get_ticks_usec() (monotonic) + an offset, as Godot 3 has
+# no sub-ms wall clock. A sample (ticks t1, wall ms w, ticks t2) bounds the offset to
+# [w - t2, w + 1 ms - t1); samples intersect to a tight interval, and one preempted between
+# its reads only gives loose bounds. Sampled for a few ms at start, then once per engine frame
+# (a sample outside the interval restarts it: the wall clock was stepped).
+var _offset_low_us := 0
+var _offset_high_us := -1  # < low: no sample yet
 var _ping_id := 0
 var _ping_sent := {}  # id -> local send time in ns
 var _next_ping_ms := 0
@@ -80,7 +83,7 @@ func _exit_tree():
 
 # Local wall-clock time (CLOCK_REALTIME) in ns.
 func local_time_ns() -> int:
-	return _wall_base_ns + (OS.get_ticks_usec() - _ticks_base_us) * 1000
+	return (OS.get_ticks_usec() + (_offset_low_us + _offset_high_us) / 2) * 1000
 
 
 func is_connected_to_server() -> bool:
@@ -112,11 +115,23 @@ func bone_world_positions() -> Dictionary:
 
 
 func _anchor_clock():
-	var ms := OS.get_system_time_msecs()
-	while OS.get_system_time_msecs() == ms:
-		pass
-	_ticks_base_us = OS.get_ticks_usec()
-	_wall_base_ns = (ms + 1) * 1000000
+	var until_us := OS.get_ticks_usec() + 5000
+	while OS.get_ticks_usec() < until_us:
+		_sample_clock()
+
+
+func _sample_clock():
+	var t1 := OS.get_ticks_usec()
+	var wall_us := OS.get_system_time_msecs() * 1000
+	var t2 := OS.get_ticks_usec()
+	var low := wall_us - t2
+	var high := wall_us + 999 - t1
+	if _offset_high_us < _offset_low_us or low > _offset_high_us or high < _offset_low_us:
+		_offset_low_us = low
+		_offset_high_us = high
+	else:
+		_offset_low_us = int(max(_offset_low_us, low))
+		_offset_high_us = int(min(_offset_high_us, high))
 
 
 func _connect_now():
@@ -131,6 +146,7 @@ func _connect_now():
 
 
 func _process(_delta):
+	_sample_clock()
 	if _client == null:
 		if OS.get_ticks_msec() >= _retry_at_ms:
 			_connect_now()
