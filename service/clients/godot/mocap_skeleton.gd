@@ -24,7 +24,8 @@ signal connected(url)
 signal disconnected(url)
 
 export var endpoint := "ws://127.0.0.1:8080/ws"
-# The subject to follow; "" follows the first subject the server lists.
+# The subject to follow; "" follows the first subject the server lists. May change at run time
+# (the bones are rebuilt from that subject's skeleton).
 export var subject := ""
 export var retry_interval_s := 1.0
 # Small spheres at the joints, so the skeleton shows without a mesh bound to it.
@@ -69,6 +70,7 @@ var _ping_id := 0
 var _ping_sent := {}  # id -> local send time in ns
 var _next_ping_ms := 0
 var _pings_this_connection := 0
+var _hello_at_ms := 0
 
 
 func _ready():
@@ -170,6 +172,7 @@ func _process(_delta):
 		clock_rtt_ns = 0.0
 		_next_ping_ms = 0
 		_pings_this_connection = 0
+		_hello_at_ms = OS.get_ticks_msec() + 1000  # the skeletons come on connect anyway
 		peer.set_write_mode(WebSocketPeer.WRITE_MODE_TEXT)
 		emit_signal("connected", endpoint)
 	# Drain: every message in order, but only the newest frame is parsed and applied.
@@ -187,6 +190,11 @@ func _process(_delta):
 		var parsed := JSON.parse(newest)
 		if parsed.error == OK and typeof(parsed.result) == TYPE_DICTIONARY:
 			_apply_frame(parsed.result)
+	# `subject` changed to one whose bones are not built: ask for the skeletons again.
+	var wanted := _wanted_subject()
+	if wanted != "" and wanted != _followed and OS.get_ticks_msec() >= _hello_at_ms:
+		peer.put_packet("{\"type\":\"hello\"}".to_utf8())
+		_hello_at_ms = OS.get_ticks_msec() + 1000
 	if OS.get_ticks_msec() >= _next_ping_ms and _ping_sent.size() < 8:
 		_ping_id += 1
 		_pings_this_connection += 1

@@ -6,7 +6,7 @@ ports of its own, with the viewer's WebSocket on its own loopback port. Then
     1. the client at an endpoint nobody serves exits non-zero and says so;
     2. the client follows the stream for a few seconds (service/clients/godot/main.gd) and
        writes its Skeleton's bones in world space, with the server's positions_m of the last
-       frame it applied;
+       frame it applied; with a subject the server lacks, it exits non-zero and says so;
     3. the client starts before mocapd and mocapd restarts under it: it connects once the
        server is up, reconnects after the restart and follows the new instance.
 Checked: the bones (hands first) against the server's forward kinematics of the applied frame
@@ -172,9 +172,19 @@ def main():
         take_run = Godot(args.godot, ["--endpoint", endpoint, "--seconds", str(args.seconds),
                                       "--timeout", "30", "--out", work("take.json")])
         take_run.wait(120)
+        # A subject the server does not have: a message naming it and the server's subjects.
+        no_subject = Godot(args.godot, ["--endpoint", endpoint, "--subject", "nobody",
+                                        "--seconds", "1", "--timeout", "2", "--out",
+                                        work("never.json")]).wait(60)
     finally:
         code = daemon.stop()
     print(take_run.client_lines())
+    check(no_subject.returncode not in (0, None) and
+          "frames received, but none for subject 'nobody' (the server lists [actor])"
+          in no_subject.output and not os.path.exists(work("never.json")),
+          "--subject nobody: exit %s with a message" % no_subject.returncode)
+    if no_subject.returncode == 0 or "none for subject" not in no_subject.output:
+        print(no_subject.output)
     check(code == 0, "mocapd stopped cleanly (exit %s)" % code)
     check(take_run.returncode == 0 and os.path.exists(work("take.json")),
           "the client follows the stream and exits 0 (exit %s)" % take_run.returncode)
