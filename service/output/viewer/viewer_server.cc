@@ -80,6 +80,12 @@ class ViewerServer::Impl {
     server_.set_close_handler([this](connection_hdl h) { Close(h); });
     server_.set_fail_handler([this](connection_hdl h) { Fail(h); });
     server_.set_http_handler([this](connection_hdl h) { Http(h); });
+    // Frames are small and go one at a time: without TCP_NODELAY, Nagle holds one back until the
+    // client's delayed ACK (up to 40 ms), and frames arrive in pairs.
+    server_.set_socket_init_handler([](connection_hdl, asio::ip::tcp::socket& socket) {
+      asio::error_code ignored;
+      socket.set_option(asio::ip::tcp::no_delay(true), ignored);
+    });
     server_.set_message_handler(
         [this](connection_hdl h, WsServer::message_ptr m) { Message(h, std::move(m)); });
     websocketpp::lib::error_code listen_ec;
