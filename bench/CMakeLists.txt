@@ -8,3 +8,4 @@ mocap_add_benchmark(capture_bench SOURCES capture_bench.cc LINKS mocap_capture)
 
 # denoise_bench: streaming denoiser per frame and subject, network and classical filters.
 mocap_add_benchmark(denoise_bench SOURCES denoise_bench.cc LINKS mocap_denoise)
+add_dependencies(denoise_bench mocap_torch)  # loaded with dlopen by the model benchmarks

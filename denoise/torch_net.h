@@ -1,13 +1,15 @@
-// Internal to denoise/ (model.cc and trainer.cc only): the libtorch side of DenoiserModel.
+// Internal to the libtorch module (torch_model.cc and torch_trainer.cc only): the libtorch side
+// of DenoiserModel. Nothing outside the module includes this header.
 #pragma once
 
 #include <torch/torch.h>
 
 #include <memory>
-#include <mutex>
+#include <string>
 
-#include "denoise/fast_net.h"
 #include "denoise/model.h"
+#include "denoise/torch_module.h"
+#include "denoise/trainer.h"
 
 namespace mocap {
 
@@ -18,22 +20,21 @@ class NetBase : public torch::nn::Module {
   double flops = 0.0;  // per window
 };
 
-struct DenoiserModel::Impl {
-  ModelInfo info;
+// A model's network and normalisation in libtorch (the TorchNet of DenoiserModel::Impl).
+class TorchDenoiser final : public TorchNet {
+ public:
   std::shared_ptr<NetBase> net;
   torch::Tensor mean, stddev;  // (F)
   torch::Tensor relative_std;  // (F), relative input only
-  // The libtorch-free engine, built from the weights at the first Run(kAuto).
-  std::once_flag fast_once;
-  std::unique_ptr<FastNet> fast;
+  bool relative_input = false;
 
   // Raw features (B, T, F) -> denoised raw features; gradients flow when enabled.
   // Absolute input: the network sees (x - mean) / std and predicts a correction in those units.
   // Relative input: it sees the window relative to its own mean, (x - m_w) / relative_std, and
   // the window mean as context, (m_w - mean) / std, and predicts a correction in relative_std
   // units, so the noise is of order one on every feature whatever the feature's range.
-  torch::Tensor Forward(const torch::Tensor& raw) {
-    if (!info.relative_input) {
+  torch::Tensor Forward(const torch::Tensor& raw) const {
+    if (!relative_input) {
       const torch::Tensor x = (raw - mean) / stddev;
       return (x + net->forward(x)) * stddev + mean;
     }
@@ -42,15 +43,26 @@ struct DenoiserModel::Impl {
     const torch::Tensor context = ((ref - mean) / stddev).expand_as(raw);
     return raw + net->forward(torch::cat({rel, context}, 2)) * relative_std;
   }
+
+  int64_t num_parameters() const override;
+  double flops_per_window() const override;
+  void Run(const ModelInfo& info, const float* in, int batch, float* out) const override;
+  Unet1dSpec ExportUnet1d(const ModelInfo& info) const override;
+  void Save(const ModelInfo& info, const std::string& path) const override;
 };
 
-}  // namespace mocap
-
-namespace mocap {
+// The module's network of a valid model (every network is made by this module).
+TorchDenoiser& TorchNetOf(const DenoiserModel& model);
 
 // The model's part of an archive (parameters, buffers, info); model files and training
 // checkpoints share it. ReadModel throws InputError naming `source`.
-void WriteModel(const DenoiserModel::Impl& impl, torch::serialize::OutputArchive& archive);
+void WriteModel(const DenoiserModel& model, torch::serialize::OutputArchive& archive);
 DenoiserModel ReadModel(torch::serialize::InputArchive& archive, const std::string& source);
+
+// torch_trainer.cc: what DenoiseLoss and Train run.
+double TorchLoss(const LossConfig& loss, const float* prediction, const float* target, int batch,
+                 int frames, int features);
+TrainResult TorchTrain(const TrainConfig& config, const MotionSet& train, const MotionSet& dev,
+                       const TrainCallbacks& callbacks);
 
 }  // namespace mocap

@@ -108,6 +108,11 @@ target_compile_definitions(mocap PRIVATE MOCAP_VERSION="${PROJECT_VERSION}")
 # MOCAP_DATA_DIR, MOCAP_MODELS_DIR: the bundled clips, keypoint maps, default model and filters.
 mocap_add_data_paths(mocap)
 
+# Neither links libtorch: a model filter, `mocap train` and the like load libmocap_torch.so
+# (denoise/torch_module.h), built with them.
+add_dependencies(mocapd mocap_torch)
+add_dependencies(mocap mocap_torch)
+
 install(TARGETS mocapd mocap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY "${MOCAP_DATA_DIR}/" DESTINATION "${MOCAP_INSTALL_SHARE}/data")
 install(DIRECTORY "${MOCAP_MODELS_DIR}/" DESTINATION "${MOCAP_INSTALL_SHARE}/models" OPTIONAL)

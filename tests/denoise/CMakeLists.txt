@@ -12,3 +12,5 @@ mocap_add_test(denoise_tests
     streaming_denoiser_test.cc
     trainer_test.cc
   LINKS mocap_denoise)
+# The tests that create, load or train models load it with dlopen: build it with them.
+add_dependencies(denoise_tests mocap_torch)
