@@ -10,7 +10,7 @@ find_package(nlohmann_json REQUIRED)
 include(GNUInstallDirs)
 
 # Where the loader looks (torch_module.cc): next to the executable, the install layout relative
-# to it, this build tree, the configured install path; MOCAP_TORCH_MODULE overrides them all.
+# to it, this build tree, the configured install path; MOCAPD_TORCH_MODULE overrides them all.
 set(MOCAP_TORCH_MODULE_INSTALL_DIR "${CMAKE_INSTALL_LIBDIR}/mocapd")
 file(RELATIVE_PATH MOCAP_TORCH_MODULE_FROM_BINDIR "${CMAKE_INSTALL_FULL_BINDIR}"
      "${CMAKE_INSTALL_FULL_LIBDIR}/mocapd")

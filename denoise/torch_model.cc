@@ -301,7 +301,8 @@ std::unique_ptr<TorchDenoiser> NewNet(const ModelInfo& info, uint64_t seed) {
 void WriteArchive(const ModelInfo& info, const NetBase& net,
                   torch::serialize::OutputArchive& archive) {
   archive.write(kInfoKey, c10::IValue(ModelInfoToJson(info)));
-  for (const auto& p : net.named_parameters()) archive.write("param." + p.key(), p.value().detach());
+  for (const auto& p : net.named_parameters())
+    archive.write("param." + p.key(), p.value().detach());
   for (const auto& b : net.named_buffers()) archive.write("buffer." + b.key(), b.value(), true);
 }
 

@@ -61,8 +61,8 @@ const TorchModule* LoadTorchModule(const std::vector<std::string>& candidates) {
     }
     void* symbol = dlsym(handle, kTorchModuleEntry);
     if (symbol == nullptr) {
-      throw InputError(path, std::string("not a mocapd libtorch module (no ") + kTorchModuleEntry +
-                                 ")");
+      throw InputError(path,
+                       std::string("not a mocapd libtorch module (no ") + kTorchModuleEntry + ")");
     }
     const TorchModule* module = reinterpret_cast<TorchModuleEntry>(symbol)(kTorchModuleAbi);
     if (module == nullptr || std::string(module->version()) != MOCAP_TORCH_MODULE_VERSION) {
@@ -73,8 +73,9 @@ const TorchModule* LoadTorchModule(const std::vector<std::string>& candidates) {
     return module;
   }
   throw InputError(MOCAP_TORCH_MODULE_NAME,
-                   "not found (needed to create, load or train a denoiser model); tried " + tried +
-                       "; set MOCAP_TORCH_MODULE to its path");
+                   "not found, tried " + tried +
+                       " (it is needed to create, load or train a denoiser model; "
+                       "MOCAPD_TORCH_MODULE gives its path)");
 }
 
 void ProvideTorchModule(const TorchModule* module) { loaded_module.store(module); }
@@ -86,7 +87,7 @@ const TorchModule& Torch() {
   std::lock_guard<std::mutex> lock(load_mutex);
   if (const TorchModule* module = loaded_module.load()) return *module;
   const TorchModule* module =
-      LoadTorchModule(TorchModuleCandidates(std::getenv("MOCAP_TORCH_MODULE"), ExecutableDir()));
+      LoadTorchModule(TorchModuleCandidates(std::getenv("MOCAPD_TORCH_MODULE"), ExecutableDir()));
   if (pending_threads > 0) module->SetThreads(pending_threads);
   loaded_module.store(module);
   return *module;

@@ -45,8 +45,8 @@ class TorchModule {
   virtual int Threads() const = 0;
   virtual double Loss(const LossConfig& loss, const float* prediction, const float* target,
                       int batch, int frames, int features) const = 0;
-  virtual TrainResult Train(const TrainConfig& config, const MotionSet& train,
-                            const MotionSet& dev, const TrainCallbacks& callbacks) const = 0;
+  virtual TrainResult Train(const TrainConfig& config, const MotionSet& train, const MotionSet& dev,
+                            const TrainCallbacks& callbacks) const = 0;
 };
 
 // The module's one exported symbol: extern "C" const TorchModule* mocap_torch_module(int abi),
@@ -61,7 +61,7 @@ const TorchModule& Torch();
 // Whether Torch() has loaded the module in this process.
 bool TorchModuleLoaded();
 
-// Where to look, in order: `env_override` alone when set and non-empty (MOCAP_TORCH_MODULE);
+// Where to look, in order: `env_override` alone when set and non-empty (MOCAPD_TORCH_MODULE);
 // else next to the executable, the install layout relative to the executable
 // (bin/../lib/mocapd/), the build tree's module, the configured install path.
 std::vector<std::string> TorchModuleCandidates(const char* env_override,

@@ -257,9 +257,9 @@ struct EpochLoss {
 // One epoch of optimizer steps over config.samples_per_epoch fresh noisy windows. Batches are
 // made one step ahead on a background thread while libtorch computes.
 EpochLoss TrainEpoch(const TrainConfig& config, const WindowSampler& sampler,
-                     const ChannelLayout& layout, int epoch, const ModelInfo& info, TorchDenoiser& net,
-                     torch::optim::Adam& optimizer, const TrainCallbacks& callbacks,
-                     RunClock* run) {
+                     const ChannelLayout& layout, int epoch, const ModelInfo& info,
+                     TorchDenoiser& net, torch::optim::Adam& optimizer,
+                     const TrainCallbacks& callbacks, RunClock* run) {
   const int T = config.windows.window;
   const int steps = (config.samples_per_epoch + config.batch - 1) / config.batch;
   EpochLoss epoch_loss;

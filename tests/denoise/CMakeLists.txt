@@ -10,6 +10,7 @@ mocap_add_test(denoise_tests
     noise_test.cc
     parallel_for_test.cc
     streaming_denoiser_test.cc
+    torch_module_test.cc
     trainer_test.cc
   LINKS mocap_denoise)
 # The tests that create, load or train models load it with dlopen: build it with them.

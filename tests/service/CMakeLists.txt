@@ -137,3 +137,42 @@ if(NOT MOCAP_SANITIZE)
             --out ${CMAKE_CURRENT_BINARY_DIR}/viewer_test --port 47600)
   set_tests_properties(viewer_browser PROPERTIES TIMEOUT 240 PASS_REGULAR_EXPRESSION "all checks passed")
 endif()
+
+# Start-up: commands and daemon configurations that run no network never load libtorch (it
+# lives in libmocap_torch.so, loaded with dlopen by the first model created, loaded or trained:
+# denoise/torch_module.h). The dynamic loader's own trace (LD_DEBUG=files) names every library
+# a process loads; a run that names libtorch fails. The twins below show the trace sees it when
+# a model is loaded. Ports 47690-47692. Timings: docs/mocapd.md, "Start-up".
+function(mocap_add_no_libtorch_test name pass_regex)
+  add_test(NAME ${name} COMMAND env LD_DEBUG=files ${ARGN})
+  set_tests_properties(${name} PROPERTIES PASS_REGULAR_EXPRESSION "${pass_regex}"
+                       FAIL_REGULAR_EXPRESSION "file=libtorch")
+endfunction()
+mocap_add_no_libtorch_test(startup.mocap_version "mocap ${PROJECT_VERSION}" $<TARGET_FILE:mocap> --version)
+mocap_add_no_libtorch_test(startup.mocap_help "Subcommands:" $<TARGET_FILE:mocap> --help)
+mocap_add_no_libtorch_test(startup.mocap_bvh_info "22 joints, 5 end sites"
+  $<TARGET_FILE:mocap> bvh info ${PROJECT_SOURCE_DIR}/data/clips/walk_normal.bvh)
+mocap_add_no_libtorch_test(startup.mocap_synth "synth: 5 frames"
+  $<TARGET_FILE:mocap> synth --frames 5 --session-out ${CMAKE_CURRENT_BINARY_DIR}/startup_synth.mocap)
+mocap_add_no_libtorch_test(startup.mocap_eval_pipeline_classical "one_euro +0 "
+  $<TARGET_FILE:mocap> eval-pipeline --data ${PROJECT_SOURCE_DIR}/tests/data/bvh --split all
+  --max-files 1 --methods none,one_euro --lookahead 0)
+mocap_add_no_libtorch_test(startup.mocap_status_no_daemon "no answer from tcp://127.0.0.1:47692"
+  $<TARGET_FILE:mocap> status --control-endpoint tcp://127.0.0.1:47692)
+# mocapd on the embedded default with the One Euro filter in place of the model, for 1 s.
+add_test(NAME startup.mocapd_one_euro
+  COMMAND sh -c "\"$0\" --print-default-config | sed -e 's/kind: model/kind: one_euro/' -e '/default.pt/d' > \"$1\" && LD_DEBUG=files \"$0\" --config \"$1\" --duration 1 --data-endpoint tcp://127.0.0.1:47690 --control-endpoint tcp://127.0.0.1:47691 --viewer-listen ''"
+          $<TARGET_FILE:mocapd> ${CMAKE_CURRENT_BINARY_DIR}/startup_one_euro.yaml)
+set_tests_properties(startup.mocapd_one_euro PROPERTIES
+  PASS_REGULAR_EXPRESSION "filter one_euro .*stopped" FAIL_REGULAR_EXPRESSION "file=libtorch"
+  RESOURCE_LOCK mocapd_ports_47690)
+add_test(NAME startup.mocap_model_info_loads_libtorch
+  COMMAND env LD_DEBUG=files $<TARGET_FILE:mocap> model info ${PROJECT_SOURCE_DIR}/models/default.pt)
+set_tests_properties(startup.mocap_model_info_loads_libtorch PROPERTIES
+  PASS_REGULAR_EXPRESSION "file=libtorch")
+# Without the module, loading a model is an error that names where it looked.
+add_test(NAME startup.missing_libtorch_module
+  COMMAND env MOCAPD_TORCH_MODULE=${CMAKE_CURRENT_BINARY_DIR}/no_such_dir/libmocap_torch.so
+          $<TARGET_FILE:mocap> model info ${PROJECT_SOURCE_DIR}/models/default.pt)
+set_tests_properties(startup.missing_libtorch_module PROPERTIES PASS_REGULAR_EXPRESSION
+  "libmocap_torch.so: not found, tried [^ ]*/no_such_dir/libmocap_torch.so \\(it is needed to create")
