@@ -53,7 +53,7 @@ const TorchModule* LoadTorchModule(const std::vector<std::string>& candidates) {
       continue;
     }
     // Never closed: the module's code runs until exit (networks, their destructors).
-    void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    void* handle = dlopen(path.c_str(), RTLD_LAZY | RTLD_LOCAL);
     if (handle == nullptr) {
       const char* error = dlerror();
       throw InputError(path, std::string("cannot load the libtorch module: ") +
