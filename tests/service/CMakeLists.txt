@@ -102,9 +102,11 @@ add_test(NAME mocap_train_without_dev_files
 set_tests_properties(mocap_train_without_dev_files PROPERTIES PASS_REGULAR_EXPRESSION "no .bvh files in the dev split")
 
 # The README's main job, non-interactively: mocapd on its embedded default and mocap echo for a
-# few seconds (ports of its own, so it runs beside the other tests).
+# few seconds (ports of its own, so it runs beside the other tests). mocap echo starts at once
+# (it loads no libtorch) while mocapd loads libtorch and the model before it publishes (about
+# 1 s of CPU, 3 s on a busy 2-core machine): the echo's 8 s leave room for that.
 add_test(NAME demo_script
-  COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh --no-setup --duration 3)
+  COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh --no-setup --duration 8)
 set_tests_properties(demo_script PROPERTIES
   ENVIRONMENT "MOCAP_BUILD_DIR=${PROJECT_BINARY_DIR};MOCAPD_DATA_ENDPOINT=tcp://127.0.0.1:47590;MOCAPD_CONTROL_ENDPOINT=tcp://127.0.0.1:47591;MOCAPD_VIEWER_LISTEN=127.0.0.1:47592"
   PASS_REGULAR_EXPRESSION "actor +[0-9.]+ fps.*views 8"
