@@ -115,3 +115,14 @@ int TorchThreads() {
 }
 
 }  // namespace mocap
+
+#if defined(__SANITIZE_ADDRESS__)
+// Sanitizer builds: libtorch's thread-local storage is dynamic TLS once it is dlopened (it was
+// static TLS while programs linked it), and this toolchain's LeakSanitizer misreads glibc 2.36's
+// dynamic TLS blocks: its exit-time scan crashed ("Tracer caught signal 11") in every test that
+// ran libtorch (google/sanitizers#1322). Not tracking dynamic TLS avoids that; the static TLS,
+// stacks and heap are still scanned. ASAN_OPTIONS from the environment still override this.
+extern "C" __attribute__((visibility("default"))) const char* __asan_default_options() {
+  return "intercept_tls_get_addr=0";
+}
+#endif
