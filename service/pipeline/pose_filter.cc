@@ -119,15 +119,21 @@ bool PoseFilter::Push(const double* channels, bool valid, bool reset, double* ou
 }
 
 bool PoseFilter::Flush(double* out, bool* out_valid, int64_t* out_index) {
-  if (impl_->denoiser.waiting(0) == 0) return false;
   StreamInput input;
   input.kind = StreamInputKind::kFlush;
   StreamOutput output;
   output.channels = out;
-  impl_->denoiser.Push(Span<const StreamInput>(&input, 1), Span<StreamOutput>(&output, 1));
-  *out_valid = output.valid;
-  *out_index = output.frame;
-  return output.ready;
+  // A segment shorter than the lookahead needs padding before its first frame comes out: pad
+  // until one does, or nothing is left.
+  for (int pad = 0; pad <= lookahead() && impl_->denoiser.waiting(0) > 0; ++pad) {
+    impl_->denoiser.Push(Span<const StreamInput>(&input, 1), Span<StreamOutput>(&output, 1));
+    if (output.ready) {
+      *out_valid = output.valid;
+      *out_index = output.frame;
+      return true;
+    }
+  }
+  return false;
 }
 
 }  // namespace mocap

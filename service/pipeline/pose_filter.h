@@ -28,7 +28,8 @@ class PoseFilter {
   // was (inputs count from 0; frames a reset discarded are never emitted).
   bool Push(const double* channels, bool valid, bool reset, double* out, bool* out_valid,
             int64_t* out_index);
-  // After the input ended: one of the frames still held back per call; false when none is.
+  // After the input ended (or before a reset): one of the frames still held back per call,
+  // however short their segment; false when none is.
   bool Flush(double* out, bool* out_valid, int64_t* out_index);
   int lookahead() const;
   // Frames pushed and not emitted yet (the newest ones).

@@ -205,11 +205,19 @@ void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {
 }
 
 void Processor::PushPose(const Meta& meta, const double* channels, bool reset) {
+  bool valid;
+  int64_t index;
+  if (reset) {
+    // Regained: the frames the filter still holds (the lost stretch) come out before the new
+    // segment starts, so that no frame goes missing from the stream. Their metadata sits
+    // before this frame's in the ring, which keeps its place.
+    const int64_t start = MonotonicNs();
+    while (filter_->Flush(filtered_.data(), &valid, &index))
+      EmitFiltered(filtered_.data(), valid, index, MonotonicNs() - start);
+  }
   ++ring_size_;
   ++inputs_;
   const int64_t start = MonotonicNs();
-  bool valid;
-  int64_t index;
   const bool ready = filter_->Push(channels, meta.tracking != pb::TRACKING_LOST, reset,
                                    filtered_.data(), &valid, &index);
   const int64_t filter_ns = MonotonicNs() - start;

@@ -135,13 +135,14 @@ endif()
 
 # The Godot client (service/clients/godot) against a running mocapd's viewer WebSocket, headless
 # (Debian's godot3-server, installed by scripts/install-deps.sh): registered when it is found.
-# Ports 47610-47613. Not in sanitizer builds: what it adds over the rest of the suite is GDScript.
+# Free ports the system gives it. Not in sanitizer builds: what it adds over the rest of the
+# suite is GDScript.
 find_program(MOCAP_GODOT godot3-server)
 if(MOCAP_GODOT AND NOT MOCAP_SANITIZE)
   add_test(NAME godot_client
     COMMAND ${MOCAP_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/service/clients/godot/godot_client_test.py
             --godot ${MOCAP_GODOT} --mocapd $<TARGET_FILE:mocapd> --mocap $<TARGET_FILE:mocap>
-            --work-dir ${CMAKE_CURRENT_BINARY_DIR}/godot_client_test --port 47610)
+            --work-dir ${CMAKE_CURRENT_BINARY_DIR}/godot_client_test)
   set_tests_properties(godot_client PROPERTIES TIMEOUT 240 PASS_REGULAR_EXPRESSION "all checks passed")
 elseif(NOT MOCAP_GODOT)
   message(STATUS "godot3-server not found: the godot_client test is not registered")

@@ -84,6 +84,28 @@ TEST(EvaluatePipeline, EightPixelsOfNoiseStillTrackEveryFrame) {
   EXPECT_LT(m.angle_err_deg, 10.5);
 }
 
+// Tracking lost and found again: the filter starts a new segment, and the frames it still held
+// (the lost stretch) come out first instead of being thrown away, so a filter with lookahead
+// publishes every frame the unfiltered chain does.
+TEST(EvaluatePipeline, ALookaheadLosesNoFrameWhenTrackingIsRegained) {
+  PipelineEvalConfig c = BaseConfig();
+  c.ring.num_cameras = 3;
+  c.noise.frame_drop_prob = 0.45;  // often fewer than two views: tracking comes and goes
+  c.methods = {"none", "gaussian", "butterworth"};
+  c.lookaheads = {0, 4, 8};
+  const PipelineEvalReport report = EvaluatePipeline(Clips(), c);
+  const PipelineMetrics& none = Row(report, "none", 0);
+  ASSERT_LT(none.tracked_pct, 100.0) << "the rig must lose the performer for this test";
+  ASSERT_GT(none.tracked_pct, 50.0);
+  for (const char* method : {"gaussian", "butterworth"}) {
+    for (int lookahead : {4, 8}) {
+      const PipelineMetrics& m = Row(report, method, lookahead);
+      EXPECT_EQ(m.frames, none.frames) << method << " L" << lookahead;
+      EXPECT_DOUBLE_EQ(m.tracked_pct, none.tracked_pct) << method << " L" << lookahead;
+    }
+  }
+}
+
 TEST(EvaluatePipeline, WritesTheIkOutputAsTheClipsTwin) {
   const std::string dir = ::testing::TempDir() + "/eval_pipeline_ik";
   std::filesystem::remove_all(dir);

@@ -41,6 +41,29 @@ TEST(PoseFilter, NoneDelaysByTheLookaheadAndFlushes) {
   EXPECT_EQ(emitted, (std::vector<int64_t>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9}));
 }
 
+TEST(PoseFilter, ASegmentShorterThanTheLookaheadStillFlushesEveryFrame) {
+  const Bvh bvh = Clip();
+  for (const char* kind : {"none", "gaussian"}) {
+    FilterConfig config;
+    config.kind = kind;
+    config.lookahead = 8;
+    PoseFilter filter(config, bvh.skeleton, 30);
+    const int n = bvh.skeleton.num_channels();
+    std::vector<double> out(n);
+    bool valid;
+    int64_t index;
+    for (int f = 0; f < 3; ++f)
+      ASSERT_FALSE(filter.Push(bvh.motion.frame(f), true, false, out.data(), &valid, &index));
+    std::vector<int64_t> flushed;
+    while (filter.Flush(out.data(), &valid, &index)) {
+      EXPECT_TRUE(valid);
+      flushed.push_back(index);
+    }
+    EXPECT_EQ(flushed, (std::vector<int64_t>{0, 1, 2})) << kind;
+    EXPECT_EQ(filter.waiting(), 0);
+  }
+}
+
 TEST(PoseFilter, OneEuroSmoothsNoisyRotations) {
   const Bvh bvh = Clip();
   FilterConfig config;

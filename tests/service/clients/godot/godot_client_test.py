@@ -21,6 +21,7 @@ import json
 import math
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -141,13 +142,25 @@ def main():
     parser.add_argument("--mocapd", required=True)
     parser.add_argument("--mocap", required=True)
     parser.add_argument("--work-dir", required=True)
-    parser.add_argument("--port", type=int, default=47610,
-                        help="data port; control + 1, viewer + 2; + 3 is left unserved")
+    parser.add_argument("--port", type=int, default=0,
+                        help="data port; control + 1, viewer + 2; + 3 is left unserved "
+                             "(0: four ports the system says are free)")
     parser.add_argument("--seconds", type=float, default=4.0)
     args = parser.parse_args()
     os.makedirs(args.work_dir, exist_ok=True)
     work = lambda name: os.path.join(args.work_dir, name)  # noqa: E731
-    ports = {"data": args.port, "control": args.port + 1, "viewer": args.port + 2}
+    if args.port:
+        chosen = [args.port + i for i in range(4)]
+    else:
+        # Fixed ports in the ephemeral range can be taken by any client's outgoing connection
+        # (ZeroMQ, a browser) on a busy machine: ask the system for free ones instead.
+        sockets = [socket.socket() for _ in range(4)]
+        for sock in sockets:
+            sock.bind(("127.0.0.1", 0))
+        chosen = [sock.getsockname()[1] for sock in sockets]
+        for sock in sockets:
+            sock.close()
+    ports = {"data": chosen[0], "control": chosen[1], "viewer": chosen[2]}
     endpoint = "ws://127.0.0.1:%d/ws" % ports["viewer"]
     with open(work("mocapd.yaml"), "w") as f:
         f.write(CONFIG.format(**ports))
@@ -156,7 +169,7 @@ def main():
             os.remove(work(name))
 
     # 1. Nobody there: a clear message and a non-zero exit, no output file.
-    nobody_endpoint = "ws://127.0.0.1:%d/ws" % (args.port + 3)
+    nobody_endpoint = "ws://127.0.0.1:%d/ws" % chosen[3]
     nobody = Godot(args.godot, ["--endpoint", nobody_endpoint, "--seconds", "1", "--timeout",
                                 "1", "--out", work("never.json")]).wait(60)
     check(nobody.returncode not in (0, None) and
