@@ -148,9 +148,11 @@ OpenPoseFolders::OpenPoseFolders(const std::string& root, const Rig& rig,
   std::error_code ec;
   if (!fs::is_directory(root, ec)) throw InputError(root, "not a folder");
   std::vector<std::string> found;  // folder names ending in _json
-  for (const fs::directory_entry& e : fs::directory_iterator(root)) {
+  fs::directory_iterator entries(root, ec);
+  if (ec) throw InputError(root, "cannot read the folder: " + ec.message());
+  for (const fs::directory_entry& e : entries) {
     const std::string name = e.path().filename().string();
-    if (e.is_directory() && name.size() > 5 && name.compare(name.size() - 5, 5, "_json") == 0)
+    if (e.is_directory(ec) && name.size() > 5 && name.compare(name.size() - 5, 5, "_json") == 0)
       found.push_back(name);
   }
   std::sort(found.begin(), found.end());
@@ -180,8 +182,10 @@ OpenPoseFolders::OpenPoseFolders(const std::string& root, const Rig& rig,
   for (int c = 0; c < rig.size(); ++c) {
     const fs::path dir = fs::path(root) / folders_[c];
     folders_[c] = dir.string();
-    for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
-      if (!e.is_regular_file() || e.path().extension() != ".json") continue;
+    fs::directory_iterator files(dir, ec);
+    if (ec) throw InputError(dir.string(), "cannot read the folder: " + ec.message());
+    for (const fs::directory_entry& e : files) {
+      if (!e.is_regular_file(ec) || e.path().extension() != ".json") continue;
       const int64_t frame = FrameNumberFromFileName(e.path().filename().string());
       if (frame < 0) continue;
       auto [it, inserted] = files_[c].emplace(frame, e.path().string());

@@ -133,8 +133,14 @@ void ReadReplay(ConfigNode n, ReplayInputConfig* c) {
     for (const std::string& f : files) {
       std::filesystem::path p(f);
       if (p.is_relative() && !n.dir().empty()) p = std::filesystem::path(n.dir()) / p;
-      if (!std::filesystem::exists(p))
-        n.Fail("files", "no such file: " + p.lexically_normal().string());
+      std::error_code ec;
+      if (!std::filesystem::exists(p, ec))
+        n.Fail("files", (ec && ec != std::errc::no_such_file_or_directory ? "cannot read "
+                                                                            : "no such file: ") +
+                            p.lexically_normal().string() +
+                            (ec && ec != std::errc::no_such_file_or_directory
+                                 ? ": " + ec.message()
+                                 : std::string()));
       c->files.push_back(p.lexically_normal().string());
     }
   }

@@ -189,7 +189,13 @@ bool ConfigNode::GetPath(const std::string& key, std::string* value, bool must_e
   std::filesystem::path p(s);
   if (p.is_relative() && !dir_.empty()) p = std::filesystem::path(dir_) / p;
   p = p.lexically_normal();
-  if (must_exist && !std::filesystem::exists(p)) Fail(key, "no such file: " + p.string());
+  if (must_exist) {
+    std::error_code ec;  // a name too long or a folder that cannot be read: refused, named
+    if (!std::filesystem::exists(p, ec))
+      Fail(key, (ec && ec != std::errc::no_such_file_or_directory
+                     ? "cannot read " + p.string() + ": " + ec.message()
+                     : "no such file: " + p.string()));
+  }
   *value = p.string();
   return true;
 }

@@ -37,6 +37,24 @@ TEST(Config, EmbeddedDefaultRunsTheSyntheticRigOnLoopback) {
   EXPECT_TRUE(IsLocalEndpoint(c.publish.data_endpoint));
 }
 
+TEST(Config, APathTheSystemCannotLookUpIsRefusedNamingTheField) {
+  // A file name over the system's 255 bytes: the lookup fails (ENAMETOOLONG), which must be an
+  // InputError naming the field, not a filesystem_error (found by config_fuzz).
+  const std::string name(300, 'x');
+  for (const std::string& yaml :
+       {"input:\n  source: zmq\n  calibration: " + name + "/calib.toml\n",
+        "input:\n  source: replay\n  replay:\n    files: [" + name + ".mocap]\n"}) {
+    const std::string error = ErrorOf(yaml);
+    EXPECT_NE(error.find("cannot read"), std::string::npos) << error;
+    EXPECT_NE(error.find("too long"), std::string::npos) << error;
+    EXPECT_NE(error.find(yaml.find("replay:") != std::string::npos ? "files" : "calibration"),
+              std::string::npos)
+        << error;
+  }
+  EXPECT_NE(ErrorOf("input:\n  source: zmq\n  calibration: nowhere.toml\n").find("no such file"),
+            std::string::npos);
+}
+
 TEST(Config, EmptyFileIsTheDefault) {
   const Config c = ParseConfig("", "empty.yaml", "");
   EXPECT_EQ(c.input.source, SourceKind::kSynthetic);
