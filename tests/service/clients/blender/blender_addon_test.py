@@ -18,7 +18,6 @@ the action's over the frames both saw. Prints the figures, among them the lag of
 import argparse
 import base64
 import json
-import math
 import os
 import shutil
 import signal
@@ -28,6 +27,8 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 SOURCE = os.path.normpath(os.path.join(HERE, "..", "..", "..", ".."))
 sys.path.insert(0, os.path.join(SOURCE, "service", "clients", "python"))
+sys.path.insert(0, os.path.dirname(HERE))
+from checks import check, distance, failures  # noqa: E402
 from mocap_subscriber import pb  # noqa: E402  (protobuf only: the FK below is this test's own)
 
 RECORD = os.path.join(SOURCE, "service", "clients", "blender", "record.py")
@@ -45,15 +46,6 @@ input:
 filter:
   kind: none
 """
-
-failures = []
-
-
-def check(condition, message):
-    print(("ok:   " if condition else "FAIL: ") + message, flush=True)
-    if not condition:
-        failures.append(message)
-
 
 def quat_mul(a, b):
     ax, ay, az, aw = a
@@ -93,10 +85,6 @@ def wire_fk(skeleton, pose):
 
 def wire_to_blender(p):
     return (p[0], -p[2], p[1])
-
-
-def distance(a, b):
-    return math.sqrt(sum((x - y) ** 2 for x, y in zip(a, b)))
 
 
 def run(command, **kwargs):

@@ -18,7 +18,6 @@ is wall-clock time on a shared machine). Prints MEASURE lines.
 """
 import argparse
 import json
-import math
 import os
 import signal
 import socket
@@ -29,6 +28,8 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 SOURCE = os.path.normpath(os.path.join(HERE, "..", "..", "..", ".."))
 PROJECT = os.path.join(SOURCE, "service", "clients", "godot")
+sys.path.insert(0, os.path.dirname(HERE))
+from checks import check, distance, failures  # noqa: E402
 HANDS = ("Hand_L", "Hand_R")
 TOLERANCE_M = 0.001
 MIN_RECEIVED_RATIO = 0.85  # frames received / frames the server published in the window
@@ -53,19 +54,6 @@ logging:
 # Godot 3.2 reads LANG only, and refuses "C" (an error line at every start).
 GODOT_ENV = dict(os.environ, LANG="en_US.UTF-8")
 GODOT_ENV.pop("LC_ALL", None)
-
-failures = []
-
-
-def check(condition, message):
-    print(("ok:   " if condition else "FAIL: ") + message, flush=True)
-    if not condition:
-        failures.append(message)
-
-
-def distance(a, b):
-    return math.sqrt(sum((x - y) ** 2 for x, y in zip(a, b)))
-
 
 class Godot:
     """godot3-server running main.gd headless; output collected when it ends."""
