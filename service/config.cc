@@ -279,6 +279,7 @@ void ReadViewer(ConfigNode n, ViewerConfig* c) {
   }
   n.GetBool("allow_remote", &c->allow_remote);
   n.GetInt("max_clients", &c->max_clients, 1, 1024);
+  n.GetDouble("max_fps", &c->max_fps, 0, 1000);
   n.GetPath("web_root", &c->web_root, true);
   n.CheckKnown();
 }

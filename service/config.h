@@ -159,6 +159,10 @@ struct ViewerConfig {
   std::string listen = "127.0.0.1:8080";  // HOST:PORT ("": no viewer; port 0: the system picks)
   bool allow_remote = false;              // required to listen beyond loopback (no auth, no TLS)
   int max_clients = 8;                    // WebSocket clients at once; more are refused
+  // Frames per second sent to each client at most (0: every frame). A browser draws at its
+  // display's rate: a 120 fps stream sent whole costs the daemon twice the encoding for frames
+  // nobody sees.
+  double max_fps = 60;
   std::string web_root;                   // the page's files ("": the bundled ones)
 };
 

@@ -112,6 +112,7 @@ std::string ViewerStatusMessage(const pb::Status& status, const ViewerCounters& 
                          {{"clients", counters.clients},
                           {"frames_sent", counters.frames_sent},
                           {"frames_dropped", counters.frames_dropped},
+                          {"frames_over_rate", counters.frames_over_rate},
                           {"refused_connections", counters.refused_connections},
                           {"malformed_messages", counters.malformed_messages},
                           {"http_requests", counters.http_requests},

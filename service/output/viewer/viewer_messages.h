@@ -21,6 +21,7 @@ struct ViewerCounters {
   uint64_t clients = 0;              // WebSocket clients connected now
   uint64_t frames_sent = 0;          // frame messages sent, over all clients
   uint64_t frames_dropped = 0;       // frames a client missed because it was behind
+  uint64_t frames_over_rate = 0;     // frames not sent: less than 1 / viewer.max_fps after the last
   uint64_t refused_connections = 0;  // WebSocket clients refused (viewer.max_clients reached)
   uint64_t malformed_messages = 0;   // client messages refused (not JSON, unknown, too long...)
   uint64_t http_requests = 0;        // HTTP requests served or refused

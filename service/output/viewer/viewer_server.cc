@@ -141,6 +141,18 @@ class ViewerServer::Impl {
     bool post;
     {
       std::lock_guard<std::mutex> lock(frame_mutex_);
+      // At most viewer.max_fps, on the frames' own clock (capture time): a frame closer than
+      // 3/4 of the period to the last one taken waits out, so a stream at the cap (or below)
+      // passes whole despite its jitter, and one at twice the cap gives every other frame.
+      if (config_.max_fps > 0) {
+        const int64_t t = frame.capture_time_ns();
+        const double min_gap_ns = 0.75e9 / config_.max_fps;
+        if (last_taken_ns_ >= 0 && t >= last_taken_ns_ && t - last_taken_ns_ < min_gap_ns) {
+          over_rate_.fetch_add(1);
+          return;
+        }
+        last_taken_ns_ = t;
+      }
       if (have_pending_) dropped_.fetch_add(clients_count_.load());  // the previous one, unsent
       pending_.CopyFrom(frame);
       have_pending_ = true;
@@ -155,6 +167,7 @@ class ViewerServer::Impl {
     c.clients = clients_count_.load();
     c.frames_sent = sent_.load();
     c.frames_dropped = dropped_.load();
+    c.frames_over_rate = over_rate_.load();
     c.refused_connections = refused_.load();
     c.malformed_messages = malformed_.load();
     c.http_requests = http_requests_.load();
@@ -355,6 +368,8 @@ class ViewerServer::Impl {
   std::unique_ptr<asio::steady_timer> status_timer_;
 
   std::atomic<size_t> clients_count_{0};
+  int64_t last_taken_ns_ = -1;  // capture time of the last frame taken (under frame_mutex_)
+  std::atomic<uint64_t> over_rate_{0};
   std::atomic<uint64_t> sent_{0}, dropped_{0}, refused_{0}, malformed_{0}, http_requests_{0},
       bad_requests_{0};
 };

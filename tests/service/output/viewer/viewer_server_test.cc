@@ -5,6 +5,8 @@
 
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
+
+#include <random>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -175,6 +177,7 @@ TEST_F(ViewerServerTest, MalformedMessagesAreCountedAndTheClientStaysConnected) 
 }
 
 TEST_F(ViewerServerTest, AStalledClientMissesFramesAndNeverBlocksThePublisher) {
+  config_.max_fps = 0;  // every frame (they all carry the same capture time)
   auto server = StartServer();
   Socket stalled(server->port());  // handshakes, then never reads again
   stalled.Send(kUpgrade);
@@ -196,6 +199,38 @@ TEST_F(ViewerServerTest, AStalledClientMissesFramesAndNeverBlocksThePublisher) {
       << " + " << server->counters().frames_dropped;
   EXPECT_GT(server->counters().frames_dropped, kFrames / 2);
   EXPECT_GT(server->counters().frames_sent, 0u);
+}
+
+TEST_F(ViewerServerTest, AStreamAboveMaxFpsSendsEveryOtherFrameAndOneAtTheCapEveryFrame) {
+  for (const double stream_fps : {120.0, 60.0}) {
+    config_.max_fps = 60;
+    auto server = StartServer();
+    Socket client(server->port());
+    client.Send(kUpgrade);
+    ASSERT_EQ(client.ReadResponse().rfind("HTTP/1.1 101", 0), 0u);
+    ASSERT_TRUE(test::WaitFor([&] { return server->counters().clients == 1; }));
+    const int kFrames = 120;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> jitter_ms(-1.0, 1.0);
+    for (int i = 0; i < kFrames; ++i) {
+      pb::Frame frame = BigFrame(i + 1);
+      frame.set_capture_time_ns(
+          static_cast<int64_t>((1e3 * i / stream_fps + 5.0 + jitter_ms(rng)) * 1e6));
+      server->OnFrame(frame);
+      // Each frame is sent, missed or over the rate before the next one comes.
+      ASSERT_TRUE(test::WaitFor([&] {
+        const ViewerCounters c = server->counters();
+        return c.frames_sent + c.frames_dropped + c.frames_over_rate ==
+               static_cast<uint64_t>(i + 1);
+      }));
+    }
+    const ViewerCounters c = server->counters();
+    if (stream_fps > 60) {
+      EXPECT_NEAR(static_cast<double>(c.frames_over_rate), kFrames / 2, 2) << stream_fps;
+    } else {
+      EXPECT_EQ(c.frames_over_rate, 0u) << stream_fps;
+    }
+  }
 }
 
 TEST_F(ViewerServerTest, WithoutClientsFramesCostNothingAndCountNothing) {
