@@ -13,3 +13,12 @@ def check(condition, message):
 
 def distance(a, b):
     return math.sqrt(sum((x - y) ** 2 for x, y in zip(a, b)))
+
+
+def exit_status():
+    """Prints the verdict ctest looks for; the script's exit status."""
+    if failures:
+        print("%d checks failed" % len(failures))
+        return 1
+    print("all checks passed")
+    return 0

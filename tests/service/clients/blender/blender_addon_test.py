@@ -28,7 +28,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 SOURCE = os.path.normpath(os.path.join(HERE, "..", "..", "..", ".."))
 sys.path.insert(0, os.path.join(SOURCE, "service", "clients", "python"))
 sys.path.insert(0, os.path.dirname(HERE))
-from checks import check, distance, failures  # noqa: E402
+from checks import check, distance, exit_status  # noqa: E402
 from mocap_subscriber import pb  # noqa: E402  (protobuf only: the FK below is this test's own)
 
 RECORD = os.path.join(SOURCE, "service", "clients", "blender", "record.py")
@@ -238,11 +238,7 @@ def main():
           % (take["frame_rate_hz"], lag["p50"], lag["p99"], lag["max"], lag["at_least_2"],
              lag["n"]))
     print("missed frames: %d" % take["missed"])
-    if failures:
-        print("%d checks failed" % len(failures))
-        return 1
-    print("all checks passed")
-    return 0
+    return exit_status()
 
 
 if __name__ == "__main__":

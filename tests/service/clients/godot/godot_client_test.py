@@ -29,7 +29,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 SOURCE = os.path.normpath(os.path.join(HERE, "..", "..", "..", ".."))
 PROJECT = os.path.join(SOURCE, "service", "clients", "godot")
 sys.path.insert(0, os.path.dirname(HERE))
-from checks import check, distance, failures  # noqa: E402
+from checks import check, distance, exit_status  # noqa: E402
 HANDS = ("Hand_L", "Hand_R")
 TOLERANCE_M = 0.001
 MIN_RECEIVED_RATIO = 0.85  # frames received / frames the server published in the window
@@ -258,11 +258,7 @@ def main():
         check_pose(restart, "after the restart")
     check(codes == [0, 0], "both mocapd instances stopped cleanly (exits %s)" % codes)
 
-    if failures:
-        print("%d checks failed" % len(failures))
-        return 1
-    print("all checks passed")
-    return 0
+    return exit_status()
 
 
 if __name__ == "__main__":
