@@ -398,9 +398,10 @@ std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, con
   PipelineStatsCollector stats(16);
   LocalPose local;
   WorldPose world;
-  // The IK output as channels: of the Euler triples that give a measured rotation, the one
-  // nearest the clip's own frame: the pair then differs by the measurement error, not by 360
-  // degrees or an equivalent triple.
+  // The IK output as channels, each frame's Euler triple chosen as the live IK chooses it:
+  // nearest its own previous output (the principal one first). Never from the clip: that
+  // would hand the twins a branch the live pipeline does not know.
+  int64_t previous_ik = -1;
   auto emit = [&](std::unique_ptr<OutputFrame> out) {
     const pb::Frame& frame = out->frame;
     const int64_t n = frame.frame_number();
@@ -410,8 +411,10 @@ std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, con
     if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) return;
     FillPose(skeleton, f.map, local, f.angle_joints, &world, &estimate[n]);
     if (ik_motion) {
-      ChannelsFromLocalPose(skeleton, local, f.bvh.motion.frame(static_cast<int>(n)),
+      ChannelsFromLocalPose(skeleton, local,
+                            previous_ik < 0 ? nullptr : ik_motion->frame(static_cast<int>(previous_ik)),
                             ik_motion->frame(static_cast<int>(n)));
+      previous_ik = n;
     }
   };
   std::unique_ptr<Processor> processor;

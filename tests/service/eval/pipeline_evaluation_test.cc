@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 
 #include "ik/bvh.h"
+#include "ik/fk.h"
+#include "ik/rotation.h"
 
 #include "ik/input_error.h"
 #include "tests/ik/test_paths.h"
@@ -118,24 +120,57 @@ TEST(EvaluatePipeline, WritesTheIkOutputAsTheClipsTwin) {
     ASSERT_EQ(ik.motion.num_frames, clip.motion.num_frames);
     ASSERT_EQ(ik.skeleton.num_channels(), clip.skeleton.num_channels());
     EXPECT_EQ(ik.skeleton.name(1), clip.skeleton.name(1));
-    // Measured, so not the clip, but near it: same Euler branch, a few degrees off.
+    // Measured, so not the clip, but near it: each joint's rotation a few degrees off (the
+    // Euler triple may be another branch: the IK picks it from its own previous output).
     double sum = 0, exact = 0;
     int rotations = 0;
-    const std::vector<int> channels = clip.skeleton.RotationChannelIndices();
+    LocalPose a, b;
     for (int t = 0; t < clip.motion.num_frames; ++t) {
-      for (int ch : channels) {
-        const double d = std::abs(ik.motion.frame(t)[ch] - clip.motion.frame(t)[ch]);
+      LocalPoseFromChannels(clip.skeleton, clip.motion.frame(t), &a);
+      LocalPoseFromChannels(ik.skeleton, ik.motion.frame(t), &b);
+      for (int j = 0; j < clip.skeleton.num_joints(); ++j) {
+        const double d = GeodesicDistanceDeg(a.rotation[j], b.rotation[j]);
         sum += d;
-        exact += d < 1e-9;
+        exact += d < 1e-6;
         ++rotations;
       }
     }
-    EXPECT_LT(sum / rotations, 10.0) << clip_path;
+    // 16.4 and 10.2 degrees measured: mostly bone twists, which the keypoints do not pin.
+    EXPECT_LT(sum / rotations, 25.0) << clip_path;
     EXPECT_LT(exact / rotations, 0.5) << clip_path;
   }
   // It is the output of method none: without it, nothing to write.
   c.methods = {"one_euro"};
   EXPECT_THROW(EvaluatePipeline(Clips(), c), InputError);
+}
+
+// The twins stand in for what the live pipeline hands the filter, so their Euler triples must
+// come from the IK's own previous output, not from the ground truth. A clip that writes one
+// joint a whole turn away (the same rotation) must not move the twin.
+TEST(EvaluatePipeline, TheTwinsEulerBranchDoesNotComeFromTheClip) {
+  const std::string root = ::testing::TempDir() + "/eval_pipeline_branch";
+  std::filesystem::remove_all(root);
+  std::filesystem::create_directories(root + "/clips");
+  const std::string name = std::filesystem::path(Clips()[0]).filename().string();
+  Bvh clip = ReadBvh(Clips()[0]);
+  const std::vector<int> rotations = clip.skeleton.RotationChannelIndices();
+  // A rotation channel of a joint below the hips: the first angle of the fourth rotating joint.
+  const int turned = rotations.at(9);
+  Bvh shifted = clip;
+  for (int t = 0; t < shifted.motion.num_frames; ++t) shifted.motion.frame(t)[turned] += 360.0;
+  WriteBvh(root + "/clips/" + name, shifted.skeleton, shifted.motion);
+
+  PipelineEvalConfig c = BaseConfig();
+  c.noise = SynthNoiseConfig::None();
+  c.spikes = false;
+  c.write_ik_dir = root + "/twins";
+  EvaluatePipeline({root + "/clips/" + name}, c);
+  const Bvh twin = ReadBvh(c.write_ik_dir + "/" + name);
+  ASSERT_EQ(twin.motion.num_frames, clip.motion.num_frames);
+  for (int t = 0; t < clip.motion.num_frames; ++t) {
+    // Near the unshifted clip: the branch the IK finds by itself, a whole turn from the file's.
+    EXPECT_NEAR(twin.motion.frame(t)[turned], clip.motion.frame(t)[turned], 30.0) << "frame " << t;
+  }
 }
 
 TEST(EvaluatePipeline, SameSeedSameNumbersOtherSeedOthers) {
