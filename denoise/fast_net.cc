@@ -1,5 +1,7 @@
 #include "denoise/fast_net.h"
 
+#include <cmath>
+
 #include <algorithm>
 #include <cstring>
 
@@ -198,6 +200,7 @@ FastNet::FastNet(const Unet1dSpec& spec)
   relative_std_ = spec.relative_std;
   for (float s : relative_std_) inv_relative_std_.push_back(1.0f / s);
   MOCAP_CHECK(!relative_ || static_cast<int>(relative_std_.size()) == features_);
+  max_correction_ = spec.max_correction;
   // Every dimension the scratch buffers of Run() depend on.
   shape_ = {window_, inputs_padded_, outputs_padded_, levels};
   for (int l = 0; l < levels; ++l) {
@@ -295,13 +298,13 @@ void FastNet::Run(const float* in, int batch, float* out) const {
     Relu(s.h[0], s.r[0]);
     conv(head_, s.r[0], s.y, false);
     float* y_out = out + static_cast<size_t>(item) * T * F;
+    const float c = max_correction_;
     for (int t = 0; t < T; ++t) {
-      const float* xn = s.x.row(t);
       const float* y = s.y.row(t);
-      if (relative_) {
-        for (int f = 0; f < F; ++f) y_out[t * F + f] = x_in[t * F + f] + y[f] * relative_std_[f];
-      } else {
-        for (int f = 0; f < F; ++f) y_out[t * F + f] = (xn[f] + y[f]) * std_[f] + mean_[f];
+      const std::vector<float>& scale = relative_ ? relative_std_ : std_;
+      for (int f = 0; f < F; ++f) {
+        const float n = y[f] * scale[f];
+        y_out[t * F + f] = x_in[t * F + f] + (c > 0.0f ? c * std::tanh(n / c) : n);
       }
     }
   }

@@ -31,6 +31,7 @@ struct Unet1dSpec {
   std::vector<float> mean, stddev;                      // normalisation per feature
   bool relative = false;                                // relative input (see torch_net.h)
   std::vector<float> relative_std;
+  float max_correction = 0.0f;  // ModelInfo::max_correction
 };
 
 class FastNet {
@@ -58,6 +59,7 @@ class FastNet {
   std::vector<std::vector<Conv>> encoder_, decoder_;
   std::vector<Conv> down_, up_;
   std::vector<float> mean_, inv_std_, std_, relative_std_, inv_relative_std_;
+  float max_correction_ = 0.0f;
 };
 
 }  // namespace mocap

@@ -294,6 +294,7 @@ std::unique_ptr<TorchDenoiser> NewNet(const ModelInfo& info, uint64_t seed) {
   net->stddev = torch::tensor(info.feature_std);
   net->relative_input = info.relative_input;
   if (info.relative_input) net->relative_std = torch::tensor(info.relative_std);
+  net->max_correction = info.max_correction;
   net->net->eval();
   return net;
 }

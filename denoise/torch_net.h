@@ -27,21 +27,26 @@ class TorchDenoiser final : public TorchNet {
   torch::Tensor mean, stddev;  // (F)
   torch::Tensor relative_std;  // (F), relative input only
   bool relative_input = false;
+  float max_correction = 0.0f;  // ModelInfo::max_correction
 
   // Raw features (B, T, F) -> denoised raw features; gradients flow when enabled.
   // Absolute input: the network sees (x - mean) / std and predicts a correction in those units.
   // Relative input: it sees the window relative to its own mean, (x - m_w) / relative_std, and
   // the window mean as context, (m_w - mean) / std, and predicts a correction in relative_std
   // units, so the noise is of order one on every feature whatever the feature's range.
+  // With max_correction c > 0 the correction n (raw units) is applied as c * tanh(n / c).
   torch::Tensor Forward(const torch::Tensor& raw) const {
+    torch::Tensor correction;
     if (!relative_input) {
-      const torch::Tensor x = (raw - mean) / stddev;
-      return (x + net->forward(x)) * stddev + mean;
+      correction = net->forward((raw - mean) / stddev) * stddev;
+    } else {
+      const torch::Tensor ref = raw.mean(1, true);
+      const torch::Tensor rel = (raw - ref) / relative_std;
+      const torch::Tensor context = ((ref - mean) / stddev).expand_as(raw);
+      correction = net->forward(torch::cat({rel, context}, 2)) * relative_std;
     }
-    const torch::Tensor ref = raw.mean(1, true);
-    const torch::Tensor rel = (raw - ref) / relative_std;
-    const torch::Tensor context = ((ref - mean) / stddev).expand_as(raw);
-    return raw + net->forward(torch::cat({rel, context}, 2)) * relative_std;
+    if (max_correction > 0.0f) correction = max_correction * torch::tanh(correction / max_correction);
+    return raw + correction;
   }
 
   int64_t num_parameters() const override;

@@ -236,6 +236,9 @@ void StartModel(const TrainConfig& config, const MotionSet& train, const WindowS
     info.layout_signature = layout.Signature();
     info.num_joints = layout.num_joints();
     info.relative_input = config.relative_input;
+    info.max_correction = static_cast<float>(
+        rep == Representation::kRot6d ? config.max_correction_deg * M_PI / 180.0
+                                      : config.max_correction_deg);
     Normalisation(sampler, layout, rep, T, config.seed, config.threads, config.samples_per_epoch,
                   &info.feature_mean, &info.feature_std, &info.relative_std);
     *model = DenoiserModel::Create(info, config.seed);
@@ -323,6 +326,7 @@ json ModelRecord(const json& record, const TrainConfig& config, const MotionSet&
   r["lr"] = config.lr;
   r["window"] = config.windows.window;
   r["input"] = config.relative_input ? "relative" : "absolute";
+  r["max_correction_deg"] = config.max_correction_deg;
   r["noise"] = {{"random", RandomNoiseName(config.windows.noise.random)},
                 {"sigma_max_deg", config.windows.noise.sigma_max_deg},
                 {"spikes", config.windows.noise.spikes}};

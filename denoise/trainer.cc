@@ -32,6 +32,8 @@ void TrainConfig::Check() const {
   if (val_windows < 1) throw InputError("train", "val-windows must be >= 1");
   if (loss.alpha < 0 || loss.beta < 0 || !(loss.dt_s > 0))
     throw InputError("train", "alpha, beta must be >= 0");
+  if (!(max_correction_deg >= 0.0 && max_correction_deg <= 180.0))
+    throw InputError("train", "max-correction-deg must be in [0, 180]");
   if (resume && checkpoint.empty()) throw InputError("train", "--resume needs a checkpoint path");
 }
 

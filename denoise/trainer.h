@@ -36,6 +36,10 @@ struct TrainConfig {
   NetConfig net = NetConfig::Default(Arch::kUnet1d);
   Representation representation = Representation::kEulerUnwrapped;
   bool relative_input = true;  // ModelInfo::relative_input
+  // Bounded correction (ModelInfo::max_correction) in degrees: a rotation's largest move; for
+  // rot6d the bound on each feature is that angle in radians (a column of a rotation matrix
+  // turned by theta moves by at most theta). 0: unbounded.
+  double max_correction_deg = 0.0;
   WindowConfig windows;        // window length, noise, start-up/gap augmentation
   std::string loss_name = "deriv";
   LossConfig loss = LossConfig::Deriv();

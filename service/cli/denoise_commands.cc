@@ -73,7 +73,8 @@ struct TrainArgs {
   int window = 16, epochs = 50, samples_per_epoch = 200000, batch = 512, threads = DefaultThreads();
   int val_windows = 4096, patience = 0, lr_plateau = 0, max_files = 0, max_dev_files = 0;
   double lr = 1e-3, alpha = 1.0 / 900.0, beta = 1.0 / 810000.0, sigma_max = 10.0;
-  double startup_prob = 0.1, gap_prob = 0.1, pipeline_prob = 0.5;
+  double startup_prob = 0.1, gap_prob = 0.1, pipeline_prob = 0.5, max_correction_deg = 0.0;
+  std::string val_split = "dev";
   std::vector<std::string> pipeline_data;
   std::string init;
   uint64_t seed = 1;
@@ -97,6 +98,7 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
     throw InputError("--input", "unknown input '" + a.input + "' (relative, absolute)");
   }
   config.relative_input = a.input == "relative";
+  config.max_correction_deg = a.max_correction_deg;
   config.windows.window = a.window;
   config.windows.noise = NoiseFromFlags(a.noise, a.random_noise, a.sigma_max, a.spike_top_joint);
   config.windows.startup_prob = a.startup_prob;
@@ -127,9 +129,12 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   MotionSet train = MotionSet::Load(
       a.data, Split::kTrain, a.max_files, a.threads,
       [&](int d, int t) { PrintLoad(d, t, &load_bar, "train split"); }, scheme);
+  const std::optional<Split> val_split = ParseSplit(a.val_split);
+  if (!val_split || *val_split == Split::kTrain)
+    throw InputError("--val-split", "'" + a.val_split + "' is not dev or test");
   MotionSet dev = MotionSet::Load(
-      a.data, Split::kDev, a.max_dev_files, a.threads,
-      [&](int d, int t) { PrintLoad(d, t, &load_bar, "dev split"); }, scheme);
+      a.data, *val_split, a.max_dev_files, a.threads,
+      [&](int d, int t) { PrintLoad(d, t, &load_bar, a.val_split + " split"); }, scheme);
   for (const std::string& dir : a.pipeline_data) {
     const int train_pairs = train.AttachPipelineOutputs(dir);
     const int dev_pairs = dev.AttachPipelineOutputs(dir);
@@ -533,6 +538,12 @@ void AddDenoiseCommands(CLI::App& app) {
                    "relative (the window around its mean, plus the mean as context) or absolute "
                    "(normalised features)")
       ->capture_default_str();
+  train
+      ->add_option("--max-correction-deg", t->max_correction_deg,
+                   "bounded correction: the output is the input plus c*tanh(n/c) of the "
+                   "network's correction n, so no rotation moves by more than this (0: unbounded)")
+      ->check(CLI::Range(0.0, 180.0))
+      ->capture_default_str();
   train->add_option("--loss", t->loss, "deriv (angle + derivative terms, the paper's) or mse")
       ->capture_default_str();
   train->add_option("--alpha", t->alpha, "weight of the first-derivative term (deriv)")
@@ -556,8 +567,8 @@ void AddDenoiseCommands(CLI::App& app) {
   train
       ->add_option("--pipeline-data", t->pipeline_data,
                    "folders of the same clips as the camera pipeline measured them (`mocap "
-                   "eval-pipeline --split train --methods none --write-ik DIR`, and --split "
-                   "dev for validation): their windows take these as the noisy input "
+                   "eval-pipeline --split train --methods none --write-ik DIR`, and of the "
+                   "--val-split for validation): their windows take these as the noisy input "
                    "(--pipeline-prob of the time), the clip as the target")
       ->check(CLI::ExistingDirectory);
   train
@@ -594,6 +605,12 @@ void AddDenoiseCommands(CLI::App& app) {
   train->add_option("--max-files", t->max_files, "use at most this many train files (0: all)")
       ->capture_default_str();
   train->add_option("--max-dev-files", t->max_dev_files, "use at most this many dev files (0: all)")
+      ->capture_default_str();
+  train
+      ->add_option("--val-split", t->val_split,
+                   "the split that validates each epoch: dev (the held-out styles with --split-by "
+                   "style) or test (other takes of the training styles: keeps the held-out styles "
+                   "unseen by the choice of epoch)")
       ->capture_default_str();
   train->add_option("--log", t->log, "CSV log (default OUT.csv)");
   train->add_option("--checkpoint", t->checkpoint,

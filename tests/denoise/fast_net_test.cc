@@ -60,6 +60,55 @@ TEST(FastNet, MatchesLibtorchAndDoesNotDependOnTheBatch) {
   }
 }
 
+// A bounded correction (max_correction) caps how far any feature moves, in both engines, and
+// survives the model file; the same training without the bound moves features farther.
+TEST(FastNet, ABoundedCorrectionMovesNoFeatureFartherThanItsBound) {
+  const MotionSet set =
+      MotionSet::FromBvh({{"walk", test::WalkClip()}, {"wave", test::WaveClip()}});
+  auto train = [&](double bound_deg) {
+    TrainConfig config;
+    config.net.widths = {24, 32};
+    config.net.blocks = {1, 1};
+    config.windows.window = 8;
+    config.max_correction_deg = bound_deg;
+    config.epochs = 1;
+    config.samples_per_epoch = 256;
+    config.batch = 64;
+    config.lr = 1e-2;
+    config.val_windows = 8;
+    config.threads = 1;
+    config.out = ::testing::TempDir() + "/fast_net_bounded.pt";
+    Train(config, set, set);
+    return DenoiserModel::Load(config.out);
+  };
+  // Largest |output - input| of each engine on windows of gross noise.
+  auto largest_moves = [](const DenoiserModel& model) {
+    const int F = model.info().num_features(), T = model.info().window, batch = 4;
+    Rng rng(5);
+    std::vector<float> x(static_cast<size_t>(batch) * T * F);
+    for (float& v : x) v = static_cast<float>(60.0 * rng.Normal());
+    std::vector<float> torch_out(x.size()), fast_out(x.size());
+    model.Run(x.data(), batch, torch_out.data(), DenoiserModel::Engine::kTorch);
+    model.Run(x.data(), batch, fast_out.data(), DenoiserModel::Engine::kAuto);
+    double torch_move = 0, fast_move = 0;
+    for (size_t i = 0; i < x.size(); ++i) {
+      torch_move = std::max(torch_move, static_cast<double>(std::fabs(torch_out[i] - x[i])));
+      fast_move = std::max(fast_move, static_cast<double>(std::fabs(fast_out[i] - x[i])));
+    }
+    return std::make_pair(torch_move, fast_move);
+  };
+  const DenoiserModel free = train(0.0);
+  EXPECT_EQ(free.info().max_correction, 0.0f);
+  EXPECT_GT(largest_moves(free).first, 3.0);
+  const DenoiserModel bounded = train(2.0);  // euler-unwrapped: the bound is in degrees
+  EXPECT_FLOAT_EQ(bounded.info().max_correction, 2.0f);
+  const auto [torch_move, fast_move] = largest_moves(bounded);
+  EXPECT_LE(torch_move, 2.0 + 1e-4);
+  EXPECT_LE(fast_move, 2.0 + 1e-4);
+  EXPECT_NEAR(torch_move, fast_move, 1e-3);
+  EXPECT_GT(torch_move, 0.5);  // the bound is reached for, not a network that does nothing
+}
+
 TEST(FastNet, MatchesATrainedNetwork) {
   // The shipped model has non-zero residual branches everywhere.
   const DenoiserModel model = DenoiserModel::Load(test::ShippedModelPath());
