@@ -25,7 +25,11 @@ double Seconds(Clock::time_point since) {
 
 torch::Tensor LossTensor(const LossConfig& c, const torch::Tensor& prediction,
                          const torch::Tensor& target) {
-  const torch::Tensor d = prediction - target;  // (B, T, F); derivatives of d = derivative errors
+  // (B, T, F); derivatives of d = derivative errors. Weighted: d scaled by sqrt(weight).
+  torch::Tensor d = prediction - target;
+  if (!c.feature_weights.empty()) {
+    d = d * torch::tensor(c.feature_weights).sqrt().to(d.dtype());
+  }
   const int64_t T = d.size(1);
   torch::Tensor sum = d.pow(2).mean();
   if (c.alpha != 0.0 && T >= 2) {
@@ -327,6 +331,7 @@ json ModelRecord(const json& record, const TrainConfig& config, const MotionSet&
   r["window"] = config.windows.window;
   r["input"] = config.relative_input ? "relative" : "absolute";
   r["max_correction_deg"] = config.max_correction_deg;
+  r["loss_weights"] = config.weight_by_reach ? "reach" : "uniform";
   r["noise"] = {{"random", RandomNoiseName(config.windows.noise.random)},
                 {"sigma_max_deg", config.windows.noise.sigma_max_deg},
                 {"spikes", config.windows.noise.spikes}};

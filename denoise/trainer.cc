@@ -18,7 +18,11 @@ double DenoiseLoss(const LossConfig& loss, const float* prediction, const float*
 TrainResult Train(const TrainConfig& config, const MotionSet& train, const MotionSet& dev,
                   const TrainCallbacks& callbacks) {
   config.Check();  // before loading libtorch: a bad argument needs no module
-  return Torch().Train(config, train, dev, callbacks);
+  if (!config.weight_by_reach) return Torch().Train(config, train, dev, callbacks);
+  TrainConfig weighted = config;
+  weighted.loss.feature_weights =
+      ReachWeights(train.skeleton(), train.layout(), config.representation);
+  return Torch().Train(weighted, train, dev, callbacks);
 }
 
 void TrainConfig::Check() const {
@@ -35,6 +39,33 @@ void TrainConfig::Check() const {
   if (!(max_correction_deg >= 0.0 && max_correction_deg <= 180.0))
     throw InputError("train", "max-correction-deg must be in [0, 180]");
   if (resume && checkpoint.empty()) throw InputError("train", "--resume needs a checkpoint path");
+}
+
+std::vector<float> ReachWeights(const Skeleton& skeleton, const ChannelLayout& layout,
+                                Representation representation) {
+  const int n = skeleton.num_joints();
+  std::vector<Eigen::Vector3d> rest(n, Eigen::Vector3d::Zero());
+  for (int j = 0; j < n; ++j) {  // parents come first
+    const int p = skeleton.parent(j);
+    rest[j] = (p < 0 ? Eigen::Vector3d::Zero() : rest[p]) + skeleton.offset(j);
+  }
+  const int joints = layout.num_joints();
+  std::vector<double> reach(joints, 0.0);
+  for (int f = 0; f < joints; ++f) {
+    const int j = layout.joints[f];
+    for (int k = 0; k < n; ++k)
+      if (k != j && skeleton.IsAncestorOrSelf(j, k)) reach[f] += (rest[k] - rest[j]).squaredNorm();
+  }
+  double mean = 0.0;
+  for (double r : reach) mean += r / joints;
+  if (!(mean > 0.0)) mean = 1.0;
+  for (double& r : reach) r = std::max(r / mean, 0.05);
+  double renormalise = 0.0;
+  for (double r : reach) renormalise += r / joints;
+  const int per_joint = FeatureWidth(representation, 1);
+  std::vector<float> weights;
+  for (double r : reach) weights.insert(weights.end(), per_joint, static_cast<float>(r / renormalise));
+  return weights;
 }
 
 double WindowAngleMse(const DenoiserModel& model, const ChannelLayout& layout, const double* noisy,

@@ -22,10 +22,21 @@ struct LossConfig {
   double alpha = 1.0 / 900.0;
   double beta = 1.0 / 810000.0;
   double dt_s = 1.0 / 30.0;
+  // Per feature: each element's squared error (and its derivatives') is multiplied by its
+  // feature's weight. Empty: every feature alike (the paper).
+  std::vector<float> feature_weights;
 
   static LossConfig Deriv(double fps = 30.0) { return {1.0 / 900.0, 1.0 / 810000.0, 1.0 / fps}; }
   static LossConfig Mse(double fps = 30.0) { return {0.0, 0.0, 1.0 / fps}; }
 };
+
+// Loss weights that price a rotation error by what it moves (TrainConfig::weight_by_reach):
+// a small turn of joint j by delta moves each joint below it by about delta times its distance
+// from j, so the squared position error is delta^2 * sum_k |p_k - p_j|^2 over the joints k of
+// j's subtree in the rest pose (offsets only). Per feature (every feature of a joint shares its
+// weight), normalised to mean 1, with a floor of 0.05 so a leaf joint still counts.
+std::vector<float> ReachWeights(const Skeleton& skeleton, const ChannelLayout& layout,
+                                Representation representation);
 
 // The training loss (the same libtorch code the trainer runs) on plain arrays of shape
 // batch x frames x features.
@@ -43,6 +54,8 @@ struct TrainConfig {
   WindowConfig windows;        // window length, noise, start-up/gap augmentation
   std::string loss_name = "deriv";
   LossConfig loss = LossConfig::Deriv();
+  // Weight the loss by ReachWeights (loss.feature_weights is then filled by Train).
+  bool weight_by_reach = false;
   int epochs = 50;
   int samples_per_epoch = 200000;
   int batch = 512;

@@ -74,7 +74,7 @@ struct TrainArgs {
   int val_windows = 4096, patience = 0, lr_plateau = 0, max_files = 0, max_dev_files = 0;
   double lr = 1e-3, alpha = 1.0 / 900.0, beta = 1.0 / 810000.0, sigma_max = 10.0;
   double startup_prob = 0.1, gap_prob = 0.1, pipeline_prob = 0.5, max_correction_deg = 0.0;
-  std::string val_split = "dev";
+  std::string val_split = "dev", loss_weights = "uniform";
   std::vector<std::string> pipeline_data;
   std::string init;
   uint64_t seed = 1;
@@ -107,6 +107,9 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   if (a.loss != "deriv" && a.loss != "mse")
     throw InputError("--loss", "unknown loss '" + a.loss + "' (deriv, mse)");
   config.loss_name = a.loss;
+  if (a.loss_weights != "uniform" && a.loss_weights != "reach")
+    throw InputError("--loss-weights", "unknown '" + a.loss_weights + "' (uniform, reach)");
+  config.weight_by_reach = a.loss_weights == "reach";
   config.epochs = a.epochs;
   config.samples_per_epoch = a.samples_per_epoch;
   config.batch = a.batch;
@@ -545,6 +548,11 @@ void AddDenoiseCommands(CLI::App& app) {
       ->check(CLI::Range(0.0, 180.0))
       ->capture_default_str();
   train->add_option("--loss", t->loss, "deriv (angle + derivative terms, the paper's) or mse")
+      ->capture_default_str();
+  train
+      ->add_option("--loss-weights", t->loss_weights,
+                   "uniform (every joint alike, the paper) or reach (a joint's error weighted by "
+                   "how far it moves the joints below it: the hips more than a wrist)")
       ->capture_default_str();
   train->add_option("--alpha", t->alpha, "weight of the first-derivative term (deriv)")
       ->capture_default_str();

@@ -35,6 +35,39 @@ TEST(DenoiseLoss, MatchesAHandComputedExample) {
               1e-9);
 }
 
+// Feature weights multiply each feature's squared errors, derivative terms included.
+TEST(DenoiseLoss, FeatureWeightsScaleEachFeaturesTerms) {
+  // 1 window, 3 frames, 2 features: feature 0 errs 1 2 4, feature 1 errs 0 0 0.
+  const float prediction[6] = {1, 0, 2, 0, 4, 0}, target[6] = {0, 0, 0, 0, 0, 0};
+  LossConfig loss{0.5, 0.25, 1.0};
+  const double uniform = DenoiseLoss(loss, prediction, target, 1, 3, 2);
+  loss.feature_weights = {3.0f, 1.0f};
+  EXPECT_NEAR(DenoiseLoss(loss, prediction, target, 1, 3, 2), 3.0 * uniform, 1e-6);
+  loss.feature_weights = {1.0f, 7.0f};  // the weight of an error-free feature changes nothing
+  EXPECT_NEAR(DenoiseLoss(loss, prediction, target, 1, 3, 2), uniform, 1e-6);
+}
+
+// Reach weights: the hips move the whole body, a wrist only its hand.
+TEST(ReachWeights, PriceAJointByWhatItMoves) {
+  const Bvh& clip = test::WalkClip();
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(clip.skeleton);
+  const std::vector<float> w = ReachWeights(clip.skeleton, layout, Representation::kRot6d);
+  ASSERT_EQ(static_cast<int>(w.size()), 6 * layout.num_joints());
+  double mean = 0;
+  for (float v : w) mean += v / w.size();
+  EXPECT_NEAR(mean, 1.0, 1e-5);
+  auto weight_of = [&](const std::string& name) {
+    for (int f = 0; f < layout.num_joints(); ++f)
+      if (layout.names[f] == name) return w[6 * f];
+    ADD_FAILURE() << "no feature joint " << name;
+    return 0.0f;
+  };
+  EXPECT_GT(weight_of("Hips"), 5 * weight_of("LowerArm_L"));
+  EXPECT_GT(weight_of("UpperArm_L"), weight_of("LowerArm_L"));
+  EXPECT_GT(weight_of("LowerArm_L"), weight_of("Hand_L"));
+  EXPECT_GT(weight_of("Hand_L"), 0.0f);  // the floor: a leaf still counts
+}
+
 TrainConfig TinyConfig(const std::string& name) {
   TrainConfig config;
   config.net.widths = {32, 48};
