@@ -271,6 +271,7 @@ void PrintJson(const google::protobuf::Message& message) {
   google::protobuf::util::JsonPrintOptions options;
   options.add_whitespace = true;
   options.preserve_proto_field_names = true;
+  options.always_print_primitive_fields = true;  // a counter at 0 is a figure, not a gap
   google::protobuf::util::MessageToJsonString(message, &json, options);
   std::fputs(json.c_str(), stdout);
 }

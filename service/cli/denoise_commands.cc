@@ -141,10 +141,12 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   for (const std::string& dir : a.pipeline_data) {
     const int train_pairs = train.AttachPipelineOutputs(dir);
     const int dev_pairs = dev.AttachPipelineOutputs(dir);
-    if (train_pairs == 0)
-      throw InputError(dir, "none of the train split's files is here (--pipeline-data)");
-    std::printf("pipeline data %s: %d train and %d dev clips paired\n", dir.c_str(), train_pairs,
-                dev_pairs);
+    if (train_pairs == 0 && dev_pairs == 0) {
+      throw InputError(dir, "none of the train or " + a.val_split +
+                                " split's files is here (--pipeline-data)");
+    }
+    std::printf("pipeline data %s: %d train and %d %s clips paired\n", dir.c_str(), train_pairs,
+                dev_pairs, a.val_split.c_str());
   }
   const double fps = 1.0 / train.frame_time_s();
   config.loss =

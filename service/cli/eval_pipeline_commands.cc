@@ -229,7 +229,7 @@ void AddEvalPipelineCommands(CLI::App& app) {
       ->capture_default_str();
   eval->add_option("--methods", a->methods,
                    "none (IK output; runs once), one_euro, butterworth, savgol, gaussian (the "
-                   "tuned parameters in models/filters-paper.json), model")
+                   "parameters tuned on the chain, models/filters-pipeline.json), model")
       ->delimiter(',')
       ->capture_default_str();
   eval->add_option("--model", a->model, "model file (default: the bundled models/default.pt)");

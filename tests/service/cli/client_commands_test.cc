@@ -93,6 +93,8 @@ TEST(MocapStatus, PrintsTextAndJson) {
   ASSERT_EQ(run.status, 0) << run.output;
   const nlohmann::json status = nlohmann::json::parse(run.output);
   EXPECT_EQ(status["info"]["source"], "bvh");
+  // Counters that are still 0 are printed, not left out.
+  EXPECT_EQ(status["stats"]["malformed_messages"], "0") << run.output;
   run = test::RunCommand(std::string(MOCAP_EXECUTABLE) + " record start" + Endpoints(daemon));
   EXPECT_EQ(run.status, 1) << run.output;  // the bvh source has nothing to record
   EXPECT_NE(run.output.find("no camera input"), std::string::npos) << run.output;
