@@ -172,7 +172,7 @@ FastNet::Conv FastNet::Prepare(const ConvSpec& s) {
 
 FastNet::FastNet(const Unet1dSpec& spec)
     : features_(spec.features),
-      inputs_padded_(Pad((spec.relative ? 2 : 1) * spec.features)),
+      inputs_padded_(Pad((spec.relative && spec.pose_context ? 2 : 1) * spec.features)),
       outputs_padded_(Pad(spec.features)),
       window_(spec.window),
       relative_(spec.relative),
@@ -201,6 +201,7 @@ FastNet::FastNet(const Unet1dSpec& spec)
   for (float s : relative_std_) inv_relative_std_.push_back(1.0f / s);
   MOCAP_CHECK(!relative_ || static_cast<int>(relative_std_.size()) == features_);
   max_correction_ = spec.max_correction;
+  context_ = spec.pose_context;
   // Every dimension the scratch buffers of Run() depend on.
   shape_ = {window_, inputs_padded_, outputs_padded_, levels};
   for (int l = 0; l < levels; ++l) {
@@ -266,7 +267,7 @@ void FastNet::Run(const float* in, int batch, float* out) const {
       if (relative_) {
         for (int f = 0; f < F; ++f) {
           row[f] = (x_in[t * F + f] - ref[f]) * inv_relative_std_[f];
-          row[F + f] = (ref[f] - mean_[f]) * inv_std_[f];
+          if (context_) row[F + f] = (ref[f] - mean_[f]) * inv_std_[f];
         }
       } else {
         for (int f = 0; f < F; ++f) row[f] = (x_in[t * F + f] - mean_[f]) * inv_std_[f];

@@ -32,6 +32,7 @@ struct Unet1dSpec {
   bool relative = false;                                // relative input (see torch_net.h)
   std::vector<float> relative_std;
   float max_correction = 0.0f;  // ModelInfo::max_correction
+  bool pose_context = true;     // ModelInfo::pose_context
 };
 
 class FastNet {
@@ -60,6 +61,7 @@ class FastNet {
   std::vector<Conv> down_, up_;
   std::vector<float> mean_, inv_std_, std_, relative_std_, inv_relative_std_;
   float max_correction_ = 0.0f;
+  bool context_ = true;  // relative input with the window mean as context
 };
 
 }  // namespace mocap

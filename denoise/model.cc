@@ -51,6 +51,7 @@ ModelInfo InfoFromJson(const json& j, const std::string& path) {
       throw InputError(path, "relative normalisation has the wrong number of features");
     }
   }
+  info.pose_context = j.value("pose_context", true);
   info.max_correction = j.value("max_correction", 0.0f);
   if (!(info.max_correction >= 0.0f)) throw InputError(path, "max_correction is negative");
   if (static_cast<int>(info.feature_mean.size()) != info.num_features() ||
@@ -78,6 +79,7 @@ std::string ModelInfoToJson(const ModelInfo& info) {
   j["feature_std"] = info.feature_std;
   j["input"] = info.relative_input ? "relative" : "absolute";
   if (info.relative_input) j["relative_std"] = info.relative_std;
+  if (info.relative_input && !info.pose_context) j["pose_context"] = false;
   if (info.max_correction > 0.0f) j["max_correction"] = info.max_correction;
   j["training"] = json::parse(info.training_json);
   return j.dump();
@@ -219,6 +221,7 @@ void DenoiserModel::Run(const float* in, int batch, float* out, Engine engine) c
       spec.relative = impl_->info.relative_input;
       spec.relative_std = impl_->info.relative_std;
       spec.max_correction = impl_->info.max_correction;
+      spec.pose_context = impl_->info.pose_context;
       impl_->fast = std::make_unique<FastNet>(spec);
     });
     impl_->fast->Run(in, batch, out);

@@ -52,6 +52,10 @@ struct ModelInfo {
   // Relative input (see torch_net.h): the window relative to its mean, plus the mean as context.
   bool relative_input = false;
   std::vector<float> relative_std;  // per feature: spread of a window around its mean
+  // Relative input: whether the window's mean (the absolute pose) goes in as context. Without
+  // it the network sees only how the pose moves within the window, so it cannot learn the
+  // postures of the training performers and pull another performer's towards them.
+  bool pose_context = true;
   // Bounded correction: the output is input + c * tanh(n / c) for the network's correction n
   // (raw feature units, per element), so no input moves by more than c, and a small correction
   // passes as it is. 0: unbounded (n itself, the paper's residual).

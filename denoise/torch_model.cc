@@ -274,7 +274,7 @@ class Resnet50 : public NetBase {
 
 std::shared_ptr<NetBase> BuildNet(const ModelInfo& info) {
   info.net.Check();
-  const int inputs = info.relative_input ? 2 : 1;
+  const int inputs = info.relative_input && info.pose_context ? 2 : 1;
   if (info.net.arch == Arch::kUnet1d) {
     return std::make_shared<Unet1d>(info.net, inputs * info.num_features(), info.num_features(),
                                     info.window);
@@ -295,6 +295,7 @@ std::unique_ptr<TorchDenoiser> NewNet(const ModelInfo& info, uint64_t seed) {
   net->relative_input = info.relative_input;
   if (info.relative_input) net->relative_std = torch::tensor(info.relative_std);
   net->max_correction = info.max_correction;
+  net->pose_context = info.pose_context;
   net->net->eval();
   return net;
 }

@@ -28,6 +28,7 @@ class TorchDenoiser final : public TorchNet {
   torch::Tensor relative_std;  // (F), relative input only
   bool relative_input = false;
   float max_correction = 0.0f;  // ModelInfo::max_correction
+  bool pose_context = true;     // ModelInfo::pose_context
 
   // Raw features (B, T, F) -> denoised raw features; gradients flow when enabled.
   // Absolute input: the network sees (x - mean) / std and predicts a correction in those units.
@@ -42,8 +43,12 @@ class TorchDenoiser final : public TorchNet {
     } else {
       const torch::Tensor ref = raw.mean(1, true);
       const torch::Tensor rel = (raw - ref) / relative_std;
-      const torch::Tensor context = ((ref - mean) / stddev).expand_as(raw);
-      correction = net->forward(torch::cat({rel, context}, 2)) * relative_std;
+      if (pose_context) {
+        const torch::Tensor context = ((ref - mean) / stddev).expand_as(raw);
+        correction = net->forward(torch::cat({rel, context}, 2)) * relative_std;
+      } else {
+        correction = net->forward(rel) * relative_std;
+      }
     }
     if (max_correction > 0.0f) correction = max_correction * torch::tanh(correction / max_correction);
     return raw + correction;

@@ -125,7 +125,8 @@ void SaveAtomically(torch::serialize::OutputArchive& archive, const std::string&
 
 struct TrainerState {
   int epochs_done = 0;
-  double best_val = INFINITY;
+  double best_val = INFINITY;  // the selection figure (TrainConfig::select_by_loss)
+  double best_val_angle_mse = INFINITY, best_val_loss = INFINITY;  // at the best epoch
   int best_epoch = 0;
   int bad_epochs = 0;
   double lr = 0.0;
@@ -135,6 +136,8 @@ struct TrainerState {
   json ToJson() const {
     return {{"epochs_done", epochs_done},
             {"best_val", best_val},
+            {"best_val_angle_mse", best_val_angle_mse},
+            {"best_val_loss", best_val_loss},
             {"best_epoch", best_epoch},
             {"bad_epochs", bad_epochs},
             {"lr", lr},
@@ -145,6 +148,8 @@ struct TrainerState {
     TrainerState s;
     s.epochs_done = j.at("epochs_done");
     s.best_val = j.at("best_val");
+    s.best_val_angle_mse = j.value("best_val_angle_mse", s.best_val);
+    s.best_val_loss = j.value("best_val_loss", INFINITY);
     s.best_epoch = j.at("best_epoch");
     s.bad_epochs = j.at("bad_epochs");
     s.lr = j.at("lr");
@@ -178,6 +183,7 @@ using LogFn = std::function<void(const std::string&)>;
 // with the training's noise, no start-up or gap augmentation.
 struct ValidationWindows {
   std::vector<double> clean, noisy;
+  torch::Tensor input, target;  // encoded: count x window x features
 };
 
 ValidationWindows MakeValidationWindows(const TrainConfig& config, const MotionSet& dev) {
@@ -194,7 +200,33 @@ ValidationWindows MakeValidationWindows(const TrainConfig& config, const MotionS
     sampler.Sample(rng, val.clean.data() + static_cast<size_t>(i) * T * na,
                    val.noisy.data() + static_cast<size_t>(i) * T * na, nullptr);
   });
+  const Representation rep = config.representation;
+  const int F = FeatureWidth(rep, dev.layout().num_joints());
+  val.input = torch::empty({config.val_windows, T, F}, torch::kFloat32);
+  val.target = torch::empty_like(val.input);
+  for (int i = 0; i < config.val_windows; ++i) {
+    const size_t offset = static_cast<size_t>(i) * T * na;
+    EncodeWindow(rep, dev.layout(), val.noisy.data() + offset, T, val.input[i].data_ptr<float>());
+    EncodeTarget(rep, dev.layout(), val.clean.data() + offset, val.noisy.data() + offset, T,
+                 val.target[i].data_ptr<float>());
+  }
   return val;
+}
+
+// The training loss over the validation windows, in chunks, without gradients.
+double ValidationLoss(const TrainConfig& config, const TorchDenoiser& net,
+                      const ValidationWindows& val) {
+  torch::NoGradGuard no_grad;
+  const int64_t count = val.input.size(0);
+  constexpr int64_t kChunk = 512;
+  double sum = 0.0;
+  for (int64_t first = 0; first < count; first += kChunk) {
+    const int64_t n = std::min(kChunk, count - first);
+    const torch::Tensor loss = LossTensor(config.loss, net.Forward(val.input.narrow(0, first, n)),
+                                          val.target.narrow(0, first, n));
+    sum += loss.item<double>() * static_cast<double>(n);
+  }
+  return sum / static_cast<double>(std::max<int64_t>(1, count));
 }
 
 // The model to train and the trainer's state: the checkpoint's (--resume, when it exists; its
@@ -225,7 +257,8 @@ void StartModel(const TrainConfig& config, const MotionSet& train, const WindowS
     *model = DenoiserModel::Load(config.init_model);
     model->CheckLayout(layout, config.init_model);
     if (model->info().window != T || model->info().representation != rep ||
-        model->info().relative_input != config.relative_input) {
+        model->info().relative_input != config.relative_input ||
+        model->info().pose_context != config.pose_context) {
       throw InputError(config.init_model,
                        "its window, representation or input differ from the training's");
     }
@@ -240,6 +273,7 @@ void StartModel(const TrainConfig& config, const MotionSet& train, const WindowS
     info.layout_signature = layout.Signature();
     info.num_joints = layout.num_joints();
     info.relative_input = config.relative_input;
+    info.pose_context = config.pose_context;
     info.max_correction = static_cast<float>(
         rep == Representation::kRot6d ? config.max_correction_deg * M_PI / 180.0
                                       : config.max_correction_deg);
@@ -329,7 +363,7 @@ json ModelRecord(const json& record, const TrainConfig& config, const MotionSet&
   r["batch"] = config.batch;
   r["lr"] = config.lr;
   r["window"] = config.windows.window;
-  r["input"] = config.relative_input ? "relative" : "absolute";
+  r["input"] = !config.relative_input ? "absolute" : config.pose_context ? "relative" : "relative-only";
   r["max_correction_deg"] = config.max_correction_deg;
   r["loss_weights"] = config.weight_by_reach ? "reach" : "uniform";
   r["noise"] = {{"random", RandomNoiseName(config.windows.noise.random)},
@@ -339,6 +373,8 @@ json ModelRecord(const json& record, const TrainConfig& config, const MotionSet&
   r["dev_files"] = dev.clips().size();
   r["val_angle_mse"] = stats.val_angle_mse;
   r["val_angle_rmse_deg"] = std::sqrt(stats.val_angle_mse);
+  r["val_loss"] = stats.val_loss;
+  r["selected_by"] = config.select_by_loss ? "loss" : "angle";
   r["train_samples_per_s"] = state.samples / std::max(1e-9, state.train_seconds);
   return r;
 }
@@ -347,7 +383,7 @@ void AppendCsvRow(const std::string& path, const EpochStats& stats, const Traine
   std::ofstream csv(path, std::ios::app);
   csv << stats.epoch << ',' << stats.train_loss << ',' << stats.val_angle_mse << ','
       << std::sqrt(stats.val_angle_mse) << ',' << stats.lr << ',' << state.samples << ','
-      << stats.samples_per_s << ',' << stats.seconds << '\n';
+      << stats.samples_per_s << ',' << stats.seconds << ',' << stats.val_loss << '\n';
 }
 
 // The model, the optimizer and the trainer's state, for --resume.
@@ -405,7 +441,8 @@ TrainResult TorchTrain(const TrainConfig& config, const MotionSet& train, const 
   if (!config.log_csv.empty() && !resumed) {
     std::ofstream csv(config.log_csv);
     if (!csv) throw InputError(config.log_csv, "cannot write");
-    csv << "epoch,train_loss,val_angle_mse,val_angle_rmse_deg,lr,samples,samples_per_s,seconds\n";
+    csv << "epoch,train_loss,val_angle_mse,val_angle_rmse_deg,lr,samples,samples_per_s,seconds,"
+           "val_loss\n";
   }
   const json record = json::parse(config.training_record.empty() ? "{}" : config.training_record);
 
@@ -422,15 +459,19 @@ TrainResult TorchTrain(const TrainConfig& config, const MotionSet& train, const 
     stats.train_loss = loss.sum / std::max<int64_t>(1, loss.samples);
     stats.val_angle_mse =
         WindowAngleMse(model, layout, val.noisy.data(), val.clean.data(), config.val_windows);
+    stats.val_loss = ValidationLoss(config, net, val);
     stats.lr = state.lr;
     stats.samples_per_s = loss.samples / std::max(1e-9, train_seconds);
     stats.seconds = Seconds(epoch_start);
     state.samples += loss.samples;
     state.train_seconds += train_seconds;
     state.epochs_done = epoch + 1;
-    stats.improved = stats.val_angle_mse < state.best_val;
+    const double figure = config.select_by_loss ? stats.val_loss : stats.val_angle_mse;
+    stats.improved = figure < state.best_val;
     if (stats.improved) {
-      state.best_val = stats.val_angle_mse;
+      state.best_val = figure;
+      state.best_val_angle_mse = stats.val_angle_mse;
+      state.best_val_loss = stats.val_loss;
       state.best_epoch = epoch + 1;
       state.bad_epochs = 0;
     } else {
@@ -458,7 +499,8 @@ TrainResult TorchTrain(const TrainConfig& config, const MotionSet& train, const 
   }
   result.epochs_run = state.epochs_done;
   result.best_epoch = state.best_epoch;
-  result.best_val_angle_mse = state.best_val;
+  result.best_val_angle_mse = state.best_val_angle_mse;
+  result.best_val_loss = state.best_val_loss;
   result.samples_per_s = state.samples / std::max(1e-9, state.train_seconds);
   return result;
 }

@@ -47,6 +47,7 @@ struct TrainConfig {
   NetConfig net = NetConfig::Default(Arch::kUnet1d);
   Representation representation = Representation::kEulerUnwrapped;
   bool relative_input = true;  // ModelInfo::relative_input
+  bool pose_context = true;    // ModelInfo::pose_context
   // Bounded correction (ModelInfo::max_correction) in degrees: a rotation's largest move; for
   // rot6d the bound on each feature is that angle in radians (a column of a rotation matrix
   // turned by theta moves by at most theta). 0: unbounded.
@@ -63,6 +64,11 @@ struct TrainConfig {
   uint64_t seed = 1;
   int threads = 2;         // libtorch intra-op threads and sample-making threads
   int val_windows = 4096;  // fixed dev windows (paper noise of `windows.noise`)
+  // Which validation figure picks the best epoch (and drives patience and lr_plateau): the
+  // wrapped Euler-angle MSE (the paper's), or the training loss itself. The angle MSE means
+  // nothing where input and target may be different Euler triples of one rotation (the
+  // chain's twins: each picks its own branch) or near gimbal lock; the loss compares features.
+  bool select_by_loss = false;
   int patience = 0;        // stop after this many epochs without a better validation (0: never)
   int lr_plateau = 0;      // halve the learning rate after this many such epochs (0: never)
   std::string out;         // best model (by validation)
@@ -81,6 +87,7 @@ struct EpochStats {
   int epoch = 0;  // 1-based
   double train_loss = 0.0;
   double val_angle_mse = 0.0;  // deg^2, wrapped per-angle difference, all frames of the window
+  double val_loss = 0.0;       // the training loss on the validation windows
   double lr = 0.0;
   double samples_per_s = 0.0;
   double seconds = 0.0;
@@ -104,7 +111,8 @@ struct TrainCallbacks {
 struct TrainResult {
   int epochs_run = 0;
   int best_epoch = 0;
-  double best_val_angle_mse = 0.0;
+  double best_val_angle_mse = 0.0;  // at the best epoch
+  double best_val_loss = 0.0;       // at the best epoch
   double samples_per_s = 0.0;
   int64_t parameters = 0;
   double flops_per_window = 0.0;

@@ -74,7 +74,7 @@ struct TrainArgs {
   int val_windows = 4096, patience = 0, lr_plateau = 0, max_files = 0, max_dev_files = 0;
   double lr = 1e-3, alpha = 1.0 / 900.0, beta = 1.0 / 810000.0, sigma_max = 10.0;
   double startup_prob = 0.1, gap_prob = 0.1, pipeline_prob = 0.5, max_correction_deg = 0.0;
-  std::string val_split = "dev", loss_weights = "uniform";
+  std::string val_split = "dev", loss_weights = "uniform", select_by = "angle";
   std::vector<std::string> pipeline_data;
   std::string init;
   uint64_t seed = 1;
@@ -94,10 +94,12 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
     throw InputError("--representation",
                      "unknown '" + a.representation + "' (euler, euler-unwrapped, rot6d)");
   config.representation = *rep;
-  if (a.input != "relative" && a.input != "absolute") {
-    throw InputError("--input", "unknown input '" + a.input + "' (relative, absolute)");
+  if (a.input != "relative" && a.input != "relative-only" && a.input != "absolute") {
+    throw InputError("--input",
+                     "unknown input '" + a.input + "' (relative, relative-only, absolute)");
   }
-  config.relative_input = a.input == "relative";
+  config.relative_input = a.input != "absolute";
+  config.pose_context = a.input == "relative";
   config.max_correction_deg = a.max_correction_deg;
   config.windows.window = a.window;
   config.windows.noise = NoiseFromFlags(a.noise, a.random_noise, a.sigma_max, a.spike_top_joint);
@@ -117,6 +119,9 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   config.seed = a.seed;
   config.threads = a.threads;
   config.val_windows = a.val_windows;
+  if (a.select_by != "angle" && a.select_by != "loss")
+    throw InputError("--select-by", "unknown '" + a.select_by + "' (angle, loss)");
+  config.select_by_loss = a.select_by == "loss";
   config.patience = a.patience;
   config.lr_plateau = a.lr_plateau;
   config.out = a.out;
@@ -179,16 +184,19 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   callbacks.epoch = [&](const EpochStats& s) {
     bar.Clear();
     std::printf(
-        "epoch %d: train loss %.5g, val angle MSE %.4f deg^2 (RMSE %.3f deg)%s, lr %.3g, %.0f "
-        "samples/s, %s\n",
-        s.epoch, s.train_loss, s.val_angle_mse, std::sqrt(s.val_angle_mse), s.improved ? " *" : "",
+        "epoch %d: train loss %.5g, val loss %.5g, val angle MSE %.4f deg^2 (RMSE %.3f deg)%s, lr "
+        "%.3g, %.0f samples/s, %s\n",
+        s.epoch, s.train_loss, s.val_loss, s.val_angle_mse, std::sqrt(s.val_angle_mse),
+        s.improved ? " *" : "",
         s.lr, s.samples_per_s, ProgressBar::FormatDuration(s.seconds).c_str());
     std::fflush(stdout);
   };
   const TrainResult result = Train(config, train, dev, callbacks);
   std::printf(
-      "done: %d epochs, best epoch %d, val angle RMSE %.3f deg, %.0f samples/s; model %s, log %s\n",
-      result.epochs_run, result.best_epoch, std::sqrt(result.best_val_angle_mse),
+      "done: %d epochs, best epoch %d, val loss %.5g, val angle RMSE %.3f deg, %.0f samples/s; "
+      "model %s, log %s\n",
+      result.epochs_run, result.best_epoch, result.best_val_loss,
+      std::sqrt(result.best_val_angle_mse),
       result.samples_per_s, config.out.c_str(), config.log_csv.c_str());
   return 0;
 }
@@ -540,8 +548,10 @@ void AddDenoiseCommands(CLI::App& app) {
   train->add_option("--window", t->window, "frames per window (T)")->capture_default_str();
   train
       ->add_option("--input", t->input,
-                   "relative (the window around its mean, plus the mean as context) or absolute "
-                   "(normalised features)")
+                   "relative (the window around its mean, plus the mean as context), "
+                   "relative-only (the window around its mean alone: how the pose moves, not "
+                   "which pose it is, so no posture of the training performers is learnt) or "
+                   "absolute (normalised features)")
       ->capture_default_str();
   train
       ->add_option("--max-correction-deg", t->max_correction_deg,
@@ -603,6 +613,13 @@ void AddDenoiseCommands(CLI::App& app) {
   train->add_option("--threads", t->threads,
                     "libtorch and sample-making threads (default: all cores)");
   train->add_option("--val-windows", t->val_windows, "fixed dev windows for validation")
+      ->capture_default_str();
+  train
+      ->add_option("--select-by", t->select_by,
+                   "the validation figure that picks the best epoch and drives --patience and "
+                   "--lr-plateau: angle (wrapped Euler-angle MSE, the paper's) or loss (the "
+                   "training loss; use it with --pipeline-data, whose Euler triples may be "
+                   "another branch of the same rotation)")
       ->capture_default_str();
   train
       ->add_option("--patience", t->patience,

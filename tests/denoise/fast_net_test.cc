@@ -109,6 +109,56 @@ TEST(FastNet, ABoundedCorrectionMovesNoFeatureFartherThanItsBound) {
   EXPECT_GT(torch_move, 0.5);  // the bound is reached for, not a network that does nothing
 }
 
+// Without the pose as context (relative-only input) the network sees only how the window
+// moves: the same motion about another posture gets the same correction, in both engines.
+// With the context it does not (the network knows the pose), which is what the test could miss.
+TEST(FastNet, WithoutPoseContextTheCorrectionIgnoresThePosture) {
+  const MotionSet set =
+      MotionSet::FromBvh({{"walk", test::WalkClip()}, {"wave", test::WaveClip()}});
+  auto train = [&](bool context) {
+    TrainConfig config;
+    config.net.widths = {24, 32};
+    config.net.blocks = {1, 1};
+    config.windows.window = 8;
+    config.pose_context = context;
+    config.epochs = 1;
+    config.samples_per_epoch = 256;
+    config.batch = 64;
+    config.lr = 1e-2;
+    config.val_windows = 8;
+    config.threads = 1;
+    config.out = ::testing::TempDir() + "/fast_net_context.pt";
+    Train(config, set, set);
+    return DenoiserModel::Load(config.out);
+  };
+  // Largest change of the correction when every feature of the window is offset by 7.
+  auto posture_effect = [](const DenoiserModel& model, DenoiserModel::Engine engine) {
+    const int F = model.info().num_features(), T = model.info().window;
+    Rng rng(6);
+    std::vector<float> x(static_cast<size_t>(T) * F), shifted(x.size());
+    for (float& v : x) v = static_cast<float>(20.0 * rng.Normal());
+    for (size_t i = 0; i < x.size(); ++i) shifted[i] = x[i] + 7.0f;
+    std::vector<float> out(x.size()), shifted_out(x.size());
+    model.Run(x.data(), 1, out.data(), engine);
+    model.Run(shifted.data(), 1, shifted_out.data(), engine);
+    double change = 0, correction = 0;
+    for (size_t i = 0; i < x.size(); ++i) {
+      change = std::max(change, std::fabs((shifted_out[i] - shifted[i]) - (out[i] - x[i])) * 1.0);
+      correction = std::max(correction, std::fabs(out[i] - x[i]) * 1.0);
+    }
+    EXPECT_GT(correction, 0.1);  // a network that corrects something
+    return change;
+  };
+  const DenoiserModel motion_only = train(false);
+  EXPECT_FALSE(motion_only.info().pose_context);
+  EXPECT_LT(posture_effect(motion_only, DenoiserModel::Engine::kTorch), 1e-3);
+  EXPECT_LT(posture_effect(motion_only, DenoiserModel::Engine::kAuto), 1e-3);
+  const DenoiserModel with_pose = train(true);
+  EXPECT_TRUE(with_pose.info().pose_context);
+  EXPECT_GT(posture_effect(with_pose, DenoiserModel::Engine::kTorch), 1e-2);
+  EXPECT_GT(posture_effect(with_pose, DenoiserModel::Engine::kAuto), 1e-2);
+}
+
 TEST(FastNet, MatchesATrainedNetwork) {
   // The shipped model has non-zero residual branches everywhere.
   const DenoiserModel model = DenoiserModel::Load(test::ShippedModelPath());

@@ -135,6 +135,37 @@ TEST(Train, LearnsAndWritesModelLogAndCheckpoint) {
   EXPECT_LT(best, epochs.front().val_angle_mse);
 }
 
+// --select-by loss: the best epoch is the one of the lowest validation loss, and its figures
+// are in the result and the model's record.
+TEST(Train, CanPickTheBestEpochByTheValidationLoss) {
+  TrainConfig config = TinyConfig("by_loss");
+  config.select_by_loss = true;
+  config.lr = 3e-3;
+  std::vector<EpochStats> epochs;
+  TrainCallbacks callbacks;
+  callbacks.epoch = [&](const EpochStats& s) { epochs.push_back(s); };
+  const TrainResult result = Train(config, TrainSet(), DevSet(), callbacks);
+  ASSERT_EQ(epochs.size(), 3u);
+  double best = INFINITY;
+  const EpochStats* best_epoch = nullptr;
+  for (const EpochStats& s : epochs) {
+    EXPECT_GT(s.val_loss, 0.0);
+    EXPECT_EQ(s.improved, s.val_loss < best) << "epoch " << s.epoch;
+    if (s.val_loss < best) {
+      best = s.val_loss;
+      best_epoch = &s;
+    }
+  }
+  ASSERT_NE(best_epoch, nullptr);
+  EXPECT_EQ(result.best_epoch, best_epoch->epoch);
+  EXPECT_EQ(result.best_val_loss, best);
+  EXPECT_EQ(result.best_val_angle_mse, best_epoch->val_angle_mse);
+  const nlohmann::json record =
+      nlohmann::json::parse(DenoiserModel::Load(config.out).info().training_json);
+  EXPECT_EQ(record["selected_by"], "loss");
+  EXPECT_EQ(record["val_loss"].get<double>(), best);
+}
+
 TEST(Train, IsDeterministicAndResumesExactly) {
   TrainConfig full = TinyConfig("full");
   std::vector<double> full_losses;
