@@ -23,13 +23,9 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-torch::Tensor LossTensor(const LossConfig& c, const torch::Tensor& prediction,
-                         const torch::Tensor& target) {
-  // (B, T, F); derivatives of d = derivative errors. Weighted: d scaled by sqrt(weight).
-  torch::Tensor d = prediction - target;
-  if (!c.feature_weights.empty()) {
-    d = d * torch::tensor(c.feature_weights).sqrt().to(d.dtype());
-  }
+// The loss's three terms of an error d (B, T, N): mean square of d, of its first and of its
+// second time difference (per dt and dt^2), weighted by alpha and beta, over 3.
+torch::Tensor ThreeTerms(const LossConfig& c, const torch::Tensor& d) {
   const int64_t T = d.size(1);
   torch::Tensor sum = d.pow(2).mean();
   if (c.alpha != 0.0 && T >= 2) {
@@ -43,6 +39,58 @@ torch::Tensor LossTensor(const LossConfig& c, const torch::Tensor& prediction,
     sum = sum + c.beta * d2.pow(2).mean();
   }
   return sum / 3.0;
+}
+
+// Forward kinematics of rot6d features (B, T, 6 J) -> points (B, T, 3 P): every feature joint,
+// then every leaf, relative to the top feature joint, in the skeleton's size units.
+torch::Tensor FkPoints(const LossConfig::Kinematics& k, const torch::Tensor& features) {
+  const int64_t B = features.size(0), T = features.size(1);
+  const int64_t J = static_cast<int64_t>(k.parent.size());
+  const torch::Tensor r6 = features.reshape({B, T, J, 6});
+  const torch::Tensor a = r6.narrow(3, 0, 3), b = r6.narrow(3, 3, 3);
+  const torch::Tensor c0 = a / a.norm(2, 3, true).clamp_min(1e-6);
+  const torch::Tensor b_orth = b - (c0 * b).sum(3, true) * c0;
+  const torch::Tensor c1 = b_orth / b_orth.norm(2, 3, true).clamp_min(1e-6);
+  const torch::Tensor local = torch::stack({c0, c1, torch::cross(c0, c1, 3)}, 4);  // columns
+  const auto options = features.options();
+  const torch::Tensor offsets = torch::tensor(k.offset).to(options.dtype()).reshape({J, 3, 1});
+  std::vector<torch::Tensor> rotation(J), position(J);
+  for (int64_t f = 0; f < J; ++f) {
+    const torch::Tensor r = local.select(2, f);  // (B, T, 3, 3)
+    const int p = k.parent[f];
+    if (p < 0) {
+      rotation[f] = r;
+      position[f] = torch::zeros({B, T, 3}, options);
+    } else {
+      rotation[f] = torch::matmul(rotation[p], r);
+      position[f] = position[p] + torch::matmul(rotation[p], offsets[f]).squeeze(-1);
+    }
+  }
+  std::vector<torch::Tensor> points = position;
+  if (!k.leaf_parent.empty()) {
+    const int64_t L = static_cast<int64_t>(k.leaf_parent.size());
+    const torch::Tensor leaf = torch::tensor(k.leaf_offset).to(options.dtype()).reshape({L, 3, 1});
+    for (int64_t l = 0; l < L; ++l) {
+      const int c = k.leaf_parent[l];
+      points.push_back(position[c] + torch::matmul(rotation[c], leaf[l]).squeeze(-1));
+    }
+  }
+  return torch::stack(points, 2).reshape({B, T, -1});
+}
+
+torch::Tensor LossTensor(const LossConfig& c, const torch::Tensor& prediction,
+                         const torch::Tensor& target) {
+  // (B, T, F); derivatives of d = derivative errors. Weighted: d scaled by sqrt(weight).
+  torch::Tensor d = prediction - target;
+  if (!c.feature_weights.empty()) {
+    d = d * torch::tensor(c.feature_weights).sqrt().to(d.dtype());
+  }
+  torch::Tensor loss = ThreeTerms(c, d);
+  if (c.position_weight > 0.0) {
+    loss = loss + c.position_weight * ThreeTerms(c, FkPoints(c.fk, prediction) -
+                                                          FkPoints(c.fk, target));
+  }
+  return loss;
 }
 
 // A batch of training pairs: encoded noisy input and encoded target.
@@ -366,6 +414,7 @@ json ModelRecord(const json& record, const TrainConfig& config, const MotionSet&
   r["input"] = !config.relative_input ? "absolute" : config.pose_context ? "relative" : "relative-only";
   r["max_correction_deg"] = config.max_correction_deg;
   r["loss_weights"] = config.weight_by_reach ? "reach" : "uniform";
+  r["position_weight"] = config.position_weight;
   r["noise"] = {{"random", RandomNoiseName(config.windows.noise.random)},
                 {"sigma_max_deg", config.windows.noise.sigma_max_deg},
                 {"spikes", config.windows.noise.spikes}};

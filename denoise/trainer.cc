@@ -18,11 +18,12 @@ double DenoiseLoss(const LossConfig& loss, const float* prediction, const float*
 TrainResult Train(const TrainConfig& config, const MotionSet& train, const MotionSet& dev,
                   const TrainCallbacks& callbacks) {
   config.Check();  // before loading libtorch: a bad argument needs no module
-  if (!config.weight_by_reach) return Torch().Train(config, train, dev, callbacks);
-  TrainConfig weighted = config;
-  weighted.loss.feature_weights =
-      ReachWeights(train.skeleton(), train.layout(), config.representation);
-  return Torch().Train(weighted, train, dev, callbacks);
+  TrainConfig c = config;
+  if (c.weight_by_reach)
+    c.loss.feature_weights = ReachWeights(train.skeleton(), train.layout(), c.representation);
+  c.loss.position_weight = c.position_weight;
+  if (c.position_weight > 0.0) c.loss.fk = KinematicsOf(train.skeleton(), train.layout());
+  return Torch().Train(c, train, dev, callbacks);
 }
 
 void TrainConfig::Check() const {
@@ -38,6 +39,9 @@ void TrainConfig::Check() const {
     throw InputError("train", "alpha, beta must be >= 0");
   if (!(max_correction_deg >= 0.0 && max_correction_deg <= 180.0))
     throw InputError("train", "max-correction-deg must be in [0, 180]");
+  if (!(position_weight >= 0.0)) throw InputError("train", "position-weight must be >= 0");
+  if (position_weight > 0.0 && representation != Representation::kRot6d)
+    throw InputError("train", "the position term needs --representation rot6d");
   if (resume && checkpoint.empty()) throw InputError("train", "--resume needs a checkpoint path");
 }
 
@@ -66,6 +70,52 @@ std::vector<float> ReachWeights(const Skeleton& skeleton, const ChannelLayout& l
   std::vector<float> weights;
   for (double r : reach) weights.insert(weights.end(), per_joint, static_cast<float>(r / renormalise));
   return weights;
+}
+
+LossConfig::Kinematics KinematicsOf(const Skeleton& skeleton, const ChannelLayout& layout) {
+  const int n = skeleton.num_joints();
+  std::vector<Eigen::Vector3d> rest(n, Eigen::Vector3d::Zero());
+  for (int j = 0; j < n; ++j) {
+    const int p = skeleton.parent(j);
+    rest[j] = (p < 0 ? Eigen::Vector3d::Zero() : rest[p]) + skeleton.offset(j);
+  }
+  // The feature joint each joint hangs from: itself, or its nearest feature ancestor.
+  std::vector<int> feature_of(n, -1);
+  for (int f = 0; f < layout.num_joints(); ++f) feature_of[layout.joints[f]] = f;
+  std::vector<int> carrier(n, -1);
+  for (int j = 0; j < n; ++j) {
+    const int p = skeleton.parent(j);
+    carrier[j] = feature_of[j] >= 0 ? feature_of[j] : (p < 0 ? -1 : carrier[p]);
+  }
+  const Eigen::Vector3d origin = rest[layout.joints[0]];
+  double spread = 0.0;
+  int counted = 0;
+  for (int j = 0; j < n; ++j) {
+    if (carrier[j] < 0) continue;
+    spread += (rest[j] - origin).squaredNorm();
+    ++counted;
+  }
+  const double scale = counted > 0 && spread > 0 ? std::sqrt(spread / counted) : 1.0;
+  LossConfig::Kinematics k;
+  auto push = [&](std::vector<float>* v, const Eigen::Vector3d& d) {
+    for (int a = 0; a < 3; ++a) v->push_back(static_cast<float>(d[a] / scale));
+  };
+  for (int f = 0; f < layout.num_joints(); ++f) {
+    const int j = layout.joints[f];
+    const int p = skeleton.parent(j);
+    const int parent = p < 0 ? -1 : carrier[p];
+    k.parent.push_back(parent);
+    push(&k.offset, parent < 0 ? Eigen::Vector3d(Eigen::Vector3d::Zero())
+                                : Eigen::Vector3d(rest[j] - rest[layout.joints[parent]]));
+  }
+  for (int j = 0; j < n; ++j) {
+    if (feature_of[j] >= 0 || carrier[j] < 0) continue;
+    const int c = carrier[j];
+    // A point that moves with its carrier (an end site, an unrotated joint below it).
+    k.leaf_parent.push_back(c);
+    push(&k.leaf_offset, rest[j] - rest[layout.joints[c]]);
+  }
+  return k;
 }
 
 double WindowAngleMse(const DenoiserModel& model, const ChannelLayout& layout, const double* noisy,

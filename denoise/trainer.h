@@ -25,6 +25,20 @@ struct LossConfig {
   // Per feature: each element's squared error (and its derivatives') is multiplied by its
   // feature's weight. Empty: every feature alike (the paper).
   std::vector<float> feature_weights;
+  // Position term (rot6d only): forward kinematics of the output and of the target, the same
+  // three terms (position, velocity, acceleration with alpha and beta) on the points' positions
+  // in units of the skeleton's size, times position_weight. 0: none. `fk` says how.
+  double position_weight = 0.0;
+  struct Kinematics {
+    // Per feature joint (parents first): feature parent (-1: the top), offset from it (the sum
+    // of the offsets on the way, in units of `scale`).
+    std::vector<int> parent;
+    std::vector<float> offset;  // 3 per joint
+    // End sites (and other joints without rotation): the feature joint they hang from and
+    // their offset from it.
+    std::vector<int> leaf_parent;
+    std::vector<float> leaf_offset;  // 3 per leaf
+  } fk;
 
   static LossConfig Deriv(double fps = 30.0) { return {1.0 / 900.0, 1.0 / 810000.0, 1.0 / fps}; }
   static LossConfig Mse(double fps = 30.0) { return {0.0, 0.0, 1.0 / fps}; }
@@ -37,6 +51,10 @@ struct LossConfig {
 // weight), normalised to mean 1, with a floor of 0.05 so a leaf joint still counts.
 std::vector<float> ReachWeights(const Skeleton& skeleton, const ChannelLayout& layout,
                                 Representation representation);
+
+// LossConfig::Kinematics of a skeleton: its rest offsets in units of the RMS distance of its
+// joints from the top feature joint in the rest pose.
+LossConfig::Kinematics KinematicsOf(const Skeleton& skeleton, const ChannelLayout& layout);
 
 // The training loss (the same libtorch code the trainer runs) on plain arrays of shape
 // batch x frames x features.
@@ -57,6 +75,8 @@ struct TrainConfig {
   LossConfig loss = LossConfig::Deriv();
   // Weight the loss by ReachWeights (loss.feature_weights is then filled by Train).
   bool weight_by_reach = false;
+  // LossConfig::position_weight; loss.fk is then filled by Train (rot6d only).
+  double position_weight = 0.0;
   int epochs = 50;
   int samples_per_epoch = 200000;
   int batch = 512;

@@ -74,6 +74,7 @@ struct TrainArgs {
   int val_windows = 4096, patience = 0, lr_plateau = 0, max_files = 0, max_dev_files = 0;
   double lr = 1e-3, alpha = 1.0 / 900.0, beta = 1.0 / 810000.0, sigma_max = 10.0;
   double startup_prob = 0.1, gap_prob = 0.1, pipeline_prob = 0.5, max_correction_deg = 0.0;
+  double position_weight = 0.0;
   std::string val_split = "dev", loss_weights = "uniform", select_by = "angle";
   std::vector<std::string> pipeline_data;
   std::string init;
@@ -112,6 +113,7 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   if (a.loss_weights != "uniform" && a.loss_weights != "reach")
     throw InputError("--loss-weights", "unknown '" + a.loss_weights + "' (uniform, reach)");
   config.weight_by_reach = a.loss_weights == "reach";
+  config.position_weight = a.position_weight;
   config.epochs = a.epochs;
   config.samples_per_epoch = a.samples_per_epoch;
   config.batch = a.batch;
@@ -565,6 +567,13 @@ void AddDenoiseCommands(CLI::App& app) {
       ->add_option("--loss-weights", t->loss_weights,
                    "uniform (every joint alike, the paper) or reach (a joint's error weighted by "
                    "how far it moves the joints below it: the hips more than a wrist)")
+      ->capture_default_str();
+  train
+      ->add_option("--position-weight", t->position_weight,
+                   "adds a position term (rot6d): forward kinematics of the output against the "
+                   "target's, positions and their derivatives (alpha, beta) in units of the "
+                   "skeleton's size, times this; 0: none")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   train->add_option("--alpha", t->alpha, "weight of the first-derivative term (deriv)")
       ->capture_default_str();

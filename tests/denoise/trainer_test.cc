@@ -7,6 +7,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "denoise/channel_layout.h"
+#include "ik/fk.h"
 #include "ik/input_error.h"
 #include "tests/denoise/test_clips.h"
 
@@ -66,6 +68,50 @@ TEST(ReachWeights, PriceAJointByWhatItMoves) {
   EXPECT_GT(weight_of("UpperArm_L"), weight_of("LowerArm_L"));
   EXPECT_GT(weight_of("LowerArm_L"), weight_of("Hand_L"));
   EXPECT_GT(weight_of("Hand_L"), 0.0f);  // the floor: a leaf still counts
+}
+
+// The position term is forward kinematics: the ratio of two rotation errors' position terms
+// is the ratio of how far they move the skeleton's joints (ik/fk.h), and the hips cost more
+// than an upper arm for the same turn.
+TEST(DenoiseLoss, ThePositionTermWeighsAnErrorByWhatItMoves) {
+  const Bvh& clip = test::WalkClip();
+  const Skeleton& skeleton = clip.skeleton;
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(skeleton);
+  const int F = FeatureWidth(Representation::kRot6d, layout.num_joints());
+  const double* frame = clip.motion.frame(10);
+  std::vector<double> turned_frame(frame, frame + skeleton.num_channels());
+  auto features_of = [&](const std::vector<double>& channels) {
+    std::vector<double> angles(layout.num_angles());
+    layout.AnglesFromFrame(channels.data(), angles.data());
+    std::vector<float> features(F);
+    EncodeWindow(Representation::kRot6d, layout, angles.data(), 1, features.data());
+    return features;
+  };
+  const std::vector<double> original(frame, frame + skeleton.num_channels());
+  const std::vector<float> target = features_of(original);
+  LossConfig loss{0.0, 0.0, 1.0};
+  loss.feature_weights.assign(F, 0.0f);  // the position term alone
+  loss.position_weight = 1.0;
+  loss.fk = KinematicsOf(skeleton, layout);
+  // Position term and FK's sum of squared joint moves of a 5-degree turn of `joint`.
+  auto cost = [&](const std::string& joint) {
+    std::vector<double> channels = original;
+    channels[skeleton.channels(skeleton.Find(joint)).rotation[0]] += 5.0;
+    const std::vector<float> prediction = features_of(channels);
+    WorldPose a, b;
+    ForwardKinematics(skeleton, original.data(), &a);
+    ForwardKinematics(skeleton, channels.data(), &b);
+    double moved = 0;
+    for (int j = 0; j < skeleton.num_joints(); ++j)
+      moved += (b.position[j] - a.position[j]).squaredNorm();
+    return std::make_pair(DenoiseLoss(loss, prediction.data(), target.data(), 1, 1, F), moved);
+  };
+  const auto [hips, hips_moved] = cost("Hips");
+  const auto [arm, arm_moved] = cost("UpperArm_L");
+  EXPECT_GT(arm, 0.0);
+  EXPECT_GT(hips, 3 * arm);
+  EXPECT_NEAR(hips / arm, hips_moved / arm_moved, 1e-3 * hips_moved / arm_moved);
+  EXPECT_NEAR(DenoiseLoss(loss, target.data(), target.data(), 1, 1, F), 0.0, 1e-12);
 }
 
 TrainConfig TinyConfig(const std::string& name) {
