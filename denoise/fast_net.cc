@@ -202,6 +202,13 @@ FastNet::FastNet(const Unet1dSpec& spec)
   MOCAP_CHECK(!relative_ || static_cast<int>(relative_std_.size()) == features_);
   max_correction_ = spec.max_correction;
   context_ = spec.pose_context;
+  base_ = spec.base;
+  bool identity = true;
+  for (int t = 0; t < window_ && !base_.empty(); ++t)
+    for (int s = 0; s < window_; ++s)
+      identity = identity && base_[static_cast<size_t>(t) * window_ + s] == (t == s ? 1.0f : 0.0f);
+  if (identity) base_.clear();
+  MOCAP_CHECK(base_.empty() || static_cast<int>(base_.size()) == window_ * window_);
   // Every dimension the scratch buffers of Run() depend on.
   shape_ = {window_, inputs_padded_, outputs_padded_, levels};
   for (int l = 0; l < levels; ++l) {
@@ -305,7 +312,12 @@ void FastNet::Run(const float* in, int batch, float* out) const {
       const std::vector<float>& scale = relative_ ? relative_std_ : std_;
       for (int f = 0; f < F; ++f) {
         const float n = y[f] * scale[f];
-        y_out[t * F + f] = x_in[t * F + f] + (c > 0.0f ? c * std::tanh(n / c) : n);
+        float base = x_in[t * F + f];
+        if (!base_.empty()) {
+          base = 0.0f;
+          for (int u = 0; u < T; ++u) base += base_[static_cast<size_t>(t) * T + u] * x_in[u * F + f];
+        }
+        y_out[t * F + f] = base + (c > 0.0f ? c * std::tanh(n / c) : n);
       }
     }
   }

@@ -4,6 +4,7 @@
 #include "denoise/model.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -53,6 +54,8 @@ ModelInfo InfoFromJson(const json& j, const std::string& path) {
   }
   info.pose_context = j.value("pose_context", true);
   info.max_correction = j.value("max_correction", 0.0f);
+  info.base_sigma_frames = j.value("base_sigma_frames", 0.0f);
+  if (!(info.base_sigma_frames >= 0.0f)) throw InputError(path, "base_sigma_frames is negative");
   if (!(info.max_correction >= 0.0f)) throw InputError(path, "max_correction is negative");
   if (static_cast<int>(info.feature_mean.size()) != info.num_features() ||
       static_cast<int>(info.feature_std.size()) != info.num_features()) {
@@ -81,6 +84,7 @@ std::string ModelInfoToJson(const ModelInfo& info) {
   if (info.relative_input) j["relative_std"] = info.relative_std;
   if (info.relative_input && !info.pose_context) j["pose_context"] = false;
   if (info.max_correction > 0.0f) j["max_correction"] = info.max_correction;
+  if (info.base_sigma_frames > 0.0f) j["base_sigma_frames"] = info.base_sigma_frames;
   j["training"] = json::parse(info.training_json);
   return j.dump();
 }
@@ -105,6 +109,24 @@ void NormaliseModelInfo(ModelInfo* info) {
     MOCAP_CHECK(static_cast<int>(info->relative_std.size()) == F);
     for (float& v : info->relative_std) v = std::max(v, 1e-6f);
   }
+}
+
+std::vector<float> BaseSmoother(int window, float sigma_frames) {
+  std::vector<float> m(static_cast<size_t>(window) * window, 0.0f);
+  for (int t = 0; t < window; ++t) {
+    if (!(sigma_frames > 0.0f)) {
+      m[static_cast<size_t>(t) * window + t] = 1.0f;
+      continue;
+    }
+    double sum = 0.0;
+    for (int s = 0; s < window; ++s)
+      sum += std::exp(-0.5 * (t - s) * (t - s) / (sigma_frames * sigma_frames));
+    for (int s = 0; s < window; ++s) {
+      m[static_cast<size_t>(t) * window + s] = static_cast<float>(
+          std::exp(-0.5 * (t - s) * (t - s) / (sigma_frames * sigma_frames)) / sum);
+    }
+  }
+  return m;
 }
 
 std::string ArchName(Arch arch) { return arch == Arch::kUnet1d ? "unet1d" : "resnet50"; }
@@ -222,6 +244,7 @@ void DenoiserModel::Run(const float* in, int batch, float* out, Engine engine) c
       spec.relative_std = impl_->info.relative_std;
       spec.max_correction = impl_->info.max_correction;
       spec.pose_context = impl_->info.pose_context;
+      spec.base = BaseSmoother(impl_->info.window, impl_->info.base_sigma_frames);
       impl_->fast = std::make_unique<FastNet>(spec);
     });
     impl_->fast->Run(in, batch, out);

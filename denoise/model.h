@@ -60,11 +60,20 @@ struct ModelInfo {
   // (raw feature units, per element), so no input moves by more than c, and a small correction
   // passes as it is. 0: unbounded (n itself, the paper's residual).
   float max_correction = 0.0f;
+  // The estimate the correction is added to: the input itself (0), or the input smoothed along
+  // time within the window by a Gaussian of this many frames (truncated at the window's ends and
+  // renormalised), so the network starts from a classical filter's answer and learns what that
+  // misses. Same in both engines (BaseSmoother).
+  float base_sigma_frames = 0.0f;
   std::string training_json =
       "{}";  // how it was made: command, data, seed, epochs, metrics, license
 
   int num_features() const { return FeatureWidth(representation, num_joints); }
 };
+
+// ModelInfo::base_sigma_frames as a window x window matrix (row-major): base[t] = sum over s
+// of m[t][s] * input[s]. The identity when sigma is 0.
+std::vector<float> BaseSmoother(int window, float sigma_frames);
 
 // Sets libtorch's intra-op thread count (Debian's build starts with one). Per-frame streaming
 // wants 1; training wants every core.

@@ -296,6 +296,10 @@ std::unique_ptr<TorchDenoiser> NewNet(const ModelInfo& info, uint64_t seed) {
   if (info.relative_input) net->relative_std = torch::tensor(info.relative_std);
   net->max_correction = info.max_correction;
   net->pose_context = info.pose_context;
+  if (info.base_sigma_frames > 0.0f) {
+    net->base = torch::tensor(BaseSmoother(info.window, info.base_sigma_frames))
+                    .reshape({info.window, info.window});
+  }
   net->net->eval();
   return net;
 }

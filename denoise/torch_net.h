@@ -29,6 +29,7 @@ class TorchDenoiser final : public TorchNet {
   bool relative_input = false;
   float max_correction = 0.0f;  // ModelInfo::max_correction
   bool pose_context = true;     // ModelInfo::pose_context
+  torch::Tensor base;           // BaseSmoother (T, T); undefined: the identity
 
   // Raw features (B, T, F) -> denoised raw features; gradients flow when enabled.
   // Absolute input: the network sees (x - mean) / std and predicts a correction in those units.
@@ -51,7 +52,7 @@ class TorchDenoiser final : public TorchNet {
       }
     }
     if (max_correction > 0.0f) correction = max_correction * torch::tanh(correction / max_correction);
-    return raw + correction;
+    return (base.defined() ? torch::matmul(base.to(raw.dtype()), raw) : raw) + correction;
   }
 
   int64_t num_parameters() const override;

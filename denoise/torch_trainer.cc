@@ -322,6 +322,7 @@ void StartModel(const TrainConfig& config, const MotionSet& train, const WindowS
     info.num_joints = layout.num_joints();
     info.relative_input = config.relative_input;
     info.pose_context = config.pose_context;
+    info.base_sigma_frames = config.base_sigma_frames;
     info.max_correction = static_cast<float>(
         rep == Representation::kRot6d ? config.max_correction_deg * M_PI / 180.0
                                       : config.max_correction_deg);
@@ -415,6 +416,7 @@ json ModelRecord(const json& record, const TrainConfig& config, const MotionSet&
   r["max_correction_deg"] = config.max_correction_deg;
   r["loss_weights"] = config.weight_by_reach ? "reach" : "uniform";
   r["position_weight"] = config.position_weight;
+  r["base_sigma_frames"] = config.base_sigma_frames;
   r["noise"] = {{"random", RandomNoiseName(config.windows.noise.random)},
                 {"sigma_max_deg", config.windows.noise.sigma_max_deg},
                 {"spikes", config.windows.noise.spikes}};

@@ -39,6 +39,7 @@ void TrainConfig::Check() const {
     throw InputError("train", "alpha, beta must be >= 0");
   if (!(max_correction_deg >= 0.0 && max_correction_deg <= 180.0))
     throw InputError("train", "max-correction-deg must be in [0, 180]");
+  if (!(base_sigma_frames >= 0.0f)) throw InputError("train", "base-sigma must be >= 0");
   if (!(position_weight >= 0.0)) throw InputError("train", "position-weight must be >= 0");
   if (position_weight > 0.0 && representation != Representation::kRot6d)
     throw InputError("train", "the position term needs --representation rot6d");

@@ -70,6 +70,7 @@ struct TrainConfig {
   // rot6d the bound on each feature is that angle in radians (a column of a rotation matrix
   // turned by theta moves by at most theta). 0: unbounded.
   double max_correction_deg = 0.0;
+  float base_sigma_frames = 0.0f;  // ModelInfo::base_sigma_frames
   WindowConfig windows;        // window length, noise, start-up/gap augmentation
   std::string loss_name = "deriv";
   LossConfig loss = LossConfig::Deriv();

@@ -75,6 +75,7 @@ struct TrainArgs {
   double lr = 1e-3, alpha = 1.0 / 900.0, beta = 1.0 / 810000.0, sigma_max = 10.0;
   double startup_prob = 0.1, gap_prob = 0.1, pipeline_prob = 0.5, max_correction_deg = 0.0;
   double position_weight = 0.0;
+  float base_sigma = 0.0f;
   std::string val_split = "dev", loss_weights = "uniform", select_by = "angle";
   std::vector<std::string> pipeline_data;
   std::string init;
@@ -114,6 +115,7 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
     throw InputError("--loss-weights", "unknown '" + a.loss_weights + "' (uniform, reach)");
   config.weight_by_reach = a.loss_weights == "reach";
   config.position_weight = a.position_weight;
+  config.base_sigma_frames = a.base_sigma;
   config.epochs = a.epochs;
   config.samples_per_epoch = a.samples_per_epoch;
   config.batch = a.batch;
@@ -567,6 +569,12 @@ void AddDenoiseCommands(CLI::App& app) {
       ->add_option("--loss-weights", t->loss_weights,
                    "uniform (every joint alike, the paper) or reach (a joint's error weighted by "
                    "how far it moves the joints below it: the hips more than a wrist)")
+      ->capture_default_str();
+  train
+      ->add_option("--base-sigma", t->base_sigma,
+                   "the correction is added to the window smoothed by a Gaussian of this many "
+                   "frames (a classical filter's answer), not to the raw input; 0: the input")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   train
       ->add_option("--position-weight", t->position_weight,

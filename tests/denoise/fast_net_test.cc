@@ -159,6 +159,54 @@ TEST(FastNet, WithoutPoseContextTheCorrectionIgnoresThePosture) {
   EXPECT_GT(posture_effect(with_pose, DenoiserModel::Engine::kAuto), 1e-2);
 }
 
+// A smoothed base (base_sigma_frames): rows of the smoother sum to 1 and spread about their
+// frame; both engines add the network's correction to the same smoothed window.
+TEST(FastNet, ASmoothedBaseIsTheSameInBothEngines) {
+  const std::vector<float> identity = BaseSmoother(5, 0.0f);
+  for (int t = 0; t < 5; ++t)
+    for (int u = 0; u < 5; ++u) EXPECT_EQ(identity[t * 5 + u], t == u ? 1.0f : 0.0f);
+  const std::vector<float> smooth = BaseSmoother(5, 1.0f);
+  for (int t = 0; t < 5; ++t) {
+    float sum = 0;
+    for (int u = 0; u < 5; ++u) sum += smooth[t * 5 + u];
+    EXPECT_NEAR(sum, 1.0f, 1e-6);
+    EXPECT_LT(smooth[t * 5 + t], 0.7f);
+    if (t > 0) EXPECT_GT(smooth[t * 5 + t - 1], 0.1f);
+  }
+  const MotionSet set =
+      MotionSet::FromBvh({{"walk", test::WalkClip()}, {"wave", test::WaveClip()}});
+  TrainConfig config;
+  config.net.widths = {24, 32};
+  config.net.blocks = {1, 1};
+  config.windows.window = 8;
+  config.base_sigma_frames = 1.5f;
+  config.pose_context = false;
+  config.epochs = 1;
+  config.samples_per_epoch = 256;
+  config.batch = 64;
+  config.lr = 1e-2;
+  config.val_windows = 8;
+  config.threads = 1;
+  config.out = ::testing::TempDir() + "/fast_net_base.pt";
+  Train(config, set, set);
+  const DenoiserModel model = DenoiserModel::Load(config.out);
+  EXPECT_FLOAT_EQ(model.info().base_sigma_frames, 1.5f);
+  const int F = model.info().num_features(), T = model.info().window, batch = 2;
+  Rng rng(7);
+  std::vector<float> x(static_cast<size_t>(batch) * T * F);
+  for (float& v : x) v = static_cast<float>(20.0 * rng.Normal());
+  std::vector<float> torch_out(x.size()), fast_out(x.size());
+  model.Run(x.data(), batch, torch_out.data(), DenoiserModel::Engine::kTorch);
+  model.Run(x.data(), batch, fast_out.data(), DenoiserModel::Engine::kAuto);
+  double max_diff = 0, max_move = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    max_diff = std::max(max_diff, std::fabs(torch_out[i] - fast_out[i]) * 1.0);
+    max_move = std::max(max_move, std::fabs(torch_out[i] - x[i]) * 1.0);
+  }
+  EXPECT_LT(max_diff, 1e-3 * std::max(1.0, max_move));
+  EXPECT_GT(max_move, 5.0);  // white noise of 20 smoothed: the base moves it a lot
+}
+
 TEST(FastNet, MatchesATrainedNetwork) {
   // The shipped model has non-zero residual branches everywhere.
   const DenoiserModel model = DenoiserModel::Load(test::ShippedModelPath());
