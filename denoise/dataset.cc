@@ -7,6 +7,7 @@
 #include <mutex>
 #include <thread>
 
+#include "ik/fk.h"
 #include "ik/input_error.h"
 
 namespace mocap {
@@ -252,6 +253,20 @@ int MotionSet::AttachPipelineOutputs(const std::string& dir) {
                                  clip.name + " has " + std::to_string(clip.motion.num_frames));
     }
     clip.pipeline_angles.push_back(FeatureAngles(layout_, bvh.motion));
+    // The top feature joint's place in the clip's parent frame, measured minus true.
+    const int top = layout_.joints[0], parent = skeleton_.parent(top);
+    std::vector<double> offset(static_cast<size_t>(clip.motion.num_frames) * 3, 0.0);
+    WorldPose truth, measured;
+    for (int t = 0; t < clip.motion.num_frames; ++t) {
+      ForwardKinematics(skeleton_, clip.motion.frame(t), &truth);
+      ForwardKinematics(skeleton_, bvh.motion.frame(t), &measured);
+      const Eigen::Quaterniond frame =
+          parent < 0 ? Eigen::Quaterniond::Identity() : truth.orientation[parent];
+      const Eigen::Vector3d d =
+          frame.conjugate() * (measured.position[top] - truth.position[top]);
+      for (int a = 0; a < 3; ++a) offset[static_cast<size_t>(t) * 3 + a] = d[a];
+    }
+    clip.pipeline_root_offset.push_back(std::move(offset));
     ++attached;
   }
   return attached;
@@ -287,7 +302,8 @@ WindowSampler::WindowSampler(const MotionSet& set, const WindowConfig& config)
   }
 }
 
-void WindowSampler::Sample(Rng& rng, double* clean, double* noisy, uint8_t* spike_mask) const {
+void WindowSampler::Sample(Rng& rng, double* clean, double* noisy, uint8_t* spike_mask,
+                           double* root_offset) const {
   const int na = set_.layout().num_angles();
   const int T = config_.window;
   const int64_t pick =
@@ -301,11 +317,17 @@ void WindowSampler::Sample(Rng& rng, double* clean, double* noisy, uint8_t* spik
   std::copy(clip.angles.begin() + static_cast<size_t>(start) * na,
             clip.angles.begin() + static_cast<size_t>(start + T) * na, clean);
   // (Clips without pipeline outputs draw nothing here: their windows are what they were.)
+  if (root_offset) std::fill(root_offset, root_offset + static_cast<size_t>(T) * 3, 0.0);
   if (!clip.pipeline_angles.empty() && rng.Uniform() < config_.pipeline_prob) {
-    const std::vector<double>& measured =
-        clip.pipeline_angles[rng.UniformInt(static_cast<int>(clip.pipeline_angles.size()))];
+    const int which = rng.UniformInt(static_cast<int>(clip.pipeline_angles.size()));
+    const std::vector<double>& measured = clip.pipeline_angles[which];
     std::copy(measured.begin() + static_cast<size_t>(start) * na,
               measured.begin() + static_cast<size_t>(start + T) * na, noisy);
+    if (root_offset && which < static_cast<int>(clip.pipeline_root_offset.size())) {
+      const std::vector<double>& offset = clip.pipeline_root_offset[which];
+      std::copy(offset.begin() + static_cast<size_t>(start) * 3,
+                offset.begin() + static_cast<size_t>(start + T) * 3, root_offset);
+    }
     if (spike_mask) std::fill(spike_mask, spike_mask + static_cast<size_t>(T) * na, 0);
   } else {
     const int pre = std::min(start, config_.preroll);
@@ -327,6 +349,7 @@ void WindowSampler::Sample(Rng& rng, double* clean, double* noisy, uint8_t* spik
     for (int t = 0; t < k; ++t) {
       std::copy(noisy + k * na, noisy + (k + 1) * na, noisy + t * na);
       std::copy(clean + k * na, clean + (k + 1) * na, clean + t * na);
+      if (root_offset) std::copy(root_offset + k * 3, root_offset + (k + 1) * 3, root_offset + t * 3);
       if (spike_mask)
         std::copy(spike_mask + k * na, spike_mask + (k + 1) * na, spike_mask + t * na);
     }

@@ -66,6 +66,11 @@ struct Clip {
   // The same motion as a capture pipeline measured it (AttachPipelineOutputs), one entry per
   // folder that has it: frames x num_angles each.
   std::vector<std::vector<double>> pipeline_angles;
+  // Per pipeline output: frames x 3, where it puts the top feature joint (the body's root), in
+  // the clip's own frame of that joint's parent (file units), minus where the clip has it. The
+  // IK's angles are fitted together with its root, so an angle error can compensate a root
+  // error; the position loss needs both (LossConfig::position_weight).
+  std::vector<std::vector<double>> pipeline_root_offset;
 };
 
 // Called with (files done, files total).
@@ -126,8 +131,11 @@ class WindowSampler {
  public:
   WindowSampler(const MotionSet& set, const WindowConfig& config);
   int num_windows() const { return static_cast<int>(cumulative_.empty() ? 0 : cumulative_.back()); }
-  // clean, noisy: window x num_angles; spike_mask may be null.
-  void Sample(Rng& rng, double* clean, double* noisy, uint8_t* spike_mask) const;
+  // clean, noisy: window x num_angles; spike_mask may be null. root_offset (window x 3, may be
+  // null): the noisy input's root minus the clean one's (Clip::pipeline_root_offset; 0 for
+  // synthetic noise, which leaves the root alone).
+  void Sample(Rng& rng, double* clean, double* noisy, uint8_t* spike_mask,
+              double* root_offset = nullptr) const;
 
  private:
   const MotionSet& set_;

@@ -42,8 +42,10 @@ torch::Tensor ThreeTerms(const LossConfig& c, const torch::Tensor& d) {
 }
 
 // Forward kinematics of rot6d features (B, T, 6 J) -> points (B, T, 3 P): every feature joint,
-// then every leaf, relative to the top feature joint, in the skeleton's size units.
-torch::Tensor FkPoints(const LossConfig::Kinematics& k, const torch::Tensor& features) {
+// then every leaf, relative to the top feature joint, in the skeleton's size units; with
+// `root` (B, T, 3, defined), every point moved by it (the root's own error).
+torch::Tensor FkPoints(const LossConfig::Kinematics& k, const torch::Tensor& features,
+                       const torch::Tensor& root = {}) {
   const int64_t B = features.size(0), T = features.size(1);
   const int64_t J = static_cast<int64_t>(k.parent.size());
   const torch::Tensor r6 = features.reshape({B, T, J, 6});
@@ -75,11 +77,16 @@ torch::Tensor FkPoints(const LossConfig::Kinematics& k, const torch::Tensor& fea
       points.push_back(position[c] + torch::matmul(rotation[c], leaf[l]).squeeze(-1));
     }
   }
-  return torch::stack(points, 2).reshape({B, T, -1});
+  torch::Tensor all = torch::stack(points, 2);  // (B, T, P, 3)
+  if (root.defined()) all = all + root.to(all.dtype()).unsqueeze(2);
+  return all.reshape({B, T, -1});
 }
 
+// `root_offset` (B, T, 3, optional): the input's root error in file units (WindowSampler), so
+// the position term sees the pose where the chain puts it: an angle that compensates the root
+// is right there, and fixing it alone moves the body off.
 torch::Tensor LossTensor(const LossConfig& c, const torch::Tensor& prediction,
-                         const torch::Tensor& target) {
+                         const torch::Tensor& target, const torch::Tensor& root_offset = {}) {
   // (B, T, F); derivatives of d = derivative errors. Weighted: d scaled by sqrt(weight).
   torch::Tensor d = prediction - target;
   if (!c.feature_weights.empty()) {
@@ -87,7 +94,9 @@ torch::Tensor LossTensor(const LossConfig& c, const torch::Tensor& prediction,
   }
   torch::Tensor loss = ThreeTerms(c, d);
   if (c.position_weight > 0.0) {
-    loss = loss + c.position_weight * ThreeTerms(c, FkPoints(c.fk, prediction) -
+    const torch::Tensor root =
+        root_offset.defined() ? root_offset / c.fk.scale : torch::Tensor();
+    loss = loss + c.position_weight * ThreeTerms(c, FkPoints(c.fk, prediction, root) -
                                                           FkPoints(c.fk, target));
   }
   return loss;
@@ -96,6 +105,7 @@ torch::Tensor LossTensor(const LossConfig& c, const torch::Tensor& prediction,
 // A batch of training pairs: encoded noisy input and encoded target.
 struct Batch {
   std::vector<float> input, target;
+  std::vector<float> root_offset;  // count x window x 3 (WindowSampler::Sample)
 };
 
 void MakeBatch(const WindowSampler& sampler, const ChannelLayout& layout, Representation rep,
@@ -105,13 +115,17 @@ void MakeBatch(const WindowSampler& sampler, const ChannelLayout& layout, Repres
   const int F = FeatureWidth(rep, layout.num_joints());
   batch->input.resize(static_cast<size_t>(count) * window * F);
   batch->target.resize(batch->input.size());
+  batch->root_offset.resize(static_cast<size_t>(count) * window * 3);
   ParallelFor(count, threads, [&](int i) {
-    thread_local std::vector<double> clean, noisy;
+    thread_local std::vector<double> clean, noisy, root;
     clean.resize(static_cast<size_t>(window) * na);
     noisy.resize(clean.size());
+    root.resize(static_cast<size_t>(window) * 3);
     Rng rng;
     rng.Seed(seed, stream, static_cast<uint64_t>(first_sample + i));
-    sampler.Sample(rng, clean.data(), noisy.data(), nullptr);
+    sampler.Sample(rng, clean.data(), noisy.data(), nullptr, root.data());
+    std::copy(root.begin(), root.end(),
+              batch->root_offset.begin() + static_cast<size_t>(i) * window * 3);
     float* in = batch->input.data() + static_cast<size_t>(i) * window * F;
     EncodeWindow(rep, layout, noisy.data(), window, in);
     EncodeTarget(rep, layout, clean.data(), noisy.data(), window,
@@ -230,8 +244,9 @@ using LogFn = std::function<void(const std::string&)>;
 // Fixed validation windows (count x window x num_angles), the same every epoch: the dev split
 // with the training's noise, no start-up or gap augmentation.
 struct ValidationWindows {
-  std::vector<double> clean, noisy;
+  std::vector<double> clean, noisy, root_offset;
   torch::Tensor input, target;  // encoded: count x window x features
+  torch::Tensor root;           // count x window x 3
 };
 
 ValidationWindows MakeValidationWindows(const TrainConfig& config, const MotionSet& dev) {
@@ -242,12 +257,16 @@ ValidationWindows MakeValidationWindows(const TrainConfig& config, const MotionS
   ValidationWindows val;
   val.clean.resize(static_cast<size_t>(config.val_windows) * T * na);
   val.noisy.resize(val.clean.size());
+  val.root_offset.resize(static_cast<size_t>(config.val_windows) * T * 3);
   ParallelFor(config.val_windows, config.threads, [&](int i) {
     Rng rng;
     rng.Seed(config.seed, 2000003, static_cast<uint64_t>(i));
     sampler.Sample(rng, val.clean.data() + static_cast<size_t>(i) * T * na,
-                   val.noisy.data() + static_cast<size_t>(i) * T * na, nullptr);
+                   val.noisy.data() + static_cast<size_t>(i) * T * na, nullptr,
+                   val.root_offset.data() + static_cast<size_t>(i) * T * 3);
   });
+  val.root = torch::tensor(std::vector<float>(val.root_offset.begin(), val.root_offset.end()))
+                 .reshape({config.val_windows, T, 3});
   const Representation rep = config.representation;
   const int F = FeatureWidth(rep, dev.layout().num_joints());
   val.input = torch::empty({config.val_windows, T, F}, torch::kFloat32);
@@ -271,7 +290,8 @@ double ValidationLoss(const TrainConfig& config, const TorchDenoiser& net,
   for (int64_t first = 0; first < count; first += kChunk) {
     const int64_t n = std::min(kChunk, count - first);
     const torch::Tensor loss = LossTensor(config.loss, net.Forward(val.input.narrow(0, first, n)),
-                                          val.target.narrow(0, first, n));
+                                          val.target.narrow(0, first, n),
+                                          val.root.narrow(0, first, n));
     sum += loss.item<double>() * static_cast<double>(n);
   }
   return sum / static_cast<double>(std::max<int64_t>(1, count));
@@ -369,7 +389,9 @@ EpochLoss TrainEpoch(const TrainConfig& config, const WindowSampler& sampler,
     const int64_t F = info.num_features();
     const torch::Tensor x = torch::from_blob(batch.input.data(), {n, T, F}, torch::kFloat32);
     const torch::Tensor y = torch::from_blob(batch.target.data(), {n, T, F}, torch::kFloat32);
-    const torch::Tensor loss = LossTensor(config.loss, net.Forward(x), y);
+    const torch::Tensor root =
+        torch::from_blob(batch.root_offset.data(), {n, T, 3}, torch::kFloat32);
+    const torch::Tensor loss = LossTensor(config.loss, net.Forward(x), y, root);
     optimizer.zero_grad();
     loss.backward();
     optimizer.step();

@@ -98,6 +98,7 @@ LossConfig::Kinematics KinematicsOf(const Skeleton& skeleton, const ChannelLayou
   }
   const double scale = counted > 0 && spread > 0 ? std::sqrt(spread / counted) : 1.0;
   LossConfig::Kinematics k;
+  k.scale = scale;
   auto push = [&](std::vector<float>* v, const Eigen::Vector3d& d) {
     for (int a = 0; a < 3; ++a) v->push_back(static_cast<float>(d[a] / scale));
   };

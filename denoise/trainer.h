@@ -38,6 +38,7 @@ struct LossConfig {
     // their offset from it.
     std::vector<int> leaf_parent;
     std::vector<float> leaf_offset;  // 3 per leaf
+    double scale = 1.0;  // file units per unit of the offsets
   } fk;
 
   static LossConfig Deriv(double fps = 30.0) { return {1.0 / 900.0, 1.0 / 810000.0, 1.0 / fps}; }

@@ -38,8 +38,7 @@ skeleton:
   keypoint_map: "${MOCAP_DATA}/keypoint_maps/bandai_namco_halpe26.yaml"
   subject: actor
 filter:
-  kind: model
-  model: "${MOCAP_MODELS}/default.pt"
+  kind: butterworth
   lookahead: 4
 publish:
   data_endpoint: tcp://127.0.0.1:5570
@@ -344,7 +343,9 @@ Config BaseConfig() {
   config.input.synthetic.distractor_clip = data + "/clips/wave_both_hands.bvh";
   config.skeleton.bvh = data + "/clips/walk_normal.bvh";
   config.skeleton.keypoint_map = data + "/keypoint_maps/bandai_namco_halpe26.yaml";
-  config.filter.kind = "model";
+  // The filter that measures best on the chain's own output (README, *The whole pipeline*):
+  // Butterworth at a lookahead of 4 frames. `kind: model` alone takes the bundled model.
+  config.filter.kind = "butterworth";
   config.filter.model = BundledModelsDir() + "/default.pt";
   config.filter.lookahead = 4;
   return config;

@@ -49,7 +49,7 @@ struct BenchArgs {
   bool live = false;
   std::string viewer_listen;  // --live: serve the viewer there ("": none)
   double fps = 120.0;
-  std::string filter;  // "": the config's (model), or one_euro where the model cannot run
+  std::string filter;  // "": the config's, or one_euro where its model cannot run
   int lookahead = -1;  // -1: the config's
   bool allow_fps_mismatch = false;
   double camera_drop = -1;  // -1: the config's (input.synthetic.camera_drop)
@@ -436,8 +436,9 @@ void AddBenchCommands(CLI::App& app) {
       "--live: a whole mocapd (source, processing, publisher threads) fed at --fps, with a "
       "subscriber; latency is last camera frame received -> frame published, including "
       "waits for late cameras and the lookahead.\n"
-      "The bundled model runs at 30 fps only: --live at another rate times the one_euro filter "
-      "unless --filter says otherwise (--filter model --allow-fps-mismatch times the model at a "
+      "A model runs at the rate it was trained at (the bundled one: 30 fps): with a config whose "
+      "filter is a model, --live at another rate times the one_euro filter unless --filter says "
+      "otherwise (--filter model --allow-fps-mismatch times the model at a "
       "rate it was not trained for: its cost, not its output, is meaningful).\n"
       "Use taskset -c N for one core. Speed is machine-dependent; nothing is asserted.");
   bench->add_option("--cameras", args->cameras, "Synthetic cameras")
@@ -462,7 +463,7 @@ void AddBenchCommands(CLI::App& app) {
       ->capture_default_str();
   bench->add_option("--filter", args->filter,
                     "model, one_euro, butterworth, savgol, gaussian or none (default: the "
-                    "config's, the bundled model)");
+                    "config's; the embedded default's is butterworth)");
   bench
       ->add_option("--lookahead", args->lookahead,
                    "Filter lookahead in frames (default: the config's, 4)")

@@ -208,18 +208,23 @@ TEST(WindowSampler, PairedClipsTakeTheirNoisyInputFromThePipelinesOutput) {
   config.pipeline_prob = 1.0;
   const WindowSampler sampler(set, config);
   const int na = set.layout().num_angles();
-  std::vector<double> clean(16 * na), noisy(16 * na);
+  std::vector<double> clean(16 * na), noisy(16 * na), root(16 * 3);
   Rng rng(3);
   int paired = 0;
   for (int i = 0; i < 40; ++i) {
-    sampler.Sample(rng, clean.data(), noisy.data(), nullptr);
+    sampler.Sample(rng, clean.data(), noisy.data(), nullptr, root.data());
     const std::vector<double>& wave = set.clips()[1].angles;
     bool from_wave = false;
     for (int s = 0; s + 16 <= 176 && !from_wave; ++s)
       from_wave = std::equal(clean.begin(), clean.end(), wave.begin() + s * na);
-    if (!from_wave) continue;  // the walk: synthetic noise
+    if (!from_wave) {  // the walk: synthetic noise, which leaves the root where it is
+      for (double r : root) ASSERT_EQ(r, 0.0);
+      continue;
+    }
     ++paired;
     for (size_t j = 0; j < clean.size(); ++j) ASSERT_NEAR(noisy[j] - clean[j], 2.0, 1e-4);
+    // The twin's root moved with its channels.
+    EXPECT_GT(std::abs(root[0]) + std::abs(root[1]) + std::abs(root[2]), 0.5);
   }
   EXPECT_GT(paired, 5);
 
@@ -233,6 +238,36 @@ TEST(WindowSampler, PairedClipsTakeTheirNoisyInputFromThePipelinesOutput) {
     FAIL() << "expected an InputError";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("frames"), std::string::npos) << e.what();
+  }
+}
+
+// The root offset of a twin is where it puts the top feature joint minus where the clip has
+// it, in the frame of that joint's parent: a twin whose hips sit 3 units along the parent's x.
+TEST(WindowSampler, ATwinsRootOffsetIsInTheParentsFrame) {
+  const std::string dir = ::testing::TempDir() + "/root_twins";
+  std::filesystem::create_directories(dir);
+  Bvh measured = test::WaveClip();
+  const int hips = measured.skeleton.Find("Hips");
+  ASSERT_GE(hips, 0);
+  const int x = measured.skeleton.channels(hips).position[0];
+  ASSERT_GE(x, 0);
+  for (int t = 0; t < measured.motion.num_frames; ++t) measured.motion.frame(t)[x] += 3.0;
+  WriteBvh(dir + "/wave", measured.skeleton, measured.motion);
+  MotionSet set = MotionSet::FromBvh({{"wave", test::WaveClip()}});
+  ASSERT_EQ(set.AttachPipelineOutputs(dir), 1);
+  WindowConfig config;
+  config.startup_prob = config.gap_prob = 0.0;
+  config.pipeline_prob = 1.0;
+  const WindowSampler sampler(set, config);
+  const int na = set.layout().num_angles();
+  std::vector<double> clean(16 * na), noisy(16 * na), root(16 * 3);
+  Rng rng(4);
+  sampler.Sample(rng, clean.data(), noisy.data(), nullptr, root.data());
+  EXPECT_EQ(clean, noisy);  // the angles are the clip's
+  for (int t = 0; t < 16; ++t) {
+    EXPECT_NEAR(root[t * 3], 3.0, 1e-6);
+    EXPECT_NEAR(root[t * 3 + 1], 0.0, 1e-6);
+    EXPECT_NEAR(root[t * 3 + 2], 0.0, 1e-6);
   }
 }
 

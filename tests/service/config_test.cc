@@ -37,6 +37,18 @@ TEST(Config, EmbeddedDefaultRunsTheSyntheticRigOnLoopback) {
   EXPECT_TRUE(IsLocalEndpoint(c.publish.data_endpoint));
 }
 
+// The embedded default filters with what measures best on the chain's own output (Butterworth
+// at L = 4, README); `kind: model` alone still finds the bundled model.
+TEST(Config, TheDefaultFilterIsButterworthAndKindModelFindsTheBundledModel) {
+  const Config c = DefaultConfig();
+  EXPECT_EQ(c.filter.kind, "butterworth");
+  EXPECT_EQ(c.filter.lookahead, 4);
+  const Config model = ParseConfig("filter:\n  kind: model\n", "test.yaml", test::ShippedDataPath(""));
+  EXPECT_EQ(model.filter.kind, "model");
+  EXPECT_TRUE(std::filesystem::exists(model.filter.model)) << model.filter.model;
+  EXPECT_EQ(std::filesystem::path(model.filter.model).filename(), "default.pt");
+}
+
 TEST(Config, APathTheSystemCannotLookUpIsRefusedNamingTheField) {
   // A file name over the system's 255 bytes: the lookup fails (ENAMETOOLONG), which must be an
   // InputError naming the field, not a filesystem_error (found by config_fuzz).

@@ -32,7 +32,7 @@ TEST(MocapBench, ThroughputReportsEveryStageOfTheDefaultPipeline) {
   ASSERT_EQ(run.status, 0) << run.output;
   const nlohmann::json r = ReadJson(dir + "/bench.json");
   EXPECT_EQ(r["mode"], "throughput");
-  EXPECT_EQ(r["filter"], "model");  // the embedded default's
+  EXPECT_EQ(r["filter"], "butterworth");  // the embedded default's
   EXPECT_EQ(r["lookahead"], 4);
   EXPECT_EQ(r["cameras"], 4);
   EXPECT_EQ(r["frames"], 40);  // the lookahead's frames come out at the end too
@@ -54,11 +54,10 @@ TEST(MocapBench, LiveReportsLatencyAndDrops) {
       std::string(MOCAP_EXECUTABLE) + " bench --live --fps 120 --cameras 4 --frames 90 --json " +
       dir + "/live.json");
   ASSERT_EQ(run.status, 0) << run.output;
-  // The model runs at 30 fps only: a 120 fps run says it times the classical filter.
-  EXPECT_NE(run.output.find("one_euro"), std::string::npos) << run.output;
+  // The embedded default's Butterworth runs at any rate.
   const nlohmann::json r = ReadJson(dir + "/live.json");
   EXPECT_EQ(r["mode"], "live");
-  EXPECT_EQ(r["filter"], "one_euro");
+  EXPECT_EQ(r["filter"], "butterworth");
   EXPECT_GT(r["rss_mb"].get<double>(), 0.0);  // 0: /proc/self/status was not read
   // The subscriber saw frames, and never more than the daemon sent.
   const int frames = r["frames"], received = r["received"], missed = r["subscriber_missed"];
@@ -81,6 +80,22 @@ TEST(MocapBench, LiveReportsLatencyAndDrops) {
             r["input_queue_drops"].get<int>() + r["subscriber_missed"].get<int>());
   for (const char* stage : {"triangulate", "ik", "filter", "queue"})
     ExpectStage(r["stages"], stage);
+}
+
+// A config whose filter is the 30 fps model: a 120 fps live run says it times One Euro instead.
+TEST(MocapBench, LiveAtAnotherRateThanTheModelsTimesOneEuro) {
+  const std::string dir = test::TempDir("bench_live_model");
+  {
+    std::ofstream config(dir + "/model.yaml");
+    config << "filter:\n  kind: model\n";
+  }
+  const test::CommandResult run = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " bench --live --fps 120 --cameras 4 --frames 30 --config " +
+      dir + "/model.yaml --json " + dir + "/live.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("timing the one_euro filter at 120 fps"), std::string::npos)
+      << run.output;
+  EXPECT_EQ(ReadJson(dir + "/live.json")["filter"], "one_euro");
 }
 
 TEST(MocapBench, RefusesSeveralSubjects) {
