@@ -108,6 +108,24 @@ struct Batch {
   std::vector<float> root_offset;  // count x window x 3 (WindowSampler::Sample)
 };
 
+// The chain smooths the root with its own filter before anyone sees it: the position term gets
+// the root's error smoothed the same way in spirit (a Gaussian of 2 frames along the window), so
+// the network learns to keep a slow root error's compensation, not to mirror its jitter.
+constexpr float kRootSmoothingFrames = 2.0f;
+
+void SmoothRootOffsets(int window, double* root) {
+  thread_local std::vector<float> smoother;
+  thread_local std::vector<double> smoothed;
+  if (static_cast<int>(smoother.size()) != window * window)
+    smoother = BaseSmoother(window, kRootSmoothingFrames);
+  smoothed.assign(static_cast<size_t>(window) * 3, 0.0);
+  for (int t = 0; t < window; ++t)
+    for (int u = 0; u < window; ++u)
+      for (int a = 0; a < 3; ++a)
+        smoothed[t * 3 + a] += smoother[static_cast<size_t>(t) * window + u] * root[u * 3 + a];
+  std::copy(smoothed.begin(), smoothed.end(), root);
+}
+
 void MakeBatch(const WindowSampler& sampler, const ChannelLayout& layout, Representation rep,
                int window, uint64_t seed, uint64_t stream, int64_t first_sample, int count,
                int threads, Batch* batch) {
@@ -124,6 +142,7 @@ void MakeBatch(const WindowSampler& sampler, const ChannelLayout& layout, Repres
     Rng rng;
     rng.Seed(seed, stream, static_cast<uint64_t>(first_sample + i));
     sampler.Sample(rng, clean.data(), noisy.data(), nullptr, root.data());
+    SmoothRootOffsets(window, root.data());
     std::copy(root.begin(), root.end(),
               batch->root_offset.begin() + static_cast<size_t>(i) * window * 3);
     float* in = batch->input.data() + static_cast<size_t>(i) * window * F;
@@ -264,6 +283,7 @@ ValidationWindows MakeValidationWindows(const TrainConfig& config, const MotionS
     sampler.Sample(rng, val.clean.data() + static_cast<size_t>(i) * T * na,
                    val.noisy.data() + static_cast<size_t>(i) * T * na, nullptr,
                    val.root_offset.data() + static_cast<size_t>(i) * T * 3);
+    SmoothRootOffsets(T, val.root_offset.data() + static_cast<size_t>(i) * T * 3);
   });
   val.root = torch::tensor(std::vector<float>(val.root_offset.begin(), val.root_offset.end()))
                  .reshape({config.val_windows, T, 3});
