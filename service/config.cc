@@ -19,8 +19,9 @@ constexpr int kIntMax = std::numeric_limits<int>::max();
 
 const char kDefaultYaml[] =
     R"(# mocapd's embedded default: the synthetic rig plays the bundled walk clip (looping)
-# through 8 simulated cameras; the pipeline triangulates, fits the skeleton, denoises with
-# the bundled model (4 frames of lookahead) and publishes on loopback; the live 3D viewer is
+# through 8 simulated cameras; the pipeline triangulates, fits the skeleton, filters with
+# a Butterworth filter tuned on the chain's output (4 frames of lookahead; `kind: model` for
+# the bundled model) and publishes on loopback; the live 3D viewer is
 # at http://127.0.0.1:8080/.
 input:
   source: synthetic

@@ -222,7 +222,10 @@ int RunModelInfo(const std::string& path) {
   return 0;
 }
 
+// The chain's model (mocapd, process, denoise, eval-pipeline) and the paper-noise model (the
+// paper's reproduction: eval-denoise).
 std::string DefaultModelPath() { return BundledModelsDir() + "/default.pt"; }
+std::string PaperModelPath() { return BundledModelsDir() + "/paper.pt"; }
 
 // The tuned filter file shipped for a noise preset, when there is one.
 std::string DefaultFiltersPath(const std::string& noise) {
@@ -315,7 +318,7 @@ int RunEval(const EvalArgs& a) {
   }
   std::shared_ptr<const DenoiserModel> model;
   if (!a.no_model) {
-    const std::string path = a.model.empty() ? DefaultModelPath() : a.model;
+    const std::string path = a.model.empty() ? PaperModelPath() : a.model;
     model = std::make_shared<const DenoiserModel>(DenoiserModel::Load(path));
     for (int l : a.lookaheads) {
       if (l < 0 || l >= model->info().window) {
@@ -673,7 +676,9 @@ void AddDenoiseCommands(CLI::App& app) {
       "classical filter and the model over whole files in streaming mode, at each lookahead; "
       "prints a table and writes JSON");
   eval->add_option("--data", e->data, "folder of BVH files")->required();
-  eval->add_option("--model", e->model, "model file (default: the bundled models/default.pt)");
+  eval->add_option("--model", e->model,
+                   "model file (default: the bundled models/paper.pt, trained on the paper's "
+                   "noise; models/default.pt is trained on the camera chain's output)");
   eval->add_flag("--no-model", e->no_model, "evaluate the filters only");
   eval->add_option("--noise", e->noise, "paper (random + spikes) or random")->capture_default_str();
   eval->add_option("--random-noise", e->random_noise, "corrected or naive")->capture_default_str();

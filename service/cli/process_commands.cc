@@ -1,6 +1,6 @@
 // mocap process: a take recorded by real detectors (OpenPose JSON folders + a calibration),
 // offline, through the daemon's stages: triangulation, bone lengths fitted to the performer,
-// IK, the temporal filter (the bundled model by default); out as BVH and per-frame keypoints.
+// IK, an optional temporal filter (none by default); out as BVH and per-frame keypoints.
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
 #include <algorithm>

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <thread>
 
 #include "denoise/model.h"
@@ -12,6 +13,28 @@
 
 namespace mocap {
 namespace {
+
+// A small network trained for one short epoch on two clips, with `tweak` applied to the
+// configuration: every weight moves, so engine comparisons exercise every layer.
+DenoiserModel TinyTrained(const std::string& name,
+                          const std::function<void(TrainConfig*)>& tweak) {
+  TrainConfig config;
+  config.net.widths = {24, 32};
+  config.net.blocks = {1, 1};
+  config.windows.window = 8;
+  config.epochs = 1;
+  config.samples_per_epoch = 256;
+  config.batch = 64;
+  config.lr = 1e-2;
+  config.val_windows = 8;
+  config.threads = 1;
+  config.out = ::testing::TempDir() + "/" + name + ".pt";
+  tweak(&config);
+  const MotionSet set =
+      MotionSet::FromBvh({{"walk", test::WalkClip()}, {"wave", test::WaveClip()}});
+  Train(config, set, set);
+  return DenoiserModel::Load(config.out);
+}
 
 // FastNet (the streaming engine) must compute what libtorch computes, for any shape.
 TEST(FastNet, MatchesLibtorchAndDoesNotDependOnTheBatch) {
@@ -63,23 +86,9 @@ TEST(FastNet, MatchesLibtorchAndDoesNotDependOnTheBatch) {
 // A bounded correction (max_correction) caps how far any feature moves, in both engines, and
 // survives the model file; the same training without the bound moves features farther.
 TEST(FastNet, ABoundedCorrectionMovesNoFeatureFartherThanItsBound) {
-  const MotionSet set =
-      MotionSet::FromBvh({{"walk", test::WalkClip()}, {"wave", test::WaveClip()}});
-  auto train = [&](double bound_deg) {
-    TrainConfig config;
-    config.net.widths = {24, 32};
-    config.net.blocks = {1, 1};
-    config.windows.window = 8;
-    config.max_correction_deg = bound_deg;
-    config.epochs = 1;
-    config.samples_per_epoch = 256;
-    config.batch = 64;
-    config.lr = 1e-2;
-    config.val_windows = 8;
-    config.threads = 1;
-    config.out = ::testing::TempDir() + "/fast_net_bounded.pt";
-    Train(config, set, set);
-    return DenoiserModel::Load(config.out);
+  auto train = [](double bound_deg) {
+    return TinyTrained("fast_net_bounded",
+                       [&](TrainConfig* c) { c->max_correction_deg = bound_deg; });
   };
   // Largest |output - input| of each engine on windows of gross noise.
   auto largest_moves = [](const DenoiserModel& model) {
@@ -113,23 +122,8 @@ TEST(FastNet, ABoundedCorrectionMovesNoFeatureFartherThanItsBound) {
 // moves: the same motion about another posture gets the same correction, in both engines.
 // With the context it does not (the network knows the pose), which is what the test could miss.
 TEST(FastNet, WithoutPoseContextTheCorrectionIgnoresThePosture) {
-  const MotionSet set =
-      MotionSet::FromBvh({{"walk", test::WalkClip()}, {"wave", test::WaveClip()}});
-  auto train = [&](bool context) {
-    TrainConfig config;
-    config.net.widths = {24, 32};
-    config.net.blocks = {1, 1};
-    config.windows.window = 8;
-    config.pose_context = context;
-    config.epochs = 1;
-    config.samples_per_epoch = 256;
-    config.batch = 64;
-    config.lr = 1e-2;
-    config.val_windows = 8;
-    config.threads = 1;
-    config.out = ::testing::TempDir() + "/fast_net_context.pt";
-    Train(config, set, set);
-    return DenoiserModel::Load(config.out);
+  auto train = [](bool context) {
+    return TinyTrained("fast_net_context", [&](TrainConfig* c) { c->pose_context = context; });
   };
   // Largest change of the correction when every feature of the window is offset by 7.
   auto posture_effect = [](const DenoiserModel& model, DenoiserModel::Engine engine) {
@@ -173,23 +167,10 @@ TEST(FastNet, ASmoothedBaseIsTheSameInBothEngines) {
     EXPECT_LT(smooth[t * 5 + t], 0.7f);
     if (t > 0) EXPECT_GT(smooth[t * 5 + t - 1], 0.1f);
   }
-  const MotionSet set =
-      MotionSet::FromBvh({{"walk", test::WalkClip()}, {"wave", test::WaveClip()}});
-  TrainConfig config;
-  config.net.widths = {24, 32};
-  config.net.blocks = {1, 1};
-  config.windows.window = 8;
-  config.base_sigma_frames = 1.5f;
-  config.pose_context = false;
-  config.epochs = 1;
-  config.samples_per_epoch = 256;
-  config.batch = 64;
-  config.lr = 1e-2;
-  config.val_windows = 8;
-  config.threads = 1;
-  config.out = ::testing::TempDir() + "/fast_net_base.pt";
-  Train(config, set, set);
-  const DenoiserModel model = DenoiserModel::Load(config.out);
+  const DenoiserModel model = TinyTrained("fast_net_base", [](TrainConfig* c) {
+    c->base_sigma_frames = 1.5f;
+    c->pose_context = false;
+  });
   EXPECT_FLOAT_EQ(model.info().base_sigma_frames, 1.5f);
   const int F = model.info().num_features(), T = model.info().window, batch = 2;
   Rng rng(7);

@@ -22,6 +22,7 @@ inline const Bvh& TurnClip() {
   return bvh;
 }
 
-inline std::string ShippedModelPath() { return std::string(MOCAP_MODELS_DIR) + "/default.pt"; }
+// The paper-noise model (the paper's reproduction; models/default.pt is the chain's).
+inline std::string ShippedModelPath() { return std::string(MOCAP_MODELS_DIR) + "/paper.pt"; }
 
 }  // namespace mocap::test
