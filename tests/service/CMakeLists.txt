@@ -115,7 +115,7 @@ set_tests_properties(mocap_held_out_style_not_a_style PROPERTIES PASS_REGULAR_EX
 add_test(NAME demo_script
   COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/demo.sh --no-setup --duration 8)
 set_tests_properties(demo_script PROPERTIES
-  ENVIRONMENT "MOCAP_BUILD_DIR=${PROJECT_BINARY_DIR};MOCAPD_DATA_ENDPOINT=tcp://127.0.0.1:47590;MOCAPD_CONTROL_ENDPOINT=tcp://127.0.0.1:47591;MOCAPD_VIEWER_LISTEN=127.0.0.1:47592"
+  ENVIRONMENT "MOCAP_BUILD_DIR=${PROJECT_BINARY_DIR};MOCAPD_DATA_ENDPOINT=tcp://127.0.0.1:31590;MOCAPD_CONTROL_ENDPOINT=tcp://127.0.0.1:31591;MOCAPD_VIEWER_LISTEN=127.0.0.1:31592"
   PASS_REGULAR_EXPRESSION "actor +[0-9.]+ fps.*views 8"
   TIMEOUT 120)
 
@@ -127,7 +127,7 @@ if(MOCAP_BLENDER AND NOT MOCAP_SANITIZE)
   add_test(NAME blender_addon
     COMMAND ${MOCAP_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/service/clients/blender/blender_addon_test.py
             --blender ${MOCAP_BLENDER} --mocapd $<TARGET_FILE:mocapd> --mocap $<TARGET_FILE:mocap>
-            --work-dir ${CMAKE_CURRENT_BINARY_DIR}/blender_addon_test --port 47594)
+            --work-dir ${CMAKE_CURRENT_BINARY_DIR}/blender_addon_test --port 31594)
   set_tests_properties(blender_addon PROPERTIES TIMEOUT 300)
 elseif(NOT MOCAP_BLENDER)
   message(STATUS "blender not found: the blender_addon test is not registered")
@@ -166,7 +166,9 @@ endif()
 # lives in libmocap_torch.so, loaded with dlopen by the first model created, loaded or trained:
 # denoise/torch_module.h). The dynamic loader's own trace (LD_DEBUG=files) names every library
 # a process loads; a run that names libtorch fails. The twins below show the trace sees it when
-# a model is loaded. Ports 47690-47692. Timings: docs/mocapd.md, "Start-up".
+# a model is loaded. Ports 31690-31692: fixed ports stay below Linux's ephemeral range
+# (32768-60999), where another test's outgoing connection could hold them (CI, 2026-12-17).
+# Timings: docs/mocapd.md, "Start-up".
 function(mocap_add_no_libtorch_test name pass_regex)
   add_test(NAME ${name} COMMAND env LD_DEBUG=files ${ARGN})
   set_tests_properties(${name} PROPERTIES PASS_REGULAR_EXPRESSION "${pass_regex}"
@@ -181,15 +183,15 @@ mocap_add_no_libtorch_test(startup.mocap_synth "synth: 5 frames"
 mocap_add_no_libtorch_test(startup.mocap_eval_pipeline_classical "one_euro +0 "
   $<TARGET_FILE:mocap> eval-pipeline --data ${PROJECT_SOURCE_DIR}/tests/data/bvh --split all
   --max-files 1 --methods none,one_euro --lookahead 0)
-mocap_add_no_libtorch_test(startup.mocap_status_no_daemon "no answer from tcp://127.0.0.1:47692"
-  $<TARGET_FILE:mocap> status --control-endpoint tcp://127.0.0.1:47692)
+mocap_add_no_libtorch_test(startup.mocap_status_no_daemon "no answer from tcp://127.0.0.1:31692"
+  $<TARGET_FILE:mocap> status --control-endpoint tcp://127.0.0.1:31692)
 # mocapd on the embedded default with the One Euro filter in place of Butterworth, for 1 s.
 add_test(NAME startup.mocapd_one_euro
-  COMMAND sh -c "\"$0\" --print-default-config | sed -e 's/kind: butterworth/kind: one_euro/' -e '/default.pt/d' > \"$1\" && LD_DEBUG=files \"$0\" --config \"$1\" --duration 1 --data-endpoint tcp://127.0.0.1:47690 --control-endpoint tcp://127.0.0.1:47691 --viewer-listen ''"
+  COMMAND sh -c "\"$0\" --print-default-config | sed -e 's/kind: butterworth/kind: one_euro/' -e '/default.pt/d' > \"$1\" && LD_DEBUG=files \"$0\" --config \"$1\" --duration 1 --data-endpoint tcp://127.0.0.1:31690 --control-endpoint tcp://127.0.0.1:31691 --viewer-listen ''"
           $<TARGET_FILE:mocapd> ${CMAKE_CURRENT_BINARY_DIR}/startup_one_euro.yaml)
 set_tests_properties(startup.mocapd_one_euro PROPERTIES
   PASS_REGULAR_EXPRESSION "filter one_euro .*stopped" FAIL_REGULAR_EXPRESSION "file=libtorch"
-  RESOURCE_LOCK mocapd_ports_47690)
+  RESOURCE_LOCK mocapd_ports_31690)
 add_test(NAME startup.mocap_model_info_loads_libtorch
   COMMAND env LD_DEBUG=files $<TARGET_FILE:mocap> model info ${PROJECT_SOURCE_DIR}/models/default.pt)
 set_tests_properties(startup.mocap_model_info_loads_libtorch PROPERTIES

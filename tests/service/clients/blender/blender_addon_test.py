@@ -99,7 +99,7 @@ def main():
     parser.add_argument("--mocapd", required=True)
     parser.add_argument("--mocap", required=True)
     parser.add_argument("--work-dir", required=True)
-    parser.add_argument("--port", type=int, default=47594, help="data port; control is + 1")
+    parser.add_argument("--port", type=int, default=31594, help="data port; control is + 1")
     parser.add_argument("--seconds", type=float, default=5.0)
     args = parser.parse_args()
     os.makedirs(args.work_dir, exist_ok=True)
