@@ -203,11 +203,6 @@ FastNet::FastNet(const Unet1dSpec& spec)
   max_correction_ = spec.max_correction;
   context_ = spec.pose_context;
   base_ = spec.base;
-  bool identity = true;
-  for (int t = 0; t < window_ && !base_.empty(); ++t)
-    for (int s = 0; s < window_; ++s)
-      identity = identity && base_[static_cast<size_t>(t) * window_ + s] == (t == s ? 1.0f : 0.0f);
-  if (identity) base_.clear();
   MOCAP_CHECK(base_.empty() || static_cast<int>(base_.size()) == window_ * window_);
   // Every dimension the scratch buffers of Run() depend on.
   shape_ = {window_, inputs_padded_, outputs_padded_, levels};
@@ -307,9 +302,9 @@ void FastNet::Run(const float* in, int batch, float* out) const {
     conv(head_, s.r[0], s.y, false);
     float* y_out = out + static_cast<size_t>(item) * T * F;
     const float c = max_correction_;
+    const std::vector<float>& scale = relative_ ? relative_std_ : std_;
     for (int t = 0; t < T; ++t) {
       const float* y = s.y.row(t);
-      const std::vector<float>& scale = relative_ ? relative_std_ : std_;
       for (int f = 0; f < F; ++f) {
         const float n = y[f] * scale[f];
         float base = x_in[t * F + f];

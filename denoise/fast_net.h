@@ -33,7 +33,7 @@ struct Unet1dSpec {
   std::vector<float> relative_std;
   float max_correction = 0.0f;  // ModelInfo::max_correction
   bool pose_context = true;     // ModelInfo::pose_context
-  std::vector<float> base;      // BaseSmoother (window x window); empty: the identity
+  std::vector<float> base;      // BaseSmoother (window x window); empty: the input itself
 };
 
 class FastNet {
@@ -63,7 +63,7 @@ class FastNet {
   std::vector<float> mean_, inv_std_, std_, relative_std_, inv_relative_std_;
   float max_correction_ = 0.0f;
   bool context_ = true;  // relative input with the window mean as context
-  std::vector<float> base_;  // BaseSmoother, empty when the identity
+  std::vector<float> base_;  // Unet1dSpec::base
 };
 
 }  // namespace mocap

@@ -118,13 +118,14 @@ std::vector<float> BaseSmoother(int window, float sigma_frames) {
       m[static_cast<size_t>(t) * window + t] = 1.0f;
       continue;
     }
+    std::vector<double> weight(window);
     double sum = 0.0;
-    for (int s = 0; s < window; ++s)
-      sum += std::exp(-0.5 * (t - s) * (t - s) / (sigma_frames * sigma_frames));
     for (int s = 0; s < window; ++s) {
-      m[static_cast<size_t>(t) * window + s] = static_cast<float>(
-          std::exp(-0.5 * (t - s) * (t - s) / (sigma_frames * sigma_frames)) / sum);
+      weight[s] = std::exp(-0.5 * (t - s) * (t - s) / (sigma_frames * sigma_frames));
+      sum += weight[s];
     }
+    for (int s = 0; s < window; ++s)
+      m[static_cast<size_t>(t) * window + s] = static_cast<float>(weight[s] / sum);
   }
   return m;
 }
@@ -244,7 +245,8 @@ void DenoiserModel::Run(const float* in, int batch, float* out, Engine engine) c
       spec.relative_std = impl_->info.relative_std;
       spec.max_correction = impl_->info.max_correction;
       spec.pose_context = impl_->info.pose_context;
-      spec.base = BaseSmoother(impl_->info.window, impl_->info.base_sigma_frames);
+      if (impl_->info.base_sigma_frames > 0.0f)
+        spec.base = BaseSmoother(impl_->info.window, impl_->info.base_sigma_frames);
       impl_->fast = std::make_unique<FastNet>(spec);
     });
     impl_->fast->Run(in, batch, out);
