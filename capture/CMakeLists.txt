@@ -7,6 +7,7 @@ find_package(ZLIB REQUIRED)
 
 mocap_add_library(mocap_capture
   SOURCES
+    assignment.cc
     calibration.cc
     camera.cc
     crc32.cc

@@ -1,5 +1,6 @@
 mocap_add_test(capture_tests
   SOURCES
+    assignment_test.cc
     calibration_test.cc
     camera_test.cc
     frame_assembler_test.cc
