@@ -14,6 +14,7 @@ mocap_add_library(mocap_capture
     frame_assembler.cc
     keypoint_message.cc
     openpose_json.cc
+    people_tracker.cc
     session.cc
     synthetic_rig.cc
     triangulation.cc

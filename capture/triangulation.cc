@@ -367,18 +367,92 @@ bool Triangulator::SolveKeypoint(int k, const FrameSet& set, const std::vector<i
 }
 
 void Triangulator::TriangulateAll(const FrameSet& set, const std::vector<int>& person,
-                                  bool count_stats, KeypointFrame3D* out) {
+                                  bool count_stats, const KeypointFrame3D* prior_pose,
+                                  KeypointFrame3D* out) {
   out->layout = &layout_;
   out->frame_number = set.frame_number;
   out->capture_time_ns = set.capture_time_ns;
   out->keypoints.resize(layout_.size());
   out->person_per_view = person;
-  const bool have_prior = count_stats && previous_age_ == 0;
   for (int k = 0; k < layout_.size(); ++k) {
-    const Keypoint3D* prior =
-        have_prior && previous_.keypoints[k].valid() ? &previous_.keypoints[k] : nullptr;
+    const Keypoint3D* prior = prior_pose && prior_pose->keypoints[k].valid()
+                                  ? &prior_pose->keypoints[k]
+                                  : nullptr;
     SolveKeypoint(k, set, person, count_stats, prior, &out->keypoints[k]);
   }
+}
+
+void Triangulator::Prepare(const FrameSet& set) {
+  MOCAP_CHECK(set.num_cameras() == rig_.size() &&
+              static_cast<int>(set.present.size()) == rig_.size());
+  Undistort(set);
+}
+
+void Triangulator::TriangulatePerson(const FrameSet& set, const std::vector<int>& person,
+                                     const KeypointFrame3D* prior, KeypointFrame3D* out) {
+  MOCAP_CHECK(static_cast<int>(person.size()) == rig_.size());
+  TriangulateAll(set, person, false, prior, out);
+}
+
+double Triangulator::PersonDistanceM(const FrameSet& set, int c, int p,
+                                     const KeypointFrame3D& pose, int min_keypoints) const {
+  const int K = layout_.size();
+  const View& v = views_[c];
+  scratch_.clear();
+  for (int k = 0; k < K; ++k) {
+    const Keypoint3D& ref = pose.keypoints[k];
+    if (!ref.valid()) continue;
+    const Keypoint2D& kp = set.views[c].keypoints[static_cast<size_t>(p) * K + k];
+    if (!kp.detected() || kp.confidence < config_.min_confidence) continue;
+    const Eigen::Vector3d q = v.P.leftCols<3>() * ref.position_m + v.P.col(3);
+    if (!(q.z() > 1e-9)) continue;
+    const Eigen::Vector2d& x = normalized_[c][static_cast<size_t>(p) * K + k];
+    scratch_.push_back((q.head<2>() / q.z() - x).norm() * q.z());
+  }
+  if (static_cast<int>(scratch_.size()) < std::max(1, min_keypoints)) return kInf;
+  const auto mid = scratch_.begin() + scratch_.size() / 2;
+  std::nth_element(scratch_.begin(), mid, scratch_.end());
+  return *mid;
+}
+
+double Triangulator::RayDistanceM(const FrameSet& set, int a, int p, int b, int q,
+                                  int min_keypoints) const {
+  const int K = layout_.size();
+  // Ray of camera c through normalised point x: centre + s * R^T (x, 1).
+  const Eigen::Matrix3d Ra = views_[a].P.leftCols<3>(), Rb = views_[b].P.leftCols<3>();
+  const Eigen::Vector3d ca = -Ra.transpose() * views_[a].P.col(3);
+  const Eigen::Vector3d cb = -Rb.transpose() * views_[b].P.col(3);
+  scratch_.clear();
+  for (int k = 0; k < K; ++k) {
+    const Keypoint2D& ka = set.views[a].keypoints[static_cast<size_t>(p) * K + k];
+    const Keypoint2D& kb = set.views[b].keypoints[static_cast<size_t>(q) * K + k];
+    if (!ka.detected() || ka.confidence < config_.min_confidence || !kb.detected() ||
+        kb.confidence < config_.min_confidence)
+      continue;
+    const Eigen::Vector2d& xa = normalized_[a][static_cast<size_t>(p) * K + k];
+    const Eigen::Vector2d& xb = normalized_[b][static_cast<size_t>(q) * K + k];
+    const Eigen::Vector3d da = (Ra.transpose() * xa.homogeneous()).normalized();
+    const Eigen::Vector3d db = (Rb.transpose() * xb.homogeneous()).normalized();
+    const Eigen::Vector3d n = da.cross(db);
+    const double n_norm = n.norm();
+    if (n_norm < 1e-6) continue;
+    // Both points must lie in front of their cameras: the closest points' ray parameters
+    // (s_a, s_b) from the 2x2 normal equations.
+    const Eigen::Vector3d w = cb - ca;
+    const double d_ab = da.dot(db);
+    const double denom = 1.0 - d_ab * d_ab;
+    const double sa = (w.dot(da) - d_ab * w.dot(db)) / denom;
+    const double sb = (d_ab * w.dot(da) - w.dot(db)) / denom;
+    if (sa <= 0 || sb <= 0) {
+      scratch_.push_back(kInf);
+      continue;
+    }
+    scratch_.push_back(std::abs(w.dot(n)) / n_norm);
+  }
+  if (static_cast<int>(scratch_.size()) < std::max(1, min_keypoints)) return kInf;
+  const auto mid = scratch_.begin() + scratch_.size() / 2;
+  std::nth_element(scratch_.begin(), mid, scratch_.end());
+  return *mid;
 }
 
 double Triangulator::PersonDistancePx(const FrameSet& set, int c, int p,
@@ -439,7 +513,7 @@ bool Triangulator::ReferenceFromHypotheses(const FrameSet& set) {
       std::fill(hypothesis_person_.begin(), hypothesis_person_.end(), -1);
       hypothesis_person_[a] = i;
       hypothesis_person_[b] = j;
-      TriangulateAll(set, hypothesis_person_, false, &hypothesis_);
+      TriangulateAll(set, hypothesis_person_, false, nullptr, &hypothesis_);
       if (hypothesis_.num_valid() < 3) continue;
       double score = 0.0;
       int scored = 0;
@@ -487,7 +561,7 @@ void Triangulator::ChoosePeople(const FrameSet& set) {
   }
   if (!reference && single >= 2) {
     for (int c = 0; c < rig_.size(); ++c) hypothesis_person_[c] = person_[c] >= 0 ? person_[c] : -1;
-    TriangulateAll(set, hypothesis_person_, false, &reference_);
+    TriangulateAll(set, hypothesis_person_, false, nullptr, &reference_);
     if (reference_.num_valid() >= 3) {
       reference = &reference_;
       ++stats_.person_by_single_views;
@@ -515,7 +589,7 @@ void Triangulator::Triangulate(const FrameSet& set, KeypointFrame3D* out) {
               static_cast<int>(set.present.size()) == rig_.size());
   Undistort(set);
   ChoosePeople(set);
-  TriangulateAll(set, person_, true, out);
+  TriangulateAll(set, person_, true, previous_age_ == 0 ? &previous_ : nullptr, out);
   ++stats_.frames;
   if (out->num_valid() >= 3) {
     previous_ = *out;

@@ -88,8 +88,30 @@ class Triangulator {
   // Forgets the previous pose (e.g. after a seek in replay).
   void Reset();
 
+  // Several people (capture/people_tracker.h chooses who is who): Prepare() undistorts the
+  // set's views once; then any number of the calls below read that set.
+  void Prepare(const FrameSet& set);
+  // How far person p of camera c lies from a 3D pose: the median, over the keypoints both
+  // have, of the distance between the keypoint's ray and the pose's keypoint, measured at
+  // the keypoint's depth (metres, so one gate fits a near and a far camera). Infinity when
+  // fewer than `min_keypoints` compare.
+  double PersonDistanceM(const FrameSet& set, int c, int p, const KeypointFrame3D& pose,
+                         int min_keypoints = 3) const;
+  // Median, over the keypoints both detections have, of the distance between the two rays
+  // (metres): near 0 when person p of camera a and person q of camera b are one person.
+  // Infinity when fewer than `min_keypoints` compare or the rays are parallel.
+  double RayDistanceM(const FrameSet& set, int a, int p, int b, int q, int min_keypoints) const;
+  // Triangulates one person given by its detection in each view (person[c]; -1: view not
+  // used), with the per-keypoint outlier rejection of Triangulate(); `prior` (may be null):
+  // that person's last keypoints, which the consensus prefers to stay near. Leaves the
+  // previous pose of Triangulate() and the statistics alone.
+  void TriangulatePerson(const FrameSet& set, const std::vector<int>& person,
+                         const KeypointFrame3D* prior, KeypointFrame3D* out);
+
   const TriangulationStats& stats() const { return stats_; }
   const TriangulatorConfig& config() const { return config_; }
+  const KeypointLayout& layout() const { return layout_; }
+  const Rig& rig() const { return rig_; }
 
  private:
   struct View {
@@ -108,7 +130,7 @@ class Triangulator {
                     double* distance) const;
   // Triangulates every keypoint with the views of `person` (per camera; -1 unused).
   void TriangulateAll(const FrameSet& set, const std::vector<int>& person, bool count_stats,
-                      KeypointFrame3D* out);
+                      const KeypointFrame3D* prior, KeypointFrame3D* out);
   bool SolveKeypoint(int k, const FrameSet& set, const std::vector<int>& person, bool count_stats,
                      const Keypoint3D* prior, Keypoint3D* out);
 

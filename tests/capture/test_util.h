@@ -10,6 +10,7 @@
 
 #include "capture/calibration.h"
 #include "capture/synthetic_rig.h"
+#include "ik/keypoint_layout.h"
 
 namespace mocap::test {
 
@@ -37,6 +38,41 @@ inline Rig TestRing(int cameras = 8, double radius_m = 4.5) {
   config.num_cameras = cameras;
   config.radius_m = radius_m;
   return MakeRingRig(config);
+}
+
+// A plausible standing pose: 26 HALPE keypoints around `centre` (metres, Y up).
+inline std::vector<Eigen::Vector3d> Pose(const Eigen::Vector3d& centre) {
+  std::vector<Eigen::Vector3d> points;
+  for (int k = 0; k < Halpe26().size(); ++k) {
+    const double height = 0.05 + 1.7 * (1.0 - k / 26.0);
+    const double side = (k % 2 ? 1.0 : -1.0) * (0.1 + 0.02 * (k % 5));
+    points.push_back(centre + Eigen::Vector3d(side, height, 0.05 * ((k * 7) % 3 - 1)));
+  }
+  return points;
+}
+
+// Exact projections of people (each a full pose) into every camera of the rig.
+inline FrameSet Project(const Rig& rig, const std::vector<std::vector<Eigen::Vector3d>>& people) {
+  FrameSet set;
+  set.frame_number = 1;
+  set.views.resize(rig.size());
+  set.present.assign(rig.size(), 1);
+  set.num_present = rig.size();
+  const int K = Halpe26().size();
+  std::vector<Eigen::Vector2d> px(K);
+  for (int c = 0; c < rig.size(); ++c) {
+    CameraFrame2D& v = set.views[c];
+    v.camera = c;
+    v.Resize(&Halpe26(), static_cast<int>(people.size()));
+    for (size_t p = 0; p < people.size(); ++p) {
+      ProjectPoints(rig.cameras[c], people[p], px);
+      for (int k = 0; k < K; ++k)
+        v.person(static_cast<int>(p))[k] =
+            Keypoint2D{static_cast<float>(px[k].x()), static_cast<float>(px[k].y()), 1.0f};
+      v.track_ids[p] = 0;
+    }
+  }
+  return set;
 }
 
 }  // namespace mocap::test

@@ -1,0 +1,339 @@
+#include "capture/people_tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <tuple>
+
+#include "capture/assignment.h"
+#include "ik/input_error.h"
+
+namespace mocap {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Keypoints a detection must share with a pose or another detection to be compared at all.
+constexpr int kMinCompared = 4;
+
+}  // namespace
+
+void PeopleTrackerConfig::Check() const {
+  auto fail = [](const std::string& field, const std::string& why) {
+    throw InputError("tracking", "tracking." + field + " " + why);
+  };
+  if (max_subjects < 1 || max_subjects > 64) fail("max_subjects", "must be in 1..64");
+  if (confirm_frames < 1) fail("confirm_frames", "must be at least 1");
+  if (tentative_max_misses < 0) fail("tentative_max_misses", "must not be negative");
+  if (drop_frames < 1) fail("drop_frames", "must be at least 1");
+  if (!(reacquire_s >= 0)) fail("reacquire_s", "must not be negative");
+  if (!(reacquire_radius_m >= 0)) fail("reacquire_radius_m", "must not be negative");
+  if (min_views < 2) fail("min_views", "must be at least 2 (one camera cannot place a person)");
+  if (min_keypoints < 3) fail("min_keypoints", "must be at least 3");
+  if (!(gate_m > 0)) fail("gate_m", "must be positive");
+  if (!(gate_growth_m >= 0)) fail("gate_growth_m", "must not be negative");
+  if (!(pair_gate_m > 0)) fail("pair_gate_m", "must be positive");
+  if (!(duplicate_radius_m >= 0)) fail("duplicate_radius_m", "must not be negative");
+}
+
+PeopleTracker::PeopleTracker(Triangulator* triangulator, double fps,
+                             const PeopleTrackerConfig& config)
+    : triangulator_(triangulator), fps_(fps), config_(config) {
+  MOCAP_CHECK(triangulator_ != nullptr && fps > 0);
+  config_.Check();
+  const KeypointLayout& layout = triangulator_->layout();
+  left_hip_ = layout.Find("left_hip");
+  right_hip_ = layout.Find("right_hip");
+  candidate_.layout = &layout;
+}
+
+void PeopleTracker::Reset() {
+  for (const Track& t : tracks_) {
+    if (t.id > 0) lost_.push_back(t.id);
+  }
+  tracks_.clear();
+  lost_subjects_.clear();
+  subjects_.clear();
+}
+
+int PeopleTracker::ValidKeypoints(const KeypointFrame3D& pose) const { return pose.num_valid(); }
+
+bool PeopleTracker::Centre(const KeypointFrame3D& pose, Eigen::Vector3d* centre) const {
+  if (left_hip_ >= 0 && right_hip_ >= 0 && pose.keypoints[left_hip_].valid() &&
+      pose.keypoints[right_hip_].valid()) {
+    *centre =
+        0.5 * (pose.keypoints[left_hip_].position_m + pose.keypoints[right_hip_].position_m);
+    return true;
+  }
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (const Keypoint3D& k : pose.keypoints) {
+    if (!k.valid()) continue;
+    sum += k.position_m;
+    ++n;
+  }
+  if (n == 0) return false;
+  *centre = sum / n;
+  return true;
+}
+
+void PeopleTracker::Update(const FrameSet& set) {
+  ++stats_.frames;
+  appeared_.clear();
+  lost_.clear();
+  triangulator_->Prepare(set);
+  const int cameras = set.num_cameras();
+  taken_.resize(cameras);
+  for (int c = 0; c < cameras; ++c) taken_[c].assign(set.present[c] ? set.views[c].num_people : 0, -1);
+  for (Track& t : tracks_) {
+    t.seen = false;
+    t.views = 0;
+  }
+  new_tracks_.clear();
+  AssociateTracks(set);
+  ProposeCandidates(set);
+  UpdateTracks();
+  FillOutput();
+  ++frame_index_;
+}
+
+void PeopleTracker::AssociateTracks(const FrameSet& set) {
+  const int T = static_cast<int>(tracks_.size());
+  if (T == 0) return;
+  const int cameras = set.num_cameras();
+  predicted_.resize(T);
+  for (int t = 0; t < T; ++t) {
+    const Track& track = tracks_[t];
+    predicted_[t] = track.last;
+    const Eigen::Vector3d step = track.velocity * (track.missed + 1);
+    for (Keypoint3D& k : predicted_[t].keypoints) k.position_m += step;
+  }
+  // assignment[t * cameras + c]: track t's detection in camera c.
+  std::vector<int>& assignment = person_;
+  assignment.assign(static_cast<size_t>(T) * cameras, -1);
+  Eigen::MatrixXd cost;
+  for (int c = 0; c < cameras; ++c) {
+    const int n = static_cast<int>(taken_[c].size());
+    if (n == 0) continue;
+    cost.resize(T, n);
+    for (int t = 0; t < T; ++t) {
+      const double gate =
+          std::min(config_.gate_m + config_.gate_growth_m * tracks_[t].missed, 4 * config_.gate_m);
+      for (int p = 0; p < n; ++p) {
+        const double d = triangulator_->PersonDistanceM(set, c, p, predicted_[t], kMinCompared);
+        cost(t, p) = d <= gate ? d / gate : kInf;
+      }
+    }
+    const std::vector<int> match = SolveAssignment(cost, 1.0);
+    for (int t = 0; t < T; ++t) {
+      if (match[t] < 0) continue;
+      assignment[static_cast<size_t>(t) * cameras + c] = match[t];
+      taken_[c][match[t]] = t;
+    }
+  }
+  std::vector<int> person(cameras);
+  for (int t = 0; t < T; ++t) {
+    Track& track = tracks_[t];
+    int views = 0;
+    for (int c = 0; c < cameras; ++c) {
+      person[c] = assignment[static_cast<size_t>(t) * cameras + c];
+      views += person[c] >= 0;
+    }
+    if (views < config_.min_views) continue;
+    triangulator_->TriangulatePerson(set, person, &predicted_[t], &track.current);
+    if (ValidKeypoints(track.current) < config_.min_keypoints) continue;
+    track.seen = true;
+    track.views = views;
+  }
+}
+
+void PeopleTracker::ProposeCandidates(const FrameSet& set) {
+  const int cameras = set.num_cameras();
+  const double min_confidence = triangulator_->config().min_confidence;
+  auto usable = [&](int c, int p) {
+    if (taken_[c][p] != -1) return false;
+    int n = 0;
+    for (const Keypoint2D& k : set.views[c].person(p)) n += k.detected() && k.confidence >= min_confidence;
+    return n >= config_.min_keypoints;
+  };
+  // (ray distance, camera a, person p, camera b, person q), cheapest first.
+  std::vector<std::tuple<double, int, int, int, int>> pairs;
+  for (int a = 0; a < cameras; ++a) {
+    for (int p = 0; p < static_cast<int>(taken_[a].size()); ++p) {
+      if (!usable(a, p)) continue;
+      for (int b = a + 1; b < cameras; ++b) {
+        for (int q = 0; q < static_cast<int>(taken_[b].size()); ++q) {
+          if (!usable(b, q)) continue;
+          const double d = triangulator_->RayDistanceM(set, a, p, b, q, config_.min_keypoints);
+          if (d <= config_.pair_gate_m) pairs.emplace_back(d, a, p, b, q);
+        }
+      }
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<int> person(cameras);
+  for (const auto& [distance, a, p, b, q] : pairs) {
+    if (taken_[a][p] != -1 || taken_[b][q] != -1) continue;
+    std::fill(person.begin(), person.end(), -1);
+    person[a] = p;
+    person[b] = q;
+    triangulator_->TriangulatePerson(set, person, nullptr, &candidate_);
+    if (ValidKeypoints(candidate_) < config_.min_keypoints) continue;
+    bool grown = false;
+    for (int c = 0; c < cameras; ++c) {
+      if (c == a || c == b) continue;
+      double best = config_.gate_m;
+      for (int r = 0; r < static_cast<int>(taken_[c].size()); ++r) {
+        if (taken_[c][r] != -1) continue;
+        const double d = triangulator_->PersonDistanceM(set, c, r, candidate_, kMinCompared);
+        if (d <= best) {
+          best = d;
+          person[c] = r;
+        }
+      }
+      grown |= person[c] >= 0;
+    }
+    if (grown) triangulator_->TriangulatePerson(set, person, nullptr, &candidate_);
+    int views = 0;
+    for (int c = 0; c < cameras; ++c) views += person[c] >= 0;
+    Eigen::Vector3d centre;
+    if (views < config_.min_views || ValidKeypoints(candidate_) < config_.min_keypoints ||
+        !Centre(candidate_, &centre))
+      continue;
+    for (int c = 0; c < cameras; ++c)
+      if (person[c] >= 0) taken_[c][person[c]] = -2;
+    // A live track this near: the candidate is that track's (its gate missed it), or a
+    // second copy of it.
+    int nearest = -1;
+    double nearest_m = config_.duplicate_radius_m;
+    for (int t = 0; t < static_cast<int>(tracks_.size()); ++t) {
+      const Track& track = tracks_[t];
+      const Eigen::Vector3d predicted = track.centre + track.velocity * (track.missed + 1);
+      const double d = (predicted - centre).norm();
+      if (d <= nearest_m) {
+        nearest_m = d;
+        nearest = t;
+      }
+    }
+    if (nearest >= 0) {
+      Track& track = tracks_[nearest];
+      if (track.seen) {
+        ++stats_.duplicates_dropped;
+      } else {
+        track.current = candidate_;
+        track.seen = true;
+        track.views = views;
+      }
+      continue;
+    }
+    ++stats_.candidates;
+    Track track;
+    track.current = candidate_;
+    track.seen = true;
+    track.views = views;
+    new_tracks_.push_back(std::move(track));
+  }
+}
+
+void PeopleTracker::UpdateTracks() {
+  for (Track& t : tracks_) {
+    if (!t.seen) {
+      ++t.missed;
+      continue;
+    }
+    Eigen::Vector3d centre = t.centre;
+    Centre(t.current, &centre);
+    const Eigen::Vector3d step = (centre - t.centre) / (t.missed + 1);
+    t.velocity = t.hits > 1 ? Eigen::Vector3d(0.5 * t.velocity + 0.5 * step) : step;
+    t.centre = centre;
+    std::swap(t.last, t.current);
+    ++t.hits;
+    t.missed = 0;
+  }
+  const int64_t max_gone_frames = static_cast<int64_t>(std::floor(config_.reacquire_s * fps_));
+  for (Track& t : new_tracks_) {
+    Centre(t.current, &t.centre);
+    std::swap(t.last, t.current);
+    t.hits = 1;
+    // Someone lost not long ago, near here: this may be them back.
+    double best = kInf;
+    for (const LostSubject& lost : lost_subjects_) {
+      const int64_t gone = frame_index_ - lost.frame;
+      if (gone > max_gone_frames) continue;
+      bool claimed = false;
+      for (const Track& other : tracks_) claimed |= other.reacquire_id == lost.id;
+      for (const Track& other : new_tracks_) claimed |= other.reacquire_id == lost.id;
+      if (claimed) continue;
+      const double radius =
+          config_.reacquire_radius_m + std::min(1.0, lost.speed_m_per_frame * gone);
+      const double d = (t.centre - lost.centre).norm();
+      if (d <= radius && d < best) {
+        best = d;
+        t.reacquire_id = lost.id;
+      }
+    }
+    tracks_.push_back(std::move(t));
+  }
+  new_tracks_.clear();
+
+  int confirmed = 0;
+  for (const Track& t : tracks_) confirmed += t.id > 0 && t.missed < config_.drop_frames;
+  size_t kept = 0;
+  for (size_t i = 0; i < tracks_.size(); ++i) {
+    Track& t = tracks_[i];
+    if (t.id == 0 && t.missed > config_.tentative_max_misses) continue;  // never confirmed
+    if (t.id > 0 && t.missed >= config_.drop_frames) {
+      lost_subjects_.push_back({t.id, frame_index_ - t.missed, t.centre, t.velocity.norm()});
+      lost_.push_back(t.id);
+      ++stats_.subjects_lost;
+      continue;
+    }
+    if (t.id == 0 && t.hits >= config_.confirm_frames && t.missed == 0) {
+      if (confirmed < config_.max_subjects) {
+        if (t.reacquire_id > 0) {
+          t.id = t.reacquire_id;
+          ++stats_.subjects_reacquired;
+          lost_subjects_.erase(
+              std::remove_if(lost_subjects_.begin(), lost_subjects_.end(),
+                             [&](const LostSubject& l) { return l.id == t.id; }),
+              lost_subjects_.end());
+        } else {
+          t.id = next_id_++;
+        }
+        t.reacquire_id = 0;
+        ++confirmed;
+        ++stats_.subjects_confirmed;
+        appeared_.push_back(t.id);
+      } else {
+        ++stats_.over_max_subjects;
+      }
+    }
+    if (kept != i) tracks_[kept] = std::move(t);
+    ++kept;
+  }
+  tracks_.resize(kept);
+  lost_subjects_.erase(std::remove_if(lost_subjects_.begin(), lost_subjects_.end(),
+                                      [&](const LostSubject& l) {
+                                        return frame_index_ - l.frame > max_gone_frames;
+                                      }),
+                       lost_subjects_.end());
+}
+
+void PeopleTracker::FillOutput() {
+  size_t n = 0;
+  for (const Track& t : tracks_) n += t.id > 0;
+  subjects_.resize(n);
+  size_t i = 0;
+  for (const Track& t : tracks_) {
+    if (t.id == 0) continue;
+    TrackedSubject& s = subjects_[i++];
+    s.id = t.id;
+    s.seen = t.missed == 0;
+    s.missed = t.missed;
+    s.views = s.seen ? t.views : 0;
+    if (s.seen) s.keypoints = t.last;
+  }
+  std::sort(subjects_.begin(), subjects_.end(),
+            [](const TrackedSubject& a, const TrackedSubject& b) { return a.id < b.id; });
+}
+
+}  // namespace mocap

@@ -1,0 +1,149 @@
+// Several people in the volume: which detections in which views are the same person
+// (association), and who that person is over time (tracking, stable subject ids).
+//
+// Per frame:
+//  1. Prediction: each live track's keypoints moved by its velocity (the hip centre's,
+//     smoothed) times the frames since it was last seen.
+//  2. Seeded association: per view, the tracks and the view's detections are matched by the
+//     Hungarian method (capture/assignment.h) on Triangulator::PersonDistanceM (how far a
+//     detection's rays pass from the predicted keypoints, in metres at their depth), gated by
+//     `gate_m` (+ `gate_growth_m` per frame unseen). Each track is then triangulated from its
+//     views with the triangulator's per-keypoint outlier rejection, its last keypoints as the
+//     prior: a limb one view took from someone else is out-voted by the other views.
+//  3. The rest: detections no track explains are grouped across views. Every pair of views
+//     proposes pairs of detections whose rays meet (Triangulator::RayDistanceM within
+//     `pair_gate_m`), cheapest first; a pair whose detections are both free is triangulated,
+//     grows by the free detection of each other view that lies within `gate_m` of it, and is
+//     triangulated again. It is a candidate when it has `min_views` views and
+//     `min_keypoints` keypoints. A detection in one view only (a ghost, someone only one
+//     camera sees) never becomes a candidate.
+//  4. Candidates near a live track (its hip centre within `duplicate_radius_m`) are dropped
+//     (the track's own detections its gate missed); the others start tentative tracks, or
+//     continue the tentative track they are nearest to.
+//
+// Tracks and ids (hysteresis):
+//  - a tentative track becomes a subject once seen in `confirm_frames` frames, and is dropped
+//    when missed `tentative_max_misses` frames in a row before that;
+//  - a subject missed `drop_frames` frames in a row is lost; a candidate that starts within
+//    `reacquire_s` of the loss, with its hip centre within `reacquire_radius_m` (+ the track's
+//    speed times the time gone, at most 1 m more) of where the subject was last seen, becomes
+//    that subject again when confirmed (same id);
+//  - at most `max_subjects` subjects: tentative tracks beyond that wait (counted in
+//    stats().over_max_subjects per frame) and take a place when one frees.
+// Subject ids count up from 1 and are never reused for someone else.
+//
+// Deterministic: the same frames give the same ids. Not thread-safe.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "capture/keypoint_frame.h"
+#include "capture/triangulation.h"
+
+namespace mocap {
+
+struct PeopleTrackerConfig {
+  int max_subjects = 4;
+  int confirm_frames = 5;
+  int tentative_max_misses = 2;
+  int drop_frames = 15;
+  double reacquire_s = 5.0;
+  double reacquire_radius_m = 1.0;
+  int min_views = 2;
+  int min_keypoints = 8;  // triangulated keypoints a person needs in a frame
+  double gate_m = 0.25;   // a tracked person's detections lie this near its predicted keypoints
+  double gate_growth_m = 0.05;      // per frame unseen, up to 4x gate_m
+  double pair_gate_m = 0.08;        // two detections of a new person: median ray distance
+  double duplicate_radius_m = 0.5;  // a candidate this near a live track is that track
+
+  // Throws InputError (source "tracking") naming the bad field.
+  void Check() const;
+};
+
+struct PeopleTrackerStats {
+  uint64_t frames = 0;
+  uint64_t candidates = 0;           // new people proposed (tentative tracks started or fed)
+  uint64_t subjects_confirmed = 0;   // subjects that appeared (new or re-acquired)
+  uint64_t subjects_reacquired = 0;  // of those, a lost subject back under its id
+  uint64_t subjects_lost = 0;
+  uint64_t over_max_subjects = 0;    // frames x tentative tracks held back by max_subjects
+  uint64_t duplicates_dropped = 0;   // candidates that were a live track's own detections
+};
+
+// One subject in the frame just processed.
+struct TrackedSubject {
+  int id = 0;                 // 1, 2, ...
+  bool seen = false;          // found this frame: `keypoints` hold its triangulation
+  int missed = 0;             // frames in a row it was not found (0 when seen)
+  int views = 0;              // views that contributed this frame
+  KeypointFrame3D keypoints;  // valid when seen; person_per_view says which detection
+};
+
+class PeopleTracker {
+ public:
+  // The triangulator must outlive the tracker; the tracker calls its Prepare() and
+  // TriangulatePerson() (never Triangulate(), so a single-person caller's state is untouched).
+  PeopleTracker(Triangulator* triangulator, double fps, const PeopleTrackerConfig& config);
+
+  // Processes one frame set. After it: subjects() the confirmed subjects, sorted by id;
+  // appeared() / lost() the ids that became subjects or were lost in this frame.
+  void Update(const FrameSet& set);
+  void Reset();
+
+  const std::vector<TrackedSubject>& subjects() const { return subjects_; }
+  const std::vector<int>& appeared() const { return appeared_; }
+  const std::vector<int>& lost() const { return lost_; }
+  const PeopleTrackerStats& stats() const { return stats_; }
+  const PeopleTrackerConfig& config() const { return config_; }
+
+ private:
+  struct Track {
+    int id = 0;             // 0 while tentative
+    int reacquire_id = 0;   // tentative: the lost subject it would be
+    int hits = 0;           // frames seen
+    int missed = 0;         // frames in a row not seen
+    KeypointFrame3D last;   // last triangulation
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();    // hip centre (or centroid) when last seen
+    Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // m per frame, smoothed
+    // This frame.
+    bool seen = false;
+    int views = 0;
+    KeypointFrame3D current;
+  };
+  struct LostSubject {
+    int id = 0;
+    int64_t frame = 0;  // frame index it was last seen at
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    double speed_m_per_frame = 0;
+  };
+
+  void AssociateTracks(const FrameSet& set);
+  void ProposeCandidates(const FrameSet& set);
+  void UpdateTracks();
+  bool Centre(const KeypointFrame3D& pose, Eigen::Vector3d* centre) const;
+  int ValidKeypoints(const KeypointFrame3D& pose) const;
+  void FillOutput();
+
+  Triangulator* triangulator_;
+  double fps_;
+  PeopleTrackerConfig config_;
+  int left_hip_ = -1, right_hip_ = -1;
+  std::vector<Track> tracks_;  // in order of creation
+  std::vector<LostSubject> lost_subjects_;
+  int next_id_ = 1;
+  int64_t frame_index_ = 0;
+  PeopleTrackerStats stats_;
+
+  std::vector<TrackedSubject> subjects_;
+  std::vector<int> appeared_, lost_;
+  // Per-frame buffers.
+  std::vector<std::vector<int>> taken_;  // per camera, per detection: the track index, or -1
+  std::vector<KeypointFrame3D> predicted_;
+  std::vector<int> person_;
+  KeypointFrame3D candidate_;
+  std::vector<Track> new_tracks_;
+};
+
+}  // namespace mocap

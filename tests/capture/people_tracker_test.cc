@@ -1,0 +1,285 @@
+#include "capture/people_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <random>
+
+#include "ik/input_error.h"
+#include "tests/capture/test_util.h"
+
+namespace mocap {
+namespace {
+
+constexpr double kFps = 30.0;
+
+// A scene of people walking straight lines through an 8-camera ring, filmed with pixel noise;
+// each view lists its detections in a random order. Frame() returns the set and records, per
+// view, which person each detection is (-1 for a ghost).
+class Scene {
+ public:
+  struct Walker {
+    Eigen::Vector3d start, end;  // floor positions over `frames`
+    int first = 0, last = 1 << 30;  // frames it is in the volume
+    std::vector<int> only_cameras;  // non-empty: seen by these cameras only
+    bool flicker = false;            // missing from every view on odd frames
+  };
+
+  Scene(std::vector<Walker> walkers, int frames, uint64_t seed = 1)
+      : walkers_(std::move(walkers)), frames_(frames), rng_(seed) {}
+
+  const Rig& rig() const { return rig_; }
+  Eigen::Vector3d Position(int w, int f) const {
+    const double a = std::clamp(f / static_cast<double>(frames_ - 1), 0.0, 1.0);
+    return walkers_[w].start + a * (walkers_[w].end - walkers_[w].start);
+  }
+  std::vector<Eigen::Vector3d> Truth(int w, int f) const { return test::Pose(Position(w, f)); }
+  bool Visible(int w, int f, int c) const {
+    const Walker& walker = walkers_[w];
+    if (f < walker.first || f > walker.last || (walker.flicker && f % 2 == 1)) return false;
+    return walker.only_cameras.empty() || std::count(walker.only_cameras.begin(),
+                                                     walker.only_cameras.end(), c) > 0;
+  }
+
+  // `ghosts`: one ghost detection per frame in camera (f % 8), a person-shaped detection
+  // that is nobody.
+  FrameSet Frame(int f, bool ghosts, std::vector<std::vector<int>>* who) {
+    std::vector<std::vector<Eigen::Vector3d>> everyone;
+    for (size_t w = 0; w < walkers_.size(); ++w) everyone.push_back(Truth(static_cast<int>(w), f));
+    FrameSet all = test::Project(rig_, everyone);
+    FrameSet set = all;
+    set.frame_number = f;
+    who->assign(rig_.size(), {});
+    std::normal_distribution<float> noise(0.0f, 1.5f);
+    std::uniform_real_distribution<float> shift(-400.0f, 400.0f);
+    const int K = Halpe26().size();
+    for (int c = 0; c < rig_.size(); ++c) {
+      std::vector<int> order;
+      for (size_t w = 0; w < walkers_.size(); ++w)
+        if (Visible(static_cast<int>(w), f, c)) order.push_back(static_cast<int>(w));
+      if (ghosts && c == f % rig_.size()) order.push_back(-1);
+      std::shuffle(order.begin(), order.end(), rng_);
+      CameraFrame2D& v = set.views[c];
+      v.Resize(&Halpe26(), static_cast<int>(order.size()));
+      for (size_t i = 0; i < order.size(); ++i) {
+        const int w = order[i];
+        // A ghost: someone's outline moved elsewhere in the image.
+        const int source = w >= 0 ? w : 0;
+        const float dx = w >= 0 ? 0.0f : 250.0f + shift(rng_), dy = w >= 0 ? 0.0f : shift(rng_) / 4;
+        for (int k = 0; k < K; ++k) {
+          const Keypoint2D& exact = all.views[c].person(source)[k];
+          v.person(static_cast<int>(i))[k] =
+              Keypoint2D{exact.x + dx + noise(rng_), exact.y + dy + noise(rng_), 0.9f};
+        }
+        v.track_ids[i] = 0;
+      }
+      (*who)[c] = order;
+    }
+    return set;
+  }
+
+ private:
+  Rig rig_ = test::TestRing(8, 5.0);
+  std::vector<Walker> walkers_;
+  int frames_;
+  std::mt19937 rng_;
+};
+
+// Runs the tracker over the scene; per frame, the subject id each walker got (0: none), from
+// the detections its keypoints were triangulated from.
+struct TrackRun {
+  std::vector<std::map<int, int>> id_of_walker;  // per frame: walker -> subject id
+  std::vector<double> worst_error_m;             // per frame, over the subjects seen
+  int appeared = 0, lost = 0;
+  PeopleTrackerStats stats;
+};
+
+TrackRun Track(Scene& scene, int frames, const PeopleTrackerConfig& config = {}, bool ghosts = false) {
+  Triangulator triangulator(scene.rig(), Halpe26());
+  PeopleTracker tracker(&triangulator, kFps, config);
+  TrackRun run;
+  std::vector<std::vector<int>> who;
+  for (int f = 0; f < frames; ++f) {
+    const FrameSet set = scene.Frame(f, ghosts, &who);
+    tracker.Update(set);
+    run.appeared += static_cast<int>(tracker.appeared().size());
+    run.lost += static_cast<int>(tracker.lost().size());
+    std::map<int, int> ids;
+    double worst = 0;
+    for (const TrackedSubject& s : tracker.subjects()) {
+      if (!s.seen) continue;
+      // The walker most of its views' detections belong to.
+      std::map<int, int> votes;
+      for (int c = 0; c < set.num_cameras(); ++c) {
+        const int p = s.keypoints.person_per_view[c];
+        if (p >= 0) ++votes[who[c][p]];
+      }
+      const int walker = std::max_element(votes.begin(), votes.end(), [](auto& a, auto& b) {
+                           return a.second < b.second;
+                         })->first;
+      EXPECT_GE(walker, 0) << "frame " << f << ": subject " << s.id << " is a ghost";
+      if (walker < 0) continue;
+      EXPECT_EQ(ids.count(walker), 0u) << "frame " << f << ": walker " << walker << " twice";
+      ids[walker] = s.id;
+      const std::vector<Eigen::Vector3d> truth = scene.Truth(walker, f);
+      for (int k = 0; k < Halpe26().size(); ++k)
+        if (s.keypoints.keypoints[k].valid())
+          worst = std::max(worst, (s.keypoints.keypoints[k].position_m - truth[k]).norm());
+    }
+    run.id_of_walker.push_back(ids);
+    run.worst_error_m.push_back(worst);
+  }
+  run.stats = tracker.stats();
+  return run;
+}
+
+// Every walker kept one id from the frame it first got one, ids distinct.
+void ExpectStableIds(const TrackRun& run, int walkers, int from_frame) {
+  std::map<int, int> first;
+  for (size_t f = from_frame; f < run.id_of_walker.size(); ++f) {
+    EXPECT_EQ(static_cast<int>(run.id_of_walker[f].size()), walkers) << "frame " << f;
+    for (const auto& [walker, id] : run.id_of_walker[f]) {
+      auto [it, inserted] = first.emplace(walker, id);
+      EXPECT_EQ(it->second, id) << "frame " << f << ": walker " << walker << " switched ids";
+    }
+  }
+  std::vector<int> ids;
+  for (const auto& [walker, id] : first) ids.push_back(id);
+  std::sort(ids.begin(), ids.end());
+  EXPECT_EQ(std::unique(ids.begin(), ids.end()), ids.end());
+}
+
+TEST(PeopleTracker, FourPeopleWithCrossingPathsKeepTheirIdsInShuffledViews) {
+  // Two pairs walk towards each other and pass 0.7 m apart; every view lists them in a new
+  // order each frame.
+  Scene scene({{{-1.5, 0, -0.35}, {1.5, 0, -0.35}},
+               {{1.5, 0, 0.35}, {-1.5, 0, 0.35}},
+               {{-0.35, 0, 1.8}, {-0.35, 0, -1.8}},
+               {{1.2, 0, -1.5}, {1.2, 0, 1.5}}},
+              90);
+  const TrackRun run = Track(scene, 90);
+  const PeopleTrackerConfig config;
+  EXPECT_EQ(run.appeared, 4);
+  EXPECT_EQ(run.lost, 0);
+  ExpectStableIds(run, 4, config.confirm_frames - 1);
+  for (size_t f = config.confirm_frames; f < run.worst_error_m.size(); ++f)
+    EXPECT_LT(run.worst_error_m[f], 0.03) << "frame " << f;
+}
+
+TEST(PeopleTracker, AGhostInOneViewNeverBecomesAPerson) {
+  Scene scene({{{-1, 0, 0}, {1, 0, 0}}, {{0, 0, 1.2}, {0, 0, -1.2}}}, 60);
+  const TrackRun run = Track(scene, 60, {}, /*ghosts=*/true);
+  EXPECT_EQ(run.appeared, 2);
+  ExpectStableIds(run, 2, PeopleTrackerConfig{}.confirm_frames - 1);
+  EXPECT_EQ(run.stats.candidates, 2u);
+}
+
+TEST(PeopleTracker, SomeoneSeenByOneCameraOnlyIsNotASubject) {
+  Scene::Walker single{{1.5, 0, 1.5}, {1.5, 0, 1.0}};
+  single.only_cameras = {2};
+  Scene scene({{{-1, 0, 0}, {1, 0, 0}}, single}, 40);
+  const TrackRun run = Track(scene, 40);
+  EXPECT_EQ(run.appeared, 1);
+  EXPECT_EQ(run.stats.candidates, 1u);
+}
+
+TEST(PeopleTracker, MorePeopleThanMaxSubjectsKeepsTheTrackedOnesAndCountsTheRest) {
+  Scene::Walker late{{1.5, 0, 1.5}, {1.5, 0, 0.5}};
+  late.first = 10;  // comes in after the first two are subjects
+  Scene scene({{{-1, 0, 0}, {1, 0, 0}}, {{0, 0, -1.2}, {0, 0, 1.2}}, late}, 50);
+  PeopleTrackerConfig config;
+  config.max_subjects = 2;
+  const TrackRun run = Track(scene, 50, config);
+  EXPECT_EQ(run.appeared, 2);
+  EXPECT_EQ(run.id_of_walker.back().count(2), 0u);  // the third is not a subject
+  EXPECT_EQ(run.id_of_walker.back().size(), 2u);
+  EXPECT_GT(run.stats.over_max_subjects, 20u);
+  EXPECT_EQ(run.stats.candidates, 3u);  // the third waited as one tentative track
+}
+
+TEST(PeopleTracker, AFlickeringPersonIsNotCreatedAndDroppedAtTheFlickerRate) {
+  Scene::Walker flickering{{-1, 0, 0.5}, {1, 0, 0.5}};
+  flickering.flicker = true;  // in no view on every other frame
+  Scene scene({flickering, {{0, 0, -1.2}, {0.5, 0, -1.2}}}, 80);
+  const TrackRun run = Track(scene, 80);
+  EXPECT_EQ(run.appeared, 2);
+  EXPECT_EQ(run.lost, 0);
+  int seen = 0;
+  for (const auto& ids : run.id_of_walker) seen += ids.count(0);
+  EXPECT_GE(seen, 80 / 2 - 10);  // followed on the frames it is there
+}
+
+TEST(PeopleTracker, SomeoneBackWithinAFewSecondsNearWhereTheyWereLostKeepsTheirId) {
+  // Walker 0 leaves every view for 1 s (30 frames, longer than drop_frames) and comes back
+  // 0.3 m on; walker 2 first appears far from anyone lost, late: a new id.
+  Scene::Walker away{{-1, 0, 0}, {-0.7, 0, 0}};
+  Scene::Walker second_part = away;
+  away.last = 19;
+  second_part.first = 50;
+  Scene::Walker newcomer{{1.8, 0, 1.8}, {1.8, 0, 1.4}};
+  newcomer.first = 60;
+  Scene scene({away, {{0.5, 0, -1.5}, {0.5, 0, 1.5}}, newcomer, second_part}, 100);
+  const TrackRun run = Track(scene, 100);
+  const int first_id = run.id_of_walker[10].at(0);
+  EXPECT_EQ(run.lost, 1);
+  EXPECT_EQ(run.id_of_walker[30].count(0), 0u);
+  ASSERT_EQ(run.id_of_walker[90].count(3), 1u);
+  EXPECT_EQ(run.id_of_walker[90].at(3), first_id);  // walker 3 is walker 0 back
+  ASSERT_EQ(run.id_of_walker[90].count(2), 1u);
+  EXPECT_EQ(run.id_of_walker[90].at(2), 3);         // the newcomer: a third id
+  EXPECT_EQ(run.stats.subjects_reacquired, 1u);
+}
+
+TEST(PeopleTracker, ALimbFromTheWrongPersonInOneViewDoesNotCorruptTheSubject) {
+  Scene scene({{{-0.4, 0, 0}, {-0.4, 0, 0}}, {{0.4, 0, 0}, {0.4, 0, 0}}}, 30);
+  Triangulator triangulator(scene.rig(), Halpe26());
+  PeopleTracker tracker(&triangulator, kFps, {});
+  std::vector<std::vector<int>> who;
+  const std::vector<int> arm = {Halpe26().Find("left_shoulder"), Halpe26().Find("left_elbow"),
+                                Halpe26().Find("left_wrist")};
+  for (int f = 0; f < 30; ++f) {
+    FrameSet set = scene.Frame(f, false, &who);
+    if (f >= 10) {
+      // Camera 3 gives walker 0's left arm walker 1's keypoints.
+      CameraFrame2D& v = set.views[3];
+      const int p0 = who[3][0] == 0 ? 0 : 1;
+      for (int k : arm) v.person(p0)[k] = v.person(1 - p0)[k];
+    }
+    tracker.Update(set);
+  }
+  ASSERT_EQ(tracker.subjects().size(), 2u);
+  for (const TrackedSubject& s : tracker.subjects()) {
+    ASSERT_TRUE(s.seen);
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const Keypoint3D& k : s.keypoints.keypoints) centre += k.position_m / 26;
+    const int walker = centre.x() < 0 ? 0 : 1;
+    const std::vector<Eigen::Vector3d> truth = scene.Truth(walker, 29);
+    for (int k : arm) {
+      ASSERT_TRUE(s.keypoints.keypoints[k].valid());
+      EXPECT_LT((s.keypoints.keypoints[k].position_m - truth[k]).norm(), 0.02);
+    }
+  }
+}
+
+TEST(PeopleTrackerConfig, ChecksItsFieldsByName) {
+  auto message = [](auto edit) {
+    PeopleTrackerConfig c;
+    edit(c);
+    try {
+      c.Check();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message([](auto& c) { c.max_subjects = 0; }).find("tracking.max_subjects"),
+            std::string::npos);
+  EXPECT_NE(message([](auto& c) { c.min_views = 1; }).find("tracking.min_views"),
+            std::string::npos);
+  EXPECT_NE(message([](auto& c) { c.gate_m = 0; }).find("tracking.gate_m"), std::string::npos);
+  EXPECT_EQ(message([](auto&) {}), "");
+}
+
+}  // namespace
+}  // namespace mocap
