@@ -65,6 +65,7 @@ mocap_add_library(mocap_service
     pipeline/ik_stage.cc
     pipeline/pose_filter.cc
     pipeline/processor.cc
+    pipeline/subject_track.cc
     output/publisher.cc
     output/skeleton_wire.cc
     output/viewer/viewer_messages.cc

@@ -3,27 +3,44 @@
 #include <cmath>
 #include <limits>
 
+#include "capture/people_tracker.h"
 #include "capture/triangulation.h"
 #include "ik/input_error.h"
 #include "service/clock.h"
 #include "service/pipeline/ik_stage.h"
 
 namespace mocap {
+namespace {
+
+constexpr int64_t kNoClock = std::numeric_limits<int64_t>::max();
+
+// "subject_2" before "subject_10": shorter names first, then by character.
+bool NaturalLess(const std::string& a, const std::string& b) {
+  return a.size() != b.size() ? a.size() < b.size() : a < b;
+}
+
+}  // namespace
 
 Processor::Processor(const ProcessorSetup& setup, PipelineStatsCollector* stats,
                      FrameSource acquire, FrameSink emit)
-    : setup_(setup),
-      stats_(stats),
-      acquire_(std::move(acquire)),
-      emit_(std::move(emit)),
-      filter_(std::make_unique<PoseFilter>(setup.filter, *setup.skeleton, setup.fps)),
-      filter_name_(filter_->name()),
-      encoder_(*setup.skeleton, setup.unit_m, setup.wire_from_world),
-      filtered_(setup.skeleton->num_channels()),
-      ring_(filter_->lookahead() + 2) {
+    : setup_(setup), stats_(stats), acquire_(std::move(acquire)), emit_(std::move(emit)) {
   const Skeleton& skeleton = *setup.skeleton;
-  for (Meta& m : ring_) m.joint_confidence.assign(skeleton.num_joints(), 1.0f);
-  channels_.assign(skeleton.num_channels(), 0.0);
+  const bool people = setup.rig != nullptr && setup.tracking.max_subjects > 1;
+  sink_ = [this](const SubjectFrameMeta& meta, const double* channels, bool valid,
+                 int64_t filter_ns) { AddPose(*sink_track_, meta, channels, valid, filter_ns); };
+  if (people) {
+    // Each subject's filter is built when it appears: this one checks the configuration now.
+    const PoseFilter probe(setup.filter, skeleton, setup.fps);
+    filter_name_ = probe.name();
+    lookahead_ = probe.lookahead();
+    std::vector<std::string> bones = setup.humanoid_bones;
+    bones.resize(skeleton.num_joints());
+    skeleton_def_ = SkeletonDefFromSkeleton(skeleton, "", setup.unit_m, bones);
+  } else {
+    single_ = std::make_unique<SubjectTrack>(setup_, setup_.subject, setup.rig != nullptr);
+    filter_name_ = single_->filter().name();
+    lookahead_ = single_->filter().lookahead();
+  }
   if (setup.rig == nullptr) return;
 
   MOCAP_CHECK(setup.keypoint_map != nullptr && setup.keypoint_map->layout != nullptr);
@@ -44,7 +61,7 @@ Processor::Processor(const ProcessorSetup& setup, PipelineStatsCollector* stats,
   triangulation.max_reprojection_error_px = setup.triangulation.max_reprojection_error_px;
   triangulation.min_views = setup.triangulation.min_views;
   triangulator_ = std::make_unique<Triangulator>(*setup.rig, *map.layout, triangulation);
-  ik_ = std::make_unique<IkStage>(skeleton, map, setup.ik, setup.rest_channels);
+  if (people) people_ = std::make_unique<PeopleTracker>(triangulator_.get(), setup.fps, setup.tracking);
   const int num_keypoints = map.layout->size();
   keypoints_m_.assign(num_keypoints, Eigen::Vector3d::Zero());
   weights_.assign(num_keypoints, 0.0);
@@ -65,18 +82,40 @@ std::optional<int64_t> Processor::NextDeadline() const {
   return assembler_ ? assembler_->NextDeadline() : std::nullopt;
 }
 
-Processor::Meta& Processor::NextMeta() {
-  MOCAP_CHECK(ring_size_ < ring_.size());
-  Meta& meta = ring_[(ring_head_ + ring_size_) % ring_.size()];
-  return meta;
+std::string Processor::SubjectName(int id) const {
+  return setup_.subject_prefix + std::to_string(id);
+}
+
+Processor::Pending& Processor::BeginFrame(int64_t frame_number, int64_t capture_time_ns) {
+  Pending p;
+  p.index = next_index_++;
+  if (spare_.empty()) {
+    p.out = acquire_();
+  } else {
+    p.out = std::move(spare_.back());
+    spare_.pop_back();
+  }
+  pb::Frame& frame = p.out->frame;
+  frame.clear_subjects();
+  frame.set_frame_number(frame_number);
+  frame.set_capture_time_ns(capture_time_ns);
+  frame.set_publish_time_ns(0);
+  frame.set_instance_id(setup_.instance_id);
+  p.out->skeletons.clear();
+  p.out->events.clear();
+  pending_.push_back(std::move(p));
+  return pending_.back();
 }
 
 void Processor::Process(const InputEvent& event, int64_t clock_ns) {
   switch (event.kind) {
     case InputEvent::Kind::kPose: {
+      MOCAP_CHECK(single_ != nullptr);
       MOCAP_CHECK(static_cast<int>(event.channels.size()) == setup_.skeleton->num_channels());
       stats_->sets.fetch_add(1);
-      Meta& meta = NextMeta();
+      Pending& pending = BeginFrame(event.frame_number, event.capture_time_ns);
+      SubjectFrameMeta& meta = single_->NextMeta();
+      meta.index = pending.index;
       meta.frame_number = event.frame_number;
       meta.capture_time_ns = event.capture_time_ns;
       meta.last_received_ns = event.received_ns;
@@ -86,7 +125,9 @@ void Processor::Process(const InputEvent& event, int64_t clock_ns) {
       meta.reprojection_error_px = meta.ik_cost = 0;
       meta.tracking = pb::TRACKING_OK;
       std::fill(meta.joint_confidence.begin(), meta.joint_confidence.end(), 1.0f);
-      PushPose(meta, event.channels.data(), /*reset=*/false);
+      sink_track_ = single_.get();
+      single_->Push(event.channels.data(), /*reset=*/false, sink_);
+      Release(false);
       break;
     }
     case InputEvent::Kind::kCamera: {
@@ -112,12 +153,17 @@ void Processor::Tick(int64_t clock_ns) {
 
 void Processor::Flush() {
   if (assembler_) {
-    while (assembler_->Flush(&set_)) ProcessSet(set_, std::numeric_limits<int64_t>::max());
+    while (assembler_->Flush(&set_)) ProcessSet(set_, kNoClock);
   }
-  bool valid;
-  int64_t index;
-  while (filter_->Flush(filtered_.data(), &valid, &index))
-    EmitFiltered(filtered_.data(), valid, index, 0);
+  if (single_) {
+    sink_track_ = single_.get();
+    single_->Flush(sink_);
+  }
+  for (auto& [id, track] : subjects_) {
+    sink_track_ = track.get();
+    track->Flush(sink_);
+  }
+  Release(true);
 }
 
 void Processor::DrainAssembler(int64_t clock_ns) {
@@ -134,62 +180,136 @@ void Processor::DrainAssembler(int64_t clock_ns) {
 
 void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {
   stats_->sets.fetch_add(1);
+  for (int c = 0; c < set.num_cameras(); ++c)
+    if (set.present[c]) stats_->CameraUsed(c);
+  if (people_) {
+    ProcessPeople(set, clock_ns);
+    return;
+  }
   const int64_t start = MonotonicNs();
   triangulator_->Triangulate(set, &points_);
   const int64_t triangulated = MonotonicNs();
+  BeginFrame(set.frame_number, set.capture_time_ns);
+  SolveAndPush(*single_, &points_, set, clock_ns, start, triangulated);
+  Release(false);
+}
+
+void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
+  const int64_t start = MonotonicNs();
+  people_->Update(set);
+  const int64_t associated = MonotonicNs();
+  Pending& pending = BeginFrame(set.frame_number, set.capture_time_ns);
+  pending.assembly_ns = clock_ns == kNoClock ? 0 : clock_ns - set.first_arrival_ns;
+  pending.triangulate_ns = associated - start;
+  pending.last_received_ns = LastReceivedNs(set, associated);
+  pending.ready_ns = associated;
+  OutputFrame& out = *pending.out;
+  for (int id : people_->lost()) EndSubject(id);
+  for (int id : people_->appeared()) {
+    auto track = std::make_unique<SubjectTrack>(setup_, SubjectName(id), true);
+    pb::SkeletonDef& def = out.skeletons.emplace_back(skeleton_def_);
+    def.set_subject(track->name());
+    def.set_revision(track->skeleton_revision());
+    pb::SubjectEvent& event = out.events.emplace_back();
+    event.set_instance_id(setup_.instance_id);
+    event.set_subject(track->name());
+    event.set_kind(pb::SubjectEvent::APPEARED);
+    event.set_frame_number(set.frame_number);
+    subjects_[id] = std::move(track);
+  }
+  for (const TrackedSubject& s : people_->subjects()) {
+    auto it = subjects_.find(s.id);
+    MOCAP_CHECK(it != subjects_.end());
+    SolveAndPush(*it->second, s.seen ? &s.keypoints : nullptr, set, clock_ns, start, associated);
+  }
+  Release(false);
+}
+
+int64_t Processor::LastReceivedNs(const FrameSet& set, int64_t fallback_ns) const {
+  int64_t last_arrival = std::numeric_limits<int64_t>::min();
+  for (int c = 0; c < set.num_cameras(); ++c)
+    if (set.present[c]) last_arrival = std::max(last_arrival, set.views[c].arrival_time_ns);
+  // Views carry the pipeline clock (live: the monotonic receive time, offset 0; replay: the
+  // recorded time, offset by how far this process is from it).
+  return set.num_present > 0 ? last_arrival + received_minus_clock_ns_ : fallback_ns;
+}
+
+void Processor::EndSubject(int id) {
+  auto it = subjects_.find(id);
+  if (it == subjects_.end()) return;
+  SubjectTrack& track = *it->second;
+  sink_track_ = &track;
+  track.Flush(sink_);
+  // After the last frame that carries it: the frame begun last carries it no more.
+  pb::SubjectEvent& event = pending_.back().out->events.emplace_back();
+  event.set_instance_id(setup_.instance_id);
+  event.set_subject(track.name());
+  event.set_kind(pb::SubjectEvent::LOST);
+  event.set_frame_number(track.last_frame_number);
+  subjects_.erase(it);
+}
+
+void Processor::SolveAndPush(SubjectTrack& track, const KeypointFrame3D* points,
+                             const FrameSet& set, int64_t clock_ns, int64_t start,
+                             int64_t triangulated) {
+  const int64_t solve_start = MonotonicNs();
   double reprojection_sum = 0;
   int valid_points = 0;
-  for (size_t k = 0; k < points_.keypoints.size(); ++k) {
-    const Keypoint3D& p = points_.keypoints[k];
-    if (p.valid()) {
-      keypoints_m_[k] = p.position_m;
-      weights_[k] = p.confidence;
-      reprojection_sum += p.reprojection_error_px;
+  const int K = static_cast<int>(keypoints_m_.size());
+  for (int k = 0; k < K; ++k) {
+    const Keypoint3D* p = points ? &points->keypoints[k] : nullptr;
+    if (p && p->valid()) {
+      keypoints_m_[k] = p->position_m;
+      weights_[k] = p->confidence;
+      reprojection_sum += p->reprojection_error_px;
       ++valid_points;
     } else {
       keypoints_m_[k].setConstant(std::numeric_limits<double>::quiet_NaN());
       weights_[k] = 0.0;
     }
   }
-  const IkStageResult ik = ik_->Solve(keypoints_m_, weights_, channels_);
+  // A subject the tracker did not find this frame keeps its IK's warm start.
+  const IkStageResult ik =
+      points ? track.ik()->Solve(keypoints_m_, weights_, track.channels()) : IkStageResult{};
   const int64_t solved = MonotonicNs();
-  if (!ik.ok) stats_->ik_failures.fetch_add(1);
-  for (int c = 0; c < set.num_cameras(); ++c)
-    if (set.present[c]) stats_->CameraUsed(c);
+  if (points && !ik.ok) stats_->ik_failures.fetch_add(1);
 
-  Meta& meta = NextMeta();
+  Pending& pending = pending_.back();
+  SubjectFrameMeta& meta = track.NextMeta();
+  meta.index = pending.index;
   meta.frame_number = set.frame_number;
   meta.capture_time_ns = set.capture_time_ns;
-  int64_t last_arrival = std::numeric_limits<int64_t>::min();
-  for (int c = 0; c < set.num_cameras(); ++c)
-    if (set.present[c]) last_arrival = std::max(last_arrival, set.views[c].arrival_time_ns);
-  // Views carry the pipeline clock (live: the monotonic receive time, offset 0; replay: the
-  // recorded time, offset by how far this process is from it).
-  meta.last_received_ns = set.num_present > 0 ? last_arrival + received_minus_clock_ns_ : solved;
+  meta.last_received_ns = LastReceivedNs(set, solved);
   meta.ready_ns = solved;
-  meta.assembly_ns =
-      clock_ns == std::numeric_limits<int64_t>::max() ? 0 : clock_ns - set.first_arrival_ns;
+  meta.assembly_ns = clock_ns == kNoClock ? 0 : clock_ns - set.first_arrival_ns;
   meta.triangulate_ns = triangulated - start;
-  meta.ik_ns = solved - triangulated;
-  meta.views = static_cast<uint32_t>(set.num_present);
+  meta.ik_ns = solved - solve_start;
+  int views = 0;
+  if (points) {
+    for (int p : points->person_per_view) views += p >= 0;
+    if (single_) views = set.num_present;
+  }
+  meta.views = static_cast<uint32_t>(views);
   meta.reprojection_error_px =
       valid_points ? static_cast<float>(reprojection_sum / valid_points) : 0.0f;
   meta.ik_cost = static_cast<float>(ik.cost);
   if (!ik.ok) {
     meta.tracking = pb::TRACKING_LOST;
-  } else if (ik.initialised || !tracking_) {
+  } else if (ik.initialised || !track.tracking) {
     meta.tracking = pb::TRACKING_INITIALIZING;
   } else if (ik.partial || !set.complete() || valid_points < bound_keypoints_) {
     meta.tracking = pb::TRACKING_DEGRADED;
   } else {
     meta.tracking = pb::TRACKING_OK;
   }
-  tracking_ = ik.ok;
+  track.tracking = ik.ok;
   // The keypoints' confidence, times the solver's: low where only its prior held the joint.
-  const Span<const double> ik_confidence = ik_->joint_confidence();
+  const Span<const double> ik_confidence =
+      ik.ok ? track.ik()->joint_confidence() : Span<const double>();
   for (size_t j = 0; j < joint_keypoints_.size(); ++j) {
     float sum = 0;
-    for (int k : joint_keypoints_[j]) sum += points_.keypoints[k].confidence;
+    if (points)
+      for (int k : joint_keypoints_[j]) sum += points->keypoints[k].confidence;
     const int n = static_cast<int>(joint_keypoints_[j].size());
     const int parent = setup_.skeleton->parent(static_cast<int>(j));
     meta.joint_confidence[j] = !ik.ok        ? 0.0f
@@ -197,90 +317,82 @@ void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {
                                : parent >= 0 ? meta.joint_confidence[parent]
                                              : 0.0f;
   }
-  for (size_t j = 0; j < joint_keypoints_.size(); ++j)
-    meta.joint_confidence[j] *= static_cast<float>(ik_confidence[j]);
+  if (ik.ok) {
+    for (size_t j = 0; j < joint_keypoints_.size(); ++j)
+      meta.joint_confidence[j] *= static_cast<float>(ik_confidence[j]);
+  }
   if (valid_points > 0) stats_->AddSolve(meta.reprojection_error_px, ik.cost);
+  if (!single_) {
+    pending.ik_ns += meta.ik_ns;
+    pending.ready_ns = solved;
+  }
   // Re-acquired after tracking was lost: the filter starts a new segment (no blending across).
-  PushPose(meta, channels_.data(), ik.ok && ik.initialised && inputs_ > 0);
+  sink_track_ = &track;
+  track.Push(track.channels().data(), ik.ok && ik.initialised && track.inputs() > 0, sink_);
 }
 
-void Processor::PushPose(const Meta& meta, const double* channels, bool reset) {
-  bool valid;
-  int64_t index;
-  if (reset) {
-    // Regained: the frames the filter still holds (the lost stretch) come out before the new
-    // segment starts, so that no frame goes missing from the stream. Their metadata sits
-    // before this frame's in the ring, which keeps its place.
-    const int64_t start = MonotonicNs();
-    while (filter_->Flush(filtered_.data(), &valid, &index))
-      EmitFiltered(filtered_.data(), valid, index, MonotonicNs() - start);
-  }
-  ++ring_size_;
-  ++inputs_;
-  const int64_t start = MonotonicNs();
-  const bool ready = filter_->Push(channels, meta.tracking != pb::TRACKING_LOST, reset,
-                                   filtered_.data(), &valid, &index);
-  const int64_t filter_ns = MonotonicNs() - start;
-  if (ready) EmitFiltered(filtered_.data(), valid, index, filter_ns);
-  // The filter holds the newest `waiting` frames; older metadata belongs to frames a reset
-  // discarded.
-  while (ring_size_ > static_cast<size_t>(filter_->waiting())) {
-    ring_head_ = (ring_head_ + 1) % ring_.size();
-    --ring_size_;
-    ++ring_head_index_;
-    ++filter_dropped_;
-  }
-}
-
-void Processor::EmitFiltered(const double* channels, bool valid, int64_t index, int64_t filter_ns) {
-  // Frames a filter reset discarded never come out: their metadata goes too.
-  while (ring_size_ > 0 && ring_head_index_ < index) {
-    ring_head_ = (ring_head_ + 1) % ring_.size();
-    --ring_size_;
-    ++ring_head_index_;
-    ++filter_dropped_;
-  }
-  MOCAP_CHECK(ring_size_ > 0 && ring_head_index_ == index);
-  const Meta& meta = ring_[ring_head_];
-  ring_head_ = (ring_head_ + 1) % ring_.size();
-  --ring_size_;
-  ++ring_head_index_;
-
-  std::unique_ptr<OutputFrame> out = acquire_();
-  pb::Frame& frame = out->frame;
-  frame.set_sequence(++sequence_);
-  frame.set_frame_number(meta.frame_number);
-  frame.set_capture_time_ns(meta.capture_time_ns);
-  frame.set_publish_time_ns(0);
-  frame.set_instance_id(setup_.instance_id);
-  if (frame.subjects_size() != 1) {
-    frame.clear_subjects();
-    frame.add_subjects();
-  }
-  pb::SubjectPose* pose = frame.mutable_subjects(0);
-  pose->set_subject(setup_.subject);
-  encoder_.Encode(channels, pose);
+void Processor::AddPose(SubjectTrack& track, const SubjectFrameMeta& meta,
+                        const double* channels, bool valid, int64_t filter_ns) {
+  MOCAP_CHECK(!pending_.empty() && meta.index >= pending_.front().index &&
+              meta.index <= pending_.back().index);
+  Pending& pending = pending_[static_cast<size_t>(meta.index - pending_.front().index)];
+  pb::Frame& frame = pending.out->frame;
+  pb::SubjectPose* pose = frame.add_subjects();
+  pose->set_subject(track.name());
+  track.encoder().Encode(channels, pose);
   pose->set_tracking(valid ? meta.tracking : pb::TRACKING_LOST);
   pose->set_views(meta.views);
   pose->set_reprojection_error_px(meta.reprojection_error_px);
   pose->set_ik_cost(meta.ik_cost);
-  pose->set_skeleton_revision(skeleton_revision_);
+  pose->set_skeleton_revision(track.skeleton_revision());
   auto* confidence = pose->mutable_joint_confidence();
   const int n = setup_.skeleton->num_joints();
   confidence->Resize(n, 0.0f);
   for (int j = 0; j < n; ++j) confidence->Set(j, valid ? meta.joint_confidence[j] : 0.0f);
+  track.last_frame_number = meta.frame_number;
+  pending.filter_ns += filter_ns;
+  if (single_) {  // the frame's figures are the subject's
+    pending.assembly_ns = meta.assembly_ns;
+    pending.triangulate_ns = meta.triangulate_ns;
+    pending.last_received_ns = meta.last_received_ns;
+    pending.ik_ns = meta.ik_ns;
+    pending.ready_ns = meta.ready_ns;
+  }
+}
 
-  const int64_t now = MonotonicNs();
-  pb::StageLatency* latency = frame.mutable_latency();
-  latency->set_assembly_ns(meta.assembly_ns);
-  latency->set_triangulate_ns(meta.triangulate_ns);
-  latency->set_ik_ns(meta.ik_ns);
-  latency->set_filter_ns(filter_ns);
-  latency->set_lookahead_ns(std::max<int64_t>(0, now - meta.ready_ns - filter_ns));
-  latency->set_queue_ns(0);
-  latency->set_pipeline_ns(0);
-  out->last_arrival_ns = meta.last_received_ns;
-  emit_(std::move(out));
+void Processor::Release(bool all) {
+  int64_t held = std::numeric_limits<int64_t>::max();
+  if (!all) {
+    if (single_) held = single_->OldestHeldIndex();
+    for (const auto& [id, track] : subjects_) held = std::min(held, track->OldestHeldIndex());
+  }
+  while (!pending_.empty() && pending_.front().index < held) {
+    Pending p = std::move(pending_.front());
+    pending_.pop_front();
+    pb::Frame& frame = p.out->frame;
+    // One person: a frame its filter discarded (a reset) never goes out. Several: every frame
+    // does, with whoever is in it (maybe nobody).
+    if (single_ && frame.subjects_size() == 0) {
+      spare_.push_back(std::move(p.out));
+      continue;
+    }
+    auto* subjects = frame.mutable_subjects();
+    for (int i = 1; i < subjects->size(); ++i)
+      for (int j = i; j > 0 && NaturalLess(subjects->Get(j).subject(), subjects->Get(j - 1).subject()); --j)
+        subjects->SwapElements(j, j - 1);
+    frame.set_sequence(++sequence_);
+    const int64_t now = MonotonicNs();
+    pb::StageLatency* latency = frame.mutable_latency();
+    latency->set_assembly_ns(p.assembly_ns);
+    latency->set_triangulate_ns(p.triangulate_ns);
+    latency->set_ik_ns(p.ik_ns);
+    latency->set_filter_ns(p.filter_ns);
+    latency->set_lookahead_ns(std::max<int64_t>(0, now - p.ready_ns - p.filter_ns));
+    latency->set_queue_ns(0);
+    latency->set_pipeline_ns(0);
+    p.out->last_arrival_ns = p.last_received_ns;
+    emit_(std::move(p.out));
+  }
 }
 
 }  // namespace mocap

@@ -5,6 +5,11 @@
 //   camera frames -> FrameAssembler -> Triangulator -> IK -> PoseFilter -> pb::Frame
 //   poses (bvh source) -----------------------------------> PoseFilter -> pb::Frame
 //
+// Several people (tracking.max_subjects > 1): the PeopleTracker finds and follows them, and
+// each subject has its own IK and filter (a SubjectTrack); a frame goes out once every
+// subject's filter has let it go, carrying every subject tracked in it, and the subjects that
+// appear or are lost come with the frame (OutputFrame.skeletons / events).
+//
 // Deterministic: the same events at the same clock values give the same frames, whatever
 // thread runs it and however fast. Time only enters through the clock values the caller passes
 // (never the wall clock, except for the latency figures, which are not part of the pose).
@@ -13,12 +18,16 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <functional>
+#include <deque>
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "capture/calibration.h"
 #include "capture/frame_assembler.h"
+#include "capture/people_tracker.h"
 #include "ik/keypoint_map.h"
 #include "ik/skeleton.h"
 #include "service/config.h"
@@ -27,10 +36,11 @@
 #include "service/pipeline/pose_filter.h"
 #include "service/output/skeleton_wire.h"
 #include "service/pipeline/stats.h"
+#include "service/pipeline/subject_track.h"
 
 namespace mocap {
 
-class IkStage;
+class PeopleTracker;
 class Triangulator;
 
 using FrameSink = std::function<void(std::unique_ptr<OutputFrame>)>;
@@ -55,6 +65,15 @@ struct ProcessorSetup {
   int assembly_max_pending = 16;
   TriangulationConfig triangulation;
   IkConfig ik;
+  // Several people when max_subjects > 1: subjects named name_prefix + id (subject_1, ...),
+  // each with the skeleton's definition (humanoid_bones per joint of the skeleton).
+  PeopleTrackerConfig tracking = [] {
+    PeopleTrackerConfig one;
+    one.max_subjects = 1;
+    return one;
+  }();
+  std::string subject_prefix = "subject_";
+  std::vector<std::string> humanoid_bones;
   // The skeleton's rest pose (its file's first frame; empty: zero rotations): where the IK
   // starts, and what it keeps where the keypoints leave a rotation free (e.g. the twist of
   // the spine between the hips and the shoulders), so the joint angles look like the motion
@@ -75,65 +94,75 @@ class Processor {
   // Lets time pass without input: camera sets whose timeout passed go out. Only call it with
   // a clock no later than the arrival of any event not processed yet.
   void Tick(int64_t clock_ns);
-  // The input ended: emits what is still held back (pending camera sets, lookahead).
+  // The input ended: emits what is still held back (pending camera sets, lookahead). Subjects
+  // still tracked are not announced lost (no frame follows their last).
   void Flush();
 
   uint64_t sequence() const { return sequence_; }
-  int lookahead() const { return filter_->lookahead(); }
+  int lookahead() const { return lookahead_; }
   const std::string& filter_name() const { return filter_name_; }
   // When the oldest pending camera set times out (for the caller's idle wake-ups).
   std::optional<int64_t> NextDeadline() const;
+  // Several people (setup.tracking.max_subjects > 1): the tracker, else null.
+  const PeopleTracker* people_tracker() const { return people_.get(); }
 
  private:
-  // What is known about a frame while it waits in the filter.
-  struct Meta {
-    int64_t frame_number = 0;
-    int64_t capture_time_ns = 0;
-    int64_t last_received_ns = 0;  // monotonic, for latency figures
-    int64_t ready_ns = 0;          // monotonic when the solve finished
-    int64_t assembly_ns = 0, triangulate_ns = 0, ik_ns = 0;
-    uint32_t views = 0;
-    float reprojection_error_px = 0, ik_cost = 0;
-    pb::TrackingState tracking = pb::TRACKING_OK;
-    std::vector<float> joint_confidence;
+  // A frame whose subjects' filters have not all let it go yet.
+  struct Pending {
+    int64_t index = 0;
+    std::unique_ptr<OutputFrame> out;
+    int64_t assembly_ns = 0, triangulate_ns = 0;
+    int64_t ik_ns = 0, filter_ns = 0;  // over its subjects
+    int64_t ready_ns = 0;              // monotonic: its last subject's solve finished
+    int64_t last_received_ns = 0;      // monotonic: its last camera frame (or pose) received
   };
 
   void DrainAssembler(int64_t clock_ns);
   void ProcessSet(const FrameSet& set, int64_t clock_ns);
-  void PushPose(const Meta& meta, const double* channels, bool reset);
-  void EmitFiltered(const double* channels, bool valid, int64_t index, int64_t filter_ns);
-  Meta& NextMeta();
+  void ProcessPeople(const FrameSet& set, int64_t clock_ns);
+  // When the last view of `set` was received (monotonic).
+  int64_t LastReceivedNs(const FrameSet& set, int64_t fallback_ns) const;
+  // Solves one subject's IK on `points` (null: not found this frame) into its next metadata
+  // slot and pushes the pose.
+  void SolveAndPush(SubjectTrack& track, const KeypointFrame3D* points, const FrameSet& set,
+                    int64_t clock_ns, int64_t start, int64_t triangulated);
+  Pending& BeginFrame(int64_t frame_number, int64_t capture_time_ns);
+  // A subject's filtered frame: its pose goes into that frame's message.
+  void AddPose(SubjectTrack& track, const SubjectFrameMeta& meta, const double* channels,
+               bool valid, int64_t filter_ns);
+  // Publishes every pending frame no subject still holds; `all`: every pending frame.
+  void Release(bool all);
+  void EndSubject(int id);
+  std::string SubjectName(int id) const;
 
   ProcessorSetup setup_;
   PipelineStatsCollector* stats_;
   FrameSource acquire_;
   FrameSink emit_;
-  std::unique_ptr<PoseFilter> filter_;
   std::string filter_name_;
-  uint64_t filter_dropped_ = 0;  // frames a filter reset discarded (never published)
-  PoseEncoder encoder_;
-  std::vector<double> filtered_;
-  std::vector<Meta> ring_;  // metadata of frames held by the filter, FIFO
-  size_t ring_head_ = 0, ring_size_ = 0;
-  int64_t ring_head_index_ = 0;  // filter input index of ring_[ring_head_]
-  int64_t inputs_ = 0;           // frames pushed into the filter
+  int lookahead_ = 0;
   uint64_t sequence_ = 0;
-  uint32_t skeleton_revision_ = 1;
+  pb::SkeletonDef skeleton_def_;  // several people: the definition each subject gets
+  std::unique_ptr<SubjectTrack> single_;  // one person: the subject
+  std::map<int, std::unique_ptr<SubjectTrack>> subjects_;  // several people: by subject id
+  std::deque<Pending> pending_;
+  std::vector<std::unique_ptr<OutputFrame>> spare_;  // frames that went out empty
+  int64_t next_index_ = 0;
+  SubjectTrack::PoseSink sink_;
+  SubjectTrack* sink_track_ = nullptr;
 
   // Camera path.
   std::unique_ptr<FrameAssembler> assembler_;
   std::unique_ptr<Triangulator> triangulator_;
-  std::unique_ptr<IkStage> ik_;
+  std::unique_ptr<PeopleTracker> people_;
   AssemblerStats assembler_seen_;  // counts already added to stats_
   FrameSet set_;
   KeypointFrame3D points_;
   std::vector<Eigen::Vector3d> keypoints_m_;
   std::vector<double> weights_;
-  std::vector<double> channels_;
   std::vector<std::vector<int>> joint_keypoints_;  // per joint: keypoints bound in its subtree
   int bound_keypoints_ = 0;
   int64_t received_minus_clock_ns_ = 0;
-  bool tracking_ = false;
 };
 
 }  // namespace mocap

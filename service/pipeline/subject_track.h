@@ -1,0 +1,87 @@
+// One subject's stages behind the processor: its IK (warm-started from its own last pose), its
+// temporal filter and the frames that filter holds, and its wire encoder (quaternion signs kept
+// continuous). The single-person processor has one; with several people, one per tracked
+// subject, made when the subject appears and dropped when it is lost.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ik/span.h"
+#include "mocap.pb.h"
+#include "service/output/skeleton_wire.h"
+#include "service/pipeline/pose_filter.h"
+
+namespace mocap {
+
+class IkStage;
+struct ProcessorSetup;
+
+// What is known about one of a subject's frames while it waits in the filter.
+struct SubjectFrameMeta {
+  int64_t index = 0;  // the processor's frame index (every processed set counts one)
+  int64_t frame_number = 0;
+  int64_t capture_time_ns = 0;
+  int64_t last_received_ns = 0;  // monotonic, for latency figures
+  int64_t ready_ns = 0;          // monotonic when the solve finished
+  int64_t assembly_ns = 0, triangulate_ns = 0, ik_ns = 0;
+  uint32_t views = 0;
+  float reprojection_error_px = 0, ik_cost = 0;
+  pb::TrackingState tracking = pb::TRACKING_OK;
+  std::vector<float> joint_confidence;
+};
+
+class SubjectTrack {
+ public:
+  // A filtered frame: its metadata, channel values, whether the filter had a valid pose, and
+  // the filter's compute time.
+  using PoseSink = std::function<void(const SubjectFrameMeta& meta, const double* channels,
+                                      bool valid, int64_t filter_ns)>;
+
+  // `with_ik`: the camera path (an IK stage from the setup's keypoint map and options).
+  // Throws InputError when the filter or the IK cannot be built.
+  SubjectTrack(const ProcessorSetup& setup, std::string name, bool with_ik);
+  ~SubjectTrack();
+
+  const std::string& name() const { return name_; }
+  IkStage* ik() { return ik_.get(); }
+  PoseFilter& filter() { return *filter_; }
+  std::vector<double>& channels() { return channels_; }  // the IK's output buffer
+  // The slot the next frame's metadata goes in (fill it, then Push).
+  SubjectFrameMeta& NextMeta();
+  // Pushes the frame whose metadata NextMeta() holds; ready frames go to `sink`. `reset`: the
+  // subject was re-acquired: what the filter holds comes out first, then a new segment starts.
+  void Push(const double* channels, bool reset, const PoseSink& sink);
+  // Emits every frame still held.
+  void Flush(const PoseSink& sink);
+  // The processor index of the oldest frame held (INT64_MAX when none is).
+  int64_t OldestHeldIndex() const;
+
+  PoseEncoder& encoder() { return encoder_; }
+  uint32_t skeleton_revision() const { return skeleton_revision_; }
+  // Whether the last solve tracked (so the next ok solve is not "initializing").
+  bool tracking = false;
+  int64_t inputs() const { return inputs_; }
+  int64_t last_frame_number = -1;  // of the last frame emitted
+
+ private:
+  void Emit(const double* channels, bool valid, int64_t index, int64_t filter_ns,
+            const PoseSink& sink);
+
+  std::string name_;
+  std::unique_ptr<PoseFilter> filter_;
+  std::unique_ptr<IkStage> ik_;
+  PoseEncoder encoder_;
+  std::vector<double> filtered_;
+  std::vector<double> channels_;
+  std::vector<SubjectFrameMeta> ring_;  // metadata of frames held by the filter, FIFO
+  size_t ring_head_ = 0, ring_size_ = 0;
+  int64_t ring_head_index_ = 0;  // filter input index of ring_[ring_head_]
+  int64_t inputs_ = 0;           // frames pushed into the filter
+  uint32_t skeleton_revision_ = 1;
+};
+
+}  // namespace mocap
