@@ -212,6 +212,23 @@ void ReadTriangulation(ConfigNode n, TriangulationConfig* c) {
   n.CheckKnown();
 }
 
+void ReadTracking(ConfigNode n, TrackingConfig* c) {
+  n.GetInt("max_subjects", &c->max_subjects, 1, 64);
+  n.GetString("name_prefix", &c->name_prefix);
+  n.GetInt("confirm_frames", &c->confirm_frames, 1, 1000);
+  n.GetInt("tentative_max_misses", &c->tentative_max_misses, 0, 1000);
+  n.GetInt("drop_frames", &c->drop_frames, 1, 100000);
+  n.GetDouble("reacquire_s", &c->reacquire_s, 0, 3600);
+  n.GetDouble("reacquire_radius_m", &c->reacquire_radius_m, 0, 100);
+  n.GetInt("min_views", &c->min_views, 2, 32);
+  n.GetInt("min_keypoints", &c->min_keypoints, 3, 1000);
+  n.GetDouble("gate_m", &c->gate_m, 1e-3, 10);
+  n.GetDouble("gate_growth_m", &c->gate_growth_m, 0, 10);
+  n.GetDouble("pair_gate_m", &c->pair_gate_m, 1e-3, 10);
+  n.GetDouble("duplicate_radius_m", &c->duplicate_radius_m, 0, 10);
+  n.CheckKnown();
+}
+
 void ReadIk(ConfigNode n, IkConfig* c) {
   n.GetChoice("robust_loss", &c->robust_loss, {"huber", "cauchy", "none"});
   n.GetDouble("loss_scale_m", &c->loss_scale_m, 1e-4, 10);
@@ -317,6 +334,7 @@ void ReadConfig(const YAML::Node& root, const std::string& source, const std::st
   ReadInput(n.Child("input"), &config->input);
   ReadSkeleton(n.Child("skeleton"), &config->skeleton);
   ReadTriangulation(n.Child("triangulation"), &config->triangulation);
+  ReadTracking(n.Child("tracking"), &config->tracking);
   ReadIk(n.Child("ik"), &config->ik);
   ReadFilter(n.Child("filter"), &config->filter);
   ReadPublish(n.Child("publish"), &config->publish);
@@ -423,6 +441,24 @@ std::string ProcessingConfigYaml(const Config& c) {
       << c.triangulation.max_reprojection_error_px;
   out << YAML::Key << "min_views" << YAML::Value << c.triangulation.min_views;
   out << YAML::EndMap;
+  if (c.tracking.max_subjects > 1) {  // sessions of one person stay as they were
+    const TrackingConfig& t = c.tracking;
+    out << YAML::Key << "tracking" << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "max_subjects" << YAML::Value << t.max_subjects;
+    out << YAML::Key << "name_prefix" << YAML::Value << t.name_prefix;
+    out << YAML::Key << "confirm_frames" << YAML::Value << t.confirm_frames;
+    out << YAML::Key << "tentative_max_misses" << YAML::Value << t.tentative_max_misses;
+    out << YAML::Key << "drop_frames" << YAML::Value << t.drop_frames;
+    out << YAML::Key << "reacquire_s" << YAML::Value << t.reacquire_s;
+    out << YAML::Key << "reacquire_radius_m" << YAML::Value << t.reacquire_radius_m;
+    out << YAML::Key << "min_views" << YAML::Value << t.min_views;
+    out << YAML::Key << "min_keypoints" << YAML::Value << t.min_keypoints;
+    out << YAML::Key << "gate_m" << YAML::Value << t.gate_m;
+    out << YAML::Key << "gate_growth_m" << YAML::Value << t.gate_growth_m;
+    out << YAML::Key << "pair_gate_m" << YAML::Value << t.pair_gate_m;
+    out << YAML::Key << "duplicate_radius_m" << YAML::Value << t.duplicate_radius_m;
+    out << YAML::EndMap;
+  }
   out << YAML::Key << "ik" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "robust_loss" << YAML::Value << c.ik.robust_loss;
   out << YAML::Key << "loss_scale_m" << YAML::Value << c.ik.loss_scale_m;
@@ -472,6 +508,7 @@ void ApplyProcessingConfig(const std::string& yaml, const std::string& source, C
   config->skeleton.units = recorded.skeleton.units;
   config->skeleton.humanoid_bones = recorded.skeleton.humanoid_bones;
   config->triangulation = recorded.triangulation;
+  config->tracking = recorded.tracking;
   config->ik = recorded.ik;
   config->filter = recorded.filter;
 }
@@ -556,6 +593,21 @@ void CheckConfig(const Config& c) {
   if (c.skeleton.keypoint_map.empty() && c.input.source != SourceKind::kBvh &&
       c.input.source != SourceKind::kReplay)
     fail("skeleton.keypoint_map", "required");
+  if (c.tracking.max_subjects > 1) {
+    if (c.input.source == SourceKind::kBvh)
+      fail("tracking.max_subjects", "needs camera input: input.source bvh has one subject");
+    if (c.tracking.name_prefix.empty() ||
+        c.tracking.name_prefix.find_first_not_of(
+            "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.") !=
+            std::string::npos)
+      fail("tracking.name_prefix", "'" + c.tracking.name_prefix +
+                                       "' must be letters, digits, '_', '-' or '.'");
+    try {
+      c.tracking.Check();
+    } catch (const InputError& e) {
+      fail("tracking", e.what());
+    }
+  }
   if (c.filter.kind == "model" && c.filter.model.empty())
     fail("filter.model", "required with filter.kind: model");
   if (c.publish.data_endpoint == c.publish.control_endpoint &&

@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include "capture/people_tracker.h"
+
 #include "capture/synth_noise.h"
 
 namespace mocap {
@@ -116,6 +118,14 @@ struct TriangulationConfig {
   int min_views = 2;
 };
 
+// Several people in the volume (capture/people_tracker.h): max_subjects > 1 turns the
+// association and tracking on, each subject named name_prefix + its id (subject_1, ...). The
+// default, 1, is the single-person pipeline (skeleton.subject names its one subject).
+struct TrackingConfig : PeopleTrackerConfig {
+  TrackingConfig() { max_subjects = 1; }
+  std::string name_prefix = "subject_";
+};
+
 struct IkConfig {
   std::string robust_loss = "huber";  // huber, cauchy or none
   double loss_scale_m = 0.03;         // where the robust kernel turns from quadratic
@@ -193,6 +203,7 @@ struct Config {
   InputConfig input;
   SkeletonConfig skeleton;
   TriangulationConfig triangulation;
+  TrackingConfig tracking;
   IkConfig ik;
   FilterConfig filter;
   PublishConfig publish;
@@ -215,7 +226,8 @@ const std::string& DefaultConfigYaml();
 void CheckConfig(const Config& config);
 
 // The settings that decide what the processing stages compute (input.layout and assembly,
-// skeleton.subject / world_up / units / humanoid_bones, triangulation, ik, filter) as YAML, and
+// skeleton.subject / world_up / units / humanoid_bones, triangulation, tracking, ik, filter) as
+// YAML, and
 // back: a recording stores them so its replay computes exactly what the recording daemon did.
 // Doubles are written with 17 significant digits (exact round trip).
 std::string ProcessingConfigYaml(const Config& config);

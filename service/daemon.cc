@@ -96,6 +96,8 @@ Daemon::Daemon(Config config)
     setup.assembly_max_pending = config_.input.assembly_max_pending;
     setup.triangulation = config_.triangulation;
     setup.ik = config_.ik;
+    setup.tracking = config_.tracking;
+    setup.humanoid_bones = bones;
   }
   setup_ = std::make_unique<ProcessorSetup>(setup);
   processor_ = std::make_unique<Processor>(
@@ -120,7 +122,8 @@ Daemon::Daemon(Config config)
   cs->set_up(pb::CoordinateSystem::AXIS_Y);
   cs->set_unit_m(1.0);
   info_.set_software_version(MOCAP_VERSION);
-  info_.add_subjects(config_.skeleton.subject);
+  // Several people: subjects come and go with the frames (OutputFrame.skeletons / events).
+  if (!several_people()) info_.add_subjects(config_.skeleton.subject);
   info_.set_source(source_->name());
   info_.set_lookahead_frames(processor_->lookahead());
   info_.set_filter(processor_->filter_name());
@@ -152,7 +155,7 @@ void Daemon::Start() {
   start_real_ns_ = RealtimeNs();
   info_.set_start_time_ns(start_real_ns_);
   publisher_->SetInfo(info_);
-  publisher_->SetSkeleton(skeleton_def_);
+  if (!several_people()) publisher_->SetSkeleton(skeleton_def_);
   if (config_.recording.enabled) {
     std::string error;
     if (!recorder_)
@@ -164,7 +167,7 @@ void Daemon::Start() {
   started_ = true;
   if (viewer_) {
     viewer_->SetInfo(info_);
-    viewer_->SetSkeleton(skeleton_def_);
+    if (!several_people()) viewer_->SetSkeleton(skeleton_def_);
     viewer_->Start();
     publisher_->SetFrameTap(viewer_.get());
     spdlog::info("viewer: {}", viewer_->url());

@@ -71,6 +71,10 @@ class Daemon : public ControlHandler {
   // What the processing stages were built from (its pointers point into this daemon): `mocap
   // bench` builds its own Processor from it, so it measures what mocapd runs.
   const ProcessorSetup& processor_setup() const { return *setup_; }
+  // tracking.max_subjects > 1 with camera input: subjects come and go while it runs.
+  bool several_people() const {
+    return config_.tracking.max_subjects > 1 && config_.input.source != SourceKind::kBvh;
+  }
   // Replays (input.source: replay) compare what they produce with the recorded outputs.
   const ReplayVerifier* verifier() const { return verifier_.get(); }
   // The live viewer (nullptr when viewer.listen is "").

@@ -83,7 +83,7 @@ std::optional<int64_t> Processor::NextDeadline() const {
 }
 
 std::string Processor::SubjectName(int id) const {
-  return setup_.subject_prefix + std::to_string(id);
+  return setup_.tracking.name_prefix + std::to_string(id);
 }
 
 Processor::Pending& Processor::BeginFrame(int64_t frame_number, int64_t capture_time_ns) {
@@ -215,6 +215,7 @@ void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
     event.set_subject(track->name());
     event.set_kind(pb::SubjectEvent::APPEARED);
     event.set_frame_number(set.frame_number);
+    track->first_index = pending.index;
     subjects_[id] = std::move(track);
   }
   for (const TrackedSubject& s : people_->subjects()) {
@@ -240,7 +241,9 @@ void Processor::EndSubject(int id) {
   SubjectTrack& track = *it->second;
   sink_track_ = &track;
   track.Flush(sink_);
-  // After the last frame that carries it: the frame begun last carries it no more.
+  // It is in every frame up to the one begun last, which carries it no more.
+  for (size_t i = 0; i + 1 < pending_.size(); ++i) HoldIn(track, &pending_[i]);
+  if (pending_.size() >= 2) track.last_frame_number = pending_[pending_.size() - 2].out->frame.frame_number();
   pb::SubjectEvent& event = pending_.back().out->events.emplace_back();
   event.set_instance_id(setup_.instance_id);
   event.set_subject(track.name());
@@ -350,6 +353,7 @@ void Processor::AddPose(SubjectTrack& track, const SubjectFrameMeta& meta,
   confidence->Resize(n, 0.0f);
   for (int j = 0; j < n; ++j) confidence->Set(j, valid ? meta.joint_confidence[j] : 0.0f);
   track.last_frame_number = meta.frame_number;
+  if (!single_) track.last_pose = *pose;
   pending.filter_ns += filter_ns;
   if (single_) {  // the frame's figures are the subject's
     pending.assembly_ns = meta.assembly_ns;
@@ -358,6 +362,19 @@ void Processor::AddPose(SubjectTrack& track, const SubjectFrameMeta& meta,
     pending.ik_ns = meta.ik_ns;
     pending.ready_ns = meta.ready_ns;
   }
+}
+
+void Processor::HoldIn(const SubjectTrack& track, Pending* pending) const {
+  if (track.first_index < 0 || track.first_index > pending->index) return;
+  pb::Frame& frame = pending->out->frame;
+  for (const pb::SubjectPose& pose : frame.subjects())
+    if (pose.subject() == track.name()) return;
+  pb::SubjectPose* held = frame.add_subjects();
+  *held = track.last_pose;
+  held->set_subject(track.name());
+  held->set_tracking(pb::TRACKING_LOST);
+  held->set_views(0);
+  for (int j = 0; j < held->joint_confidence_size(); ++j) held->set_joint_confidence(j, 0.0f);
 }
 
 void Processor::Release(bool all) {
@@ -376,6 +393,9 @@ void Processor::Release(bool all) {
       spare_.push_back(std::move(p.out));
       continue;
     }
+    // Several people: a subject is in every frame from its first until it is lost. Frames its
+    // filter dropped (a long gap) hold its last pose, lost.
+    for (const auto& [id, track] : subjects_) HoldIn(*track, &p);
     auto* subjects = frame.mutable_subjects();
     for (int i = 1; i < subjects->size(); ++i)
       for (int j = i; j > 0 && NaturalLess(subjects->Get(j).subject(), subjects->Get(j - 1).subject()); --j)

@@ -65,14 +65,9 @@ struct ProcessorSetup {
   int assembly_max_pending = 16;
   TriangulationConfig triangulation;
   IkConfig ik;
-  // Several people when max_subjects > 1: subjects named name_prefix + id (subject_1, ...),
-  // each with the skeleton's definition (humanoid_bones per joint of the skeleton).
-  PeopleTrackerConfig tracking = [] {
-    PeopleTrackerConfig one;
-    one.max_subjects = 1;
-    return one;
-  }();
-  std::string subject_prefix = "subject_";
+  // Several people when tracking.max_subjects > 1: subjects named tracking.name_prefix + id
+  // (subject_1, ...), each with the skeleton's definition (humanoid_bones: per joint).
+  TrackingConfig tracking;
   std::vector<std::string> humanoid_bones;
   // The skeleton's rest pose (its file's first frame; empty: zero rotations): where the IK
   // starts, and what it keeps where the keypoints leave a rotation free (e.g. the twist of
@@ -130,6 +125,9 @@ class Processor {
   // A subject's filtered frame: its pose goes into that frame's message.
   void AddPose(SubjectTrack& track, const SubjectFrameMeta& meta, const double* channels,
                bool valid, int64_t filter_ns);
+  // Several people: a subject missing from a frame after its first (its filter dropped the
+  // frame in a long gap) is put in it, holding its last pose, lost.
+  void HoldIn(const SubjectTrack& track, Pending* pending) const;
   // Publishes every pending frame no subject still holds; `all`: every pending frame.
   void Release(bool all);
   void EndSubject(int id);

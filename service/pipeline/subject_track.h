@@ -66,6 +66,8 @@ class SubjectTrack {
   bool tracking = false;
   int64_t inputs() const { return inputs_; }
   int64_t last_frame_number = -1;  // of the last frame emitted
+  int64_t first_index = -1;        // processor index of its first frame
+  pb::SubjectPose last_pose;       // the last pose emitted (held in frames its filter dropped)
 
  private:
   void Emit(const double* channels, bool valid, int64_t index, int64_t filter_ns,

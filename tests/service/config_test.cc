@@ -271,6 +271,35 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   EXPECT_FALSE(old_replay.input.assembly_adaptive_timeout);
 }
 
+TEST(Config, TrackingSeveralPeopleIsReadCheckedAndRecordedForReplay) {
+  EXPECT_EQ(DefaultConfig().tracking.max_subjects, 1);  // one person unless asked
+  const Config c = ParseConfig("tracking:\n  max_subjects: 3\n  drop_frames: 20\n  gate_m: 0.3\n",
+                               "people.yaml", ".");
+  EXPECT_EQ(c.tracking.max_subjects, 3);
+  EXPECT_EQ(c.tracking.drop_frames, 20);
+  EXPECT_EQ(c.tracking.gate_m, 0.3);
+  EXPECT_EQ(c.tracking.name_prefix, "subject_");
+  std::string e = ErrorOf("tracking:\n  max_subjects: 0\n");
+  EXPECT_NE(e.find("tracking.max_subjects"), std::string::npos) << e;
+  e = ErrorOf("tracking:\n  max_subjects: 2\n  min_views: 1\n");
+  EXPECT_NE(e.find("tracking.min_views"), std::string::npos) << e;
+  e = ErrorOf("tracking:\n  max_subjects: 2\n  name_prefix: 'a b'\n");
+  EXPECT_NE(e.find("'tracking.name_prefix'"), std::string::npos) << e;
+  e = ErrorOf("tracking:\n  max_subjects: 2\n  colour: red\n");
+  EXPECT_NE(e.find("tracking.colour"), std::string::npos) << e;
+  e = ErrorOf(
+      "input:\n  source: bvh\n  bvh:\n    clip: ${MOCAP_DATA}/clips/walk_normal.bvh\n"
+      "tracking:\n  max_subjects: 2\n");
+  EXPECT_NE(e.find("'tracking.max_subjects': needs camera input"), std::string::npos) << e;
+  // A replay tracks as the recording daemon did; sessions of one person carry no tracking.
+  Config replay = DefaultConfig();
+  EXPECT_EQ(ProcessingConfigYaml(replay).find("tracking"), std::string::npos);
+  ApplyProcessingConfig(ProcessingConfigYaml(c), "session.mcs", &replay);
+  EXPECT_EQ(replay.tracking.max_subjects, 3);
+  EXPECT_EQ(replay.tracking.drop_frames, 20);
+  EXPECT_EQ(ProcessingConfigYaml(replay), ProcessingConfigYaml(c));
+}
+
 TEST(Config, LocalEndpoints) {
   EXPECT_TRUE(IsLocalEndpoint("tcp://127.0.0.1:5570"));
   EXPECT_TRUE(IsLocalEndpoint("tcp://127.0.0.1:*"));

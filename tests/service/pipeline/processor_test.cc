@@ -1,0 +1,277 @@
+#include "service/pipeline/processor.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <random>
+#include <set>
+
+#include "capture/camera.h"
+#include "capture/synthetic_rig.h"
+#include "ik/fk.h"
+#include "ik/keypoint_map.h"
+#include "service/output/skeleton_wire.h"
+
+namespace mocap {
+namespace {
+
+constexpr double kFps = 30.0;
+
+// Performers playing the bundled walk (each from its own start frame) side by side in an
+// 8-camera ring, filmed exactly (plus 1 px of noise), each view's detections in a new order
+// every frame. Truth(p, f): performer p's 3D keypoints at frame f.
+class PeopleScene {
+ public:
+  struct Performer {
+    int start_frame = 0;
+    Eigen::Vector3d place_m = Eigen::Vector3d::Zero();  // where its mean root sits
+    int first = 0, last = 1 << 30;                      // frames it is in the volume
+  };
+
+  explicit PeopleScene(std::vector<Performer> performers) : performers_(std::move(performers)) {
+    motion_ = LoadSynthMotion(std::string(MOCAP_SOURCE_DIR) + "/data/" + kDefaultSynthClip,
+                              std::string(MOCAP_SOURCE_DIR) + "/data/" + kDefaultSynthKeypointMap);
+    RingRigConfig ring;
+    ring.radius_m = 5.0;
+    rig_ = MakeRingRig(ring);
+    // The clip's mean root on the floor, to move it to each performer's place.
+    const Motion& m = motion_.bvh.motion;
+    WorldPose world;
+    std::vector<Eigen::Vector3d> points;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    clip_.resize(m.num_frames);
+    for (int f = 0; f < m.num_frames; ++f) {
+      ForwardKinematics(motion_.bvh.skeleton, m.frame(f), &world);
+      KeypointsFromPose(motion_.map, world, &clip_[f]);
+      mean += world.position[0] * motion_.map.skeleton_unit_m / m.num_frames;
+    }
+    mean.y() = 0;
+    clip_centre_m_ = mean;
+  }
+
+  const Rig& rig() const { return rig_; }
+  const SynthMotion& motion() const { return motion_; }
+  int num_performers() const { return static_cast<int>(performers_.size()); }
+  bool InVolume(int p, int f) const { return f >= performers_[p].first && f <= performers_[p].last; }
+
+  std::vector<Eigen::Vector3d> Truth(int p, int f) const {
+    const int n = static_cast<int>(clip_.size());
+    std::vector<Eigen::Vector3d> points = clip_[(performers_[p].start_frame + f) % n];
+    for (Eigen::Vector3d& k : points) k += performers_[p].place_m - clip_centre_m_;
+    return points;
+  }
+
+  // The camera events of frame f, one per camera, with the performers in a shuffled order.
+  std::vector<InputEvent> Frame(int f) {
+    const KeypointLayout& layout = *motion_.map.layout;
+    const int K = layout.size();
+    std::vector<InputEvent> events(rig_.size());
+    std::normal_distribution<double> noise(0.0, 1.0);
+    std::vector<Eigen::Vector2d> px;
+    for (int c = 0; c < rig_.size(); ++c) {
+      std::vector<int> order;
+      for (int p = 0; p < num_performers(); ++p)
+        if (InVolume(p, f)) order.push_back(p);
+      std::shuffle(order.begin(), order.end(), rng_);
+      InputEvent& e = events[c];
+      e.kind = InputEvent::Kind::kCamera;
+      e.arrival_ns = e.received_ns = static_cast<int64_t>(f * 1e9 / kFps) + 1000 * c;
+      CameraFrame2D& view = e.camera;
+      view.camera = c;
+      view.frame_number = f;
+      view.capture_time_ns = static_cast<int64_t>(f * 1e9 / kFps);
+      view.arrival_time_ns = e.arrival_ns;
+      view.Resize(&layout, static_cast<int>(order.size()));
+      for (size_t i = 0; i < order.size(); ++i) {
+        const std::vector<Eigen::Vector3d> truth = Truth(order[i], f);
+        px.resize(truth.size());
+        ProjectPoints(rig_.cameras[c], truth, px);
+        for (int k = 0; k < K; ++k) {
+          const bool ok = std::isfinite(px[k].x()) && std::isfinite(truth[k].x());
+          view.person(static_cast<int>(i))[k] =
+              ok ? Keypoint2D{static_cast<float>(px[k].x() + noise(rng_)),
+                              static_cast<float>(px[k].y() + noise(rng_)), 0.9f}
+                 : Keypoint2D{};
+        }
+        view.track_ids[i] = 0;
+      }
+    }
+    return events;
+  }
+
+ private:
+  std::vector<Performer> performers_;
+  SynthMotion motion_;
+  Rig rig_;
+  std::vector<std::vector<Eigen::Vector3d>> clip_;
+  Eigen::Vector3d clip_centre_m_ = Eigen::Vector3d::Zero();
+  std::mt19937 rng_{7};
+};
+
+struct Published {
+  std::vector<pb::Frame> frames;
+  // In publication order: "skeleton:<name>", "appeared:<name>", "lost:<name>", "frame:<n>".
+  std::vector<std::string> order;
+};
+
+Published RunScene(PeopleScene& scene, int frames, int max_subjects, int lookahead = 4) {
+  ProcessorSetup setup;
+  setup.skeleton = &scene.motion().bvh.skeleton;
+  setup.unit_m = scene.motion().map.skeleton_unit_m;
+  setup.fps = kFps;
+  setup.filter.kind = "butterworth";
+  setup.filter.lookahead = lookahead;
+  setup.rig = &scene.rig();
+  setup.keypoint_map = &scene.motion().map;
+  setup.tracking.max_subjects = max_subjects;
+  setup.rest_channels.assign(scene.motion().bvh.motion.frame(0),
+                             scene.motion().bvh.motion.frame(0) +
+                                 scene.motion().bvh.skeleton.num_channels());
+  PipelineStatsCollector stats(8);
+  Published out;
+  Processor processor(
+      setup, &stats, [] { return std::make_unique<OutputFrame>(); },
+      [&](std::unique_ptr<OutputFrame> frame) {
+        for (const pb::SkeletonDef& def : frame->skeletons) out.order.push_back("skeleton:" + def.subject());
+        for (const pb::SubjectEvent& e : frame->events)
+          out.order.push_back(std::string(e.kind() == pb::SubjectEvent::APPEARED ? "appeared:" : "lost:") +
+                              e.subject());
+        out.order.push_back("frame:" + std::to_string(frame->frame.frame_number()));
+        out.frames.push_back(frame->frame);
+      });
+  for (int f = 0; f < frames; ++f)
+    for (const InputEvent& e : scene.Frame(f)) processor.Process(e, e.arrival_ns);
+  processor.Flush();
+  return out;
+}
+
+// Per frame and subject: the performer whose truth its forward-kinematics keypoints are
+// nearest (mean distance), and that distance.
+struct Identity {
+  int performer = -1;
+  double mean_error_m = 0;
+};
+Identity Identify(const PeopleScene& scene, const pb::SubjectPose& pose, int64_t f) {
+  const Skeleton& skeleton = scene.motion().bvh.skeleton;
+  static const pb::SkeletonDef def = SkeletonDefFromSkeleton(
+      skeleton, "x", scene.motion().map.skeleton_unit_m, std::vector<std::string>(skeleton.num_joints()));
+  LocalPose local;
+  WorldPose world;
+  EXPECT_TRUE(LocalPoseFromWire(skeleton, def, pose, 1.0 / scene.motion().map.skeleton_unit_m, &local));
+  ForwardKinematics(skeleton, local, &world);
+  std::vector<Eigen::Vector3d> points;
+  KeypointsFromPose(scene.motion().map, world, &points);
+  Identity best;
+  best.mean_error_m = 1e9;
+  for (int p = 0; p < scene.num_performers(); ++p) {
+    if (!scene.InVolume(p, static_cast<int>(f))) continue;
+    const std::vector<Eigen::Vector3d> truth = scene.Truth(p, static_cast<int>(f));
+    double sum = 0;
+    int n = 0;
+    for (size_t k = 0; k < points.size(); ++k) {
+      if (!std::isfinite(truth[k].x()) || !std::isfinite(points[k].x())) continue;
+      sum += (points[k] - truth[k]).norm();
+      ++n;
+    }
+    if (n > 0 && sum / n < best.mean_error_m) best = {p, sum / n};
+  }
+  return best;
+}
+
+TEST(ProcessorPeople, ThreePerformersBecomeThreeSubjectsThatKeepTheirNames) {
+  PeopleScene scene({{0, {-1.3, 0, -0.6}}, {25, {1.3, 0, -0.6}}, {50, {0, 0, 1.4}}});
+  const int frames = 60;
+  const Published out = RunScene(scene, frames, 4);
+  // Every frame goes out, in order, once.
+  ASSERT_EQ(static_cast<int>(out.frames.size()), frames);
+  for (int f = 0; f < frames; ++f) {
+    EXPECT_EQ(out.frames[f].frame_number(), f);
+    EXPECT_EQ(out.frames[f].sequence(), static_cast<uint64_t>(f + 1));
+  }
+  std::map<std::string, int> performer_of;
+  for (const pb::Frame& frame : out.frames) {
+    if (frame.frame_number() < 10) continue;  // confirmed by then
+    ASSERT_EQ(frame.subjects_size(), 3) << "frame " << frame.frame_number();
+    for (int i = 0; i < 3; ++i) {
+      const pb::SubjectPose& pose = frame.subjects(i);
+      EXPECT_EQ(pose.subject(), "subject_" + std::to_string(i + 1));
+      if (pose.tracking() == pb::TRACKING_LOST) continue;
+      const Identity who = Identify(scene, pose, frame.frame_number());
+      EXPECT_LT(who.mean_error_m, 0.05) << pose.subject() << " frame " << frame.frame_number();
+      auto [it, inserted] = performer_of.emplace(pose.subject(), who.performer);
+      EXPECT_EQ(it->second, who.performer) << pose.subject() << " changed performer at frame "
+                                           << frame.frame_number();
+    }
+  }
+  std::set<int> performers;
+  for (const auto& [name, p] : performer_of) performers.insert(p);
+  EXPECT_EQ(performers.size(), 3u);
+}
+
+TEST(ProcessorPeople, ASubjectsSkeletonAndAppearanceComeBeforeItsFirstFrameAndItsLossAfterItsLast) {
+  // Performer 1 walks out of the volume after frame 30.
+  PeopleScene scene({{0, {-1.2, 0, 0}}, {30, {1.2, 0, 0.3}, 0, 30}});
+  const Published out = RunScene(scene, 70, 4);
+  const auto at = [&](const std::string& entry) {
+    return std::find(out.order.begin(), out.order.end(), entry) - out.order.begin();
+  };
+  const auto first_frame_with = [&](const std::string& name) -> int64_t {
+    for (const pb::Frame& f : out.frames)
+      for (const pb::SubjectPose& p : f.subjects())
+        if (p.subject() == name) return f.frame_number();
+    return -1;
+  };
+  const auto last_frame_with = [&](const std::string& name) -> int64_t {
+    int64_t last = -1;
+    for (const pb::Frame& f : out.frames)
+      for (const pb::SubjectPose& p : f.subjects())
+        if (p.subject() == name) last = f.frame_number();
+    return last;
+  };
+  for (const std::string name : {"subject_1", "subject_2"}) {
+    const int64_t first = first_frame_with(name);
+    ASSERT_GE(first, 0) << name;
+    EXPECT_LT(at("skeleton:" + name), at("appeared:" + name));
+    EXPECT_LT(at("appeared:" + name), at("frame:" + std::to_string(first)));
+    if (first > 0) EXPECT_GT(at("appeared:" + name), at("frame:" + std::to_string(first - 1)));
+  }
+  // The subject that left: lost once, right after the last frame that carries it, which is
+  // a few frames (drop_frames) after it left.
+  const std::string gone = Identify(scene, out.frames[20].subjects(0), 20).performer == 1
+                               ? "subject_1"
+                               : "subject_2";
+  const int64_t last = last_frame_with(gone);
+  EXPECT_GE(last, 30);
+  EXPECT_LE(last, 30 + TrackingConfig{}.drop_frames + 1);
+  EXPECT_EQ(at("lost:" + gone), at("frame:" + std::to_string(last)) + 1);
+  // In every frame from its first to its last, lost from when it left.
+  for (const pb::Frame& f : out.frames) {
+    if (f.frame_number() < first_frame_with(gone) || f.frame_number() > last) continue;
+    bool carried = false;
+    for (const pb::SubjectPose& p : f.subjects()) {
+      if (p.subject() != gone) continue;
+      carried = true;
+      if (f.frame_number() > 31) EXPECT_EQ(p.tracking(), pb::TRACKING_LOST) << f.frame_number();
+    }
+    EXPECT_TRUE(carried) << "frame " << f.frame_number();
+  }
+  EXPECT_EQ(std::count(out.order.begin(), out.order.end(), "lost:" + gone), 1);
+  const std::string stays = gone == "subject_1" ? "subject_2" : "subject_1";
+  EXPECT_EQ(std::count(out.order.begin(), out.order.end(), "lost:" + stays), 0);
+  EXPECT_EQ(last_frame_with(stays), 69);
+}
+
+TEST(ProcessorPeople, OneSubjectModeNamesItsSubjectAndAnnouncesNothing) {
+  PeopleScene scene({{0, {0, 0, 0}}});
+  const Published out = RunScene(scene, 20, 1);
+  ASSERT_EQ(out.frames.size(), 20u);
+  for (const pb::Frame& f : out.frames) {
+    ASSERT_EQ(f.subjects_size(), 1);
+    EXPECT_EQ(f.subjects(0).subject(), "actor");
+  }
+  for (const std::string& entry : out.order) EXPECT_EQ(entry.rfind("frame:", 0), 0u) << entry;
+}
+
+}  // namespace
+}  // namespace mocap
