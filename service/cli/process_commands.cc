@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -17,6 +18,7 @@
 
 #include "capture/calibration.h"
 #include "capture/openpose_json.h"
+#include "capture/people_tracker.h"
 #include "capture/triangulation.h"
 #include "denoise/filters.h"
 #include "denoise/model.h"
@@ -46,13 +48,14 @@ struct ProcessArgs {
   double fps = 30;
   double twist_prior = 1e-3;
   int lookahead = 4;
+  int max_people = 1;  // > 1: association and tracking (capture/people_tracker.h), a BVH each
   std::string out_bvh, out_points;
 };
 
 // Which world axis is up, from the triangulated torso: the mean direction from the ankles'
 // (else the hips') midpoint to the shoulders' midpoint, snapped to the nearest signed axis.
 Eigen::Vector3d EstimateUp(const KeypointLayout& layout,
-                           const std::vector<std::vector<Eigen::Vector3d>>& points) {
+                           const std::vector<const std::vector<std::vector<Eigen::Vector3d>>*>& takes) {
   auto index = [&](const char* name) { return layout.Find(name); };
   const int ls = index("left_shoulder"), rs = index("right_shoulder");
   int la = index("left_ankle"), ra = index("right_ankle");
@@ -61,9 +64,11 @@ Eigen::Vector3d EstimateUp(const KeypointLayout& layout,
     throw InputError("--world-up", "layout " + layout.name +
                                        " has no shoulders and ankles: give --world-up y or z");
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (const std::vector<Eigen::Vector3d>& frame : points) {
-    const Eigen::Vector3d up = 0.5 * (frame[ls] + frame[rs]) - 0.5 * (frame[la] + frame[ra]);
-    if (up.allFinite() && up.norm() > 0.2) sum += up.normalized();
+  for (const std::vector<std::vector<Eigen::Vector3d>>* points : takes) {
+    for (const std::vector<Eigen::Vector3d>& frame : *points) {
+      const Eigen::Vector3d up = 0.5 * (frame[ls] + frame[rs]) - 0.5 * (frame[la] + frame[ra]);
+      if (up.allFinite() && up.norm() > 0.2) sum += up.normalized();
+    }
   }
   if (sum.norm() == 0)
     throw InputError("--world-up", "no frame shows the shoulders and the ankles: give --world-up");
@@ -142,50 +147,97 @@ ProcessInputs LoadInputs(const ProcessArgs& a) {
 // Triangulated keypoints of every frame number from the first to the last (a missing one is
 // a gap): NaN and weight 0 where missing.
 struct Take {
+  std::string subject;  // several people: its name ("subject_1", ...)
   int64_t first = 0, last = 0;
   int num_frames = 0;
   std::vector<std::vector<Eigen::Vector3d>> triangulated;  // per frame, per keypoint
   std::vector<std::vector<double>> weights;
 };
 
-Take Triangulate(const std::string& openpose, const Rig& rig, const KeypointLayout& layout) {
-  const OpenPoseFolders folders(openpose, rig, layout);
-  if (folders.frame_numbers().empty()) throw InputError(openpose, "no keypoint files");
-  Take take;
-  take.first = folders.frame_numbers().front();
-  take.last = folders.frame_numbers().back();
-  take.num_frames = static_cast<int>(take.last - take.first + 1);
-  take.triangulated.resize(take.num_frames);
-  take.weights.resize(take.num_frames);
-  const int num_keypoints = layout.size();
-  Triangulator triangulator(rig, layout);
+// Every frame number from the folders' first to their last through `per_frame`, with the
+// frame's views (present[c] false where camera c has no file for it) and a progress line.
+template <typename PerFrame>
+void ForEachFrameSet(const OpenPoseFolders& folders, const Rig& rig, int64_t first, int num_frames,
+                     const char* stage, PerFrame per_frame) {
   FrameSet set;
   set.views.resize(rig.size());
   set.present.assign(rig.size(), 0);
-  KeypointFrame3D points3d;
   ProgressBar progress;
   const auto start = std::chrono::steady_clock::now();
-  for (int f = 0; f < take.num_frames; ++f) {
-    set.frame_number = take.first + f;
+  for (int f = 0; f < num_frames; ++f) {
+    set.frame_number = first + f;
     set.num_present = 0;
     for (int c = 0; c < rig.size(); ++c) {
       set.present[c] = folders.Read(c, set.frame_number, &set.views[c]);
+      if (!set.present[c]) set.views[c].Resize(set.views[c].layout, 0);
       set.num_present += set.present[c];
     }
-    take.triangulated[f].assign(num_keypoints, Eigen::Vector3d::Constant(kNaN));
-    take.weights[f].assign(num_keypoints, 0.0);
-    if (set.num_present >= 2) {
-      triangulator.Triangulate(set, &points3d);
-      for (int k = 0; k < num_keypoints; ++k) {
-        if (!points3d.keypoints[k].valid()) continue;
-        take.triangulated[f][k] = points3d.keypoints[k].position_m;
-        take.weights[f][k] = points3d.keypoints[k].confidence;
-      }
-    }
-    progress.Update(f + 1, take.num_frames, Rate(f + 1, start), "frames/s", -1, "triangulate");
+    per_frame(f, set);
+    progress.Update(f + 1, num_frames, Rate(f + 1, start), "frames/s", -1, stage);
   }
   progress.Clear();
+}
+
+// An empty take over frames first..last (NaN, weight 0 everywhere).
+Take EmptyTake(int64_t first, int64_t last, int num_keypoints) {
+  Take take;
+  take.first = first;
+  take.last = last;
+  take.num_frames = static_cast<int>(last - first + 1);
+  take.triangulated.assign(take.num_frames,
+                           std::vector<Eigen::Vector3d>(num_keypoints, Eigen::Vector3d::Constant(kNaN)));
+  take.weights.assign(take.num_frames, std::vector<double>(num_keypoints, 0.0));
   return take;
+}
+
+void StoreFrame(const KeypointFrame3D& points3d, int f, Take* take) {
+  for (size_t k = 0; k < points3d.keypoints.size(); ++k) {
+    if (!points3d.keypoints[k].valid()) continue;
+    take->triangulated[f][k] = points3d.keypoints[k].position_m;
+    take->weights[f][k] = points3d.keypoints[k].confidence;
+  }
+}
+
+// One performer: the triangulator's choice of person per frame. Several (max_people > 1): the
+// people tracker's subjects, a take each (in id order), NaN where a subject is not tracked.
+std::vector<Take> Triangulate(const std::string& openpose, const Rig& rig,
+                              const KeypointLayout& layout, int max_people, double fps) {
+  const OpenPoseFolders folders(openpose, rig, layout);
+  if (folders.frame_numbers().empty()) throw InputError(openpose, "no keypoint files");
+  const int64_t first = folders.frame_numbers().front(), last = folders.frame_numbers().back();
+  const int num_frames = static_cast<int>(last - first + 1);
+  const int num_keypoints = layout.size();
+  Triangulator triangulator(rig, layout);
+  if (max_people <= 1) {
+    Take take = EmptyTake(first, last, num_keypoints);
+    KeypointFrame3D points3d;
+    ForEachFrameSet(folders, rig, first, num_frames, "triangulate", [&](int f, const FrameSet& set) {
+      if (set.num_present < 2) return;
+      triangulator.Triangulate(set, &points3d);
+      StoreFrame(points3d, f, &take);
+    });
+    return {std::move(take)};
+  }
+  PeopleTrackerConfig tracking;
+  tracking.max_subjects = max_people;
+  PeopleTracker tracker(&triangulator, fps, tracking);
+  std::map<int, Take> takes;
+  ForEachFrameSet(folders, rig, first, num_frames, "track people", [&](int f, const FrameSet& set) {
+    tracker.Update(set);
+    for (const TrackedSubject& s : tracker.subjects()) {
+      auto [it, added] = takes.try_emplace(s.id);
+      if (added) {
+        it->second = EmptyTake(first, last, num_keypoints);
+        it->second.subject = "subject_" + std::to_string(s.id);
+      }
+      if (s.seen) StoreFrame(s.keypoints, f, &it->second);
+    }
+  });
+  if (takes.empty())
+    throw InputError(openpose, "nobody was seen by two cameras consistently: no subject to write");
+  std::vector<Take> out;
+  for (auto& [id, take] : takes) out.push_back(std::move(take));
+  return out;
 }
 
 // The take's keypoints, frame-major, in a frame where the calibration's up is +Y (the
@@ -197,12 +249,9 @@ struct YUpTake {
   std::vector<double> weights;
 };
 
-YUpTake ToYUp(const ProcessArgs& a, const KeypointLayout& layout, const Take& take) {
+YUpTake ToYUp(const Eigen::Vector3d& up, const KeypointLayout& layout, const Take& take) {
   YUpTake out;
-  if (a.world_up == "auto")
-    out.up = EstimateUp(layout, take.triangulated);
-  else
-    out.up = a.world_up == "z" ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
+  out.up = up;
   out.yup_from_world =
       Eigen::Quaterniond::FromTwoVectors(out.up, Eigen::Vector3d::UnitY()).toRotationMatrix();
   const int num_keypoints = layout.size();
@@ -368,40 +417,80 @@ FilteredTake FilterTake(const ProcessArgs& a, const SolvedTake& solved, int num_
   return out;
 }
 
-// Per frame the triangulated and the fitted keypoints in the calibration's world, the IK's
-// status and its confidence per joint; returns the number of frames with fitted keypoints.
-int WritePoints(const std::string& path, const ProcessArgs& a, const ProcessInputs& in,
-                const Take& take, const YUpTake& points, const SolvedTake& solved,
-                const FilteredTake& filtered) {
+// One subject's take, processed: everything a BVH and the keypoint file are written from.
+struct ProcessedTake {
+  const Take* take = nullptr;
+  YUpTake points;
+  SolvedTake solved;
+  FilteredTake filtered;
+};
+
+// Per frame of `p`: the triangulated and the fitted keypoints in the calibration's world, the
+// IK's status and its confidence per joint (fitted keypoints null until the subject first
+// tracks, then held through IK failures). *fitted_frames counts the frames with fitted ones.
+std::vector<nlohmann::json> FramePoints(const ProcessInputs& in, const ProcessedTake& p,
+                                        int* fitted_frames) {
+  const Take& take = *p.take;
   const int num_keypoints = in.layout->size();
-  const int num_channels = solved.skeleton.num_channels();
-  nlohmann::json frames = nlohmann::json::array();
+  const int num_channels = p.solved.skeleton.num_channels();
+  const int num_joints = p.solved.skeleton.num_joints();
+  std::vector<nlohmann::json> frames;
   WorldPose world;
   std::vector<Eigen::Vector3d> fitted;
   bool tracking = false;
-  int fitted_frames = 0;
-  const int num_joints = solved.skeleton.num_joints();
-  nlohmann::json joints = nlohmann::json::array();
-  for (int j = 0; j < num_joints; ++j) joints.push_back(solved.skeleton.name(j));
+  *fitted_frames = 0;
   for (int f = 0; f < take.num_frames; ++f) {
-    tracking = tracking || solved.ok[f];
+    tracking = tracking || p.solved.ok[f];
     std::vector<Eigen::Vector3d> fitted_world(num_keypoints, Eigen::Vector3d::Constant(kNaN));
-    if (tracking) {  // held through IK failures once tracking started
-      ForwardKinematics(solved.skeleton,
-                        filtered.channels.data() + static_cast<size_t>(f) * num_channels, &world);
+    if (tracking) {
+      ForwardKinematics(p.solved.skeleton,
+                        p.filtered.channels.data() + static_cast<size_t>(f) * num_channels, &world);
       KeypointsFromPose(in.map, world, &fitted);
       for (int k = 0; k < num_keypoints; ++k)
-        fitted_world[k] = points.yup_from_world.transpose() * fitted[k];
-      ++fitted_frames;
+        fitted_world[k] = p.points.yup_from_world.transpose() * fitted[k];
+      ++*fitted_frames;
     }
-    const double* confidence = solved.joint_confidence.data() + static_cast<size_t>(f) * num_joints;
-    frames.push_back(
-        {{"frame", take.first + f},
-         {"triangulated_m", PointsJson(take.triangulated[f])},
-         {"fitted_m", PointsJson(fitted_world)},
-         {"ik", IkStatusName(solved.status[f])},
-         {"joint_confidence", std::vector<double>(confidence, confidence + num_joints)}});
+    const double* confidence =
+        p.solved.joint_confidence.data() + static_cast<size_t>(f) * num_joints;
+    frames.push_back({{"triangulated_m", PointsJson(take.triangulated[f])},
+                      {"fitted_m", PointsJson(fitted_world)},
+                      {"ik", IkStatusName(p.solved.status[f])},
+                      {"joint_confidence", std::vector<double>(confidence, confidence + num_joints)}});
   }
+  return frames;
+}
+
+// The keypoint file. One performer: each frame's fields at its top level. Several: each frame
+// lists the subjects tracked in it, {"subject", "triangulated_m", "fitted_m", ...} each.
+// Returns, per take, the number of frames with its fitted keypoints.
+std::vector<int> WritePoints(const std::string& path, const ProcessArgs& a, const ProcessInputs& in,
+                const std::vector<ProcessedTake>& takes) {
+  const Take& first = *takes.front().take;
+  std::vector<std::vector<nlohmann::json>> per_take;
+  std::vector<int> fitted(takes.size());
+  for (size_t t = 0; t < takes.size(); ++t) per_take.push_back(FramePoints(in, takes[t], &fitted[t]));
+  nlohmann::json frames = nlohmann::json::array();
+  for (int f = 0; f < first.num_frames; ++f) {
+    nlohmann::json frame = {{"frame", first.first + f}};
+    if (a.max_people <= 1) {
+      frame.update(per_take[0][f]);
+    } else {
+      nlohmann::json subjects = nlohmann::json::array();
+      for (size_t t = 0; t < takes.size(); ++t) {
+        const std::vector<double>& w = takes[t].take->weights[f];
+        const bool seen = std::any_of(w.begin(), w.end(), [](double x) { return x > 0; });
+        if (!seen) continue;  // not tracked in this frame
+        nlohmann::json entry = {{"subject", takes[t].take->subject}};
+        entry.update(per_take[t][f]);
+        subjects.push_back(std::move(entry));
+      }
+      frame["subjects"] = std::move(subjects);
+    }
+    frames.push_back(std::move(frame));
+  }
+  nlohmann::json joints = nlohmann::json::array();
+  const Skeleton& skeleton = takes.front().solved.skeleton;
+  for (int j = 0; j < skeleton.num_joints(); ++j) joints.push_back(skeleton.name(j));
   nlohmann::json doc = {{"fps", a.fps},
                         {"layout", in.layout->name},
                         {"joints", std::move(joints)},
@@ -410,42 +499,76 @@ int WritePoints(const std::string& path, const ProcessArgs& a, const ProcessInpu
   if (!file) throw InputError(path, "cannot write");
   file << doc.dump() << "\n";
   if (!file) throw InputError(path, "write failed");
-  return fitted_frames;
+  return fitted;
+}
+
+// "take.bvh" -> "take_subject_1.bvh" (several people), or the path itself (one).
+std::string SubjectPath(const std::string& path, const std::string& subject) {
+  if (subject.empty()) return path;
+  const size_t slash = path.find_last_of('/');
+  const size_t dot = path.find_last_of('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash))
+    return path + "_" + subject;
+  return path.substr(0, dot) + "_" + subject + path.substr(dot);
 }
 
 void RunProcess(const ProcessArgs& a) {
   const ProcessInputs in = LoadInputs(a);
-  const Take take = Triangulate(a.openpose, in.rig, *in.layout);
-  const YUpTake points = ToYUp(a, *in.layout, take);
-  const SolvedTake solved = SolveTake(a, in, points, take.num_frames);
-  const FilteredTake filtered = FilterTake(a, solved, take.num_frames);
-
-  // Outputs: the BVH (Y up, the skeleton's units) and the keypoints.
-  Motion motion;
-  motion.frame_time_s = 1.0 / a.fps;
-  motion.num_frames = take.num_frames;
-  motion.num_channels = solved.skeleton.num_channels();
-  motion.values = filtered.channels;
-  WriteBvh(a.out_bvh, solved.skeleton, motion);
-  const int fitted_frames = WritePoints(a.out_points, a, in, take, points, solved, filtered);
-
-  double scale_min = 1, scale_max = 1;
-  for (double s : solved.scales.bone_scale)
-    scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
-  const std::string streams = filtered.streams > 1
-                                  ? " (" + std::to_string(filtered.streams) + " interleaved " +
-                                        FormatFps(filtered.model_fps) + " fps streams)"
-                                  : "";
-  std::printf(
-      "process: %d frames (%lld..%lld) of %d cameras at %g fps; world up %s; bone scales "
-      "%.2f..%.2f (fit RMS %.1f mm over %d frames); IK failed on %d frames, partial fits on %d "
-      "(%d solved backward from the first full solve); filter %s, lookahead %d%s; fitted "
-      "keypoints on %d frames\n",
-      take.num_frames, static_cast<long long>(take.first), static_cast<long long>(take.last),
-      in.rig.size(), a.fps, AxisName(points.up), scale_min, scale_max,
-      1000 * solved.scales.rms_error_m, solved.scales.frames_used, solved.failures, solved.partial,
-      solved.backward, filtered.kind.c_str(), a.lookahead, streams.c_str(), fitted_frames);
-  std::printf("wrote %s and %s\n", a.out_bvh.c_str(), a.out_points.c_str());
+  const std::vector<Take> takes = Triangulate(a.openpose, in.rig, *in.layout, a.max_people, a.fps);
+  Eigen::Vector3d up = a.world_up == "z" ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
+  if (a.world_up == "auto") {
+    std::vector<const std::vector<std::vector<Eigen::Vector3d>>*> all;
+    for (const Take& t : takes) all.push_back(&t.triangulated);
+    up = EstimateUp(*in.layout, all);
+  }
+  std::vector<ProcessedTake> processed(takes.size());
+  std::vector<std::string> written;
+  for (size_t t = 0; t < takes.size(); ++t) {
+    ProcessedTake& p = processed[t];
+    const Take& take = takes[t];
+    p.take = &take;
+    p.points = ToYUp(up, *in.layout, take);
+    p.solved = SolveTake(a, in, p.points, take.num_frames);  // bone lengths of this performer
+    p.filtered = FilterTake(a, p.solved, take.num_frames);
+    // The BVH (Y up, the skeleton's units).
+    Motion motion;
+    motion.frame_time_s = 1.0 / a.fps;
+    motion.num_frames = take.num_frames;
+    motion.num_channels = p.solved.skeleton.num_channels();
+    motion.values = p.filtered.channels;
+    written.push_back(SubjectPath(a.out_bvh, take.subject));
+    WriteBvh(written.back(), p.solved.skeleton, motion);
+  }
+  const std::vector<int> fitted_frames = WritePoints(a.out_points, a, in, processed);
+  for (size_t t = 0; t < takes.size(); ++t) {
+    const ProcessedTake& p = processed[t];
+    const Take& take = takes[t];
+    double scale_min = 1, scale_max = 1;
+    for (double s : p.solved.scales.bone_scale)
+      scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
+    const std::string streams = p.filtered.streams > 1
+                                    ? " (" + std::to_string(p.filtered.streams) + " interleaved " +
+                                          FormatFps(p.filtered.model_fps) + " fps streams)"
+                                    : "";
+    int tracked = 0;
+    for (const std::vector<double>& w : take.weights)
+      tracked += std::any_of(w.begin(), w.end(), [](double x) { return x > 0; });
+    const std::string who =
+        take.subject.empty() ? "" : take.subject + " (tracked on " + std::to_string(tracked) + " frames): ";
+    std::printf(
+        "process: %s%d frames (%lld..%lld) of %d cameras at %g fps; world up %s; bone scales "
+        "%.2f..%.2f (fit RMS %.1f mm over %d frames); IK failed on %d frames, partial fits on %d "
+        "(%d solved backward from the first full solve); filter %s, lookahead %d%s; fitted "
+        "keypoints on %d frames\n",
+        who.c_str(), take.num_frames, static_cast<long long>(take.first),
+        static_cast<long long>(take.last), in.rig.size(), a.fps, AxisName(up), scale_min,
+        scale_max, 1000 * p.solved.scales.rms_error_m, p.solved.scales.frames_used,
+        p.solved.failures, p.solved.partial, p.solved.backward, p.filtered.kind.c_str(),
+        a.lookahead, streams.c_str(), fitted_frames[t]);
+  }
+  std::string files;
+  for (size_t i = 0; i < written.size(); ++i) files += (i ? ", " : "") + written[i];
+  std::printf("wrote %s and %s\n", files.c_str(), a.out_points.c_str());
 }
 
 }  // namespace
@@ -491,6 +614,13 @@ void AddProcessCommands(CLI::App& app) {
   process->add_option("--world-up", args->world_up,
                       "the calibration world's up axis: y, z, or auto (from the performer)")
       ->check(CLI::IsMember({"auto", "y", "z"}))
+      ->capture_default_str();
+  process
+      ->add_option("--max-people", args->max_people,
+                   "performers to follow: 1 (one, as the daemon does by default) or more, found "
+                   "by cross-view association and tracked under stable ids; each gets its own "
+                   "bone lengths and its own BVH, OUT_subject_1.bvh, OUT_subject_2.bvh, ...")
+      ->check(CLI::Range(1, 64))
       ->capture_default_str();
   process->add_option("--out-bvh", args->out_bvh, "BVH file to write")->required();
   process->add_option("--out-points", args->out_points, "JSON file of keypoints to write")->required();
