@@ -66,6 +66,7 @@ mocap_add_library(mocap_service
     pipeline/pose_filter.cc
     pipeline/processor.cc
     pipeline/subject_track.cc
+    pipeline/worker_pool.cc
     output/publisher.cc
     output/skeleton_wire.cc
     output/viewer/viewer_messages.cc

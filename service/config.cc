@@ -325,6 +325,7 @@ void ReadPipeline(ConfigNode n, PipelineConfig* c) {
   n.GetInt("input_queue", &c->input_queue, 1, 1000000);
   n.GetInt("output_queue", &c->output_queue, 1, 100000);
   n.GetInt("recorder_queue", &c->recorder_queue, 1, 10000000);
+  n.GetInt("subject_threads", &c->subject_threads, 0, 256);
   n.CheckKnown();
 }
 

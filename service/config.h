@@ -196,6 +196,7 @@ struct PipelineConfig {
   int input_queue = 256;      // camera frames waiting for the processing thread
   int output_queue = 16;      // frames waiting for the publisher
   int recorder_queue = 4096;  // records waiting for the disk
+  int subject_threads = 0;    // several people: threads for the subjects' IK (0: one per core)
 };
 
 struct Config {

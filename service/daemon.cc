@@ -97,6 +97,7 @@ Daemon::Daemon(Config config)
     setup.triangulation = config_.triangulation;
     setup.ik = config_.ik;
     setup.tracking = config_.tracking;
+    setup.subject_threads = config_.pipeline.subject_threads;
     setup.humanoid_bones = bones;
   }
   setup_ = std::make_unique<ProcessorSetup>(setup);

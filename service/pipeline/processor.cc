@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <thread>
 
 #include "capture/people_tracker.h"
 #include "capture/triangulation.h"
@@ -61,10 +62,15 @@ Processor::Processor(const ProcessorSetup& setup, PipelineStatsCollector* stats,
   triangulation.max_reprojection_error_px = setup.triangulation.max_reprojection_error_px;
   triangulation.min_views = setup.triangulation.min_views;
   triangulator_ = std::make_unique<Triangulator>(*setup.rig, *map.layout, triangulation);
-  if (people) people_ = std::make_unique<PeopleTracker>(triangulator_.get(), setup.fps, setup.tracking);
+  if (people) {
+    people_ = std::make_unique<PeopleTracker>(triangulator_.get(), setup.fps, setup.tracking);
+    const int threads = setup.subject_threads > 0
+                            ? setup.subject_threads
+                            : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    workers_ = std::make_unique<WorkerPool>(std::min(threads, setup.tracking.max_subjects));
+  }
   const int num_keypoints = map.layout->size();
-  keypoints_m_.assign(num_keypoints, Eigen::Vector3d::Zero());
-  weights_.assign(num_keypoints, 0.0);
+  track_keypoints_ = num_keypoints;
   // A joint's confidence: the mean confidence of the keypoints that pin its subtree down (they
   // are what its rotation was solved from).
   joint_keypoints_.assign(skeleton.num_joints(), {});
@@ -189,8 +195,9 @@ void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {
   const int64_t start = MonotonicNs();
   triangulator_->Triangulate(set, &points_);
   const int64_t triangulated = MonotonicNs();
-  BeginFrame(set.frame_number, set.capture_time_ns);
-  SolveAndPush(*single_, &points_, set, clock_ns, start, triangulated);
+  const Pending& pending = BeginFrame(set.frame_number, set.capture_time_ns);
+  Solve(*single_, &points_, set, clock_ns, start, triangulated, pending.index);
+  PushSolved(*single_);
   Release(false);
 }
 
@@ -218,11 +225,20 @@ void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
     track->first_index = pending.index;
     subjects_[id] = std::move(track);
   }
-  for (const TrackedSubject& s : people_->subjects()) {
+  // The subjects' IK solves side by side, then their filters in id order.
+  const std::vector<TrackedSubject>& tracked = people_->subjects();
+  solving_.clear();
+  for (const TrackedSubject& s : tracked) {
     auto it = subjects_.find(s.id);
     MOCAP_CHECK(it != subjects_.end());
-    SolveAndPush(*it->second, s.seen ? &s.keypoints : nullptr, set, clock_ns, start, associated);
+    solving_.push_back(it->second.get());
   }
+  const int64_t index = pending.index;
+  workers_->Run(static_cast<int>(tracked.size()), [&](int i) {
+    const TrackedSubject& s = tracked[i];
+    Solve(*solving_[i], s.seen ? &s.keypoints : nullptr, set, clock_ns, start, associated, index);
+  });
+  for (SubjectTrack* track : solving_) PushSolved(*track);
   Release(false);
 }
 
@@ -252,34 +268,36 @@ void Processor::EndSubject(int id) {
   subjects_.erase(it);
 }
 
-void Processor::SolveAndPush(SubjectTrack& track, const KeypointFrame3D* points,
-                             const FrameSet& set, int64_t clock_ns, int64_t start,
-                             int64_t triangulated) {
+void Processor::Solve(SubjectTrack& track, const KeypointFrame3D* points, const FrameSet& set,
+                      int64_t clock_ns, int64_t start, int64_t triangulated, int64_t index) {
   const int64_t solve_start = MonotonicNs();
   double reprojection_sum = 0;
   int valid_points = 0;
-  const int K = static_cast<int>(keypoints_m_.size());
+  std::vector<Eigen::Vector3d>& keypoints_m = track.keypoints_m;
+  std::vector<double>& weights = track.weights;
+  const int K = track_keypoints_;
+  keypoints_m.resize(K);
+  weights.resize(K);
   for (int k = 0; k < K; ++k) {
     const Keypoint3D* p = points ? &points->keypoints[k] : nullptr;
     if (p && p->valid()) {
-      keypoints_m_[k] = p->position_m;
-      weights_[k] = p->confidence;
+      keypoints_m[k] = p->position_m;
+      weights[k] = p->confidence;
       reprojection_sum += p->reprojection_error_px;
       ++valid_points;
     } else {
-      keypoints_m_[k].setConstant(std::numeric_limits<double>::quiet_NaN());
-      weights_[k] = 0.0;
+      keypoints_m[k].setConstant(std::numeric_limits<double>::quiet_NaN());
+      weights[k] = 0.0;
     }
   }
   // A subject the tracker did not find this frame keeps its IK's warm start.
   const IkStageResult ik =
-      points ? track.ik()->Solve(keypoints_m_, weights_, track.channels()) : IkStageResult{};
+      points ? track.ik()->Solve(keypoints_m, weights, track.channels()) : IkStageResult{};
   const int64_t solved = MonotonicNs();
   if (points && !ik.ok) stats_->ik_failures.fetch_add(1);
 
-  Pending& pending = pending_.back();
   SubjectFrameMeta& meta = track.NextMeta();
-  meta.index = pending.index;
+  meta.index = index;
   meta.frame_number = set.frame_number;
   meta.capture_time_ns = set.capture_time_ns;
   meta.last_received_ns = LastReceivedNs(set, solved);
@@ -325,13 +343,19 @@ void Processor::SolveAndPush(SubjectTrack& track, const KeypointFrame3D* points,
       meta.joint_confidence[j] *= static_cast<float>(ik_confidence[j]);
   }
   if (valid_points > 0) stats_->AddSolve(meta.reprojection_error_px, ik.cost);
+  // Re-acquired after tracking was lost: the filter starts a new segment (no blending across).
+  track.solved_reset = ik.ok && ik.initialised && track.inputs() > 0;
+}
+
+void Processor::PushSolved(SubjectTrack& track) {
+  Pending& pending = pending_.back();
+  const SubjectFrameMeta& meta = track.NextMeta();
   if (!single_) {
     pending.ik_ns += meta.ik_ns;
-    pending.ready_ns = solved;
+    pending.ready_ns = std::max(pending.ready_ns, meta.ready_ns);
   }
-  // Re-acquired after tracking was lost: the filter starts a new segment (no blending across).
   sink_track_ = &track;
-  track.Push(track.channels().data(), ik.ok && ik.initialised && track.inputs() > 0, sink_);
+  track.Push(track.channels().data(), track.solved_reset, sink_);
 }
 
 void Processor::AddPose(SubjectTrack& track, const SubjectFrameMeta& meta,

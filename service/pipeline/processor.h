@@ -37,6 +37,7 @@
 #include "service/output/skeleton_wire.h"
 #include "service/pipeline/stats.h"
 #include "service/pipeline/subject_track.h"
+#include "service/pipeline/worker_pool.h"
 
 namespace mocap {
 
@@ -69,6 +70,7 @@ struct ProcessorSetup {
   // (subject_1, ...), each with the skeleton's definition (humanoid_bones: per joint).
   TrackingConfig tracking;
   std::vector<std::string> humanoid_bones;
+  int subject_threads = 0;  // threads for the subjects' IK solves (0: one per core)
   // The skeleton's rest pose (its file's first frame; empty: zero rotations): where the IK
   // starts, and what it keeps where the keypoints leave a rotation free (e.g. the twist of
   // the spine between the hips and the shoulders), so the joint angles look like the motion
@@ -117,10 +119,12 @@ class Processor {
   void ProcessPeople(const FrameSet& set, int64_t clock_ns);
   // When the last view of `set` was received (monotonic).
   int64_t LastReceivedNs(const FrameSet& set, int64_t fallback_ns) const;
-  // Solves one subject's IK on `points` (null: not found this frame) into its next metadata
-  // slot and pushes the pose.
-  void SolveAndPush(SubjectTrack& track, const KeypointFrame3D* points, const FrameSet& set,
-                    int64_t clock_ns, int64_t start, int64_t triangulated);
+  // Solves one subject's IK on `points` (null: not found this frame) into its channels and
+  // its next metadata slot (frame `index`). Subjects' solves may run side by side.
+  void Solve(SubjectTrack& track, const KeypointFrame3D* points, const FrameSet& set,
+             int64_t clock_ns, int64_t start, int64_t triangulated, int64_t index);
+  // Pushes the solved pose into the subject's filter (on the processing thread, in turn).
+  void PushSolved(SubjectTrack& track);
   Pending& BeginFrame(int64_t frame_number, int64_t capture_time_ns);
   // A subject's filtered frame: its pose goes into that frame's message.
   void AddPose(SubjectTrack& track, const SubjectFrameMeta& meta, const double* channels,
@@ -156,8 +160,9 @@ class Processor {
   AssemblerStats assembler_seen_;  // counts already added to stats_
   FrameSet set_;
   KeypointFrame3D points_;
-  std::vector<Eigen::Vector3d> keypoints_m_;
-  std::vector<double> weights_;
+  std::unique_ptr<WorkerPool> workers_;  // several people: the subjects' IK solves
+  std::vector<SubjectTrack*> solving_;
+  int track_keypoints_ = 0;  // layout keypoints
   std::vector<std::vector<int>> joint_keypoints_;  // per joint: keypoints bound in its subtree
   int bound_keypoints_ = 0;
   int64_t received_minus_clock_ns_ = 0;

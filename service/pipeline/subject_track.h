@@ -4,6 +4,7 @@
 // subject, made when the subject appears and dropped when it is lost.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -68,6 +69,10 @@ class SubjectTrack {
   int64_t last_frame_number = -1;  // of the last frame emitted
   int64_t first_index = -1;        // processor index of its first frame
   pb::SubjectPose last_pose;       // the last pose emitted (held in frames its filter dropped)
+  // The processor's per-solve buffers: the IK's input, and whether the solve restarted it.
+  std::vector<Eigen::Vector3d> keypoints_m;
+  std::vector<double> weights;
+  bool solved_reset = false;
 
  private:
   void Emit(const double* channels, bool valid, int64_t index, int64_t filter_ns,

@@ -22,6 +22,7 @@ mocap_add_test(service_tests
     pipeline/ik_stage_test.cc
     pipeline/pose_filter_test.cc
     pipeline/processor_test.cc
+    pipeline/worker_pool_test.cc
     clients/python/mocap_subscriber_test.cc
     output/recorder_test.cc
     sources/replay_source_test.cc

@@ -115,7 +115,8 @@ struct Published {
   std::vector<std::string> order;
 };
 
-Published RunScene(PeopleScene& scene, int frames, int max_subjects, int lookahead = 4) {
+Published RunScene(PeopleScene& scene, int frames, int max_subjects, int lookahead = 4,
+                    int threads = 0) {
   ProcessorSetup setup;
   setup.skeleton = &scene.motion().bvh.skeleton;
   setup.unit_m = scene.motion().map.skeleton_unit_m;
@@ -125,6 +126,7 @@ Published RunScene(PeopleScene& scene, int frames, int max_subjects, int lookahe
   setup.rig = &scene.rig();
   setup.keypoint_map = &scene.motion().map;
   setup.tracking.max_subjects = max_subjects;
+  setup.subject_threads = threads;
   setup.rest_channels.assign(scene.motion().bvh.motion.frame(0),
                              scene.motion().bvh.motion.frame(0) +
                                  scene.motion().bvh.skeleton.num_channels());
@@ -260,6 +262,21 @@ TEST(ProcessorPeople, ASubjectsSkeletonAndAppearanceComeBeforeItsFirstFrameAndIt
   const std::string stays = gone == "subject_1" ? "subject_2" : "subject_1";
   EXPECT_EQ(std::count(out.order.begin(), out.order.end(), "lost:" + stays), 0);
   EXPECT_EQ(last_frame_with(stays), 69);
+}
+
+TEST(ProcessorPeople, SubjectsSolvedSideBySideGiveTheFramesOfOneThread) {
+  PeopleScene one_scene({{0, {-1.3, 0, -0.6}}, {25, {1.3, 0, -0.6}}, {50, {0, 0, 1.4}}});
+  PeopleScene two_scene({{0, {-1.3, 0, -0.6}}, {25, {1.3, 0, -0.6}}, {50, {0, 0, 1.4}}});
+  const Published one = RunScene(one_scene, 30, 4, 4, 1);
+  const Published three = RunScene(two_scene, 30, 4, 4, 3);
+  ASSERT_EQ(one.frames.size(), three.frames.size());
+  for (size_t i = 0; i < one.frames.size(); ++i) {
+    pb::Frame a = one.frames[i], b = three.frames[i];
+    a.clear_latency();
+    b.clear_latency();
+    EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "frame " << i;
+  }
+  EXPECT_EQ(one.order, three.order);
 }
 
 TEST(ProcessorPeople, OneSubjectModeNamesItsSubjectAndAnnouncesNothing) {

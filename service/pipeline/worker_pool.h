@@ -1,0 +1,40 @@
+// A few threads kept for the processing thread's per-frame fan-out (several people: one IK
+// solve per subject), so a frame does not pay for starting threads.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace mocap {
+
+class WorkerPool {
+ public:
+  // `threads` in all, the caller's among them (1: no extra thread, Run calls fn in turn).
+  explicit WorkerPool(int threads);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  // Runs fn(i) for i in [0, n) and returns when all are done; the caller takes part. fn must
+  // not throw (a programmer error: the pool terminates). Not reentrant: one Run at a time.
+  void Run(int n, const std::function<void(int)>& fn);
+  int threads() const { return static_cast<int>(workers_.size()) + 1; }
+
+ private:
+  void Work();
+  void Take();  // runs indices until none is left
+
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable start_, done_;
+  const std::function<void(int)>* fn_ = nullptr;
+  int n_ = 0, next_ = 0, finished_ = 0;
+  uint64_t generation_ = 0;
+  bool stop_ = false;
+};
+
+}  // namespace mocap
