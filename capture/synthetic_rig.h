@@ -51,6 +51,46 @@
 //    the distractor for |N(0, spike_duration_sigma_frames)| frames, at most max_spikes at once;
 //  - camera frame drops (a view not delivered) and arrival jitter
 //    (arrival = capture + latency + jitter * N(0, 1), never before capture).
+//
+// Several performers (the constructor that takes a list; capture/synthetic_rig.h's "people"):
+//  - placement: performer i's mean root position (horizontally) goes to a place on a circle
+//    around the volume centre, neighbours spacing_m apart (angle first_angle + 360 i / N;
+//    one performer: the centre, as above). Each clip is body-scaled first (bone offsets, the
+//    keypoint map's offsets and every position channel times the scale: the same motion,
+//    a smaller or larger body; FK positions scale about the floor) and played from its own
+//    start frame. With `crossing`, every second performer that travels (root range > 0.25 m)
+//    is turned (a yaw of its root, through its root channels) so that it walks perpendicular
+//    to the previous travelling performer: with places near the centre and walks longer than
+//    the spacing, their paths cross. The others keep their file's heading.
+//  - separation: performer 0 is placed first, then each next one takes the first candidate
+//    (start frame k/8 of its clip, k = 0..7; then its place moved sideways by a third of a
+//    ring step; then the ring radius times 1.5, 2, 3) whose root (horizontally) stays at least
+//    min_separation_m from every performer placed before it at every frame of the check: the
+//    clips' common period (lcm of the clip lengths, at most kSynthSeparationCheckFrames
+//    frames; without looping, performer 0's clip). No candidate: InputError naming
+//    min_separation_m.
+//  - the ring radius (radius_m 0) fits everyone: the largest distance of a performer's path
+//    from the centre + 3 m, at least 4 m.
+//  - per view, one detection per performer (slots in performer order, then the visible
+//    distractor, then a ghost), then: detections with no detected keypoint left out (a
+//    detector reports nobody there), the rest shuffled (`shuffle`), detector track ids 0.
+//    SynthFrame::detection_person tells who each detection is.
+//  - inter-person occlusion (realistic detector, `occlusion`): a keypoint whose ray to the
+//    camera passes through a capsule of another performer's bones (the same capsules and
+//    criterion as self-occlusion) is occluded: same episodes, drop probability, error and
+//    confidence factors, kSynthOccluded for performer 0.
+//  - ghosts: per view and frame with ghost_rate, one extra detection that is nobody: a random
+//    performer's pose at a random clip frame, projected into that view, rescaled (0.7..1.3)
+//    and moved to a random place in the image, each keypoint kept with a probability of
+//    0.5..1, confidence 0.15..0.55, noise 2 % of its height. Drawn per view independently, so
+//    no two views agree on it.
+//  - performer 0 keeps everything the single subject has (corruption flags, spikes, swaps, the
+//    camera's noise streams); performers 1.. get their own noise, dropout and swap streams
+//    per camera (no spikes), so adding performers leaves performer 0's draws alone (its noise
+//    still changes through its place and through others hiding it). Spikes take a limb from
+//    the distractor when there is one, else from the performer nearest to performer 0.
+//  - with one performer and ghost_rate 0 none of this applies: the frames are those of the
+//    single-subject rig, bit for bit.
 // Determinism: every process draws from its own generator (std::mt19937_64 per camera and
 // process, the spike process one of its own), seeded from the master seed, and draws the same
 // number of values per frame whatever happens; so one seed gives the same frames, and adding
@@ -95,9 +135,34 @@ struct RingRigConfig {
 // centre, at camera_height_m, each looking at the target point.
 Rig MakeRingRig(const RingRigConfig& config);
 
+// Performers of a rig with several people (see the header comment).
+struct SynthPeopleConfig {
+  // Body scale per performer (cycled when shorter than the performer count; empty: all 1):
+  // every bone offset and the root's translation scaled about the floor, so a 0.8 body is a
+  // smaller person with the same motion shape. Each in [0.3, 3].
+  std::vector<double> body_scales;
+  double spacing_m = 1.6;         // distance between neighbouring performers' places; > 0
+  bool crossing = true;           // some walking paths cross
+  double min_separation_m = 0.6;  // closest approach of two performers' roots (hip centre)
+  double ghost_rate = 0.0;        // per view and frame: chance of a ghost detection (nobody)
+  bool shuffle = true;            // detections in random order per view and frame
+  bool occlusion = true;          // realistic detector: people hide each other
+
+  double body_scale(int performer) const {
+    return body_scales.empty() ? 1.0 : body_scales[performer % body_scales.size()];
+  }
+  void Check() const;  // throws InputError (source "synthetic rig") naming the field
+};
+
+// The separation check covers at most this many frames of the clips' common period.
+inline constexpr int kSynthSeparationCheckFrames = 20000;
+// A performer is seen by a camera where at least this many of its keypoints are detected.
+inline constexpr int kSynthSeenKeypoints = 6;
+
 struct SyntheticRigConfig {
   RingRigConfig ring;
   SynthNoiseConfig noise;
+  SynthPeopleConfig people;
   uint64_t seed = 1;
   bool loop = true;           // start the clip again at its end (frame numbers keep counting)
   int64_t start_time_ns = 0;  // capture time of frame 0
@@ -124,6 +189,15 @@ enum SynthCorruption : uint8_t {
   kSynthOccluded = 16,   // realistic detector: hidden behind the body (dropped or worse)
 };
 
+// One performer's ground truth in a frame.
+struct SynthPerson {
+  std::vector<double> channels;              // file units, placed, body-scaled
+  std::vector<Eigen::Vector3d> keypoints_m;  // NaN for unbound keypoints
+  // Delivered cameras in which this person's detection has >= kSynthSeenKeypoints detected
+  // keypoints (observability).
+  int views_seen = 0;
+};
+
 struct SynthFrame {
   int64_t frame_number = 0;
   int64_t capture_time_ns = 0;
@@ -135,7 +209,13 @@ struct SynthFrame {
   std::vector<double> channels;
   std::vector<Eigen::Vector3d> keypoints_m;
   std::vector<uint8_t> corruption;  // camera * num_keypoints + k: SynthCorruption flags
+                                    // (performer 0's)
   int active_spikes = 0;
+  // Every performer, in performer order (with one performer: the subject, as above).
+  std::vector<SynthPerson> people;
+  // Per camera, per detected person in views[c]: the performer, -1 for a ghost or the
+  // distractor.
+  std::vector<std::vector<int>> detection_person;
 };
 
 class SyntheticRig {
@@ -144,19 +224,37 @@ class SyntheticRig {
   // for a bad configuration, an empty clip, or maps of different layouts.
   SyntheticRig(SynthMotion subject, std::optional<SynthMotion> distractor,
                const SyntheticRigConfig& config);
+  // Several performers (at least one; the first is "the subject" of the accessors above and
+  // of SynthFrame's channels, keypoints_m and corruption). The distractor stays optional:
+  // without it spikes take limbs from the performer nearest to performer 0. Throws
+  // InputError as above, for maps of different layouts, and when no placement keeps the
+  // performers min_separation_m apart.
+  SyntheticRig(std::vector<SynthMotion> performers, std::optional<SynthMotion> distractor,
+               const SyntheticRigConfig& config);
   ~SyntheticRig();
 
   const Rig& rig() const { return rig_; }
-  const KeypointLayout& layout() const { return *subject_.map.layout; }
-  // The subject's skeleton (as in the file) and clip.
-  const Skeleton& skeleton() const { return subject_.bvh.skeleton; }
-  const SynthMotion& subject() const { return subject_; }
-  double frame_time_s() const { return subject_.bvh.motion.frame_time_s; }
+  const KeypointLayout& layout() const { return *subject().map.layout; }
+  // The subject's skeleton (as in the file, body-scaled) and clip.
+  const Skeleton& skeleton() const { return subject().bvh.skeleton; }
+  const SynthMotion& subject() const { return performer(0); }
+  double frame_time_s() const { return subject().bvh.motion.frame_time_s; }
   int64_t frame_period_ns() const { return frame_period_ns_; }
-  int clip_frames() const { return subject_.bvh.motion.num_frames; }
+  int clip_frames() const { return subject().bvh.motion.num_frames; }
   double radius_m() const { return radius_m_; }
   // Horizontal shift applied to the subject (metres, y = 0).
   const Eigen::Vector3d& subject_shift_m() const { return subject_shift_m_; }
+
+  int num_performers() const;
+  // Performer i's motion and map (body-scaled; its skeleton is what its channels animate).
+  const SynthMotion& performer(int i) const;
+  const Skeleton& performer_skeleton(int i) const { return performer(i).bvh.skeleton; }
+  double body_scale(int i) const;
+  // Where performer i's mean root position was put (floor, metres), its turn about the
+  // vertical (degrees) and the clip frame it plays at rig frame 0.
+  Eigen::Vector3d performer_place_m(int i) const;
+  double performer_yaw_deg(int i) const;
+  int performer_start_frame(int i) const;
 
   // The rig the daemon runs when no cameras are configured: the bundled walk (subject and,
   // half a clip ahead, distractor) with the HALPE_26 map, from `data_dir`.
@@ -172,6 +270,8 @@ class SyntheticRig {
     uint32_t views = 0;
     int frames_left = 0;
   };
+  struct Performer;
+  struct NoiseState;
   struct CameraStreams;
   // A capsule of the occlusion test: its axis runs between the midpoints of keypoints
   // (a1, a2) and (b1, b2) (a1 == a2: the keypoint itself).
@@ -186,20 +286,37 @@ class SyntheticRig {
     const std::vector<Eigen::Vector3d>* points = nullptr;  // world, metres
     double height_px = 1.0;                                // the person's image height
     double offset_px = 0.0;                                // the camera's offset, this view
+    int performer = -1;    // whose body it is (-1: the distractor, hidden by nobody else)
+    uint32_t not_own = 0;  // keypoints taken from someone else (spikes): not tested
   };
 
   void Precompute(const SynthMotion& motion, const Eigen::Vector3d& shift_m,
                   std::vector<std::vector<Eigen::Vector3d>>* keypoints) const;
+  // Places performer p (motion already body-scaled): yaw about the vertical, then shift.
+  void PlacePerformer(Performer* p, double yaw_deg, const Eigen::Vector3d& shift_m) const;
+  // Chooses every performer's place, turn and start frame (see the header comment).
+  void PlacePerformers();
   void SetUpRealistic();
   void StepSpikes();
-  // Frame-level state: truth, spikes, the distractor's points (returned; null without one).
+  // Frame-level state: truth, spikes, the spike source's points (returned; null without
+  // one: the distractor, or the performer nearest to performer 0).
   const std::vector<Eigen::Vector3d>* BeginFrame(int64_t i, int f, SynthFrame* out);
   // Delivery, arrival and swap state of camera c for this frame; true when swapped.
   bool StepView(int c, const SynthFrame& frame, CameraFrame2D* view, uint8_t* delivered);
-  void WhiteKeypoints(int c, int person, const std::vector<Eigen::Vector2d>& px,
+  // Detector noise for the detection in slot `slot` of camera c's view, drawn from `ns`
+  // (its state for person `state_person`); corruption flags are kept for slot 0.
+  void WhiteKeypoints(int c, int slot, NoiseState& ns, const std::vector<Eigen::Vector2d>& px,
                       const std::vector<double>& depth, SynthFrame* out);
-  void RealisticKeypoints(int c, int person, const PersonView& view, SynthFrame* out);
-  void ApplySwap(int c, SynthFrame* out) const;
+  void RealisticKeypoints(int c, int slot, NoiseState& ns, int state_person, const PersonView& view,
+                          SynthFrame* out);
+  void ApplySwap(int c, int slot, SynthFrame* out) const;
+  // Fills slot `slot` of camera c's view with a ghost (fixed draws); false: no ghost.
+  bool Ghost(int c, int slot, SynthFrame* out);
+  // Leaves out the empty detections of camera c's view and shuffles the rest (multi-person).
+  void CompactAndShuffle(int c, SynthFrame* out);
+  // True when `point` (of performer `self`) is hidden from camera c behind another
+  // performer's capsules this frame.
+  bool OccludedByOthers(int c, int self, const Eigen::Vector3d& point) const;
   // The vertical extent (pixels) of the projections in front of the camera, at least 1.
   double ImageHeightPx(const std::vector<Eigen::Vector2d>& px,
                        const std::vector<double>& depth) const;
@@ -208,17 +325,15 @@ class SyntheticRig {
   // Size (pixels) of camera c's systematic offset for a person with these points.
   double OffsetPx(int c, const std::vector<Eigen::Vector3d>& points, double height_px) const;
 
-  SynthMotion subject_;
+  std::vector<Performer> performers_;  // [0]: the subject
   std::optional<SynthMotion> distractor_;
   SyntheticRigConfig config_;
   Rig rig_;
   double radius_m_ = 0.0;
   Eigen::Vector3d subject_shift_m_ = Eigen::Vector3d::Zero();
   int64_t frame_period_ns_ = 0;
-  std::vector<std::vector<double>> channels_;                // per clip frame, placed
-  std::vector<std::vector<Eigen::Vector3d>> subject_kp_;     // per clip frame
+  bool multi_ = false;  // several performers or ghosts: slots, compaction, shuffle
   std::vector<std::vector<Eigen::Vector3d>> distractor_kp_;  // per distractor frame
-  std::vector<Eigen::Vector3d> subject_root_m_;              // per clip frame, placed
   std::vector<Eigen::Vector3d> distractor_root_m_;           // per distractor frame
   Eigen::Vector3d distractor_offset_m_ = Eigen::Vector3d::Zero();
   std::vector<std::vector<int>> limbs_;  // keypoint indices per limb
@@ -234,6 +349,16 @@ class SyntheticRig {
   std::vector<Eigen::Vector2d> subject_px_, distractor_px_;
   std::vector<double> subject_depth_, distractor_depth_;
   std::vector<Eigen::Vector3d> distractor_points_;
+  std::vector<int> performer_frame_;  // this frame's clip frame per performer
+  // Performers 1..: this camera's projections; per performer its bounding sphere this frame.
+  std::vector<std::vector<Eigen::Vector2d>> performer_px_;
+  std::vector<std::vector<double>> performer_depth_;
+  std::vector<Eigen::Vector3d> bound_centre_m_;
+  std::vector<double> bound_radius_m_;
+  std::vector<Eigen::Vector2d> ghost_px_;
+  std::vector<double> ghost_depth_;
+  std::vector<Keypoint2D> shuffle_keypoints_;
+  std::vector<int> slot_person_, kept_slots_;
   // The subject's view with spiked keypoints taken from the distractor.
   std::vector<Eigen::Vector2d> mixed_px_;
   std::vector<double> mixed_depth_;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <map>
 
 #include "capture/frame_assembler.h"
@@ -945,6 +946,407 @@ TEST(SyntheticRig, RejectsBadConfigurations) {
   EXPECT_THROW(MakeRig(config), InputError);
   config = SyntheticRigConfig{};
   config.ring.num_cameras = 1;
+  EXPECT_THROW(MakeRig(config), InputError);
+}
+
+
+// --- Several performers ----------------------------------------------------------------
+
+SynthMotion Shipped(const std::string& clip) {
+  return LoadSynthMotion(test::ShippedDataPath("clips/" + clip),
+                         test::ShippedDataPath("keypoint_maps/bandai_namco_halpe26.yaml"));
+}
+
+// n performers: the bundled walk and wave, alternating.
+std::vector<SynthMotion> WalkAndWave(int n) {
+  std::vector<SynthMotion> out;
+  for (int i = 0; i < n; ++i) out.push_back(Shipped(i % 2 ? "wave_both_hands.bvh" : "walk_normal.bvh"));
+  return out;
+}
+
+// Horizontal root (Hips) position of performer p in a frame, through FK of its channels.
+Eigen::Vector3d RootOf(const SyntheticRig& rig, const SynthFrame& f, int p) {
+  const Skeleton& s = rig.performer_skeleton(p);
+  WorldPose world;
+  ForwardKinematics(s, f.people[p].channels.data(), &world);
+  Eigen::Vector3d r = world.position[s.Find("Hips")] * rig.performer(p).map.skeleton_unit_m;
+  r.y() = 0.0;
+  return r;
+}
+
+TEST(SyntheticRigPeople, EveryPerformerIsInEveryViewWithItsTruth) {
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::None();
+  SyntheticRig rig(WalkAndWave(3), std::nullopt, config);
+  ASSERT_EQ(rig.num_performers(), 3);
+  const int K = rig.layout().size();
+  SynthFrame f;
+  WorldPose world;
+  std::vector<Eigen::Vector3d> keypoints;
+  for (int t = 0; t < 60; ++t) {
+    ASSERT_TRUE(rig.Next(&f));
+    ASSERT_EQ(f.people.size(), 3u);
+    // Performer 0 is the subject of the single-person fields.
+    EXPECT_EQ(f.people[0].channels, f.channels);
+    for (int p = 0; p < 3; ++p) {
+      // The truth is self-consistent: FK of the channels gives the keypoints.
+      ForwardKinematics(rig.performer_skeleton(p), f.people[p].channels.data(), &world);
+      KeypointsFromPose(rig.performer(p).map, world, &keypoints);
+      for (int k = 0; k < K; ++k)
+        EXPECT_LT((keypoints[k] - f.people[p].keypoints_m[k]).norm(), 1e-9) << p << " " << k;
+    }
+    std::vector<int> seen(3, 0);
+    for (int c = 0; c < rig.rig().size(); ++c) {
+      const CameraFrame2D& v = f.views[c];
+      ASSERT_EQ(static_cast<int>(f.detection_person[c].size()), v.num_people);
+      std::vector<int> who = f.detection_person[c];
+      std::sort(who.begin(), who.end());
+      EXPECT_EQ(who, (std::vector<int>{0, 1, 2})) << "camera " << c;
+      for (int d = 0; d < v.num_people; ++d) {
+        EXPECT_EQ(v.track_ids[d], 0);
+        const int p = f.detection_person[c][d];
+        int detected = 0;
+        for (int k = 0; k < K; ++k) {
+          const Keypoint2D& kp = v.person(d)[k];
+          if (!kp.detected()) continue;
+          ++detected;
+          const Eigen::Vector2d truth = ProjectPoint(rig.rig().cameras[c], f.people[p].keypoints_m[k]);
+          EXPECT_LT((Eigen::Vector2d(kp.x, kp.y) - truth).norm(), 1e-3);
+        }
+        seen[p] += detected >= kSynthSeenKeypoints;
+      }
+    }
+    for (int p = 0; p < 3; ++p) EXPECT_EQ(f.people[p].views_seen, seen[p]);
+  }
+}
+
+TEST(SyntheticRigPeople, DetectionsAreShuffledPerViewAndFrame) {
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::None();
+  SyntheticRig shuffled(WalkAndWave(3), std::nullopt, config);
+  config.people.shuffle = false;
+  SyntheticRig ordered(WalkAndWave(3), std::nullopt, config);
+  SynthFrame f;
+  std::map<std::vector<int>, int> orders;
+  for (int t = 0; t < 50; ++t) {
+    ASSERT_TRUE(shuffled.Next(&f));
+    for (const std::vector<int>& who : f.detection_person) ++orders[who];
+    ASSERT_TRUE(ordered.Next(&f));
+    for (const std::vector<int>& who : f.detection_person) EXPECT_EQ(who, (std::vector<int>{0, 1, 2}));
+  }
+  EXPECT_EQ(orders.size(), 6u);  // every order of three
+  for (const auto& [order, n] : orders) EXPECT_GT(n, 400 / 6 / 2);
+}
+
+TEST(SyntheticRigPeople, PerformersKeepTheirSeparationAndSomePathsCross) {
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::None();
+  config.people.min_separation_m = 0.8;
+  SyntheticRig rig(WalkAndWave(4), std::nullopt, config);
+  // The second walker (performer 2) is turned across the first.
+  EXPECT_NEAR(std::abs(rig.performer_yaw_deg(2)), 90.0, 1e-6);
+  EXPECT_EQ(rig.performer_yaw_deg(1), 0.0);
+  // Distinct places, neighbours spacing_m apart.
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR((rig.performer_place_m(i) - rig.performer_place_m((i + 1) % 4)).norm(), 1.6, 1e-9);
+  }
+  // The ring fits the walks (each 8 m long).
+  EXPECT_GT(rig.radius_m(), 1.13 + 4.0 + 3.0 - 0.2);
+  std::vector<std::vector<Eigen::Vector3d>> roots(4);
+  SynthFrame f;
+  double closest = 1e9;
+  for (int t = 0; t < 3 * rig.clip_frames(); ++t) {
+    ASSERT_TRUE(rig.Next(&f));
+    for (int p = 0; p < 4; ++p) roots[p].push_back(RootOf(rig, f, p));
+    for (int a = 0; a < 4; ++a)
+      for (int b = a + 1; b < 4; ++b) closest = std::min(closest, (roots[a].back() - roots[b].back()).norm());
+  }
+  EXPECT_GE(closest, 0.8);
+  // The walkers' paths cross: each goes where the other has been.
+  double crossing = 1e9;
+  for (const Eigen::Vector3d& a : roots[0])
+    for (const Eigen::Vector3d& b : roots[2]) crossing = std::min(crossing, (a - b).norm());
+  EXPECT_LT(crossing, 0.1);
+  // Without crossing nobody is turned.
+  config.people.crossing = false;
+  SyntheticRig parallel(WalkAndWave(4), std::nullopt, config);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(parallel.performer_yaw_deg(i), 0.0);
+}
+
+TEST(SyntheticRigPeople, ASeparationNoPlacementAllowsIsRefusedByName) {
+  SyntheticRigConfig config;
+  config.people.spacing_m = 0.5;
+  config.people.min_separation_m = 3.0;  // the walks are 8 m long
+  try {
+    SyntheticRig rig(WalkAndWave(4), std::nullopt, config);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("min_separation_m"), std::string::npos) << e.what();
+  }
+}
+
+TEST(SyntheticRigPeople, GhostsAreRareOneViewDetectionsOfNobody) {
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::None();
+  config.people.ghost_rate = 0.05;
+  SyntheticRig rig(WalkAndWave(2), std::nullopt, config);
+  const int K = rig.layout().size();
+  const int C = rig.rig().size();
+  TriangulatorConfig tc;
+  tc.min_confidence = 0.0;
+  tc.max_reprojection_error_px = 1e9;
+  Triangulator triangulator(rig.rig(), rig.layout(), tc);
+  SynthFrame f;
+  KeypointFrame3D points;
+  int64_t views = 0, ghosts = 0, pairs = 0, inconsistent = 0;
+  for (int t = 0; t < 3000; ++t) {
+    ASSERT_TRUE(rig.Next(&f));
+    FrameSet set;
+    set.views = f.views;
+    set.present.assign(C, 0);
+    for (int c = 0; c < C; ++c) {
+      ++views;
+      int here = 0;
+      for (int d = 0; d < f.views[c].num_people; ++d) {
+        if (f.detection_person[c][d] >= 0) continue;
+        ++here;
+        for (int k = 0; k < K; ++k) {
+          const Keypoint2D& kp = f.views[c].person(d)[k];
+          if (kp.detected()) EXPECT_LE(kp.confidence, 0.56f);
+        }
+        // That view's ghost alone, for the cross-view check.
+        CameraFrame2D& v = set.views[c];
+        std::copy(f.views[c].person(d).begin(), f.views[c].person(d).end(), v.keypoints.begin());
+        v.Resize(&rig.layout(), 1);
+        set.present[c] = 1;
+        ++set.num_present;
+      }
+      EXPECT_LE(here, 1);
+      ghosts += here;
+    }
+    if (set.num_present < 2) continue;
+    // Ghosts of several views are no one person: they do not triangulate.
+    triangulator.Triangulate(set, &points);
+    std::vector<double> errors;
+    for (const Keypoint3D& k : points.keypoints)
+      if (k.valid()) errors.push_back(k.reprojection_error_px);
+    if (errors.empty()) continue;
+    ++pairs;
+    inconsistent += Median(errors) > 10.0;
+  }
+  EXPECT_NEAR(static_cast<double>(ghosts) / views, 0.05, 0.006);
+  ASSERT_GT(pairs, 50);
+  EXPECT_GT(inconsistent, 0.95 * pairs);
+}
+
+TEST(SyntheticRigPeople, APersonBehindAnotherIsHidden) {
+  // Two performers waving in place 1 m apart on the line of cameras 1 and 5: from camera 1
+  // performer 1 stands behind performer 0, from camera 5 the other way round.
+  auto build = [](bool occlusion) {
+    SyntheticRigConfig config;
+    config.noise = SynthNoiseConfig::Realistic();
+    config.noise.dropout_prob = 0.0;
+    config.noise.swap_prob = 0.0;
+    config.noise.occluded_drop_prob = 1.0;
+    config.people.spacing_m = 1.0;
+    config.people.occlusion = occlusion;
+    config.people.shuffle = false;
+    std::vector<SynthMotion> m;
+    m.push_back(Shipped("wave_both_hands.bvh"));
+    m.push_back(Shipped("wave_both_hands.bvh"));
+    return SyntheticRig(std::move(m), std::nullopt, config);
+  };
+  SyntheticRig hidden = build(true), visible = build(false);
+  ASSERT_NEAR(hidden.performer_place_m(0).z(), 0.0, 1e-9);
+  ASSERT_GT(hidden.performer_place_m(0).x(), 0.4);
+  const int K = hidden.layout().size();
+  SynthFrame fh, fv;
+  // Per camera: performer 0's occluded flags, performer 1's detected keypoints.
+  std::vector<int> occluded_h(8, 0), occluded_v(8, 0), detected_h(8, 0), detected_v(8, 0);
+  for (int t = 0; t < 100; ++t) {
+    ASSERT_TRUE(hidden.Next(&fh));
+    ASSERT_TRUE(visible.Next(&fv));
+    for (int c : {0, 4}) {
+      for (int k = 0; k < K; ++k) {
+        occluded_h[c] += (fh.corruption[c * K + k] & kSynthOccluded) != 0;
+        occluded_v[c] += (fv.corruption[c * K + k] & kSynthOccluded) != 0;
+      }
+      for (int d = 0; d < fh.views[c].num_people; ++d) {
+        if (fh.detection_person[c][d] != 1) continue;
+        for (const Keypoint2D& kp : fh.views[c].person(d)) detected_h[c] += kp.detected();
+      }
+      for (int d = 0; d < fv.views[c].num_people; ++d) {
+        if (fv.detection_person[c][d] != 1) continue;
+        for (const Keypoint2D& kp : fv.views[c].person(d)) detected_v[c] += kp.detected();
+      }
+    }
+  }
+  // Camera 5 sees performer 0 behind performer 1: many more of its keypoints hidden.
+  EXPECT_GT(occluded_h[4], occluded_v[4] + 100 * 5);
+  // Camera 1 sees performer 0 in front: the same as without others.
+  EXPECT_EQ(occluded_h[0], occluded_v[0]);
+  // And performer 1 behind performer 0 from camera 1 loses keypoints (dropped: drop prob 1).
+  EXPECT_LT(detected_h[0], detected_v[0] - 100 * 5);
+  EXPECT_EQ(detected_h[4], detected_v[4]);
+}
+
+TEST(SyntheticRigPeople, BodyScaleMakesASmallerPersonWithTheSameMotion) {
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::None();
+  config.people.body_scales = {1.0, 0.8};
+  std::vector<SynthMotion> m;
+  m.push_back(Shipped("wave_both_hands.bvh"));
+  m.push_back(Shipped("wave_both_hands.bvh"));
+  m.push_back(Shipped("wave_both_hands.bvh"));  // scales cycle: 1.0 again
+  SyntheticRig rig(std::move(m), std::nullopt, config);
+  EXPECT_EQ(rig.body_scale(1), 0.8);
+  EXPECT_EQ(rig.body_scale(2), 1.0);
+  const Skeleton& big = rig.performer_skeleton(0);
+  const Skeleton& small = rig.performer_skeleton(1);
+  for (int j = 1; j < big.num_joints(); ++j)
+    EXPECT_NEAR((small.offset(j) - 0.8 * big.offset(j)).norm(), 0.0, 1e-9) << big.name(j);
+  const KeypointLayout& l = rig.layout();
+  const int shoulder = l.Find("left_shoulder"), elbow = l.Find("left_elbow"),
+            ankle = l.Find("left_ankle"), head = l.Find("head");
+  SynthFrame f;
+  double head_a = 0.0, head_b = 0.0;
+  for (int t = 0; t < rig.clip_frames(); ++t) {  // every clip frame once for each
+    ASSERT_TRUE(rig.Next(&f));
+    const auto& a = f.people[0].keypoints_m;
+    const auto& b = f.people[1].keypoints_m;
+    EXPECT_NEAR((b[shoulder] - b[elbow]).norm(), 0.8 * (a[shoulder] - a[elbow]).norm(), 1e-9);
+    EXPECT_GT(a[head].y() - a[ankle].y(), b[head].y() - b[ankle].y());
+    head_a += a[head].y();
+    head_b += b[head].y();
+  }
+  // Scaled about the floor: the head 0.8 times as high above the ground.
+  EXPECT_NEAR(head_b, 0.8 * head_a, 1e-6);
+}
+
+TEST(SyntheticRigPeople, OnePerformerIsTheSingleSubjectRig) {
+  // Settings of the people stay out of a one-performer rig without ghosts: its frames are the
+  // single-subject rig's, whatever they say.
+  SyntheticRigConfig config;
+  config.seed = 8;
+  config.noise = SynthNoiseConfig::Realistic();
+  config.noise.spike_rate = 0.1;
+  config.noise.distractor_visible = true;
+  SyntheticRig single = MakeRig(config);
+  config.people.shuffle = false;
+  config.people.occlusion = false;
+  config.people.crossing = false;
+  config.people.spacing_m = 3.0;
+  std::vector<SynthMotion> one;
+  one.push_back(Motion("walk_turn_left_90f.bvh"));
+  SyntheticRig listed(std::move(one), Motion("bow_active_30f.bvh"), config);
+  SynthFrame a, b;
+  for (int i = 0; i < 60; ++i) {
+    ASSERT_TRUE(single.Next(&a));
+    ASSERT_TRUE(listed.Next(&b));
+    ExpectSameFrame(a, b);
+    for (const CameraFrame2D& v : a.views) EXPECT_EQ(v.track_ids, (std::vector<int32_t>{1, 2}));
+    ASSERT_EQ(a.people.size(), 1u);
+    EXPECT_EQ(a.people[0].keypoints_m, a.keypoints_m);
+    EXPECT_EQ(a.detection_person[0], (std::vector<int>{0, -1}));
+  }
+}
+
+TEST(SyntheticRigPeople, AddingPerformersLeavesTheSubjectsDrawsAlone) {
+  SyntheticRigConfig config;
+  config.seed = 31;
+  config.noise = SynthNoiseConfig::None();
+  config.noise.dropout_prob = 0.1;
+  config.noise.swap_prob = 0.05;
+  config.noise.frame_drop_prob = 0.1;
+  std::vector<SynthMotion> one;
+  one.push_back(Shipped("walk_normal.bvh"));
+  SyntheticRig alone(std::move(one), std::nullopt, config);
+  SyntheticRig among(WalkAndWave(3), std::nullopt, config);
+  const int K = alone.layout().size();
+  SynthFrame fa, fb;
+  int dropouts = 0;
+  for (int t = 0; t < 60; ++t) {
+    ASSERT_TRUE(alone.Next(&fa));
+    ASSERT_TRUE(among.Next(&fb));
+    EXPECT_EQ(fa.delivered, fb.delivered);
+    for (int c = 0; c < 8; ++c) {
+      EXPECT_EQ(fa.views[c].arrival_time_ns, fb.views[c].arrival_time_ns);
+      for (int k = 0; k < K; ++k) {
+        const uint8_t a = fa.corruption[c * K + k], b = fb.corruption[c * K + k];
+        EXPECT_EQ(a & kSynthSwapped, b & kSynthSwapped);
+        if (!((a | b) & kSynthOutOfImage)) EXPECT_EQ(a & kSynthDropout, b & kSynthDropout);
+        dropouts += (a & kSynthDropout) != 0;
+      }
+    }
+  }
+  EXPECT_GT(dropouts, 100);
+}
+
+TEST(SyntheticRigPeople, SpikesTakeALimbFromTheNearestPerformerWithoutADistractor) {
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::None();
+  config.noise.spike_rate = 0.1;
+  SyntheticRig rig(WalkAndWave(2), std::nullopt, config);
+  const int K = rig.layout().size();
+  SynthFrame f;
+  int spiked = 0, from_other = 0;
+  for (int t = 0; t < 300; ++t) {
+    ASSERT_TRUE(rig.Next(&f));
+    for (int c = 0; c < 8; ++c) {
+      for (int d = 0; d < f.views[c].num_people; ++d) {
+        if (f.detection_person[c][d] != 0) continue;
+        for (int k = 0; k < K; ++k) {
+          const Keypoint2D& kp = f.views[c].person(d)[k];
+          if (!(f.corruption[c * K + k] & kSynthSpike) || !kp.detected()) continue;
+          ++spiked;
+          const Eigen::Vector2d other = ProjectPoint(rig.rig().cameras[c], f.people[1].keypoints_m[k]);
+          from_other += (Eigen::Vector2d(kp.x, kp.y) - other).norm() < 1e-3;
+        }
+      }
+    }
+  }
+  ASSERT_GT(spiked, 100);
+  EXPECT_EQ(from_other, spiked);
+}
+
+TEST(SyntheticRigPeople, SameSeedSameFrames) {
+  SyntheticRigConfig config;
+  config.noise = SynthNoiseConfig::Realistic();
+  config.people.ghost_rate = 0.05;
+  SyntheticRig a(WalkAndWave(3), std::nullopt, config), b(WalkAndWave(3), std::nullopt, config);
+  SynthFrame fa, fb;
+  for (int t = 0; t < 40; ++t) {
+    ASSERT_TRUE(a.Next(&fa));
+    ASSERT_TRUE(b.Next(&fb));
+    ExpectSameFrame(fa, fb);
+    EXPECT_EQ(fa.detection_person, fb.detection_person);
+  }
+}
+
+TEST(SyntheticRigPeople, BadPeopleSettingsAreRefusedByName) {
+  auto message = [](const std::function<void(SynthPeopleConfig*)>& change) {
+    SynthPeopleConfig p;
+    change(&p);
+    try {
+      p.Check();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  auto names = [&](const std::function<void(SynthPeopleConfig*)>& change, const char* field) {
+    const std::string m = message(change);
+    EXPECT_NE(m.find(field), std::string::npos) << "'" << m << "' lacks " << field;
+  };
+  names([](SynthPeopleConfig* p) { p->body_scales = {1.0, 0.1}; }, "people.body_scales[1]");
+  names([](SynthPeopleConfig* p) { p->body_scales = {NAN}; }, "people.body_scales[0]");
+  names([](SynthPeopleConfig* p) { p->spacing_m = 0; }, "people.spacing_m");
+  names([](SynthPeopleConfig* p) { p->min_separation_m = -1; }, "people.min_separation_m");
+  names([](SynthPeopleConfig* p) { p->ghost_rate = 1.5; }, "people.ghost_rate");
+  EXPECT_EQ(message([](SynthPeopleConfig*) {}), "");
+  // The rig checks them.
+  SyntheticRigConfig config;
+  config.people.ghost_rate = -0.1;
   EXPECT_THROW(MakeRig(config), InputError);
 }
 
