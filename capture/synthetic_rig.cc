@@ -941,6 +941,7 @@ bool SyntheticRig::OccludedByOthers(int c, int self, const Eigen::Vector3d& p) c
   const Eigen::Vector3d& origin = camera_centres_[c];
   const Eigen::Vector3d ray = p - origin;
   const double length = ray.norm();
+  if (!(length > 0.0)) return false;
   for (int q = 0; q < num_performers(); ++q) {
     if (q == self || !(bound_radius_m_[q] > 0.0)) continue;
     // Cheap cull: the ray misses the other performer's bounding sphere.

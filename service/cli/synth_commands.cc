@@ -30,9 +30,16 @@ namespace fs = std::filesystem;
 
 std::atomic<bool> g_stop{false};  // set by SIGINT / SIGTERM
 
+// The clips performers cycle through with --subjects N and no --bvh.
+const char* const kDefaultPeopleClips[] = {"clips/walk_normal.bvh", "clips/wave_both_hands.bvh"};
+constexpr double kDefaultPeopleGhostRate = 0.02;
+
 struct SynthArgs {
-  std::string bvh = BundledDataDir() + "/" + kDefaultSynthClip;
-  std::string distractor;  // empty: the subject's clip, half a clip ahead
+  std::vector<std::string> bvh;  // empty: the bundled walk (several subjects: walk and wave)
+  int subjects = 1;
+  std::optional<double> ghost_rate;  // unset: kDefaultPeopleGhostRate with several subjects
+  std::vector<double> body_scales;   // unset: 1 (one subject), kDefaultBodyScales (several)
+  std::string distractor;  // empty: the subject's clip, half a clip ahead (one subject only)
   bool no_distractor = false;
   std::string keypoint_map = BundledDataDir() + "/" + kDefaultSynthKeypointMap;
   int cameras = 8;
@@ -54,6 +61,7 @@ struct Arrival {
   int64_t frame;
   int camera;
   CameraFrame2D view;
+  std::vector<int> who;  // per person in the view: the performer, -1 nobody
   bool operator>(const Arrival& o) const {
     return std::tie(arrival_ns, frame, camera) > std::tie(o.arrival_ns, o.frame, o.camera);
   }
@@ -65,6 +73,7 @@ class Outputs {
   Outputs(const SynthArgs& args, const SyntheticRig& rig, zmq::context_t* context)
       : args_(args), rig_(rig) {
     const Rig& cameras = rig.rig();
+    const int N = rig.num_performers();
     for (const std::string* file : {&args.rig_out, &args.session_out}) {
       const fs::path parent = fs::path(*file).parent_path();
       if (!file->empty() && !parent.empty()) fs::create_directories(parent);
@@ -76,14 +85,27 @@ class Outputs {
       WriteCalibration((root / "calibration" / "Calib.toml").string(), cameras);
       for (const Camera& c : cameras.cameras)
         fs::create_directories(root / "pose" / (c.name + "_json"));
-      csv_.open((root / "ground_truth_keypoints.csv").string());
-      if (!csv_) throw InputError((root / "ground_truth_keypoints.csv").string(), "cannot write");
-      csv_ << "frame,time_s";
-      for (const std::string& k : rig.layout().keypoints)
-        csv_ << "," << k << "_x," << k << "_y," << k << "_z";
-      csv_ << "\n";
-      truth_motion_.frame_time_s = rig.frame_time_s();
-      truth_motion_.num_channels = rig.skeleton().num_channels();
+      // Performer 0's truth under today's names, performer i's with a _performer_<i> suffix.
+      csv_.resize(N);
+      truth_motion_.resize(N);
+      for (int i = 0; i < N; ++i) {
+        const fs::path csv = root / (TruthName(i) + "_keypoints.csv");
+        csv_[i].open(csv.string());
+        if (!csv_[i]) throw InputError(csv.string(), "cannot write");
+        csv_[i] << "frame,time_s";
+        for (const std::string& k : rig.layout().keypoints)
+          csv_[i] << "," << k << "_x," << k << "_y," << k << "_z";
+        csv_[i] << "\n";
+        truth_motion_[i].frame_time_s = rig.frame_time_s();
+        truth_motion_[i].num_channels = rig.performer_skeleton(i).num_channels();
+      }
+      if (N > 1) {
+        // Who each OpenPose person is: people[person_index] of that camera's file.
+        const fs::path who = root / "detection_truth.csv";
+        detections_.open(who.string());
+        if (!detections_) throw InputError(who.string(), "cannot write");
+        detections_ << "frame,camera,person_index,performer\n";
+      }
     }
     if (!args.session_out.empty()) {
       SessionHeader h;
@@ -99,8 +121,9 @@ class Outputs {
       h.skeleton_bvh = FormatBvh(rig.skeleton(), empty);
       h.keypoint_map_yaml = ReadFileText(args.keypoint_map);
       h.frame_rate_hz = 1.0 / rig.frame_time_s();
-      h.source = "mocap synth --seed " + std::to_string(args.seed) + " " +
-                 fs::path(args.bvh).filename().string();
+      h.source = "mocap synth --seed " + std::to_string(args.seed);
+      for (const std::string& clip : args.bvh) h.source += " " + fs::path(clip).filename().string();
+      if (N > 1) h.source += " --subjects " + std::to_string(N);
       session_ = std::make_unique<SessionWriter>(args.session_out, h);
     }
     if (!args.zmq_endpoint.empty()) {
@@ -115,6 +138,11 @@ class Outputs {
              std::chrono::steady_clock::time_point t0) {
     while (!queue->empty() && queue->top().arrival_ns < before_ns && !g_stop) {
       const Arrival& a = queue->top();
+      if (detections_.is_open()) {
+        const std::string& camera = rig_.rig().cameras[a.camera].name;
+        for (size_t d = 0; d < a.who.size(); ++d)
+          detections_ << a.frame << "," << camera << "," << d << "," << a.who[d] << "\n";
+      }
       if (publisher_ && !args_.fast)
         std::this_thread::sleep_until(t0 + std::chrono::nanoseconds(a.arrival_ns - start_ns));
       if (publisher_) dropped_by_socket_ += !publisher_->PublishFrame(a.view, rig_.rig());
@@ -144,29 +172,37 @@ class Outputs {
       }
       publisher_->Publish(kTruthTopic, truth_.SerializeAsString());
     }
-    if (csv_.is_open()) {
+    for (size_t i = 0; i < csv_.size(); ++i) {
+      const SynthPerson& p = f.people[i];
+      std::ofstream& csv = csv_[i];
       char number[32];
       std::snprintf(number, sizeof(number), "%.6f", f.capture_time_ns * 1e-9);
-      csv_ << f.frame_number << "," << number;
-      for (const Eigen::Vector3d& k : f.keypoints_m) {
+      csv << f.frame_number << "," << number;
+      for (const Eigen::Vector3d& k : p.keypoints_m) {
         for (int a = 0; a < 3; ++a) {
           std::snprintf(number, sizeof(number), "%.6f", k[a]);
-          csv_ << "," << number;
+          csv << "," << number;
         }
       }
-      csv_ << "\n";
-      truth_motion_.values.insert(truth_motion_.values.end(), f.channels.begin(), f.channels.end());
-      ++truth_motion_.num_frames;
+      csv << "\n";
+      Motion& m = truth_motion_[i];
+      m.values.insert(m.values.end(), p.channels.begin(), p.channels.end());
+      ++m.num_frames;
     }
   }
 
   void Finish() {
-    if (csv_.is_open()) {
-      csv_.close();
-      WriteBvh((fs::path(args_.json_out) / "ground_truth.bvh").string(), rig_.skeleton(),
-               truth_motion_);
+    for (size_t i = 0; i < csv_.size(); ++i) {
+      csv_[i].close();
+      WriteBvh((fs::path(args_.json_out) / (TruthName(static_cast<int>(i)) + ".bvh")).string(),
+               rig_.performer_skeleton(static_cast<int>(i)), truth_motion_[i]);
     }
+    if (detections_.is_open()) detections_.close();
     if (session_) session_->Close();
+  }
+
+  static std::string TruthName(int performer) {
+    return performer == 0 ? "ground_truth" : "ground_truth_performer_" + std::to_string(performer);
   }
 
   int64_t views() const { return views_; }
@@ -178,13 +214,28 @@ class Outputs {
   std::unique_ptr<SessionWriter> session_;
   std::unique_ptr<KeypointPublisher> publisher_;
   pb::GroundTruth truth_;
-  std::ofstream csv_;
-  Motion truth_motion_;
+  std::vector<std::ofstream> csv_;  // per performer
+  std::vector<Motion> truth_motion_;
+  std::ofstream detections_;
   int64_t views_ = 0;
   int64_t dropped_by_socket_ = 0;
 };
 
-int Run(const SynthArgs& args) {
+constexpr double kDefaultBodyScales[] = {1.0, 0.9, 1.1, 0.8};
+
+int Run(const SynthArgs& given) {
+  SynthArgs args = given;
+  if (args.subjects < 1 || args.subjects > 16)
+    throw InputError("--subjects", std::to_string(args.subjects) + " is not in 1..16");
+  const int N = args.subjects;
+  if (args.bvh.empty()) {
+    if (N == 1) {
+      args.bvh.push_back(BundledDataDir() + "/" + kDefaultSynthClip);
+    } else {
+      for (const char* clip : kDefaultPeopleClips)
+        args.bvh.push_back(BundledDataDir() + "/" + clip);
+    }
+  }
   const bool any_stream =
       !args.json_out.empty() || !args.session_out.empty() || !args.zmq_endpoint.empty();
   if (!any_stream && args.rig_out.empty()) {
@@ -211,12 +262,24 @@ int Run(const SynthArgs& args) {
   // here stamps arrivals with); files start at 0 so one seed gives the same bytes.
   config.start_time_ns = args.zmq_endpoint.empty() ? 0 : SteadyNowNs();
 
-  SynthMotion subject = LoadSynthMotion(args.bvh, args.keypoint_map);
+  // Several subjects: ghosts and different bodies unless told otherwise.
+  config.people.ghost_rate =
+      args.ghost_rate ? *args.ghost_rate : (N > 1 && !args.clean ? kDefaultPeopleGhostRate : 0.0);
+  config.people.body_scales = args.body_scales;
+  if (config.people.body_scales.empty() && N > 1)
+    config.people.body_scales.assign(std::begin(kDefaultBodyScales), std::end(kDefaultBodyScales));
+
+  // Performer i plays clip i modulo the clips given (the rig picks distinct start frames).
+  std::vector<SynthMotion> performers;
+  for (int i = 0; i < N; ++i)
+    performers.push_back(LoadSynthMotion(args.bvh[i % args.bvh.size()], args.keypoint_map));
+  // The distractor: with one subject its own clip by default; with several only when given
+  // (spikes then take limbs from the nearest performer).
   std::optional<SynthMotion> distractor;
-  if (!args.no_distractor)
+  if (!args.no_distractor && (N == 1 || !args.distractor.empty()))
     distractor =
-        LoadSynthMotion(args.distractor.empty() ? args.bvh : args.distractor, args.keypoint_map);
-  SyntheticRig rig(std::move(subject), std::move(distractor), config);
+        LoadSynthMotion(args.distractor.empty() ? args.bvh[0] : args.distractor, args.keypoint_map);
+  SyntheticRig rig(std::move(performers), std::move(distractor), config);
 
   const int64_t total = args.frames > 0 ? args.frames : (args.loop ? -1 : rig.clip_frames());
   std::unique_ptr<zmq::context_t> context;
@@ -234,7 +297,7 @@ int Run(const SynthArgs& args) {
   SynthFrame f;
   const auto t0 = std::chrono::steady_clock::now();
   auto last_progress = t0;
-  int64_t n = 0, dropped = 0, spike_frames = 0;
+  int64_t n = 0, dropped = 0, spike_frames = 0, nobody = 0;
   while ((total < 0 || n < total) && !g_stop && rig.Next(&f)) {
     // Every view of earlier frames that arrived before this frame was captured goes out first.
     outputs.Drain(&queue, f.capture_time_ns, config.start_time_ns, t0);
@@ -243,10 +306,15 @@ int Run(const SynthArgs& args) {
         ++dropped;
         continue;
       }
-      queue.push(Arrival{f.views[c].arrival_time_ns, f.frame_number, c, f.views[c]});
+      queue.push(Arrival{f.views[c].arrival_time_ns, f.frame_number, c, f.views[c],
+                         f.detection_person[c]});
     }
     outputs.Truth(f);
     spike_frames += f.active_spikes > 0;
+    for (int c = 0; c < rig.rig().size(); ++c) {
+      if (!f.delivered[c]) continue;
+      for (int who : f.detection_person[c]) nobody += who < 0;
+    }
     ++n;
     const auto now = std::chrono::steady_clock::now();
     if (now - last_progress > std::chrono::seconds(2)) {
@@ -269,6 +337,12 @@ int Run(const SynthArgs& args) {
       static_cast<long long>(outputs.views()), static_cast<long long>(dropped),
       static_cast<long long>(spike_frames), static_cast<unsigned long long>(args.seed),
       g_stop ? " (interrupted)" : "");
+  if (N > 1 || config.people.ghost_rate > 0) {
+    std::printf(
+        "synth: %d subjects per frame, %lld delivered detections of nobody (ghost rate %g%s)\n", N,
+        static_cast<long long>(nobody), config.people.ghost_rate,
+        config.noise.distractor_visible ? ", and the visible distractor" : "");
+  }
   if (outputs.dropped_by_socket() > 0) {
     std::printf("synth: %lld messages dropped at the ZeroMQ high-water mark\n",
                 static_cast<long long>(outputs.dropped_by_socket()));
@@ -294,11 +368,34 @@ void AddSynthCommands(CLI::App& app) {
                                        "truth on synth/truth), OpenPose JSON folders laid out for "
                                        "Pose2Sim, and/or a session file; always with "
                                        "ground truth.");
-  synth->add_option("--bvh", args->bvh, "subject motion (BVH, the shared skeleton)")
+  synth
+      ->add_option("--bvh", args->bvh,
+                   "subject motion (BVH, the shared skeleton); with --subjects N, give it several "
+                   "times or as a comma list: performer i plays clip i modulo the count, each "
+                   "from its own start frame (default: data/clips/walk_normal.bvh; with several "
+                   "subjects walk_normal.bvh and wave_both_hands.bvh in turn)")
+      ->delimiter(',');
+  synth
+      ->add_option("--subjects", args->subjects,
+                   "performers in the volume (1..16): placed apart on a ring (1.6 m between "
+                   "neighbours), every second walker turned so that paths cross, never closer "
+                   "than 0.6 m; bodies scaled 1, 0.9, 1.1, 0.8 in turn (see --body-scales); "
+                   "people hide each other, detections shuffled per view, detector ids 0. "
+                   "Ground truth: performer 0 on the stream and in sessions; every performer "
+                   "with --json-out (ground_truth_performer_<i>.*, detection_truth.csv)")
       ->capture_default_str();
+  synth->add_option("--ghost-rate", args->ghost_rate,
+                    "probability per view and frame of a ghost detection (a person-shaped "
+                    "detection of nobody, in one view only; default 0.02 with several subjects "
+                    "unless --clean, else 0)");
+  synth
+      ->add_option("--body-scales", args->body_scales,
+                   "body scale per performer, cycled (comma list, each in 0.3..3)")
+      ->delimiter(',');
   synth->add_option("--distractor", args->distractor,
                     "distractor motion for mis-association spikes (default: the subject's clip, "
-                    "half a clip ahead)");
+                    "half a clip ahead; with several subjects none unless given: spikes take "
+                    "limbs from the nearest performer)");
   synth->add_flag("--no-distractor", args->no_distractor, "no distractor: no spikes");
   synth->add_option("--keypoint-map", args->keypoint_map, "keypoint map for the clips' skeleton")
       ->capture_default_str();

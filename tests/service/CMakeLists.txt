@@ -19,6 +19,7 @@ mocap_add_test(service_tests
     logging_test.cc
     sources/openpose_source_test.cc
     eval/pipeline_evaluation_test.cc
+    eval/multi_person_metrics_test.cc
     pipeline/ik_stage_test.cc
     pipeline/pose_filter_test.cc
     clients/python/mocap_subscriber_test.cc

@@ -1,0 +1,125 @@
+// `mocap synth --subjects N`: several performers in every output.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "capture/calibration.h"
+#include "capture/keypoint_frame.h"
+#include "capture/openpose_json.h"
+#include "capture/session.h"
+#include "ik/keypoint_layout.h"
+#include "session.pb.h"
+#include "tests/service/cli/run_command.h"
+
+namespace mocap {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Synth(const std::string& dir, const std::string& options) {
+  fs::remove_all(dir);
+  const test::CommandResult r =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " synth --frames 12 --seed 4 --json-out " +
+                       dir + "/json --session-out " + dir + "/s.mocap " + options);
+  EXPECT_EQ(r.status, 0) << r.output;
+  return r.output;
+}
+
+// (frame, camera) -> performers listed in detection_truth.csv, in person order.
+std::map<std::pair<int64_t, std::string>, std::vector<int>> DetectionTruth(
+    const std::string& path) {
+  std::map<std::pair<int64_t, std::string>, std::vector<int>> out;
+  std::ifstream in(path);
+  std::string line;
+  EXPECT_TRUE(std::getline(in, line)) << path;
+  EXPECT_EQ(line, "frame,camera,person_index,performer");
+  while (std::getline(in, line)) {
+    std::stringstream s(line);
+    std::string frame, camera, index, performer;
+    std::getline(s, frame, ',');
+    std::getline(s, camera, ',');
+    std::getline(s, index, ',');
+    std::getline(s, performer, ',');
+    std::vector<int>& who = out[{std::stoll(frame), camera}];
+    EXPECT_EQ(std::stoi(index), static_cast<int>(who.size()));
+    who.push_back(std::stoi(performer));
+  }
+  return out;
+}
+
+TEST(MocapSynth, SeveralSubjectsArePeopleInEveryOutput) {
+  const std::string dir = ::testing::TempDir() + "/synth_subjects";
+  const std::string printed = Synth(dir, "--subjects 3 --clean");
+  EXPECT_NE(printed.find("3 subjects per frame"), std::string::npos) << printed;
+  const Rig rig = ReadCalibration(dir + "/json/calibration/Calib.toml");
+  ASSERT_EQ(rig.size(), 8);
+  const auto truth = DetectionTruth(dir + "/json/detection_truth.csv");
+  // OpenPose JSON: three people per view, as the truth says, each a different performer.
+  for (int64_t frame = 0; frame < 12; ++frame) {
+    for (const Camera& c : rig.cameras) {
+      CameraFrame2D view;
+      ReadOpenPoseJson(
+          (fs::path(dir) / "json" / "pose" / (c.name + "_json") / OpenPoseFileName(c.name, frame))
+              .string(),
+          Halpe26(), &view);
+      EXPECT_EQ(view.num_people, 3) << c.name << " frame " << frame;
+      std::vector<int> who = truth.at({frame, c.name});
+      std::sort(who.begin(), who.end());
+      EXPECT_EQ(who, (std::vector<int>{0, 1, 2}));
+    }
+  }
+  // Every performer's ground truth.
+  for (const char* file :
+       {"ground_truth.bvh", "ground_truth_performer_1.bvh", "ground_truth_performer_2.bvh",
+        "ground_truth_performer_2_keypoints.csv"})
+    EXPECT_TRUE(fs::exists(fs::path(dir) / "json" / file)) << file;
+  // The session's inputs carry them too.
+  SessionReader reader(dir + "/s.mocap");
+  pb::SessionRecord record;
+  int inputs = 0;
+  while (reader.Next(&record)) {
+    if (!record.has_input()) continue;
+    ++inputs;
+    EXPECT_EQ(record.input().keypoints().people_size(), 3);
+  }
+  EXPECT_EQ(inputs, 12 * 8);
+}
+
+TEST(MocapSynth, GhostsAreExtraPeopleOfNobody) {
+  const std::string dir = ::testing::TempDir() + "/synth_ghosts";
+  Synth(dir, "--subjects 3 --clean --ghost-rate 0.3");
+  const auto truth = DetectionTruth(dir + "/json/detection_truth.csv");
+  ASSERT_EQ(truth.size(), 12u * 8);
+  int ghosts = 0;
+  for (const auto& [key, who] : truth) {
+    const int nobody = static_cast<int>(std::count(who.begin(), who.end(), -1));
+    EXPECT_LE(nobody, 1);
+    EXPECT_EQ(static_cast<int>(who.size()) - nobody, 3);
+    ghosts += nobody;
+  }
+  // 96 views at 0.3: 29 expected, binomial sigma 4.5.
+  EXPECT_GT(ghosts, 12);
+  EXPECT_LT(ghosts, 48);
+}
+
+TEST(MocapSynth, OneSubjectWritesNoDetectionTruth) {
+  const std::string dir = ::testing::TempDir() + "/synth_one";
+  const std::string printed = Synth(dir, "--clean");
+  EXPECT_EQ(printed.find("subjects per frame"), std::string::npos) << printed;
+  EXPECT_FALSE(fs::exists(dir + "/json/detection_truth.csv"));
+  EXPECT_FALSE(fs::exists(dir + "/json/ground_truth_performer_1.bvh"));
+}
+
+TEST(MocapSynth, ASubjectCountOutOfRangeIsRefusedByName) {
+  const test::CommandResult r = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " synth --frames 2 --subjects 0 --rig-out /dev/null");
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("--subjects"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace mocap
