@@ -77,7 +77,7 @@ target_compile_definitions(mocap_service PRIVATE ${MOCAP_SERVICE_DEFINITIONS})
 # mocap_eval: the accuracy harness (the synthetic rig through the daemon's pipeline, against
 # ground truth). Linked by the CLI and the tests, not by mocapd.
 mocap_add_library(mocap_eval
-  SOURCES eval/pipeline_evaluation.cc
+  SOURCES eval/pipeline_evaluation.cc eval/multi_person_metrics.cc
   PUBLIC_LINKS mocap_service
   PRIVATE_LINKS nlohmann_json::nlohmann_json)
 

@@ -12,6 +12,7 @@ mocap_add_test(service_tests
     cli/eval_pipeline_commands_test.cc
     cli/process_commands_test.cc
     cli/replay_commands_test.cc
+    cli/synth_commands_test.cc
     config_test.cc
     mocapd_main_test.cc
     daemon_test.cc
