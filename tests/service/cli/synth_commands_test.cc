@@ -106,6 +106,29 @@ TEST(MocapSynth, GhostsAreExtraPeopleOfNobody) {
   EXPECT_LT(ghosts, 48);
 }
 
+TEST(MocapSynth, PerformersCycleThroughTheClipsGiven) {
+  const std::string dir = ::testing::TempDir() + "/synth_clips";
+  const std::string bvh = std::string(MOCAP_SOURCE_DIR) + "/tests/data/bvh/";
+  Synth(dir, "--subjects 3 --clean --bvh " + bvh + "walk_turn_left_90f.bvh," + bvh +
+                 "bow_active_30f.bvh");
+  SessionReader reader(dir + "/s.mocap");
+  EXPECT_EQ(reader.header().source,
+            "mocap synth --seed 4 walk_turn_left_90f.bvh bow_active_30f.bvh --subjects 3");
+  // Performers 0 and 2 walk (the same clip from other start frames), performer 1 bows.
+  auto first_row = [&](const std::string& file) {
+    std::ifstream in(fs::path(dir) / "json" / file);
+    std::string header, row;
+    std::getline(in, header);
+    std::getline(in, row);
+    return row;
+  };
+  const std::string walk0 = first_row("ground_truth_keypoints.csv");
+  const std::string bow = first_row("ground_truth_performer_1_keypoints.csv");
+  const std::string walk2 = first_row("ground_truth_performer_2_keypoints.csv");
+  EXPECT_NE(walk0, bow);
+  EXPECT_NE(walk0, walk2);
+}
+
 TEST(MocapSynth, OneSubjectWritesNoDetectionTruth) {
   const std::string dir = ::testing::TempDir() + "/synth_one";
   const std::string printed = Synth(dir, "--clean");
