@@ -12,6 +12,7 @@ mocap_add_test(service_tests
     cli/eval_pipeline_commands_test.cc
     cli/process_commands_test.cc
     cli/replay_commands_test.cc
+    cli/synth_commands_test.cc
     config_test.cc
     mocapd_main_test.cc
     daemon_test.cc
@@ -19,6 +20,7 @@ mocap_add_test(service_tests
     logging_test.cc
     sources/openpose_source_test.cc
     eval/pipeline_evaluation_test.cc
+    eval/multi_person_metrics_test.cc
     pipeline/ik_stage_test.cc
     pipeline/pose_filter_test.cc
     pipeline/processor_test.cc
