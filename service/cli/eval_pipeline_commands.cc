@@ -34,7 +34,37 @@ struct EvalPipelineArgs {
   bool per_joint = false;
   SplitArgs split_by;
   PipelineEvalConfig config;
+  PeopleEvalConfig people;  // --subjects > 1
+  std::vector<double> body_scales;
+  double ghost_rate = 0.02;
 };
+
+// Several people: the CLEAR-MOT table, one row per method and lookahead.
+PeopleEvalReport EvaluatePeopleOnce(const std::vector<std::string>& files,
+                                    const PipelineEvalConfig& config, const EvalPipelineArgs& a) {
+  const auto start = std::chrono::steady_clock::now();
+  const PeopleEvalReport report =
+      EvaluatePeople(files, config, a.people, [&](int done, int total, const std::string& file) {
+        const double elapsed =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        std::fprintf(stderr, "eval-pipeline: %d/%d groups (%s...), %s elapsed, %s left\n", done,
+                     total, std::filesystem::path(file).filename().c_str(),
+                     ProgressBar::FormatDuration(elapsed).c_str(),
+                     ProgressBar::FormatDuration(elapsed / done * (total - done)).c_str());
+      });
+  std::printf("%d groups of %d performers, %lld frames; ghost rate %g\n", report.groups,
+              a.people.subjects, static_cast<long long>(report.frames), a.people.people.ghost_rate);
+  std::printf("%-12s %3s %9s %11s %10s %9s %8s %12s\n", "method", "L", "mpjpe_mm", "id_switches",
+              "missed_%", "false_%", "mota", "truth_frames");
+  for (const PeopleEvalRow& r : report.rows) {
+    const MultiPersonMetrics& m = r.metrics;
+    std::printf("%-12s %3d %9.2f %11d %10.3f %9.3f %8.4f %12lld\n", r.method.c_str(), r.lookahead,
+                m.mpjpe_mm, m.id_switches, m.missed_pct, m.false_pct, m.mota,
+                static_cast<long long>(m.truth_frames));
+  }
+  std::fflush(stdout);
+  return report;
+}
 
 void PrintTable(const PipelineEvalReport& report) {
   std::printf("%-12s %3s %9s %11s %10s %9s %9s %8s %8s\n", "method", "L", "mpjpe_mm",
@@ -120,6 +150,9 @@ int RunEvalPipeline(EvalPipelineArgs a) {
                           : a.rest_pose.empty() ? BundledDataDir() + "/" + kDefaultSynthClip
                                                 : a.rest_pose;
   config.skeleton_path = a.skeleton;
+  a.people.people.body_scales = a.body_scales;
+  a.people.people.ghost_rate = a.ghost_rate;
+  a.people.people.Check();
 
   std::optional<Split> split;
   if (a.split != "all") {
@@ -154,6 +187,10 @@ int RunEvalPipeline(EvalPipelineArgs a) {
       if (a.fps.size() > 1 || a.noise_scales.size() > 1 || fps > 0 || scale != 1.0) {
         std::printf("\nnoise scale %g, %s\n", scale,
                     fps > 0 ? (std::to_string(fps) + " fps").c_str() : "the clips' rate");
+      }
+      if (a.people.subjects > 1) {
+        sweep.push_back(nlohmann::json::parse(EvaluatePeopleOnce(files, config, a).ToJson()));
+        continue;
       }
       const PipelineEvalReport report = EvaluateOnce(files, config, a);
       sweep.push_back(nlohmann::json::parse(report.ToJson()));
@@ -243,7 +280,24 @@ void AddEvalPipelineCommands(CLI::App& app) {
   eval->add_option("--bad-frame-mm", a->config.bad_frame_mm,
                    "a frame is bad when any keypoint is farther off than this")
       ->capture_default_str();
-  eval->add_option("--threads", a->threads, "files evaluated side by side")->capture_default_str();
+  eval->add_option("--threads", a->threads, "files (or groups) evaluated side by side")
+      ->capture_default_str();
+  eval->add_option("--subjects", a->people.subjects,
+                   "performers per rig: 1 (each file alone, the accuracy table) or more: the files "
+                   "taken that many at a time, each group one rig of performers placed apart with "
+                   "crossing paths, hiding each other, through the pipeline with tracking.max_subjects "
+                   "set to it; prints CLEAR-MOT figures (mpjpe over matched subject-frames, identity "
+                   "switches, missed and false %, MOTA)")
+      ->check(CLI::Range(1, 16))
+      ->default_val(1)
+      ->capture_default_str();
+  eval->add_option("--ghost-rate", a->ghost_rate,
+                   "with --subjects > 1: a ghost detection (nobody) per view and frame")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  eval->add_option("--body-scales", a->body_scales,
+                   "with --subjects > 1: body scale per performer, cycled (default: all 1, the "
+                   "pipeline's skeleton)");
   eval->add_flag("--truth-poses", a->config.truth_poses,
                  "diagnostic: feed the true poses straight into the filter stage (no cameras, "
                  "triangulation or IK): what each filter does to a perfect input");

@@ -606,4 +606,231 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
   return report;
 }
 
+namespace {
+
+// One group of performers through one method and lookahead: per rig frame, the subjects the
+// pipeline output (keypoints through the pipeline's map), by subject id.
+std::vector<std::vector<SubjectSample>> RunPeoplePipeline(
+    const Run& run, const FileSetup& f, const Shared& shared, const PeopleEvalConfig& people,
+    const Rig& cameras, const std::vector<std::unique_ptr<InputEvent>>& events, size_t frames) {
+  const PipelineEvalConfig& config = *shared.config;
+  const Skeleton& skeleton = *f.skeleton;
+  const double unit_m = f.map.skeleton_unit_m;
+  const pb::SkeletonDef def = SkeletonDefFromSkeleton(skeleton, "", unit_m,
+                                                      std::vector<std::string>(skeleton.num_joints()));
+  ProcessorSetup setup;
+  setup.skeleton = &skeleton;
+  setup.unit_m = unit_m;
+  setup.fps = 1.0 / f.bvh.motion.frame_time_s;
+  setup.filter.kind = run.method;
+  setup.filter.model = config.model_path;
+  setup.filter.lookahead = run.lookahead;
+  setup.rig = &cameras;
+  setup.keypoint_map = &f.map;
+  setup.triangulation = config.triangulation;
+  setup.ik = config.ik;
+  setup.rest_channels = f.rest;
+  setup.tracking = people.tracking;
+  if (setup.tracking.max_subjects <= 1) setup.tracking.max_subjects = std::max(2, people.subjects);
+  setup.subject_threads = 1;  // groups run side by side instead
+  PipelineStatsCollector stats(16);
+  std::vector<std::vector<SubjectSample>> out(frames);
+  LocalPose local;
+  WorldPose world;
+  const std::string& prefix = setup.tracking.name_prefix;
+  auto emit = [&](std::unique_ptr<OutputFrame> frame) {
+    const int64_t n = frame->frame.frame_number();
+    if (n < 0 || n >= static_cast<int64_t>(frames)) return;
+    for (const pb::SubjectPose& pose : frame->frame.subjects()) {
+      if (pose.tracking() == pb::TRACKING_LOST) continue;
+      if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) continue;
+      ForwardKinematics(skeleton, local, &world);
+      SubjectSample sample;
+      sample.id = std::stoi(pose.subject().substr(prefix.size()));
+      KeypointsFromPose(f.map, world, &sample.keypoints_m);
+      out[n].push_back(std::move(sample));
+    }
+  };
+  Processor processor(setup, &stats, [] { return std::make_unique<OutputFrame>(); }, emit);
+  for (const std::unique_ptr<InputEvent>& e : events) processor.Process(*e, e->arrival_ns);
+  processor.Flush();
+  return out;
+}
+
+// One group: its rig's truth, then every run. Returns per run the frames to score.
+std::vector<std::vector<MultiPersonFrame>> EvaluateGroup(const std::vector<std::string>& paths,
+                                                         const Shared& shared,
+                                                         const PeopleEvalConfig& people,
+                                                         int64_t* frames) {
+  const PipelineEvalConfig& config = *shared.config;
+  std::vector<FileSetup> setups;
+  for (const std::string& path : paths) setups.push_back(PrepareFile(path, shared));
+  const FileSetup& first = setups.front();
+  SyntheticRigConfig rig_config;
+  rig_config.ring = config.ring;
+  rig_config.noise = config.noise;
+  rig_config.people = people.people;
+  if (!config.spikes) rig_config.noise.spike_rate = 0;
+  uint64_t seed = config.seed;
+  for (const std::string& path : paths) seed = seed * 31 + NameHash(path);
+  rig_config.seed = seed;
+  rig_config.loop = false;
+  auto make_rig = [&] {
+    std::vector<SynthMotion> performers;
+    for (const FileSetup& f : setups) performers.push_back(SynthMotion{f.bvh, f.truth_map});
+    std::optional<SynthMotion> distractor;
+    if (config.spikes) distractor = SynthMotion{first.bvh, first.truth_map};
+    try {
+      return std::make_unique<SyntheticRig>(std::move(performers), std::move(distractor),
+                                            rig_config);
+    } catch (const InputError& e) {
+      throw InputError(paths.front(), std::string("group of ") + std::to_string(paths.size()) +
+                                          ": " + e.what());
+    }
+  };
+  std::unique_ptr<SyntheticRig> rig = make_rig();
+  const Rig cameras = rig->rig();
+  // Truth: the observable performers of each frame (the rig stops at its first clip's end).
+  std::vector<std::vector<SubjectSample>> truth;
+  SynthFrame frame;
+  while (rig->Next(&frame)) {
+    std::vector<SubjectSample>& t = truth.emplace_back();
+    for (size_t p = 0; p < frame.people.size(); ++p) {
+      if (frame.people[p].views_seen < 2) continue;
+      SubjectSample sample;
+      sample.id = static_cast<int>(p);
+      sample.keypoints_m = frame.people[p].keypoints_m;
+      // Keypoints the pipeline's map does not bind are not compared.
+      for (size_t k = 0; k < sample.keypoints_m.size(); ++k)
+        if (std::find(first.keypoints.begin(), first.keypoints.end(), static_cast<int>(k)) ==
+            first.keypoints.end())
+          sample.keypoints_m[k].setConstant(std::numeric_limits<double>::quiet_NaN());
+      t.push_back(std::move(sample));
+    }
+  }
+  *frames = static_cast<int64_t>(truth.size());
+  const std::vector<std::unique_ptr<InputEvent>> events = RigEvents(make_rig());
+  std::vector<std::vector<MultiPersonFrame>> results;
+  for (const Run& run : shared.runs) {
+    std::vector<std::vector<SubjectSample>> output =
+        RunPeoplePipeline(run, first, shared, people, cameras, events, truth.size());
+    std::vector<MultiPersonFrame>& scored = results.emplace_back(truth.size());
+    for (size_t n = 0; n < truth.size(); ++n) {
+      scored[n].truth = truth[n];
+      scored[n].output = std::move(output[n]);
+    }
+  }
+  return results;
+}
+
+}  // namespace
+
+std::string PeopleEvalReport::ToJson() const {
+  json results = json::array();
+  for (const PeopleEvalRow& r : rows) {
+    const MultiPersonMetrics& m = r.metrics;
+    results.push_back({{"method", r.method},
+                       {"lookahead", r.lookahead},
+                       {"mpjpe_mm", std::isfinite(m.mpjpe_mm) ? json(m.mpjpe_mm) : json(nullptr)},
+                       {"id_switches", m.id_switches},
+                       {"missed_pct", m.missed_pct},
+                       {"false_pct", m.false_pct},
+                       {"mota", std::isfinite(m.mota) ? json(m.mota) : json(nullptr)},
+                       {"matched", m.matched},
+                       {"truth_subject_frames", m.truth_frames},
+                       {"output_subject_frames", m.output_frames}});
+  }
+  json scales = json::array();
+  for (double b : people.people.body_scales) scales.push_back(b);
+  json j = {{"data", {{"groups", groups}, {"subjects", people.subjects}, {"frames", frames}}},
+            {"noise", NoiseJson(config)},
+            {"people",
+             {{"ghost_rate", people.people.ghost_rate},
+              {"body_scales", scales},
+              {"spacing_m", people.people.spacing_m},
+              {"crossing", people.people.crossing},
+              {"occlusion", people.people.occlusion},
+              {"gate_m", people.gate_m}}},
+            {"results", results}};
+  return j.dump(2);
+}
+
+PeopleEvalReport EvaluatePeople(const std::vector<std::string>& files,
+                                const PipelineEvalConfig& config, const PeopleEvalConfig& people,
+                                const PipelineEvalProgress& progress) {
+  if (people.subjects < 2) throw InputError("eval-pipeline", "--subjects: at least 2 for several people");
+  const int groups = static_cast<int>(files.size()) / people.subjects;
+  if (groups < 1)
+    throw InputError("eval-pipeline", std::to_string(files.size()) + " files make no group of " +
+                                          std::to_string(people.subjects) + " performers");
+  config.ring.Check();
+  config.noise.Check();
+  people.people.Check();
+  people.tracking.Check();
+  Shared shared;
+  shared.config = &config;
+  for (const std::string& method : config.methods) {
+    if (method == "none") {
+      shared.runs.push_back({method, 0});
+    } else {
+      for (int l : config.lookaheads) shared.runs.push_back({method, l});
+    }
+  }
+  const std::string skeleton_path = config.skeleton_path.empty() ? files[0] : config.skeleton_path;
+  shared.skeleton = WithoutOffsetPositions(ReadBvh(skeleton_path)).skeleton;
+  if (!config.rest_pose_path.empty()) {
+    const Bvh rest = ReadBvhClip(config.rest_pose_path);
+    shared.rest_channels.assign(rest.motion.frame(0), rest.motion.frame(0) + rest.motion.num_channels);
+  }
+  std::vector<std::vector<std::vector<MultiPersonFrame>>> per_group(groups);
+  std::vector<int64_t> frames(groups, 0);
+  std::vector<std::exception_ptr> errors(groups);
+  std::atomic<int> next{0}, done{0};
+  std::atomic<bool> failed{false};
+  std::mutex progress_mutex;
+  auto worker = [&] {
+    for (int g = next++; g < groups && !failed; g = next++) {
+      const std::vector<std::string> paths(files.begin() + g * people.subjects,
+                                           files.begin() + (g + 1) * people.subjects);
+      try {
+        per_group[g] = EvaluateGroup(paths, shared, people, &frames[g]);
+      } catch (...) {
+        errors[g] = std::current_exception();
+        failed = true;
+      }
+      const int d = ++done;
+      if (progress) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        progress(d, groups, paths.front());
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min(std::max(1, config.threads), groups); ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+
+  PeopleEvalReport report;
+  report.groups = groups;
+  report.config = config;
+  report.people = people;
+  for (size_t r = 0; r < shared.runs.size(); ++r) {
+    // Frames of every group in a row; ids of different groups kept apart.
+    std::vector<MultiPersonFrame> all;
+    for (int g = 0; g < groups; ++g) {
+      for (MultiPersonFrame frame : per_group[g][r]) {
+        for (SubjectSample& s : frame.truth) s.id += g * 1000;
+        for (SubjectSample& s : frame.output) s.id += g * 1000;
+        all.push_back(std::move(frame));
+      }
+    }
+    report.rows.push_back({shared.runs[r].method, shared.runs[r].lookahead,
+                           EvaluateMultiPerson(all, people.gate_m)});
+  }
+  for (int64_t f : frames) report.frames += f;
+  return report;
+}
+
 }  // namespace mocap

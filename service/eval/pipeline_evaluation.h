@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "capture/synthetic_rig.h"
+#include "service/eval/multi_person_metrics.h"
 #include "service/config.h"
 
 namespace mocap {
@@ -89,6 +90,34 @@ struct PipelineEvalReport {
   std::string ToJson() const;
 };
 
+// Several people (`mocap eval-pipeline --subjects N`): the files taken N at a time, each group
+// one rig of N performers (capture/synthetic_rig.h: placed apart, crossing paths, people
+// hiding each other, ghost detections, shuffled detections), through mocapd's Processor with
+// tracking.max_subjects = N, per method and lookahead. Metrics (service/eval/
+// multi_person_metrics.h) over every frame of every group: the truth is the performers seen
+// by at least two cameras that frame (observable); the output every subject not lost.
+struct PeopleEvalConfig {
+  int subjects = 4;
+  SynthPeopleConfig people;  // ghost_rate, body_scales, spacing, ...
+  TrackingConfig tracking;   // max_subjects: 0 here means `subjects`
+  double gate_m = 0.5;       // truth-output matching gate
+};
+
+struct PeopleEvalRow {
+  std::string method;
+  int lookahead = 0;
+  MultiPersonMetrics metrics;
+};
+
+struct PeopleEvalReport {
+  int groups = 0;
+  int64_t frames = 0;  // rig frames over all groups
+  PipelineEvalConfig config;
+  PeopleEvalConfig people;
+  std::vector<PeopleEvalRow> rows;
+  std::string ToJson() const;
+};
+
 // (files done, files total, name of the file just done).
 using PipelineEvalProgress = std::function<void(int, int, const std::string&)>;
 
@@ -98,5 +127,14 @@ using PipelineEvalProgress = std::function<void(int, int, const std::string&)>;
 PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
                                     const PipelineEvalConfig& config,
                                     const PipelineEvalProgress& progress = nullptr);
+
+// Several people: files.size() / people.subjects groups (the rest left out; at least one
+// group). `config` gives the rig, noise, methods, lookaheads, map and IK as for one person
+// (spikes: the distractor is the group's first clip; truth_poses and write_ik_dir are not
+// used). The pipeline solves every subject on the first file's skeleton (or --skeleton).
+// Progress counts groups (the name: the group's first file).
+PeopleEvalReport EvaluatePeople(const std::vector<std::string>& files,
+                                const PipelineEvalConfig& config, const PeopleEvalConfig& people,
+                                const PipelineEvalProgress& progress = nullptr);
 
 }  // namespace mocap
