@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <zmq.hpp>
 
 #include "ik/input_error.h"
@@ -39,6 +40,17 @@ std::string BindOrThrow(zmq::socket_t& socket, const std::string& endpoint,
     throw InputError(source, "field '" + field + "': cannot bind " + endpoint + ": " + e.what());
   }
   return socket.get(zmq::sockopt::last_endpoint);
+}
+
+// Replaces the definition of def's subject, or appends it.
+void AddOrReplace(const pb::SkeletonDef& def, std::vector<pb::SkeletonDef>* set) {
+  for (pb::SkeletonDef& s : *set) {
+    if (s.subject() == def.subject()) {
+      s = def;
+      return;
+    }
+  }
+  set->push_back(def);
 }
 
 }  // namespace
@@ -85,19 +97,25 @@ void Publisher::Bind() {
 void Publisher::SetInfo(const pb::ServerInfo& info) {
   std::lock_guard<std::mutex> lock(mutex_);
   info_ = info;
+  info_.clear_subjects();
+  SyncSubjectsLocked();
 }
 
 void Publisher::SetSkeleton(const pb::SkeletonDef& def) {
   std::lock_guard<std::mutex> lock(mutex_);
-  for (pb::SkeletonDef& s : skeletons_) {
-    if (s.subject() == def.subject()) {
-      s = def;
-      skeletons_dirty_ = true;
-      return;
-    }
-  }
-  skeletons_.push_back(def);
+  AddOrReplace(def, &skeletons_);
+  SyncSubjectsLocked();
   skeletons_dirty_ = true;
+}
+
+bool Publisher::SyncSubjectsLocked() {
+  bool same = info_.subjects_size() == static_cast<int>(skeletons_.size());
+  for (size_t i = 0; same && i < skeletons_.size(); ++i)
+    same = info_.subjects(static_cast<int>(i)) == skeletons_[i].subject();
+  if (same) return false;
+  info_.clear_subjects();
+  for (const pb::SkeletonDef& def : skeletons_) info_.add_subjects(def.subject());
+  return true;
 }
 
 PublisherCounters Publisher::counters() const {
@@ -135,6 +153,7 @@ void Publisher::PublishFrame(std::unique_ptr<OutputFrame> out) {
   latency->set_queue_ns(latency->queue_ns() + (now - out->enqueue_ns));
   const int64_t pipeline_ns = now - out->last_arrival_ns;
   latency->set_pipeline_ns(pipeline_ns);
+  if (!out->skeletons.empty() || !out->events.empty()) PublishSubjectChanges(*out);
   Send(wire::kTopicFrame, frame);
   if (tap_ != nullptr) tap_->OnFrame(frame);
   stats_->AddLatency(pipeline_ns);
@@ -146,6 +165,38 @@ void Publisher::PublishFrame(std::unique_ptr<OutputFrame> out) {
   }
   pool_->Release(std::move(last_frame_));
   last_frame_ = std::move(out);
+}
+
+void Publisher::PublishSubjectChanges(OutputFrame& out) {
+  bool subjects_changed;
+  pb::ServerInfo info;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const pb::SkeletonDef& def : out.skeletons) AddOrReplace(def, &skeletons_);
+    for (pb::SubjectEvent& event : out.events) {
+      if (event.instance_id() == 0) event.set_instance_id(info_.instance_id());
+      if (event.kind() != pb::SubjectEvent::LOST) continue;
+      skeletons_.erase(std::remove_if(skeletons_.begin(), skeletons_.end(),
+                                      [&](const pb::SkeletonDef& def) {
+                                        return def.subject() == event.subject();
+                                      }),
+                       skeletons_.end());
+    }
+    subjects_changed = SyncSubjectsLocked();
+    if (subjects_changed) info = info_;
+  }
+  for (const pb::SkeletonDef& def : out.skeletons) {
+    Send(wire::SkeletonTopic(def.subject()), def);
+    if (tap_ != nullptr) tap_->OnSkeleton(def);
+  }
+  for (const pb::SubjectEvent& event : out.events) {
+    Send(wire::kTopicSubject, event);
+    if (tap_ != nullptr) tap_->OnSubjectEvent(event);
+  }
+  if (subjects_changed) {
+    Send(wire::kTopicInfo, info);
+    if (tap_ != nullptr) tap_->OnInfo(info);
+  }
 }
 
 void Publisher::PublishInfoAndSkeletons() {
@@ -240,6 +291,8 @@ void Publisher::HandleControl() {
           pb::Status* status = reply.mutable_status();
           *status = handler_->GetStatus();
           status->set_last_sequence(last_sequence_.load());
+          std::lock_guard<std::mutex> lock(mutex_);
+          *status->mutable_info()->mutable_subjects() = info_.subjects();
           break;
         }
         case pb::ControlRequest::COMMAND_NOT_SET: {

@@ -1,4 +1,4 @@
-// The publisher thread: owns the PUB socket (topics info, skeleton/<subject>, frame,
+// The publisher thread: owns the PUB socket (topics info, skeleton/<subject>, subject, frame,
 // heartbeat) and the ROUTER control socket (snapshot, time sync, recording, status), both
 // served from one thread that waits in zmq::poll on the ROUTER and the output queue.
 #pragma once
@@ -63,9 +63,17 @@ class Publisher {
   const std::string& data_endpoint() const { return data_endpoint_; }
   const std::string& control_endpoint() const { return control_endpoint_; }
 
+  // ServerInfo.subjects is not taken from `info`: it always lists the subjects of the current
+  // definition set (SetSkeleton and the frames' changes), in the order they were added.
   void SetInfo(const pb::ServerInfo& info);
   // Adds or replaces a subject's definition; published at once and every info interval.
   void SetSkeleton(const pb::SkeletonDef& def);
+
+  // A frame from the queue goes out as: each of OutputFrame::skeletons on "skeleton/<subject>"
+  // (added to or replacing the definition set), each of OutputFrame::events on "subject" (a
+  // LOST subject leaves the set; an event without an instance id gets the server's), ServerInfo
+  // on "info" when its subjects changed, then the Frame. The snapshot (ServerInfo, the
+  // definition set, the last Frame) and the periodic re-publish follow the set.
 
   // Shown every frame right after it is sent (nullptr: none). Set before Start.
   void SetFrameTap(FrameTap* tap) { tap_ = tap; }
@@ -80,7 +88,10 @@ class Publisher {
  private:
   void Run();
   void PublishFrame(std::unique_ptr<OutputFrame> frame);
+  void PublishSubjectChanges(OutputFrame& out);
   void PublishInfoAndSkeletons();
+  // The set's subject names into info_.subjects; true when they changed. Under mutex_.
+  bool SyncSubjectsLocked();
   void PublishHeartbeat();
   void HandleControl();
   void Send(std::string_view topic, const google::protobuf::MessageLite& message);

@@ -22,6 +22,7 @@ mocap_add_test(service_tests
     pipeline/ik_stage_test.cc
     pipeline/pose_filter_test.cc
     clients/python/mocap_subscriber_test.cc
+    output/publisher_test.cc
     output/recorder_test.cc
     sources/replay_source_test.cc
     output/skeleton_wire_test.cc

@@ -17,6 +17,7 @@ namespace mocap::wire {
 inline constexpr std::string_view kTopicInfo = "info";
 inline constexpr std::string_view kTopicFrame = "frame";
 inline constexpr std::string_view kTopicHeartbeat = "heartbeat";
+inline constexpr std::string_view kTopicSubject = "subject";  // SubjectEvent
 inline constexpr std::string_view kTopicSkeletonPrefix = "skeleton/";
 // A topic longer than this is malformed.
 inline constexpr size_t kMaxTopicLength = 255;
