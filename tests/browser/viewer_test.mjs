@@ -4,6 +4,7 @@
 //   - the skeleton moves: window.mocapViewer.subjects.actor changes between two reads, and its
 //     joints span a standing person's height (metres, Y up);
 //   - frames arrive at the stream's rate (30 and 60 fps streams; measured in the page, printed);
+//   - a second subject that appears is drawn and listed, and removed when lost;
 //   - bad input is refused and counted, the daemon staying up: a malformed WebSocket message,
 //     an unknown one, a malformed HTTP request, a path outside the web root, more clients than
 //     viewer.max_clients (mocap status shows the counters);
@@ -210,6 +211,43 @@ try {
       console.log(execFileSync(mocap, ['status', '--control-endpoint', `tcp://127.0.0.1:${ports.control}`,
                                        '--data-endpoint', `tcp://127.0.0.1:${ports.data}`]).toString()
                     .split('\n').filter((l) => l.startsWith('viewer')).join('\n'));
+      // Subjects that come and go (several people in the volume): the page draws a second
+      // subject from its skeleton and frames, and removes it when it is lost; a subject that an
+      // info no longer lists goes too. The messages are the server's (tests/service/output/
+      // viewer), handed to the page's own handler next to the live stream.
+      const multi = await page.evaluate(async () => {
+        const v = window.mocapViewer;
+        const joints = [{ name: 'Root', parent: -1, offset_m: [0, 0, 0], end_site: false, translating: true, humanoid_bone: '' },
+                        { name: 'Head', parent: 0, offset_m: [0, 1.7, 0], end_site: true, translating: false, humanoid_bone: '' }];
+        const frame = (name) => ({ type: 'frame', sequence: 1, frame_number: 1, capture_time_ns: 0, publish_time_ns: Date.now() * 1e6,
+                                   pipeline_latency_ms: 1, subjects: [{ name, tracking: 'ok', views: 4, reprojection_error_px: 1, root_m: [2, 0, 0],
+                                   translations_m: [[2, 0, 0]], rotations: [[0, 0, 0, 1], [0, 0, 0, 1]], positions_m: [[2, 0, 0], [2, 1.7, 0]], confidence: [1, 1] }] });
+        const wait = (ms) => new Promise((r) => setTimeout(r, ms));
+        const panel = () => document.querySelector('#subjects tbody').textContent;
+        const out = {};
+        v.receive({ type: 'skeleton', subject: 'subject_9', revision: 1, joints });
+        v.receive({ type: 'subject', subject: 'subject_9', event: 'appeared', frame_number: 1 });
+        v.receive(frame('subject_9'));
+        await wait(400);
+        out.appeared = { views: v.views, drawn: Boolean(v.subjects.subject_9), panel: panel().includes('subject_9') };
+        v.receive({ type: 'subject', subject: 'subject_9', event: 'lost', frame_number: 1 });
+        await wait(400);
+        out.lost = { views: v.views, drawn: Boolean(v.subjects.subject_9), panel: panel().includes('subject_9') };
+        v.receive({ type: 'skeleton', subject: 'subject_8', revision: 1, joints });
+        v.receive(frame('subject_8'));
+        v.receive({ ...v.info, subjects: ['actor'] });
+        await wait(400);
+        out.info = { views: v.views, drawn: Boolean(v.subjects.subject_8), panel: panel().includes('subject_8') };
+        return out;
+      });
+      console.log(`subjects: ${JSON.stringify(multi)}`);
+      check(multi.appeared.views.includes('subject_9') && multi.appeared.views.includes('actor') &&
+            multi.appeared.drawn && multi.appeared.panel, 'a subject that appears is drawn beside the first and listed');
+      check(!multi.lost.views.includes('subject_9') && multi.lost.views.includes('actor') && !multi.lost.drawn &&
+            !multi.lost.panel, 'a lost subject leaves the scene and the panel; the others stay');
+      check(!multi.info.views.includes('subject_8') && !multi.info.drawn && !multi.info.panel,
+            'a subject the info no longer lists is removed');
+
       // Still streaming after all that.
       const before = await page.evaluate(() => window.mocapViewer.framesReceived);
       await sleep(500);

@@ -1,10 +1,13 @@
 // mocapd's live 3D viewer. Connects to ws://<this page's host>/ws and draws what arrives
 // (docs/protocol.md, "Viewer WebSocket"): every subject's skeleton from the joint positions
 // the server computes, coloured by joint confidence; the cameras as frusta; per subject its
-// state, fps and end-to-end latency; per camera what arrives; a plot of the latency.
+// state, fps and end-to-end latency; per camera what arrives; a plot of the latency. Subjects
+// come ("skeleton" then "subject" appeared) and go ("subject" lost, or no longer in "info"'s
+// subjects): a lost one's skeleton, figures and panel row are removed.
 //
 // For tests and scripts: window.mocapViewer = {framesReceived, subjects: {name: [[x,y,z], ...]},
-// fps: {name: frames/s}, connected, info, status}. Positions in metres, world Y up, as sent.
+// fps: {name: frames/s}, views: [names drawn], connected, info, status, receive(message)}.
+// Positions in metres, world Y up, as sent; receive handles a message as if it had arrived.
 import * as THREE from 'three';
 import { OrbitControls } from './OrbitControls.js';
 
@@ -17,6 +20,7 @@ const state = {
   status: null,
 };
 window.mocapViewer = state;
+Object.defineProperty(state, 'views', { get: () => [...views.keys()], enumerable: true });
 
 const kPlotSeconds = 10;
 const kFrustumDepthM = 0.5;
@@ -205,6 +209,20 @@ function onSkeleton(message) {
   views.set(message.subject, new SubjectView(message.subject, message.joints));
 }
 
+// A subject that is tracked no more: its skeleton leaves the scene, its row the panel.
+function removeSubject(name) {
+  const view = views.get(name);
+  if (view) view.dispose();
+  views.delete(name);
+  subjectStats.delete(name);
+  delete state.subjects[name];
+  delete state.fps[name];
+}
+
+function onSubject(message) {
+  if (message.event === 'lost') removeSubject(message.subject);
+}
+
 // ---------------------------------------------------------------- panels
 const subjectsBody = document.querySelector('#subjects tbody');
 const camerasBody = document.querySelector('#cameras tbody');
@@ -258,6 +276,10 @@ function onStatus(status) {
 
 function onInfo(info) {
   state.info = info;
+  // The subjects tracked now: anything else was lost (perhaps while this page was away).
+  const tracked = new Set(info.subjects ?? []);
+  for (const name of new Set([...views.keys(), ...subjectStats.keys()]))
+    if (!tracked.has(name)) removeSubject(name);
   serverLabel.textContent = `${info.source}, ${info.frame_rate_hz.toFixed(0)} fps, filter ${info.filter}` +
     ` (lookahead ${info.lookahead_frames}), instance ${info.instance_id}`;
 }
@@ -297,6 +319,19 @@ function drawPlot() {
 }
 
 // ---------------------------------------------------------------- the connection
+function handleMessage(message) {
+  switch (message.type) {
+    case 'frame': onFrame(message); break;
+    case 'skeleton': onSkeleton(message); break;
+    case 'subject': onSubject(message); break;
+    case 'cameras': showCameras(message.cameras); break;
+    case 'info': onInfo(message); break;
+    case 'status': onStatus(message); break;
+    default: break;
+  }
+}
+state.receive = handleMessage;
+
 function connect() {
   const socket = new WebSocket(`ws://${location.host}/ws`);
   socket.onopen = () => {
@@ -317,14 +352,7 @@ function connect() {
     } catch {
       return;
     }
-    switch (message.type) {
-      case 'frame': onFrame(message); break;
-      case 'skeleton': onSkeleton(message); break;
-      case 'cameras': showCameras(message.cameras); break;
-      case 'info': onInfo(message); break;
-      case 'status': onStatus(message); break;
-      default: break;
-    }
+    handleMessage(message);
   };
   state.socket = socket;
 }

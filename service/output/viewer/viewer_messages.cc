@@ -70,6 +70,17 @@ std::string ViewerSkeletonMessage(const pb::SkeletonDef& def) {
   return message.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
+std::string ViewerSubjectMessage(const pb::SubjectEvent& event) {
+  const char* kind = event.kind() == pb::SubjectEvent::APPEARED ? "appeared"
+                     : event.kind() == pb::SubjectEvent::LOST   ? "lost"
+                                                                : "unknown";
+  const json message = {{"type", "subject"},
+                        {"subject", event.subject()},
+                        {"event", kind},
+                        {"frame_number", event.frame_number()}};
+  return message.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
 std::string ViewerCamerasMessage(const Rig& rig, const Eigen::Quaterniond& wire_from_world) {
   json cameras = json::array();
   for (const Camera& c : rig.cameras) {
@@ -139,6 +150,8 @@ void ViewerFrameEncoder::SetSkeleton(const pb::SkeletonDef& def) {
     s.valid = false;  // drawn without positions
   }
 }
+
+void ViewerFrameEncoder::RemoveSkeleton(const std::string& subject) { subjects_.erase(subject); }
 
 const Vec3Vector& ViewerFrameEncoder::positions(const std::string& subject) const {
   const auto it = subjects_.find(subject);

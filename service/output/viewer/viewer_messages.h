@@ -37,6 +37,9 @@ std::string ViewerInfoMessage(const pb::ServerInfo& info);
 //  children); "translating": the joint's translation is animated (the frame's translations_m),
 //  not its offset.
 std::string ViewerSkeletonMessage(const pb::SkeletonDef& def);
+// {"type":"subject", "subject", "event" ("appeared", "lost"), "frame_number"}: a tracked subject
+//  came (its skeleton message went before) or went (no frame carries it any more).
+std::string ViewerSubjectMessage(const pb::SubjectEvent& event);
 // {"type":"cameras", "cameras": [{"name", "width", "height", "fx", "fy", "cx", "cy",
 //  "position_m": [x,y,z], "rotation": [x,y,z,w]}]}: world_from_camera in the wire's world
 //  (OpenCV camera axes: +Z forward, +Y down in the image).
@@ -57,6 +60,8 @@ class ViewerFrameEncoder {
  public:
   // Adds or replaces a subject's definition.
   void SetSkeleton(const pb::SkeletonDef& def);
+  // Forgets a subject's definition (a lost subject); its poses get "positions_m": [] again.
+  void RemoveSkeleton(const std::string& subject);
 
   // {"type":"frame", "sequence", "frame_number", "capture_time_ns", "publish_time_ns",
   //  "pipeline_latency_ms", "subjects": [{"name", "tracking" ("ok", "degraded", "lost",

@@ -15,6 +15,7 @@
 #include <set>
 #include <sstream>
 #include <thread>
+#include <variant>
 #include <vector>
 #include <websocketpp/config/asio_no_tls.hpp>
 #include <websocketpp/server.hpp>
@@ -37,6 +38,9 @@ constexpr int64_t kStatusIntervalMs = 1000;
 
 class ViewerServer::Impl {
  public:
+  // A subject change from the publisher, or a frame that came before one.
+  using Change = std::variant<pb::Frame, pb::SkeletonDef, pb::SubjectEvent, pb::ServerInfo>;
+
   Impl(const ViewerConfig& config, std::function<pb::Status()> status)
       : config_(config), status_(std::move(status)) {}
 
@@ -134,6 +138,24 @@ class ViewerServer::Impl {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     io_.stop();
     thread_.join();
+  }
+
+  // Subject changes: taken on the viewer's thread in the order they came, a frame still
+  // waiting in the slot before them (it precedes them on the wire).
+  void OnChange(Change change) {
+    bool post;
+    {
+      std::lock_guard<std::mutex> lock(frame_mutex_);
+      if (have_pending_) {
+        changes_.emplace_back(std::move(pending_));
+        pending_ = pb::Frame();
+        have_pending_ = false;
+      }
+      changes_.push_back(std::move(change));
+      post = !posted_;
+      posted_ = true;
+    }
+    if (post) asio::post(io_, [this] { SendFrame(); });
   }
 
   void OnFrame(const pb::Frame& frame) {
@@ -303,12 +325,15 @@ class ViewerServer::Impl {
     return !ec;
   }
 
+  // Takes what waits (subject changes, then the latest frame) and sends it.
   void SendFrame() {
+    bool have_frame;
     {
       std::lock_guard<std::mutex> lock(frame_mutex_);
       posted_ = false;
-      if (!have_pending_) return;
-      working_.Swap(&pending_);
+      working_changes_.swap(changes_);
+      have_frame = have_pending_;
+      if (have_frame) working_.Swap(&pending_);
       have_pending_ = false;
     }
     {
@@ -316,8 +341,41 @@ class ViewerServer::Impl {
       for (const pb::SkeletonDef& def : new_skeletons_) encoder_.SetSkeleton(def);
       new_skeletons_.clear();
     }
+    for (Change& change : working_changes_) Apply(change);
+    working_changes_.clear();
+    if (have_frame) SendFrameText(working_);
+  }
+
+  // Updates the encoder and what a new client's intro holds, and tells every client now.
+  void Apply(Change& change) {
+    std::string text;
+    if (auto* frame = std::get_if<pb::Frame>(&change)) {
+      SendFrameText(*frame);
+      return;
+    }
+    if (auto* def = std::get_if<pb::SkeletonDef>(&change)) {
+      encoder_.SetSkeleton(*def);
+      text = ViewerSkeletonMessage(*def);
+      std::lock_guard<std::mutex> lock(intro_mutex_);
+      skeleton_messages_[def->subject()] = text;
+    } else if (auto* event = std::get_if<pb::SubjectEvent>(&change)) {
+      if (event->kind() == pb::SubjectEvent::LOST) {
+        encoder_.RemoveSkeleton(event->subject());
+        std::lock_guard<std::mutex> lock(intro_mutex_);
+        skeleton_messages_.erase(event->subject());
+      }
+      text = ViewerSubjectMessage(*event);
+    } else if (auto* info = std::get_if<pb::ServerInfo>(&change)) {
+      text = ViewerInfoMessage(*info);
+      std::lock_guard<std::mutex> lock(intro_mutex_);
+      info_message_ = text;
+    }
+    for (const connection_hdl& h : clients_) Send(h, text);
+  }
+
+  void SendFrameText(const pb::Frame& frame) {
     if (clients_.empty()) return;
-    encoder_.Encode(working_, &frame_text_);
+    encoder_.Encode(frame, &frame_text_);
     // A client with more than two frames still unsent is behind: it misses this one.
     const size_t limit = 2 * frame_text_.size() + 4096;
     for (const connection_hdl& h : clients_) {
@@ -355,7 +413,8 @@ class ViewerServer::Impl {
   std::map<std::string, std::string> skeleton_messages_;
   std::vector<pb::SkeletonDef> new_skeletons_;  // for the encoder, taken on the viewer thread
 
-  std::mutex frame_mutex_;  // guards pending_, have_pending_, posted_
+  std::mutex frame_mutex_;       // guards changes_, pending_, have_pending_, posted_
+  std::vector<Change> changes_;  // in the order they came; before pending_
   pb::Frame pending_;
   bool have_pending_ = false, posted_ = false;
 
@@ -363,6 +422,7 @@ class ViewerServer::Impl {
   std::set<connection_hdl, std::owner_less<connection_hdl>> clients_;
   bool stopping_ = false;
   pb::Frame working_;
+  std::vector<Change> working_changes_;
   ViewerFrameEncoder encoder_;
   std::string frame_text_, status_message_;
   std::unique_ptr<asio::steady_timer> status_timer_;
@@ -388,6 +448,9 @@ std::string ViewerServer::url() const { return impl_->url(); }
 void ViewerServer::Start() { impl_->Start(); }
 void ViewerServer::Stop() { impl_->Stop(); }
 void ViewerServer::OnFrame(const pb::Frame& frame) { impl_->OnFrame(frame); }
+void ViewerServer::OnSkeleton(const pb::SkeletonDef& def) { impl_->OnChange(def); }
+void ViewerServer::OnSubjectEvent(const pb::SubjectEvent& event) { impl_->OnChange(event); }
+void ViewerServer::OnInfo(const pb::ServerInfo& info) { impl_->OnChange(info); }
 ViewerCounters ViewerServer::counters() const { return impl_->counters(); }
 
 }  // namespace mocap

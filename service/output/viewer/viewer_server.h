@@ -3,7 +3,8 @@
 // (viewer_messages.h). One thread of its own runs the network (websocketpp on standalone asio,
 // hidden here); the publisher hands it frames through OnFrame, which never blocks: the latest
 // frame waits in one slot, and a client whose socket is more than two frames behind misses
-// frames (counted) instead of queueing them.
+// frames (counted) instead of queueing them. Subject changes (OnSkeleton, OnSubjectEvent,
+// OnInfo) are never dropped and reach every client in the publisher's order.
 //
 //   ViewerServer viewer(config.viewer, [&] { return daemon.GetStatus(); });
 //   viewer.SetInfo(info); viewer.SetSkeleton(def); viewer.SetCameras(rig, wire_from_world);
@@ -50,6 +51,13 @@ class ViewerServer : public FrameTap {
 
   // Publisher thread. Copies the frame into the hand-over slot and wakes the viewer's thread.
   void OnFrame(const pb::Frame& frame) override;
+  // Publisher thread: a subject's new definition, a subject that came or went, the server's
+  // info when its subjects changed. Queued behind any frame still waiting (never dropped), then
+  // sent to every client as "skeleton", "subject" and "info" messages; they also update what a
+  // client that connects later is sent first (a lost subject's skeleton is no longer in it).
+  void OnSkeleton(const pb::SkeletonDef& def) override;
+  void OnSubjectEvent(const pb::SubjectEvent& event) override;
+  void OnInfo(const pb::ServerInfo& info) override;
 
   ViewerCounters counters() const;
 

@@ -15,13 +15,13 @@
 
 namespace mocap::test {
 
-// Root (translating) -> Hips (translating) -> Spine -> Head (End Site), metres.
+// Root (translating) -> Hips (translating) -> Spine -> Spine_End (End Site), metres.
 inline pb::SkeletonDef SubjectDef(const std::string& subject, uint32_t revision = 1,
                                   double spine_m = 0.3) {
   pb::SkeletonDef def;
   def.set_subject(subject);
   def.set_revision(revision);
-  const char* names[] = {"Root", "Hips", "Spine", "Head"};
+  const char* names[] = {"Root", "Hips", "Spine", "Spine_End"};
   const int parents[] = {-1, 0, 1, 2};
   const double up_m[] = {0, 0.9, spine_m, 0.2};
   for (int j = 0; j < 4; ++j) {
@@ -30,7 +30,7 @@ inline pb::SkeletonDef SubjectDef(const std::string& subject, uint32_t revision 
     pb::Vec3* o = def.add_rest_offsets_m();
     o->set_y(up_m[j]);
     def.add_channel_orders(j == 3 ? "" : "ZXY");
-    def.add_humanoid_bones(j == 1 ? "Hips" : (j == 2 ? "Spine" : (j == 3 ? "Head" : "")));
+    def.add_humanoid_bones(j == 1 ? "Hips" : (j == 2 ? "Spine" : ""));
     def.add_end_sites(j == 3);
   }
   def.add_translating_joints(0);

@@ -76,6 +76,41 @@ TEST(ViewerFrameEncoder, ASubjectWithoutDefinitionHasNoPositions) {
   EXPECT_TRUE(message["subjects"][0]["positions_m"].empty());
 }
 
+TEST(ViewerFrameEncoder, ARemovedSkeletonLeavesItsSubjectWithoutPositions) {
+  WalkFrame w = MakeWalkFrame(10);
+  pb::SkeletonDef other = w.def;
+  other.set_subject("subject_2");
+  *w.frame.add_subjects() = w.frame.subjects(0);
+  w.frame.mutable_subjects(1)->set_subject("subject_2");
+  ViewerFrameEncoder encoder;
+  encoder.SetSkeleton(w.def);
+  encoder.SetSkeleton(other);
+  std::string text;
+  encoder.Encode(w.frame, &text);
+  EXPECT_FALSE(json::parse(text)["subjects"][1]["positions_m"].empty());
+  encoder.RemoveSkeleton("subject_2");
+  encoder.Encode(w.frame, &text);
+  const json message = json::parse(text);
+  EXPECT_FALSE(message["subjects"][0]["positions_m"].empty());
+  EXPECT_TRUE(message["subjects"][1]["positions_m"].empty());
+  EXPECT_TRUE(encoder.positions("subject_2").empty());
+}
+
+TEST(ViewerMessages, SubjectEventNamesTheSubjectAndWhatHappened) {
+  pb::SubjectEvent event;
+  event.set_subject("subject_3");
+  event.set_kind(pb::SubjectEvent::LOST);
+  event.set_frame_number(812);
+  json message = json::parse(ViewerSubjectMessage(event));
+  EXPECT_EQ(message["type"], "subject");
+  EXPECT_EQ(message["subject"], "subject_3");
+  EXPECT_EQ(message["event"], "lost");
+  EXPECT_EQ(message["frame_number"], 812);
+  event.set_kind(pb::SubjectEvent::APPEARED);
+  message = json::parse(ViewerSubjectMessage(event));
+  EXPECT_EQ(message["event"], "appeared");
+}
+
 TEST(ViewerFrameEncoder, NonFiniteNumbersGoOutAsNull) {
   WalkFrame w = MakeWalkFrame(0);
   w.frame.mutable_subjects(0)->set_reprojection_error_px(std::numeric_limits<float>::quiet_NaN());

@@ -6,15 +6,18 @@
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 
-#include <random>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
+#include <random>
 
 #include <fstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "ik/input_error.h"
+#include "tests/service/output/subject_frames.h"
 #include "tests/service/test_util.h"
 
 namespace mocap {
@@ -53,6 +56,12 @@ class Socket {
     }
     return reply;
   }
+  // Whatever arrives next ("" when the peer closes or 5 s pass).
+  std::string ReadSome() {
+    char buffer[65536];
+    const ssize_t n = recv(fd_, buffer, sizeof(buffer), 0);
+    return n > 0 ? std::string(buffer, static_cast<size_t>(n)) : std::string();
+  }
 
  private:
   int fd_;
@@ -71,6 +80,56 @@ std::string MaskedTextFrame(const std::string& payload) {
   for (size_t i = 0; i < payload.size(); ++i) frame.push_back(payload[i] ^ mask[i % 4]);
   return frame;
 }
+
+// Server -> client WebSocket messages (unmasked text frames) from a connected socket; starts
+// with what followed the handshake's reply.
+class WsReader {
+ public:
+  WsReader(Socket& socket, const std::string& handshake_reply) : socket_(socket) {
+    const size_t head = handshake_reply.find("\r\n\r\n");
+    if (head != std::string::npos) buffer_ = handshake_reply.substr(head + 4);
+  }
+  // The next message's JSON, skipping "status" messages; null when none comes.
+  nlohmann::json Next() {
+    for (;;) {
+      std::string text;
+      if (!Frame(&text)) return nullptr;
+      nlohmann::json message = nlohmann::json::parse(text, nullptr, false);
+      if (message.is_object() && message.value("type", "") == "status") continue;
+      return message;
+    }
+  }
+
+ private:
+  bool Frame(std::string* text) {
+    for (;;) {
+      if (buffer_.size() >= 2) {
+        size_t length = static_cast<uint8_t>(buffer_[1]) & 0x7f, at = 2;
+        if (length == 126 && buffer_.size() >= 4) {
+          length = (static_cast<uint8_t>(buffer_[2]) << 8) | static_cast<uint8_t>(buffer_[3]);
+          at = 4;
+        } else if (length == 127 && buffer_.size() >= 10) {
+          length = 0;
+          for (int i = 2; i < 10; ++i) length = (length << 8) | static_cast<uint8_t>(buffer_[i]);
+          at = 10;
+        }
+        if (length < 126 || at > 2) {
+          if (buffer_.size() >= at + length) {
+            *text = buffer_.substr(at, length);
+            buffer_.erase(0, at + length);
+            return true;
+          }
+        }
+      }
+      const std::string more = socket_.ReadSome();
+      if (more.empty()) return false;
+      buffer_ += more;
+    }
+  }
+
+  Socket& socket_;
+  std::string buffer_;
+};
 
 class ViewerServerTest : public ::testing::Test {
  protected:
@@ -231,6 +290,73 @@ TEST_F(ViewerServerTest, AStreamAboveMaxFpsSendsEveryOtherFrameAndOneAtTheCapEve
       EXPECT_EQ(c.frames_over_rate, 0u) << stream_fps;
     }
   }
+}
+
+std::string Summary(const nlohmann::json& m) {
+  if (!m.is_object()) return "(none)";
+  const std::string type = m.value("type", "");
+  if (type == "skeleton") return "skeleton " + m.value("subject", "");
+  if (type == "subject") return m.value("event", "") + " " + m.value("subject", "");
+  if (type == "info") {
+    std::string text = "info";
+    for (const auto& s : m["subjects"]) text += " " + s.get<std::string>();
+    return text;
+  }
+  if (type == "frame") {
+    std::string text = "frame " + std::to_string(m.value("sequence", 0));
+    for (const auto& s : m["subjects"])
+      text += " " + s.value("name", "") + (s["positions_m"].empty() ? "(no positions)" : "");
+    return text;
+  }
+  return type;
+}
+
+// What the publisher's tap passes on: a connected client sees each subject's skeleton before
+// its first frame and its loss after its last one, in order (a frame still waiting goes first);
+// a client that connects later is introduced to the subjects tracked now only.
+TEST_F(ViewerServerTest, SubjectsThatComeAndGoReachEveryClientInOrder) {
+  config_.max_fps = 0;
+  auto server = StartServer();
+  Socket a(server->port());
+  a.Send(kUpgrade);
+  const std::string reply = a.ReadResponse();
+  ASSERT_EQ(reply.rfind("HTTP/1.1 101", 0), 0u);
+  ASSERT_TRUE(test::WaitFor([&] { return server->counters().clients == 1; }));
+  WsReader reader(a, reply);
+
+  pb::ServerInfo info = test::TestServerInfo(5);
+  server->OnSkeleton(test::SubjectDef("subject_1"));
+  server->OnSubjectEvent(test::SubjectEventOf("subject_1", pb::SubjectEvent::APPEARED, 1001));
+  info.add_subjects("subject_1");
+  server->OnInfo(info);
+  server->OnFrame(test::OutputFrameWith(1, 5, {"subject_1"})->frame);
+  server->OnSkeleton(test::SubjectDef("subject_2"));
+  server->OnSubjectEvent(test::SubjectEventOf("subject_2", pb::SubjectEvent::APPEARED, 1002));
+  info.add_subjects("subject_2");
+  server->OnInfo(info);
+  server->OnFrame(test::OutputFrameWith(2, 5, {"subject_1", "subject_2"})->frame);
+  server->OnSubjectEvent(test::SubjectEventOf("subject_1", pb::SubjectEvent::LOST, 1002));
+  info.clear_subjects();
+  info.add_subjects("subject_2");
+  server->OnInfo(info);
+  server->OnFrame(test::OutputFrameWith(3, 5, {"subject_2", "subject_1"})->frame);
+
+  std::vector<std::string> got;
+  for (int i = 0; i < 11; ++i) got.push_back(Summary(reader.Next()));
+  // The last frame still names subject_1 (a processor's bug, say): it goes out without positions.
+  EXPECT_EQ(got, (std::vector<std::string>{
+                     "skeleton subject_1", "appeared subject_1", "info subject_1",
+                     "frame 1 subject_1", "skeleton subject_2", "appeared subject_2",
+                     "info subject_1 subject_2", "frame 2 subject_1 subject_2", "lost subject_1",
+                     "info subject_2", "frame 3 subject_2 subject_1(no positions)"}));
+
+  Socket b(server->port());
+  b.Send(kUpgrade);
+  const std::string reply_b = b.ReadResponse();
+  ASSERT_EQ(reply_b.rfind("HTTP/1.1 101", 0), 0u);
+  WsReader later(b, reply_b);
+  EXPECT_EQ(Summary(later.Next()), "info subject_2");
+  EXPECT_EQ(Summary(later.Next()), "skeleton subject_2");
 }
 
 TEST_F(ViewerServerTest, WithoutClientsFramesCostNothingAndCountNothing) {
