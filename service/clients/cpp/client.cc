@@ -192,7 +192,17 @@ void Client::HandleData(const void* data, size_t size) {
       return;
     }
     NoticeInstance(info.instance_id());
-    if (synced_ && info.instance_id() == instance_id_) info_ = std::move(info);
+    if (synced_ && info.instance_id() == instance_id_) {
+      info_ = std::move(info);
+      PruneSkeletons();
+    }
+  } else if (view->topic == wire::kTopicSubject) {
+    pb::SubjectEvent event;
+    if (!event.ParseFromArray(payload.data(), static_cast<int>(payload.size()))) {
+      ++counters_.malformed;
+      return;
+    }
+    HandleSubjectEvent(std::move(event));
   } else if (view->topic.substr(0, wire::kTopicSkeletonPrefix.size()) ==
              wire::kTopicSkeletonPrefix) {
     pb::SkeletonDef def;
@@ -210,6 +220,26 @@ void Client::HandleData(const void* data, size_t size) {
     events_.push_back(std::move(event));
   }
   // Unknown topics are a newer server's business: ignored.
+}
+
+void Client::HandleSubjectEvent(pb::SubjectEvent&& event) {
+  NoticeInstance(event.instance_id());
+  // Before the snapshot, the snapshot will say who is tracked; an old instance's is stale.
+  if (!synced_ || (event.instance_id() != 0 && event.instance_id() != instance_id_)) return;
+  if (event.kind() == pb::SubjectEvent::LOST) skeletons_.erase(event.subject());
+  ++counters_.subject_events;
+  ClientEvent out = MakeEvent(ClientEvent::kSubject);
+  out.subject = event.subject();
+  out.subject_event = std::move(event);
+  events_.push_back(std::move(out));
+}
+
+void Client::PruneSkeletons() {
+  for (auto it = skeletons_.begin(); it != skeletons_.end();) {
+    const bool listed = std::find(info_.subjects().begin(), info_.subjects().end(), it->first) !=
+                        info_.subjects().end();
+    it = listed ? std::next(it) : skeletons_.erase(it);
+  }
 }
 
 void Client::NoticeInstance(uint64_t instance_id) {

@@ -5,7 +5,12 @@
 //  - restarts: a Frame or Heartbeat with another instance id means a new daemon: the client
 //    drops what it knew and fetches a fresh snapshot;
 //  - silence: nothing for `silence_timeout_ms` (heartbeats come every second) means the
-//    server is gone: the client recreates its sockets and asks again until it answers.
+//    server is gone: the client recreates its sockets and asks again until it answers;
+//  - subjects (several people): skeletons() holds the subjects tracked now. A subject that
+//    appears brings its definition first (kSkeleton), then kSubject (APPEARED), then frames
+//    carrying it; after its last frame comes kSubject (LOST) and its definition is dropped.
+//    ServerInfo.subjects (re-sent when it changes) is authoritative: a definition it no longer
+//    lists is dropped too (a LOST missed while the snapshot was on its way).
 //
 //   mocap::Client client({.data_endpoint = "tcp://127.0.0.1:5570"});
 //   while (running)
@@ -49,14 +54,16 @@ struct ClientEvent {
     kSynced,    // a snapshot arrived: info(), skeletons() and last_frame() are set
     kFrame,     // a new Frame (frame points to it until the next call of Next)
     kSkeleton,  // a skeleton definition changed (re-published ones that did not are silent)
+    kSubject,   // a subject appeared or was lost (subject_event); skeletons() already follows
     kRestart,   // a new daemon instance was detected; a fresh snapshot is on its way
     kSilent,    // nothing arrived for silence_timeout_ms; the client reconnects
     kHeartbeat,
   };
   Kind kind = kFrame;
   const pb::Frame* frame = nullptr;
-  uint64_t missed_before = 0;  // kFrame: frames missing between the previous frame and this one
-  std::string subject;         // kSkeleton
+  uint64_t missed_before = 0;      // kFrame: frames missing between the previous frame and this one
+  std::string subject;             // kSkeleton, kSubject
+  pb::SubjectEvent subject_event;  // kSubject
 };
 
 struct ClientCounters {
@@ -69,6 +76,7 @@ struct ClientCounters {
   uint64_t malformed = 0;     // messages that failed to parse
   uint64_t stale_frames = 0;  // older than the snapshot or the last frame: dropped
   uint64_t heartbeats = 0;
+  uint64_t subject_events = 0;  // kSubject events delivered
 };
 
 class Client {
@@ -80,11 +88,13 @@ class Client {
   Client& operator=(const Client&) = delete;
 
   // Processes what arrived and returns the next event, waiting up to timeout_ms; empty on
-  // timeout or when a signal interrupts the wait (so a caller's signal flag is seen). Frames arriving before the first snapshot are held back and delivered after it.
+  // timeout or when a signal interrupts the wait (so a caller's signal flag is seen). Frames
+  // arriving before the first snapshot are held back and delivered after it.
   std::optional<ClientEvent> Next(int timeout_ms);
 
   bool synced() const { return synced_; }
   const pb::ServerInfo& info() const { return info_; }
+  // The subjects tracked now, by name (a lost subject's definition is dropped).
   const std::map<std::string, pb::SkeletonDef>& skeletons() const { return skeletons_; }
   // nullptr when the subject is unknown.
   const pb::SkeletonDef* skeleton(const std::string& subject) const;
@@ -112,6 +122,9 @@ class Client {
   void HandleData(const void* data, size_t size);
   void HandleControl(const void* data, size_t size);
   void HandleFrame(pb::Frame&& frame);
+  void HandleSubjectEvent(pb::SubjectEvent&& event);
+  // Drops the definitions ServerInfo.subjects no longer lists.
+  void PruneSkeletons();
   void DeliverFrame(pb::Frame&& frame);
   void NoticeInstance(uint64_t instance_id);
   std::optional<pb::ControlReply> WaitReply(uint64_t request_id, int timeout_ms);

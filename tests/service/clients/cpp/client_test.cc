@@ -11,6 +11,7 @@
 #include <zmq.hpp>
 
 #include "service/clients/cpp/wire.h"
+#include "tests/service/output/subject_frames.h"
 #include "tests/service/test_util.h"
 
 namespace mocap {
@@ -77,6 +78,19 @@ class FakeServer {
               zmq::send_flags::none);
   }
   void SendRaw(const std::string& bytes) { pub_.send(zmq::buffer(bytes), zmq::send_flags::none); }
+  void SendInfo(const std::vector<std::string>& subjects) {
+    pb::ServerInfo info;
+    info.set_instance_id(instance_id_);
+    for (const std::string& s : subjects) info.add_subjects(s);
+    pub_.send(zmq::buffer(wire::EncodeMessage(wire::kTopicInfo, info)), zmq::send_flags::none);
+  }
+  void SendSubjectEvent(const std::string& subject, pb::SubjectEvent::Kind kind) {
+    pb::SubjectEvent event;
+    event.set_instance_id(instance_id_);
+    event.set_subject(subject);
+    event.set_kind(kind);
+    pub_.send(zmq::buffer(wire::EncodeMessage(wire::kTopicSubject, event)), zmq::send_flags::none);
+  }
   void SendHeartbeat(uint64_t instance) {
     pb::Heartbeat h;
     h.set_instance_id(instance);
@@ -229,6 +243,119 @@ TEST(Client, NewInstanceIdMeansRestartAndResync) {
   EXPECT_EQ(client.info().instance_id(), 2u);
   EXPECT_EQ(client.counters().restarts, 1u);
   EXPECT_EQ(client.counters().stale_frames, 1u);
+}
+
+std::string Summary(const ClientEvent& e) {
+  switch (e.kind) {
+    case ClientEvent::kSkeleton:
+      return "skeleton " + e.subject;
+    case ClientEvent::kSubject:
+      return pb::SubjectEvent::Kind_Name(e.subject_event.kind()) + " " + e.subject;
+    case ClientEvent::kFrame: {
+      std::string text = "frame";
+      for (const pb::SubjectPose& p : e.frame->subjects()) text += " " + p.subject();
+      return text;
+    }
+    case ClientEvent::kSynced:
+      return "synced";
+    default:
+      return "other";
+  }
+}
+
+// Against the real publisher: subjects that come and go after the snapshot arrive as kSkeleton,
+// kSubject APPEARED, frames, kSubject LOST, in that order, and skeletons() follows them.
+TEST(Client, SubjectsThatComeAndGoFollowTheContractsOrder) {
+  test::TestPublisher server(0x5151);
+  server.publisher().SetInfo(server.info());
+  server.publisher().Start();
+  const uint64_t id = server.instance_id();
+  auto first = test::OutputFrameWith(1, id, {"subject_1"});
+  first->skeletons.push_back(test::SubjectDef("subject_1"));
+  first->events.push_back(test::SubjectEventOf("subject_1", pb::SubjectEvent::APPEARED, 1001));
+  server.Push(std::move(first));
+
+  ClientOptions options;
+  options.data_endpoint = server.publisher().data_endpoint();
+  options.control_endpoint = server.publisher().control_endpoint();
+  Client client(options);
+  // Frames with subject_1 until the client is synced and receives them.
+  uint64_t sequence = 2;
+  bool live = false;
+  ASSERT_TRUE(test::WaitFor(
+      [&] {
+        server.Push(test::OutputFrameWith(sequence++, id, {"subject_1"}));
+        while (auto e = client.Next(10))
+          live = live || (client.synced() && e->kind == ClientEvent::kFrame);
+        return live;
+      },
+      20));
+  ASSERT_NE(client.skeleton("subject_1"), nullptr);
+  EXPECT_EQ(client.skeletons().size(), 1u);
+
+  auto appear = test::OutputFrameWith(sequence++, id, {"subject_1", "subject_2"});
+  appear->skeletons.push_back(test::SubjectDef("subject_2"));
+  appear->events.push_back(test::SubjectEventOf("subject_2", pb::SubjectEvent::APPEARED, 1));
+  server.Push(std::move(appear));
+  auto lose = test::OutputFrameWith(sequence++, id, {"subject_2"});
+  lose->events.push_back(test::SubjectEventOf("subject_1", pb::SubjectEvent::LOST, 1));
+  server.Push(std::move(lose));
+  const uint64_t last = sequence - 1;
+
+  std::vector<std::string> got;
+  bool have_2_at_appeared = false, have_1_at_lost = true;
+  ASSERT_TRUE(test::WaitFor(
+      [&] {
+        while (auto e = client.Next(10)) {
+          if (e->kind == ClientEvent::kFrame && e->frame->sequence() < last - 1) continue;
+          if (e->kind == ClientEvent::kHeartbeat) continue;
+          got.push_back(Summary(*e));
+          if (e->kind == ClientEvent::kSubject && e->subject == "subject_2")
+            have_2_at_appeared = client.skeleton("subject_2") != nullptr;
+          if (e->kind == ClientEvent::kSubject && e->subject == "subject_1")
+            have_1_at_lost = client.skeleton("subject_1") != nullptr;
+          if (e->kind == ClientEvent::kFrame && e->frame->sequence() == last) return true;
+        }
+        return false;
+      },
+      20));
+  EXPECT_EQ(got, (std::vector<std::string>{"skeleton subject_2", "APPEARED subject_2",
+                                           "frame subject_1 subject_2", "LOST subject_1",
+                                           "frame subject_2"}));
+  EXPECT_TRUE(have_2_at_appeared);
+  EXPECT_FALSE(have_1_at_lost);
+  ASSERT_EQ(client.skeletons().size(), 1u);
+  EXPECT_EQ(client.skeletons().begin()->first, "subject_2");
+  EXPECT_EQ(client.counters().subject_events, 2u);
+  EXPECT_EQ(client.info().subjects_size(), 1);
+}
+
+// A subject event before the snapshot is the snapshot's business; after it, a LOST drops the
+// definition, and an info that no longer lists a subject drops it too (a LOST that was missed).
+TEST(Client, SubjectEventsBeforeTheSnapshotAreIgnoredAndInfoIsAuthoritative) {
+  FakeServer server(222);
+  Client client(OptionsFor(server));
+  ASSERT_TRUE(server.WaitSubscriber());
+  server.SendSubjectEvent("actor", pb::SubjectEvent::LOST);  // before the snapshot
+  ASSERT_TRUE(server.AnswerSnapshot(client, 5));
+  server.SendFrame(6);
+  std::vector<pb::Frame> frames;
+  auto events = Drain(client, 1, &frames);
+  ASSERT_EQ(frames.size(), 1u);
+  for (const ClientEvent& e : events) EXPECT_NE(e.kind, ClientEvent::kSubject);
+  ASSERT_NE(client.skeleton("actor"), nullptr);
+
+  server.SendInfo({"actor"});  // still listed: kept
+  server.SendFrame(7);
+  frames.clear();
+  Drain(client, 1, &frames);
+  ASSERT_NE(client.skeleton("actor"), nullptr);
+  server.SendInfo({});
+  server.SendFrame(8);
+  frames.clear();
+  Drain(client, 1, &frames);
+  EXPECT_EQ(client.skeleton("actor"), nullptr);
+  EXPECT_EQ(client.counters().subject_events, 0u);
 }
 
 }  // namespace
