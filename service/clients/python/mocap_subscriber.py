@@ -11,6 +11,12 @@ imported this script runs protoc itself into a temporary folder).
 Clone pattern: subscribe first, then ask the control socket for a snapshot (server info,
 skeletons, last frame and its sequence); frames at or before the snapshot's sequence are
 dropped, a sequence jump is a gap, a new instance id a restarted daemon (snapshot again).
+
+Several people: `skeletons` maps the subjects tracked now to their definitions. A subject that
+appears sends its definition ("skeleton/<subject>") and then a SubjectEvent APPEARED on
+"subject" before the first frame that carries it; after its last frame comes LOST, and its
+definition is dropped here. ServerInfo ("info", re-sent when the subjects change) is
+authoritative: a definition it no longer lists is dropped too.
 """
 import argparse
 import os
@@ -83,9 +89,11 @@ class Subscriber:
     """Clone-pattern client. Blocking use: `for frame, missed in s.frames()`. Event-loop use
     (a UI timer): `s.poll()` returns every frame that has arrived, without waiting.
 
-    server_key: the server's CURVE public key (Z85) when mocapd binds beyond loopback."""
+    server_key: the server's CURVE public key (Z85) when mocapd binds beyond loopback.
+    on_subject: called with each SubjectEvent (APPEARED / LOST) after `skeletons` follows it."""
 
-    def __init__(self, data_endpoint, control_endpoint, server_key=None, snapshot_timeout_s=5.0):
+    def __init__(self, data_endpoint, control_endpoint, server_key=None, snapshot_timeout_s=5.0,
+                 on_subject=None):
         self.ctx = zmq.Context.instance()
         self.server_key = server_key
         self.client_keys = zmq.curve_keypair() if server_key else None
@@ -101,6 +109,8 @@ class Subscriber:
         self.last_frame = None  # the snapshot's last frame (None before the first)
         self.skeletons = {}
         self.info = None
+        self.on_subject = on_subject
+        self.subject_events = 0
         self.missed = 0
         self.restarts = 0
         self.last_message_time = time.monotonic()
@@ -171,6 +181,22 @@ class Subscriber:
             elif topic.startswith("skeleton/"):
                 skeleton = pb.SkeletonDef.FromString(payload)
                 self.skeletons[skeleton.subject] = skeleton
+            elif topic == "subject":
+                event = pb.SubjectEvent.FromString(payload)
+                if event.instance_id not in (0, self.instance_id):
+                    continue  # another daemon's: its heartbeat or frames restart us
+                if event.kind == pb.SubjectEvent.LOST:
+                    self.skeletons.pop(event.subject, None)
+                self.subject_events += 1
+                if self.on_subject:
+                    self.on_subject(event)
+            elif topic == "info":
+                info = pb.ServerInfo.FromString(payload)
+                if info.instance_id != self.instance_id:
+                    continue
+                self.info = info
+                for subject in [s for s in self.skeletons if s not in info.subjects]:
+                    del self.skeletons[subject]
             elif topic == "frame":
                 frame = pb.Frame.FromString(payload)
                 if frame.instance_id != self.instance_id:
@@ -214,6 +240,12 @@ def main():
     except (OSError, ValueError, TimeoutError) as e:
         print("mocap_subscriber: %s" % e, file=sys.stderr)
         return 1
+    def print_subject(event):
+        print("subject %s %s at frame %d (tracked: %s)"
+              % (event.subject, "appeared" if event.kind == pb.SubjectEvent.APPEARED else "lost",
+                 event.frame_number, ", ".join(sorted(subscriber.skeletons)) or "none"), flush=True)
+
+    subscriber.on_subject = print_subject
     count = 0
     try:
         for frame, missed in subscriber.frames():
