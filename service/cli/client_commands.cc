@@ -100,11 +100,12 @@ int RunEcho(const EndpointArgs& endpoints, const StopArgs& stop, double interval
     std::vector<std::string> lines;
     char line[512];
     const ClientCounters& c = client.counters();
-    std::snprintf(
-        line, sizeof(line), "server %016llx  %s  synced %s  restarts %llu  reconnects %llu",
-        static_cast<unsigned long long>(client.info().instance_id()),
-        client.info().source().c_str(), client.synced() ? "yes" : "no",
-        static_cast<unsigned long long>(c.restarts), static_cast<unsigned long long>(c.reconnects));
+    std::snprintf(line, sizeof(line),
+                  "server %016llx  %s  synced %s  subjects %d  restarts %llu  reconnects %llu",
+                  static_cast<unsigned long long>(client.info().instance_id()),
+                  client.info().source().c_str(), client.synced() ? "yes" : "no",
+                  client.info().subjects_size(), static_cast<unsigned long long>(c.restarts),
+                  static_cast<unsigned long long>(c.reconnects));
     lines.push_back(line);
     for (auto& [name, s] : subjects) {
       const double fps = dt_s > 0 ? s.frames_in_interval / dt_s : 0;
@@ -152,6 +153,19 @@ int RunEcho(const EndpointArgs& endpoints, const StopArgs& stop, double interval
       case ClientEvent::kSilent:
         if (!tty) std::printf("server silent: reconnecting\n");
         break;
+      case ClientEvent::kSubject: {
+        // A line of its own, above the table on a terminal (redrawn below it next time).
+        const pb::SubjectEvent& e = event->subject_event;
+        const bool lost = e.kind() == pb::SubjectEvent::LOST;
+        if (lost) subjects.erase(e.subject());
+        if (tty && lines_drawn > 0) std::printf("\033[%dA\033[J", lines_drawn);
+        lines_drawn = 0;
+        std::printf("subject %s %s at frame %lld (%zu tracked)\n", e.subject().c_str(),
+                    lost ? "lost" : "appeared", static_cast<long long>(e.frame_number()),
+                    client.skeletons().size());
+        std::fflush(stdout);
+        break;
+      }
       case ClientEvent::kFrame: {
         const pb::Frame& frame = *event->frame;
         ++total_frames;

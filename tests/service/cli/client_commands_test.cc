@@ -3,12 +3,14 @@
 
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <sstream>
 
 #include "ik/bvh.h"
 #include "ik/fk.h"
 #include "service/clients/cpp/curve_keys.h"
 #include "service/daemon.h"
 #include "tests/service/cli/run_command.h"
+#include "tests/service/output/subject_frames.h"
 #include "tests/service/test_util.h"
 
 namespace mocap {
@@ -38,6 +40,50 @@ TEST(MocapEcho, ShowsWhatArrivesAndStopsByItself) {
   const int frames = std::stoi(summary[1]);
   EXPECT_GE(frames, 30) << run.output;
   EXPECT_LT(frames, 90) << run.output;
+}
+
+// Several people (a publisher playing subject_2 in and out every 0.4 s): every subject is listed
+// while tracked, each appearance and loss is a line, and a lost subject leaves the table.
+TEST(MocapEcho, ListsEverySubjectAndTheirComingsAndGoings) {
+  test::TestPublisher server(0x9999);
+  test::SubjectScript script(server);
+  script.Start();
+  const test::CommandResult run = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " echo --duration 1.6 --interval 0.1 --data-endpoint " +
+      server.publisher().data_endpoint() + " --control-endpoint " +
+      server.publisher().control_endpoint());
+  script.Stop();
+  EXPECT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("subject subject_2 appeared at frame "), std::string::npos)
+      << run.output;
+  EXPECT_NE(run.output.find("subject subject_2 lost at frame "), std::string::npos) << run.output;
+  // Tables (a "server" line and a line per subject) between a loss and the next appearance do
+  // not list subject_2; some table lists both.
+  std::istringstream lines(run.output);
+  std::string line;
+  bool subject_2_tracked = true, both = false, in_table = false, saw_1 = false;
+  int tables_after_loss = 0;
+  while (std::getline(lines, line)) {
+    if (line.rfind("subject subject_2 lost", 0) == 0) subject_2_tracked = false;
+    if (line.rfind("subject subject_2 appeared", 0) == 0) subject_2_tracked = true;
+    if (line.rfind("server ", 0) == 0) {
+      in_table = true;
+      saw_1 = false;
+      if (!subject_2_tracked) ++tables_after_loss;
+      continue;
+    }
+    if (!in_table || line.rfind("  ", 0) != 0) {
+      in_table = false;
+      continue;
+    }
+    if (line.rfind("  subject_1 ", 0) == 0) saw_1 = true;
+    if (line.rfind("  subject_2 ", 0) == 0) {
+      EXPECT_TRUE(subject_2_tracked) << "listed after its loss: " << line << "\n" << run.output;
+      both = both || saw_1;
+    }
+  }
+  EXPECT_TRUE(both) << run.output;
+  EXPECT_GT(tables_after_loss, 0) << run.output;
 }
 
 TEST(MocapEcho, FailsWhenNothingArrives) {

@@ -10,6 +10,7 @@
 #include <zmq.hpp>
 
 #include "mocap.pb.h"
+#include "service/clock.h"
 #include "service/output/publisher.h"
 #include "service/pipeline/stats.h"
 
@@ -67,10 +68,11 @@ inline pb::SubjectEvent SubjectEventOf(const std::string& subject, pb::SubjectEv
   return event;
 }
 
-// A Frame numbered `sequence` (frame_number = sequence + 1000) that carries `subjects`.
+// A Frame numbered `sequence` (frame_number = sequence + 1000) that carries `subjects`, made now.
 inline std::unique_ptr<OutputFrame> OutputFrameWith(uint64_t sequence, uint64_t instance_id,
                                                     const std::vector<std::string>& subjects) {
   auto out = std::make_unique<OutputFrame>();
+  out->last_arrival_ns = out->enqueue_ns = MonotonicNs();
   out->frame.set_sequence(sequence);
   out->frame.set_frame_number(static_cast<int64_t>(sequence) + 1000);
   out->frame.set_instance_id(instance_id);
