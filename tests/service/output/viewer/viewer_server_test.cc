@@ -11,6 +11,7 @@
 #include <unistd.h>
 #include <random>
 
+#include <chrono>
 #include <fstream>
 #include <string>
 
@@ -89,15 +90,17 @@ class WsReader {
     const size_t head = handshake_reply.find("\r\n\r\n");
     if (head != std::string::npos) buffer_ = handshake_reply.substr(head + 4);
   }
-  // The next message's JSON, skipping "status" messages; null when none comes.
+  // The next message's JSON, skipping "status" messages; null when none comes within 5 s.
   nlohmann::json Next() {
-    for (;;) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (std::chrono::steady_clock::now() < deadline) {
       std::string text;
       if (!Frame(&text)) return nullptr;
       nlohmann::json message = nlohmann::json::parse(text, nullptr, false);
       if (message.is_object() && message.value("type", "") == "status") continue;
       return message;
     }
+    return nullptr;
   }
 
  private:
