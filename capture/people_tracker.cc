@@ -14,6 +14,9 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Keypoints a detection must share with a pose or another detection to be compared at all.
 constexpr int kMinCompared = 4;
+// A track unseen for longer is predicted where this many frames of its velocity take it: a
+// person who stopped while hidden is not sent off across the volume.
+constexpr int kMaxPredictedFrames = 3;
 
 }  // namespace
 
@@ -56,6 +59,16 @@ void PeopleTracker::Reset() {
 }
 
 int PeopleTracker::ValidKeypoints(const KeypointFrame3D& pose) const { return pose.num_valid(); }
+
+Eigen::Vector3d PeopleTracker::Centre(const KeypointFrame3D& pose) const {
+  Eigen::Vector3d centre = Eigen::Vector3d::Constant(kInf);
+  Centre(pose, &centre);
+  return centre;
+}
+
+Eigen::Vector3d PeopleTracker::Predicted(const Track& track) const {
+  return track.centre + track.velocity * std::min(track.missed + 1, kMaxPredictedFrames);
+}
 
 bool PeopleTracker::Centre(const KeypointFrame3D& pose, Eigen::Vector3d* centre) const {
   if (left_hip_ >= 0 && right_hip_ >= 0 && pose.keypoints[left_hip_].valid() &&
@@ -104,7 +117,7 @@ void PeopleTracker::AssociateTracks(const FrameSet& set) {
   for (int t = 0; t < T; ++t) {
     const Track& track = tracks_[t];
     predicted_[t] = track.last;
-    const Eigen::Vector3d step = track.velocity * (track.missed + 1);
+    const Eigen::Vector3d step = Predicted(track) - track.centre;
     for (Keypoint3D& k : predicted_[t].keypoints) k.position_m += step;
   }
   // assignment[t * cameras + c]: track t's detection in camera c.
@@ -202,15 +215,23 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
     for (int c = 0; c < cameras; ++c)
       if (person[c] >= 0) taken_[c][person[c]] = -2;
     // A live track this near: the candidate is that track's (its gate missed it), or a
-    // second copy of it.
+    // second copy of it. A track seen this frame claims what lies within duplicate_radius_m
+    // of it; one not seen for a while, what lies where it could have gone since (as for
+    // re-acquisition).
     int nearest = -1;
-    double nearest_m = config_.duplicate_radius_m;
+    double nearest_score = kInf;
     for (int t = 0; t < static_cast<int>(tracks_.size()); ++t) {
       const Track& track = tracks_[t];
-      const Eigen::Vector3d predicted = track.centre + track.velocity * (track.missed + 1);
-      const double d = (predicted - centre).norm();
-      if (d <= nearest_m) {
-        nearest_m = d;
+      const double radius =
+          track.seen ? config_.duplicate_radius_m
+                     : std::max(config_.duplicate_radius_m,
+                                std::min(config_.reacquire_radius_m,
+                                         config_.duplicate_radius_m +
+                                             track.velocity.norm() * (track.missed + 1)));
+      const Eigen::Vector3d from = track.seen ? Centre(track.current) : Predicted(track);
+      const double d = (from - centre).norm();
+      if (d <= radius && d / radius < nearest_score) {
+        nearest_score = d / radius;
         nearest = t;
       }
     }

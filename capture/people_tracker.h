@@ -3,7 +3,7 @@
 //
 // Per frame:
 //  1. Prediction: each live track's keypoints moved by its velocity (the hip centre's,
-//     smoothed) times the frames since it was last seen.
+//     smoothed) times the frames since it was last seen (at most 3).
 //  2. Seeded association: per view, the tracks and the view's detections are matched by the
 //     Hungarian method (capture/assignment.h) on Triangulator::PersonDistanceM (how far a
 //     detection's rays pass from the predicted keypoints, in metres at their depth), gated by
@@ -17,9 +17,11 @@
 //     triangulated again. It is a candidate when it has `min_views` views and
 //     `min_keypoints` keypoints. A detection in one view only (a ghost, someone only one
 //     camera sees) never becomes a candidate.
-//  4. Candidates near a live track (its hip centre within `duplicate_radius_m`) are dropped
-//     (the track's own detections its gate missed); the others start tentative tracks, or
-//     continue the tentative track they are nearest to.
+//  4. A candidate near a live track is that track's: within `duplicate_radius_m` of a track
+//     seen this frame it is a second copy (dropped); near where a track not seen this frame
+//     would be (duplicate_radius_m + its speed times the frames unseen, at most
+//     reacquire_radius_m) it is that track's observation (its gate missed it). The others
+//     start tentative tracks.
 //
 // Tracks and ids (hysteresis):
 //  - a tentative track becomes a subject once seen in `confirm_frames` frames, and is dropped
@@ -46,7 +48,7 @@ namespace mocap {
 
 struct PeopleTrackerConfig {
   int max_subjects = 4;
-  int confirm_frames = 5;
+  int confirm_frames = 3;
   int tentative_max_misses = 2;
   int drop_frames = 15;
   double reacquire_s = 5.0;
@@ -123,6 +125,8 @@ class PeopleTracker {
   void ProposeCandidates(const FrameSet& set);
   void UpdateTracks();
   bool Centre(const KeypointFrame3D& pose, Eigen::Vector3d* centre) const;
+  Eigen::Vector3d Centre(const KeypointFrame3D& pose) const;  // infinite when it has none
+  Eigen::Vector3d Predicted(const Track& track) const;          // its centre this frame
   int ValidKeypoints(const KeypointFrame3D& pose) const;
   void FillOutput();
 

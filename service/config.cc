@@ -105,6 +105,16 @@ void ReadSynthetic(ConfigNode n, SyntheticInputConfig* c) {
   n.GetDouble("latency_ms", &c->latency_ms, 0, 10000);
   n.GetDouble("jitter_ms", &c->jitter_ms, 0, 1000);
   n.GetInt("max_frames", &c->max_frames, 0, std::numeric_limits<int64_t>::max());
+  std::vector<ConfigNode> performers = n.ChildList("performers");
+  if (n.Has("performers")) c->performers.clear();
+  for (ConfigNode& p : performers) {
+    SyntheticInputConfig::Performer performer;
+    if (!p.GetPath("clip", &performer.clip, true)) p.Fail("clip", "required");
+    p.GetDouble("body_scale", &performer.body_scale, 0.3, 3.0);
+    p.CheckKnown();
+    c->performers.push_back(std::move(performer));
+  }
+  n.GetDouble("ghost_rate", &c->ghost_rate, 0, 1);
   n.CheckKnown();
 }
 

@@ -48,6 +48,15 @@ struct SyntheticInputConfig {
   double latency_ms = 8.0;     // detector latency
   double jitter_ms = 3.0;      // arrival jitter (standard deviation)
   int64_t max_frames = 0;      // stop after this many frames (0: no limit)
+  // Several people (with tracking.max_subjects > 1): more performers after `clip`, each with
+  // a body scale, placed apart with crossing paths (capture/synthetic_rig.h), and ghost
+  // detections per view and frame.
+  struct Performer {
+    std::string clip;
+    double body_scale = 1.0;
+  };
+  std::vector<Performer> performers;
+  double ghost_rate = 0.0;
 };
 
 struct ZmqCameraInput {

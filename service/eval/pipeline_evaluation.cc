@@ -631,7 +631,9 @@ std::vector<std::vector<SubjectSample>> RunPeoplePipeline(
   setup.ik = config.ik;
   setup.rest_channels = f.rest;
   setup.tracking = people.tracking;
-  if (setup.tracking.max_subjects <= 1) setup.tracking.max_subjects = std::max(2, people.subjects);
+  // One more place than performers: a performer whose clip starts over is someone new while
+  // the tracker still holds the one who vanished (drop_frames).
+  if (setup.tracking.max_subjects <= 1) setup.tracking.max_subjects = people.subjects + 1;
   setup.subject_threads = 1;  // groups run side by side instead
   PipelineStatsCollector stats(16);
   std::vector<std::vector<SubjectSample>> out(frames);
@@ -691,14 +693,22 @@ std::vector<std::vector<MultiPersonFrame>> EvaluateGroup(const std::vector<std::
   std::unique_ptr<SyntheticRig> rig = make_rig();
   const Rig cameras = rig->rig();
   // Truth: the observable performers of each frame (the rig stops at its first clip's end).
+  // A performer whose clip starts over (the others play from their own start frames) jumps
+  // back to where it began: someone else, as far as tracking goes (truth id p + 100 * the
+  // times its clip started over).
   std::vector<std::vector<SubjectSample>> truth;
   SynthFrame frame;
+  const double rig_dt_s = rig->frame_time_s();
   while (rig->Next(&frame)) {
     std::vector<SubjectSample>& t = truth.emplace_back();
     for (size_t p = 0; p < frame.people.size(); ++p) {
       if (frame.people[p].views_seen < 2) continue;
+      const Motion& m = rig->performer(static_cast<int>(p)).bvh.motion;
+      const int64_t clip_frame =
+          std::llround(static_cast<double>(frame.frame_number) * rig_dt_s / m.frame_time_s) +
+          rig->performer_start_frame(static_cast<int>(p));
       SubjectSample sample;
-      sample.id = static_cast<int>(p);
+      sample.id = static_cast<int>(p + 100 * (clip_frame / m.num_frames));
       sample.keypoints_m = frame.people[p].keypoints_m;
       // Keypoints the pipeline's map does not bind are not compared.
       for (size_t k = 0; k < sample.keypoints_m.size(); ++k)
@@ -821,8 +831,8 @@ PeopleEvalReport EvaluatePeople(const std::vector<std::string>& files,
     std::vector<MultiPersonFrame> all;
     for (int g = 0; g < groups; ++g) {
       for (MultiPersonFrame frame : per_group[g][r]) {
-        for (SubjectSample& s : frame.truth) s.id += g * 1000;
-        for (SubjectSample& s : frame.output) s.id += g * 1000;
+        for (SubjectSample& s : frame.truth) s.id += g * 100000;
+        for (SubjectSample& s : frame.output) s.id += g * 100000;
         all.push_back(std::move(frame));
       }
     }

@@ -99,7 +99,7 @@ struct PipelineEvalReport {
 struct PeopleEvalConfig {
   int subjects = 4;
   SynthPeopleConfig people;  // ghost_rate, body_scales, spacing, ...
-  TrackingConfig tracking;   // max_subjects: 0 here means `subjects`
+  TrackingConfig tracking;   // max_subjects 1 (the default): subjects + 1
   double gate_m = 0.5;       // truth-output matching gate
 };
 

@@ -290,9 +290,9 @@ void Processor::Solve(SubjectTrack& track, const KeypointFrame3D* points, const 
       weights[k] = 0.0;
     }
   }
-  // A subject the tracker did not find this frame keeps its IK's warm start.
-  const IkStageResult ik =
-      points ? track.ik()->Solve(keypoints_m, weights, track.channels()) : IkStageResult{};
+  // A subject the tracker did not find this frame fails its solve, as one person with no
+  // keypoints does: the IK starts afresh when it is found again.
+  const IkStageResult ik = track.ik()->Solve(keypoints_m, weights, track.channels());
   const int64_t solved = MonotonicNs();
   if (points && !ik.ok) stats_->ik_failures.fetch_add(1);
 

@@ -7,6 +7,7 @@
 #include "capture/keypoint_message.h"
 #include "mocap.pb.h"
 #include "service/clock.h"
+#include "service/config_reader.h"
 #include "service/output/recorder.h"
 
 namespace mocap {
@@ -26,6 +27,12 @@ SyntheticRigConfig MakeSyntheticRigConfig(const SyntheticInputConfig& c, int64_t
   rig.noise.jitter_ms = c.jitter_ms;
   rig.seed = c.seed;
   rig.loop = c.loop;
+  rig.people.ghost_rate = c.ghost_rate;
+  if (!c.performers.empty()) {
+    rig.people.body_scales.push_back(1.0);
+    for (const SyntheticInputConfig::Performer& p : c.performers)
+      rig.people.body_scales.push_back(p.body_scale);
+  }
   rig.start_time_ns = start_time_ns;
   return rig;
 }
@@ -36,8 +43,13 @@ std::unique_ptr<SyntheticRig> MakeSyntheticRig(const SyntheticInputConfig& c,
   std::optional<SynthMotion> distractor;
   if (!c.distractor_clip.empty())
     distractor = LoadSynthMotion(c.distractor_clip, keypoint_map_path);
-  return std::make_unique<SyntheticRig>(LoadSynthMotion(c.clip, keypoint_map_path),
-                                        std::move(distractor),
+  std::vector<SynthMotion> performers;
+  performers.push_back(LoadSynthMotion(c.clip, keypoint_map_path));
+  for (size_t i = 0; i < c.performers.size(); ++i) {
+    performers.push_back(WithField("input.synthetic.performers[" + std::to_string(i) + "].clip",
+                                   [&] { return LoadSynthMotion(c.performers[i].clip, keypoint_map_path); }));
+  }
+  return std::make_unique<SyntheticRig>(std::move(performers), std::move(distractor),
                                         MakeSyntheticRigConfig(c, start_time_ns));
 }
 
