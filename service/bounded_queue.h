@@ -39,6 +39,14 @@ class BoundedQueue {
   // that found the queue empty at time t (Pop's empty_at_ns) knows later values come after t.
   template <typename F>
   std::optional<T> Push(T value, F&& under_lock) {
+    return Push(std::move(value), std::forward<F>(under_lock), [](T&, T&) {});
+  }
+
+  // As above; with kDropOldest, `on_drop(dropped, next)` is called under the lock when the
+  // oldest element goes, `next` the element that is now oldest (or `value` when it is the only
+  // one): what the dropped element must not lose can go on with it.
+  template <typename F, typename D>
+  std::optional<T> Push(T value, F&& under_lock, D&& on_drop) {
     std::optional<T> dropped;
     {
       std::unique_lock<std::mutex> lock(mutex_);
@@ -48,6 +56,7 @@ class BoundedQueue {
           dropped.emplace(std::move(items_.front()));
           items_.pop_front();
           ++drops_;
+          on_drop(*dropped, items_.empty() ? value : items_.front());
         } else {
           not_full_.wait(lock, [&] { return items_.size() < capacity_ || closed_; });
           if (closed_) return std::optional<T>(std::move(value));

@@ -107,7 +107,22 @@ Daemon::Daemon(Config config)
         if (recorder_) recorder_->RecordOutput(frame->frame);
         if (verifier_) verifier_->Check(frame->frame);
         frame->enqueue_ns = MonotonicNs();
-        if (auto dropped = output_queue_->Push(std::move(frame))) {
+        // A dropped frame's subject changes go out with the frame after it (so a subject's
+        // definition still comes before its first frame published, its loss after its last).
+        auto keep_changes = [](std::unique_ptr<OutputFrame>& dropped,
+                               std::unique_ptr<OutputFrame>& next) {
+          if (dropped->skeletons.empty() && dropped->events.empty()) return;
+          next->skeletons.insert(next->skeletons.begin(),
+                                 std::make_move_iterator(dropped->skeletons.begin()),
+                                 std::make_move_iterator(dropped->skeletons.end()));
+          next->events.insert(next->events.begin(),
+                              std::make_move_iterator(dropped->events.begin()),
+                              std::make_move_iterator(dropped->events.end()));
+          dropped->skeletons.clear();
+          dropped->events.clear();
+        };
+        if (auto dropped = output_queue_->Push(
+                std::move(frame), [](std::unique_ptr<OutputFrame>&) {}, keep_changes)) {
           if (*dropped) {
             stats_.output_queue_drops.fetch_add(1);
             output_pool_.Release(std::move(*dropped));

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include <thread>
 
 namespace mocap {
@@ -20,6 +22,25 @@ TEST(BoundedQueue, DropOldestKeepsTheNewestAndCounts) {
   EXPECT_EQ(queue.TryPop().value(), 3);
   EXPECT_EQ(queue.TryPop().value(), 4);
   EXPECT_FALSE(queue.TryPop().has_value());
+}
+
+TEST(BoundedQueue, WhatADroppedElementCarriesCanGoOnWithTheNextOldest) {
+  BoundedQueue<std::vector<int>> queue(2, FullPolicy::kDropOldest);
+  auto carry = [](std::vector<int>& dropped, std::vector<int>& next) {
+    next.insert(next.begin(), dropped.begin(), dropped.end());
+  };
+  auto none = [](std::vector<int>&) {};
+  EXPECT_FALSE(queue.Push({1}, none, carry).has_value());
+  EXPECT_FALSE(queue.Push({2}, none, carry).has_value());
+  EXPECT_EQ(queue.Push({3}, none, carry).value(), (std::vector<int>{1}));
+  // {1} went, and what it carried is now at the front of {2}, the oldest left.
+  EXPECT_EQ(queue.TryPop().value(), (std::vector<int>{1, 2}));
+  EXPECT_EQ(queue.TryPop().value(), (std::vector<int>{3}));
+  // A queue of one: the element pushed is the next.
+  BoundedQueue<std::vector<int>> one(1, FullPolicy::kDropOldest);
+  one.Push({7}, none, carry);
+  EXPECT_EQ(one.Push({8}, none, carry).value(), (std::vector<int>{7}));
+  EXPECT_EQ(one.TryPop().value(), (std::vector<int>{7, 8}));
 }
 
 TEST(BoundedQueue, BlockingPushWaitsForRoomAndLosesNothing) {
