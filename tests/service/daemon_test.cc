@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
 #include <zmq.hpp>
 
 #include "ik/bvh.h"
@@ -119,6 +120,51 @@ TEST(Daemon, LateJoinerGetsTheSnapshot) {
   const std::vector<pb::Frame> after = CollectFrames(late, 5);
   ASSERT_EQ(after.size(), 5u);
   EXPECT_EQ(after[0].sequence(), snapshot_sequence + 1 + late.counters().missed_frames);
+}
+
+TEST(Daemon, SeveralPerformersReachTheClientAsSubjectsThatAppear) {
+  Config config = test::SyntheticConfig(4.0);
+  config.input.synthetic.clip = test::DataPath("bvh/walk_turn_left_90f.bvh");
+  config.input.synthetic.distractor_clip = "";
+  config.input.synthetic.performers = {{std::string(MOCAP_SOURCE_DIR) + "/data/clips/walk_normal.bvh", 0.9},
+                                       {std::string(MOCAP_SOURCE_DIR) + "/data/clips/wave_both_hands.bvh", 1.0}};
+  config.input.synthetic.ghost_rate = 0.02;
+  config.tracking.max_subjects = 4;
+  config.publish.info_interval_s = 0.2;
+  Daemon daemon(config);
+  daemon.Start();
+  Client client(test::ClientFor(daemon));
+  std::set<std::string> appeared, in_frames;
+  size_t frames_with_three = 0;
+  ASSERT_TRUE(test::WaitFor(
+      [&] {
+        while (auto event = client.Next(10)) {
+          if (event->kind == ClientEvent::kSubject &&
+              event->subject_event.kind() == pb::SubjectEvent::APPEARED) {
+            appeared.insert(event->subject_event.subject());
+            // Its definition is there before its first frame.
+            EXPECT_NE(client.skeleton(event->subject_event.subject()), nullptr);
+          }
+          if (event->kind != ClientEvent::kFrame) continue;
+          for (const pb::SubjectPose& pose : event->frame->subjects()) {
+            in_frames.insert(pose.subject());
+            EXPECT_NE(client.skeleton(pose.subject()), nullptr) << pose.subject();
+          }
+          frames_with_three += event->frame->subjects_size() == 3;
+        }
+        return frames_with_three >= 30;
+      },
+      30));
+  // Three at first; a clip that starts over sends its performer back to its start (someone
+  // new as far as tracking goes), so more may come later.
+  for (const char* name : {"subject_1", "subject_2", "subject_3"}) EXPECT_EQ(appeared.count(name), 1u);
+  for (const std::string& name : in_frames) EXPECT_EQ(appeared.count(name), 1u) << name;
+  // The info lists the subjects tracked now (none of them up front).
+  EXPECT_TRUE(test::WaitFor([&] {
+    while (client.Next(10)) {
+    }
+    return client.info().subjects_size() >= 3;
+  }));
 }
 
 TEST(Daemon, StalledSubscriberDoesNotDelayAnother) {
