@@ -30,6 +30,7 @@
 #include "service/clients/cpp/wire.h"
 #include "service/clock.h"
 #include "service/config.h"
+#include "service/data_paths.h"
 #include "service/daemon.h"
 #include "service/logging.h"
 #include "service/output/viewer/viewer_server.h"
@@ -43,6 +44,7 @@ namespace {
 struct BenchArgs {
   int cameras = 8;
   int subjects = 1;
+  int threads = 1;  // several subjects: threads for their IK (pipeline.subject_threads)
   int64_t frames = 3000;
   std::string json;
   std::string config;
@@ -116,6 +118,19 @@ Config BenchConfig(const BenchArgs& args) {
                          std::string(SourceKindName(config.input.source)));
   config.input.synthetic.cameras = args.cameras;
   config.input.synthetic.loop = true;
+  if (args.subjects > 1) {
+    // Several performers (the bundled clips in turn), tracked as mocapd tracks them; one
+    // spare place, as a clip that starts over is someone new while the one gone is dropped.
+    const std::string clips[] = {BundledDataDir() + "/clips/walk_normal.bvh",
+                                 BundledDataDir() + "/clips/wave_both_hands.bvh"};
+    config.input.synthetic.clip = clips[0];
+    config.input.synthetic.distractor_clip = "";
+    config.input.synthetic.performers.clear();
+    for (int i = 1; i < args.subjects; ++i) config.input.synthetic.performers.push_back({clips[i % 2], 1.0});
+    config.input.synthetic.ghost_rate = 0.02;
+    config.tracking.max_subjects = args.subjects + 1;
+  }
+  config.pipeline.subject_threads = args.threads;
   config.input.synthetic.max_frames = args.frames;
   if (args.camera_drop >= 0) config.input.synthetic.camera_drop = args.camera_drop;
   if (!args.detector.empty()) {
@@ -186,7 +201,10 @@ nlohmann::ordered_json RunThroughput(const BenchArgs& args) {
         wire::EncodeMessage(wire::kTopicFrame, out->frame, &wire_bytes);
         const int64_t encode_ns = MonotonicNs() - start;
         const pb::StageLatency& l = out->frame.latency();
-        if (out->frame.subjects(0).views() > 0) {
+        if (args.subjects > 1) {
+          stages.Add("associate", l.triangulate_ns());  // association and triangulation
+          stages.Add("ik", l.ik_ns());                  // over the subjects
+        } else if (out->frame.subjects_size() > 0 && out->frame.subjects(0).views() > 0) {
           stages.Add("triangulate", l.triangulate_ns());
           stages.Add("ik", l.ik_ns());
         }
@@ -444,8 +462,13 @@ void AddBenchCommands(CLI::App& app) {
   bench->add_option("--cameras", args->cameras, "Synthetic cameras")
       ->check(CLI::Range(2, 32))
       ->capture_default_str();
-  bench->add_option("--subjects", args->subjects, "Subjects (the pipeline tracks one)")
+  bench->add_option("--subjects", args->subjects,
+                    "Performers in the synthetic rig (more than 1: the bundled clips in turn, "
+                    "ghost detections, tracked with tracking.max_subjects = N + 1)")
       ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  bench->add_option("--threads", args->threads,
+                    "Several subjects: threads for their IK solves (0: one per core)")
       ->capture_default_str();
   bench->add_option("--frames", args->frames, "Frames to run")
       ->check(CLI::Range(int64_t{1}, int64_t{1000000}))
@@ -488,12 +511,8 @@ void AddBenchCommands(CLI::App& app) {
   bench->add_flag("--allow-fps-mismatch", args->allow_fps_mismatch,
                   "Let the model run at a rate other than the one it was trained at");
   bench->callback([args] {
-    if (args->subjects > 1) {
-      std::cerr << "mocap bench: --subjects " << args->subjects
-                << ": the pipeline tracks one subject per daemon (service/pipeline/processor.h); "
-                   "several subjects are not supported\n";
-      throw CliExit{2};
-    }
+    if (args->subjects < 1 || args->subjects > 16)
+      throw InputError("--subjects", std::to_string(args->subjects) + ": must be in 1..16");
     const nlohmann::ordered_json result = args->live ? RunLive(*args) : RunThroughput(*args);
     PrintSummary(result);
     if (!args->json.empty()) {

@@ -98,11 +98,22 @@ TEST(MocapBench, LiveAtAnotherRateThanTheModelsTimesOneEuro) {
   EXPECT_EQ(ReadJson(dir + "/live.json")["filter"], "one_euro");
 }
 
-TEST(MocapBench, RefusesSeveralSubjects) {
-  const test::CommandResult run =
-      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " bench --subjects 2 --frames 5");
-  EXPECT_EQ(run.status, 2) << run.output;
-  EXPECT_NE(run.output.find("one subject"), std::string::npos) << run.output;
+TEST(MocapBench, SeveralSubjectsTimeTheAssociationAndEverySubjectsIk) {
+  const std::string dir = test::TempDir("bench_subjects");
+  const test::CommandResult run = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " bench --subjects 3 --threads 2 --frames 60 --filter none --json " +
+      dir + "/people.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  const nlohmann::json j = ReadJson(dir + "/people.json");
+  EXPECT_EQ(j["subjects"], 3);
+  EXPECT_EQ(j["frames"], 60);
+  EXPECT_TRUE(j["stages"].contains("associate")) << j.dump();
+  EXPECT_TRUE(j["stages"].contains("ik")) << j.dump();
+  EXPECT_EQ(j["ik_failures"], 0) << j.dump();
+  const test::CommandResult bad =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " bench --subjects 0 --frames 5");
+  EXPECT_NE(bad.status, 0);
+  EXPECT_NE(bad.output.find("--subjects"), std::string::npos) << bad.output;
 }
 
 }  // namespace
