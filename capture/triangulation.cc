@@ -396,6 +396,12 @@ void Triangulator::TriangulatePerson(const FrameSet& set, const std::vector<int>
 
 double Triangulator::PersonDistanceM(const FrameSet& set, int c, int p,
                                      const KeypointFrame3D& pose, int min_keypoints) const {
+  return PersonDistance(set, c, p, pose, /*metres=*/true, min_keypoints);
+}
+
+double Triangulator::PersonDistance(const FrameSet& set, int c, int p,
+                                    const KeypointFrame3D& pose, bool metres,
+                                    int min_keypoints) const {
   const int K = layout_.size();
   const View& v = views_[c];
   scratch_.clear();
@@ -407,9 +413,14 @@ double Triangulator::PersonDistanceM(const FrameSet& set, int c, int p,
     const Eigen::Vector3d q = v.P.leftCols<3>() * ref.position_m + v.P.col(3);
     if (!(q.z() > 1e-9)) continue;
     const Eigen::Vector2d& x = normalized_[c][static_cast<size_t>(p) * K + k];
-    scratch_.push_back((q.head<2>() / q.z() - x).norm() * q.z());
+    // Normalised-plane distance, scaled to pixels or to metres at the keypoint's depth.
+    scratch_.push_back((q.head<2>() / q.z() - x).norm() * (metres ? q.z() : v.focal_px));
   }
   if (static_cast<int>(scratch_.size()) < std::max(1, min_keypoints)) return kInf;
+  return MedianOfScratch();
+}
+
+double Triangulator::MedianOfScratch() const {
   const auto mid = scratch_.begin() + scratch_.size() / 2;
   std::nth_element(scratch_.begin(), mid, scratch_.end());
   return *mid;
@@ -450,30 +461,12 @@ double Triangulator::RayDistanceM(const FrameSet& set, int a, int p, int b, int 
     scratch_.push_back(std::abs(w.dot(n)) / n_norm);
   }
   if (static_cast<int>(scratch_.size()) < std::max(1, min_keypoints)) return kInf;
-  const auto mid = scratch_.begin() + scratch_.size() / 2;
-  std::nth_element(scratch_.begin(), mid, scratch_.end());
-  return *mid;
+  return MedianOfScratch();
 }
 
 double Triangulator::PersonDistancePx(const FrameSet& set, int c, int p,
                                       const KeypointFrame3D& reference) const {
-  const int K = layout_.size();
-  const View& v = views_[c];
-  scratch_.clear();
-  for (int k = 0; k < K; ++k) {
-    const Keypoint3D& ref = reference.keypoints[k];
-    if (!ref.valid()) continue;
-    const Keypoint2D& kp = set.views[c].keypoints[static_cast<size_t>(p) * K + k];
-    if (!kp.detected() || kp.confidence < config_.min_confidence) continue;
-    const Eigen::Vector3d q = v.P.leftCols<3>() * ref.position_m + v.P.col(3);
-    if (!(q.z() > 1e-9)) continue;
-    const Eigen::Vector2d& x = normalized_[c][static_cast<size_t>(p) * K + k];
-    scratch_.push_back((q.head<2>() / q.z() - x).norm() * v.focal_px);
-  }
-  if (scratch_.size() < 3) return kInf;
-  const auto mid = scratch_.begin() + scratch_.size() / 2;
-  std::nth_element(scratch_.begin(), mid, scratch_.end());
-  return *mid;
+  return PersonDistance(set, c, p, reference, /*metres=*/false, 3);
 }
 
 int Triangulator::NearestPerson(const FrameSet& set, int c, const KeypointFrame3D& reference,

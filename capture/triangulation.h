@@ -126,6 +126,10 @@ class Triangulator {
   // Median pixel distance between a person's keypoints and the reference's projections.
   double PersonDistancePx(const FrameSet& set, int camera, int person,
                           const KeypointFrame3D& reference) const;
+  // Either distance: pixels, or metres at each keypoint's depth.
+  double PersonDistance(const FrameSet& set, int camera, int person, const KeypointFrame3D& pose,
+                        bool metres, int min_keypoints) const;
+  double MedianOfScratch() const;  // of scratch_ (not empty)
   int NearestPerson(const FrameSet& set, int camera, const KeypointFrame3D& reference,
                     double* distance) const;
   // Triangulates every keypoint with the views of `person` (per camera; -1 unused).

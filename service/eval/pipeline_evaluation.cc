@@ -5,6 +5,7 @@
 #include <cmath>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -369,6 +370,69 @@ std::vector<std::unique_ptr<InputEvent>> PoseEvents(std::vector<std::vector<doub
   return events;
 }
 
+// mocapd's stages for one file, filter method and lookahead; cameras null: the true poses go
+// straight into the filter.
+ProcessorSetup MakeSetup(const Run& run, const FileSetup& f, const PipelineEvalConfig& config,
+                         const Rig* cameras) {
+  ProcessorSetup setup;
+  setup.skeleton = f.skeleton;
+  setup.unit_m = f.map.skeleton_unit_m;
+  setup.fps = 1.0 / f.bvh.motion.frame_time_s;
+  setup.filter.kind = run.method;
+  setup.filter.model = config.model_path;
+  setup.filter.lookahead = run.lookahead;
+  if (cameras) {
+    setup.rig = cameras;
+    setup.keypoint_map = &f.map;
+  }
+  setup.triangulation = config.triangulation;
+  setup.ik = config.ik;
+  setup.rest_channels = f.rest;
+  return setup;
+}
+
+// The runs of an evaluation: `none` once, every other method at every lookahead.
+std::vector<Run> MakeRuns(const PipelineEvalConfig& config) {
+  std::vector<Run> runs;
+  for (const std::string& method : config.methods) {
+    if (method == "none") {
+      runs.push_back({method, 0});
+    } else {
+      for (int l : config.lookaheads) runs.push_back({method, l});
+    }
+  }
+  return runs;
+}
+
+// Runs job(i) for i in [0, n) on `threads` threads; progress(done, i) after each. The first
+// job to fail (in index order) throws once all have stopped; after a failure no new job starts.
+void RunJobs(int n, int threads, const std::function<void(int)>& job,
+             const std::function<void(int, int)>& progress) {
+  std::vector<std::exception_ptr> errors(n);
+  std::atomic<int> next{0}, done{0};
+  std::atomic<bool> failed{false};
+  std::mutex progress_mutex;
+  auto worker = [&] {
+    for (int i = next++; i < n && !failed; i = next++) {
+      try {
+        job(i);
+      } catch (...) {
+        errors[i] = std::current_exception();
+        failed = true;
+      }
+      const int d = ++done;
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      progress(d, i);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min(std::max(1, threads), n); ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
 // One filter method and lookahead through mocapd's Processor: the estimate per frame number;
 // with `ik_motion`, also the output as channels.
 std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, const FileSetup& f,
@@ -381,20 +445,8 @@ std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, con
   const pb::SkeletonDef def =
       SkeletonDefFromSkeleton(skeleton, "actor", unit_m, HumanoidBones(skeleton, {}));
   std::vector<PosePoints> estimate(frames);
-  ProcessorSetup setup;
-  setup.skeleton = &skeleton;
-  setup.unit_m = unit_m;
-  setup.fps = 1.0 / f.bvh.motion.frame_time_s;
-  setup.filter.kind = run.method;
-  setup.filter.model = config.model_path;
-  setup.filter.lookahead = run.lookahead;
-  if (!config.truth_poses) {
-    setup.rig = &cameras;
-    setup.keypoint_map = &f.map;
-  }
-  setup.triangulation = config.triangulation;
-  setup.ik = config.ik;
-  setup.rest_channels = f.rest;
+  const ProcessorSetup setup =
+      MakeSetup(run, f, config, config.truth_poses ? nullptr : &cameras);
   PipelineStatsCollector stats(16);
   LocalPose local;
   WorldPose world;
@@ -536,13 +588,7 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
     throw InputError("eval-pipeline", "fps: must be a finite number >= 0 (0: each clip's rate)");
   Shared shared;
   shared.config = &config;
-  for (const std::string& method : config.methods) {
-    if (method == "none") {
-      shared.runs.push_back({method, 0});
-    } else {
-      for (int l : config.lookaheads) shared.runs.push_back({method, l});
-    }
-  }
+  shared.runs = MakeRuns(config);
   if (!config.write_ik_dir.empty()) {
     if (std::find(config.methods.begin(), config.methods.end(), "none") == config.methods.end())
       throw InputError("eval-pipeline", "writing the IK output needs the method none");
@@ -561,32 +607,12 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
   const int n = static_cast<int>(files.size());
   std::vector<std::vector<Accumulator>> per_file(n);
   std::vector<int64_t> frames(n, 0);
-  std::vector<std::exception_ptr> errors(n);
-  std::atomic<int> next{0}, done{0};
-  std::atomic<bool> failed{false};
-  std::mutex progress_mutex;
-  auto worker = [&] {
-    for (int i = next++; i < n && !failed; i = next++) {
-      try {
-        per_file[i] = EvaluateFile(files[i], shared, &frames[i]);
-      } catch (...) {
-        errors[i] = std::current_exception();
-        failed = true;
-      }
-      const int d = ++done;
-      if (progress) {
-        std::lock_guard<std::mutex> lock(progress_mutex);
-        progress(d, n, files[i]);
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::min(std::max(1, config.threads), n); ++t) pool.emplace_back(worker);
-  worker();
-  for (std::thread& t : pool) t.join();
-  // The first file that failed, in file order (its error names it).
-  for (const std::exception_ptr& e : errors)
-    if (e) std::rethrow_exception(e);
+  // The first file that failed, in file order, throws (its error names it).
+  RunJobs(
+      n, config.threads, [&](int i) { per_file[i] = EvaluateFile(files[i], shared, &frames[i]); },
+      [&](int done, int i) {
+        if (progress) progress(done, n, files[i]);
+      });
 
   PipelineEvalReport report;
   report.files = n;
@@ -618,18 +644,7 @@ std::vector<std::vector<SubjectSample>> RunPeoplePipeline(
   const double unit_m = f.map.skeleton_unit_m;
   const pb::SkeletonDef def = SkeletonDefFromSkeleton(skeleton, "", unit_m,
                                                       std::vector<std::string>(skeleton.num_joints()));
-  ProcessorSetup setup;
-  setup.skeleton = &skeleton;
-  setup.unit_m = unit_m;
-  setup.fps = 1.0 / f.bvh.motion.frame_time_s;
-  setup.filter.kind = run.method;
-  setup.filter.model = config.model_path;
-  setup.filter.lookahead = run.lookahead;
-  setup.rig = &cameras;
-  setup.keypoint_map = &f.map;
-  setup.triangulation = config.triangulation;
-  setup.ik = config.ik;
-  setup.rest_channels = f.rest;
+  ProcessorSetup setup = MakeSetup(run, f, config, &cameras);
   setup.tracking = people.tracking;
   // One more place than performers: a performer whose clip starts over is someone new while
   // the tracker still holds the one who vanished (drop_frames).
@@ -779,13 +794,7 @@ PeopleEvalReport EvaluatePeople(const std::vector<std::string>& files,
   people.tracking.Check();
   Shared shared;
   shared.config = &config;
-  for (const std::string& method : config.methods) {
-    if (method == "none") {
-      shared.runs.push_back({method, 0});
-    } else {
-      for (int l : config.lookaheads) shared.runs.push_back({method, l});
-    }
-  }
+  shared.runs = MakeRuns(config);
   const std::string skeleton_path = config.skeleton_path.empty() ? files[0] : config.skeleton_path;
   shared.skeleton = WithoutOffsetPositions(ReadBvh(skeleton_path)).skeleton;
   if (!config.rest_pose_path.empty()) {
@@ -794,33 +803,16 @@ PeopleEvalReport EvaluatePeople(const std::vector<std::string>& files,
   }
   std::vector<std::vector<std::vector<MultiPersonFrame>>> per_group(groups);
   std::vector<int64_t> frames(groups, 0);
-  std::vector<std::exception_ptr> errors(groups);
-  std::atomic<int> next{0}, done{0};
-  std::atomic<bool> failed{false};
-  std::mutex progress_mutex;
-  auto worker = [&] {
-    for (int g = next++; g < groups && !failed; g = next++) {
-      const std::vector<std::string> paths(files.begin() + g * people.subjects,
-                                           files.begin() + (g + 1) * people.subjects);
-      try {
-        per_group[g] = EvaluateGroup(paths, shared, people, &frames[g]);
-      } catch (...) {
-        errors[g] = std::current_exception();
-        failed = true;
-      }
-      const int d = ++done;
-      if (progress) {
-        std::lock_guard<std::mutex> lock(progress_mutex);
-        progress(d, groups, paths.front());
-      }
-    }
+  auto group_files = [&](int g) {
+    return std::vector<std::string>(files.begin() + g * people.subjects,
+                                    files.begin() + (g + 1) * people.subjects);
   };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::min(std::max(1, config.threads), groups); ++t) pool.emplace_back(worker);
-  worker();
-  for (std::thread& t : pool) t.join();
-  for (const std::exception_ptr& e : errors)
-    if (e) std::rethrow_exception(e);
+  RunJobs(
+      groups, config.threads,
+      [&](int g) { per_group[g] = EvaluateGroup(group_files(g), shared, people, &frames[g]); },
+      [&](int done, int g) {
+        if (progress) progress(done, groups, files[g * people.subjects]);
+      });
 
   PeopleEvalReport report;
   report.groups = groups;

@@ -284,5 +284,37 @@ TEST(EvaluatePipeline, AFileOfAnotherSkeletonIsNamed) {
   }
 }
 
+TEST(EvaluatePeople, ThreePerformersAreFollowedUnderOneIdentityEach) {
+  // The first clip (90 frames, performer 0) sets the rig's length; the others play from their
+  // own start frames (a 30-frame clip starts over three times: someone new each time).
+  const std::vector<std::string> files = {test::DataPath("bvh/walk_turn_left_90f.bvh"),
+                                          test::ShippedDataPath("clips/walk_normal.bvh"),
+                                          test::ShippedDataPath("clips/wave_both_hands.bvh")};
+  PipelineEvalConfig c = BaseConfig();
+  c.methods = {"none", "butterworth"};
+  c.lookaheads = {4};
+  PeopleEvalConfig people;
+  people.subjects = 3;
+  people.people.ghost_rate = 0.05;
+  const PeopleEvalReport report = EvaluatePeople(files, c, people);
+  EXPECT_EQ(report.groups, 1);
+  EXPECT_EQ(report.frames, 90);
+  ASSERT_EQ(report.rows.size(), 2u);
+  for (const PeopleEvalRow& r : report.rows) {
+    const MultiPersonMetrics& m = r.metrics;
+    EXPECT_GT(m.truth_frames, 200) << r.method;
+    EXPECT_EQ(m.id_switches, 0) << r.method;
+    EXPECT_LT(m.false_pct, 1.0) << r.method;  // ghosts never became anyone
+    EXPECT_LT(m.missed_pct, 10.0) << r.method;
+    EXPECT_LT(m.mpjpe_mm, 40.0) << r.method;
+  }
+  const nlohmann::json j = nlohmann::json::parse(report.ToJson());
+  EXPECT_EQ(j["data"]["subjects"], 3);
+  EXPECT_EQ(j["results"][0]["method"], "none");
+  EXPECT_TRUE(j["results"][0].contains("mota"));
+  // Fewer files than one group: refused, naming the count.
+  EXPECT_THROW(EvaluatePeople({files[0], files[1]}, c, people), InputError);
+}
+
 }  // namespace
 }  // namespace mocap
