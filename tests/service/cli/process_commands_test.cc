@@ -324,6 +324,55 @@ TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
   EXPECT_NE(run.output.find("runs at 60 fps and a 90 fps take"), std::string::npos) << run.output;
 }
 
+// The summed length of a skeleton's bones below the root (the root's offset is its place).
+double BoneLength(const Skeleton& skeleton) {
+  double sum = 0;
+  for (int j = 1; j < skeleton.num_joints(); ++j) sum += skeleton.offset(j).norm();
+  return sum;
+}
+
+TEST(MocapProcess, SeveralPerformersGetABvhEachWithTheirOwnBoneLengths) {
+  // Two performers, the second a 0.9 body, and ghost detections; --max-people 3 allows one
+  // more than there is.
+  const std::string dir = test::TempDir("process_people");
+  const std::string mocap = MOCAP_EXECUTABLE;
+  test::CommandResult run = test::RunCommand(
+      mocap + " synth --subjects 2 --body-scales 1,0.9 --ghost-rate 0.05 --frames 90 --seed 3 " +
+      "--json-out " + dir + "/take");
+  ASSERT_EQ(run.status, 0) << run.output;
+  run = test::RunCommand(mocap + " process --calib " + dir + "/take/calibration/Calib.toml " +
+                         "--openpose " + dir + "/take/pose --out-bvh " + dir + "/out.bvh " +
+                         "--out-points " + dir + "/out.json --max-people 3");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/out.bvh"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/out_subject_3.bvh")) << run.output;
+  const Bvh one = ReadBvh(dir + "/out_subject_1.bvh");
+  const Bvh two = ReadBvh(dir + "/out_subject_2.bvh");
+  EXPECT_EQ(one.motion.num_frames, 90);
+  EXPECT_EQ(two.motion.num_frames, 90);
+  // One is the smaller body: its fitted bones are about 0.9 of the other's.
+  const double ratio = std::min(BoneLength(one.skeleton), BoneLength(two.skeleton)) /
+                       std::max(BoneLength(one.skeleton), BoneLength(two.skeleton));
+  EXPECT_NEAR(ratio, 0.9, 0.04) << run.output;
+  // The keypoints: every frame lists the subjects tracked in it, both once they are found.
+  std::ifstream in(dir + "/out.json");
+  const nlohmann::json doc = nlohmann::json::parse(in);
+  ASSERT_EQ(doc["frames"].size(), 90u);
+  int both = 0;
+  for (const nlohmann::json& frame : doc["frames"]) {
+    EXPECT_FALSE(frame.contains("triangulated_m"));  // not at the top level with several
+    const nlohmann::json& subjects = frame["subjects"];
+    ASSERT_LE(subjects.size(), 2u);
+    both += subjects.size() == 2;
+    for (const nlohmann::json& s : subjects) {
+      EXPECT_TRUE(s["subject"] == "subject_1" || s["subject"] == "subject_2") << s["subject"];
+      EXPECT_EQ(s["triangulated_m"].size(), 26u);
+      EXPECT_EQ(s["fitted_m"].size(), 26u);
+    }
+  }
+  EXPECT_GE(both, 80);
+}
+
 TEST(MocapProcess, FoldersThatMatchNoCameraNameTheFolder) {
   const std::string dir = test::TempDir("process_bad");
   test::CommandResult run = test::RunCommand(std::string(MOCAP_EXECUTABLE) +
