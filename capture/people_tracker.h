@@ -24,8 +24,9 @@
 //     start tentative tracks.
 //
 // Tracks and ids (hysteresis):
-//  - a tentative track becomes a subject once seen in `confirm_frames` frames, and is dropped
-//    when missed `tentative_max_misses` frames in a row before that;
+//  - a tentative track becomes a subject once seen in `confirm_frames` frames (the last of
+//    them this one), and is dropped when missed more than `tentative_max_misses` frames in a
+//    row before that;
 //  - a subject missed `drop_frames` frames in a row is lost; a candidate that starts within
 //    `reacquire_s` of the loss, with its hip centre within `reacquire_radius_m` (+ the track's
 //    speed times the time gone, at most 1 m more) of where the subject was last seen, becomes
