@@ -49,17 +49,6 @@ PeopleTracker::PeopleTracker(Triangulator* triangulator, double fps,
   candidate_.layout = &layout;
 }
 
-void PeopleTracker::Reset() {
-  for (const Track& t : tracks_) {
-    if (t.id > 0) lost_.push_back(t.id);
-  }
-  tracks_.clear();
-  lost_subjects_.clear();
-  subjects_.clear();
-}
-
-int PeopleTracker::ValidKeypoints(const KeypointFrame3D& pose) const { return pose.num_valid(); }
-
 Eigen::Vector3d PeopleTracker::Centre(const KeypointFrame3D& pose) const {
   Eigen::Vector3d centre = Eigen::Vector3d::Constant(kInf);
   Centre(pose, &centre);
@@ -153,7 +142,7 @@ void PeopleTracker::AssociateTracks(const FrameSet& set) {
     }
     if (views < config_.min_views) continue;
     triangulator_->TriangulatePerson(set, person, &predicted_[t], &track.current);
-    if (ValidKeypoints(track.current) < config_.min_keypoints) continue;
+    if (track.current.num_valid() < config_.min_keypoints) continue;
     track.seen = true;
     track.views = views;
   }
@@ -190,7 +179,7 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
     person[a] = p;
     person[b] = q;
     triangulator_->TriangulatePerson(set, person, nullptr, &candidate_);
-    if (ValidKeypoints(candidate_) < config_.min_keypoints) continue;
+    if (candidate_.num_valid() < config_.min_keypoints) continue;
     bool grown = false;
     for (int c = 0; c < cameras; ++c) {
       if (c == a || c == b) continue;
@@ -209,7 +198,7 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
     int views = 0;
     for (int c = 0; c < cameras; ++c) views += person[c] >= 0;
     Eigen::Vector3d centre;
-    if (views < config_.min_views || ValidKeypoints(candidate_) < config_.min_keypoints ||
+    if (views < config_.min_views || candidate_.num_valid() < config_.min_keypoints ||
         !Centre(candidate_, &centre))
       continue;
     for (int c = 0; c < cameras; ++c)

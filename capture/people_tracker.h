@@ -93,7 +93,6 @@ class PeopleTracker {
   // Processes one frame set. After it: subjects() the confirmed subjects, sorted by id;
   // appeared() / lost() the ids that became subjects or were lost in this frame.
   void Update(const FrameSet& set);
-  void Reset();
 
   const std::vector<TrackedSubject>& subjects() const { return subjects_; }
   const std::vector<int>& appeared() const { return appeared_; }
@@ -128,7 +127,6 @@ class PeopleTracker {
   bool Centre(const KeypointFrame3D& pose, Eigen::Vector3d* centre) const;
   Eigen::Vector3d Centre(const KeypointFrame3D& pose) const;  // infinite when it has none
   Eigen::Vector3d Predicted(const Track& track) const;          // its centre this frame
-  int ValidKeypoints(const KeypointFrame3D& pose) const;
   void FillOutput();
 
   Triangulator* triangulator_;

@@ -714,6 +714,8 @@ std::vector<std::vector<MultiPersonFrame>> EvaluateGroup(const std::vector<std::
   std::vector<std::vector<SubjectSample>> truth;
   SynthFrame frame;
   const double rig_dt_s = rig->frame_time_s();
+  std::vector<uint8_t> compared(first.map.bindings.size(), 0);  // bound in both maps
+  for (int k : first.keypoints) compared[k] = 1;
   while (rig->Next(&frame)) {
     std::vector<SubjectSample>& t = truth.emplace_back();
     for (size_t p = 0; p < frame.people.size(); ++p) {
@@ -727,8 +729,7 @@ std::vector<std::vector<MultiPersonFrame>> EvaluateGroup(const std::vector<std::
       sample.keypoints_m = frame.people[p].keypoints_m;
       // Keypoints the pipeline's map does not bind are not compared.
       for (size_t k = 0; k < sample.keypoints_m.size(); ++k)
-        if (std::find(first.keypoints.begin(), first.keypoints.end(), static_cast<int>(k)) ==
-            first.keypoints.end())
+        if (k >= compared.size() || !compared[k])
           sample.keypoints_m[k].setConstant(std::numeric_limits<double>::quiet_NaN());
       t.push_back(std::move(sample));
     }

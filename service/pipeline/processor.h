@@ -41,7 +41,6 @@
 
 namespace mocap {
 
-class PeopleTracker;
 class Triangulator;
 
 using FrameSink = std::function<void(std::unique_ptr<OutputFrame>)>;
@@ -100,8 +99,6 @@ class Processor {
   const std::string& filter_name() const { return filter_name_; }
   // When the oldest pending camera set times out (for the caller's idle wake-ups).
   std::optional<int64_t> NextDeadline() const;
-  // Several people (setup.tracking.max_subjects > 1): the tracker, else null.
-  const PeopleTracker* people_tracker() const { return people_.get(); }
 
  private:
   // A frame whose subjects' filters have not all let it go yet.

@@ -20,6 +20,7 @@ constexpr double kFps = 30.0;
 class Scene {
  public:
   struct Walker {
+    Walker(const Eigen::Vector3d& from, const Eigen::Vector3d& to) : start(from), end(to) {}
     Eigen::Vector3d start, end;  // floor positions over `frames`
     int first = 0, last = 1 << 30;  // frames it is in the volume
     std::vector<int> only_cameras;  // non-empty: seen by these cameras only
