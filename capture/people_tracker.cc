@@ -17,6 +17,9 @@ constexpr int kMinCompared = 4;
 // A track unseen for longer is predicted where this many frames of its velocity take it: a
 // person who stopped while hidden is not sent off across the volume.
 constexpr int kMaxPredictedFrames = 3;
+// No keypoint of a person lies farther from the median of its keypoints (a raised hand of a
+// tall performer is about 1.2 m from the hips).
+constexpr double kBodyRadiusM = 1.5;
 
 }  // namespace
 
@@ -26,6 +29,8 @@ void PeopleTrackerConfig::Check() const {
   };
   if (max_subjects < 1 || max_subjects > 64) fail("max_subjects", "must be in 1..64");
   if (confirm_frames < 1) fail("confirm_frames", "must be at least 1");
+  if (confirm_views != 0 && confirm_views < 2)
+    fail("confirm_views", "must be 0 (never at once) or at least 2");
   if (tentative_max_misses < 0) fail("tentative_max_misses", "must not be negative");
   if (drop_frames < 1) fail("drop_frames", "must be at least 1");
   if (!(reacquire_s >= 0)) fail("reacquire_s", "must not be negative");
@@ -36,6 +41,8 @@ void PeopleTrackerConfig::Check() const {
   if (!(gate_growth_m >= 0)) fail("gate_growth_m", "must not be negative");
   if (!(pair_gate_m > 0)) fail("pair_gate_m", "must be positive");
   if (!(duplicate_radius_m >= 0)) fail("duplicate_radius_m", "must not be negative");
+  if (!(empty_view_share > 0 && empty_view_share <= 1))
+    fail("empty_view_share", "must be in (0, 1] (1: only a person every looking view sees empty is a phantom)");
 }
 
 PeopleTracker::PeopleTracker(Triangulator* triangulator, double fps,
@@ -86,6 +93,19 @@ void PeopleTracker::Update(const FrameSet& set) {
   const int cameras = set.num_cameras();
   taken_.resize(cameras);
   for (int c = 0; c < cameras; ++c) taken_[c].assign(set.present[c] ? set.views[c].num_people : 0, -1);
+  boxes_.resize(cameras);
+  for (int c = 0; c < cameras; ++c) {
+    boxes_[c].resize(taken_[c].size());
+    for (size_t p = 0; p < taken_[c].size(); ++p) {
+      Eigen::Vector4d box(kInf, kInf, -kInf, -kInf);
+      for (const Keypoint2D& k : set.views[c].person(static_cast<int>(p))) {
+        if (!k.detected()) continue;
+        box = Eigen::Vector4d(std::min<double>(box[0], k.x), std::min<double>(box[1], k.y),
+                              std::max<double>(box[2], k.x), std::max<double>(box[3], k.y));
+      }
+      boxes_[c][p] = box;
+    }
+  }
   for (Track& t : tracks_) {
     t.seen = false;
     t.views = 0;
@@ -96,6 +116,69 @@ void PeopleTracker::Update(const FrameSet& set) {
   UpdateTracks();
   FillOutput();
   ++frame_index_;
+}
+
+int PeopleTracker::EmptyViews(const FrameSet& set, const KeypointFrame3D& pose,
+                              const std::vector<int>& person) {
+  points_.clear();
+  for (const Keypoint3D& k : pose.keypoints)
+    if (k.valid()) points_.push_back(k.position_m);
+  if (points_.empty()) return 0;
+  pixels_.resize(points_.size());
+  int empty = 0;
+  for (int c = 0; c < set.num_cameras(); ++c) {
+    if (!set.present[c] || person[c] >= 0) continue;
+    const Camera& camera = triangulator_->rig().cameras[c];
+    ProjectPoints(camera, points_, pixels_);
+    Eigen::Vector4d box(kInf, kInf, -kInf, -kInf);
+    size_t inside = 0;
+    for (const Eigen::Vector2d& px : pixels_) {
+      if (!px.allFinite() || !camera.InImage(px.x(), px.y())) continue;
+      ++inside;
+      box = Eigen::Vector4d(std::min(box[0], px.x()), std::min(box[1], px.y()),
+                            std::max(box[2], px.x()), std::max(box[3], px.y()));
+    }
+    if (2 * inside < points_.size()) continue;  // the camera does not look at it
+    const double area = std::max(box[2] - box[0], 1.0) * std::max(box[3] - box[1], 1.0);
+    bool covered = false;
+    for (const Eigen::Vector4d& d : boxes_[c]) {
+      const double w = std::min(box[2], d[2]) - std::max(box[0], d[0]);
+      const double h = std::min(box[3], d[3]) - std::max(box[1], d[1]);
+      if (w > 0 && h > 0 && w * h >= 0.5 * area) {
+        covered = true;
+        break;
+      }
+    }
+    empty += !covered;
+  }
+  return empty;
+}
+
+void PeopleTracker::DropStrayKeypoints(const KeypointFrame3D* predicted, double jump_m,
+                                       KeypointFrame3D* pose) {
+  auto drop = [](Keypoint3D& k) { k = Keypoint3D(); };
+  if (predicted) {
+    for (size_t k = 0; k < pose->keypoints.size(); ++k) {
+      const Keypoint3D& p = predicted->keypoints[k];
+      Keypoint3D& x = pose->keypoints[k];
+      if (x.valid() && p.valid() && (x.position_m - p.position_m).norm() > jump_m) drop(x);
+    }
+  }
+  Eigen::Vector3d median;
+  for (int axis = 0; axis < 3; ++axis) {
+    scratch_.clear();
+    for (const Keypoint3D& k : pose->keypoints)
+      if (k.valid()) scratch_.push_back(k.position_m[axis]);
+    if (scratch_.empty()) return;
+    std::nth_element(scratch_.begin(), scratch_.begin() + scratch_.size() / 2, scratch_.end());
+    median[axis] = scratch_[scratch_.size() / 2];
+  }
+  for (Keypoint3D& k : pose->keypoints)
+    if (k.valid() && (k.position_m - median).norm() > kBodyRadiusM) drop(k);
+}
+
+bool PeopleTracker::Phantom(int views, int empty_views) const {
+  return empty_views > 0 && empty_views >= config_.empty_view_share * (views + empty_views);
 }
 
 void PeopleTracker::AssociateTracks(const FrameSet& set) {
@@ -142,7 +225,11 @@ void PeopleTracker::AssociateTracks(const FrameSet& set) {
     }
     if (views < config_.min_views) continue;
     triangulator_->TriangulatePerson(set, person, &predicted_[t], &track.current);
+    const double jump_m = triangulator_->config().max_keypoint_jump_m +
+                          config_.gate_growth_m * std::min(track.missed, kMaxPredictedFrames);
+    DropStrayKeypoints(&predicted_[t], jump_m, &track.current);
     if (track.current.num_valid() < config_.min_keypoints) continue;
+    if (track.id == 0 && Phantom(views, EmptyViews(set, track.current, person))) continue;
     track.seen = true;
     track.views = views;
   }
@@ -195,12 +282,15 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
       grown |= person[c] >= 0;
     }
     if (grown) triangulator_->TriangulatePerson(set, person, nullptr, &candidate_);
+    DropStrayKeypoints(nullptr, 0, &candidate_);
     int views = 0;
     for (int c = 0; c < cameras; ++c) views += person[c] >= 0;
     Eigen::Vector3d centre;
     if (views < config_.min_views || candidate_.num_valid() < config_.min_keypoints ||
         !Centre(candidate_, &centre))
       continue;
+    const int empty_views = EmptyViews(set, candidate_, person);
+    if (Phantom(views, empty_views)) continue;
     for (int c = 0; c < cameras; ++c)
       if (person[c] >= 0) taken_[c][person[c]] = -2;
     // A live track this near: the candidate is that track's (its gate missed it), or a
@@ -240,6 +330,7 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
     track.current = candidate_;
     track.seen = true;
     track.views = views;
+    track.empty_views = empty_views;
     new_tracks_.push_back(std::move(track));
   }
 }
@@ -297,7 +388,9 @@ void PeopleTracker::UpdateTracks() {
       ++stats_.subjects_lost;
       continue;
     }
-    if (t.id == 0 && t.hits >= config_.confirm_frames && t.missed == 0) {
+    const bool at_once = t.hits == 1 && config_.confirm_views > 0 &&
+                         t.views >= config_.confirm_views && t.empty_views == 0;
+    if (t.id == 0 && (t.hits >= config_.confirm_frames || at_once) && t.missed == 0) {
       if (confirmed < config_.max_subjects) {
         if (t.reacquire_id > 0) {
           t.id = t.reacquire_id;

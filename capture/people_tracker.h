@@ -17,6 +17,13 @@
 //     triangulated again. It is a candidate when it has `min_views` views and
 //     `min_keypoints` keypoints. A detection in one view only (a ghost, someone only one
 //     camera sees) never becomes a candidate.
+//     Rays of different people can meet where nobody stands (people in a ring around the
+//     volume's centre meet there): such a phantom is explained by the views it came from, but
+//     the other cameras that look at its place see nobody there. A view is empty for a person
+//     when the person's projection lies in its image and no detection of that view (anyone's:
+//     someone in front of a hidden person covers them) covers half of the projection's box.
+//     A candidate or tentative track whose empty views are at least `empty_view_share` of the
+//     views that look at it (empty + used) is a phantom and not seen.
 //  4. A candidate near a live track is that track's: within `duplicate_radius_m` of a track
 //     seen this frame it is a second copy (dropped); near where a track not seen this frame
 //     would be (duplicate_radius_m + its speed times the frames unseen, at most
@@ -25,7 +32,9 @@
 //
 // Tracks and ids (hysteresis):
 //  - a tentative track becomes a subject once seen in `confirm_frames` frames (the last of
-//    them this one), and is dropped when missed more than `tentative_max_misses` frames in a
+//    them this one), or at once when a new person is seen in `confirm_views` views and no
+//    view looking at its place is empty (a ghost is in one view, a phantom leaves views
+//    empty); it is dropped when missed more than `tentative_max_misses` frames in a
 //    row before that;
 //  - a subject missed `drop_frames` frames in a row is lost; a candidate that starts within
 //    `reacquire_s` of the loss, with its hip centre within `reacquire_radius_m` (+ the track's
@@ -50,6 +59,7 @@ namespace mocap {
 struct PeopleTrackerConfig {
   int max_subjects = 4;
   int confirm_frames = 3;
+  int confirm_views = 3;  // a new person this well seen is a subject at once (0: never)
   int tentative_max_misses = 2;
   int drop_frames = 15;
   double reacquire_s = 5.0;
@@ -60,6 +70,7 @@ struct PeopleTrackerConfig {
   double gate_growth_m = 0.05;      // per frame unseen, up to 4x gate_m
   double pair_gate_m = 0.08;        // two detections of a new person: median ray distance
   double duplicate_radius_m = 0.5;  // a candidate this near a live track is that track
+  double empty_view_share = 0.5;    // a person this many looking views see empty is a phantom
 
   // Throws InputError (source "tracking") naming the bad field.
   void Check() const;
@@ -112,6 +123,7 @@ class PeopleTracker {
     // This frame.
     bool seen = false;
     int views = 0;
+    int empty_views = 0;
     KeypointFrame3D current;
   };
   struct LostSubject {
@@ -124,6 +136,13 @@ class PeopleTracker {
   void AssociateTracks(const FrameSet& set);
   void ProposeCandidates(const FrameSet& set);
   void UpdateTracks();
+  // The present views, not in `person`, that look at the pose's place and show nobody there.
+  int EmptyViews(const FrameSet& set, const KeypointFrame3D& pose, const std::vector<int>& person);
+  bool Phantom(int views, int empty_views) const;
+  // Drops the keypoints two views placed where the person cannot be (rays of something else
+  // that happen to meet): farther than jump_m from its predicted keypoint, or from the
+  // median of its keypoints than a body reaches.
+  void DropStrayKeypoints(const KeypointFrame3D* predicted, double jump_m, KeypointFrame3D* pose);
   bool Centre(const KeypointFrame3D& pose, Eigen::Vector3d* centre) const;
   Eigen::Vector3d Centre(const KeypointFrame3D& pose) const;  // infinite when it has none
   Eigen::Vector3d Predicted(const Track& track) const;          // its centre this frame
@@ -146,6 +165,11 @@ class PeopleTracker {
   std::vector<KeypointFrame3D> predicted_;
   std::vector<int> person_;
   KeypointFrame3D candidate_;
+  // Per camera, per detection: the box of its detected keypoints (x0, y0, x1, y1).
+  std::vector<std::vector<Eigen::Vector4d>> boxes_;
+  std::vector<Eigen::Vector3d> points_;
+  std::vector<Eigen::Vector2d> pixels_;
+  std::vector<double> scratch_;
   std::vector<Track> new_tracks_;
 };
 

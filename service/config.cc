@@ -226,6 +226,7 @@ void ReadTracking(ConfigNode n, TrackingConfig* c) {
   n.GetInt("max_subjects", &c->max_subjects, 1, 64);
   n.GetString("name_prefix", &c->name_prefix);
   n.GetInt("confirm_frames", &c->confirm_frames, 1, 1000);
+  n.GetInt("confirm_views", &c->confirm_views, 0, 32);
   n.GetInt("tentative_max_misses", &c->tentative_max_misses, 0, 1000);
   n.GetInt("drop_frames", &c->drop_frames, 1, 100000);
   n.GetDouble("reacquire_s", &c->reacquire_s, 0, 3600);
@@ -236,6 +237,7 @@ void ReadTracking(ConfigNode n, TrackingConfig* c) {
   n.GetDouble("gate_growth_m", &c->gate_growth_m, 0, 10);
   n.GetDouble("pair_gate_m", &c->pair_gate_m, 1e-3, 10);
   n.GetDouble("duplicate_radius_m", &c->duplicate_radius_m, 0, 10);
+  n.GetDouble("empty_view_share", &c->empty_view_share, 1e-3, 1);
   n.CheckKnown();
 }
 
@@ -458,6 +460,7 @@ std::string ProcessingConfigYaml(const Config& c) {
     out << YAML::Key << "max_subjects" << YAML::Value << t.max_subjects;
     out << YAML::Key << "name_prefix" << YAML::Value << t.name_prefix;
     out << YAML::Key << "confirm_frames" << YAML::Value << t.confirm_frames;
+    out << YAML::Key << "confirm_views" << YAML::Value << t.confirm_views;
     out << YAML::Key << "tentative_max_misses" << YAML::Value << t.tentative_max_misses;
     out << YAML::Key << "drop_frames" << YAML::Value << t.drop_frames;
     out << YAML::Key << "reacquire_s" << YAML::Value << t.reacquire_s;
@@ -468,6 +471,7 @@ std::string ProcessingConfigYaml(const Config& c) {
     out << YAML::Key << "gate_growth_m" << YAML::Value << t.gate_growth_m;
     out << YAML::Key << "pair_gate_m" << YAML::Value << t.pair_gate_m;
     out << YAML::Key << "duplicate_radius_m" << YAML::Value << t.duplicate_radius_m;
+    out << YAML::Key << "empty_view_share" << YAML::Value << t.empty_view_share;
     out << YAML::EndMap;
   }
   out << YAML::Key << "ik" << YAML::Value << YAML::BeginMap;

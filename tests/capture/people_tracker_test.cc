@@ -24,7 +24,11 @@ class Scene {
     Eigen::Vector3d start, end;  // floor positions over `frames`
     int first = 0, last = 1 << 30;  // frames it is in the volume
     std::vector<int> only_cameras;  // non-empty: seen by these cameras only
-    bool flicker = false;            // missing from every view on odd frames
+    // With only_cameras: in the other views someone near the camera hides it, a detection (-2
+    // in `who`) that covers the walker's outline: keypoints strewn over the outline's box
+    // grown this many times (so no two views make it a person).
+    float hidden_by = 0.0f;
+    bool flicker = false;  // missing from every view on odd frames
   };
 
   Scene(std::vector<Walker> walkers, int frames, uint64_t seed = 1)
@@ -60,18 +64,34 @@ class Scene {
       for (size_t w = 0; w < walkers_.size(); ++w)
         if (Visible(static_cast<int>(w), f, c)) order.push_back(static_cast<int>(w));
       if (ghosts && c == f % rig_.size()) order.push_back(-1);
+      for (size_t w = 0; w < walkers_.size(); ++w)
+        if (walkers_[w].hidden_by > 0 && !Visible(static_cast<int>(w), f, c))
+          order.push_back(-2 - static_cast<int>(w));
       std::shuffle(order.begin(), order.end(), rng_);
       CameraFrame2D& v = set.views[c];
       v.Resize(&Halpe26(), static_cast<int>(order.size()));
       for (size_t i = 0; i < order.size(); ++i) {
         const int w = order[i];
-        // A ghost: someone's outline moved elsewhere in the image.
-        const int source = w >= 0 ? w : 0;
-        const float dx = w >= 0 ? 0.0f : 250.0f + shift(rng_), dy = w >= 0 ? 0.0f : shift(rng_) / 4;
+        // A ghost: someone's outline moved elsewhere in the image. Someone in front: a
+        // hidden walker's outline, grown.
+        const int source = w >= 0 ? w : w == -1 ? 0 : -2 - w;
+        const float dx = w != -1 ? 0.0f : 250.0f + shift(rng_), dy = w != -1 ? 0.0f : shift(rng_) / 4;
+        const float grow = w <= -2 ? walkers_[source].hidden_by : 1.0f;
+        Eigen::Vector2f low(1e9f, 1e9f), high(-1e9f, -1e9f);
+        for (const Keypoint2D& k : all.views[c].person(source)) {
+          low = low.cwiseMin(Eigen::Vector2f(k.x, k.y));
+          high = high.cwiseMax(Eigen::Vector2f(k.x, k.y));
+        }
+        const Eigen::Vector2f centre = 0.5f * (low + high), half = 0.5f * grow * (high - low);
+        std::uniform_real_distribution<float> strewn(-1.0f, 1.0f);
         for (int k = 0; k < K; ++k) {
           const Keypoint2D& exact = all.views[c].person(source)[k];
-          v.person(static_cast<int>(i))[k] =
-              Keypoint2D{exact.x + dx + noise(rng_), exact.y + dy + noise(rng_), 0.9f};
+          Keypoint2D& out = v.person(static_cast<int>(i))[k];
+          if (w <= -2) {
+            out = Keypoint2D{centre.x() + half.x() * strewn(rng_), centre.y() + half.y() * strewn(rng_), 0.9f};
+          } else {
+            out = Keypoint2D{exact.x + dx + noise(rng_), exact.y + dy + noise(rng_), 0.9f};
+          }
         }
         v.track_ids[i] = 0;
       }
@@ -185,6 +205,81 @@ TEST(PeopleTracker, SomeoneSeenByOneCameraOnlyIsNotASubject) {
   EXPECT_EQ(run.stats.candidates, 1u);
 }
 
+TEST(PeopleTracker, APlaceTwoViewsAgreeOnButTheOthersSeeEmptyIsNotAPerson) {
+  // Rays of different people that meet where nobody stands: two views show a body there, the
+  // six other cameras look at the place and see nobody.
+  Scene::Walker phantom{{1.2, 0, 1.2}, {1.2, 0, 1.0}};
+  phantom.only_cameras = {0, 1};
+  Scene scene({{{-1, 0, 0}, {1, 0, 0}}, phantom}, 40);
+  const TrackRun run = Track(scene, 40);
+  EXPECT_EQ(run.appeared, 1);
+  for (const auto& ids : run.id_of_walker) EXPECT_EQ(ids.count(1), 0u);
+  // The test is what stops it: with it off, the two views make a person.
+  PeopleTrackerConfig off;
+  off.empty_view_share = 1.0;
+  Scene again({{{-1, 0, 0}, {1, 0, 0}}, phantom}, 40);
+  EXPECT_EQ(Track(again, 40, off).appeared, 2);
+}
+
+TEST(PeopleTracker, SomeoneHiddenBehindOthersInMostViewsIsStillAPerson) {
+  // The same two views, but in the other six someone in front covers the place.
+  Scene::Walker hidden{{1.2, 0, 1.2}, {1.2, 0, 1.0}};
+  hidden.only_cameras = {0, 1};
+  hidden.hidden_by = 2.0f;
+  Scene scene({{{-1, 0, 0}, {1, 0, 0}}, hidden}, 40);
+  const TrackRun run = Track(scene, 40);
+  EXPECT_EQ(run.appeared, 2);
+  ExpectStableIds(run, 2, PeopleTrackerConfig{}.confirm_frames - 1);
+}
+
+TEST(PeopleTracker, SomeoneWellSeenIsASubjectAtOnceAndTheRestAfterConfirmFrames) {
+  Scene::Walker two_views{{1.2, 0, 1.2}, {1.2, 0, 1.0}};
+  two_views.only_cameras = {0, 1};
+  two_views.hidden_by = 2.0f;
+  Scene scene({{{-1, 0, 0}, {1, 0, 0}}, two_views}, 10);
+  const TrackRun run = Track(scene, 10);
+  const PeopleTrackerConfig config;
+  EXPECT_EQ(run.id_of_walker[0].count(0), 1u);  // 8 views, none empty
+  for (int f = 0; f < config.confirm_frames - 1; ++f) EXPECT_EQ(run.id_of_walker[f].count(1), 0u);
+  EXPECT_EQ(run.id_of_walker[config.confirm_frames - 1].count(1), 1u);
+  PeopleTrackerConfig never;
+  never.confirm_views = 0;
+  Scene again({{{-1, 0, 0}, {1, 0, 0}}}, 10);
+  const TrackRun waited = Track(again, 10, never);
+  EXPECT_EQ(waited.id_of_walker[config.confirm_frames - 2].count(0), 0u);
+  EXPECT_EQ(waited.id_of_walker[config.confirm_frames - 1].count(0), 1u);
+}
+
+TEST(PeopleTracker, AKeypointTwoViewsPlaceFarFromTheBodyIsDropped) {
+  // Cameras 0 and 1 put walker 0's left small toe where two stray rays meet, 2 m away;
+  // the other views do not see it.
+  Scene scene({{{-0.5, 0, 0}, {-0.3, 0, 0}}}, 20);
+  Triangulator triangulator(scene.rig(), Halpe26());
+  PeopleTracker tracker(&triangulator, kFps, {});
+  std::vector<std::vector<int>> who;
+  const int toe = Halpe26().Find("left_small_toe");
+  for (int f = 0; f < 20; ++f) {
+    FrameSet set = scene.Frame(f, false, &who);
+    const Eigen::Vector3d stray = scene.Truth(0, f)[toe] + Eigen::Vector3d(2.0, 0, 0);
+    for (int c = 0; c < set.num_cameras(); ++c) {
+      Keypoint2D& k = set.views[c].person(0)[toe];
+      if (c > 1) {
+        k.confidence = 0;
+        continue;
+      }
+      const Eigen::Vector2d px = ProjectPoint(scene.rig().cameras[c], stray);
+      k.x = static_cast<float>(px.x());
+      k.y = static_cast<float>(px.y());
+    }
+    tracker.Update(set);
+    ASSERT_EQ(tracker.subjects().size(), 1u) << "frame " << f;
+    const TrackedSubject& s = tracker.subjects()[0];
+    ASSERT_TRUE(s.seen);
+    EXPECT_FALSE(s.keypoints.keypoints[toe].valid()) << "frame " << f;
+    EXPECT_GE(s.keypoints.num_valid(), 25) << "frame " << f;
+  }
+}
+
 TEST(PeopleTracker, MorePeopleThanMaxSubjectsKeepsTheTrackedOnesAndCountsTheRest) {
   Scene::Walker late{{1.5, 0, 1.5}, {1.5, 0, 0.5}};
   late.first = 10;  // comes in after the first two are subjects
@@ -279,6 +374,10 @@ TEST(PeopleTrackerConfig, ChecksItsFieldsByName) {
   EXPECT_NE(message([](auto& c) { c.min_views = 1; }).find("tracking.min_views"),
             std::string::npos);
   EXPECT_NE(message([](auto& c) { c.gate_m = 0; }).find("tracking.gate_m"), std::string::npos);
+  EXPECT_NE(message([](auto& c) { c.confirm_views = 1; }).find("tracking.confirm_views"),
+            std::string::npos);
+  EXPECT_NE(message([](auto& c) { c.empty_view_share = 0; }).find("tracking.empty_view_share"),
+            std::string::npos);
   EXPECT_EQ(message([](auto&) {}), "");
 }
 

@@ -139,6 +139,9 @@ TEST(Daemon, SeveralPerformersReachTheClientAsSubjectsThatAppear) {
   ASSERT_TRUE(test::WaitFor(
       [&] {
         while (auto event = client.Next(10)) {
+          // Subjects that appeared before this client joined come with its snapshot.
+          if (event->kind == ClientEvent::kSynced)
+            for (const std::string& name : client.info().subjects()) appeared.insert(name);
           if (event->kind == ClientEvent::kSubject &&
               event->subject_event.kind() == pb::SubjectEvent::APPEARED) {
             appeared.insert(event->subject_event.subject());
@@ -155,8 +158,8 @@ TEST(Daemon, SeveralPerformersReachTheClientAsSubjectsThatAppear) {
         return frames_with_three >= 30;
       },
       30));
-  // Three at first; a clip that starts over sends its performer back to its start (someone
-  // new as far as tracking goes), so more may come later.
+  // Three at first (announced, or in the snapshot); a clip that starts over sends its
+  // performer back to its start (someone new as far as tracking goes), so more may come later.
   for (const char* name : {"subject_1", "subject_2", "subject_3"}) EXPECT_EQ(appeared.count(name), 1u);
   for (const std::string& name : in_frames) EXPECT_EQ(appeared.count(name), 1u) << name;
   // The info lists the subjects tracked now (none of them up front).
