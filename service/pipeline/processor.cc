@@ -203,6 +203,7 @@ void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {
 
 void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
   const int64_t start = MonotonicNs();
+  if (!subjects_.empty()) workers_->Wake();  // awake by the time the solves start
   people_->Update(set);
   const int64_t associated = MonotonicNs();
   Pending& pending = BeginFrame(set.frame_number, set.capture_time_ns);

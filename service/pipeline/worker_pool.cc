@@ -1,8 +1,18 @@
 #include "service/pipeline/worker_pool.h"
 
 #include <algorithm>
+#include <chrono>
 
 namespace mocap {
+namespace {
+
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
 
 WorkerPool::WorkerPool(int threads) {
   for (int t = 1; t < std::max(1, threads); ++t) workers_.emplace_back([this] { Work(); });
@@ -30,16 +40,32 @@ void WorkerPool::Take() {
 }
 
 void WorkerPool::Work() {
-  uint64_t seen = 0;
+  uint64_t seen = 0, woken = 0;
   for (;;) {
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      start_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      start_.wait(lock, [&] { return stop_ || generation_ != seen || wakes_ != woken; });
       if (stop_) return;
-      seen = generation_;
+      woken = wakes_;
     }
+    // Woken ahead of a Run: wait for it spinning, for a while.
+    const int64_t until = NowNs() + kSpinNs;
+    while (generation_.load(std::memory_order_acquire) == seen && !stop_ && NowNs() < until) {
+    }
+    const uint64_t generation = generation_.load(std::memory_order_acquire);
+    if (generation == seen) continue;
+    seen = generation;
     Take();
   }
+}
+
+void WorkerPool::Wake() {
+  if (workers_.empty()) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++wakes_;
+  }
+  start_.notify_all();
 }
 
 void WorkerPool::Run(int n, const std::function<void(int)>& fn) {
@@ -54,7 +80,7 @@ void WorkerPool::Run(int n, const std::function<void(int)>& fn) {
     n_ = n;
     next_ = 0;
     finished_ = 0;
-    ++generation_;
+    generation_.fetch_add(1, std::memory_order_release);
   }
   start_.notify_all();
   Take();

@@ -1,7 +1,13 @@
 // A few threads kept for the processing thread's per-frame fan-out (several people: one IK
 // solve per subject), so a frame does not pay for starting threads.
+//
+// Waking a sleeping thread takes tens of microseconds, a good part of a subject's solve. A
+// caller that knows work is coming calls Wake() first (the processor does, before the
+// frame's association): the threads then wait for it spinning, for at most kSpinNs, instead
+// of asleep.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -13,12 +19,16 @@ namespace mocap {
 
 class WorkerPool {
  public:
+  static constexpr int64_t kSpinNs = 1'000'000;
+
   // `threads` in all, the caller's among them (1: no extra thread, Run calls fn in turn).
   explicit WorkerPool(int threads);
   ~WorkerPool();
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;
 
+  // Work is coming: the threads wake and wait for the next Run spinning (at most kSpinNs).
+  void Wake();
   // Runs fn(i) for i in [0, n) and returns when all are done; the caller takes part. fn must
   // not throw (a programmer error: the pool terminates). Not reentrant: one Run at a time.
   void Run(int n, const std::function<void(int)>& fn);
@@ -33,8 +43,9 @@ class WorkerPool {
   std::condition_variable start_, done_;
   const std::function<void(int)>* fn_ = nullptr;
   int n_ = 0, next_ = 0, finished_ = 0;
-  uint64_t generation_ = 0;
-  bool stop_ = false;
+  std::atomic<uint64_t> generation_{0};  // one per Run
+  uint64_t wakes_ = 0;                    // one per Wake
+  std::atomic<bool> stop_{false};
 };
 
 }  // namespace mocap
