@@ -779,6 +779,16 @@ int IkSolver::root_joint() const { return impl_->root; }
 const Skeleton& IkSolver::skeleton() const { return impl_->skeleton; }
 const IkOptions& IkSolver::options() const { return impl_->options; }
 
+void IkSolver::SetBoneScales(Span<const double> bone_scale) {
+  Impl& m = *impl_;
+  MOCAP_CHECK(bone_scale.size() == static_cast<size_t>(m.num_joints));
+  for (int j = 0; j < m.num_joints; ++j) {
+    MOCAP_CHECK(std::isfinite(bone_scale[j]) && bone_scale[j] > 0);
+    m.bone_scale[j] = bone_scale[j];
+    m.state.translation_m[j] = m.unscaled_translation_m[j] * bone_scale[j];
+  }
+}
+
 Skeleton IkSolver::ScaledSkeleton() const {
   std::vector<Eigen::Vector3d> offsets(impl_->num_joints);
   for (int j = 0; j < impl_->num_joints; ++j)

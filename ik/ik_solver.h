@@ -167,6 +167,9 @@ class IkSolver {
   BoneScaleResult CalibrateBoneScales(Span<const Eigen::Vector3d> keypoints_m,
                                         Span<const double> weights,
                                         const BoneScaleOptions& options = {});
+  // Bone scales found by another solver's CalibrateBoneScales (per joint, as bone_scale()),
+  // used from the next Solve on. The tracked pose stays the warm start.
+  void SetBoneScales(Span<const double> bone_scale);
   // Per joint (1 where not fitted), and the skeleton with its offsets scaled accordingly.
   const std::vector<double>& bone_scale() const;
   Skeleton ScaledSkeleton() const;

@@ -238,6 +238,7 @@ void ReadTracking(ConfigNode n, TrackingConfig* c) {
   n.GetDouble("pair_gate_m", &c->pair_gate_m, 1e-3, 10);
   n.GetDouble("duplicate_radius_m", &c->duplicate_radius_m, 0, 10);
   n.GetDouble("empty_view_share", &c->empty_view_share, 1e-3, 1);
+  n.GetBool("fit_bones", &c->fit_bones);
   n.CheckKnown();
 }
 
@@ -472,6 +473,7 @@ std::string ProcessingConfigYaml(const Config& c) {
     out << YAML::Key << "pair_gate_m" << YAML::Value << t.pair_gate_m;
     out << YAML::Key << "duplicate_radius_m" << YAML::Value << t.duplicate_radius_m;
     out << YAML::Key << "empty_view_share" << YAML::Value << t.empty_view_share;
+    out << YAML::Key << "fit_bones" << YAML::Value << t.fit_bones;
     out << YAML::EndMap;
   }
   out << YAML::Key << "ik" << YAML::Value << YAML::BeginMap;

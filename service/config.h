@@ -133,6 +133,9 @@ struct TriangulationConfig {
 struct TrackingConfig : PeopleTrackerConfig {
   TrackingConfig() { max_subjects = 1; }
   std::string name_prefix = "subject_";
+  // Bone lengths fitted to each subject from its first seconds of full solves (a child and an
+  // adult in one volume): its SkeletonDef gets a new revision with them.
+  bool fit_bones = true;
 };
 
 struct IkConfig {

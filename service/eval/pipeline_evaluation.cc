@@ -1,6 +1,7 @@
 #include "service/eval/pipeline_evaluation.h"
 
 #include <algorithm>
+#include <map>
 #include <atomic>
 #include <cmath>
 #include <exception>
@@ -655,13 +656,26 @@ std::vector<std::vector<SubjectSample>> RunPeoplePipeline(
   LocalPose local;
   WorldPose world;
   const std::string& prefix = setup.tracking.name_prefix;
+  // Each subject's skeleton as its latest definition has it (bone lengths fitted live).
+  std::map<std::string, std::pair<Skeleton, pb::SkeletonDef>> fitted;
   auto emit = [&](std::unique_ptr<OutputFrame> frame) {
+    for (const pb::SkeletonDef& d : frame->skeletons) {
+      std::vector<Eigen::Vector3d> offsets(skeleton.num_joints());
+      for (int j = 0; j < skeleton.num_joints(); ++j) {
+        const pb::Vec3& o = d.rest_offsets_m(j);
+        offsets[j] = Eigen::Vector3d(o.x(), o.y(), o.z()) / unit_m;
+      }
+      fitted.insert_or_assign(d.subject(), std::make_pair(skeleton.WithOffsets(offsets), d));
+    }
     const int64_t n = frame->frame.frame_number();
     if (n < 0 || n >= static_cast<int64_t>(frames)) return;
     for (const pb::SubjectPose& pose : frame->frame.subjects()) {
       if (pose.tracking() == pb::TRACKING_LOST) continue;
-      if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) continue;
-      ForwardKinematics(skeleton, local, &world);
+      const auto it = fitted.find(pose.subject());
+      const Skeleton& own = it != fitted.end() ? it->second.first : skeleton;
+      if (!LocalPoseFromWire(own, it != fitted.end() ? it->second.second : def, pose, 1.0 / unit_m, &local))
+        continue;
+      ForwardKinematics(own, local, &world);
       SubjectSample sample;
       sample.id = std::stoi(pose.subject().substr(prefix.size()));
       KeypointsFromPose(f.map, world, &sample.keypoints_m);

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "ik/keypoint_map.h"
 #include "ik/skeleton.h"
@@ -24,6 +25,14 @@ struct IkStageResult {
   const char* status = "";  // the solver's status name
 };
 
+// Bone lengths fitted to one subject (IkStage::FitBoneScales).
+struct BoneFit {
+  bool ok = false;  // false: too few frames tracked, or the fit did not converge
+  int frames_used = 0;
+  double rms_error_m = 0;          // over the frames used, after the fit
+  std::vector<double> bone_scale;  // per joint (1 where not fitted)
+};
+
 class IkStage {
  public:
   // Throws InputError naming the ik.* field or the skeleton when the solver cannot be built.
@@ -39,6 +48,14 @@ class IkStage {
   // Per joint, of the last Solve: 1 where the keypoints constrained the joint, low (0.1) where
   // only the prior held it (partial fits), 0 when no pose was solved. See IkSolver.
   Span<const double> joint_confidence() const;
+
+  // Fits bone lengths to frames of keypoints (frame-major, as Solve takes them) on a solver of
+  // its own: safe to call from another thread while this stage solves.
+  BoneFit FitBoneScales(Span<const Eigen::Vector3d> keypoints_m, Span<const double> weights) const;
+  // Solves from the next frame on with these bone scales (a FitBoneScales result).
+  void SetBoneScales(Span<const double> bone_scale);
+  // The skeleton with the bone scales in use.
+  Skeleton ScaledSkeleton() const;
 
  private:
   struct Impl;

@@ -37,6 +37,7 @@ Processor::Processor(const ProcessorSetup& setup, PipelineStatsCollector* stats,
     std::vector<std::string> bones = setup.humanoid_bones;
     bones.resize(skeleton.num_joints());
     skeleton_def_ = SkeletonDefFromSkeleton(skeleton, "", setup.unit_m, bones);
+    bone_fit_plan_ = BoneFitPlan::ForFps(setup.fps);
   } else {
     single_ = std::make_unique<SubjectTrack>(setup_, setup_.subject, setup.rig != nullptr);
     filter_name_ = single_->filter().name();
@@ -215,9 +216,7 @@ void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
   for (int id : people_->lost()) EndSubject(id);
   for (int id : people_->appeared()) {
     auto track = std::make_unique<SubjectTrack>(setup_, SubjectName(id), true);
-    pb::SkeletonDef& def = out.skeletons.emplace_back(skeleton_def_);
-    def.set_subject(track->name());
-    def.set_revision(track->skeleton_revision());
+    out.skeletons.push_back(SubjectDef(*track));
     pb::SubjectEvent& event = out.events.emplace_back();
     event.set_instance_id(setup_.instance_id);
     event.set_subject(track->name());
@@ -235,6 +234,10 @@ void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
     solving_.push_back(it->second.get());
   }
   const int64_t index = pending.index;
+  if (setup_.tracking.fit_bones) {
+    for (SubjectTrack* track : solving_)
+      if (track->ApplyBoneFit(index)) out.skeletons.push_back(SubjectDef(*track));
+  }
   workers_->Run(static_cast<int>(tracked.size()), [&](int i) {
     const TrackedSubject& s = tracked[i];
     Solve(*solving_[i], s.seen ? &s.keypoints : nullptr, set, clock_ns, start, associated, index);
@@ -250,6 +253,22 @@ int64_t Processor::LastReceivedNs(const FrameSet& set, int64_t fallback_ns) cons
   // Views carry the pipeline clock (live: the monotonic receive time, offset 0; replay: the
   // recorded time, offset by how far this process is from it).
   return set.num_present > 0 ? last_arrival + received_minus_clock_ns_ : fallback_ns;
+}
+
+pb::SkeletonDef Processor::SubjectDef(SubjectTrack& track) const {
+  pb::SkeletonDef def = skeleton_def_;
+  def.set_subject(track.name());
+  def.set_revision(track.skeleton_revision());
+  if (track.bone_fit() != nullptr) {
+    const Skeleton scaled = track.ik()->ScaledSkeleton();
+    for (int j = 0; j < scaled.num_joints(); ++j) {
+      pb::Vec3* offset = def.mutable_rest_offsets_m(j);
+      offset->set_x(scaled.offset(j).x() * setup_.unit_m);
+      offset->set_y(scaled.offset(j).y() * setup_.unit_m);
+      offset->set_z(scaled.offset(j).z() * setup_.unit_m);
+    }
+  }
+  return def;
 }
 
 void Processor::EndSubject(int id) {
@@ -297,8 +316,13 @@ void Processor::Solve(SubjectTrack& track, const KeypointFrame3D* points, const 
   const int64_t solved = MonotonicNs();
   if (points && !ik.ok) stats_->ik_failures.fetch_add(1);
 
+  // Several people: a full solve may go into the subject's bone fit.
+  if (!single_ && setup_.tracking.fit_bones && points && ik.ok && !ik.partial)
+    track.CollectForBoneFit(index, bone_fit_plan_);
+
   SubjectFrameMeta& meta = track.NextMeta();
   meta.index = index;
+  meta.skeleton_revision = track.skeleton_revision();
   meta.frame_number = set.frame_number;
   meta.capture_time_ns = set.capture_time_ns;
   meta.last_received_ns = LastReceivedNs(set, solved);
@@ -372,7 +396,7 @@ void Processor::AddPose(SubjectTrack& track, const SubjectFrameMeta& meta,
   pose->set_views(meta.views);
   pose->set_reprojection_error_px(meta.reprojection_error_px);
   pose->set_ik_cost(meta.ik_cost);
-  pose->set_skeleton_revision(track.skeleton_revision());
+  pose->set_skeleton_revision(meta.skeleton_revision);
   auto* confidence = pose->mutable_joint_confidence();
   const int n = setup_.skeleton->num_joints();
   confidence->Resize(n, 0.0f);

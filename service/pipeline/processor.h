@@ -133,6 +133,8 @@ class Processor {
   void Release(bool all);
   void EndSubject(int id);
   std::string SubjectName(int id) const;
+  // A subject's definition now: the skeleton's, with its fitted bone lengths once it has them.
+  pb::SkeletonDef SubjectDef(SubjectTrack& track) const;
 
   ProcessorSetup setup_;
   PipelineStatsCollector* stats_;
@@ -141,7 +143,8 @@ class Processor {
   std::string filter_name_;
   int lookahead_ = 0;
   uint64_t sequence_ = 0;
-  pb::SkeletonDef skeleton_def_;  // several people: the definition each subject gets
+  pb::SkeletonDef skeleton_def_;  // several people: the definition each subject gets first
+  BoneFitPlan bone_fit_plan_;     // several people with tracking.fit_bones
   std::unique_ptr<SubjectTrack> single_;  // one person: the subject
   std::map<int, std::unique_ptr<SubjectTrack>> subjects_;  // several people: by subject id
   std::deque<Pending> pending_;

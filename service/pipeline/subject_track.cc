@@ -1,5 +1,7 @@
 #include "service/pipeline/subject_track.h"
 
+#include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "ik/input_error.h"
@@ -25,6 +27,46 @@ SubjectTrack::SubjectTrack(const ProcessorSetup& setup, std::string name, bool w
 }
 
 SubjectTrack::~SubjectTrack() = default;
+
+BoneFitPlan BoneFitPlan::ForFps(double fps) {
+  BoneFitPlan plan;
+  plan.stride = std::max(1, static_cast<int>(std::lround(fps / 15.0)));
+  plan.delay = std::max(1, static_cast<int>(std::lround(fps * 0.25)));
+  return plan;
+}
+
+void SubjectTrack::CollectForBoneFit(int64_t index, const BoneFitPlan& plan) {
+  MOCAP_CHECK(ik_ != nullptr);
+  if (fits_started_ >= plan.fits.size() || index < fit_next_index_) return;
+  const size_t n = weights.size();
+  const size_t last = static_cast<size_t>(plan.fits.back()) * n;
+  if (fit_weights_.size() < last) {
+    fit_keypoints_.insert(fit_keypoints_.end(), keypoints_m.begin(), keypoints_m.end());
+    fit_weights_.insert(fit_weights_.end(), weights.begin(), weights.end());
+    fit_next_index_ = index + plan.stride;
+  }
+  // The next fit, once the last one is applied.
+  if (fit_apply_index_ >= 0 || fit_weights_.size() < static_cast<size_t>(plan.fits[fits_started_]) * n)
+    return;
+  ++fits_started_;
+  fit_apply_index_ = index + plan.delay;
+  const IkStage* stage = ik_.get();
+  fit_result_ = std::async(std::launch::async, [stage, keypoints = fit_keypoints_, w = fit_weights_] {
+    return stage->FitBoneScales(keypoints, w);
+  });
+}
+
+bool SubjectTrack::ApplyBoneFit(int64_t index) {
+  if (fit_apply_index_ < 0 || index < fit_apply_index_) return false;
+  fit_apply_index_ = -1;
+  BoneFit fit = fit_result_.get();
+  if (!fit.ok) return false;
+  bone_fit_ = std::move(fit);
+  ik_->SetBoneScales(bone_fit_.bone_scale);
+  bone_fit_applied_ = true;
+  ++skeleton_revision_;
+  return true;
+}
 
 SubjectFrameMeta& SubjectTrack::NextMeta() {
   MOCAP_CHECK(ring_size_ < ring_.size());

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <memory>
 #include <string>
 #include <vector>
@@ -14,11 +15,11 @@
 #include "ik/span.h"
 #include "mocap.pb.h"
 #include "service/output/skeleton_wire.h"
+#include "service/pipeline/ik_stage.h"
 #include "service/pipeline/pose_filter.h"
 
 namespace mocap {
 
-class IkStage;
 struct ProcessorSetup;
 
 // What is known about one of a subject's frames while it waits in the filter.
@@ -32,7 +33,21 @@ struct SubjectFrameMeta {
   uint32_t views = 0;
   float reprojection_error_px = 0, ik_cost = 0;
   pb::TrackingState tracking = pb::TRACKING_OK;
+  uint32_t skeleton_revision = 1;  // of the skeleton it was solved on
   std::vector<float> joint_confidence;
+};
+
+// When a subject's bone lengths are fitted (several people, tracking.fit_bones): its full
+// solves are kept, one every `stride` frames, up to the last of `fits`; when as many are kept
+// as a fit asks for, the fit runs on a thread of its own, and is applied `delay` frames later
+// (waiting for it if it is not done, so the same input gives the same output). A first fit
+// soon, a better one later: a performer's proportions matter from the first second on.
+struct BoneFitPlan {
+  std::vector<int> fits = {8, 60};  // frames kept, ascending
+  int stride = 2;
+  int delay = 8;
+  // Frames kept 15 a second: fits after 0.5 s and 4 s of motion, each applied 0.25 s later.
+  static BoneFitPlan ForFps(double fps);
 };
 
 class SubjectTrack {
@@ -63,6 +78,14 @@ class SubjectTrack {
 
   PoseEncoder& encoder() { return encoder_; }
   uint32_t skeleton_revision() const { return skeleton_revision_; }
+
+  // Bone lengths (needs the IK). After each full solve of frame `index`: keeps its IK input
+  // (keypoints_m, weights) as the plan says, and starts a fit when it has enough for one.
+  void CollectForBoneFit(int64_t index, const BoneFitPlan& plan);
+  // Before solving frame `index`: applies the fit when this is its frame. True when the
+  // skeleton changed (skeleton_revision() is one more; the IK solves on ScaledSkeleton()).
+  bool ApplyBoneFit(int64_t index);
+  const BoneFit* bone_fit() const { return bone_fit_applied_ ? &bone_fit_ : nullptr; }
   // Whether the last solve tracked (so the next ok solve is not "initializing").
   bool tracking = false;
   int64_t inputs() const { return inputs_; }
@@ -89,6 +112,15 @@ class SubjectTrack {
   int64_t ring_head_index_ = 0;  // filter input index of ring_[ring_head_]
   int64_t inputs_ = 0;           // frames pushed into the filter
   uint32_t skeleton_revision_ = 1;
+  // Bone fit: the frames kept, the running fit (after ik_: it must finish first) and its frame.
+  std::vector<Eigen::Vector3d> fit_keypoints_;
+  std::vector<double> fit_weights_;
+  size_t fits_started_ = 0;
+  int64_t fit_next_index_ = -1;
+  int64_t fit_apply_index_ = -1;  // of the fit running; -1 when none is
+  std::future<BoneFit> fit_result_;
+  BoneFit bone_fit_;
+  bool bone_fit_applied_ = false;
 };
 
 }  // namespace mocap

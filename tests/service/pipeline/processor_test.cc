@@ -27,6 +27,7 @@ class PeopleScene {
     int start_frame = 0;
     Eigen::Vector3d place_m = Eigen::Vector3d::Zero();  // where its mean root sits
     int first = 0, last = 1 << 30;                      // frames it is in the volume
+    double body_scale = 1.0;                            // the clip's body, this much bigger
   };
 
   explicit PeopleScene(std::vector<Performer> performers) : performers_(std::move(performers)) {
@@ -58,7 +59,8 @@ class PeopleScene {
   std::vector<Eigen::Vector3d> Truth(int p, int f) const {
     const int n = static_cast<int>(clip_.size());
     std::vector<Eigen::Vector3d> points = clip_[(performers_[p].start_frame + f) % n];
-    for (Eigen::Vector3d& k : points) k += performers_[p].place_m - clip_centre_m_;
+    for (Eigen::Vector3d& k : points)
+      k = performers_[p].place_m + performers_[p].body_scale * (k - clip_centre_m_);
     return points;
   }
 
@@ -113,11 +115,13 @@ struct Published {
   std::vector<pb::Frame> frames;
   // In publication order: "skeleton:<name>", "appeared:<name>", "lost:<name>", "frame:<n>".
   std::vector<std::string> order;
+  std::vector<pb::SkeletonDef> skeletons;  // in publication order
 };
 
 Published RunScene(PeopleScene& scene, int frames, int max_subjects, int lookahead = 4,
-                    int threads = 0) {
+                    int threads = 0, bool fit_bones = true) {
   ProcessorSetup setup;
+  setup.tracking.fit_bones = fit_bones;
   setup.skeleton = &scene.motion().bvh.skeleton;
   setup.unit_m = scene.motion().map.skeleton_unit_m;
   setup.fps = kFps;
@@ -135,7 +139,10 @@ Published RunScene(PeopleScene& scene, int frames, int max_subjects, int lookahe
   Processor processor(
       setup, &stats, [] { return std::make_unique<OutputFrame>(); },
       [&](std::unique_ptr<OutputFrame> frame) {
-        for (const pb::SkeletonDef& def : frame->skeletons) out.order.push_back("skeleton:" + def.subject());
+        for (const pb::SkeletonDef& def : frame->skeletons) {
+          out.order.push_back("skeleton:" + def.subject());
+          out.skeletons.push_back(def);
+        }
         for (const pb::SubjectEvent& e : frame->events)
           out.order.push_back(std::string(e.kind() == pb::SubjectEvent::APPEARED ? "appeared:" : "lost:") +
                               e.subject());
@@ -277,6 +284,58 @@ TEST(ProcessorPeople, SubjectsSolvedSideBySideGiveTheFramesOfOneThread) {
     EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "frame " << i;
   }
   EXPECT_EQ(one.order, three.order);
+}
+
+TEST(ProcessorPeople, EachSubjectGetsItsOwnBoneLengthsInANewRevisionBeforeTheFramesSolvedOnThem) {
+  // A small and a tall performer: each subject's fitted bones come out in proportion.
+  PeopleScene scene({{0, {-1.2, 0, 0}, 0, 1 << 30, 0.8}, {30, {1.2, 0, 0.3}, 0, 1 << 30, 1.2}});
+  const int frames = 160;
+  const Published out = RunScene(scene, frames, 4);
+  const pb::SkeletonDef base = SkeletonDefFromSkeleton(
+      scene.motion().bvh.skeleton, "", scene.motion().map.skeleton_unit_m,
+      std::vector<std::string>(scene.motion().bvh.skeleton.num_joints()));
+  // Per subject: the revision of its latest definition, as a client sees them.
+  std::map<std::string, uint32_t> revision;
+  std::map<std::string, const pb::SkeletonDef*> latest;
+  size_t next_def = 0;
+  for (const std::string& entry : out.order) {
+    if (entry.rfind("skeleton:", 0) == 0) {
+      const pb::SkeletonDef& def = out.skeletons[next_def++];
+      EXPECT_EQ(def.revision(), revision[def.subject()] + 1) << def.subject();
+      revision[def.subject()] = def.revision();
+      latest[def.subject()] = &def;
+      continue;
+    }
+    if (entry.rfind("frame:", 0) != 0) continue;
+    const pb::Frame& frame = out.frames[std::stoi(entry.substr(6))];
+    for (const pb::SubjectPose& pose : frame.subjects())
+      EXPECT_EQ(pose.skeleton_revision(), revision[pose.subject()])
+          << pose.subject() << " frame " << frame.frame_number();
+  }
+  ASSERT_EQ(latest.size(), 2u);
+  // Two fits each (after 0.5 s and 4 s of motion): revisions 2 and 3, bones scaled as the body.
+  std::set<double> scales_found;
+  for (const auto& [name, def] : latest) {
+    EXPECT_EQ(def->revision(), 3u) << name;
+    // The median over the bones fitted (those no keypoint measures keep their length).
+    std::vector<double> ratios;
+    for (int j = 1; j < def->rest_offsets_m_size(); ++j) {
+      const pb::Vec3& a = def->rest_offsets_m(j);
+      const pb::Vec3& b = base.rest_offsets_m(j);
+      const double length = std::sqrt(b.x() * b.x() + b.y() * b.y() + b.z() * b.z());
+      const double ratio = std::sqrt(a.x() * a.x() + a.y() * a.y() + a.z() * a.z()) / length;
+      if (length > 0.05 && std::abs(ratio - 1.0) > 1e-9) ratios.push_back(ratio);
+    }
+    ASSERT_GT(ratios.size(), 5u);
+    std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+    scales_found.insert(ratios[ratios.size() / 2]);
+  }
+  EXPECT_NEAR(*scales_found.begin(), 0.8, 0.06);
+  EXPECT_NEAR(*scales_found.rbegin(), 1.2, 0.06);
+  // Off: the skeleton's own bones throughout.
+  PeopleScene again({{0, {-1.2, 0, 0}, 0, 1 << 30, 0.8}, {30, {1.2, 0, 0.3}, 0, 1 << 30, 1.2}});
+  const Published unfitted = RunScene(again, 60, 4, 4, 0, /*fit_bones=*/false);
+  for (const pb::SkeletonDef& def : unfitted.skeletons) EXPECT_EQ(def.revision(), 1u);
 }
 
 TEST(ProcessorPeople, OneSubjectModeNamesItsSubjectAndAnnouncesNothing) {
