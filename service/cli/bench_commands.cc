@@ -45,6 +45,7 @@ struct BenchArgs {
   int cameras = 8;
   int subjects = 1;
   int threads = 1;  // several subjects: threads for their IK (pipeline.subject_threads)
+  bool fit_bones = false;  // several subjects: tracking.fit_bones
   int64_t frames = 3000;
   std::string json;
   std::string config;
@@ -129,6 +130,9 @@ Config BenchConfig(const BenchArgs& args) {
     for (int i = 1; i < args.subjects; ++i) config.input.synthetic.performers.push_back({clips[i % 2], 1.0});
     config.input.synthetic.ghost_rate = 0.02;
     config.tracking.max_subjects = args.subjects + 1;
+    // A subject's bone fits are once per subject, not per frame (and the bench's looping clips
+    // make a new subject at every wrap): off unless asked for.
+    config.tracking.fit_bones = args.fit_bones;
   }
   config.pipeline.subject_threads = args.threads;
   config.input.synthetic.max_frames = args.frames;
@@ -470,6 +474,11 @@ void AddBenchCommands(CLI::App& app) {
   bench->add_option("--threads", args->threads,
                     "Several subjects: threads for their IK solves (0: one per core)")
       ->capture_default_str();
+  bench->add_flag("--fit-bones", args->fit_bones,
+                  "Several subjects: fit each subject's bone lengths as mocapd does "
+                  "(tracking.fit_bones; off by default: a one-off per subject, and the looping "
+                  "clips make someone new at every wrap; applied at a fixed frame, the fits make "
+                  "a faster-than-live run wait)");
   bench->add_option("--frames", args->frames, "Frames to run")
       ->check(CLI::Range(int64_t{1}, int64_t{1000000}))
       ->capture_default_str();

@@ -30,8 +30,9 @@ SubjectTrack::~SubjectTrack() = default;
 
 BoneFitPlan BoneFitPlan::ForFps(double fps) {
   BoneFitPlan plan;
-  plan.stride = std::max(1, static_cast<int>(std::lround(fps / 15.0)));
-  plan.delay = std::max(1, static_cast<int>(std::lround(fps * 0.25)));
+  const auto frames = [&](double s) { return std::max(1, static_cast<int>(std::lround(fps * s))); };
+  plan.stride = frames(1.0 / 15);
+  plan.delays = {frames(0.5), frames(1.0)};
   return plan;
 }
 
@@ -48,8 +49,8 @@ void SubjectTrack::CollectForBoneFit(int64_t index, const BoneFitPlan& plan) {
   // The next fit, once the last one is applied.
   if (fit_apply_index_ >= 0 || fit_weights_.size() < static_cast<size_t>(plan.fits[fits_started_]) * n)
     return;
+  fit_apply_index_ = index + plan.delays[fits_started_];
   ++fits_started_;
-  fit_apply_index_ = index + plan.delay;
   const IkStage* stage = ik_.get();
   fit_result_ = std::async(std::launch::async, [stage, keypoints = fit_keypoints_, w = fit_weights_] {
     return stage->FitBoneScales(keypoints, w);

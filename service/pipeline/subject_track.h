@@ -39,14 +39,15 @@ struct SubjectFrameMeta {
 
 // When a subject's bone lengths are fitted (several people, tracking.fit_bones): its full
 // solves are kept, one every `stride` frames, up to the last of `fits`; when as many are kept
-// as a fit asks for, the fit runs on a thread of its own, and is applied `delay` frames later
+// as a fit asks for, the fit runs on a thread of its own, and is applied its delay later
 // (waiting for it if it is not done, so the same input gives the same output). A first fit
 // soon, a better one later: a performer's proportions matter from the first second on.
 struct BoneFitPlan {
-  std::vector<int> fits = {8, 60};  // frames kept, ascending
+  std::vector<int> fits = {8, 30};   // frames kept, ascending
+  std::vector<int> delays = {15, 30};  // per fit
   int stride = 2;
-  int delay = 8;
-  // Frames kept 15 a second: fits after 0.5 s and 4 s of motion, each applied 0.25 s later.
+  // Frames kept 15 a second: fits after 0.5 s and 2 s of motion, applied 0.5 s and 1 s later
+  // (fits of 8 and 30 frames take about 0.05 s and 0.2 s of a core).
   static BoneFitPlan ForFps(double fps);
 };
 
