@@ -216,6 +216,8 @@ void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
   for (int id : people_->lost()) EndSubject(id);
   for (int id : people_->appeared()) {
     auto track = std::make_unique<SubjectTrack>(setup_, SubjectName(id), true);
+    if (const auto lost = lost_revisions_.find(id); lost != lost_revisions_.end())
+      track->ContinueRevisionsFrom(lost->second);
     out.skeletons.push_back(SubjectDef(*track));
     pb::SubjectEvent& event = out.events.emplace_back();
     event.set_instance_id(setup_.instance_id);
@@ -285,6 +287,7 @@ void Processor::EndSubject(int id) {
   event.set_subject(track.name());
   event.set_kind(pb::SubjectEvent::LOST);
   event.set_frame_number(track.last_frame_number);
+  lost_revisions_[id] = track.skeleton_revision();
   subjects_.erase(it);
 }
 

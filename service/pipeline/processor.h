@@ -147,6 +147,7 @@ class Processor {
   BoneFitPlan bone_fit_plan_;     // several people with tracking.fit_bones
   std::unique_ptr<SubjectTrack> single_;  // one person: the subject
   std::map<int, std::unique_ptr<SubjectTrack>> subjects_;  // several people: by subject id
+  std::map<int, uint32_t> lost_revisions_;  // several people: a lost subject's last definition
   std::deque<Pending> pending_;
   std::vector<std::unique_ptr<OutputFrame>> spare_;  // frames that went out empty
   int64_t next_index_ = 0;

@@ -79,6 +79,8 @@ class SubjectTrack {
 
   PoseEncoder& encoder() { return encoder_; }
   uint32_t skeleton_revision() const { return skeleton_revision_; }
+  // A subject back under its old name: its definitions count on from the last it had.
+  void ContinueRevisionsFrom(uint32_t last) { skeleton_revision_ = last + 1; }
 
   // Bone lengths (needs the IK). After each full solve of frame `index`: keeps its IK input
   // (keypoints_m, weights) as the plan says, and starts a fit when it has enough for one.

@@ -338,6 +338,24 @@ TEST(ProcessorPeople, EachSubjectGetsItsOwnBoneLengthsInANewRevisionBeforeTheFra
   for (const pb::SkeletonDef& def : unfitted.skeletons) EXPECT_EQ(def.revision(), 1u);
 }
 
+TEST(ProcessorPeople, ASubjectBackUnderItsNameGetsTheNextRevision) {
+  // Performer 1 leaves after frame 40 and is back at frame 70, near where it was lost.
+  PeopleScene scene({{0, {-1.4, 0, -0.8}}, {30, {1.2, 0, 0.3}, 0, 40}, {30, {1.2, 0, 0.3}, 70}});
+  const Published out = RunScene(scene, 110, 4);
+  std::map<std::string, std::vector<uint32_t>> revisions;
+  for (const pb::SkeletonDef& def : out.skeletons) revisions[def.subject()].push_back(def.revision());
+  // One name each: the one who came back has its old name, and its definitions count on.
+  ASSERT_EQ(revisions.size(), 2u);
+  const auto lost = std::find_if(out.order.begin(), out.order.end(),
+                                 [](const std::string& e) { return e.rfind("lost:", 0) == 0; });
+  ASSERT_NE(lost, out.order.end());
+  const std::string back = lost->substr(5);
+  EXPECT_EQ(std::count(out.order.begin(), out.order.end(), "appeared:" + back), 2);
+  EXPECT_GE(revisions[back].size(), 2u);
+  for (const auto& [name, list] : revisions)
+    for (size_t i = 0; i < list.size(); ++i) EXPECT_EQ(list[i], i + 1) << name;
+}
+
 TEST(ProcessorPeople, OneSubjectModeNamesItsSubjectAndAnnouncesNothing) {
   PeopleScene scene({{0, {0, 0, 0}}});
   const Published out = RunScene(scene, 20, 1);
