@@ -67,13 +67,13 @@ PeopleEvalReport EvaluatePeopleOnce(const std::vector<std::string>& files,
 }
 
 void PrintTable(const PipelineEvalReport& report) {
-  std::printf("%-12s %3s %9s %11s %10s %9s %9s %8s %8s\n", "method", "L", "mpjpe_mm",
-              "centred_mm", "angle_deg", "accel_mm", "jitter_mm", "bad_%", "tracked%");
+  std::printf("%-12s %3s %9s %11s %8s %10s %9s %9s %8s %8s\n", "method", "L", "mpjpe_mm",
+              "centred_mm", "slow_mm", "angle_deg", "accel_mm", "jitter_mm", "bad_%", "tracked%");
   for (const PipelineEvalRow& r : report.rows) {
     const PipelineMetrics& m = r.metrics;
-    std::printf("%-12s %3d %9.2f %11.2f %10.2f %9.2f %9.2f %8.2f %8.2f\n", r.method.c_str(),
-                r.lookahead, m.mpjpe_mm, m.mpjpe_centred_mm, m.angle_err_deg, m.accel_mm,
-                m.jitter_mm, m.bad_frame_pct, m.tracked_pct);
+    std::printf("%-12s %3d %9.2f %11.2f %8.2f %10.2f %9.2f %9.2f %8.2f %8.2f\n", r.method.c_str(),
+                r.lookahead, m.mpjpe_mm, m.mpjpe_centred_mm, m.slow_error_mm, m.angle_err_deg,
+                m.accel_mm, m.jitter_mm, m.bad_frame_pct, m.tracked_pct);
   }
 }
 
@@ -217,8 +217,9 @@ void AddEvalPipelineCommands(CLI::App& app) {
       "eval-pipeline",
       "Run BVH files of a split through the synthetic rig (projection and detector noise) and "
       "mocapd's pipeline (assembly, triangulation, IK, filter stage), once per filter method and "
-      "lookahead, against the rig's ground truth: keypoint MPJPE, joint-angle error, "
-      "acceleration error, share of bad frames (any keypoint more than --bad-frame-mm off, or "
+      "lookahead, against the rig's ground truth: keypoint MPJPE (also with each frame's mean "
+      "offset removed: centred, and of the error's part slower than 0.1 s, which no filter "
+      "can tell from the motion: slow), joint-angle error, acceleration error, share of bad frames (any keypoint more than --bad-frame-mm off, or "
       "not tracked); prints a table and writes JSON");
   eval->add_option("--data", a->data, "folder of BVH files (30 fps for the bundled model)")
       ->required();

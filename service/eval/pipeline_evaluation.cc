@@ -123,13 +123,14 @@ double AngleError(const PosePoints& a, const PosePoints& b, size_t i, bool full)
 }
 
 struct Accumulator {
-  double keypoint_m = 0, centred_m = 0, angle_deg = 0, accel_m = 0, jitter_m = 0;
+  double keypoint_m = 0, centred_m = 0, slow_m = 0, angle_deg = 0, accel_m = 0, jitter_m = 0;
   std::vector<double> joint_angle_deg;  // per angle joint
   int64_t keypoints = 0, angles = 0, accels = 0, bad = 0, tracked = 0, frames = 0;
 
   void Add(const Accumulator& o) {
     keypoint_m += o.keypoint_m;
     centred_m += o.centred_m;
+    slow_m += o.slow_m;
     angle_deg += o.angle_deg;
     accel_m += o.accel_m;
     jitter_m += o.jitter_m;
@@ -148,6 +149,7 @@ struct Accumulator {
     PipelineMetrics m;
     m.mpjpe_mm = 1000 * ratio(keypoint_m, keypoints);
     m.mpjpe_centred_mm = 1000 * ratio(centred_m, keypoints);
+    m.slow_error_mm = 1000 * ratio(slow_m, keypoints);
     m.angle_err_deg = ratio(angle_deg, angles);
     m.accel_mm = 1000 * ratio(accel_m, accels);
     m.jitter_mm = 1000 * ratio(jitter_m, accels);
@@ -160,10 +162,21 @@ struct Accumulator {
   }
 };
 
-// Compares one run's output with the truth, frame by frame.
+// Sum over the tracked frames and `keypoints` of the slow error (SlowErrorSum below).
+double SlowErrorOf(const std::vector<PosePoints>& truth, const std::vector<PosePoints>& estimate,
+                    const std::vector<int>& keypoints, double sigma_frames) {
+  std::vector<std::vector<Eigen::Vector3d>> errors(truth.size());
+  for (size_t t = 0; t < truth.size(); ++t) {
+    if (!estimate[t].tracked) continue;
+    for (int k : keypoints) errors[t].push_back(estimate[t].keypoints_m[k] - truth[t].keypoints_m[k]);
+  }
+  return SlowErrorSum(errors, sigma_frames);
+}
+
+// Compares one run's output with the truth, frame by frame. fps: the frames' rate.
 Accumulator Compare(const std::vector<PosePoints>& truth, const std::vector<PosePoints>& estimate,
                     const std::vector<AngleJoint>& angle_joints, const std::vector<int>& keypoints,
-                    double bad_frame_m) {
+                    double bad_frame_m, double fps) {
   Accumulator acc;
   const size_t n = truth.size();
   acc.frames = static_cast<int64_t>(n);
@@ -205,6 +218,7 @@ Accumulator Compare(const std::vector<PosePoints>& truth, const std::vector<Pose
       acc.accels += static_cast<int64_t>(keypoints.size());
     }
   }
+  acc.slow_m = SlowErrorOf(truth, estimate, keypoints, kSlowErrorSigmaS * fps);
   return acc;
 }
 
@@ -522,7 +536,8 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
                                                    truth.size(), write_ik ? &ik_motion : nullptr);
     if (write_ik) WriteIkOutput(path, config.write_ik_dir, *f.skeleton, estimate, &ik_motion);
     results.push_back(
-        Compare(truth, estimate, f.angle_joints, f.keypoints, config.bad_frame_mm / 1000));
+        Compare(truth, estimate, f.angle_joints, f.keypoints, config.bad_frame_mm / 1000,
+                1.0 / f.bvh.motion.frame_time_s));
   }
   return results;
 }
@@ -550,6 +565,29 @@ json NoiseJson(const PipelineEvalConfig& c) {
 
 }  // namespace
 
+double SlowErrorSum(const std::vector<std::vector<Eigen::Vector3d>>& errors, double sigma_frames) {
+  const int n = static_cast<int>(errors.size());
+  const int radius = static_cast<int>(std::ceil(3 * sigma_frames));
+  std::vector<double> weight(static_cast<size_t>(radius) + 1);
+  for (int d = 0; d <= radius; ++d)
+    weight[d] = std::exp(-0.5 * d * d / (sigma_frames * sigma_frames));
+  double sum = 0;
+  for (int t = 0; t < n; ++t) {
+    for (size_t k = 0; k < errors[t].size(); ++k) {
+      Eigen::Vector3d low = Eigen::Vector3d::Zero();
+      double total_weight = 0;
+      for (int u = std::max(0, t - radius); u <= std::min(n - 1, t + radius); ++u) {
+        if (errors[u].size() != errors[t].size()) continue;  // untracked
+        const double w = weight[std::abs(u - t)];
+        low += w * errors[u][k];
+        total_weight += w;
+      }
+      sum += (low / total_weight).norm();
+    }
+  }
+  return sum;
+}
+
 std::string PipelineEvalReport::ToJson() const {
   json results = json::array();
   for (const PipelineEvalRow& r : rows) {
@@ -557,6 +595,7 @@ std::string PipelineEvalReport::ToJson() const {
                        {"lookahead", r.lookahead},
                        {"mpjpe_mm", r.metrics.mpjpe_mm},
                        {"mpjpe_centred_mm", r.metrics.mpjpe_centred_mm},
+                       {"slow_error_mm", r.metrics.slow_error_mm},
                        {"angle_err_deg", r.metrics.angle_err_deg},
                        {"accel_mm", r.metrics.accel_mm},
                        {"jitter_mm", r.metrics.jitter_mm},

@@ -8,6 +8,11 @@
 //  - mpjpe_mm: mean distance of the bound keypoints, each skeleton's keypoints through the
 //    keypoint map bound to it; mpjpe_centred_mm the same with each frame's mean offset
 //    removed (the pose without its place: a lagging root translation does not count);
+//  - slow_error_mm: the same mean distance of the error's slow part, the error sequence of each
+//    keypoint low-passed by a zero-phase Gaussian of kSlowErrorSigmaS. A temporal filter
+//    that does not know the motion cannot take it away: it is as slow as the motion itself
+//    (a detector's drift and per-camera offsets). For the IK output it is the floor of what
+//    filtering alone can reach;
 //  - angle_err_deg: mean geodesic angle between the estimated and true rotation of every joint
 //    the keypoints constrain (rotation channels, moves a bound keypoint, at or below the IK's
 //    free root); local rotations, the free root's in the world;
@@ -25,11 +30,23 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "capture/synthetic_rig.h"
 #include "service/eval/multi_person_metrics.h"
 #include "service/config.h"
 
 namespace mocap {
+
+// Time scale of slow_error_mm: 0.1 s, 3 frames at 30 fps; a filter with 4 frames of
+// lookahead at 30 fps averages over about that.
+constexpr double kSlowErrorSigmaS = 0.1;
+
+// errors: per frame, each keypoint's error (estimate - truth, any unit), empty where the frame
+// was not tracked. Returns the sum over the tracked frames and keypoints of |the keypoint's
+// error sequence low-passed by a zero-phase Gaussian of sigma_frames (> 0)|, truncated at
+// 3 sigma and renormalised over the tracked neighbours: the slow part of the error.
+double SlowErrorSum(const std::vector<std::vector<Eigen::Vector3d>>& errors, double sigma_frames);
 
 struct PipelineEvalConfig {
   RingRigConfig ring;
@@ -68,6 +85,7 @@ struct PipelineMetrics {
   double mpjpe_mm = 0, angle_err_deg = 0, accel_mm = 0, bad_frame_pct = 0;
   double jitter_mm = 0;  // mean |second difference| of the output keypoints (no truth needed)
   double mpjpe_centred_mm = 0;  // with each frame's mean keypoint offset removed (pose alone)
+  double slow_error_mm = 0;     // the error's part slower than kSlowErrorSigmaS (see above)
   double tracked_pct = 0;       // truth frames the pipeline output a tracked pose for
   int64_t frames = 0;           // truth frames
   std::vector<double> angle_err_per_joint_deg;  // per angle joint (the report's angle_joints)

@@ -201,10 +201,11 @@ TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {
   EXPECT_EQ(j["results"][4]["method"], "model");
   EXPECT_EQ(j["results"][4]["lookahead"], 4);
   for (const nlohmann::json& r : j["results"]) {
-    for (const char* key : {"mpjpe_mm", "angle_err_deg", "accel_mm"}) {
+    for (const char* key : {"mpjpe_mm", "slow_error_mm", "angle_err_deg", "accel_mm"}) {
       ASSERT_TRUE(r.contains(key)) << key;
       EXPECT_GT(r[key].get<double>(), 0.0) << r["method"] << " " << key;
     }
+    EXPECT_LT(r["slow_error_mm"].get<double>(), r["mpjpe_mm"].get<double>()) << r["method"];
     ASSERT_TRUE(r.contains("bad_frame_pct"));
     EXPECT_GE(r["bad_frame_pct"].get<double>(), 0.0);
     EXPECT_LE(r["bad_frame_pct"].get<double>(), 100.0);
@@ -225,6 +226,28 @@ TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {
   EXPECT_FALSE(has("joint_Root") || has("joint_Root (direction)"));
   // Filters smooth the IK's jitter: less acceleration error than none.
   EXPECT_LT(Row(report, "one_euro", 4).accel_mm, Row(report, "none", 0).accel_mm);
+}
+
+// The slow error keeps what a smoother cannot tell from motion and drops what it can: a
+// constant offset stays whole, a frame-to-frame alternation vanishes, untracked frames do
+// not count and do not dilute their neighbours.
+TEST(SlowError, KeepsAnOffsetDropsAnAlternationAndSkipsUntrackedFrames) {
+  const Eigen::Vector3d offset(0.003, -0.004, 0);  // 5 mm
+  std::vector<std::vector<Eigen::Vector3d>> constant(40, {offset, offset});
+  EXPECT_NEAR(SlowErrorSum(constant, 3.0), 80 * 0.005, 1e-12);
+
+  std::vector<std::vector<Eigen::Vector3d>> alternating;
+  for (int t = 0; t < 40; ++t) alternating.push_back({(t % 2 ? 1.0 : -1.0) * offset});
+  // Inside, the Gaussian of 3 frames averages +-5 mm to nearly nothing; at the ends the
+  // truncated kernel leaves a little.
+  EXPECT_LT(SlowErrorSum(alternating, 3.0), 0.05 * 40 * 0.005);
+  EXPECT_GT(SlowErrorSum(alternating, 0.3), 0.9 * 40 * 0.005);  // narrower than a frame: whole
+
+  // Frames 10 and 11 untracked: 38 frames count, their neighbours still average 5 mm.
+  std::vector<std::vector<Eigen::Vector3d>> gap(constant);
+  gap[10].clear();
+  gap[11].clear();
+  EXPECT_NEAR(SlowErrorSum(gap, 3.0), 76 * 0.005, 1e-12);
 }
 
 // The true poses straight into the filter stage: unfiltered output is the truth itself, so
