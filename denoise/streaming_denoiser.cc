@@ -1,8 +1,11 @@
 #include "denoise/streaming_denoiser.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 
+#include "ik/fk.h"
 #include "ik/input_error.h"
 
 namespace mocap {
@@ -67,6 +70,28 @@ struct StreamingDenoiser::Impl {
   std::vector<int> batch_subjects;
   std::vector<double> decoded;
   StreamStats stats;
+  // Centroid anchoring (StreamingConfig::anchor_centroid): the top feature joint, which has
+  // its own position channels, and where they sit among the root values.
+  int anchor_joint = -1;
+  std::array<int, 3> anchor_root = {-1, -1, -1};
+  WorldPose anchor_world;
+
+  // The centroid of the anchor joint's subtree minus the joint's own position, in the frame of
+  // the joint's parent (so it adds to the position channels): it depends on the rotations
+  // alone, not on the joint's translation.
+  Eigen::Vector3d AnchorOffset(const double* channels) {
+    ForwardKinematics(skeleton, channels, &anchor_world);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int count = 0;
+    for (int j = anchor_joint; j < skeleton.num_joints(); ++j) {
+      if (!skeleton.IsAncestorOrSelf(anchor_joint, j)) break;  // depth-first: the subtree ends
+      sum += anchor_world.position[j];
+      ++count;
+    }
+    const Eigen::Vector3d d = sum / count - anchor_world.position[anchor_joint];
+    const int parent = skeleton.parent(anchor_joint);
+    return parent < 0 ? d : Eigen::Vector3d(anchor_world.orientation[parent].conjugate() * d);
+  }
 
   void ResetSubject(Subject& s) {
     if (s.active) {
@@ -112,6 +137,12 @@ struct StreamingDenoiser::Impl {
     MOCAP_CHECK(channels);
     for (int r = 0; r < nr; ++r) channels[layout.root_channels[r]] = s.root_out[r];
     layout.AnglesToFrame(angles, channels);
+    if (anchor_joint >= 0) {
+      // The filtered centroid, less where the filtered rotations put it.
+      const Eigen::Vector3d offset = AnchorOffset(channels);
+      const JointChannels& ch = skeleton.channels(anchor_joint);
+      for (int k = 0; k < 3; ++k) channels[ch.position[k]] -= offset[k];
+    }
     out.ready = true;
     out.valid = s.valid[slot];
     out.frame = s.frame[slot];
@@ -174,6 +205,18 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
   m.batch_out.assign(m.batch_in.size(), 0.0f);
   m.batch_subjects.reserve(config.max_subjects);
   m.decoded.assign(m.na, 0.0);
+  if (config.anchor_centroid && m.layout.num_joints() > 0) {
+    const int top = m.layout.joints[0];
+    const JointChannels& ch = skeleton.channels(top);
+    if (ch.has_position()) {
+      for (int k = 0; k < 3; ++k) {
+        const auto it = std::find(m.layout.root_channels.begin(), m.layout.root_channels.end(),
+                                  ch.position[k]);
+        m.anchor_root[k] = static_cast<int>(it - m.layout.root_channels.begin());
+      }
+      m.anchor_joint = top;
+    }
+  }
 }
 
 StreamingDenoiser::~StreamingDenoiser() = default;
@@ -220,6 +263,11 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
         s.held = 0;
         m.layout.AnglesFromFrame(in.channels, angles.data());
         for (int r = 0; r < m.nr; ++r) root[r] = in.channels[m.layout.root_channels[r]];
+        if (m.anchor_joint >= 0) {
+          // The root filter smooths where the body is (its centroid), not one joint of it.
+          const Eigen::Vector3d offset = m.AnchorOffset(in.channels);
+          for (int k = 0; k < 3; ++k) root[m.anchor_root[k]] += offset[k];
+        }
         m.Append(s, angles.data(), root.data(), true, frame, false);
         break;
       }

@@ -48,6 +48,13 @@ struct StreamingConfig {
   // windows ending at t - L .. t, the frame at positions T-1 .. T-1-L) instead of the last
   // window's alone. Same cost (one window per frame); steadier output.
   bool ensemble = true;
+  // The root filter smooths the centroid of the body (the top feature joint's subtree), and
+  // each output frame's root translation is set so that the output rotations keep the body
+  // on that centroid; otherwise it smooths the top joint's own translation.
+  // The IK fits the hips' rotation and translation together, and a noisy frame trades one
+  // for the other: the body's centroid is steadier than the hips. A skeleton whose top
+  // feature joint has no position channels is not anchored.
+  bool anchor_centroid = true;
 
   StreamingConfig();
   // Throws InputError("streaming", ...) naming the bad field.

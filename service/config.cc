@@ -259,6 +259,7 @@ void ReadFilter(ConfigNode n, FilterConfig* c) {
   n.GetInt("lookahead", &c->lookahead, 0, 63);
   n.GetInt("window", &c->window, 1, 256);
   n.GetBool("allow_fps_mismatch", &c->allow_fps_mismatch);
+  n.GetBool("anchor_centroid", &c->anchor_centroid);
   auto optional_double = [&](const char* key, std::optional<double>* value, double min,
                              double max) {
     double v;
@@ -491,6 +492,7 @@ std::string ProcessingConfigYaml(const Config& c) {
   out << YAML::Key << "lookahead" << YAML::Value << c.filter.lookahead;
   out << YAML::Key << "window" << YAML::Value << c.filter.window;
   out << YAML::Key << "allow_fps_mismatch" << YAML::Value << c.filter.allow_fps_mismatch;
+  out << YAML::Key << "anchor_centroid" << YAML::Value << c.filter.anchor_centroid;
   auto optional = [&](const char* key, const auto& value) {
     if (value) out << YAML::Key << key << YAML::Value << *value;
   };
@@ -513,6 +515,9 @@ void ApplyProcessingConfig(const std::string& yaml, const std::string& source, C
   // Sessions recorded before the adaptive assembly wait have no such key: they waited the
   // whole timeout, and replay must too.
   recorded.input.assembly_adaptive_timeout = false;
+  // Nor had those before the centroid-anchored root: their filter smoothed the hips' own
+  // translation.
+  recorded.filter.anchor_centroid = false;
   ReadConfig(LoadYaml(yaml, source), source, "", &recorded);
   config->input.layout = recorded.input.layout;
   config->input.assembly = recorded.input.assembly;

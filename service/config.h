@@ -150,12 +150,16 @@ struct IkConfig {
 
 struct FilterConfig {
   // model (the denoising network), or a classical filter on the rotations: one_euro,
-  // butterworth, savgol, gaussian, none. The root channels always get a One Euro filter.
+  // butterworth, savgol, gaussian, none. The root channels get a filter of their own (One Euro,
+  // or the rotation filter's kind with a lookahead: pose_filter.cc).
   std::string kind = "one_euro";
   std::string model;                // kind: model
   int lookahead = 0;                // frames the filter may wait for (output delay)
   int window = 16;                  // classical filters: frames of history
   bool allow_fps_mismatch = false;  // run a model at another rate than it was trained at
+  // The root filter smooths the body's centroid and the root is placed to keep the filtered
+  // pose on it (StreamingConfig::anchor_centroid); false: it smooths the hips' translation.
+  bool anchor_centroid = true;
   // Classical filter parameters; unset: the tuned values shipped with the models (per filter
   // and lookahead), else the filters' defaults.
   std::optional<double> min_cutoff_hz, beta, d_cutoff_hz;  // one_euro

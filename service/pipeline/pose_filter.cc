@@ -66,6 +66,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
   config.window = c.window;
   config.max_subjects = 1;
   config.allow_fps_mismatch = c.allow_fps_mismatch;
+  config.anchor_centroid = c.anchor_centroid;
   std::shared_ptr<const DenoiserModel> model;
   if (c.kind == "model") {
     config.backend = StreamingConfig::Backend::kModel;

@@ -6,6 +6,7 @@
 
 #include "denoise/metrics.h"
 #include "denoise/noise.h"
+#include "ik/fk.h"
 #include "ik/input_error.h"
 #include "tests/denoise/test_clips.h"
 
@@ -149,6 +150,59 @@ TEST(StreamingDenoiser, StartUpGapsAndResetsCauseNoSpikes) {
     for (int t = 20; t < 40; ++t) steady += deviation(t) / 20;
     for (int t = 0; t < 4; ++t)
       EXPECT_LT(deviation(t), 2.0 * steady + 0.5) << model << " frame " << t;
+  }
+}
+
+// Where the body is (the centroid of the top feature joint's subtree), in file units.
+Eigen::Vector3d BodyCentroid(const Skeleton& skeleton, const ChannelLayout& layout,
+                             const double* channels) {
+  WorldPose world;
+  ForwardKinematics(skeleton, channels, &world);
+  const int top = layout.joints[0];
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (int j = top; j < skeleton.num_joints() && skeleton.IsAncestorOrSelf(top, j); ++j, ++n)
+    sum += world.position[j];
+  return sum / n;
+}
+
+// A body that stands still while its hips sway (the IK trading the hips' rotation against
+// their position, as it does under noise): with the root anchored to the centroid the output
+// stands still too, wherever the filtered rotations put the hips; the hips' own translation,
+// smoothed alone, carries the body around with the lag of its filter.
+TEST(StreamingDenoiser, AnchoredRootKeepsTheBodyOnItsCentroid) {
+  const Bvh& clip = test::WalkClip();
+  const Skeleton& skeleton = clip.skeleton;
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(skeleton);
+  const JointChannels& hips = skeleton.channels(layout.joints[0]);
+  ASSERT_TRUE(hips.has_position());
+  const Eigen::Vector3d still = BodyCentroid(skeleton, layout, clip.motion.frame(0));
+  std::vector<std::vector<double>> frames;
+  for (int t = 0; t < 60; ++t) {
+    std::vector<double> f(clip.motion.frame(0), clip.motion.frame(0) + clip.motion.num_channels);
+    f[hips.rotation[1]] += 12.0 * std::sin(0.9 * t);  // a sway of 12 degrees at 4.3 Hz
+    const Eigen::Vector3d moved = BodyCentroid(skeleton, layout, f.data()) - still;
+    for (int k = 0; k < 3; ++k) f[hips.position[k]] -= moved[k];  // parent: joint_Root, still
+    frames.push_back(std::move(f));
+  }
+  ASSERT_LT((BodyCentroid(skeleton, layout, frames[7].data()) - still).norm(), 1e-9);
+  for (const bool anchored : {true, false}) {
+    StreamingConfig c = FilterConfig(4);
+    c.anchor_centroid = anchored;
+    StreamingDenoiser d(skeleton, c);
+    std::vector<double> buffer(clip.motion.num_channels);
+    StreamOutput out;
+    out.channels = buffer.data();
+    double worst = 0;
+    for (int t = 0; t < 60; ++t) {
+      if (!PushOne(d, StreamInput{StreamInputKind::kFrame, frames[t].data()}, &out)) continue;
+      worst = std::max(worst, (BodyCentroid(skeleton, layout, buffer.data()) - still).norm());
+    }
+    if (anchored) {
+      EXPECT_LT(worst, 1e-6) << "cm";
+    } else {
+      EXPECT_GT(worst, 0.1) << "cm";  // 0.2 cm measured (2 mm), against 1e-6 anchored
+    }
   }
 }
 

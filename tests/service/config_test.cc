@@ -269,6 +269,21 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   Config old_replay = DefaultConfig();
   ApplyProcessingConfig(old_yaml, "old.mcs", &old_replay);
   EXPECT_FALSE(old_replay.input.assembly_adaptive_timeout);
+  // Likewise the filter's centroid anchoring: on by default, recorded, off where not recorded.
+  EXPECT_TRUE(DefaultConfig().filter.anchor_centroid);
+  recording.filter.anchor_centroid = false;
+  Config anchored = DefaultConfig();
+  ApplyProcessingConfig(ProcessingConfigYaml(recording), "session.mcs", &anchored);
+  EXPECT_FALSE(anchored.filter.anchor_centroid);
+  recording.filter.anchor_centroid = true;
+  std::string unanchored_yaml = ProcessingConfigYaml(recording);
+  const size_t key = unanchored_yaml.find("  anchor_centroid: true\n");
+  ASSERT_NE(key, std::string::npos) << unanchored_yaml;
+  ApplyProcessingConfig(unanchored_yaml, "session.mcs", &anchored);
+  EXPECT_TRUE(anchored.filter.anchor_centroid);
+  unanchored_yaml.erase(key, std::string("  anchor_centroid: true\n").size());
+  ApplyProcessingConfig(unanchored_yaml, "old.mcs", &anchored);
+  EXPECT_FALSE(anchored.filter.anchor_centroid);
 }
 
 TEST(Config, TrackingSeveralPeopleIsReadCheckedAndRecordedForReplay) {
