@@ -5,6 +5,7 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -201,22 +202,40 @@ int RunEcho(const EndpointArgs& endpoints, const StopArgs& stop, double interval
 
 // ---------------------------------------------------------------------------- record-bvh
 
-int RunRecordBvh(const EndpointArgs& endpoints, const StopArgs& stop, const std::string& out,
-                 std::string subject, const std::string& units) {
-  CatchSignals();
-  const double scale = units == "m" ? 1.0 : units == "mm" ? 1000.0 : 100.0;
-  Client client(endpoints.Options());
-  Skeleton skeleton;
+// The same joints, parents, channels and end sites: a definition whose bone lengths alone
+// changed (a new fit of the performer's bones) goes on in the same file.
+bool SameJoints(const pb::SkeletonDef& a, const pb::SkeletonDef& b) {
+  auto same = [](const auto& x, const auto& y) {
+    return x.size() == y.size() && std::equal(x.begin(), x.end(), y.begin());
+  };
+  return same(a.joint_names(), b.joint_names()) && same(a.parents(), b.parents()) &&
+         same(a.channel_orders(), b.channel_orders()) && same(a.end_sites(), b.end_sites()) &&
+         same(a.translating_joints(), b.translating_joints());
+}
+
+// One subject's take as it arrives.
+struct RecordedSubject {
   pb::SkeletonDef def;
+  Skeleton skeleton;
   Motion motion;
   LocalPose local;
   std::vector<double> channels, previous;
-  bool have_skeleton = false;
+  uint64_t last_sequence = 0;
+  uint64_t repeated = 0;  // frames it was not in (lost, or missed by the client): held
+  bool ended = false;     // its skeleton changed joints: the file ends there
+};
+
+int RunRecordBvh(const EndpointArgs& endpoints, const StopArgs& stop, const std::string& out,
+                 std::string subject, bool all, const std::string& units) {
+  CatchSignals();
+  const double scale = units == "m" ? 1.0 : units == "mm" ? 1000.0 : 100.0;
+  Client client(endpoints.Options());
+  std::map<std::string, RecordedSubject> takes;
   const int64_t start = MonotonicNs();
   int64_t frames = 0;
-  uint64_t missed = 0;
   std::fprintf(stderr, "mocap record-bvh: recording %s to %s, Ctrl-C to stop\n",
-               subject.empty() ? "the first subject" : subject.c_str(), out.c_str());
+               all ? "every subject" : subject.empty() ? "the first subject" : subject.c_str(),
+               all ? SubjectPath(out, "SUBJECT").c_str() : out.c_str());
   while (!g_interrupted) {
     if (stop.duration_s > 0 &&
         MonotonicNs() - start >= static_cast<int64_t>(stop.duration_s * kNsPerS))
@@ -224,57 +243,78 @@ int RunRecordBvh(const EndpointArgs& endpoints, const StopArgs& stop, const std:
     if (stop.frames > 0 && frames >= stop.frames) break;
     std::optional<ClientEvent> event = client.Next(100);
     if (!event) continue;
-    if (event->kind == ClientEvent::kRestart && have_skeleton) {
+    if (event->kind == ClientEvent::kRestart && !takes.empty()) {
       std::fprintf(stderr, "mocap record-bvh: the server restarted; keeping what was recorded\n");
       break;
     }
     if (event->kind != ClientEvent::kFrame) continue;
     const pb::Frame& frame = *event->frame;
-    const pb::SubjectPose* pose = nullptr;
-    for (const pb::SubjectPose& p : frame.subjects())
-      if (subject.empty() || p.subject() == subject) {
-        pose = &p;
-        break;
+    bool recorded = false;
+    for (const pb::SubjectPose& pose : frame.subjects()) {
+      if (!all && !subject.empty() && pose.subject() != subject) continue;
+      const pb::SkeletonDef* def = client.skeleton(pose.subject());
+      if (def == nullptr || def->revision() != pose.skeleton_revision()) continue;  // not yet
+      auto [it, first] = takes.try_emplace(pose.subject());
+      RecordedSubject& take = it->second;
+      if (take.ended) continue;
+      if (first) {
+        subject = pose.subject();  // without --all: this one from now on
+        take.motion.num_channels = SkeletonFromDef(*def, scale).num_channels();
+        take.motion.frame_time_s =
+            client.info().frame_rate_hz() > 0 ? 1.0 / client.info().frame_rate_hz() : 1.0 / 30;
       }
-    if (pose == nullptr) continue;
-    if (!have_skeleton) {
-      const pb::SkeletonDef* d = client.skeleton(pose->subject());
-      if (d == nullptr) continue;
-      def = *d;
-      subject = pose->subject();
-      skeleton = SkeletonFromDef(def, scale);
-      motion.num_channels = skeleton.num_channels();
-      motion.frame_time_s =
-          client.info().frame_rate_hz() > 0 ? 1.0 / client.info().frame_rate_hz() : 1.0 / 30;
-      channels.resize(skeleton.num_channels());
-      have_skeleton = true;
-    } else if (pose->skeleton_revision() != def.revision()) {
-      std::fprintf(stderr,
-                   "mocap record-bvh: the skeleton of %s changed; keeping what was recorded\n",
-                   subject.c_str());
-      break;
+      if (first || def->revision() != take.def.revision()) {
+        if (!first && !SameJoints(take.def, *def)) {
+          std::fprintf(stderr,
+                       "mocap record-bvh: the skeleton of %s changed its joints; its file ends "
+                       "here\n",
+                       pose.subject().c_str());
+          take.ended = true;
+          continue;
+        }
+        // New bone lengths (the daemon fitted them to the performer): the file takes the
+        // latest; the rotations recorded so far are the same either way.
+        take.def = *def;
+        take.skeleton = SkeletonFromDef(take.def, scale);
+        take.channels.resize(take.skeleton.num_channels());
+      }
+      if (!LocalPoseFromWire(take.skeleton, take.def, pose, scale, &take.local)) continue;
+      ChannelsFromLocalPose(take.skeleton, take.local,
+                            take.previous.empty() ? nullptr : take.previous.data(),
+                            take.channels.data());
+      // BVH frames are evenly spaced: a frame the subject was not in repeats its last one.
+      const uint64_t repeat =
+          take.previous.empty() || frame.sequence() <= take.last_sequence
+              ? 0
+              : std::min<uint64_t>(frame.sequence() - take.last_sequence - 1, 1000);
+      for (uint64_t i = 0; i < repeat; ++i)
+        take.motion.values.insert(take.motion.values.end(), take.previous.begin(),
+                                  take.previous.end());
+      take.repeated += repeat;
+      take.motion.values.insert(take.motion.values.end(), take.channels.begin(),
+                                take.channels.end());
+      take.motion.num_frames += static_cast<int>(repeat) + 1;
+      take.previous = take.channels;
+      take.last_sequence = frame.sequence();
+      recorded = true;
+      if (!all) break;
     }
-    if (!LocalPoseFromWire(skeleton, def, *pose, scale, &local)) continue;
-    ChannelsFromLocalPose(skeleton, local, previous.empty() ? nullptr : previous.data(),
-                          channels.data());
-    // BVH frames are evenly spaced: a missed frame repeats the last one to keep the timing.
-    const uint64_t repeat = frames > 0 ? std::min<uint64_t>(event->missed_before, 1000) : 0;
-    for (uint64_t i = 0; i < repeat; ++i)
-      motion.values.insert(motion.values.end(), previous.begin(), previous.end());
-    missed += repeat;
-    motion.values.insert(motion.values.end(), channels.begin(), channels.end());
-    motion.num_frames += static_cast<int>(repeat) + 1;
-    previous = channels;
-    ++frames;
+    if (recorded) ++frames;
   }
-  if (!have_skeleton || motion.num_frames == 0) {
+  if (takes.empty()) {
     std::fprintf(stderr, "mocap record-bvh: nothing received; %s not written\n", out.c_str());
     return 1;
   }
-  WriteBvh(out, skeleton, motion);
-  std::printf("%s: %d frames at %.3f fps (%llu missed frames repeated), %d joints, units %s\n",
-              out.c_str(), motion.num_frames, motion.fps(), static_cast<unsigned long long>(missed),
-              skeleton.num_joints(), units.c_str());
+  for (const auto& [name, take] : takes) {
+    if (take.motion.num_frames == 0) continue;
+    const std::string path = all ? SubjectPath(out, name) : out;
+    WriteBvh(path, take.skeleton, take.motion);
+    std::printf("%s: %s, %d frames at %.3f fps (%llu repeated: missed or not tracked), %d joints, "
+                "units %s, skeleton revision %u\n",
+                path.c_str(), name.c_str(), take.motion.num_frames, take.motion.fps(),
+                static_cast<unsigned long long>(take.repeated), take.skeleton.num_joints(),
+                units.c_str(), take.def.revision());
+  }
   return 0;
 }
 
@@ -377,15 +417,22 @@ void AddClientCommands(CLI::App& app) {
     CLI::App* rec = app.add_subcommand(
         "record-bvh",
         "Subscribe and write what arrives as a BVH file (Blender imports it); stops at "
-        "Ctrl-C, --duration or --frames");
+        "Ctrl-C, --duration or --frames. A subject whose bone lengths the daemon fits anew "
+        "(skeleton_revision) goes on in the same file, written with the latest lengths");
     endpoints->Add(rec);
     stop->Add(rec);
     rec->add_option("--out", *out, "BVH file to write")->required();
+    auto all = std::make_shared<bool>(false);
     rec->add_option("--subject", *subject, "subject to record (default: the first)");
+    rec->add_flag("--all", *all,
+                  "every subject, one file each: OUT_<subject>.bvh (take.bvh -> "
+                  "take_subject_1.bvh, ...), each from its first frame to its last, frames "
+                  "it was not tracked in holding its last pose")
+        ->excludes(rec->get_option("--subject"));
     rec->add_option("--units", *units, "length unit of the file")
         ->check(CLI::IsMember({"m", "cm", "mm"}))
         ->capture_default_str();
-    rec->callback([=] { throw CliExit{RunRecordBvh(*endpoints, *stop, *out, *subject, *units)}; });
+    rec->callback([=] { throw CliExit{RunRecordBvh(*endpoints, *stop, *out, *subject, *all, *units)}; });
   }
   {
     auto endpoints = std::make_shared<EndpointArgs>();

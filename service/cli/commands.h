@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <stdexcept>
+#include <string>
 
 namespace mocap::cli {
 
@@ -11,6 +12,9 @@ namespace mocap::cli {
 struct CliExit {
   int status;
 };
+
+// "take.bvh" -> "take_subject_1.bvh" (one file per subject), or the path itself (no subject).
+std::string SubjectPath(const std::string& path, const std::string& subject);
 
 void AddBvhCommands(CLI::App& app);
 void AddClientCommands(CLI::App& app);

@@ -34,6 +34,16 @@
 #include "service/pipeline/pose_filter.h"
 
 namespace mocap::cli {
+
+std::string SubjectPath(const std::string& path, const std::string& subject) {
+  if (subject.empty()) return path;
+  const size_t slash = path.find_last_of('/');
+  const size_t dot = path.find_last_of('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash))
+    return path + "_" + subject;
+  return path.substr(0, dot) + "_" + subject + path.substr(dot);
+}
+
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -500,16 +510,6 @@ std::vector<int> WritePoints(const std::string& path, const ProcessArgs& a, cons
   file << doc.dump() << "\n";
   if (!file) throw InputError(path, "write failed");
   return fitted;
-}
-
-// "take.bvh" -> "take_subject_1.bvh" (several people), or the path itself (one).
-std::string SubjectPath(const std::string& path, const std::string& subject) {
-  if (subject.empty()) return path;
-  const size_t slash = path.find_last_of('/');
-  const size_t dot = path.find_last_of('.');
-  if (dot == std::string::npos || (slash != std::string::npos && dot < slash))
-    return path + "_" + subject;
-  return path.substr(0, dot) + "_" + subject + path.substr(dot);
 }
 
 void RunProcess(const ProcessArgs& a) {

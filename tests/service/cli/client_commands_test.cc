@@ -1,8 +1,10 @@
 // mocap echo | record-bvh | status | record | keygen against an in-process daemon.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <thread>
 #include <sstream>
 
 #include "ik/bvh.h"
@@ -93,6 +95,63 @@ TEST(MocapEcho, FailsWhenNothingArrives) {
                        "--control-endpoint tcp://127.0.0.1:10");
   EXPECT_EQ(run.status, 1) << run.output;
   EXPECT_NE(run.output.find("0 frames"), std::string::npos) << run.output;
+}
+
+// Several people with --all: a file per subject, each with its own poses; a subject whose bone
+// lengths are fitted anew (a new revision every 60 frames, its spine 1 cm longer each time)
+// goes on in its file, written with the latest lengths; before, the take ended there.
+TEST(MocapRecordBvh, AllWritesAFilePerSubjectAndFollowsNewBoneLengths) {
+  test::TestPublisher server(0x7777);
+  server.publisher().SetInfo(server.info());
+  server.publisher().Start();
+  std::atomic<bool> stop{false};
+  std::thread script([&] {
+    uint32_t revision = 1;
+    for (uint64_t sequence = 1; !stop; ++sequence) {
+      const uint64_t k = (sequence - 1) % 60;
+      if (k == 30) ++revision;
+      auto out = std::make_unique<OutputFrame>();
+      out->last_arrival_ns = out->enqueue_ns = MonotonicNs();
+      out->frame.set_sequence(sequence);
+      out->frame.set_frame_number(static_cast<int64_t>(sequence));
+      out->frame.set_instance_id(server.instance_id());
+      *out->frame.add_subjects() = test::SubjectPoseAt("subject_1", 0.0, revision);
+      if (k >= 10 && k < 40) *out->frame.add_subjects() = test::SubjectPoseAt("subject_2", 1.0);
+      if (sequence == 1 || k == 30)
+        out->skeletons.push_back(test::SubjectDef("subject_1", revision, 0.29 + 0.01 * revision));
+      if (sequence == 1) out->skeletons.push_back(test::SubjectDef("subject_2"));
+      server.Push(std::move(out));
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  const std::string dir = test::TempDir("record_bvh_all");
+  const test::CommandResult run = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " record-bvh --all --frames 150 --duration 20 --out " +
+      dir + "/take.bvh --data-endpoint " + server.publisher().data_endpoint() +
+      " --control-endpoint " + server.publisher().control_endpoint());
+  stop = true;
+  script.join();
+  ASSERT_EQ(run.status, 0) << run.output;
+  std::smatch last;
+  ASSERT_TRUE(std::regex_search(run.output, last,
+                                std::regex(R"(subject_1, \d+ frames.*skeleton revision (\d+))")))
+      << run.output;
+  const int revision = std::stoi(last[1]);
+  EXPECT_GE(revision, 3) << "150 frames of 60-frame cycles cross two new revisions\n"
+                         << run.output;
+  const Bvh one = ReadBvh(dir + "/take_subject_1.bvh");
+  const Bvh two = ReadBvh(dir + "/take_subject_2.bvh");
+  EXPECT_GE(one.motion.num_frames, 150) << run.output;
+  const int spine = one.skeleton.Find("Spine");
+  ASSERT_GE(spine, 0);
+  EXPECT_NEAR(one.skeleton.offset(spine).y(), 29.0 + revision, 1e-6) << "cm";
+  // Each file has its own subject: subject_2 stands 1 m along x; it came and went, and the
+  // frames it was not in hold its last pose, so its take is no longer than subject_1's.
+  EXPECT_NEAR(one.motion.frame(0)[0], 0.0, 1e-9);
+  EXPECT_NEAR(two.motion.frame(0)[0], 100.0, 1e-9);
+  EXPECT_GT(two.motion.num_frames, 0);
+  EXPECT_LE(two.motion.num_frames, one.motion.num_frames);
+  EXPECT_NEAR(two.skeleton.offset(spine).y(), 30.0, 1e-6);
 }
 
 TEST(MocapRecordBvh, WritesTheStreamAsBvh) {
