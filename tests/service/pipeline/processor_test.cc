@@ -243,7 +243,9 @@ TEST(ProcessorPeople, ASubjectsSkeletonAndAppearanceComeBeforeItsFirstFrameAndIt
     ASSERT_GE(first, 0) << name;
     EXPECT_LT(at("skeleton:" + name), at("appeared:" + name));
     EXPECT_LT(at("appeared:" + name), at("frame:" + std::to_string(first)));
-    if (first > 0) EXPECT_GT(at("appeared:" + name), at("frame:" + std::to_string(first - 1)));
+    if (first > 0) {
+      EXPECT_GT(at("appeared:" + name), at("frame:" + std::to_string(first - 1)));
+    }
   }
   // The subject that left: lost once, right after the last frame that carries it, which is
   // a few frames (drop_frames) after it left.
@@ -261,7 +263,9 @@ TEST(ProcessorPeople, ASubjectsSkeletonAndAppearanceComeBeforeItsFirstFrameAndIt
     for (const pb::SubjectPose& p : f.subjects()) {
       if (p.subject() != gone) continue;
       carried = true;
-      if (f.frame_number() > 31) EXPECT_EQ(p.tracking(), pb::TRACKING_LOST) << f.frame_number();
+      if (f.frame_number() > 31) {
+        EXPECT_EQ(p.tracking(), pb::TRACKING_LOST) << f.frame_number();
+      }
     }
     EXPECT_TRUE(carried) << "frame " << f.frame_number();
   }
