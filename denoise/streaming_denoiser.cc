@@ -64,6 +64,7 @@ struct StreamingDenoiser::Impl {
   std::shared_ptr<const DenoiserModel> model;
   Representation representation = Representation::kEuler;
   int window = 0, slots = 0, na = 0, nr = 0, features = 0;
+  int stride = 1;  // stream frames per window sample (the stream's rate / the model's)
   std::vector<Subject> subjects;
   std::vector<double> window_angles;  // T x na
   std::vector<float> batch_in, batch_out;
@@ -163,12 +164,18 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
       throw InputError("streaming", "the model backend needs a model");
     const ModelInfo& info = m.model->info();
     m.model->CheckLayout(m.layout, "streaming");
-    if (std::fabs(info.fps - config.fps) > 0.01 * info.fps && !config.allow_fps_mismatch) {
+    // A stream at k times the model's rate: each window spans the model's time, every sample
+    // the mean of k consecutive frames.
+    const double ratio = config.fps / info.fps;
+    const double whole = std::round(ratio);
+    if (whole >= 1 && std::fabs(ratio - whole) <= 0.01 * ratio) {
+      m.stride = static_cast<int>(whole);
+    } else if (!config.allow_fps_mismatch) {
       char message[256];
       std::snprintf(message, sizeof message,
-                    "the model was trained at %.4g fps, the stream runs at %.4g fps (resampling "
-                    "is not implemented: use a model trained at this rate, a classical filter, "
-                    "or allow_fps_mismatch)",
+                    "the model was trained at %.4g fps, the stream runs at %.4g fps: a model "
+                    "runs at its rate or a whole multiple of it (use a model trained for this "
+                    "rate, a classical filter, or allow_fps_mismatch)",
                     info.fps, config.fps);
       throw InputError("streaming", message);
     }
@@ -178,10 +185,10 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
   } else {
     m.window = config.window;
   }
-  config.Check(m.window);
+  config.Check(m.window * m.stride);
   m.na = m.layout.num_angles();
   m.nr = static_cast<int>(m.layout.root_channels.size());
-  m.slots = std::max(m.window, config.lookahead + 1);
+  m.slots = std::max(m.window * m.stride, config.lookahead + 1);
   m.subjects.resize(config.max_subjects);
   for (Impl::Subject& s : m.subjects) {
     s.angles.assign(static_cast<size_t>(m.slots) * m.na, 0.0);
@@ -225,6 +232,7 @@ StreamingDenoiser& StreamingDenoiser::operator=(StreamingDenoiser&&) noexcept = 
 
 int StreamingDenoiser::lookahead() const { return impl_->config.lookahead; }
 int StreamingDenoiser::window() const { return impl_->window; }
+int StreamingDenoiser::stride() const { return impl_->stride; }
 int StreamingDenoiser::max_subjects() const { return impl_->config.max_subjects; }
 int StreamingDenoiser::num_channels() const { return impl_->layout.num_channels; }
 const ChannelLayout& StreamingDenoiser::layout() const { return impl_->layout; }
@@ -305,12 +313,19 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
     // The network runs on every new frame (also before the first emission), so with
     // ensembling each frame collects the predictions of all L + 1 windows that hold it.
     if (!s.appended || (!s.emit && !m.config.ensemble)) continue;
-    // The window: the last T frames, the segment's first frame standing in before its start.
-    const int T = m.window;
+    // The window: the last T samples, each the mean of `stride` frames (one frame at the
+    // model's rate), the segment's first frame standing in before its start.
+    const int T = m.window, k = m.stride;
     for (int p = 0; p < T; ++p) {
-      const int64_t g = s.count - T + p;
-      const double* src = g < 0 ? s.first.data() : m.Slot(s.angles, g, m.na);
-      std::copy(src, src + m.na, m.window_angles.data() + static_cast<size_t>(p) * m.na);
+      double* sample = m.window_angles.data() + static_cast<size_t>(p) * m.na;
+      const int64_t newest = s.count - 1 - static_cast<int64_t>(T - 1 - p) * k;
+      auto frame = [&](int64_t g) { return g < 0 ? s.first.data() : m.Slot(s.angles, g, m.na); };
+      const double* anchor = frame(newest);
+      std::copy(anchor, anchor + m.na, sample);
+      for (int i = 1; i < k; ++i) {
+        const double* src = frame(newest - i);
+        for (int a = 0; a < m.na; ++a) sample[a] += WrapDeg(src[a] - anchor[a]) / k;
+      }
     }
     const size_t b = m.batch_subjects.size();
     EncodeWindow(m.representation, m.layout, m.window_angles.data(), T,
@@ -327,7 +342,7 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
     Impl::Subject& s = m.subjects[i];
     const float* window = m.batch_out.data() + static_cast<size_t>(b) * T * m.features;
     auto decode = [&](int64_t frame, double* angles_out) {
-      const int position = T - 1 - static_cast<int>(s.count - 1 - frame);
+      const int position = T - 1 - static_cast<int>((s.count - 1 - frame) / m.stride);
       DecodeFrame(m.representation, m.layout, window + static_cast<size_t>(position) * m.features,
                   m.Slot(s.angles, frame, m.na), angles_out);
     };

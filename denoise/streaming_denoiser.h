@@ -13,6 +13,11 @@
 //    segment, so there is no jump to smooth over.
 //  - Flush (input kFlush, e.g. at the end of a recording): emits the oldest frame still
 //    waiting, with the last frame held in place of the missing future.
+// A stream at k times the model's rate (k whole: a 30 fps model at 60 or 120 fps) keeps k T
+// frames: each of the window's T samples is the mean of k consecutive frames, so the window
+// spans the time the model was trained on, the network still runs once per frame (its cost
+// per frame does not grow with the rate) and frame t is read from the sample that holds it.
+// The lookahead counts stream frames (0..k T - 1).
 // With `ensemble`, each emitted frame is the mean of the predictions of all L + 1 windows
 // that held it (no extra network runs: one window per frame either way).
 // The root channels (translation and a placement root's rotation, see channel_layout.h) go
@@ -89,7 +94,8 @@ struct StreamStats {
 class StreamingDenoiser {
  public:
   // kModel needs `model` (it may be shared between denoisers); throws InputError when the
-  // skeleton does not match the model, the config is bad or the frame rate differs.
+  // skeleton does not match the model, the config is bad or the stream's frame rate is not
+  // the model's or a whole multiple of it (unless allow_fps_mismatch).
   StreamingDenoiser(const Skeleton& skeleton, const StreamingConfig& config,
                     std::shared_ptr<const DenoiserModel> model = nullptr);
   ~StreamingDenoiser();
@@ -97,7 +103,8 @@ class StreamingDenoiser {
   StreamingDenoiser& operator=(StreamingDenoiser&&) noexcept;
 
   int lookahead() const;
-  int window() const;
+  int window() const;  // the model's (samples) or the classical filter's (frames)
+  int stride() const;  // stream frames per window sample (1 but for a model at k times its rate)
   int max_subjects() const;
   int num_channels() const;
   const ChannelLayout& layout() const;

@@ -160,13 +160,16 @@ Config BenchConfig(const BenchArgs& args) {
   return config;
 }
 
-// The bundled model runs at the rate it was trained at (30 fps) only: a live run at another
-// rate without an explicit --filter times the One Euro filter instead, and says so.
+// The bundled model runs at the rate it was trained at (30 fps) or a whole multiple of it: a
+// live run at another rate without an explicit --filter times the One Euro filter instead, and
+// says so.
 void ChooseLiveFilter(const BenchArgs& args, double clip_fps, Config* config) {
   if (!args.filter.empty() || config->filter.kind != "model" || args.allow_fps_mismatch) return;
-  if (std::abs(args.fps - clip_fps) < 1e-3 * clip_fps) return;  // 1/0.0333333 s is 30 fps
+  const double ratio = args.fps / clip_fps;  // 1/0.0333333 s is 30 fps
+  if (ratio >= 0.99 && std::abs(ratio - std::round(ratio)) <= 0.01 * ratio) return;
   std::fprintf(stderr,
-               "mocap bench: the model runs at the rate it was trained at (%.0f fps); timing the "
+               "mocap bench: the model runs at the rate it was trained at (%.0f fps) or a whole "
+               "multiple of it; timing the "
                "one_euro filter at %.0f "
                "fps (--filter model --allow-fps-mismatch to time the model anyway)\n",
                clip_fps, args.fps);
@@ -458,7 +461,8 @@ void AddBenchCommands(CLI::App& app) {
       "--live: a whole mocapd (source, processing, publisher threads) fed at --fps, with a "
       "subscriber; latency is last camera frame received -> frame published, including "
       "waits for late cameras and the lookahead.\n"
-      "A model runs at the rate it was trained at (the bundled one: 30 fps): with a config whose "
+      "A model runs at the rate it was trained at (the bundled one: 30 fps) or a whole multiple "
+      "of it (60, 90, 120 fps: its window samples 2, 3, 4 frames each): with a config whose "
       "filter is a model, --live at another rate times the one_euro filter unless --filter says "
       "otherwise (--filter model --allow-fps-mismatch times the model at a "
       "rate it was not trained for: its cost, not its output, is meaningful).\n"

@@ -376,12 +376,11 @@ SolvedTake SolveTake(const ProcessArgs& a, const ProcessInputs& in, const YUpTak
   return out;
 }
 
-// The temporal filter's output. A model runs at the rate it was trained at: a take at k times
-// that rate is k interleaved streams at the model's rate (frames p, p + k, ...).
+// The temporal filter's output. A model runs at its training rate or a whole multiple of it
+// (a 30 fps model on a 120 fps take: windows of the same 0.53 s, each sample 4 frames).
 struct FilteredTake {
   std::string kind;
-  double model_fps = 0;  // kind "model": the rate the model was trained at
-  int streams = 1;
+  int stride = 1;  // kind "model": take frames per window sample
   std::vector<double> channels;  // frame-major
   std::vector<uint8_t> ok;
 };
@@ -393,37 +392,32 @@ FilteredTake FilterTake(const ProcessArgs& a, const SolvedTake& solved, int num_
   filter.lookahead = a.lookahead;
   FilteredTake out;
   out.kind = filter.kind;
-  double stream_fps = a.fps;
-  if (filter.kind == "model") {
-    out.model_fps = DenoiserModel::Load(filter.model).info().fps;
-    const double ratio = a.fps / out.model_fps;
-    if (std::fabs(ratio - std::round(ratio)) > 1e-3 || ratio < 1)
-      throw InputError("--fps", "the model (" + filter.model + ") runs at " +
-                                    FormatFps(out.model_fps) + " fps and a " + FormatFps(a.fps) +
-                                    " fps take is not a whole multiple of it: use --filter");
-    out.streams = static_cast<int>(std::lround(ratio));
-    stream_fps = out.model_fps;
-  }
   const int num_channels = solved.skeleton.num_channels();
   out.channels.resize(solved.channels.size());
   out.ok.assign(num_frames, 0);
   std::vector<double> frame(num_channels);
-  for (int p = 0; p < out.streams; ++p) {
-    PoseFilter pose_filter(filter, solved.skeleton, stream_fps);
-    auto take = [&](int64_t index, bool valid) {
-      const int f = p + static_cast<int>(index) * out.streams;
-      std::copy(frame.begin(), frame.end(), out.channels.begin() + static_cast<size_t>(f) * num_channels);
-      out.ok[f] = valid;
-    };
-    bool valid;
-    int64_t index;
-    for (int f = p; f < num_frames; f += out.streams) {
-      if (pose_filter.Push(solved.channels.data() + static_cast<size_t>(f) * num_channels,
-                           solved.ok[f], /*reset=*/false, frame.data(), &valid, &index))
-        take(index, valid);
-    }
-    while (pose_filter.Flush(frame.data(), &valid, &index)) take(index, valid);
+  if (filter.kind == "model") {
+    const double model_fps = DenoiserModel::Load(filter.model).info().fps;
+    const double ratio = a.fps / model_fps;
+    if (std::fabs(ratio - std::round(ratio)) > 0.01 * ratio || ratio < 0.99)
+      throw InputError("--fps", "the model (" + filter.model + ") runs at " +
+                                    FormatFps(model_fps) + " fps or a whole multiple of it, not " +
+                                    FormatFps(a.fps) + " fps: use --filter");
   }
+  PoseFilter pose_filter(filter, solved.skeleton, a.fps);
+  out.stride = pose_filter.stride();
+  auto take = [&](int64_t f, bool valid) {
+    std::copy(frame.begin(), frame.end(), out.channels.begin() + static_cast<size_t>(f) * num_channels);
+    out.ok[f] = valid;
+  };
+  bool valid;
+  int64_t index;
+  for (int f = 0; f < num_frames; ++f) {
+    if (pose_filter.Push(solved.channels.data() + static_cast<size_t>(f) * num_channels,
+                         solved.ok[f], /*reset=*/false, frame.data(), &valid, &index))
+      take(index, valid);
+  }
+  while (pose_filter.Flush(frame.data(), &valid, &index)) take(index, valid);
   return out;
 }
 
@@ -546,10 +540,10 @@ void RunProcess(const ProcessArgs& a) {
     double scale_min = 1, scale_max = 1;
     for (double s : p.solved.scales.bone_scale)
       scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
-    const std::string streams = p.filtered.streams > 1
-                                    ? " (" + std::to_string(p.filtered.streams) + " interleaved " +
-                                          FormatFps(p.filtered.model_fps) + " fps streams)"
-                                    : "";
+    const std::string streams =
+        p.filtered.stride > 1
+            ? " (its window samples " + std::to_string(p.filtered.stride) + " frames each)"
+            : "";
     int tracked = 0;
     for (const std::vector<double>& w : take.weights)
       tracked += std::any_of(w.begin(), w.end(), [](double x) { return x > 0; });

@@ -1,5 +1,7 @@
 #include "service/pipeline/pose_filter.h"
 
+#include <algorithm>
+
 #include <filesystem>
 
 #include "denoise/evaluation.h"
@@ -63,7 +65,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
   StreamingConfig config;
   config.lookahead = c.lookahead;
   config.fps = fps;
-  config.window = c.window;
+  config.window = std::max(c.window, c.lookahead + 1);  // history, and the frames waited for
   config.max_subjects = 1;
   config.allow_fps_mismatch = c.allow_fps_mismatch;
   config.anchor_centroid = c.anchor_centroid;
@@ -105,6 +107,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
 PoseFilter::~PoseFilter() = default;
 
 int PoseFilter::lookahead() const { return impl_->denoiser.lookahead(); }
+int PoseFilter::stride() const { return impl_->denoiser.stride(); }
 
 int PoseFilter::waiting() const { return impl_->denoiser.waiting(0); }
 

@@ -32,6 +32,7 @@ class PoseFilter {
   // however short their segment; false when none is.
   bool Flush(double* out, bool* out_valid, int64_t* out_index);
   int lookahead() const;
+  int stride() const;  // stream frames per window sample of a model (StreamingDenoiser::stride)
   // Frames pushed and not emitted yet (the newest ones).
   int waiting() const;
   // "model", "one_euro", ...

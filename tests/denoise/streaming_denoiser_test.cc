@@ -228,11 +228,54 @@ TEST(StreamingDenoiser, BatchedSubjectsMatchSingleSubjects) {
   }
 }
 
+// A 30 fps model on a 60 fps stream reads windows of the same time: each sample is the mean of
+// two frames. On the 30 fps clip with every frame doubled, the window that ends on a frame's
+// second copy is the 30 fps window exactly, so at twice the lookahead that frame's rotations
+// come out as the 30 fps stream's do.
+TEST(StreamingDenoiser, AModelAtTwiceItsRateSeesTheWindowsOfItsOwnRate) {
+  const Bvh& clip = test::WaveClip();
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(clip.skeleton);
+  const int n = 60, nc = clip.motion.num_channels;
+  for (int lookahead : {0, 4}) {
+    StreamingConfig slow = ModelConfig(lookahead);
+    slow.ensemble = false;  // one window per frame, the one ending `lookahead` later
+    StreamingConfig fast = slow;
+    fast.fps = 60;
+    fast.lookahead = 2 * lookahead;
+    StreamingDenoiser at30(clip.skeleton, slow, Shipped()), at60(clip.skeleton, fast, Shipped());
+    std::vector<std::vector<double>> out30(n, std::vector<double>(nc));
+    std::vector<std::vector<double>> out60(2 * n, std::vector<double>(nc));
+    std::vector<double> buffer(nc);
+    StreamOutput out;
+    out.channels = buffer.data();
+    for (int t = 0; t < n; ++t) {
+      if (PushOne(at30, StreamInput{StreamInputKind::kFrame, clip.motion.frame(t)}, &out))
+        out30[out.frame] = buffer;
+      for (int copy = 0; copy < 2; ++copy)
+        if (PushOne(at60, StreamInput{StreamInputKind::kFrame, clip.motion.frame(t)}, &out))
+          out60[out.frame] = buffer;
+    }
+    double worst = 0, moved = 0;
+    for (int t = 0; t + lookahead < n; ++t) {
+      for (int c : layout.angle_channels) {
+        worst = std::max(worst, std::fabs(WrapDeg(out60[2 * t + 1][c] - out30[t][c])));
+        moved = std::max(moved, std::fabs(WrapDeg(out30[t][c] - clip.motion.frame(t)[c])));
+      }
+    }
+    EXPECT_LT(worst, 1e-4) << "L " << lookahead << " degrees";
+    EXPECT_GT(moved, 0.01) << "the model must change something for this test to mean anything";
+  }
+}
+
 TEST(StreamingDenoiser, RefusesMismatchedSkeletonsRatesAndLookaheads) {
   const Bvh tiny = ReadBvh(test::DataPath("bvh/tiny.bvh"));
   EXPECT_THROW(StreamingDenoiser(tiny.skeleton, ModelConfig(2), Shipped()), InputError);
   StreamingConfig fast = ModelConfig(2);
+  fast.fps = 50;  // not a whole multiple of the model's 30 fps
+  EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, fast, Shipped()), InputError);
   fast.fps = 60;
+  EXPECT_EQ(StreamingDenoiser(test::WalkClip().skeleton, fast, Shipped()).stride(), 2);
+  fast.lookahead = 32;  // 2 x 16 frames at 60 fps: beyond the window's 0.53 s
   EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, fast, Shipped()), InputError);
   EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, ModelConfig(16), Shipped()),
                InputError);

@@ -82,20 +82,26 @@ TEST(MocapBench, LiveReportsLatencyAndDrops) {
     ExpectStage(r["stages"], stage);
 }
 
-// A config whose filter is the 30 fps model: a 120 fps live run says it times One Euro instead.
-TEST(MocapBench, LiveAtAnotherRateThanTheModelsTimesOneEuro) {
+// A config whose filter is the 30 fps model: a 120 fps live run times the model (its window
+// samples 4 frames each); a 50 fps one, no whole multiple, says it times One Euro instead.
+TEST(MocapBench, LiveAtARateTheModelCannotRunTimesOneEuro) {
   const std::string dir = test::TempDir("bench_live_model");
   {
     std::ofstream config(dir + "/model.yaml");
     config << "filter:\n  kind: model\n";
   }
-  const test::CommandResult run = test::RunCommand(
-      std::string(MOCAP_EXECUTABLE) + " bench --live --fps 120 --cameras 4 --frames 30 --config " +
-      dir + "/model.yaml --json " + dir + "/live.json");
-  ASSERT_EQ(run.status, 0) << run.output;
-  EXPECT_NE(run.output.find("timing the one_euro filter at 120 fps"), std::string::npos)
-      << run.output;
-  EXPECT_EQ(ReadJson(dir + "/live.json")["filter"], "one_euro");
+  for (const char* fps : {"120", "50"}) {
+    const test::CommandResult run = test::RunCommand(
+        std::string(MOCAP_EXECUTABLE) + " bench --live --fps " + fps +
+        " --cameras 4 --frames 30 --config " + dir + "/model.yaml --json " + dir + "/live.json");
+    ASSERT_EQ(run.status, 0) << run.output;
+    const bool model = std::string(fps) == "120";
+    EXPECT_EQ(run.output.find(std::string("timing the one_euro filter at ") + fps + " fps") ==
+                  std::string::npos,
+              model)
+        << run.output;
+    EXPECT_EQ(ReadJson(dir + "/live.json")["filter"], model ? "model" : "one_euro") << fps;
+  }
 }
 
 TEST(MocapBench, SeveralSubjectsTimeTheAssociationAndEverySubjectsIk) {

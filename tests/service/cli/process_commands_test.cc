@@ -287,9 +287,9 @@ TEST(MocapProcess, PerformerEnteringTheVolumeIsFittedFromTheFirstDetection) {
   RecordProperty("entering_truth_mm", std::to_string(truth_sum / fit_n));
 }
 
-// --filter model runs the model at the rate it stores: a 60 fps model runs a 60 fps take as
-// one stream, a 30 fps model as two interleaved ones; a rate that is no whole multiple of the
-// model's is refused, naming it.
+// --filter model runs the model at the rate it stores or a whole multiple of it: a 60 fps model
+// runs a 60 fps take one frame per window sample, a 30 fps model two; a rate that is no whole
+// multiple of the model's is refused, naming it.
 TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
   const std::string dir = test::TempDir("process_model_fps");
   const std::string mocap = MOCAP_EXECUTABLE;
@@ -311,17 +311,21 @@ TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
   run = process(dir + "/m60.pt", "60");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("filter model, lookahead 4;"), std::string::npos) << run.output;
-  EXPECT_EQ(run.output.find("interleaved"), std::string::npos) << run.output;
+  EXPECT_EQ(run.output.find("samples"), std::string::npos) << run.output;
   EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
 
   run = process(bundled, "60");
   ASSERT_EQ(run.status, 0) << run.output;
-  EXPECT_NE(run.output.find("(2 interleaved 30 fps streams)"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("(its window samples 2 frames each)"), std::string::npos)
+      << run.output;
+  EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
 
   run = process(dir + "/m60.pt", "90");
   EXPECT_EQ(run.status, 1) << run.output;
   EXPECT_NE(run.output.find("--fps"), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("runs at 60 fps and a 90 fps take"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("runs at 60 fps or a whole multiple of it, not 90 fps"),
+            std::string::npos)
+      << run.output;
 }
 
 // The summed length of a skeleton's bones below the root (the root's offset is its place).

@@ -194,8 +194,13 @@ TEST(PoseFilter, BadSettingsNameTheField) {
     EXPECT_NE(std::string(e.what()).find("field 'filter.model'"), std::string::npos) << e.what();
   }
   config.kind = "gaussian";
-  config.lookahead = 20;  // beyond the window
+  config.sigma_frames = -1.0;
   EXPECT_THROW(PoseFilter(config, bvh.skeleton, 30), InputError);
+  // A lookahead beyond the classical filter's window of history is not an error: the frames
+  // waited for come on top of it (16 at 120 fps is the 4 of 30 fps).
+  config.sigma_frames.reset();
+  config.lookahead = 20;
+  EXPECT_EQ(PoseFilter(config, bvh.skeleton, 120).lookahead(), 20);
 }
 
 }  // namespace
