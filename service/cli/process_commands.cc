@@ -53,11 +53,11 @@ struct ProcessArgs {
   // Measured on synthetic takes (docs/mocapd.md): the bundled model and the tuned filters,
   // made for the paper's 10-degree noise, smooth a take's IK output more than it needs; the
   // skeleton fit alone is the most accurate, so it is the default.
-  std::string filter = "none";
+  std::string filter = "butterworth";
   std::string world_up = "auto", calib_units = "m";
   double fps = 30;
   double twist_prior = 1e-3;
-  int lookahead = 4;
+  int lookahead = 8;
   int max_people = 1;  // > 1: association and tracking (capture/people_tracker.h), a BVH each
   std::string out_bvh, out_points;
 };
@@ -588,13 +588,15 @@ void AddProcessCommands(CLI::App& app) {
   process->add_option("--fps", args->fps, "the take's frame rate")->capture_default_str();
   process
       ->add_option("--lookahead", args->lookahead,
-                   "frames of lookahead of the filter (for the model: at the model's own rate)")
+                   "frames of lookahead of the filter (frames of the take: 8 at 30 fps, 32 at "
+                   "120 fps for the same 0.27 s; offline it costs nothing)")
       ->capture_default_str();
   process
       ->add_option("--filter", args->filter,
-                   "temporal filter after the fit: none (the fit alone, most accurate on the takes "
-                   "measured), model (the bundled denoiser, or --model), one_euro, butterworth, "
-                   "savgol, gaussian (tuned for 10-degree noise)")
+                   "temporal filter after the fit: butterworth (the default: on the synthetic "
+                   "chain's realistic detector within 1 % of the model's MPJPE at lookahead 8 and "
+                   "the smoothest), model (the bundled denoiser, or --model), one_euro, savgol, "
+                   "gaussian (all tuned on the chain's output), none (the fit alone)")
       ->capture_default_str();
   process->add_option("--model", args->model, "denoiser model (default: the bundled one)");
   process->add_option("--skeleton", args->skeleton,

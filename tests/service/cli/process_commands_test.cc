@@ -213,7 +213,8 @@ TEST(MocapProcess, PerformerEnteringTheVolumeIsFittedFromTheFirstDetection) {
 
   run = test::RunCommand(
       mocap + " process --calib " + dir + "/take/calibration/Calib.toml --openpose " + dir +
-      "/take/pose --out-bvh " + dir + "/out.bvh --out-points " + dir + "/out.json");
+      "/take/pose --out-bvh " + dir + "/out.bvh --out-points " + dir +
+      "/out.json --filter none");  // the fit itself, not smoothed with the frames after it
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("IK failed on 0 frames"), std::string::npos) << run.output;
 
@@ -310,7 +311,7 @@ TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
   };
   run = process(dir + "/m60.pt", "60");
   ASSERT_EQ(run.status, 0) << run.output;
-  EXPECT_NE(run.output.find("filter model, lookahead 4;"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("filter model, lookahead 8;"), std::string::npos) << run.output;
   EXPECT_EQ(run.output.find("samples"), std::string::npos) << run.output;
   EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
 
