@@ -257,6 +257,8 @@ void ReadFilter(ConfigNode n, FilterConfig* c) {
   n.GetChoice("kind", &c->kind, {"model", "one_euro", "butterworth", "savgol", "gaussian", "none"});
   n.GetPath("model", &c->model, true);
   n.GetInt("lookahead", &c->lookahead, 0, 63);
+  double lookahead_ms;
+  if (n.GetDouble("lookahead_ms", &lookahead_ms, 0, 2000)) c->lookahead_ms = lookahead_ms;
   n.GetInt("window", &c->window, 1, 256);
   n.GetBool("allow_fps_mismatch", &c->allow_fps_mismatch);
   n.GetBool("anchor_centroid", &c->anchor_centroid);
@@ -490,6 +492,8 @@ std::string ProcessingConfigYaml(const Config& c) {
   out << YAML::Key << "kind" << YAML::Value << c.filter.kind;
   if (!c.filter.model.empty()) out << YAML::Key << "model" << YAML::Value << c.filter.model;
   out << YAML::Key << "lookahead" << YAML::Value << c.filter.lookahead;
+  if (c.filter.lookahead_ms)
+    out << YAML::Key << "lookahead_ms" << YAML::Value << *c.filter.lookahead_ms;
   out << YAML::Key << "window" << YAML::Value << c.filter.window;
   out << YAML::Key << "allow_fps_mismatch" << YAML::Value << c.filter.allow_fps_mismatch;
   out << YAML::Key << "anchor_centroid" << YAML::Value << c.filter.anchor_centroid;

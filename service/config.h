@@ -155,6 +155,9 @@ struct FilterConfig {
   std::string kind = "one_euro";
   std::string model;                // kind: model
   int lookahead = 0;                // frames the filter may wait for (output delay)
+  // The same as a time: when set, the lookahead is round(lookahead_ms x fps / 1000) frames of
+  // the stream (133.3 ms: 4 frames at 30 fps, 16 at 120), so one setting serves every rate.
+  std::optional<double> lookahead_ms;
   int window = 16;                  // classical filters: frames of history
   bool allow_fps_mismatch = false;  // run a model at another rate than it was trained at
   // The root filter smooths the body's centroid and the root is placed to keep the filtered

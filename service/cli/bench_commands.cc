@@ -24,6 +24,7 @@
 #include <time.h>
 
 #include "ik/input_error.h"
+#include "service/pipeline/pose_filter.h"
 #include "service/cli/commands.h"
 #include "service/cli/progress.h"
 #include "service/clients/cpp/client.h"
@@ -368,7 +369,8 @@ nlohmann::ordered_json RunLive(const BenchArgs& args) {
   subscriber.join();
   if (!subscriber_error.empty()) throw std::runtime_error("subscriber: " + subscriber_error);
   const pb::PipelineStats s = daemon.stats().Stats(MonotonicNs());
-  const int lookahead = daemon.config().filter.kind == "none" ? 0 : config.filter.lookahead;
+  const int lookahead =
+      daemon.config().filter.kind == "none" ? 0 : LookaheadFrames(config.filter, args.fps);
   daemon.Stop();
   if (latencies.empty()) throw std::runtime_error("the subscriber received no frame");
 

@@ -60,19 +60,30 @@ FilterParams RootFilter(const FilterParams* rotations, int lookahead) {
 
 }  // namespace
 
+int LookaheadFrames(const FilterConfig& c, double fps) {
+  if (!c.lookahead_ms) return c.lookahead;
+  const long frames = std::lround(*c.lookahead_ms * fps / 1000.0);
+  if (frames > 63) {
+    throw InputError("filter.lookahead_ms", "is " + std::to_string(frames) + " frames at " +
+                                                std::to_string(fps) + " fps (at most 63)");
+  }
+  return static_cast<int>(frames);
+}
+
 PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double fps)
     : name_(c.kind) {
+  const int lookahead = LookaheadFrames(c, fps);
   StreamingConfig config;
-  config.lookahead = c.lookahead;
+  config.lookahead = lookahead;
   config.fps = fps;
-  config.window = std::max(c.window, c.lookahead + 1);  // history, and the frames waited for
+  config.window = std::max(c.window, lookahead + 1);  // history, and the frames waited for
   config.max_subjects = 1;
   config.allow_fps_mismatch = c.allow_fps_mismatch;
   config.anchor_centroid = c.anchor_centroid;
   std::shared_ptr<const DenoiserModel> model;
   if (c.kind == "model") {
     config.backend = StreamingConfig::Backend::kModel;
-    config.root_filter = RootFilter(nullptr, c.lookahead);
+    config.root_filter = RootFilter(nullptr, lookahead);
     model = InField("filter.model", [&] {
       return std::make_shared<const DenoiserModel>(DenoiserModel::Load(c.model));
     });
@@ -81,7 +92,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
     const std::optional<FilterKind> kind = ParseFilterKind(c.kind);
     MOCAP_CHECK(kind.has_value());  // the config only lets known names through
     FilterParams params =
-        InField("filter.kind", [&] { return ShippedTunedFilters().Get(*kind, c.lookahead); });
+        InField("filter.kind", [&] { return ShippedTunedFilters().Get(*kind, lookahead); });
     params.kind = *kind;
     if (c.min_cutoff_hz) params.min_cutoff_hz = *c.min_cutoff_hz;
     if (c.beta) params.beta = *c.beta;
@@ -97,7 +108,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
     });
     config.filter = params;
     // "none" means none: the root channels pass unchanged too (the bvh source, tests).
-    config.root_filter = RootFilter(&params, c.lookahead);
+    config.root_filter = RootFilter(&params, lookahead);
   }
   impl_ = std::make_unique<Impl>(InField(c.kind == "model" ? "filter.model" : "filter", [&] {
     return StreamingDenoiser(skeleton, config, model);

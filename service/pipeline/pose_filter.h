@@ -15,6 +15,10 @@
 
 namespace mocap {
 
+// The config's lookahead in frames of a stream at `fps` (lookahead_ms when set, else
+// lookahead); throws InputError naming filter.lookahead_ms beyond 63 frames.
+int LookaheadFrames(const FilterConfig& config, double fps);
+
 class PoseFilter {
  public:
   // Throws InputError naming the filter.* field when the filter cannot be built (a model file

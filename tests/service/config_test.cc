@@ -105,6 +105,8 @@ TEST(Config, OutOfRangeAndUnknownChoicesAreRefused) {
   EXPECT_NE(e.find("'input.layout': unknown layout 'COCO_18'"), std::string::npos) << e;
   e = ErrorOf("logging:\n  level: loud\n");
   EXPECT_NE(e.find("'logging.level'"), std::string::npos) << e;
+  e = ErrorOf("filter:\n  lookahead_ms: -5\n");
+  EXPECT_NE(e.find("'filter.lookahead_ms'"), std::string::npos) << e;
 }
 
 TEST(Config, TheEmbeddedDefaultsRigHasTheRealisticDetector) {
@@ -269,6 +271,13 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   Config old_replay = DefaultConfig();
   ApplyProcessingConfig(old_yaml, "old.mcs", &old_replay);
   EXPECT_FALSE(old_replay.input.assembly_adaptive_timeout);
+  // A lookahead given as a time is recorded as such.
+  recording.filter.lookahead_ms = 133.3;
+  Config timed = DefaultConfig();
+  ApplyProcessingConfig(ProcessingConfigYaml(recording), "session.mcs", &timed);
+  ASSERT_TRUE(timed.filter.lookahead_ms.has_value());
+  EXPECT_DOUBLE_EQ(*timed.filter.lookahead_ms, 133.3);
+  recording.filter.lookahead_ms.reset();
   // Likewise the filter's centroid anchoring: on by default, recorded, off where not recorded.
   EXPECT_TRUE(DefaultConfig().filter.anchor_centroid);
   recording.filter.anchor_centroid = false;

@@ -182,6 +182,28 @@ TEST(PoseFilter, LostFramesHoldTheLastPoseAndResetsStartOver) {
   EXPECT_GT(differ, 1e-3);
 }
 
+// filter.lookahead_ms is one delay for every rate: 4 frames at 30 fps, 16 at 120; beyond 63
+// frames it is refused by name.
+TEST(PoseFilter, ALookaheadInMillisecondsIsTheSameTimeAtEveryRate) {
+  const Bvh bvh = Clip();
+  FilterConfig config;
+  config.kind = "butterworth";
+  config.lookahead = 2;
+  config.lookahead_ms = 133.3;
+  EXPECT_EQ(PoseFilter(config, bvh.skeleton, 30).lookahead(), 4);
+  EXPECT_EQ(PoseFilter(config, bvh.skeleton, 60).lookahead(), 8);
+  EXPECT_EQ(PoseFilter(config, bvh.skeleton, 120).lookahead(), 16);
+  config.lookahead_ms.reset();
+  EXPECT_EQ(PoseFilter(config, bvh.skeleton, 120).lookahead(), 2);
+  config.lookahead_ms = 600;  // 72 frames at 120 fps
+  try {
+    PoseFilter filter(config, bvh.skeleton, 120);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("filter.lookahead_ms"), std::string::npos) << e.what();
+  }
+}
+
 TEST(PoseFilter, BadSettingsNameTheField) {
   const Bvh bvh = Clip();
   FilterConfig config;
