@@ -219,6 +219,7 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
       for (int k = 0; k < 3; ++k) {
         const auto it = std::find(m.layout.root_channels.begin(), m.layout.root_channels.end(),
                                   ch.position[k]);
+        MOCAP_CHECK(it != m.layout.root_channels.end());  // position channels are root channels
         m.anchor_root[k] = static_cast<int>(it - m.layout.root_channels.begin());
       }
       m.anchor_joint = top;

@@ -50,9 +50,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 struct ProcessArgs {
   std::string calib, openpose, layout = "HALPE_26", skeleton, map, model;
-  // Measured on synthetic takes (docs/mocapd.md): the bundled model and the tuned filters,
-  // made for the paper's 10-degree noise, smooth a take's IK output more than it needs; the
-  // skeleton fit alone is the most accurate, so it is the default.
+  // What measures best on the chain's own output with the realistic detector (docs/mocapd.md,
+  // *mocap process*): Butterworth tuned on it, with a lookahead that costs nothing offline.
   std::string filter = "butterworth";
   std::string world_up = "auto", calib_units = "m";
   double fps = 30;
