@@ -37,6 +37,12 @@ void StreamingConfig::Check(int window_frames) const {
   if (backend == Backend::kFilter) filter.Check(fps);
 }
 
+int RateMultiple(double stream_fps, double model_fps) {
+  const double ratio = stream_fps / model_fps;
+  const double whole = std::round(ratio);
+  return whole >= 1 && std::fabs(ratio - whole) <= 0.01 * ratio ? static_cast<int>(whole) : 0;
+}
+
 struct StreamingDenoiser::Impl {
   struct Subject {
     int64_t next_frame = 0;
@@ -166,10 +172,8 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
     m.model->CheckLayout(m.layout, "streaming");
     // A stream at k times the model's rate: each window spans the model's time, every sample
     // the mean of k consecutive frames.
-    const double ratio = config.fps / info.fps;
-    const double whole = std::round(ratio);
-    if (whole >= 1 && std::fabs(ratio - whole) <= 0.01 * ratio) {
-      m.stride = static_cast<int>(whole);
+    if (const int multiple = RateMultiple(config.fps, info.fps); multiple > 0) {
+      m.stride = multiple;
     } else if (!config.allow_fps_mismatch) {
       char message[256];
       std::snprintf(message, sizeof message,
@@ -323,8 +327,8 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
       auto frame = [&](int64_t g) { return g < 0 ? s.first.data() : m.Slot(s.angles, g, m.na); };
       const double* anchor = frame(newest);
       std::copy(anchor, anchor + m.na, sample);
-      for (int i = 1; i < k; ++i) {
-        const double* src = frame(newest - i);
+      for (int back = 1; back < k; ++back) {
+        const double* src = frame(newest - back);
         for (int a = 0; a < m.na; ++a) sample[a] += WrapDeg(src[a] - anchor[a]) / k;
       }
     }

@@ -66,6 +66,10 @@ struct StreamingConfig {
   void Check(int window_frames) const;
 };
 
+// k when a stream at stream_fps runs k >= 1 times as fast as a model's model_fps (within 1 %:
+// 1/0.0333333 s is 30 fps), so the model can read it with windows of its own time; else 0.
+int RateMultiple(double stream_fps, double model_fps);
+
 enum class StreamInputKind {
   kNone,     // no frame for this subject this time (it keeps its state)
   kFrame,    // a solved frame: `channels` holds the skeleton's num_channels values

@@ -23,18 +23,19 @@
 
 #include <time.h>
 
+#include "denoise/streaming_denoiser.h"
 #include "ik/input_error.h"
-#include "service/pipeline/pose_filter.h"
 #include "service/cli/commands.h"
 #include "service/cli/progress.h"
 #include "service/clients/cpp/client.h"
 #include "service/clients/cpp/wire.h"
 #include "service/clock.h"
 #include "service/config.h"
-#include "service/data_paths.h"
 #include "service/daemon.h"
+#include "service/data_paths.h"
 #include "service/logging.h"
 #include "service/output/viewer/viewer_server.h"
+#include "service/pipeline/pose_filter.h"
 #include "service/pipeline/processor.h"
 #include "service/pipeline/stats.h"
 #include "service/sources/synthetic_source.h"
@@ -166,8 +167,7 @@ Config BenchConfig(const BenchArgs& args) {
 // says so.
 void ChooseLiveFilter(const BenchArgs& args, double clip_fps, Config* config) {
   if (!args.filter.empty() || config->filter.kind != "model" || args.allow_fps_mismatch) return;
-  const double ratio = args.fps / clip_fps;  // 1/0.0333333 s is 30 fps
-  if (ratio >= 0.99 && std::abs(ratio - std::round(ratio)) <= 0.01 * ratio) return;
+  if (RateMultiple(args.fps, clip_fps) > 0) return;
   std::fprintf(stderr,
                "mocap bench: the model runs at the rate it was trained at (%.0f fps) or a whole "
                "multiple of it; timing the "

@@ -259,7 +259,6 @@ int RunRecordBvh(const EndpointArgs& endpoints, const StopArgs& stop, const std:
       if (take.ended) continue;
       if (first) {
         subject = pose.subject();  // without --all: this one from now on
-        take.motion.num_channels = SkeletonFromDef(*def, scale).num_channels();
         take.motion.frame_time_s =
             client.info().frame_rate_hz() > 0 ? 1.0 / client.info().frame_rate_hz() : 1.0 / 30;
       }
@@ -276,6 +275,7 @@ int RunRecordBvh(const EndpointArgs& endpoints, const StopArgs& stop, const std:
         // latest; the rotations recorded so far are the same either way.
         take.def = *def;
         take.skeleton = SkeletonFromDef(take.def, scale);
+        take.motion.num_channels = take.skeleton.num_channels();  // the joints are the same
         take.channels.resize(take.skeleton.num_channels());
       }
       if (!LocalPoseFromWire(take.skeleton, take.def, pose, scale, &take.local)) continue;

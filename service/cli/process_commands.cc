@@ -22,6 +22,7 @@
 #include "capture/triangulation.h"
 #include "denoise/filters.h"
 #include "denoise/model.h"
+#include "denoise/streaming_denoiser.h"
 #include "ik/bvh.h"
 #include "ik/fk.h"
 #include "ik/ik_solver.h"
@@ -397,8 +398,7 @@ FilteredTake FilterTake(const ProcessArgs& a, const SolvedTake& solved, int num_
   std::vector<double> frame(num_channels);
   if (filter.kind == "model") {
     const double model_fps = DenoiserModel::Load(filter.model).info().fps;
-    const double ratio = a.fps / model_fps;
-    if (std::fabs(ratio - std::round(ratio)) > 0.01 * ratio || ratio < 0.99)
+    if (RateMultiple(a.fps, model_fps) == 0)
       throw InputError("--fps", "the model (" + filter.model + ") runs at " +
                                     FormatFps(model_fps) + " fps or a whole multiple of it, not " +
                                     FormatFps(a.fps) + " fps: use --filter");

@@ -168,7 +168,8 @@ double SlowErrorOf(const std::vector<PosePoints>& truth, const std::vector<PoseP
   std::vector<std::vector<Eigen::Vector3d>> errors(truth.size());
   for (size_t t = 0; t < truth.size(); ++t) {
     if (!estimate[t].tracked) continue;
-    for (int k : keypoints) errors[t].push_back(estimate[t].keypoints_m[k] - truth[t].keypoints_m[k]);
+    for (int k : keypoints)
+      errors[t].push_back(estimate[t].keypoints_m[k] - truth[t].keypoints_m[k]);
   }
   return SlowErrorSum(errors, sigma_frames);
 }

@@ -1,7 +1,6 @@
 #include "service/pipeline/pose_filter.h"
 
 #include <algorithm>
-
 #include <filesystem>
 
 #include "denoise/evaluation.h"
