@@ -86,6 +86,8 @@ void IkOptions::Check() const {
           "partial_min_keypoints must be 0 (off) or between 1 and min_keypoints");
   Require(std::isfinite(max_rms_error_m) && max_rms_error_m > 0, src,
           "max_rms_error_m must be positive");
+  Require(std::isfinite(outlier_m) && outlier_m >= 0, src,
+          "outlier_m must be 0 (off) or positive");
 }
 
 void BoneScaleOptions::Check() const {
@@ -171,6 +173,9 @@ struct IkSolver::Impl {
   std::vector<Eigen::Vector3d> fit_a, fit_b;
   std::vector<double> fit_w;
   std::vector<double> joint_confidence;  // per joint, of the last solve
+  ChainState saved_state;              // SolveWithoutOutliers' start of the frame
+  std::vector<double> saved_weights;   // and its keypoints' weights
+  std::vector<double> residual, sorted_residual;  // and each keypoint's distance from it
 
   Impl(const Skeleton& s, const KeypointMap& m, IkOptions o);
   void FindRoot();
@@ -198,6 +203,10 @@ struct IkSolver::Impl {
   bool InitialisePartial();
   bool CanTurnRoot();
   void RunSolve(int max_iterations, double prior_factor, IkResult* result);
+  // RunSolve, then, while the solve ends above max_rms_error_m, without the keypoints
+  // farther than outlier_m from it (IkOptions::outlier_m). A solve that fails even so
+  // keeps every keypoint for whatever is tried next.
+  void SolveWithoutOutliers(int max_iterations, double prior_factor, IkResult* result);
   void UpdateJointConfidence(bool solved_pose);
   void WriteOutput(Span<double> channels_out);
   void Hold(Span<double> channels_out) const;
@@ -672,6 +681,62 @@ void IkSolver::Impl::RunSolve(int max_iterations, double prior_factor, IkResult*
   }
 }
 
+void IkSolver::Impl::SolveWithoutOutliers(int max_iterations, double prior_factor,
+                                          IkResult* result) {
+  constexpr int kMaxRounds = 3;
+  const bool may_drop = options.outlier_m > 0;
+  if (may_drop) saved_state = state;  // assigned into: no allocation after the first frame
+  double start_root[3];
+  std::copy(root_translation, root_translation + 3, start_root);
+  RunSolve(max_iterations, prior_factor, result);
+  if (!may_drop || result->status == IkStatus::kOk) return;
+  saved_weights = weights;
+  // Outliers are a minority, far from the solve and far beyond the frame's typical miss. A
+  // solve that misses most keypoints by much (a jump the warm start did not reach) has none:
+  // it fails, and the caller initialises afresh.
+  const int usable = result->keypoints_used;
+  const int max_dropped = std::min(usable / 2, usable - options.min_keypoints);
+  int dropped = 0;
+  // The solve without them may bare more: the rest of a leg that its foot pulled toward the
+  // wrong person.
+  for (int round = 0; round < kMaxRounds && summary.IsSolutionUsable(); ++round) {
+    residual.assign(num_keypoints, 0.0);
+    for (int k = 0; k < num_keypoints; ++k) {
+      if (weights[k] > 0) residual[k] = (KeypointPosition(k) - targets[k]).norm();
+    }
+    sorted_residual.clear();
+    for (int k = 0; k < num_keypoints; ++k)
+      if (weights[k] > 0) sorted_residual.push_back(residual[k]);
+    if (sorted_residual.empty()) break;
+    const auto median = sorted_residual.begin() + sorted_residual.size() / 2;
+    std::nth_element(sorted_residual.begin(), median, sorted_residual.end());
+    const double threshold = std::max(options.outlier_m, 3 * *median);
+    int drop = 0;
+    for (int k = 0; k < num_keypoints; ++k) drop += weights[k] > 0 && residual[k] > threshold;
+    if (drop == 0 || dropped + drop > max_dropped) break;
+    for (int k = 0; k < num_keypoints; ++k) {
+      if (weights[k] > 0 && residual[k] > threshold) {
+        weights[k] = 0;
+        costs[k]->set_active(false);
+      }
+    }
+    dropped += drop;
+    // From the frame's start again: the prior pulls toward it, not toward the failed solve.
+    state = saved_state;
+    std::copy(start_root, start_root + 3, root_translation);
+    RunSolve(max_iterations, prior_factor, result);
+  }
+  if (result->status == IkStatus::kOk) {
+    result->outliers = dropped;
+    return;
+  }
+  weights = saved_weights;
+  for (int k = 0; k < num_keypoints; ++k) {
+    if (costs[k]) costs[k]->set_active(weights[k] > 0);
+  }
+  result->rms_error_m = RmsError(&result->keypoints_used);
+}
+
 void IkSolver::Impl::WriteOutput(Span<double> channels_out) {
   const double unit = map.skeleton_unit_m;
   for (int j = 0; j < num_joints; ++j) {
@@ -733,13 +798,14 @@ IkResult IkSolver::Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const dou
   using Start = Impl::Start;
   if (usable >= m.options.min_keypoints) {
     if (m.start == Start::kTracked) {
-      m.RunSolve(m.options.max_iterations, 1.0, &result);
+      m.SolveWithoutOutliers(m.options.max_iterations, 1.0, &result);
       if (result.status == IkStatus::kOk) return m.Finish(result, channels_out);
       m.start = Start::kNone;  // lost: try afresh
     }
     if (m.Initialise()) {
       result.initialised = true;
-      m.RunSolve(m.options.init_max_iterations, m.options.init_prior_factor, &result);
+      m.SolveWithoutOutliers(m.options.init_max_iterations, m.options.init_prior_factor,
+                             &result);
       m.start = result.status == IkStatus::kOk ? Start::kTracked : Start::kNone;
       return m.Finish(result, channels_out);
     }

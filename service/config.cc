@@ -250,6 +250,7 @@ void ReadIk(ConfigNode n, IkConfig* c) {
   n.GetInt("max_iterations", &c->max_iterations, 1, 10000);
   n.GetInt("min_keypoints", &c->min_keypoints, 3, 1000);
   n.GetDouble("max_rms_error_m", &c->max_rms_error_m, 1e-4, 100);
+  n.GetDouble("outlier_m", &c->outlier_m, 0, 100);
   n.CheckKnown();
 }
 
@@ -487,6 +488,7 @@ std::string ProcessingConfigYaml(const Config& c) {
   out << YAML::Key << "max_iterations" << YAML::Value << c.ik.max_iterations;
   out << YAML::Key << "min_keypoints" << YAML::Value << c.ik.min_keypoints;
   out << YAML::Key << "max_rms_error_m" << YAML::Value << c.ik.max_rms_error_m;
+  out << YAML::Key << "outlier_m" << YAML::Value << c.ik.outlier_m;
   out << YAML::EndMap;
   out << YAML::Key << "filter" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "kind" << YAML::Value << c.filter.kind;
@@ -522,6 +524,8 @@ void ApplyProcessingConfig(const std::string& yaml, const std::string& source, C
   // Nor had those before the centroid-anchored root: their filter smoothed the hips' own
   // translation.
   recorded.filter.anchor_centroid = false;
+  // Nor those before the IK dropped outliers: a solve above max_rms_error_m failed.
+  recorded.ik.outlier_m = 0;
   ReadConfig(LoadYaml(yaml, source), source, "", &recorded);
   config->input.layout = recorded.input.layout;
   config->input.assembly = recorded.input.assembly;

@@ -146,6 +146,9 @@ struct IkConfig {
   int max_iterations = 20;
   int min_keypoints = 6;
   double max_rms_error_m = 0.10;  // a solve ending above this is a failure
+  // ...unless it succeeds without the few keypoints farther than this from it, a limb
+  // triangulated onto someone else (IkOptions::outlier_m). 0: off.
+  double outlier_m = 0.15;
 };
 
 struct FilterConfig {

@@ -32,6 +32,7 @@ IkStage::IkStage(const Skeleton& skeleton, const KeypointMap& map, const IkConfi
   options.max_iterations = config.max_iterations;
   options.min_keypoints = config.min_keypoints;
   options.max_rms_error_m = config.max_rms_error_m;
+  options.outlier_m = config.outlier_m;
   options.Check();
   impl_ = std::make_unique<Impl>(skeleton, map, options, rest_channels);
 }

@@ -474,6 +474,62 @@ TEST(IkSolver, PerformerEnteringGetsAPartialPoseWithLowConfidenceWhereUnconstrai
   EXPECT_EQ(solver.joint_confidence()[lower_arm_r], 0.0);
 }
 
+TEST(IkSolver, ALegTriangulatedOntoSomeoneElseCostsTheLegNotTheFrame) {
+  // Frames 40-49: the left leg from the knee down sits 0.8 m to the side, as when two of four
+  // views put it on another performer. RMS over the 26 keypoints is then about 0.35 m.
+  const Clip clip("walk_turn_left_90f.bvh", {0.005, 0.0, 3});
+  const Skeleton& s = clip.skeleton();
+  std::vector<int> leg;
+  for (const char* name :
+       {"left_knee", "left_ankle", "left_heel", "left_big_toe", "left_small_toe"})
+    leg.push_back(Halpe26().Find(name));
+  auto keypoints = [&](int f) {
+    std::vector<Eigen::Vector3d> kp(clip.frame_keypoints(f).begin(), clip.frame_keypoints(f).end());
+    if (f >= 40 && f < 50)
+      for (int k : leg) kp[k] += Eigen::Vector3d(0.8, 0, 0);
+    return kp;
+  };
+  const int upper_leg_l = JointIndex(s, "UpperLeg_L"), upper_leg_r = JointIndex(s, "UpperLeg_R"),
+            upper_arm_l = JointIndex(s, "UpperArm_L");
+
+  IkOptions off;
+  off.outlier_m = 0;
+  IkSolver strict(s, clip.map, off), solver(s, clip.map);
+  std::vector<double> out(s.num_channels()), strict_out(s.num_channels());
+  WorldPose solved, truth;
+  for (int f = 0; f < 60; ++f) {
+    const std::vector<Eigen::Vector3d> kp = keypoints(f);
+    const bool bad = f >= 40 && f < 50;
+    const IkResult without = strict.Solve(kp, clip.frame_weights(f), strict_out);
+    EXPECT_EQ(without.status, bad ? IkStatus::kNoConvergence : IkStatus::kOk) << f;
+
+    const IkResult r = solver.Solve(kp, clip.frame_weights(f), out);
+    ASSERT_EQ(r.status, IkStatus::kOk) << f;
+    EXPECT_EQ(r.initialised, f == 0) << f;  // tracking never breaks
+    // The leg's far keypoints go. Those the rest of the leg pulled toward the wrong place may
+    // stay when they end within outlier_m of the solve without the rest (the tracked leg
+    // drifts toward the wrong one over the ten frames: 5 dropped on the first, 3 on the last).
+    if (bad) {
+      EXPECT_GE(r.outliers, 3) << f;
+      EXPECT_LE(r.outliers, 5) << f;
+    } else {
+      EXPECT_EQ(r.outliers, 0) << f;
+    }
+    EXPECT_EQ(r.keypoints_used, 26 - r.outliers) << f;
+    EXPECT_LT(r.rms_error_m, bad ? 0.05 : 0.01) << f;
+    const std::vector<double>& confidence = solver.joint_confidence();
+    EXPECT_EQ(confidence[upper_leg_l], bad ? kUnconstrainedJointConfidence : 1.0) << f;
+    EXPECT_EQ(confidence[upper_leg_r], 1.0) << f;
+    // Everything but the left leg is where it should be.
+    ForwardKinematics(s, out.data(), &solved);
+    ForwardKinematics(s, clip.bvh.motion.frame(f), &truth);
+    for (int j : {upper_leg_r, upper_arm_l, JointIndex(s, "Head"), JointIndex(s, "Hand_R")}) {
+      EXPECT_LT((solved.position[j] - truth.position[j]).norm() * clip.map.skeleton_unit_m, 0.02)
+          << f << " " << s.name(j);
+    }
+  }
+}
+
 TEST(IkSolver, CalibrationRecoversBoneScales) {
   // The subject: the dataset's skeleton 10% larger, with 30% longer clavicles on top.
   const Clip clip("walk_turn_left_90f.bvh");
@@ -548,6 +604,14 @@ TEST(IkOptions, CheckNamesTheField) {
   options = {};
   options.min_keypoints = 0;
   EXPECT_THROW(options.Check(), InputError);
+  options = {};
+  options.outlier_m = -0.1;
+  try {
+    options.Check();
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("outlier_m"), std::string::npos);
+  }
   options = {};
   options.partial_min_keypoints = options.min_keypoints + 1;
   try {

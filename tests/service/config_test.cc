@@ -293,6 +293,19 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   unanchored_yaml.erase(key, std::string("  anchor_centroid: true\n").size());
   ApplyProcessingConfig(unanchored_yaml, "old.mcs", &anchored);
   EXPECT_FALSE(anchored.filter.anchor_centroid);
+  // And the IK's outlier distance: recorded, 0 (off) where not recorded.
+  EXPECT_EQ(DefaultConfig().ik.outlier_m, 0.15);
+  recording.ik.outlier_m = 0.25;
+  Config dropping = DefaultConfig();
+  ApplyProcessingConfig(ProcessingConfigYaml(recording), "session.mcs", &dropping);
+  EXPECT_EQ(dropping.ik.outlier_m, 0.25);
+  std::string no_outlier_yaml = ProcessingConfigYaml(recording);
+  const size_t outlier_key = no_outlier_yaml.find("  outlier_m: 0.25\n");
+  ASSERT_NE(outlier_key, std::string::npos) << no_outlier_yaml;
+  no_outlier_yaml.erase(outlier_key, std::string("  outlier_m: 0.25\n").size());
+  ApplyProcessingConfig(no_outlier_yaml, "old.mcs", &dropping);
+  EXPECT_EQ(dropping.ik.outlier_m, 0.0);
+  EXPECT_THROW(ParseConfig("ik:\n  outlier_m: -1\n", "test.yaml", ""), InputError);
 }
 
 TEST(Config, TrackingSeveralPeopleIsReadCheckedAndRecordedForReplay) {
