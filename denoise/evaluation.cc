@@ -131,18 +131,35 @@ FilterParams TunedFilters::Get(FilterKind kind, int lookahead) const {
   return std::prev(e)->second.params;
 }
 
+int TunedFilters::TunedFrames(int frames, double stream_fps) const {
+  return static_cast<int>(std::lround(frames * fps / stream_fps));
+}
+
+FilterParams TunedFilters::GetAt(FilterKind kind, int lookahead, double stream_fps) const {
+  FilterParams p = Get(kind, TunedFrames(lookahead, stream_fps));
+  const double k = stream_fps / fps;
+  if (k != 1.0) {
+    p.past = static_cast<int>(std::lround(p.past * k));  // Gaussian's 0 (3 sigma) stays 0
+    p.sigma_frames *= k;
+  }
+  return p;
+}
+
 TunedFilters TunedFilters::Load(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError(path, "cannot read the tuned filter file");
   TunedFilters t = Defaults();
   try {
     const json j = json::parse(in);
+    t.fps = j.value("fps", 30.0);
+    if (!(t.fps > 0 && t.fps <= 1000))
+      throw InputError(path, "fps: must lie in (0, 1000], is " + std::to_string(t.fps));
     for (const auto& [name, by_l] : j.at("filters").items()) {
       const auto kind = ParseFilterKind(name);
       if (!kind) throw InputError(path, "unknown filter '" + name + "'");
       for (const auto& [l, params] : by_l.items()) {
         FilterParams p = ParamsFromJson(*kind, params);
-        p.Check(30.0);
+        p.Check(t.fps);
         t.Set(*kind, std::stoi(l), p, params.value("angle_rmse_deg", -1.0));
       }
     }
@@ -168,6 +185,7 @@ void TunedFilters::Save(const std::string& path, const std::string& extra_json) 
   }
   j["filters"] = filters;
   j["zero_phase"] = ParamsToJson(zero_phase);
+  j["fps"] = fps;
   std::ofstream out(path);
   if (!out) throw InputError(path, "cannot write");
   out << j.dump(2) << "\n";

@@ -50,9 +50,19 @@ class TunedFilters {
   // The parameters for `lookahead`, or those of the nearest tuned lookahead below it (above
   // when none is below); the untuned default when the filter was never tuned.
   FilterParams Get(FilterKind kind, int lookahead) const;
+  // Get for a stream at `stream_fps` whose lookahead is `lookahead` of its frames: the entry
+  // for the same lookahead in time, with the parameters counted in frames (Savitzky–Golay and
+  // Gaussian `past`, `sigma_frames`) scaled to the stream's, so that a filter tuned at 30 fps
+  // spans the same time at 120. Those in Hz stay.
+  FilterParams GetAt(FilterKind kind, int lookahead, double stream_fps) const;
+  // Frames of the stream at `stream_fps` in frames of the tuned rate, rounded.
+  int TunedFrames(int frames, double stream_fps) const;
   bool Has(FilterKind kind) const;
   // Offline forward-backward Butterworth (order, cutoff).
   FilterParams zero_phase;
+  // The rate the parameters were tuned at (the data's; a file without "fps" was tuned at 30):
+  // their lookaheads and their parameters in frames are frames of it.
+  double fps = 30.0;
 
  private:
   struct Entry {

@@ -167,7 +167,9 @@ struct FilterConfig {
   // pose on it (StreamingConfig::anchor_centroid); false: it smooths the hips' translation.
   bool anchor_centroid = true;
   // Classical filter parameters; unset: the tuned values shipped with the models (per filter
-  // and lookahead), else the filters' defaults.
+  // and lookahead in time; those in frames scaled from the tuned rate to the stream's: a
+  // Gaussian of 1 frame at 30 fps is one of 4 at 120), else the filters' defaults. Those given
+  // here are frames of the stream.
   std::optional<double> min_cutoff_hz, beta, d_cutoff_hz;  // one_euro
   std::optional<int> order;                                // butterworth
   std::optional<double> cutoff_hz;                         // butterworth

@@ -412,8 +412,9 @@ int RunTune(const TuneArgs& a, const std::string& command) {
   const EvalProgress progress = [&](const std::string& what, double done, double total) {
     bar.Update(done, total, done, "candidates", -1, "tune " + what);
   };
-  const TunedFilters tuned = pipeline ? TuneFilters(set, PipelineClips(set), config, &rows, progress)
-                                      : TuneFilters(set, config, &rows, progress);
+  TunedFilters tuned = pipeline ? TuneFilters(set, PipelineClips(set), config, &rows, progress)
+                                : TuneFilters(set, config, &rows, progress);
+  tuned.fps = 1.0 / set.frame_time_s();
   bar.Clear();
   std::printf("%-12s %3s %10s %9s %5s  %s\n", "filter", "L", "angle_deg",
               pipeline ? "mpjpe_mm" : "", "grid", "parameters");

@@ -48,11 +48,14 @@ TunedFilters ShippedTunedFilters() {
 // with a model at L = 4 and 8 the Butterworth root halves the acceleration error the
 // Savitzky–Golay left: 4.3 -> 3.3 mm/frame^2, 16.50 -> 16.48 mm). The fixed causal One Euro the library
 // defaults to cost 2–3 mm of MPJPE at every lookahead (docs/mocapd.md, *The filter stage*).
-// `rotations`: the rotations' classical filter, null for the model.
-FilterParams RootFilter(const FilterParams* rotations, int lookahead) {
+// `rotations`: the rotations' classical filter, null for the model. `lookahead` is in frames
+// of the stream at `fps` (the "2" is frames at the tuned rate, 67 ms).
+FilterParams RootFilter(const FilterParams* rotations, int lookahead, double fps) {
   if (rotations != nullptr && rotations->kind != FilterKind::kOneEuro) return *rotations;
-  const FilterKind kind = lookahead >= 2 ? FilterKind::kButterworth : FilterKind::kSavgol;
-  FilterParams root = ShippedTunedFilters().Get(kind, lookahead);
+  const TunedFilters tuned = ShippedTunedFilters();
+  const FilterKind kind =
+      tuned.TunedFrames(lookahead, fps) >= 2 ? FilterKind::kButterworth : FilterKind::kSavgol;
+  FilterParams root = tuned.GetAt(kind, lookahead, fps);
   root.kind = kind;
   return root;
 }
@@ -82,7 +85,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
   std::shared_ptr<const DenoiserModel> model;
   if (c.kind == "model") {
     config.backend = StreamingConfig::Backend::kModel;
-    config.root_filter = RootFilter(nullptr, lookahead);
+    config.root_filter = RootFilter(nullptr, lookahead, fps);
     model = InField("filter.model", [&] {
       return std::make_shared<const DenoiserModel>(DenoiserModel::Load(c.model));
     });
@@ -91,7 +94,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
     const std::optional<FilterKind> kind = ParseFilterKind(c.kind);
     MOCAP_CHECK(kind.has_value());  // the config only lets known names through
     FilterParams params =
-        InField("filter.kind", [&] { return ShippedTunedFilters().Get(*kind, lookahead); });
+        InField("filter.kind", [&] { return ShippedTunedFilters().GetAt(*kind, lookahead, fps); });
     params.kind = *kind;
     if (c.min_cutoff_hz) params.min_cutoff_hz = *c.min_cutoff_hz;
     if (c.beta) params.beta = *c.beta;
@@ -107,7 +110,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
     });
     config.filter = params;
     // "none" means none: the root channels pass unchanged too (the bvh source, tests).
-    config.root_filter = RootFilter(&params, lookahead);
+    config.root_filter = RootFilter(&params, lookahead, fps);
   }
   impl_ = std::make_unique<Impl>(InField(c.kind == "model" ? "filter.model" : "filter", [&] {
     return StreamingDenoiser(skeleton, config, model);

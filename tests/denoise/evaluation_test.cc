@@ -2,11 +2,12 @@
 
 #include <gtest/gtest.h>
 
-#include <filesystem>
-
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "ik/input_error.h"
 #include "tests/denoise/test_clips.h"
 
 namespace mocap {
@@ -94,6 +95,61 @@ TEST(TuneFilters, FindsTheGridsBestAndRoundTripsThroughJson) {
             tuned.Get(FilterKind::kGaussian, 0).sigma_frames);
   EXPECT_TRUE(loaded.Has(FilterKind::kOneEuro));
   EXPECT_FALSE(loaded.Has(FilterKind::kSavgol));
+  EXPECT_EQ(loaded.fps, 30.0);  // the clips' rate, written and read back
+}
+
+TEST(TunedFilters, AStreamAtAnotherRateGetsTheLookaheadOfEqualTimeInItsFrames) {
+  TunedFilters tuned;  // tuned at 30 fps
+  FilterParams g;
+  g.kind = FilterKind::kGaussian;
+  g.sigma_frames = 1.0;
+  g.past = 0;
+  tuned.Set(FilterKind::kGaussian, 4, g);
+  g.sigma_frames = 1.5;
+  tuned.Set(FilterKind::kGaussian, 8, g);
+  FilterParams sg;
+  sg.kind = FilterKind::kSavgol;
+  sg.past = 5;
+  sg.degree = 3;
+  tuned.Set(FilterKind::kSavgol, 4, sg);
+  FilterParams bw;
+  bw.kind = FilterKind::kButterworth;
+  bw.cutoff_hz = 5.0;
+  tuned.Set(FilterKind::kButterworth, 4, bw);
+
+  EXPECT_EQ(tuned.GetAt(FilterKind::kGaussian, 4, 30).sigma_frames, 1.0);  // its own rate
+  EXPECT_EQ(tuned.GetAt(FilterKind::kGaussian, 16, 120).sigma_frames, 4.0);
+  EXPECT_EQ(tuned.GetAt(FilterKind::kGaussian, 32, 120).sigma_frames, 6.0);  // L = 8's entry
+  EXPECT_EQ(tuned.GetAt(FilterKind::kGaussian, 16, 60).sigma_frames, 3.0);
+  EXPECT_EQ(tuned.GetAt(FilterKind::kGaussian, 16, 120).past, 0);  // 0 is 3 sigma, still
+  EXPECT_EQ(tuned.GetAt(FilterKind::kSavgol, 16, 120).past, 20);
+  EXPECT_EQ(tuned.GetAt(FilterKind::kSavgol, 16, 120).degree, 3);
+  EXPECT_EQ(tuned.GetAt(FilterKind::kButterworth, 16, 120).cutoff_hz, 5.0);  // Hz stay Hz
+  EXPECT_EQ(tuned.TunedFrames(16, 120), 4);
+  EXPECT_EQ(tuned.TunedFrames(5, 60), 3);  // rounded (2.5 away from zero)
+
+  // The rate goes into the file; a file without it was tuned at 30 fps.
+  tuned.fps = 60;
+  const std::string path = ::testing::TempDir() + "/tuned60.json";
+  tuned.Save(path);
+  EXPECT_EQ(TunedFilters::Load(path).fps, 60.0);
+  // 16 frames at 120 fps are 8 at 60: that entry, its sigma in frames of 120.
+  EXPECT_EQ(TunedFilters::Load(path).GetAt(FilterKind::kGaussian, 16, 120).sigma_frames, 3.0);
+  {
+    std::ofstream out(path);
+    out << R"({"filters": {"gaussian": {"4": {"sigma_frames": 1.0, "past": 0}}}})";
+  }
+  EXPECT_EQ(TunedFilters::Load(path).fps, 30.0);
+  {
+    std::ofstream out(path);
+    out << R"({"fps": -5, "filters": {}})";
+  }
+  try {
+    TunedFilters::Load(path);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("fps"), std::string::npos) << e.what();
+  }
 }
 
 TEST(TuneFilters, OnThePipelinesOutputScoresThatOutput) {

@@ -204,6 +204,59 @@ TEST(PoseFilter, ALookaheadInMillisecondsIsTheSameTimeAtEveryRate) {
   }
 }
 
+// The time spread (seconds) of a filter's response to a 10 degree step in one rotation channel
+// at `fps`: the standard deviation of when the output moves, weighted by how much it moves.
+double StepResponseWidthS(const FilterConfig& config, double fps) {
+  const Bvh bvh = Clip();
+  PoseFilter filter(config, bvh.skeleton, fps);
+  const int channel = bvh.skeleton.channels(bvh.skeleton.Find("UpperArm_L")).rotation[0];
+  const int n = bvh.skeleton.num_channels();
+  const int frames = static_cast<int>(2 * fps);
+  std::vector<double> in(bvh.motion.frame(0), bvh.motion.frame(0) + n), out(n);
+  std::vector<double> value(frames, 0.0);
+  bool valid;
+  int64_t index;
+  auto take = [&] { value[static_cast<size_t>(index)] = out[channel]; };
+  for (int f = 0; f < frames; ++f) {
+    in[channel] = bvh.motion.frame(0)[channel] + (f >= frames / 2 ? 10.0 : 0.0);
+    if (filter.Push(in.data(), true, false, out.data(), &valid, &index)) take();
+  }
+  while (filter.Flush(out.data(), &valid, &index)) take();
+  double sum = 0, mean = 0, spread = 0;
+  for (int f = 1; f < frames; ++f) {
+    const double moved = std::abs(value[f] - value[f - 1]);
+    sum += moved;
+    mean += moved * f / fps;
+  }
+  mean /= sum;
+  for (int f = 1; f < frames; ++f) {
+    const double t = f / fps - mean;
+    spread += std::abs(value[f] - value[f - 1]) * t * t;
+  }
+  return std::sqrt(spread / sum);
+}
+
+TEST(PoseFilter, TheShippedFiltersInFramesSpanTheSameTimeAtEveryRate) {
+  // The shipped Gaussian and Savitzky–Golay were tuned at 30 fps, in frames of it: at 120 fps
+  // their widths are scaled to the stream's frames, so they smooth over the same time (they
+  // used to be four times narrower there). Butterworth is in Hz, and was right already.
+  for (const char* kind : {"gaussian", "savgol", "butterworth"}) {
+    FilterConfig config;
+    config.kind = kind;
+    config.lookahead_ms = 133.3;  // 4 frames at 30 fps, 16 at 120
+    const double at_30 = StepResponseWidthS(config, 30), at_120 = StepResponseWidthS(config, 120);
+    EXPECT_GT(at_30, 0.005) << kind;  // a filter that smooths at all
+    EXPECT_NEAR(at_120 / at_30, 1.0, 0.25) << kind << ": " << at_30 << " s at 30 fps, " << at_120
+                                           << " s at 120";
+  }
+  // Parameters given in the config are frames of the stream, as they say.
+  FilterConfig given;
+  given.kind = "gaussian";
+  given.lookahead_ms = 133.3;
+  given.sigma_frames = 2.0;
+  EXPECT_NEAR(StepResponseWidthS(given, 120) / StepResponseWidthS(given, 30), 0.25, 0.08);
+}
+
 TEST(PoseFilter, BadSettingsNameTheField) {
   const Bvh bvh = Clip();
   FilterConfig config;
