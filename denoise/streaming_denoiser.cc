@@ -75,7 +75,7 @@ struct StreamingDenoiser::Impl {
   std::vector<double> window_angles;  // T x na
   std::vector<float> batch_in, batch_out;
   std::vector<int> batch_subjects;
-  std::vector<double> decoded;
+  std::vector<double> decoded, neighbour;
   StreamStats stats;
   // Centroid anchoring (StreamingConfig::anchor_centroid): the top feature joint, which has
   // its own position channels, and where they sit among the root values.
@@ -216,6 +216,7 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
   m.batch_out.assign(m.batch_in.size(), 0.0f);
   m.batch_subjects.reserve(config.max_subjects);
   m.decoded.assign(m.na, 0.0);
+  m.neighbour.assign(m.na, 0.0);
   if (config.anchor_centroid && m.layout.num_joints() > 0) {
     const int top = m.layout.joints[0];
     const JointChannels& ch = skeleton.channels(top);
@@ -346,10 +347,29 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
     const int i = m.batch_subjects[b];
     Impl::Subject& s = m.subjects[i];
     const float* window = m.batch_out.data() + static_cast<size_t>(b) * T * m.features;
-    auto decode = [&](int64_t frame, double* angles_out) {
-      const int position = T - 1 - static_cast<int>((s.count - 1 - frame) / m.stride);
+    auto decode_at = [&](int position, int64_t frame, double* angles_out) {
       DecodeFrame(m.representation, m.layout, window + static_cast<size_t>(position) * m.features,
                   m.Slot(s.angles, frame, m.na), angles_out);
+    };
+    // Frame `frame` from the sample that holds it. A sample of k frames stands for the time
+    // of its middle frame, (k - 1) / 2 behind its newest: the frame's own time lies between
+    // two samples' (or past the newest, at L = 0), and its output is read there, linearly,
+    // so the mean of k frames does not lag (k - 1) / 2 frames. At k = 1 this is the sample.
+    auto decode = [&](int64_t frame, double* angles_out) {
+      const int64_t back = s.count - 1 - frame;  // frames behind the newest
+      const int k = m.stride, position = T - 1 - static_cast<int>(back / k);
+      decode_at(position, frame, angles_out);
+      const double offset = ((k - 1) / 2.0 - static_cast<double>(back % k)) / k;  // in samples
+      if (offset == 0.0) return;
+      // Toward the next sample where there is one; else past this one, on the slope from the
+      // one before.
+      const bool forward = offset > 0 && position < T - 1;
+      const int other = forward ? position + 1 : position - 1;
+      if (other < 0) return;
+      decode_at(other, frame, m.neighbour.data());
+      const double w = forward ? offset : -offset;
+      for (int a = 0; a < m.na; ++a)
+        angles_out[a] += w * WrapDeg(m.neighbour[a] - angles_out[a]);
     };
     if (m.config.ensemble) {
       // Frames g-L..g of the window ending at g = count-1 each get this window's prediction.

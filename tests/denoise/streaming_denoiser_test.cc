@@ -230,40 +230,46 @@ TEST(StreamingDenoiser, BatchedSubjectsMatchSingleSubjects) {
 
 // A 30 fps model on a 60 fps stream reads windows of the same time: each sample is the mean of
 // two frames. On the 30 fps clip with every frame doubled, the window that ends on a frame's
-// second copy is the 30 fps window exactly, so at twice the lookahead that frame's rotations
-// come out as the 30 fps stream's do.
-TEST(StreamingDenoiser, AModelAtTwiceItsRateSeesTheWindowsOfItsOwnRate) {
+// second copy is the 30 fps window exactly. That copy comes half a frame after its sample's
+// middle, so it is read a quarter of a sample toward the next one (at L = 0, past the
+// newest, on the slope from the one before). The 30 fps stream reads the same window's
+// neighbouring sample at one frame less of lookahead (more, before the newest).
+TEST(StreamingDenoiser, AModelAtTwiceItsRateReadsTheWindowsOfItsOwnRateAtEachFramesTime) {
   const Bvh& clip = test::WaveClip();
   const ChannelLayout layout = ChannelLayout::FromSkeleton(clip.skeleton);
   const int n = 60, nc = clip.motion.num_channels;
-  for (int lookahead : {0, 4}) {
-    StreamingConfig slow = ModelConfig(lookahead);
-    slow.ensemble = false;  // one window per frame, the one ending `lookahead` later
-    StreamingConfig fast = slow;
-    fast.fps = 60;
-    fast.lookahead = 2 * lookahead;
-    StreamingDenoiser at30(clip.skeleton, slow, Shipped()), at60(clip.skeleton, fast, Shipped());
-    std::vector<std::vector<double>> out30(n, std::vector<double>(nc));
-    std::vector<std::vector<double>> out60(2 * n, std::vector<double>(nc));
+  // Frame-indexed outputs of a stream of the clip's first n frames, each `copies` times.
+  auto run = [&](int lookahead, double fps, int copies) {
+    StreamingConfig config = ModelConfig(lookahead);
+    config.ensemble = false;  // one window per frame, the one ending `lookahead` later
+    config.fps = fps;
+    StreamingDenoiser denoiser(clip.skeleton, config, Shipped());
+    std::vector<std::vector<double>> outputs(copies * n, std::vector<double>(nc));
     std::vector<double> buffer(nc);
     StreamOutput out;
     out.channels = buffer.data();
     for (int t = 0; t < n; ++t) {
-      if (PushOne(at30, StreamInput{StreamInputKind::kFrame, clip.motion.frame(t)}, &out))
-        out30[out.frame] = buffer;
-      for (int copy = 0; copy < 2; ++copy)
-        if (PushOne(at60, StreamInput{StreamInputKind::kFrame, clip.motion.frame(t)}, &out))
-          out60[out.frame] = buffer;
+      for (int copy = 0; copy < copies; ++copy)
+        if (PushOne(denoiser, StreamInput{StreamInputKind::kFrame, clip.motion.frame(t)}, &out))
+          outputs[out.frame] = buffer;
     }
+    return outputs;
+  };
+  for (int lookahead : {0, 4}) {
+    const int step = lookahead > 0 ? 1 : -1;  // toward the neighbouring sample
+    const auto at30 = run(lookahead, 30, 1), neighbour = run(lookahead - step, 30, 1);
+    const auto at60 = run(2 * lookahead, 60, 2);
     double worst = 0, moved = 0;
-    for (int t = 0; t + lookahead < n; ++t) {
+    for (int t = 1; t + lookahead + 1 < n; ++t) {
       for (int c : layout.angle_channels) {
-        worst = std::max(worst, std::fabs(WrapDeg(out60[2 * t + 1][c] - out30[t][c])));
-        moved = std::max(moved, std::fabs(WrapDeg(out30[t][c] - clip.motion.frame(t)[c])));
+        const double expected =
+            at30[t][c] + step * 0.25 * WrapDeg(neighbour[t + step][c] - at30[t][c]);
+        worst = std::max(worst, std::fabs(WrapDeg(at60[2 * t + 1][c] - expected)));
+        moved = std::max(moved, std::fabs(WrapDeg(at60[2 * t + 1][c] - at30[t][c])));
       }
     }
     EXPECT_LT(worst, 1e-4) << "L " << lookahead << " degrees";
-    EXPECT_GT(moved, 0.01) << "the model must change something for this test to mean anything";
+    EXPECT_GT(moved, 0.01) << "L " << lookahead << ": the reading between samples must matter";
   }
 }
 
