@@ -272,6 +272,7 @@ nlohmann::ordered_json RunThroughput(const BenchArgs& args) {
   out["wall_s"] = wall_s;  // also the synthetic rig's generation, not part of the pipeline
   out["stages"] = stages.Json();
   out["ik_failures"] = stats.ik_failures.load();
+  out["ik_outlier_keypoints"] = stats.ik_outliers.load();
   out["incomplete_sets"] = stats.incomplete_sets.load();
   out["rss_mb"] = std::round(PeakRssMb() * 10) / 10;
   return out;

@@ -352,6 +352,9 @@ void PrintStatus(const pb::Status& s) {
               static_cast<unsigned long long>(st.oversized_messages()),
               static_cast<unsigned long long>(st.wrong_layout_messages()),
               static_cast<unsigned long long>(st.invalid_messages()));
+  std::printf("ik: failures %llu, outlier keypoints dropped %llu\n",
+              static_cast<unsigned long long>(st.ik_failures()),
+              static_cast<unsigned long long>(st.ik_outlier_keypoints()));
   std::printf("cameras: %u of %d active\n", s.active_cameras(), s.cameras_size());
   for (const pb::CameraStatus& c : s.cameras())
     std::printf("  %-12s %-8s frames %llu used %llu  last %.0f ms ago\n", c.name().c_str(),

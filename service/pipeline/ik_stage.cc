@@ -49,6 +49,7 @@ IkStageResult IkStage::Solve(Span<const Eigen::Vector3d> keypoints_m, Span<const
   out.cost = r.cost;
   out.rms_error_m = r.rms_error_m;
   out.keypoints_used = r.keypoints_used;
+  out.outliers = r.outliers;
   out.status = IkStatusName(r.status);
   return out;
 }

@@ -22,6 +22,7 @@ struct IkStageResult {
   double cost = 0;
   double rms_error_m = 0;
   int keypoints_used = 0;
+  int outliers = 0;         // keypoints dropped as outliers (IkConfig::outlier_m)
   const char* status = "";  // the solver's status name
 };
 

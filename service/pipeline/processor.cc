@@ -318,6 +318,7 @@ void Processor::Solve(SubjectTrack& track, const KeypointFrame3D* points, const 
   const IkStageResult ik = track.ik()->Solve(keypoints_m, weights, track.channels());
   const int64_t solved = MonotonicNs();
   if (points && !ik.ok) stats_->ik_failures.fetch_add(1);
+  if (ik.outliers > 0) stats_->ik_outliers.fetch_add(static_cast<uint64_t>(ik.outliers));
 
   // Several people: a full solve may go into the subject's bone fit.
   if (!single_ && setup_.tracking.fit_bones && points && ik.ok && !ik.partial)

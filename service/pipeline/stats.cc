@@ -114,6 +114,7 @@ pb::PipelineStats PipelineStatsCollector::Stats(int64_t now_ns) const {
   s.set_invalid_messages(invalid.load());
   s.set_incomplete_sets(incomplete_sets.load());
   s.set_ik_failures(ik_failures.load());
+  s.set_ik_outlier_keypoints(ik_outliers.load());
   s.set_late_frames(late_frames.load());
   return s;
 }
@@ -141,7 +142,8 @@ std::string PipelineStatsCollector::StatsLine(int64_t now_ns) const {
   std::snprintf(line, sizeof(line),
                 "stats: fps in %.1f out %.1f | latency p50 %.2f ms p99 %.2f ms | reproj %.2f px | "
                 "ik cost %.3g | drops in %llu out %llu | incomplete %llu late %llu | bad msgs %llu "
-                "(malformed %llu oversized %llu layout %llu invalid %llu) | ik failures %llu",
+                "(malformed %llu oversized %llu layout %llu invalid %llu) | ik failures %llu "
+                "outliers %llu",
                 s.fps_in(), s.fps_out(), s.latency_p50_ns() / 1e6, s.latency_p99_ns() / 1e6,
                 s.reprojection_error_px(), s.ik_cost(),
                 static_cast<unsigned long long>(s.input_queue_drops()),
@@ -154,7 +156,8 @@ std::string PipelineStatsCollector::StatsLine(int64_t now_ns) const {
                 static_cast<unsigned long long>(s.oversized_messages()),
                 static_cast<unsigned long long>(s.wrong_layout_messages()),
                 static_cast<unsigned long long>(s.invalid_messages()),
-                static_cast<unsigned long long>(s.ik_failures()));
+                static_cast<unsigned long long>(s.ik_failures()),
+                static_cast<unsigned long long>(s.ik_outlier_keypoints()));
   return line;
 }
 

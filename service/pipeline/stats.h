@@ -38,6 +38,7 @@ class PipelineStatsCollector {
   std::atomic<uint64_t> incomplete_sets{0};
   std::atomic<uint64_t> late_frames{0};
   std::atomic<uint64_t> ik_failures{0};
+  std::atomic<uint64_t> ik_outliers{0};  // keypoints the IK dropped as outliers (ik.outlier_m)
   std::atomic<uint64_t> input_queue_drops{0};
   std::atomic<uint64_t> output_queue_drops{0};
 

@@ -104,6 +104,32 @@ TEST(MocapBench, LiveAtARateTheModelCannotRunTimesOneEuro) {
   }
 }
 
+// Four cameras and many spikes (a limb taken from someone else in one or two views): with the
+// IK dropping outliers no frame is lost, and the dropped keypoints are counted; without it
+// (ik.outlier_m: 0) half the frames fail.
+TEST(MocapBench, OnFourCamerasTheIkDropsOutliersInsteadOfFailingTheFrame) {
+  const std::string dir = test::TempDir("bench_outliers");
+  for (const bool drop : {true, false}) {
+    {
+      std::ofstream config(dir + "/spikes.yaml");
+      config << "input:\n  synthetic:\n    spike_rate: 0.2\n";
+      if (!drop) config << "ik:\n  outlier_m: 0\n";
+    }
+    const test::CommandResult run = test::RunCommand(
+        std::string(MOCAP_EXECUTABLE) + " bench --cameras 4 --frames 300 --filter none --config " +
+        dir + "/spikes.yaml --json " + dir + "/spikes.json");
+    ASSERT_EQ(run.status, 0) << run.output;
+    const nlohmann::json j = ReadJson(dir + "/spikes.json");
+    if (drop) {
+      EXPECT_EQ(j["ik_failures"], 0) << j.dump();
+      EXPECT_GT(j["ik_outlier_keypoints"], 100) << j.dump();
+    } else {
+      EXPECT_GT(j["ik_failures"], 60) << j.dump();
+      EXPECT_EQ(j["ik_outlier_keypoints"], 0) << j.dump();
+    }
+  }
+}
+
 TEST(MocapBench, SeveralSubjectsTimeTheAssociationAndEverySubjectsIk) {
   const std::string dir = test::TempDir("bench_subjects");
   const test::CommandResult run = test::RunCommand(

@@ -194,12 +194,16 @@ TEST(MocapStatus, PrintsTextAndJson) {
       test::RunCommand(std::string(MOCAP_EXECUTABLE) + " status" + Endpoints(daemon));
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("source bvh"), std::string::npos) << run.output;
+  // The bvh source has no IK: nothing failed, nothing was dropped.
+  EXPECT_NE(run.output.find("ik: failures 0, outlier keypoints dropped 0"), std::string::npos)
+      << run.output;
   run = test::RunCommand(std::string(MOCAP_EXECUTABLE) + " status --json" + Endpoints(daemon));
   ASSERT_EQ(run.status, 0) << run.output;
   const nlohmann::json status = nlohmann::json::parse(run.output);
   EXPECT_EQ(status["info"]["source"], "bvh");
   // Counters that are still 0 are printed, not left out.
   EXPECT_EQ(status["stats"]["malformed_messages"], "0") << run.output;
+  EXPECT_EQ(status["stats"]["ik_outlier_keypoints"], "0") << run.output;
   run = test::RunCommand(std::string(MOCAP_EXECUTABLE) + " record start" + Endpoints(daemon));
   EXPECT_EQ(run.status, 1) << run.output;  // the bvh source has nothing to record
   EXPECT_NE(run.output.find("no camera input"), std::string::npos) << run.output;
