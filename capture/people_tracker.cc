@@ -7,6 +7,7 @@
 
 #include "capture/assignment.h"
 #include "ik/input_error.h"
+#include "ik/median.h"
 
 namespace mocap {
 namespace {
@@ -20,6 +21,14 @@ constexpr int kMaxPredictedFrames = 3;
 // No keypoint of a person lies farther from the median of its keypoints (a raised hand of a
 // tall performer is about 1.2 m from the hips).
 constexpr double kBodyRadiusM = 1.5;
+
+// An image box (min x, min y, max x, max y) that holds nothing yet, and one grown to hold a
+// point.
+Eigen::Vector4d EmptyBox() { return Eigen::Vector4d(kInf, kInf, -kInf, -kInf); }
+void GrowBox(double x, double y, Eigen::Vector4d* box) {
+  *box = Eigen::Vector4d(std::min((*box)[0], x), std::min((*box)[1], y), std::max((*box)[2], x),
+                         std::max((*box)[3], y));
+}
 
 }  // namespace
 
@@ -97,12 +106,9 @@ void PeopleTracker::Update(const FrameSet& set) {
   for (int c = 0; c < cameras; ++c) {
     boxes_[c].resize(taken_[c].size());
     for (size_t p = 0; p < taken_[c].size(); ++p) {
-      Eigen::Vector4d box(kInf, kInf, -kInf, -kInf);
-      for (const Keypoint2D& k : set.views[c].person(static_cast<int>(p))) {
-        if (!k.detected()) continue;
-        box = Eigen::Vector4d(std::min<double>(box[0], k.x), std::min<double>(box[1], k.y),
-                              std::max<double>(box[2], k.x), std::max<double>(box[3], k.y));
-      }
+      Eigen::Vector4d box = EmptyBox();
+      for (const Keypoint2D& k : set.views[c].person(static_cast<int>(p)))
+        if (k.detected()) GrowBox(k.x, k.y, &box);
       boxes_[c][p] = box;
     }
   }
@@ -130,13 +136,12 @@ int PeopleTracker::EmptyViews(const FrameSet& set, const KeypointFrame3D& pose,
     if (!set.present[c] || person[c] >= 0) continue;
     const Camera& camera = triangulator_->rig().cameras[c];
     ProjectPoints(camera, points_, pixels_);
-    Eigen::Vector4d box(kInf, kInf, -kInf, -kInf);
+    Eigen::Vector4d box = EmptyBox();
     size_t inside = 0;
     for (const Eigen::Vector2d& px : pixels_) {
       if (!px.allFinite() || !camera.InImage(px.x(), px.y())) continue;
       ++inside;
-      box = Eigen::Vector4d(std::min(box[0], px.x()), std::min(box[1], px.y()),
-                            std::max(box[2], px.x()), std::max(box[3], px.y()));
+      GrowBox(px.x(), px.y(), &box);
     }
     if (2 * inside < points_.size()) continue;  // the camera does not look at it
     const double area = std::max(box[2] - box[0], 1.0) * std::max(box[3] - box[1], 1.0);
@@ -170,8 +175,7 @@ void PeopleTracker::DropStrayKeypoints(const KeypointFrame3D* predicted, double 
     for (const Keypoint3D& k : pose->keypoints)
       if (k.valid()) scratch_.push_back(k.position_m[axis]);
     if (scratch_.empty()) return;
-    std::nth_element(scratch_.begin(), scratch_.begin() + scratch_.size() / 2, scratch_.end());
-    median[axis] = scratch_[scratch_.size() / 2];
+    median[axis] = MedianInPlace(&scratch_);
   }
   for (Keypoint3D& k : pose->keypoints)
     if (k.valid() && (k.position_m - median).norm() > kBodyRadiusM) drop(k);

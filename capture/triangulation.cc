@@ -8,6 +8,7 @@
 #include <tuple>
 
 #include "ik/input_error.h"
+#include "ik/median.h"
 
 namespace mocap {
 namespace {
@@ -417,13 +418,7 @@ double Triangulator::PersonDistance(const FrameSet& set, int c, int p,
     scratch_.push_back((q.head<2>() / q.z() - x).norm() * (metres ? q.z() : v.focal_px));
   }
   if (static_cast<int>(scratch_.size()) < std::max(1, min_keypoints)) return kInf;
-  return MedianOfScratch();
-}
-
-double Triangulator::MedianOfScratch() const {
-  const auto mid = scratch_.begin() + scratch_.size() / 2;
-  std::nth_element(scratch_.begin(), mid, scratch_.end());
-  return *mid;
+  return MedianInPlace(&scratch_);
 }
 
 double Triangulator::RayDistanceM(const FrameSet& set, int a, int p, int b, int q,
@@ -461,7 +456,7 @@ double Triangulator::RayDistanceM(const FrameSet& set, int a, int p, int b, int 
     scratch_.push_back(std::abs(w.dot(n)) / n_norm);
   }
   if (static_cast<int>(scratch_.size()) < std::max(1, min_keypoints)) return kInf;
-  return MedianOfScratch();
+  return MedianInPlace(&scratch_);
 }
 
 double Triangulator::PersonDistancePx(const FrameSet& set, int c, int p,

@@ -129,7 +129,6 @@ class Triangulator {
   // Either distance: pixels, or metres at each keypoint's depth.
   double PersonDistance(const FrameSet& set, int camera, int person, const KeypointFrame3D& pose,
                         bool metres, int min_keypoints) const;
-  double MedianOfScratch() const;  // of scratch_ (not empty)
   int NearestPerson(const FrameSet& set, int camera, const KeypointFrame3D& reference,
                     double* distance) const;
   // Triangulates every keypoint with the views of `person` (per camera; -1 unused).

@@ -8,6 +8,7 @@
 
 #include "ik/ik_cost.h"
 #include "ik/input_error.h"
+#include "ik/median.h"
 #include "ik/rigid_fit.h"
 
 namespace mocap {
@@ -708,9 +709,7 @@ void IkSolver::Impl::SolveWithoutOutliers(int max_iterations, double prior_facto
     for (int k = 0; k < num_keypoints; ++k)
       if (weights[k] > 0) sorted_residual.push_back(residual[k]);
     if (sorted_residual.empty()) break;
-    const auto median = sorted_residual.begin() + sorted_residual.size() / 2;
-    std::nth_element(sorted_residual.begin(), median, sorted_residual.end());
-    const double threshold = std::max(options.outlier_m, 3 * *median);
+    const double threshold = std::max(options.outlier_m, 3 * MedianInPlace(&sorted_residual));
     int drop = 0;
     for (int k = 0; k < num_keypoints; ++k) drop += weights[k] > 0 && residual[k] > threshold;
     if (drop == 0 || dropped + drop > max_dropped) break;

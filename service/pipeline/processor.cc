@@ -258,18 +258,15 @@ int64_t Processor::LastReceivedNs(const FrameSet& set, int64_t fallback_ns) cons
 }
 
 pb::SkeletonDef Processor::SubjectDef(SubjectTrack& track) const {
-  pb::SkeletonDef def = skeleton_def_;
+  // With its bone lengths fitted, the subject's own skeleton.
+  pb::SkeletonDef def =
+      track.bone_fit() == nullptr
+          ? skeleton_def_
+          : SkeletonDefFromSkeleton(track.ik()->ScaledSkeleton(), "", setup_.unit_m,
+                                    {skeleton_def_.humanoid_bones().begin(),
+                                     skeleton_def_.humanoid_bones().end()});
   def.set_subject(track.name());
   def.set_revision(track.skeleton_revision());
-  if (track.bone_fit() != nullptr) {
-    const Skeleton scaled = track.ik()->ScaledSkeleton();
-    for (int j = 0; j < scaled.num_joints(); ++j) {
-      pb::Vec3* offset = def.mutable_rest_offsets_m(j);
-      offset->set_x(scaled.offset(j).x() * setup_.unit_m);
-      offset->set_y(scaled.offset(j).y() * setup_.unit_m);
-      offset->set_z(scaled.offset(j).z() * setup_.unit_m);
-    }
-  }
   return def;
 }
 

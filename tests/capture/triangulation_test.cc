@@ -32,6 +32,19 @@ Rig NarrowBaselineRig() {
   return rig;
 }
 
+// `clean` with 1 px of Gaussian noise on each axis of every keypoint.
+FrameSet WithPixelNoise(const FrameSet& clean, std::mt19937_64* rng) {
+  std::normal_distribution<double> noise(0.0, 1.0);
+  FrameSet noisy = clean;
+  for (CameraFrame2D& v : noisy.views) {
+    for (Keypoint2D& kp : v.keypoints) {
+      kp.x += static_cast<float>(noise(*rng));
+      kp.y += static_cast<float>(noise(*rng));
+    }
+  }
+  return noisy;
+}
+
 // Keypoints travel as float pixels (rounding up to ~6e-5 px at x = 1900): far below the
 // 0.1 mm asked for here.
 TEST(Triangulator, ExactProjectionsTriangulateBackWithinATenthOfAMillimetre) {
@@ -102,19 +115,11 @@ TEST(Triangulator, OnePixelNoiseGivesTheExpectedDltError) {
   std::vector<Eigen::Vector3d> truth(26, X);
   FrameSet clean = Project(rig, {truth});
   std::mt19937_64 rng(7);
-  std::normal_distribution<double> noise(0.0, 1.0);
   double sum2 = 0.0;
   const int trials = 200;  // 26 keypoints each: 5200 samples
   KeypointFrame3D out;
   for (int i = 0; i < trials; ++i) {
-    FrameSet noisy = clean;
-    for (CameraFrame2D& v : noisy.views) {
-      for (Keypoint2D& kp : v.keypoints) {
-        kp.x += static_cast<float>(noise(rng));
-        kp.y += static_cast<float>(noise(rng));
-      }
-    }
-    t.Triangulate(noisy, &out);
+    t.Triangulate(WithPixelNoise(clean, &rng), &out);
     for (const Keypoint3D& k : out.keypoints) {
       ASSERT_TRUE(k.valid());
       sum2 += (k.position_m - X).squaredNorm();
@@ -136,19 +141,11 @@ TEST(Triangulator, ANarrowBaselineGivesTheExpectedDepthError) {
   std::vector<Eigen::Vector3d> truth(26, X);
   const FrameSet clean = Project(rig, {truth});
   std::mt19937_64 rng(11);
-  std::normal_distribution<double> noise(0.0, 1.0);
   double sum2 = 0.0, depth2 = 0.0;
   const int trials = 200;
   KeypointFrame3D out;
   for (int i = 0; i < trials; ++i) {
-    FrameSet noisy = clean;
-    for (CameraFrame2D& v : noisy.views) {
-      for (Keypoint2D& kp : v.keypoints) {
-        kp.x += static_cast<float>(noise(rng));
-        kp.y += static_cast<float>(noise(rng));
-      }
-    }
-    t.Triangulate(noisy, &out);
+    t.Triangulate(WithPixelNoise(clean, &rng), &out);
     for (const Keypoint3D& k : out.keypoints) {
       ASSERT_TRUE(k.valid());
       ASSERT_EQ(k.num_views, 2);

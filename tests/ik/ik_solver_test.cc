@@ -592,34 +592,29 @@ TEST(IkSolver, CalibrationRecoversBoneScales) {
   RecordProperty("fitted_mpjpe_mm", std::to_string(fitted_error * 1e3));
 }
 
+// The message of the InputError that `options.Check()` throws ("" when it throws none).
+std::string CheckMessage(const IkOptions& options) {
+  try {
+    options.Check();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
 TEST(IkOptions, CheckNamesTheField) {
   IkOptions options;
   options.robust_scale_m = 0;
-  try {
-    options.Check();
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("robust_scale_m"), std::string::npos);
-  }
+  EXPECT_NE(CheckMessage(options).find("robust_scale_m"), std::string::npos);
   options = {};
   options.min_keypoints = 0;
   EXPECT_THROW(options.Check(), InputError);
   options = {};
   options.outlier_m = -0.1;
-  try {
-    options.Check();
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("outlier_m"), std::string::npos);
-  }
+  EXPECT_NE(CheckMessage(options).find("outlier_m"), std::string::npos);
   options = {};
   options.partial_min_keypoints = options.min_keypoints + 1;
-  try {
-    options.Check();
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("partial_min_keypoints"), std::string::npos);
-  }
+  EXPECT_NE(CheckMessage(options).find("partial_min_keypoints"), std::string::npos);
   BoneScaleOptions calibration;
   calibration.min_scale = 1.5;
   EXPECT_THROW(calibration.Check(), InputError);
