@@ -233,7 +233,7 @@ void PeopleTracker::AssociateTracks(const FrameSet& set) {
                           config_.gate_growth_m * std::min(track.missed, kMaxPredictedFrames);
     DropStrayKeypoints(&predicted_[t], jump_m, &track.current);
     if (track.current.num_valid() < config_.min_keypoints) continue;
-    if (track.id == 0 && Phantom(views, EmptyViews(set, track.current, person))) continue;
+    if (Phantom(views, EmptyViews(set, track.current, person))) continue;
     track.seen = true;
     track.views = views;
   }

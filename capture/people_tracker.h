@@ -22,8 +22,10 @@
 //     the other cameras that look at its place see nobody there. A view is empty for a person
 //     when the person's projection lies in its image and no detection of that view (anyone's:
 //     someone in front of a hidden person covers them) covers half of the projection's box.
-//     A candidate or tentative track whose empty views are at least `empty_view_share` of the
-//     views that look at it (empty + used) is a phantom and not seen.
+//     A candidate or track whose empty views are at least `empty_view_share` of the views that
+//     look at it (empty + used) is a phantom and not seen. Subjects too: one confirmed while
+//     others covered its place in the views (a crowd on four cameras) is dropped once they
+//     do not.
 //  4. A candidate near a live track is that track's: within `duplicate_radius_m` of a track
 //     seen this frame it is a second copy (dropped); near where a track not seen this frame
 //     would be (duplicate_radius_m + its speed times the frames unseen, at most

@@ -28,7 +28,8 @@ class Scene {
     // in `who`) that covers the walker's outline: keypoints strewn over the outline's box
     // grown this many times (so no two views make it a person).
     float hidden_by = 0.0f;
-    bool flicker = false;  // missing from every view on odd frames
+    int hidden_until = 1 << 30;  // from this frame on nobody hides it: those views are empty
+    bool flicker = false;        // missing from every view on odd frames
   };
 
   Scene(std::vector<Walker> walkers, int frames, uint64_t seed = 1)
@@ -65,7 +66,8 @@ class Scene {
         if (Visible(static_cast<int>(w), f, c)) order.push_back(static_cast<int>(w));
       if (ghosts && c == f % rig_.size()) order.push_back(-1);
       for (size_t w = 0; w < walkers_.size(); ++w)
-        if (walkers_[w].hidden_by > 0 && !Visible(static_cast<int>(w), f, c))
+        if (walkers_[w].hidden_by > 0 && f < walkers_[w].hidden_until &&
+            !Visible(static_cast<int>(w), f, c))
           order.push_back(-2 - static_cast<int>(w));
       std::shuffle(order.begin(), order.end(), rng_);
       CameraFrame2D& v = set.views[c];
@@ -219,6 +221,30 @@ TEST(PeopleTracker, APlaceTwoViewsAgreeOnButTheOthersSeeEmptyIsNotAPerson) {
   off.empty_view_share = 1.0;
   Scene again({{{-1, 0, 0}, {1, 0, 0}}, phantom}, 40);
   EXPECT_EQ(Track(again, 40, off).appeared, 2);
+}
+
+TEST(PeopleTracker, ASubjectThatTurnsOutAPhantomIsDropped) {
+  // Two views agree on a body while the six others are covered by someone in front: a
+  // person, as far as anyone can tell. From frame 20 on nothing covers the place in those
+  // six, and they look at it and see nobody: what the two views made was a phantom (rays of
+  // different people meeting). It is not seen from then on, and lost after drop_frames. A
+  // phantom on four cameras, confirmed while people crowded the views, used to stay a
+  // subject for as long as the two views kept agreeing.
+  Scene::Walker phantom{{1.2, 0, 1.2}, {1.2, 0, 1.0}};
+  phantom.only_cameras = {0, 1};
+  phantom.hidden_by = 2.0f;
+  phantom.hidden_until = 20;
+  Scene scene({{{-1, 0, 0}, {1, 0, 0}}, phantom}, 60);
+  const TrackRun run = Track(scene, 60);
+  const PeopleTrackerConfig config;
+  EXPECT_EQ(run.appeared, 2);
+  EXPECT_EQ(run.lost, 1);
+  EXPECT_EQ(run.id_of_walker[19].count(1), 1u);  // a subject while covered
+  for (size_t f = 20; f < run.id_of_walker.size(); ++f) {
+    EXPECT_EQ(run.id_of_walker[f].count(1), 0u) << "frame " << f;
+    EXPECT_EQ(run.id_of_walker[f].count(0), 1u) << "frame " << f;  // the walker stays
+  }
+  EXPECT_LT(20 + config.drop_frames, 60);
 }
 
 TEST(PeopleTracker, SomeoneHiddenBehindOthersInMostViewsIsStillAPerson) {
