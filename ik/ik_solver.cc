@@ -174,9 +174,9 @@ struct IkSolver::Impl {
   std::vector<Eigen::Vector3d> fit_a, fit_b;
   std::vector<double> fit_w;
   std::vector<double> joint_confidence;  // per joint, of the last solve
-  ChainState saved_state;              // SolveWithoutOutliers' start of the frame
-  std::vector<double> saved_weights;   // and its keypoints' weights
-  std::vector<double> residual, sorted_residual;  // and each keypoint's distance from it
+  // SolveWithoutOutliers: the frame's start, its keypoints' weights, their distances.
+  ChainState saved_state;
+  std::vector<double> saved_weights, residual, sorted_residual;
 
   Impl(const Skeleton& s, const KeypointMap& m, IkOptions o);
   void FindRoot();
@@ -204,9 +204,9 @@ struct IkSolver::Impl {
   bool InitialisePartial();
   bool CanTurnRoot();
   void RunSolve(int max_iterations, double prior_factor, IkResult* result);
-  // RunSolve, then, while the solve ends above max_rms_error_m, without the keypoints
-  // farther than outlier_m from it (IkOptions::outlier_m). A solve that fails even so
-  // keeps every keypoint for whatever is tried next.
+  // RunSolve; when it ends above max_rms_error_m, again from the same start without the
+  // keypoints far from it (IkOptions::outlier_m), in up to three rounds. A solve that fails
+  // even so keeps every keypoint for whatever is tried next.
   void SolveWithoutOutliers(int max_iterations, double prior_factor, IkResult* result);
   void UpdateJointConfidence(bool solved_pose);
   void WriteOutput(Span<double> channels_out);

@@ -70,10 +70,11 @@ struct IkOptions {
   // to min_keypoints, and with no torso to initialise from: kPartial. 0: no partial fits.
   int partial_min_keypoints = 2;
   double max_rms_error_m = 0.10;  // above this after a solve: re-initialise, then kNoConvergence
-  // A solve that ends above max_rms_error_m drops the keypoints farther than this from the
-  // solved skeleton and solves again from the same start, up to twice, while min_keypoints
-  // remain: a limb triangulated onto someone else (two of four views on the wrong person)
-  // costs that limb's keypoints, not the frame. 0: off.
+  // A solve that ends above max_rms_error_m drops the keypoints farther than this (and than
+  // three times the frame's median distance) from the solved skeleton and solves again from
+  // the same start, in up to three rounds, while at most half the keypoints go and
+  // min_keypoints remain: a limb triangulated onto someone else (two of four views on the
+  // wrong person) costs that limb's keypoints, not the frame. 0: off.
   double outlier_m = 0.15;
 
   // Throws InputError (source "ik options") naming the field that is out of range.
