@@ -702,12 +702,12 @@ void IkSolver::Impl::SolveWithoutOutliers(int max_iterations, double prior_facto
   // wrong person.
   for (int round = 0; round < kMaxRounds && summary.IsSolutionUsable(); ++round) {
     residual.assign(num_keypoints, 0.0);
-    for (int k = 0; k < num_keypoints; ++k) {
-      if (weights[k] > 0) residual[k] = (KeypointPosition(k) - targets[k]).norm();
-    }
     sorted_residual.clear();
-    for (int k = 0; k < num_keypoints; ++k)
-      if (weights[k] > 0) sorted_residual.push_back(residual[k]);
+    for (int k = 0; k < num_keypoints; ++k) {
+      if (weights[k] <= 0) continue;
+      residual[k] = (KeypointPosition(k) - targets[k]).norm();
+      sorted_residual.push_back(residual[k]);
+    }
     if (sorted_residual.empty()) break;
     const double threshold = std::max(options.outlier_m, 3 * MedianInPlace(&sorted_residual));
     int drop = 0;
