@@ -15,7 +15,7 @@ int64_t NowNs() {
 }  // namespace
 
 WorkerPool::WorkerPool(int threads) {
-  for (int t = 1; t < std::max(1, threads); ++t) workers_.emplace_back([this] { Work(); });
+  for (int t = 1; t < std::max(1, threads); ++t) workers_.emplace_back([this, t] { Work(t); });
 }
 
 WorkerPool::~WorkerPool() {
@@ -27,10 +27,19 @@ WorkerPool::~WorkerPool() {
   for (std::thread& t : workers_) t.join();
 }
 
-void WorkerPool::Take() {
+int WorkerPool::Claim(int lane) {
+  const int lanes = threads();
+  for (int i = lane; i < n_; i += lanes)
+    if (!begun_[i]) return i;
+  for (int i = 0; i < n_; ++i)
+    if (!begun_[i]) return i;
+  return -1;
+}
+
+void WorkerPool::Take(int lane) {
   std::unique_lock<std::mutex> lock(mutex_);
-  while (next_ < n_) {
-    const int i = next_++;
+  for (int i = Claim(lane); i >= 0; i = Claim(lane)) {
+    begun_[i] = 1;
     const std::function<void(int)>* fn = fn_;
     lock.unlock();
     (*fn)(i);
@@ -39,7 +48,7 @@ void WorkerPool::Take() {
   }
 }
 
-void WorkerPool::Work() {
+void WorkerPool::Work(int lane) {
   uint64_t seen = 0, woken = 0;
   for (;;) {
     {
@@ -55,7 +64,7 @@ void WorkerPool::Work() {
     const uint64_t generation = generation_.load(std::memory_order_acquire);
     if (generation == seen) continue;
     seen = generation;
-    Take();
+    Take(lane);
   }
 }
 
@@ -78,12 +87,12 @@ void WorkerPool::Run(int n, const std::function<void(int)>& fn) {
     std::lock_guard<std::mutex> lock(mutex_);
     fn_ = &fn;
     n_ = n;
-    next_ = 0;
+    begun_.assign(n, 0);
     finished_ = 0;
     generation_.fetch_add(1, std::memory_order_release);
   }
   start_.notify_all();
-  Take();
+  Take(0);
   std::unique_lock<std::mutex> lock(mutex_);
   done_.wait(lock, [&] { return finished_ == n_; });
   fn_ = nullptr;

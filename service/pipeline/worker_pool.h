@@ -5,6 +5,10 @@
 // caller that knows work is coming calls Wake() first (the processor does, before the
 // frame's association): the threads then wait for it spinning, for at most kSpinNs, instead
 // of asleep.
+//
+// Index i goes to thread i % threads() first (the caller is thread 0), so a subject is
+// solved on the same core frame after frame and finds its solver's memory in that core's
+// cache; a thread with none of its own left takes whatever no thread has begun.
 #pragma once
 
 #include <atomic>
@@ -35,14 +39,16 @@ class WorkerPool {
   int threads() const { return static_cast<int>(workers_.size()) + 1; }
 
  private:
-  void Work();
-  void Take();  // runs indices until none is left
+  void Work(int lane);
+  void Take(int lane);  // runs indices, lane's own first, until none is left
+  int Claim(int lane);  // an index nobody has begun (under mutex_), or -1
 
   std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable start_, done_;
   const std::function<void(int)>* fn_ = nullptr;
-  int n_ = 0, next_ = 0, finished_ = 0;
+  int n_ = 0, finished_ = 0;
+  std::vector<char> begun_;  // per index of the current Run
   std::atomic<uint64_t> generation_{0};  // one per Run
   uint64_t wakes_ = 0;                    // one per Wake
   std::atomic<bool> stop_{false};

@@ -53,6 +53,34 @@ TEST(WorkerPool, WakeBeforeRunOrWithoutOneLosesNoWork) {
   EXPECT_EQ(threads.size(), 2u);  // the caller and the worker both took part
 }
 
+// Index i belongs to thread i % threads(): a subject's solver memory stays in one core's cache.
+// The waits make the order certain: index 0 (the caller's) holds the caller until index 1 is
+// done, so only the worker can run 1; index 3 holds the worker until index 2 has begun. A pool
+// that hands indices out in order gives 2 to the worker, free once 1 is done.
+TEST(WorkerPool, EachIndexRunsOnItsOwnThreadRunAfterRun) {
+  WorkerPool pool(2);
+  const std::thread::id caller = std::this_thread::get_id();
+  for (int run = 0; run < 50; ++run) {
+    std::vector<std::thread::id> ran(4);
+    std::atomic<bool> one_done{false}, two_begun{false};
+    auto wait_for = [](const std::atomic<bool>& flag) {
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+      while (!flag && std::chrono::steady_clock::now() < until) std::this_thread::yield();
+    };
+    pool.Run(4, [&](int i) {
+      ran[i] = std::this_thread::get_id();
+      if (i == 0) wait_for(one_done);
+      if (i == 2) two_begun = true;
+      if (i == 3) wait_for(two_begun);
+      if (i == 1) one_done = true;
+    });
+    ASSERT_EQ(ran[0], caller) << "run " << run;
+    ASSERT_EQ(ran[2], caller) << "run " << run;
+    ASSERT_NE(ran[1], caller) << "run " << run;
+    ASSERT_EQ(ran[3], ran[1]) << "run " << run;
+  }
+}
+
 TEST(WorkerPool, OneThreadRunsInTheCallersThreadInOrder) {
   WorkerPool pool(1);
   std::vector<int> order;
