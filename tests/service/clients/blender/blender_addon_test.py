@@ -8,10 +8,15 @@ ports of its own; `mocap record-bvh` records the same stream side by side. Then
        the armature's evaluated joint positions for it);
     3. evaluate_blend.py, in a second Blender, evaluates the saved action at every keyframe and
        imports the BVH with Blender's importer.
+    4. the zip (package.py) installs and enables itself in a Blender of its own;
+    5. a second mocapd with two performers (tracking.max_subjects 3): record.py --subject
+       subject_2 records the second one.
 Checked outside Blender: the hands of the armature (live, and the action at its last keyframe)
 against forward kinematics of the last frame's bytes computed here (docs/protocol.md section 4,
 then Blender's axes); one keyframe per received frame on every curve; the BVH's joints against
-the action's over the frames both saw. Prints the figures, among them the lag of the shown frame.
+the action's over the frames both saw; with two performers, the armature against FK of
+subject_2's pose, and away from subject_1's. Prints the figures, among them the lag of the shown
+frame.
 
     blender_addon_test.py --blender B --mocapd D --mocap M --work-dir DIR
 """
@@ -46,6 +51,22 @@ input:
 filter:
   kind: none
 """
+# Two performers. At speed 1 the clips take 6 s to loop (a loop puts the performer back at the
+# start: someone new, with a new id), longer than Blender's start and the 2 s take.
+PEOPLE_CONFIG = """\
+input:
+  fps: 60
+  synthetic:
+    speed: 1
+    performers:
+      - {clip: "${MOCAP_DATA}/clips/wave_both_hands.bvh", body_scale: 0.9}
+tracking:
+  max_subjects: 3
+  fit_bones: false
+filter:
+  kind: none
+"""
+APART_M = 0.3
 
 def quat_mul(a, b):
     ax, ay, az, aw = a
@@ -91,6 +112,56 @@ def run(command, **kwargs):
     print("$ " + " ".join(command), flush=True)
     return subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           text=True, **kwargs)
+
+
+def check_second_subject(args, work):
+    """5. Two performers: record.py --subject subject_2 follows the second, not the first."""
+    data = "tcp://127.0.0.1:%d" % (args.port + 4)
+    control = "tcp://127.0.0.1:%d" % (args.port + 5)
+    with open(work("people.yaml"), "w") as f:
+        f.write(PEOPLE_CONFIG)
+    for name in ("people.blend", "people.json"):
+        if os.path.exists(work(name)):
+            os.remove(work(name))
+    daemon = subprocess.Popen([args.mocapd, "--config", work("people.yaml"), "--data-endpoint",
+                               data, "--control-endpoint", control, "--log-level", "warn"])
+    try:
+        recorded = run([args.blender, "--background", "--factory-startup", "--python", RECORD,
+                        "--", "--endpoint", data, "--subject", "subject_2", "--seconds", "2",
+                        "--timeout", "30", "--out", work("people.blend"), "--json",
+                        work("people.json")])
+    finally:
+        daemon.send_signal(signal.SIGINT)
+        daemon.wait(timeout=30)
+    print("\n".join(l for l in recorded.stdout.splitlines() if l.startswith("record.py")))
+    if recorded.returncode != 0:
+        print(recorded.stdout)
+        check(False, "two performers: record.py --subject subject_2 exits 0")
+        return
+    with open(work("people.json")) as f:
+        take = json.load(f)
+    last = take["last_frame"]
+    frame = pb.Frame.FromString(base64.b64decode(last["frame_pb"]))
+    skeleton = pb.SkeletonDef.FromString(base64.b64decode(last["skeleton_pb"]))
+    poses = {p.subject: p for p in frame.subjects}
+    check(take["subject"] == "subject_2" and skeleton.subject == "subject_2" and
+          sorted(poses) == ["subject_1", "subject_2"],
+          "two performers: the take is of %s, skeleton of %s, the last frame has %s"
+          % (take["subject"], skeleton.subject, ", ".join(sorted(poses))))
+    if "subject_1" not in poses or "subject_2" not in poses:
+        return
+    # The default skeleton for both (no bone fits), so subject_1's pose goes through it too.
+    live = last["live_positions_m"]
+    own = {n: wire_to_blender(p) for n, p in wire_fk(skeleton, poses["subject_2"]).items()}
+    other = {n: wire_to_blender(p) for n, p in wire_fk(skeleton, poses["subject_1"]).items()}
+    hand_mm = max(distance(live[h], own[h]) for h in HANDS) * 1000
+    moving = [n for n, parent in zip(skeleton.joint_names, skeleton.parents)
+              if parent >= 0 and n in live]  # the root joint stays at the origin
+    apart_m = min(distance(live[n], other[n]) for n in moving)
+    check(hand_mm <= HAND_TOLERANCE_M * 1000 and apart_m > APART_M,
+          "two performers: the armature vs FK of subject_2's frame %d: hands %.4f mm <= %.1f mm; "
+          "every moving joint %.2f m or more from subject_1's (> %.1f m)"
+          % (frame.sequence, hand_mm, HAND_TOLERANCE_M * 1000, apart_m, APART_M))
 
 
 def main():
@@ -231,6 +302,8 @@ def main():
               "out; BVH frame %d = take frame 1): max %.4f mm <= %.1f mm"
               % (len(joints), len(compared), len(take_frames) - len(compared), best + 1,
                  max(compared) * 1000, BVH_TOLERANCE_M * 1000))
+
+    check_second_subject(args, work)
 
     lag = take["lag_periods"]
     print("lag of the shown frame at %.1f fps: p50 %.2f, p99 %.2f, max %.2f frame periods, %d of "
