@@ -51,13 +51,11 @@ input:
 filter:
   kind: none
 """
-# Two performers. At speed 1 the clips take 6 s to loop (a loop puts the performer back at the
-# start: someone new, with a new id), longer than Blender's start and the 2 s take.
+# Two performers, at the rig's 30 fps. The clips take 6 s to loop (a loop puts the performer
+# back at the start: someone new, with a new id), longer than Blender's start and the 2 s take.
 PEOPLE_CONFIG = """\
 input:
-  fps: 60
   synthetic:
-    speed: 1
     performers:
       - {clip: "${MOCAP_DATA}/clips/wave_both_hands.bvh", body_scale: 0.9}
 tracking:
