@@ -21,6 +21,9 @@ constexpr int kMaxPredictedFrames = 3;
 // No keypoint of a person lies farther from the median of its keypoints (a raised hand of a
 // tall performer is about 1.2 m from the hips).
 constexpr double kBodyRadiusM = 1.5;
+// A person hides a place in a view when they stand in front of it, give or take this much
+// (a body's depth, and the noise of two centres).
+constexpr double kOccluderSlackM = 0.3;
 
 // An image box (min x, min y, max x, max y) that holds nothing yet, and one grown to hold a
 // point.
@@ -130,6 +133,8 @@ int PeopleTracker::EmptyViews(const FrameSet& set, const KeypointFrame3D& pose,
   for (const Keypoint3D& k : pose.keypoints)
     if (k.valid()) points_.push_back(k.position_m);
   if (points_.empty()) return 0;
+  const Eigen::Vector3d centre = Centre(pose);
+  const Eigen::Vector3d place = centre.allFinite() ? centre : points_.front();
   pixels_.resize(points_.size());
   int empty = 0;
   for (int c = 0; c < set.num_cameras(); ++c) {
@@ -145,14 +150,25 @@ int PeopleTracker::EmptyViews(const FrameSet& set, const KeypointFrame3D& pose,
     }
     if (2 * inside < points_.size()) continue;  // the camera does not look at it
     const double area = std::max(box[2] - box[0], 1.0) * std::max(box[3] - box[1], 1.0);
+    const Eigen::Vector3d axis = camera.Rotation().row(2).transpose();
+    auto depth = [&](const Eigen::Vector3d& x) { return axis.dot(x) + camera.translation_m.z(); };
+    const double place_depth = depth(place);
     bool covered = false;
-    for (const Eigen::Vector4d& d : boxes_[c]) {
+    for (size_t p = 0; p < boxes_[c].size(); ++p) {
+      const Eigen::Vector4d& d = boxes_[c][p];
       const double w = std::min(box[2], d[2]) - std::max(box[0], d[0]);
       const double h = std::min(box[3], d[3]) - std::max(box[1], d[1]);
-      if (w > 0 && h > 0 && w * h >= 0.5 * area) {
-        covered = true;
-        break;
+      if (!(w > 0 && h > 0 && w * h >= 0.5 * area)) continue;
+      // Someone hides the place only from in front of it. The detection of a track (its
+      // place known) that stands behind it would have been hidden by whoever is there.
+      const int t = taken_[c][p];
+      if (t >= 0 && t < static_cast<int>(tracks_.size())) {
+        const Track& other = tracks_[t];
+        const Eigen::Vector3d at = other.seen ? Centre(other.current) : Predicted(other);
+        if (at.allFinite() && depth(at) > place_depth + kOccluderSlackM) continue;
       }
+      covered = true;
+      break;
     }
     empty += !covered;
   }

@@ -20,8 +20,10 @@
 //     Rays of different people can meet where nobody stands (people in a ring around the
 //     volume's centre meet there): such a phantom is explained by the views it came from, but
 //     the other cameras that look at its place see nobody there. A view is empty for a person
-//     when the person's projection lies in its image and no detection of that view (anyone's:
-//     someone in front of a hidden person covers them) covers half of the projection's box.
+//     when the person's projection lies in its image and no detection of that view covers
+//     half of the projection's box: anyone's (someone in front of a hidden person covers
+//     them), except a track's whose place is more than 0.3 m farther from that camera (it
+//     would stand behind the person, and be the one hidden).
 //     A candidate or track whose empty views are at least `empty_view_share` of the views that
 //     look at it (empty + used) is a phantom and not seen. Subjects too: one confirmed while
 //     others covered its place in the views (a crowd on four cameras) is dropped once they

@@ -32,8 +32,9 @@ class Scene {
     bool flicker = false;        // missing from every view on odd frames
   };
 
-  Scene(std::vector<Walker> walkers, int frames, uint64_t seed = 1)
-      : walkers_(std::move(walkers)), frames_(frames), rng_(seed) {}
+  Scene(std::vector<Walker> walkers, int frames, uint64_t seed = 1,
+        Rig rig = test::TestRing(8, 5.0))
+      : rig_(std::move(rig)), walkers_(std::move(walkers)), frames_(frames), rng_(seed) {}
 
   const Rig& rig() const { return rig_; }
   Eigen::Vector3d Position(int w, int f) const {
@@ -103,7 +104,7 @@ class Scene {
   }
 
  private:
-  Rig rig_ = test::TestRing(8, 5.0);
+  Rig rig_;
   std::vector<Walker> walkers_;
   int frames_;
   std::mt19937 rng_;
@@ -245,6 +246,22 @@ TEST(PeopleTracker, ASubjectThatTurnsOutAPhantomIsDropped) {
     EXPECT_EQ(run.id_of_walker[f].count(0), 1u) << "frame " << f;  // the walker stays
   }
   EXPECT_LT(20 + config.drop_frames, 60);
+}
+
+TEST(PeopleTracker, SomeoneStandingBehindAPlaceDoesNotHideIt) {
+  // Four cameras. Two views show a body at the centre; in the other two a performer covers
+  // the place from behind it (1 m farther from the camera). Whoever stood at the centre would
+  // hide them there, not the other way round: those views see the place empty, and what the
+  // two views made is a phantom. (On four cameras such phantoms stood in the middle of four
+  // performers, made of the views of those hidden behind the front ones.)
+  Scene::Walker phantom{{0, 0, 0}, {0, 0, 0.1}};
+  phantom.only_cameras = {0, 1};
+  Scene scene({{{1.0, 0, 0}, {1.0, 0, 0.1}}, {{0, 0, 1.0}, {0.1, 0, 1.0}}, phantom}, 40,
+              /*seed=*/1, test::TestRing(4, 5.0));
+  const TrackRun run = Track(scene, 40);
+  EXPECT_EQ(run.appeared, 2);
+  for (const auto& ids : run.id_of_walker) EXPECT_EQ(ids.count(2), 0u);
+  ExpectStableIds(run, 2, PeopleTrackerConfig{}.confirm_frames - 1);
 }
 
 TEST(PeopleTracker, SomeoneHiddenBehindOthersInMostViewsIsStillAPerson) {
