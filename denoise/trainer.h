@@ -41,8 +41,16 @@ struct LossConfig {
     double scale = 1.0;  // file units per unit of the offsets
   } fk;
 
-  static LossConfig Deriv(double fps = 30.0) { return {1.0 / 900.0, 1.0 / 810000.0, 1.0 / fps}; }
-  static LossConfig Mse(double fps = 30.0) { return {0.0, 0.0, 1.0 / fps}; }
+  // The derivative weights and the frame period; everything else as above.
+  static LossConfig Weights(double alpha, double beta, double fps) {
+    LossConfig c;
+    c.alpha = alpha;
+    c.beta = beta;
+    c.dt_s = 1.0 / fps;
+    return c;
+  }
+  static LossConfig Deriv(double fps = 30.0) { return Weights(1.0 / 900.0, 1.0 / 810000.0, fps); }
+  static LossConfig Mse(double fps = 30.0) { return Weights(0.0, 0.0, fps); }
 };
 
 // Loss weights that price a rotation error by what it moves (TrainConfig::weight_by_reach):

@@ -158,8 +158,7 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
                 dev_pairs, a.val_split.c_str());
   }
   const double fps = 1.0 / train.frame_time_s();
-  config.loss =
-      a.loss == "mse" ? LossConfig{0.0, 0.0, 1.0 / fps} : LossConfig{a.alpha, a.beta, 1.0 / fps};
+  config.loss = a.loss == "mse" ? LossConfig::Mse(fps) : LossConfig::Weights(a.alpha, a.beta, fps);
   std::printf("data: %zu train files (%lld frames), %zu dev files (%lld frames), %.3g fps\n",
               train.clips().size(), static_cast<long long>(train.total_frames()),
               dev.clips().size(), static_cast<long long>(dev.total_frames()), fps);

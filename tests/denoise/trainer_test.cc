@@ -21,10 +21,10 @@ TEST(DenoiseLoss, MatchesAHandComputedExample) {
   // mean d^2 = (1 + 4 + 16 + 64) / 4 = 21.25
   // d' = (1, 2, 4) / dt, dt = 0.5: (2, 4, 8) -> mean square 84 / 3 = 28
   // d'' = (1, 2) / dt^2 = (4, 8) -> mean square 40
-  const LossConfig loss{0.5, 0.25, 0.5};
+  const LossConfig loss = LossConfig::Weights(0.5, 0.25, 2.0);  // dt = 0.5 s
   EXPECT_NEAR(DenoiseLoss(loss, prediction, target, 1, 4, 1),
               (21.25 + 0.5 * 28.0 + 0.25 * 40.0) / 3.0, 1e-9);
-  EXPECT_NEAR(DenoiseLoss(LossConfig{0, 0, 0.5}, prediction, target, 1, 4, 1), 21.25 / 3.0, 1e-9);
+  EXPECT_NEAR(DenoiseLoss(LossConfig::Mse(2.0), prediction, target, 1, 4, 1), 21.25 / 3.0, 1e-9);
   // The paper's weights make each term commensurate: a constant offset has no derivative
   // error, a ramp error of 1 degree per frame costs alpha * 30^2 = 1 in the first term.
   const LossConfig paper = LossConfig::Deriv(30.0);
@@ -41,7 +41,7 @@ TEST(DenoiseLoss, MatchesAHandComputedExample) {
 TEST(DenoiseLoss, FeatureWeightsScaleEachFeaturesTerms) {
   // 1 window, 3 frames, 2 features: feature 0 errs 1 2 4, feature 1 errs 0 0 0.
   const float prediction[6] = {1, 0, 2, 0, 4, 0}, target[6] = {0, 0, 0, 0, 0, 0};
-  LossConfig loss{0.5, 0.25, 1.0};
+  LossConfig loss = LossConfig::Weights(0.5, 0.25, 1.0);
   const double uniform = DenoiseLoss(loss, prediction, target, 1, 3, 2);
   loss.feature_weights = {3.0f, 1.0f};
   EXPECT_NEAR(DenoiseLoss(loss, prediction, target, 1, 3, 2), 3.0 * uniform, 1e-6);
@@ -89,7 +89,7 @@ TEST(DenoiseLoss, ThePositionTermWeighsAnErrorByWhatItMoves) {
   };
   const std::vector<double> original(frame, frame + skeleton.num_channels());
   const std::vector<float> target = features_of(original);
-  LossConfig loss{0.0, 0.0, 1.0};
+  LossConfig loss = LossConfig::Mse(1.0);
   loss.feature_weights.assign(F, 0.0f);  // the position term alone
   loss.position_weight = 1.0;
   loss.fk = KinematicsOf(skeleton, layout);
