@@ -263,6 +263,8 @@ void ReadFilter(ConfigNode n, FilterConfig* c) {
   n.GetInt("window", &c->window, 1, 256);
   n.GetBool("allow_fps_mismatch", &c->allow_fps_mismatch);
   n.GetBool("anchor_centroid", &c->anchor_centroid);
+  n.GetDouble("noise_gate_low_px", &c->noise_gate_low_px, 0, 1000);
+  n.GetDouble("noise_gate_high_px", &c->noise_gate_high_px, 0, 1000);
   auto optional_double = [&](const char* key, std::optional<double>* value, double min,
                              double max) {
     double v;
@@ -499,6 +501,8 @@ std::string ProcessingConfigYaml(const Config& c) {
   out << YAML::Key << "window" << YAML::Value << c.filter.window;
   out << YAML::Key << "allow_fps_mismatch" << YAML::Value << c.filter.allow_fps_mismatch;
   out << YAML::Key << "anchor_centroid" << YAML::Value << c.filter.anchor_centroid;
+  out << YAML::Key << "noise_gate_low_px" << YAML::Value << c.filter.noise_gate_low_px;
+  out << YAML::Key << "noise_gate_high_px" << YAML::Value << c.filter.noise_gate_high_px;
   auto optional = [&](const char* key, const auto& value) {
     if (value) out << YAML::Key << key << YAML::Value << *value;
   };
@@ -524,6 +528,8 @@ void ApplyProcessingConfig(const std::string& yaml, const std::string& source, C
   // Nor had those before the centroid-anchored root: their filter smoothed the hips' own
   // translation.
   recorded.filter.anchor_centroid = false;
+  // Nor those before the model's noise gate: its output went out whatever the noise.
+  recorded.filter.noise_gate_low_px = recorded.filter.noise_gate_high_px = 0;
   // Nor those before the IK dropped outliers: a solve above max_rms_error_m failed.
   recorded.ik.outlier_m = 0;
   ReadConfig(LoadYaml(yaml, source), source, "", &recorded);
@@ -640,6 +646,11 @@ void CheckConfig(const Config& c) {
   }
   if (c.filter.kind == "model" && c.filter.model.empty())
     fail("filter.model", "required with filter.kind: model");
+  if (c.filter.noise_gate_high_px < c.filter.noise_gate_low_px ||
+      (c.filter.noise_gate_high_px == c.filter.noise_gate_low_px && c.filter.noise_gate_low_px > 0))
+    fail("filter.noise_gate_high_px",
+         "must be above filter.noise_gate_low_px (" +
+             std::to_string(c.filter.noise_gate_low_px) + "), or both 0 (no gate)");
   if (c.publish.data_endpoint == c.publish.control_endpoint &&
       c.publish.data_endpoint.find('*') == std::string::npos)
     fail("publish.control_endpoint", "must differ from publish.data_endpoint");

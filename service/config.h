@@ -166,6 +166,12 @@ struct FilterConfig {
   // The root filter smooths the body's centroid and the root is placed to keep the filtered
   // pose on it (StreamingConfig::anchor_centroid); false: it smooths the hips' translation.
   bool anchor_centroid = true;
+  // kind model: the network's output is blended with its input by how noisy the subject's
+  // capture is (the triangulation's mean reprojection error, averaged over the last second):
+  // at or below noise_gate_low_px the input passes unchanged (a clean capture is left alone),
+  // at or above noise_gate_high_px the network's output goes out, in between a linear share.
+  // Both 0: off.
+  double noise_gate_low_px = 2.5, noise_gate_high_px = 5.0;
   // Classical filter parameters; unset: the tuned values shipped with the models (per filter
   // and lookahead in time; those in frames scaled from the tuned rate to the stream's: a
   // Gaussian of 1 frame at 30 fps is one of 4 at 120), else the filters' defaults. Those given

@@ -1,7 +1,11 @@
 #include "service/pipeline/pose_filter.h"
 
 #include <algorithm>
+#include <cmath>
+#include <deque>
 #include <filesystem>
+#include <optional>
+#include <vector>
 
 #include "denoise/evaluation.h"
 #include "denoise/model.h"
@@ -12,8 +16,78 @@
 
 namespace mocap {
 
+// The model's noise gate (FilterConfig::noise_gate_*): each input frame is kept until its
+// filtered frame comes out, with the share of the network's correction it gets from the
+// subject's noise up to it (a running mean of the reprojection error over
+// kNoiseGateSeconds); out = input + share * (network - input), rotations the short way round.
+class NoiseGate {
+ public:
+  static constexpr double kNoiseGateSeconds = 1.0;
+
+  NoiseGate(const FilterConfig& c, const Skeleton& skeleton, double fps)
+      : low_px_(c.noise_gate_low_px),
+        high_px_(c.noise_gate_high_px),
+        rate_(std::min(1.0, 1.0 / (fps * kNoiseGateSeconds))),
+        channels_(skeleton.num_channels()),
+        rotation_(channels_, 0) {
+    for (int i : skeleton.RotationChannelIndices()) rotation_[i] = 1;
+  }
+  bool on() const { return high_px_ > 0; }
+
+  // Input frame `index` (inputs count from 0); noise_px not above 0 (no keypoint was
+  // triangulated, or the input has no cameras) or not finite: not measured.
+  void Keep(int64_t index, const double* channels, bool reset, double noise_px) {
+    if (reset) mean_px_ = -1;
+    if (channels && std::isfinite(noise_px) && noise_px > 0)
+      mean_px_ = mean_px_ < 0 ? noise_px : mean_px_ + rate_ * (noise_px - mean_px_);
+    if (held_.empty()) first_ = index;
+    Held& h = held_.emplace_back();
+    if (!spare_.empty()) {
+      h.channels.swap(spare_.back());
+      spare_.pop_back();
+    }
+    h.valid = channels != nullptr;
+    if (h.valid) h.channels.assign(channels, channels + channels_);
+    // Unmeasured (no reprojection error known): the network's output, as without a gate.
+    h.share = mean_px_ < 0 ? 1.0
+                           : std::clamp((mean_px_ - low_px_) / (high_px_ - low_px_), 0.0, 1.0);
+  }
+
+  // The filtered frame of input `index`, blended with that input.
+  void Apply(int64_t index, bool valid, double* out) {
+    while (!held_.empty() && first_ < index) {
+      spare_.push_back(std::move(held_.front().channels));
+      held_.pop_front();
+      ++first_;
+    }
+    if (held_.empty() || first_ != index || !valid || !held_.front().valid) return;
+    const Held& h = held_.front();
+    for (int i = 0; i < channels_; ++i) {
+      const double d = rotation_[i] ? std::remainder(out[i] - h.channels[i], 360.0)
+                                    : out[i] - h.channels[i];
+      out[i] = h.channels[i] + h.share * d;
+    }
+  }
+
+ private:
+  struct Held {
+    std::vector<double> channels;
+    bool valid = false;
+    double share = 1.0;
+  };
+  double low_px_, high_px_, rate_;
+  int channels_;
+  std::vector<uint8_t> rotation_;
+  double mean_px_ = -1;  // running mean of the reprojection error; < 0: none yet
+  int64_t first_ = 0;    // input index of held_.front()
+  std::deque<Held> held_;
+  std::vector<std::vector<double>> spare_;  // buffers of frames gone out, for the next ones
+};
+
 struct PoseFilter::Impl {
   StreamingDenoiser denoiser;
+  std::optional<NoiseGate> gate;  // kind model with the gate on
+  int64_t inputs = 0;
   explicit Impl(StreamingDenoiser d) : denoiser(std::move(d)) {}
 };
 
@@ -115,6 +189,10 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
   impl_ = std::make_unique<Impl>(InField(c.kind == "model" ? "filter.model" : "filter", [&] {
     return StreamingDenoiser(skeleton, config, model);
   }));
+  if (c.kind == "model") {
+    NoiseGate gate(c, skeleton, fps);
+    if (gate.on()) impl_->gate.emplace(std::move(gate));
+  }
 }
 
 PoseFilter::~PoseFilter() = default;
@@ -125,7 +203,9 @@ int PoseFilter::stride() const { return impl_->denoiser.stride(); }
 int PoseFilter::waiting() const { return impl_->denoiser.waiting(0); }
 
 bool PoseFilter::Push(const double* channels, bool valid, bool reset, double* out, bool* out_valid,
-                      int64_t* out_index) {
+                      int64_t* out_index, double noise_px) {
+  if (impl_->gate) impl_->gate->Keep(impl_->inputs, valid ? channels : nullptr, reset, noise_px);
+  ++impl_->inputs;
   StreamInput input;
   input.kind = valid ? StreamInputKind::kFrame : StreamInputKind::kInvalid;
   input.channels = valid ? channels : nullptr;
@@ -135,6 +215,7 @@ bool PoseFilter::Push(const double* channels, bool valid, bool reset, double* ou
   impl_->denoiser.Push(Span<const StreamInput>(&input, 1), Span<StreamOutput>(&output, 1));
   *out_valid = output.valid;
   *out_index = output.frame;
+  if (output.ready && impl_->gate) impl_->gate->Apply(output.frame, output.valid, out);
   return output.ready;
 }
 
@@ -150,6 +231,7 @@ bool PoseFilter::Flush(double* out, bool* out_valid, int64_t* out_index) {
     if (output.ready) {
       *out_valid = output.valid;
       *out_index = output.frame;
+      if (impl_->gate) impl_->gate->Apply(output.frame, output.valid, out);
       return true;
     }
   }

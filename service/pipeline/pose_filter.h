@@ -1,7 +1,8 @@
 // The temporal filter stage: denoise/StreamingDenoiser behind the small interface the
 // processing thread needs, running either the denoising network (kind: model) or a classical
 // filter (one_euro, butterworth, savgol, gaussian, none) on the joint rotations, with a
-// classical filter on the root channels (none: nothing is filtered at all). Frame t goes in, frame t - lookahead comes out once
+// classical filter on the root channels (none: nothing is filtered at all). A model's output is
+// blended with its input by how noisy the capture is (FilterConfig::noise_gate_*). Frame t goes in, frame t - lookahead comes out once
 // it is ready. Channel values in the skeleton's BVH channel order (rotations in degrees,
 // continuous from frame to frame as the IK writes them).
 #pragma once
@@ -29,9 +30,11 @@ class PoseFilter {
   // Pushes the next frame (`valid` false when the IK had no solution; `reset` when tracking
   // starts over, so nothing from before is blended in). Returns true when a frame is ready:
   // `out` (num_channels values) and *out_valid are written and *out_index says which input it
-  // was (inputs count from 0; frames a reset discarded are never emitted).
+  // was (inputs count from 0; frames a reset discarded are never emitted). `noise_px`: the
+  // frame's mean reprojection error, for a model's noise gate (FilterConfig::noise_gate_*);
+  // not above 0: not measured (the network's output goes out, as without a gate).
   bool Push(const double* channels, bool valid, bool reset, double* out, bool* out_valid,
-            int64_t* out_index);
+            int64_t* out_index, double noise_px = -1);
   // After the input ended (or before a reset): one of the frames still held back per call,
   // however short their segment; false when none is.
   bool Flush(double* out, bool* out_valid, int64_t* out_index);

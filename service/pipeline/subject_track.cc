@@ -94,7 +94,8 @@ void SubjectTrack::Push(const double* channels, bool reset, const PoseSink& sink
   ++inputs_;
   const int64_t start = MonotonicNs();
   const bool ready = filter_->Push(channels, tracking != pb::TRACKING_LOST, reset,
-                                   filtered_.data(), &valid, &index);
+                                   filtered_.data(), &valid, &index,
+                                   NextMeta().reprojection_error_px);
   const int64_t filter_ns = MonotonicNs() - start;
   if (ready) Emit(filtered_.data(), valid, index, filter_ns, sink);
   // The filter holds the newest `waiting` frames; older metadata belongs to frames a reset

@@ -306,6 +306,35 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   ApplyProcessingConfig(no_outlier_yaml, "old.mcs", &dropping);
   EXPECT_EQ(dropping.ik.outlier_m, 0.0);
   EXPECT_THROW(ParseConfig("ik:\n  outlier_m: -1\n", "test.yaml", ""), InputError);
+  // And the model's noise gate: recorded, off where not recorded (the output went out whatever
+  // the noise).
+  EXPECT_EQ(DefaultConfig().filter.noise_gate_low_px, 2.5);
+  EXPECT_EQ(DefaultConfig().filter.noise_gate_high_px, 5.0);
+  recording.filter.noise_gate_low_px = 1.5;
+  Config gated = DefaultConfig();
+  ApplyProcessingConfig(ProcessingConfigYaml(recording), "session.mcs", &gated);
+  EXPECT_EQ(gated.filter.noise_gate_low_px, 1.5);
+  EXPECT_EQ(gated.filter.noise_gate_high_px, 5.0);
+  std::string ungated_yaml = ProcessingConfigYaml(recording);
+  for (const char* line : {"  noise_gate_low_px: 1.5\n", "  noise_gate_high_px: 5\n"}) {
+    const size_t gate_key = ungated_yaml.find(line);
+    ASSERT_NE(gate_key, std::string::npos) << line << ungated_yaml;
+    ungated_yaml.erase(gate_key, std::string(line).size());
+  }
+  ApplyProcessingConfig(ungated_yaml, "old.mcs", &gated);
+  EXPECT_EQ(gated.filter.noise_gate_low_px, 0.0);
+  EXPECT_EQ(gated.filter.noise_gate_high_px, 0.0);
+}
+
+TEST(Config, TheNoiseGateNeedsItsHighAboveItsLow) {
+  for (const char* yaml : {"filter:\n  noise_gate_low_px: 5\n  noise_gate_high_px: 2\n",
+                           "filter:\n  noise_gate_low_px: 3\n  noise_gate_high_px: 3\n"}) {
+    const std::string e = ErrorOf(yaml);
+    EXPECT_NE(e.find("filter.noise_gate_high_px"), std::string::npos) << e;
+  }
+  const Config off = ParseConfig("filter:\n  noise_gate_low_px: 0\n  noise_gate_high_px: 0\n",
+                                 "test.yaml", "");
+  EXPECT_EQ(off.filter.noise_gate_high_px, 0.0);
 }
 
 TEST(Config, TrackingSeveralPeopleIsReadCheckedAndRecordedForReplay) {

@@ -257,6 +257,63 @@ TEST(PoseFilter, TheShippedFiltersInFramesSpanTheSameTimeAtEveryRate) {
   EXPECT_NEAR(StepResponseWidthS(given, 120) / StepResponseWidthS(given, 30), 0.25, 0.08);
 }
 
+// Every frame of the clip with 3 degrees of noise on its rotations through a model filter
+// (lookahead 4), each pushed with the reprojection error `noise_px`: the output per input index.
+std::vector<std::vector<double>> GatedModel(const Bvh& bvh, const std::vector<double>& noisy,
+                                            double low_px, double high_px, double noise_px) {
+  FilterConfig config;
+  config.kind = "model";
+  config.model = std::string(MOCAP_SOURCE_DIR) + "/models/default.pt";
+  config.lookahead = 4;
+  config.noise_gate_low_px = low_px;
+  config.noise_gate_high_px = high_px;
+  PoseFilter filter(config, bvh.skeleton, 30);
+  const int n = bvh.skeleton.num_channels(), frames = bvh.motion.num_frames;
+  std::vector<std::vector<double>> out(frames);
+  std::vector<double> frame(n);
+  bool valid;
+  int64_t index;
+  for (int f = 0; f < frames; ++f) {
+    if (filter.Push(noisy.data() + static_cast<size_t>(f) * n, true, false, frame.data(), &valid,
+                    &index, noise_px))
+      out[index] = frame;
+  }
+  while (filter.Flush(frame.data(), &valid, &index)) out[index] = frame;
+  return out;
+}
+
+TEST(PoseFilter, TheModelsNoiseGateLeavesACleanCaptureAloneAndANoisyOneToTheNetwork) {
+  const Bvh bvh = Clip();
+  const int n = bvh.skeleton.num_channels(), frames = bvh.motion.num_frames;
+  std::vector<double> noisy(bvh.motion.values.begin(), bvh.motion.values.end());
+  std::mt19937 rng(3);
+  std::normal_distribution<double> degrees(0.0, 3.0);
+  for (int f = 0; f < frames; ++f)
+    for (int i : bvh.skeleton.RotationChannelIndices())
+      noisy[static_cast<size_t>(f) * n + i] += degrees(rng);
+  const auto network = GatedModel(bvh, noisy, 0, 0, 1.0);  // no gate
+  const auto clean = GatedModel(bvh, noisy, 2.5, 5.0, 1.0);
+  const auto noisy_capture = GatedModel(bvh, noisy, 2.5, 5.0, 8.0);
+  const auto unmeasured = GatedModel(bvh, noisy, 2.5, 5.0, -1.0);
+  const auto half = GatedModel(bvh, noisy, 2.5, 5.0, 3.75);
+  double moved = 0;
+  for (int f = 0; f < frames; ++f) {
+    ASSERT_EQ(static_cast<int>(network[f].size()), n) << "frame " << f;
+    for (int i = 0; i < n; ++i) {
+      const double input = noisy[static_cast<size_t>(f) * n + i];
+      moved = std::max(moved, std::abs(network[f][i] - input));
+      // 1 px, below the gate: the input, untouched; 8 px, above: the network's; no measure:
+      // the network's; 3.75 px, half way: half of the network's correction.
+      EXPECT_NEAR(clean[f][i], input, 1e-9) << "frame " << f << ", channel " << i;
+      EXPECT_NEAR(noisy_capture[f][i], network[f][i], 1e-9);
+      EXPECT_NEAR(unmeasured[f][i], network[f][i], 1e-9);
+      EXPECT_NEAR(half[f][i], input + 0.5 * std::remainder(network[f][i] - input, 360.0), 1e-6)
+          << "frame " << f << ", channel " << i;
+    }
+  }
+  EXPECT_GT(moved, 1.0);  // the network does correct this input: the gate has work to do
+}
+
 TEST(PoseFilter, BadSettingsNameTheField) {
   const Bvh bvh = Clip();
   FilterConfig config;
