@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <limits>
+#include <sstream>
 
 #include "ik/bvh.h"
 #include "ik/input_error.h"
@@ -646,11 +647,13 @@ void CheckConfig(const Config& c) {
   }
   if (c.filter.kind == "model" && c.filter.model.empty())
     fail("filter.model", "required with filter.kind: model");
-  if (c.filter.noise_gate_high_px < c.filter.noise_gate_low_px ||
-      (c.filter.noise_gate_high_px == c.filter.noise_gate_low_px && c.filter.noise_gate_low_px > 0))
-    fail("filter.noise_gate_high_px",
-         "must be above filter.noise_gate_low_px (" +
-             std::to_string(c.filter.noise_gate_low_px) + "), or both 0 (no gate)");
+  const double gate_low = c.filter.noise_gate_low_px, gate_high = c.filter.noise_gate_high_px;
+  if (gate_high < gate_low || (gate_high == gate_low && gate_low > 0)) {
+    std::ostringstream low;
+    low << gate_low;
+    fail("filter.noise_gate_high_px", "must be above filter.noise_gate_low_px (" + low.str() +
+                                          " px), or both 0 (no gate)");
+  }
   if (c.publish.data_endpoint == c.publish.control_endpoint &&
       c.publish.data_endpoint.find('*') == std::string::npos)
     fail("publish.control_endpoint", "must differ from publish.data_endpoint");

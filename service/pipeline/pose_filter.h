@@ -2,9 +2,9 @@
 // processing thread needs, running either the denoising network (kind: model) or a classical
 // filter (one_euro, butterworth, savgol, gaussian, none) on the joint rotations, with a
 // classical filter on the root channels (none: nothing is filtered at all). A model's output is
-// blended with its input by how noisy the capture is (FilterConfig::noise_gate_*). Frame t goes in, frame t - lookahead comes out once
-// it is ready. Channel values in the skeleton's BVH channel order (rotations in degrees,
-// continuous from frame to frame as the IK writes them).
+// blended with its input by how noisy the capture is (FilterConfig::noise_gate_*). Frame t goes
+// in, frame t - lookahead comes out once it is ready. Channel values in the skeleton's BVH
+// channel order (rotations in degrees, continuous from frame to frame as the IK writes them).
 #pragma once
 
 #include <cstdint>

@@ -331,7 +331,10 @@ TEST(Config, TheNoiseGateNeedsItsHighAboveItsLow) {
                            "filter:\n  noise_gate_low_px: 3\n  noise_gate_high_px: 3\n"}) {
     const std::string e = ErrorOf(yaml);
     EXPECT_NE(e.find("filter.noise_gate_high_px"), std::string::npos) << e;
+    EXPECT_NE(e.find(" px), or both 0"), std::string::npos) << e;
   }
+  const std::string e = ErrorOf("filter:\n  noise_gate_low_px: 2.5\n  noise_gate_high_px: 1\n");
+  EXPECT_NE(e.find("(2.5 px)"), std::string::npos) << e;
   const Config off = ParseConfig("filter:\n  noise_gate_low_px: 0\n  noise_gate_high_px: 0\n",
                                  "test.yaml", "");
   EXPECT_EQ(off.filter.noise_gate_high_px, 0.0);
