@@ -34,13 +34,12 @@ class NoiseGate {
   }
   bool on() const { return high_px_ > 0; }
 
-  // Input frame `index` (inputs count from 0); noise_px not above 0 (no keypoint was
+  // The next input frame (null channels: invalid); noise_px not above 0 (no keypoint was
   // triangulated, or the input has no cameras) or not finite: not measured.
-  void Keep(int64_t index, const double* channels, bool reset, double noise_px) {
+  void Keep(const double* channels, bool reset, double noise_px) {
     if (reset) mean_px_ = -1;
     if (channels && std::isfinite(noise_px) && noise_px > 0)
       mean_px_ = mean_px_ < 0 ? noise_px : mean_px_ + rate_ * (noise_px - mean_px_);
-    if (held_.empty()) first_ = index;
     Held& h = held_.emplace_back();
     if (!spare_.empty()) {
       h.channels.swap(spare_.back());
@@ -51,16 +50,19 @@ class NoiseGate {
     // Unmeasured (no reprojection error known): the network's output, as without a gate.
     h.share = mean_px_ < 0 ? 1.0
                            : std::clamp((mean_px_ - low_px_) / (high_px_ - low_px_), 0.0, 1.0);
+    ++inputs_;
   }
 
-  // The filtered frame of input `index`, blended with that input.
+  // The filtered frame of input `index` (inputs count from 0), blended with that input.
   void Apply(int64_t index, bool valid, double* out) {
-    while (!held_.empty() && first_ < index) {
+    // held_ holds the newest inputs; the oldest ones before `index` are gone for good.
+    while (!held_.empty() && inputs_ - static_cast<int64_t>(held_.size()) < index) {
       spare_.push_back(std::move(held_.front().channels));
       held_.pop_front();
-      ++first_;
     }
-    if (held_.empty() || first_ != index || !valid || !held_.front().valid) return;
+    if (held_.empty() || inputs_ - static_cast<int64_t>(held_.size()) != index || !valid ||
+        !held_.front().valid)
+      return;
     const Held& h = held_.front();
     for (int i = 0; i < channels_; ++i) {
       const double d = rotation_[i] ? std::remainder(out[i] - h.channels[i], 360.0)
@@ -79,15 +81,14 @@ class NoiseGate {
   int channels_;
   std::vector<uint8_t> rotation_;
   double mean_px_ = -1;  // running mean of the reprojection error; < 0: none yet
-  int64_t first_ = 0;    // input index of held_.front()
-  std::deque<Held> held_;
+  int64_t inputs_ = 0;   // frames kept so far
+  std::deque<Held> held_;  // the newest inputs, oldest first
   std::vector<std::vector<double>> spare_;  // buffers of frames gone out, for the next ones
 };
 
 struct PoseFilter::Impl {
   StreamingDenoiser denoiser;
   std::optional<NoiseGate> gate;  // kind model with the gate on
-  int64_t inputs = 0;
   explicit Impl(StreamingDenoiser d) : denoiser(std::move(d)) {}
 };
 
@@ -204,8 +205,7 @@ int PoseFilter::waiting() const { return impl_->denoiser.waiting(0); }
 
 bool PoseFilter::Push(const double* channels, bool valid, bool reset, double* out, bool* out_valid,
                       int64_t* out_index, double noise_px) {
-  if (impl_->gate) impl_->gate->Keep(impl_->inputs, valid ? channels : nullptr, reset, noise_px);
-  ++impl_->inputs;
+  if (impl_->gate) impl_->gate->Keep(valid ? channels : nullptr, reset, noise_px);
   StreamInput input;
   input.kind = valid ? StreamInputKind::kFrame : StreamInputKind::kInvalid;
   input.channels = valid ? channels : nullptr;
