@@ -1,6 +1,7 @@
 // mocap process: a take recorded by real detectors (OpenPose JSON folders + a calibration),
 // offline, through the daemon's stages: triangulation, bone lengths fitted to the performer,
-// IK, an optional temporal filter (none by default); out as BVH and per-frame keypoints.
+// IK, a temporal filter (Butterworth by default; a model's correction gated by the take's
+// reprojection error, as in the daemon); out as BVH and per-frame keypoints.
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -59,6 +60,9 @@ struct ProcessArgs {
   double twist_prior = 1e-3;
   int lookahead = 8;
   int max_people = 1;  // > 1: association and tracking (capture/people_tracker.h), a BVH each
+  // The model's noise gate (FilterConfig::noise_gate_*): low and high end, px.
+  std::vector<double> noise_gate_px = {FilterConfig{}.noise_gate_low_px,
+                                       FilterConfig{}.noise_gate_high_px};
   std::string out_bvh, out_points;
 };
 
@@ -162,6 +166,9 @@ struct Take {
   int num_frames = 0;
   std::vector<std::vector<Eigen::Vector3d>> triangulated;  // per frame, per keypoint
   std::vector<std::vector<double>> weights;
+  // Per frame: the mean reprojection error of its keypoints (px), 0 where none; what the
+  // model's noise gate reads, as in the daemon.
+  std::vector<double> reprojection_px;
 };
 
 // Every frame number from the folders' first to their last through `per_frame`, with the
@@ -197,15 +204,22 @@ Take EmptyTake(int64_t first, int64_t last, int num_keypoints) {
   take.triangulated.assign(take.num_frames,
                            std::vector<Eigen::Vector3d>(num_keypoints, Eigen::Vector3d::Constant(kNaN)));
   take.weights.assign(take.num_frames, std::vector<double>(num_keypoints, 0.0));
+  take.reprojection_px.assign(take.num_frames, 0.0);
   return take;
 }
 
 void StoreFrame(const KeypointFrame3D& points3d, int f, Take* take) {
+  double reprojection_sum = 0;
+  int valid = 0;
   for (size_t k = 0; k < points3d.keypoints.size(); ++k) {
-    if (!points3d.keypoints[k].valid()) continue;
-    take->triangulated[f][k] = points3d.keypoints[k].position_m;
-    take->weights[f][k] = points3d.keypoints[k].confidence;
+    const Keypoint3D& p = points3d.keypoints[k];
+    if (!p.valid()) continue;
+    take->triangulated[f][k] = p.position_m;
+    take->weights[f][k] = p.confidence;
+    reprojection_sum += p.reprojection_error_px;
+    ++valid;
   }
+  take->reprojection_px[f] = valid ? reprojection_sum / valid : 0.0;
 }
 
 // One performer: the triangulator's choice of person per frame. Several (max_people > 1): the
@@ -385,11 +399,14 @@ struct FilteredTake {
   std::vector<uint8_t> ok;
 };
 
-FilteredTake FilterTake(const ProcessArgs& a, const SolvedTake& solved, int num_frames) {
+FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake& solved) {
+  const int num_frames = take.num_frames;
   FilterConfig filter;
   filter.kind = a.filter;
   filter.model = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
   filter.lookahead = a.lookahead;
+  filter.noise_gate_low_px = a.noise_gate_px[0];
+  filter.noise_gate_high_px = a.noise_gate_px[1];
   FilteredTake out;
   out.kind = filter.kind;
   const int num_channels = solved.skeleton.num_channels();
@@ -405,7 +422,7 @@ FilteredTake FilterTake(const ProcessArgs& a, const SolvedTake& solved, int num_
   }
   PoseFilter pose_filter(filter, solved.skeleton, a.fps);
   out.stride = pose_filter.stride();
-  auto take = [&](int64_t f, bool valid) {
+  auto emit = [&](int64_t f, bool valid) {
     std::copy(frame.begin(), frame.end(), out.channels.begin() + static_cast<size_t>(f) * num_channels);
     out.ok[f] = valid;
   };
@@ -413,10 +430,11 @@ FilteredTake FilterTake(const ProcessArgs& a, const SolvedTake& solved, int num_
   int64_t index;
   for (int f = 0; f < num_frames; ++f) {
     if (pose_filter.Push(solved.channels.data() + static_cast<size_t>(f) * num_channels,
-                         solved.ok[f], /*reset=*/false, frame.data(), &valid, &index))
-      take(index, valid);
+                         solved.ok[f], /*reset=*/false, frame.data(), &valid, &index,
+                         take.reprojection_px[f]))
+      emit(index, valid);
   }
-  while (pose_filter.Flush(frame.data(), &valid, &index)) take(index, valid);
+  while (pose_filter.Flush(frame.data(), &valid, &index)) emit(index, valid);
   return out;
 }
 
@@ -522,7 +540,7 @@ void RunProcess(const ProcessArgs& a) {
     p.take = &take;
     p.points = ToYUp(up, *in.layout, take);
     p.solved = SolveTake(a, in, p.points, take.num_frames);  // bone lengths of this performer
-    p.filtered = FilterTake(a, p.solved, take.num_frames);
+    p.filtered = FilterTake(a, take, p.solved);
     // The BVH (Y up, the skeleton's units).
     Motion motion;
     motion.frame_time_s = 1.0 / a.fps;
@@ -548,16 +566,26 @@ void RunProcess(const ProcessArgs& a) {
       tracked += std::any_of(w.begin(), w.end(), [](double x) { return x > 0; });
     const std::string who =
         take.subject.empty() ? "" : take.subject + " (tracked on " + std::to_string(tracked) + " frames): ";
+    double reprojection_sum = 0;
+    int measured = 0;
+    for (double px : take.reprojection_px)
+      if (px > 0) reprojection_sum += px, ++measured;
+    const std::string gate =
+        a.filter == "model" && a.noise_gate_px[1] > 0
+            ? ", noise gate " + FormatFps(a.noise_gate_px[0]) + ".." + FormatFps(a.noise_gate_px[1]) + " px"
+            : "";
     std::printf(
-        "process: %s%d frames (%lld..%lld) of %d cameras at %g fps; world up %s; bone scales "
+        "process: %s%d frames (%lld..%lld) of %d cameras at %g fps; reprojection error %.2f px "
+        "(mean); world up %s; bone scales "
         "%.2f..%.2f (fit RMS %.1f mm over %d frames); IK failed on %d frames, partial fits on %d "
-        "(%d solved backward from the first full solve); filter %s, lookahead %d%s; fitted "
+        "(%d solved backward from the first full solve); filter %s, lookahead %d%s%s; fitted "
         "keypoints on %d frames\n",
         who.c_str(), take.num_frames, static_cast<long long>(take.first),
-        static_cast<long long>(take.last), in.rig.size(), a.fps, AxisName(up), scale_min,
+        static_cast<long long>(take.last), in.rig.size(), a.fps,
+        measured ? reprojection_sum / measured : 0.0, AxisName(up), scale_min,
         scale_max, 1000 * p.solved.scales.rms_error_m, p.solved.scales.frames_used,
         p.solved.failures, p.solved.partial, p.solved.backward, p.filtered.kind.c_str(),
-        a.lookahead, streams.c_str(), fitted_frames[t]);
+        a.lookahead, streams.c_str(), gate.c_str(), fitted_frames[t]);
   }
   std::string files;
   for (size_t i = 0; i < written.size(); ++i) files += (i ? ", " : "") + written[i];
@@ -598,6 +626,14 @@ void AddProcessCommands(CLI::App& app) {
                    "gaussian (all tuned on the chain's output), none (the fit alone)")
       ->capture_default_str();
   process->add_option("--model", args->model, "denoiser model (default: the bundled one)");
+  process
+      ->add_option("--noise-gate", args->noise_gate_px,
+                   "--filter model: LOW,HIGH px of mean reprojection error (over the last second): "
+                   "at or below LOW a frame keeps the fit (a clean capture is left alone), at or "
+                   "above HIGH it takes the model's output, between them a share; 0,0: no gate")
+      ->expected(2)
+      ->delimiter(',')
+      ->capture_default_str();
   process->add_option("--skeleton", args->skeleton,
                       "BVH skeleton to fit (default: the bundled one; its first frame is the rest pose)");
   process->add_option("--map", args->map,
@@ -623,6 +659,9 @@ void AddProcessCommands(CLI::App& app) {
     if (args->filter != "model" && !ParseFilterKind(args->filter))
       throw InputError("--filter", "unknown filter '" + args->filter + "'");
     if (args->fps <= 0) throw InputError("--fps", "must be positive");
+    const double low = args->noise_gate_px[0], high = args->noise_gate_px[1];
+    if (!(low >= 0) || high < low || (high == low && low > 0))
+      throw InputError("--noise-gate", "LOW,HIGH must be 0 <= LOW < HIGH, or 0,0 (no gate)");
     RunProcess(*args);
   });
 }

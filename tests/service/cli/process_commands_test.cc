@@ -311,7 +311,8 @@ TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
   };
   run = process(dir + "/m60.pt", "60");
   ASSERT_EQ(run.status, 0) << run.output;
-  EXPECT_NE(run.output.find("filter model, lookahead 8;"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("filter model, lookahead 8, noise gate 2.5..5 px;"), std::string::npos)
+      << run.output;
   EXPECT_EQ(run.output.find("samples"), std::string::npos) << run.output;
   EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
 
@@ -327,6 +328,52 @@ TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
   EXPECT_NE(run.output.find("runs at 60 fps or a whole multiple of it, not 90 fps"),
             std::string::npos)
       << run.output;
+}
+
+// The model's correction is gated by the take's reprojection error, as in the daemon: a clean
+// take (0.5 px of detector noise) comes out as the fit itself; with the gate off (0,0) the
+// network moves it. A gate whose high end is not above its low end is refused.
+TEST(MocapProcess, ModelFilterLeavesACleanTakeAsItsFitUnlessTheGateIsOff) {
+  const std::string dir = test::TempDir("process_gate");
+  const std::string mocap = MOCAP_EXECUTABLE;
+  test::CommandResult run = test::RunCommand(mocap + " synth --frames 60 --seed 3 --detector white "
+                                             "--noise-px 0.5 --json-out " + dir + "/take");
+  ASSERT_EQ(run.status, 0) << run.output;
+  auto process = [&](const std::string& name, const std::string& options) {
+    return test::RunCommand(mocap + " process --calib " + dir +
+                            "/take/calibration/Calib.toml --openpose " + dir + "/take/pose --out-bvh " +
+                            dir + "/" + name + ".bvh --out-points " + dir + "/" + name + ".json " +
+                            options);
+  };
+  run = process("fit", "--filter none");
+  ASSERT_EQ(run.status, 0) << run.output;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(run.output, m, std::regex(R"(reprojection error ([0-9.]+) px)")))
+      << run.output;
+  EXPECT_GT(std::stod(m[1]), 0.0) << run.output;
+  EXPECT_LT(std::stod(m[1]), 2.5) << "the take is below the gate's low end: " << run.output;
+  run = process("gated", "--filter model");
+  ASSERT_EQ(run.status, 0) << run.output;
+  run = process("ungated", "--filter model --noise-gate 0,0");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_EQ(run.output.find("noise gate"), std::string::npos) << run.output;
+
+  const Motion fit = ReadBvh(dir + "/fit.bvh").motion;
+  const Motion gated = ReadBvh(dir + "/gated.bvh").motion;
+  const Motion ungated = ReadBvh(dir + "/ungated.bvh").motion;
+  ASSERT_EQ(gated.values.size(), fit.values.size());
+  ASSERT_EQ(ungated.values.size(), fit.values.size());
+  double gated_max = 0, ungated_max = 0;
+  for (size_t i = 0; i < fit.values.size(); ++i) {
+    gated_max = std::max(gated_max, std::abs(gated.values[i] - fit.values[i]));
+    ungated_max = std::max(ungated_max, std::abs(ungated.values[i] - fit.values[i]));
+  }
+  EXPECT_LT(gated_max, 1e-3);    // channels in degrees and centimetres, written to 6 digits
+  EXPECT_GT(ungated_max, 0.5);   // the network's correction of a clean take
+
+  run = process("bad", "--filter model --noise-gate 5,2.5");
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find("--noise-gate"), std::string::npos) << run.output;
 }
 
 // The summed length of a skeleton's bones below the root (the root's offset is its place).
