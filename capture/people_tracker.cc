@@ -197,6 +197,31 @@ void PeopleTracker::DropStrayKeypoints(const KeypointFrame3D* predicted, double 
     if (k.valid() && (k.position_m - median).norm() > kBodyRadiusM) drop(k);
 }
 
+bool PeopleTracker::ExplainedAway(const FrameSet& set, const KeypointFrame3D& pose,
+                                  const std::vector<const KeypointFrame3D*>& others) const {
+  const Eigen::Vector3d place = Centre(pose);
+  int views = 0;
+  for (int c = 0; c < set.num_cameras(); ++c) {
+    const int p = pose.person_per_view[c];
+    if (p < 0) continue;
+    ++views;
+    bool explained = false;
+    for (const KeypointFrame3D* other : others) {
+      // Someone this near is the same person (a duplicate), not someone else; someone with a
+      // detection of their own in this view does not need this one.
+      if (other->person_per_view[c] >= 0 ||
+          (Centre(*other) - place).norm() <= config_.duplicate_radius_m)
+        continue;
+      if (triangulator_->PersonDistanceM(set, c, p, *other, kMinCompared) <= config_.gate_m) {
+        explained = true;
+        break;
+      }
+    }
+    if (!explained) return false;
+  }
+  return views > 0;
+}
+
 bool PeopleTracker::Phantom(int views, int empty_views) const {
   return empty_views > 0 && empty_views >= config_.empty_view_share * (views + empty_views);
 }
@@ -252,6 +277,26 @@ void PeopleTracker::AssociateTracks(const FrameSet& set) {
     if (Phantom(views, EmptyViews(set, track.current, person))) continue;
     track.seen = true;
     track.views = views;
+  }
+  // A track every one of whose detections is someone else's seen person is where their rays
+  // meet: not seen. (Decided for all before any is dropped, so two cannot drop each other's
+  // reason.)
+  explained_.assign(T, 0);
+  for (int t = 0; t < T; ++t) {
+    if (!tracks_[t].seen) continue;
+    others_.clear();
+    for (int o = 0; o < T; ++o)
+      if (o != t && tracks_[o].seen) others_.push_back(&tracks_[o].current);
+    explained_[t] = ExplainedAway(set, tracks_[t].current, others_);
+  }
+  for (int t = 0; t < T; ++t) {
+    if (!explained_[t]) continue;
+    Track& track = tracks_[t];
+    track.seen = false;
+    track.views = 0;
+    ++stats_.explained_away;
+    for (int c = 0; c < cameras; ++c)
+      if (track.current.person_per_view[c] >= 0) taken_[c][track.current.person_per_view[c]] = -2;
   }
 }
 
@@ -353,6 +398,29 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
     track.empty_views = empty_views;
     new_tracks_.push_back(std::move(track));
   }
+  // New people every one of whose detections is someone else's (seen, or new this frame):
+  // where the rays of people hidden behind others meet. Nothing is tracked yet at the start,
+  // so the depth test above cannot tell; once everyone is known, this can.
+  const int N = static_cast<int>(new_tracks_.size());
+  explained_.assign(N, 0);
+  for (int n = 0; n < N; ++n) {
+    others_.clear();
+    for (const Track& t : tracks_)
+      if (t.seen) others_.push_back(&t.current);
+    for (int o = 0; o < N; ++o)
+      if (o != n) others_.push_back(&new_tracks_[o].current);
+    explained_[n] = ExplainedAway(set, new_tracks_[n].current, others_);
+  }
+  size_t kept = 0;
+  for (int n = 0; n < N; ++n) {
+    if (explained_[n]) {
+      ++stats_.explained_away;
+      continue;
+    }
+    if (kept != static_cast<size_t>(n)) new_tracks_[kept] = std::move(new_tracks_[n]);
+    ++kept;
+  }
+  new_tracks_.resize(kept);
 }
 
 void PeopleTracker::UpdateTracks() {

@@ -28,6 +28,12 @@
 //     look at it (empty + used) is a phantom and not seen. Subjects too: one confirmed while
 //     others covered its place in the views (a crowd on four cameras) is dropped once they
 //     do not.
+//     A person every one of whose detections lies within `gate_m` of someone else seen this
+//     frame (farther than duplicate_radius_m, with no detection of their own in that view) is
+//     made of others' detections: where the rays of people hidden behind others meet (four
+//     performers in a square on four cameras meet at its centre, and every view that looks
+//     there is covered from in front). Tracks are tested once all are associated, new people
+//     once all are proposed; neither is seen.
 //  4. A candidate near a live track is that track's: within `duplicate_radius_m` of a track
 //     seen this frame it is a second copy (dropped); near where a track not seen this frame
 //     would be (duplicate_radius_m + its speed times the frames unseen, at most
@@ -88,6 +94,7 @@ struct PeopleTrackerStats {
   uint64_t subjects_lost = 0;
   uint64_t over_max_subjects = 0;    // frames x tentative tracks held back by max_subjects
   uint64_t duplicates_dropped = 0;   // candidates that were a live track's own detections
+  uint64_t explained_away = 0;       // people (new or tracked) made only of others' detections
 };
 
 // One subject in the frame just processed.
@@ -143,6 +150,10 @@ class PeopleTracker {
   // The present views, not in `person`, that look at the pose's place and show nobody there.
   int EmptyViews(const FrameSet& set, const KeypointFrame3D& pose, const std::vector<int>& person);
   bool Phantom(int views, int empty_views) const;
+  // Every view of `pose` (its person_per_view) holds a detection within gate_m of one of
+  // `others` (people farther than duplicate_radius_m from it): each is someone else's.
+  bool ExplainedAway(const FrameSet& set, const KeypointFrame3D& pose,
+                     const std::vector<const KeypointFrame3D*>& others) const;
   // Drops the keypoints two views placed where the person cannot be (rays of something else
   // that happen to meet): farther than jump_m from its predicted keypoint, or from the
   // median of its keypoints than a body reaches.
@@ -175,6 +186,8 @@ class PeopleTracker {
   std::vector<Eigen::Vector2d> pixels_;
   std::vector<double> scratch_;
   std::vector<Track> new_tracks_;
+  std::vector<char> explained_;
+  std::vector<const KeypointFrame3D*> others_;
 };
 
 }  // namespace mocap

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <map>
 #include <random>
@@ -30,18 +31,34 @@ class Scene {
     float hidden_by = 0.0f;
     int hidden_until = 1 << 30;  // from this frame on nobody hides it: those views are empty
     bool flicker = false;        // missing from every view on odd frames
+    double heading_rad = 0;      // the pose turned about the vertical by this much
+    bool flat = false;           // no keypoint off the body's midline to the side
+    double scale = 1;            // the pose scaled about the point 2.2 m above its place
   };
 
   Scene(std::vector<Walker> walkers, int frames, uint64_t seed = 1,
-        Rig rig = test::TestRing(8, 5.0))
-      : rig_(std::move(rig)), walkers_(std::move(walkers)), frames_(frames), rng_(seed) {}
+        Rig rig = test::TestRing(8, 5.0), float noise_px = 1.5f)
+      : rig_(std::move(rig)), walkers_(std::move(walkers)), frames_(frames), rng_(seed),
+        noise_px_(noise_px) {}
 
   const Rig& rig() const { return rig_; }
   Eigen::Vector3d Position(int w, int f) const {
     const double a = std::clamp(f / static_cast<double>(frames_ - 1), 0.0, 1.0);
     return walkers_[w].start + a * (walkers_[w].end - walkers_[w].start);
   }
-  std::vector<Eigen::Vector3d> Truth(int w, int f) const { return test::Pose(Position(w, f)); }
+  std::vector<Eigen::Vector3d> Truth(int w, int f) const {
+    const Eigen::Vector3d at = Position(w, f);
+    const Eigen::Matrix3d turn =
+        Eigen::AngleAxisd(walkers_[w].heading_rad, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    std::vector<Eigen::Vector3d> pose = test::Pose(at);
+    for (Eigen::Vector3d& p : pose) {
+      if (walkers_[w].flat) p.x() = at.x();
+      p = at + turn * (p - at);
+      const Eigen::Vector3d pivot = at + Eigen::Vector3d(0, 2.2, 0);
+      p = pivot + walkers_[w].scale * (p - pivot);
+    }
+    return pose;
+  }
   bool Visible(int w, int f, int c) const {
     const Walker& walker = walkers_[w];
     if (f < walker.first || f > walker.last || (walker.flicker && f % 2 == 1)) return false;
@@ -58,7 +75,7 @@ class Scene {
     FrameSet set = all;
     set.frame_number = f;
     who->assign(rig_.size(), {});
-    std::normal_distribution<float> noise(0.0f, 1.5f);
+    std::normal_distribution<float> noise(0.0f, noise_px_);
     std::uniform_real_distribution<float> shift(-400.0f, 400.0f);
     const int K = Halpe26().size();
     for (int c = 0; c < rig_.size(); ++c) {
@@ -108,6 +125,7 @@ class Scene {
   std::vector<Walker> walkers_;
   int frames_;
   std::mt19937 rng_;
+  float noise_px_;
 };
 
 // Runs the tracker over the scene; per frame, the subject id each walker got (0: none), from
@@ -262,6 +280,50 @@ TEST(PeopleTracker, SomeoneStandingBehindAPlaceDoesNotHideIt) {
   EXPECT_EQ(run.appeared, 2);
   for (const auto& ids : run.id_of_walker) EXPECT_EQ(ids.count(2), 0u);
   ExpectStableIds(run, 2, PeopleTrackerConfig{}.confirm_frames - 1);
+}
+
+// Four cameras and four people in a square, each 1.1 m from its centre on a camera's line of
+// sight and facing the centre: every view shows one in front of the centre and one behind it.
+// With bodies flat to the side, every keypoint's ray in each view crosses the vertical line
+// through the centre, at the same height in all four: the four behind make a body there (so
+// do the four in front), cheaper to pair at the start than some real pairs, before anyone is
+// tracked. (On four cameras the detections of people hidden behind others met so, and became
+// a fifth subject.) `centre`: someone really stands at the centre, in front of the one
+// behind in every view; each detection of theirs lies where the one behind would be seen,
+// but that one has a detection of their own there.
+TrackRun SquareAroundTheCentre(bool centre, PeopleTrackerConfig config = {}) {
+  const Rig rig = test::TestRing(4, 5.0);
+  std::vector<Scene::Walker> people;
+  for (const Camera& camera : rig.cameras) {
+    const Eigen::Vector3d at = -(camera.Rotation().transpose() * camera.translation_m);
+    const Eigen::Vector3d away = -Eigen::Vector3d(at.x(), 0, at.z()).normalized() * 1.1;
+    people.emplace_back(away, away);
+    people.back().heading_rad = std::atan2(away.x(), away.z());
+    people.back().flat = true;
+  }
+  if (centre) {
+    // Smaller (5 / 6.1, about the cameras' height) and flat: in each view it lines up with the
+    // one behind, whose detection lies within the gate of it.
+    people.emplace_back(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 0, 0));
+    people.back().flat = true;
+    people.back().scale = 5.0 / 6.1;
+  }
+  Scene scene(people, 40, /*seed=*/1, rig);
+  return Track(scene, 40, config);
+}
+
+TEST(PeopleTracker, APlaceWhoseEveryDetectionIsSomeoneElsesIsNobody) {
+  const TrackRun run = SquareAroundTheCentre(/*centre=*/false);
+  EXPECT_EQ(run.appeared, 4);
+  ExpectStableIds(run, 4, PeopleTrackerConfig{}.confirm_frames - 1);
+  EXPECT_GT(run.stats.explained_away, 0u);
+  // Someone at the centre: each of their detections lines up with the one behind, who has
+  // their own: a person.
+  PeopleTrackerConfig config;
+  config.max_subjects = 5;
+  const TrackRun five = SquareAroundTheCentre(/*centre=*/true, config);
+  EXPECT_EQ(five.appeared, 5);
+  ExpectStableIds(five, 5, PeopleTrackerConfig{}.confirm_frames - 1);
 }
 
 TEST(PeopleTracker, SomeoneHiddenBehindOthersInMostViewsIsStillAPerson) {
