@@ -199,7 +199,6 @@ void PeopleTracker::DropStrayKeypoints(const KeypointFrame3D* predicted, double 
 
 bool PeopleTracker::ExplainedAway(const FrameSet& set, const KeypointFrame3D& pose,
                                   const std::vector<const KeypointFrame3D*>& others) const {
-  const Eigen::Vector3d place = Centre(pose);
   int views = 0;
   for (int c = 0; c < set.num_cameras(); ++c) {
     const int p = pose.person_per_view[c];
@@ -207,11 +206,8 @@ bool PeopleTracker::ExplainedAway(const FrameSet& set, const KeypointFrame3D& po
     ++views;
     bool explained = false;
     for (const KeypointFrame3D* other : others) {
-      // Someone this near is the same person (a duplicate), not someone else; someone with a
-      // detection of their own in this view does not need this one.
-      if (other->person_per_view[c] >= 0 ||
-          (Centre(*other) - place).norm() <= config_.duplicate_radius_m)
-        continue;
+      // Someone with a detection of their own in this view does not need this one.
+      if (other->person_per_view[c] >= 0) continue;
       if (triangulator_->PersonDistanceM(set, c, p, *other, kMinCompared) <= config_.gate_m) {
         explained = true;
         break;
@@ -220,6 +216,30 @@ bool PeopleTracker::ExplainedAway(const FrameSet& set, const KeypointFrame3D& po
     if (!explained) return false;
   }
   return views > 0;
+}
+
+void PeopleTracker::MarkExplainedAway(const FrameSet& set,
+                                      const std::vector<const KeypointFrame3D*>& people,
+                                      int first_droppable, std::vector<char>* explained) {
+  const int n = static_cast<int>(people.size());
+  explained->assign(n, 0);
+  order_.clear();
+  for (int i = first_droppable; i < n; ++i) order_.push_back(i);
+  auto views = [&](int i) {
+    int v = 0;
+    for (int p : people[i]->person_per_view) v += p >= 0;
+    return v;
+  };
+  std::stable_sort(order_.begin(), order_.end(), [&](int a, int b) {
+    return std::make_pair(views(a), people[a]->num_valid()) <
+           std::make_pair(views(b), people[b]->num_valid());
+  });
+  for (int i : order_) {
+    others_.clear();
+    for (int j = 0; j < n; ++j)
+      if (j != i && !(*explained)[j]) others_.push_back(people[j]);
+    (*explained)[i] = ExplainedAway(set, *people[i], others_);
+  }
 }
 
 bool PeopleTracker::Phantom(int views, int empty_views) const {
@@ -278,20 +298,19 @@ void PeopleTracker::AssociateTracks(const FrameSet& set) {
     track.seen = true;
     track.views = views;
   }
-  // A track every one of whose detections is someone else's seen person is where their rays
-  // meet: not seen. (Decided for all before any is dropped, so two cannot drop each other's
-  // reason.)
-  explained_.assign(T, 0);
+  // A track every one of whose detections is someone else's is where their rays meet: not
+  // seen.
+  people_.clear();
+  seen_index_.clear();
   for (int t = 0; t < T; ++t) {
     if (!tracks_[t].seen) continue;
-    others_.clear();
-    for (int o = 0; o < T; ++o)
-      if (o != t && tracks_[o].seen) others_.push_back(&tracks_[o].current);
-    explained_[t] = ExplainedAway(set, tracks_[t].current, others_);
+    people_.push_back(&tracks_[t].current);
+    seen_index_.push_back(t);
   }
-  for (int t = 0; t < T; ++t) {
-    if (!explained_[t]) continue;
-    Track& track = tracks_[t];
+  MarkExplainedAway(set, people_, 0, &explained_);
+  for (size_t i = 0; i < people_.size(); ++i) {
+    if (!explained_[i]) continue;
+    Track& track = tracks_[seen_index_[i]];
     track.seen = false;
     track.views = 0;
     ++stats_.explained_away;
@@ -402,18 +421,15 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
   // where the rays of people hidden behind others meet. Nothing is tracked yet at the start,
   // so the depth test above cannot tell; once everyone is known, this can.
   const int N = static_cast<int>(new_tracks_.size());
-  explained_.assign(N, 0);
-  for (int n = 0; n < N; ++n) {
-    others_.clear();
-    for (const Track& t : tracks_)
-      if (t.seen) others_.push_back(&t.current);
-    for (int o = 0; o < N; ++o)
-      if (o != n) others_.push_back(&new_tracks_[o].current);
-    explained_[n] = ExplainedAway(set, new_tracks_[n].current, others_);
-  }
+  people_.clear();
+  for (const Track& t : tracks_)
+    if (t.seen) people_.push_back(&t.current);
+  const int first_new = static_cast<int>(people_.size());
+  for (const Track& t : new_tracks_) people_.push_back(&t.current);
+  MarkExplainedAway(set, people_, first_new, &explained_);
   size_t kept = 0;
   for (int n = 0; n < N; ++n) {
-    if (explained_[n]) {
+    if (explained_[first_new + n]) {
       ++stats_.explained_away;
       continue;
     }

@@ -151,9 +151,14 @@ class PeopleTracker {
   int EmptyViews(const FrameSet& set, const KeypointFrame3D& pose, const std::vector<int>& person);
   bool Phantom(int views, int empty_views) const;
   // Every view of `pose` (its person_per_view) holds a detection within gate_m of one of
-  // `others` (people farther than duplicate_radius_m from it): each is someone else's.
+  // `others` that has no detection of its own in that view: each is someone else's.
   bool ExplainedAway(const FrameSet& set, const KeypointFrame3D& pose,
                      const std::vector<const KeypointFrame3D*>& others) const;
+  // (*explained)[i]: people[i] (i >= first_droppable) is explained away by the people not
+  // marked. Tested worst first (fewest views, then fewest keypoints), so that of two that
+  // explain each other (one person's detections split between two) the better stays.
+  void MarkExplainedAway(const FrameSet& set, const std::vector<const KeypointFrame3D*>& people,
+                         int first_droppable, std::vector<char>* explained);
   // Drops the keypoints two views placed where the person cannot be (rays of something else
   // that happen to meet): farther than jump_m from its predicted keypoint, or from the
   // median of its keypoints than a body reaches.
@@ -187,7 +192,8 @@ class PeopleTracker {
   std::vector<double> scratch_;
   std::vector<Track> new_tracks_;
   std::vector<char> explained_;
-  std::vector<const KeypointFrame3D*> others_;
+  std::vector<const KeypointFrame3D*> people_, others_;
+  std::vector<int> seen_index_, order_;
 };
 
 }  // namespace mocap
