@@ -37,6 +37,7 @@ struct EvalPipelineArgs {
   PeopleEvalConfig people;  // --subjects > 1
   std::vector<double> body_scales;
   double ghost_rate = 0.02;
+  double spacing_m = SynthPeopleConfig{}.spacing_m;
 };
 
 // Several people: the CLEAR-MOT table, one row per method and lookahead.
@@ -152,6 +153,7 @@ int RunEvalPipeline(EvalPipelineArgs a) {
   config.skeleton_path = a.skeleton;
   a.people.people.body_scales = a.body_scales;
   a.people.people.ghost_rate = a.ghost_rate;
+  a.people.people.spacing_m = a.spacing_m;
   a.people.people.Check();
 
   std::optional<Split> split;
@@ -295,6 +297,11 @@ void AddEvalPipelineCommands(CLI::App& app) {
   eval->add_option("--ghost-rate", a->ghost_rate,
                    "with --subjects > 1: a ghost detection (nobody) per view and frame")
       ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  eval->add_option("--spacing", a->spacing_m,
+                   "with --subjects > 1: metres between neighbouring performers' places (on a "
+                   "circle around the volume's centre; smaller: a crowd)")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   eval->add_option("--body-scales", a->body_scales,
                    "with --subjects > 1: body scale per performer, cycled (default: all 1, the "
