@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -153,6 +154,8 @@ int RunEvalPipeline(EvalPipelineArgs a) {
   config.skeleton_path = a.skeleton;
   a.people.people.body_scales = a.body_scales;
   a.people.people.ghost_rate = a.ghost_rate;
+  if (!(a.spacing_m > 0) || !std::isfinite(a.spacing_m))
+    throw InputError("--spacing", "must be a positive number of metres");
   a.people.people.spacing_m = a.spacing_m;
   a.people.people.Check();
 
@@ -301,7 +304,6 @@ void AddEvalPipelineCommands(CLI::App& app) {
   eval->add_option("--spacing", a->spacing_m,
                    "with --subjects > 1: metres between neighbouring performers' places (on a "
                    "circle around the volume's centre; smaller: a crowd)")
-      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   eval->add_option("--body-scales", a->body_scales,
                    "with --subjects > 1: body scale per performer, cycled (default: all 1, the "

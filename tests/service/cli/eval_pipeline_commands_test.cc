@@ -108,5 +108,23 @@ TEST(MocapEvalPipeline, RefusesOutOfRangeNoiseParametersByName) {
   EXPECT_NE(synth.output.find("--noise-scale"), std::string::npos) << synth.output;
 }
 
+// Several performers, closer together than by default: the spacing reaches the rig (the JSON
+// records it; a crowd of two still has both followed); none at all is refused by name.
+TEST(MocapEvalPipeline, PlacesSeveralPerformersAtTheSpacingAsked) {
+  const std::string dir = ClipsDir("eval_pipeline_spacing");
+  const std::string base = std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir +
+                           "/clips --split all --subjects 2 --methods none --lookahead 0 --seed 1";
+  test::CommandResult run = test::RunCommand(base + " --spacing 0.9 --json " + dir + "/out.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  std::ifstream in(dir + "/out.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_DOUBLE_EQ(j["people"]["spacing_m"].get<double>(), 0.9);
+  EXPECT_EQ(j["data"]["subjects"], 2);
+  EXPECT_LT(j["results"][0]["missed_pct"].get<double>(), 5.0);
+  run = test::RunCommand(base + " --spacing 0");
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find("--spacing"), std::string::npos) << run.output;
+}
+
 }  // namespace
 }  // namespace mocap
