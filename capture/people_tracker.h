@@ -29,11 +29,12 @@
 //     others covered its place in the views (a crowd on four cameras) is dropped once they
 //     do not.
 //     A person every one of whose detections lies within `gate_m` of someone else seen this
-//     frame (farther than duplicate_radius_m, with no detection of their own in that view) is
-//     made of others' detections: where the rays of people hidden behind others meet (four
-//     performers in a square on four cameras meet at its centre, and every view that looks
-//     there is covered from in front). Tracks are tested once all are associated, new people
-//     once all are proposed; neither is seen.
+//     frame who has no detection of their own in that view is made of others' detections:
+//     where the rays of people hidden behind others meet (four performers in a square on four
+//     cameras meet at its centre, and every view that looks there is covered from in front),
+//     or someone between two close performers made of a view of each. Tracks are tested once
+//     all are associated, new people once all are proposed, worst first (fewest views, then
+//     keypoints) against those not dropped; neither is seen.
 //  4. A candidate near a live track is that track's: within `duplicate_radius_m` of a track
 //     seen this frame it is a second copy (dropped); near where a track not seen this frame
 //     would be (duplicate_radius_m + its speed times the frames unseen, at most
