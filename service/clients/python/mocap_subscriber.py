@@ -135,12 +135,24 @@ class Subscriber:
         if self.dealer is not None:
             self.dealer.close(linger=0)
         self.dealer = self._socket(zmq.DEALER)
+        # Requests go only to a completed connection (not queued for one whose CURVE handshake
+        # may be refused): until there is one, send waits, within the timeout below.
+        self.dealer.setsockopt(zmq.IMMEDIATE, 1)
         self.dealer.connect(self.control_endpoint)
         self.request_id += 1
         request = pb.ControlRequest(request_id=self.request_id)
         request.snapshot.SetInParent()
-        self.dealer.send(request.SerializeToString())
-        if not self.dealer.poll(int(timeout_s * 1000)):
+        # Without a connection (a CURVE handshake refused, nothing listening) send blocks: the
+        # send and the reply share the timeout. (Before, a refused handshake could leave send
+        # blocked for ever.)
+        deadline = time.monotonic() + timeout_s
+        self.dealer.setsockopt(zmq.SNDTIMEO, int(timeout_s * 1000))
+        try:
+            self.dealer.send(request.SerializeToString())
+            ready = self.dealer.poll(max(0, int((deadline - time.monotonic()) * 1000)))
+        except zmq.Again:
+            ready = False
+        if not ready:
             raise TimeoutError("no snapshot from %s within %g s (is mocapd running there%s?)"
                                % (self.control_endpoint, timeout_s,
                                   ", with this CURVE key" if self.server_key
