@@ -647,10 +647,9 @@ void CheckConfig(const Config& c) {
   }
   if (c.filter.kind == "model" && c.filter.model.empty())
     fail("filter.model", "required with filter.kind: model");
-  const double gate_low = c.filter.noise_gate_low_px, gate_high = c.filter.noise_gate_high_px;
-  if (gate_high < gate_low || (gate_high == gate_low && gate_low > 0)) {
+  if (!c.filter.NoiseGateValid()) {
     std::ostringstream low;
-    low << gate_low;
+    low << c.filter.noise_gate_low_px;
     fail("filter.noise_gate_high_px", "must be above filter.noise_gate_low_px (" + low.str() +
                                           " px), or both 0 (no gate)");
   }

@@ -172,6 +172,11 @@ struct FilterConfig {
   // at or above noise_gate_high_px the network's output goes out, in between a linear share.
   // Both 0: off.
   double noise_gate_low_px = 2.5, noise_gate_high_px = 5.0;
+  // The gate's ends make sense: 0 <= low < high, or both 0.
+  bool NoiseGateValid() const {
+    return noise_gate_low_px >= 0 && (noise_gate_high_px > noise_gate_low_px ||
+                                      (noise_gate_high_px == 0 && noise_gate_low_px == 0));
+  }
   // Classical filter parameters; unset: the tuned values shipped with the models (per filter
   // and lookahead in time; those in frames scaled from the tuned rate to the stream's: a
   // Gaussian of 1 frame at 30 fps is one of 4 at 120), else the filters' defaults. Those given

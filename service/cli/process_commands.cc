@@ -659,8 +659,10 @@ void AddProcessCommands(CLI::App& app) {
     if (args->filter != "model" && !ParseFilterKind(args->filter))
       throw InputError("--filter", "unknown filter '" + args->filter + "'");
     if (args->fps <= 0) throw InputError("--fps", "must be positive");
-    const double low = args->noise_gate_px[0], high = args->noise_gate_px[1];
-    if (!(low >= 0) || high < low || (high == low && low > 0))
+    FilterConfig gate;
+    gate.noise_gate_low_px = args->noise_gate_px[0];
+    gate.noise_gate_high_px = args->noise_gate_px[1];
+    if (!gate.NoiseGateValid())
       throw InputError("--noise-gate", "LOW,HIGH must be 0 <= LOW < HIGH, or 0,0 (no gate)");
     RunProcess(*args);
   });
