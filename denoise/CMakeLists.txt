@@ -25,6 +25,7 @@ mocap_add_library(mocap_denoise
     metrics.cc
     model.cc
     noise.cc
+    offline_filter.cc
     streaming_denoiser.cc
     torch_module.cc
     trainer.cc

@@ -12,12 +12,11 @@ constexpr double kRadPerDeg = kPi / 180.0;
 // +1 when (i, j, k) is a cyclic (even) permutation of (0, 1, 2), -1 otherwise.
 int Parity(const std::array<int, 3>& a) { return ((a[1] - a[0] + 3) % 3 == 1) ? 1 : -1; }
 
-// Shifts `angle` by a multiple of 360 to land nearest `near`.
+}  // namespace
+
 double NearestTurn(double angle, double near) {
   return angle + 360.0 * std::round((near - angle) / 360.0);
 }
-
-}  // namespace
 
 std::array<int, 3> EulerAxes(EulerOrder order) {
   switch (order) {

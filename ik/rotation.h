@@ -63,6 +63,8 @@ double GeodesicDistanceDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b);
 
 // Angle wrapped into (-180, 180].
 double WrapDeg(double angle_deg);
+// `angle` shifted by a whole number of turns to lie nearest `near` (degrees).
+double NearestTurn(double angle, double near);
 // Removes 360-degree jumps along time in place: values[i * stride], i < count.
 void UnwrapDeg(double* values, int count, int stride = 1);
 

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "denoise/dataset.h"
+#include "denoise/offline_filter.h"
 #include "ik/input_error.h"
 #include "service/cli/commands.h"
 #include "service/cli/progress.h"
@@ -69,11 +70,11 @@ PeopleEvalReport EvaluatePeopleOnce(const std::vector<std::string>& files,
 }
 
 void PrintTable(const PipelineEvalReport& report) {
-  std::printf("%-12s %3s %9s %11s %8s %10s %9s %9s %8s %8s\n", "method", "L", "mpjpe_mm",
+  std::printf("%-22s %3s %9s %11s %8s %10s %9s %9s %8s %8s\n", "method", "L", "mpjpe_mm",
               "centred_mm", "slow_mm", "angle_deg", "accel_mm", "jitter_mm", "bad_%", "tracked%");
   for (const PipelineEvalRow& r : report.rows) {
     const PipelineMetrics& m = r.metrics;
-    std::printf("%-12s %3d %9.2f %11.2f %8.2f %10.2f %9.2f %9.2f %8.2f %8.2f\n", r.method.c_str(),
+    std::printf("%-22s %3d %9.2f %11.2f %8.2f %10.2f %9.2f %9.2f %8.2f %8.2f\n", r.method.c_str(),
                 r.lookahead, m.mpjpe_mm, m.mpjpe_centred_mm, m.slow_error_mm, m.angle_err_deg,
                 m.accel_mm, m.jitter_mm, m.bad_frame_pct, m.tracked_pct);
   }
@@ -126,10 +127,13 @@ int RunEvalPipeline(EvalPipelineArgs a) {
   config.spikes = a.spikes == "on";
   for (const std::string& m : a.methods) {
     if (m != "none" && m != "one_euro" && m != "butterworth" && m != "savgol" && m != "gaussian" &&
-        m != "model") {
+        m != "model" && m != kZeroPhaseFilterName && m != kModelOfflineMethod) {
       throw InputError("--methods", "unknown method '" + m +
-                                        "' (none, one_euro, butterworth, savgol, gaussian, model)");
+                                        "' (none, one_euro, butterworth, savgol, gaussian, model, " +
+                                        kZeroPhaseFilterName + ", " + kModelOfflineMethod + ")");
     }
+    if ((m == kZeroPhaseFilterName || m == kModelOfflineMethod) && a.people.subjects > 1)
+      throw InputError("--methods", m + " is for one performer (it filters a whole take)");
   }
   for (int l : a.lookaheads)
     if (l < 0) throw InputError("--lookahead", std::to_string(l) + " is negative");
@@ -179,7 +183,8 @@ int RunEvalPipeline(EvalPipelineArgs a) {
   std::printf(
       "keypoint map: %s\nrest pose: %s\n", config.keypoint_map_path.c_str(),
       config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path.c_str());
-  if (std::find(a.methods.begin(), a.methods.end(), "model") != a.methods.end())
+  if (std::find(a.methods.begin(), a.methods.end(), "model") != a.methods.end() ||
+      std::find(a.methods.begin(), a.methods.end(), kModelOfflineMethod) != a.methods.end())
     std::printf("model: %s\n", config.model_path.c_str());
   std::fflush(stdout);
 
@@ -272,7 +277,10 @@ void AddEvalPipelineCommands(CLI::App& app) {
       ->capture_default_str();
   eval->add_option("--methods", a->methods,
                    "none (IK output; runs once), one_euro, butterworth, savgol, gaussian (the "
-                   "parameters tuned on the chain, models/filters-pipeline.json), model")
+                   "parameters tuned on the chain, models/filters-pipeline.json), model, "
+                   "and, offline over the whole take as mocap process filters (one performer): "
+                   "butterworth_zero_phase (runs once, L -1), model_offline (the model, its "
+                   "output smoothed zero-phase before the noise gate)")
       ->delimiter(',')
       ->capture_default_str();
   eval->add_option("--model", a->model, "model file (default: the bundled models/default.pt)");

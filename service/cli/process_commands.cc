@@ -1,7 +1,8 @@
 // mocap process: a take recorded by real detectors (OpenPose JSON folders + a calibration),
 // offline, through the daemon's stages: triangulation, bone lengths fitted to the performer,
-// IK, a temporal filter (Butterworth by default; a model's correction gated by the take's
-// reprojection error, as in the daemon); out as BVH and per-frame keypoints.
+// IK, a temporal filter over the whole take (Butterworth by default; a model's output smoothed
+// zero-phase, then gated by the take's reprojection error as in the daemon); out as BVH and
+// per-frame keypoints.
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -22,6 +23,7 @@
 #include "capture/people_tracker.h"
 #include "capture/triangulation.h"
 #include "denoise/filters.h"
+#include "denoise/offline_filter.h"
 #include "denoise/model.h"
 #include "denoise/streaming_denoiser.h"
 #include "ik/bvh.h"
@@ -390,8 +392,10 @@ SolvedTake SolveTake(const ProcessArgs& a, const ProcessInputs& in, const YUpTak
   return out;
 }
 
-// The temporal filter's output. A model runs at its training rate or a whole multiple of it
-// (a 30 fps model on a 120 fps take: windows of the same 0.53 s, each sample 4 frames).
+// The temporal filter's output, over the whole take at once (FilterWholeTake: a model's output
+// smoothed zero-phase before its noise gate). A model runs at its training rate or a whole
+// multiple of it (a 30 fps model on a 120 fps take: windows of the same 0.53 s, each sample 4
+// frames).
 struct FilteredTake {
   std::string kind;
   int stride = 1;  // kind "model": take frames per window sample
@@ -400,19 +404,12 @@ struct FilteredTake {
 };
 
 FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake& solved) {
-  const int num_frames = take.num_frames;
   FilterConfig filter;
   filter.kind = a.filter;
   filter.model = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
   filter.lookahead = a.lookahead;
   filter.noise_gate_low_px = a.noise_gate_px[0];
   filter.noise_gate_high_px = a.noise_gate_px[1];
-  FilteredTake out;
-  out.kind = filter.kind;
-  const int num_channels = solved.skeleton.num_channels();
-  out.channels.resize(solved.channels.size());
-  out.ok.assign(num_frames, 0);
-  std::vector<double> frame(num_channels);
   if (filter.kind == "model") {
     const double model_fps = DenoiserModel::Load(filter.model).info().fps;
     if (RateMultiple(a.fps, model_fps) == 0)
@@ -420,21 +417,13 @@ FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake
                                     FormatFps(model_fps) + " fps or a whole multiple of it, not " +
                                     FormatFps(a.fps) + " fps: use --filter");
   }
-  PoseFilter pose_filter(filter, solved.skeleton, a.fps);
-  out.stride = pose_filter.stride();
-  auto emit = [&](int64_t f, bool valid) {
-    std::copy(frame.begin(), frame.end(), out.channels.begin() + static_cast<size_t>(f) * num_channels);
-    out.ok[f] = valid;
-  };
-  bool valid;
-  int64_t index;
-  for (int f = 0; f < num_frames; ++f) {
-    if (pose_filter.Push(solved.channels.data() + static_cast<size_t>(f) * num_channels,
-                         solved.ok[f], /*reset=*/false, frame.data(), &valid, &index,
-                         take.reprojection_px[f]))
-      emit(index, valid);
-  }
-  while (pose_filter.Flush(frame.data(), &valid, &index)) emit(index, valid);
+  WholeTake whole = FilterWholeTake(filter, solved.skeleton, a.fps, solved.channels, solved.ok,
+                                    take.reprojection_px);
+  FilteredTake out;
+  out.kind = filter.kind;
+  out.stride = whole.stride;
+  out.channels = std::move(whole.channels);
+  out.ok = std::move(whole.valid);
   return out;
 }
 
@@ -574,18 +563,25 @@ void RunProcess(const ProcessArgs& a) {
         a.filter == "model" && a.noise_gate_px[1] > 0
             ? ", noise gate " + FormatFps(a.noise_gate_px[0]) + ".." + FormatFps(a.noise_gate_px[1]) + " px"
             : "";
+    // The lookahead means something to the filters that stream (the model before its zero-phase
+    // pass, the classical ones), nothing to none and the zero-phase Butterworth.
+    const std::string lookahead =
+        a.filter == "none" || a.filter == kZeroPhaseFilterName
+            ? ""
+            : ", lookahead " + std::to_string(a.lookahead) +
+                  (a.filter == "model" ? ", then zero-phase over the take" : "");
     std::printf(
         "process: %s%d frames (%lld..%lld) of %d cameras at %g fps; reprojection error %.2f px "
         "(mean); world up %s; bone scales "
         "%.2f..%.2f (fit RMS %.1f mm over %d frames); IK failed on %d frames, partial fits on %d "
-        "(%d solved backward from the first full solve); filter %s, lookahead %d%s%s; fitted "
+        "(%d solved backward from the first full solve); filter %s%s%s%s; fitted "
         "keypoints on %d frames\n",
         who.c_str(), take.num_frames, static_cast<long long>(take.first),
         static_cast<long long>(take.last), in.rig.size(), a.fps,
         measured ? reprojection_sum / measured : 0.0, AxisName(up), scale_min,
         scale_max, 1000 * p.solved.scales.rms_error_m, p.solved.scales.frames_used,
         p.solved.failures, p.solved.partial, p.solved.backward, p.filtered.kind.c_str(),
-        a.lookahead, streams.c_str(), gate.c_str(), fitted_frames[t]);
+        lookahead.c_str(), streams.c_str(), gate.c_str(), fitted_frames[t]);
   }
   std::string files;
   for (size_t i = 0; i < written.size(); ++i) files += (i ? ", " : "") + written[i];
@@ -621,9 +617,11 @@ void AddProcessCommands(CLI::App& app) {
   process
       ->add_option("--filter", args->filter,
                    "temporal filter after the fit: butterworth (the default: on the synthetic "
-                   "chain's realistic detector within 1 % of the model's MPJPE at lookahead 8 and "
-                   "the smoothest), model (the bundled denoiser, or --model), one_euro, savgol, "
-                   "gaussian (all tuned on the chain's output), none (the fit alone)")
+                   "chain's realistic detector within 1.2 % of the model's MPJPE at lookahead 8 "
+                   "and the smoothest), model (the bundled denoiser, or --model; offline its "
+                   "output is then smoothed zero-phase over the take before the noise gate), "
+                   "butterworth_zero_phase (forward and backward over the whole take), one_euro, "
+                   "savgol, gaussian (all tuned on the chain's output), none (the fit alone)")
       ->capture_default_str();
   process->add_option("--model", args->model, "denoiser model (default: the bundled one)");
   process
@@ -656,7 +654,8 @@ void AddProcessCommands(CLI::App& app) {
   process->add_option("--out-bvh", args->out_bvh, "BVH file to write")->required();
   process->add_option("--out-points", args->out_points, "JSON file of keypoints to write")->required();
   process->callback([args] {
-    if (args->filter != "model" && !ParseFilterKind(args->filter))
+    if (args->filter != "model" && args->filter != kZeroPhaseFilterName &&
+        !ParseFilterKind(args->filter))
       throw InputError("--filter", "unknown filter '" + args->filter + "'");
     if (args->fps <= 0) throw InputError("--fps", "must be positive");
     FilterConfig gate;

@@ -14,12 +14,14 @@
 #include <thread>
 #include <utility>
 
+#include "denoise/offline_filter.h"
 #include "ik/bvh.h"
 #include "ik/fk.h"
 #include "ik/input_error.h"
 #include "ik/keypoint_map.h"
 #include "ik/resample.h"
 #include "ik/rotation.h"
+#include "service/pipeline/pose_filter.h"
 #include "service/pipeline/processor.h"
 #include "service/output/skeleton_wire.h"
 #include "service/sources/source.h"
@@ -413,6 +415,8 @@ std::vector<Run> MakeRuns(const PipelineEvalConfig& config) {
   for (const std::string& method : config.methods) {
     if (method == "none") {
       runs.push_back({method, 0});
+    } else if (method == kZeroPhaseFilterName) {
+      runs.push_back({method, -1});  // the whole take, no lookahead
     } else {
       for (int l : config.lookaheads) runs.push_back({method, l});
     }
@@ -450,17 +454,20 @@ void RunJobs(int n, int threads, const std::function<void(int)>& job,
 }
 
 // One filter method and lookahead through mocapd's Processor: the estimate per frame number;
-// with `ik_motion`, also the output as channels.
+// with `ik_motion`, also the output as channels, and with `noise_px` each frame's mean
+// reprojection error (what the filter stage's noise gate reads).
 std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, const FileSetup& f,
                                     const Shared& shared, const Rig& cameras,
                                     const std::vector<std::unique_ptr<InputEvent>>& events,
-                                    size_t frames, Motion* ik_motion) {
+                                    size_t frames, Motion* ik_motion,
+                                    std::vector<double>* noise_px = nullptr) {
   const PipelineEvalConfig& config = *shared.config;
   const Skeleton& skeleton = *f.skeleton;
   const double unit_m = f.map.skeleton_unit_m;
   const pb::SkeletonDef def =
       SkeletonDefFromSkeleton(skeleton, "actor", unit_m, HumanoidBones(skeleton, {}));
   std::vector<PosePoints> estimate(frames);
+  if (noise_px) noise_px->assign(frames, 0.0);
   const ProcessorSetup setup =
       MakeSetup(run, f, config, config.truth_poses ? nullptr : &cameras);
   PipelineStatsCollector stats(16);
@@ -478,6 +485,7 @@ std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, con
     if (pose.tracking() == pb::TRACKING_LOST) return;
     if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) return;
     FillPose(skeleton, f.map, local, f.angle_joints, &world, &estimate[n]);
+    if (noise_px) (*noise_px)[n] = pose.reprojection_error_px();
     if (ik_motion) {
       ChannelsFromLocalPose(skeleton, local,
                             previous_ik < 0 ? nullptr : ik_motion->frame(static_cast<int>(previous_ik)),
@@ -494,6 +502,33 @@ std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, con
   }
   for (const std::unique_ptr<InputEvent>& e : events) processor->Process(*e, e->arrival_ns);
   processor->Flush();
+  return estimate;
+}
+
+// An offline method (FilterWholeTake, as `mocap process` filters): the IK output as channels
+// through the whole take at once.
+std::vector<PosePoints> WholeTakeEstimate(const Run& run, const FileSetup& f,
+                                          const PipelineEvalConfig& config,
+                                          const std::vector<PosePoints>& ik,
+                                          const Motion& ik_motion,
+                                          const std::vector<double>& noise_px) {
+  std::vector<uint8_t> tracked(ik.size());
+  for (size_t t = 0; t < ik.size(); ++t) tracked[t] = ik[t].tracked;
+  FilterConfig filter;
+  filter.kind = run.method == kModelOfflineMethod ? "model" : run.method;
+  filter.model = config.model_path;
+  filter.lookahead = std::max(0, run.lookahead);
+  const WholeTake whole = FilterWholeTake(filter, *f.skeleton, 1.0 / ik_motion.frame_time_s,
+                                          ik_motion.values, tracked, noise_px);
+  std::vector<PosePoints> estimate(ik.size());
+  LocalPose local;
+  WorldPose world;
+  const int num_channels = f.skeleton->num_channels();
+  for (size_t t = 0; t < ik.size(); ++t) {
+    if (!whole.valid[t]) continue;
+    LocalPoseFromChannels(*f.skeleton, whole.channels.data() + t * num_channels, &local);
+    FillPose(*f.skeleton, f.map, local, f.angle_joints, &world, &estimate[t]);
+  }
   return estimate;
 }
 
@@ -523,19 +558,40 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
                          : RigEvents(make_rig());
   *frames = static_cast<int64_t>(truth.size());
 
+  // The IK output (method none), as poses and as channels, run once for the runs that need it.
+  std::optional<std::vector<PosePoints>> ik_estimate;
+  Motion ik_motion;
+  std::vector<double> noise_px;
+  auto ik_output = [&] {
+    if (ik_estimate) return;
+    ik_motion.frame_time_s = f.bvh.motion.frame_time_s;
+    ik_motion.num_frames = static_cast<int>(truth.size());
+    ik_motion.num_channels = f.skeleton->num_channels();
+    ik_motion.values.assign(truth.size() * static_cast<size_t>(ik_motion.num_channels), 0.0);
+    ik_estimate =
+        RunPipeline(path, Run{"none", 0}, f, shared, cameras, events, truth.size(), &ik_motion,
+                    &noise_px);
+  };
   std::vector<Accumulator> results;
   for (const Run& run : shared.runs) {
-    const bool write_ik = run.method == "none" && !config.write_ik_dir.empty();
-    Motion ik_motion;
-    if (write_ik) {
-      ik_motion.frame_time_s = f.bvh.motion.frame_time_s;
-      ik_motion.num_frames = static_cast<int>(truth.size());
-      ik_motion.num_channels = f.skeleton->num_channels();
-      ik_motion.values.assign(truth.size() * static_cast<size_t>(ik_motion.num_channels), 0.0);
+    std::vector<PosePoints> estimate;
+    if (run.method == "none") {
+      ik_output();
+      estimate = *ik_estimate;
+      if (!config.write_ik_dir.empty()) {
+        Motion held = ik_motion;
+        WriteIkOutput(path, config.write_ik_dir, *f.skeleton, estimate, &held);
+      }
+    } else if (run.method == kZeroPhaseFilterName || run.method == kModelOfflineMethod) {
+      ik_output();
+      try {
+        estimate = WholeTakeEstimate(run, f, config, *ik_estimate, ik_motion, noise_px);
+      } catch (const InputError& e) {
+        throw InputError(path, run.method + ": " + e.what());
+      }
+    } else {
+      estimate = RunPipeline(path, run, f, shared, cameras, events, truth.size(), nullptr);
     }
-    std::vector<PosePoints> estimate = RunPipeline(path, run, f, shared, cameras, events,
-                                                   truth.size(), write_ik ? &ik_motion : nullptr);
-    if (write_ik) WriteIkOutput(path, config.write_ik_dir, *f.skeleton, estimate, &ik_motion);
     results.push_back(
         Compare(truth, estimate, f.angle_joints, f.keypoints, config.bad_frame_mm / 1000,
                 1.0 / f.bvh.motion.frame_time_s));
@@ -845,6 +901,9 @@ PeopleEvalReport EvaluatePeople(const std::vector<std::string>& files,
                                           std::to_string(people.subjects) + " performers");
   config.ring.Check();
   config.noise.Check();
+  for (const std::string& m : config.methods)
+    if (m == kZeroPhaseFilterName || m == kModelOfflineMethod)
+      throw InputError("eval-pipeline", m + ": one performer only (it filters a whole take)");
   people.people.Check();
   people.tracking.Check();
   Shared shared;

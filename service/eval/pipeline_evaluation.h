@@ -48,6 +48,13 @@ constexpr double kSlowErrorSigmaS = 0.1;
 // 3 sigma and renormalised over the tracked neighbours: the slow part of the error.
 double SlowErrorSum(const std::vector<std::vector<Eigen::Vector3d>>& errors, double sigma_frames);
 
+// The offline methods, each the IK output (method none) filtered over the whole take at once as
+// `mocap process` filters it (service/pipeline/pose_filter.h, FilterWholeTake):
+// kZeroPhaseFilterName ("butterworth_zero_phase", denoise/offline_filter.h; run once, reported
+// at lookahead -1) and this one, the model at each lookahead, its output smoothed zero-phase
+// before its noise gate (`mocap process --filter model`).
+inline constexpr char kModelOfflineMethod[] = "model_offline";
+
 struct PipelineEvalConfig {
   RingRigConfig ring;
   SynthNoiseConfig noise;  // spike_rate is used only with `spikes`
@@ -55,8 +62,9 @@ struct PipelineEvalConfig {
   uint64_t seed = 1;       // each file's rig: seed mixed with the file's base name
   // The rate the rig films at: each clip resampled to it first (ik/resample.h); 0: the clip's.
   double fps = 0;
-  // Filter methods: none, one_euro, butterworth, savgol, gaussian, model. `none` runs once
-  // (lookahead 0: it delays nothing); the others at every lookahead.
+  // Filter methods: none, one_euro, butterworth, savgol, gaussian, model, and the offline
+  // butterworth_zero_phase and model_offline (above). `none` runs once (lookahead 0: it delays
+  // nothing), butterworth_zero_phase once (lookahead -1), the others at every lookahead.
   std::vector<std::string> methods = {"none",   "one_euro", "butterworth",
                                       "savgol", "gaussian", "model"};
   std::vector<int> lookaheads = {0, 4, 8};

@@ -9,6 +9,7 @@
 
 #include "denoise/evaluation.h"
 #include "denoise/model.h"
+#include "denoise/offline_filter.h"
 #include "denoise/streaming_denoiser.h"
 #include "ik/input_error.h"
 #include "service/config_reader.h"
@@ -137,6 +138,12 @@ FilterParams RootFilter(const FilterParams* rotations, int lookahead, double fps
 
 }  // namespace
 
+FilterParams ShippedZeroPhase() {
+  FilterParams p = ShippedTunedFilters().zero_phase;
+  p.kind = FilterKind::kButterworth;
+  return p;
+}
+
 int LookaheadFrames(const FilterConfig& c, double fps) {
   if (!c.lookahead_ms) return c.lookahead;
   const long frames = std::lround(*c.lookahead_ms * fps / 1000.0);
@@ -236,6 +243,49 @@ bool PoseFilter::Flush(double* out, bool* out_valid, int64_t* out_index) {
     }
   }
   return false;
+}
+
+WholeTake FilterWholeTake(const FilterConfig& config, const Skeleton& skeleton, double fps,
+                          const std::vector<double>& channels, const std::vector<uint8_t>& valid,
+                          const std::vector<double>& noise_px) {
+  const size_t frames = valid.size();
+  const int num_channels = skeleton.num_channels();
+  MOCAP_CHECK(channels.size() == frames * num_channels && noise_px.size() == frames);
+  WholeTake out;
+  out.channels = channels;
+  out.valid = valid;
+  if (config.kind == kZeroPhaseFilterName) {
+    ZeroPhaseTake(ShippedZeroPhase(), skeleton, fps, valid, &out.channels);
+    return out;
+  }
+  const bool model = config.kind == "model";
+  FilterConfig streaming = config;
+  if (model) streaming.noise_gate_low_px = streaming.noise_gate_high_px = 0;  // the gate is last
+  PoseFilter filter(streaming, skeleton, fps);
+  out.stride = filter.stride();
+  std::vector<double> frame(num_channels);
+  bool frame_valid;
+  int64_t index;
+  auto emit = [&] {
+    std::copy(frame.begin(), frame.end(), out.channels.begin() + index * num_channels);
+    out.valid[index] = frame_valid;
+  };
+  for (size_t f = 0; f < frames; ++f) {
+    if (filter.Push(channels.data() + f * num_channels, valid[f], /*reset=*/false, frame.data(),
+                    &frame_valid, &index, noise_px[f]))
+      emit();
+  }
+  while (filter.Flush(frame.data(), &frame_valid, &index)) emit();
+  if (!model) return out;
+  ZeroPhaseTake(ShippedZeroPhase(), skeleton, fps, out.valid, &out.channels);
+  NoiseGate gate(config, skeleton, fps);
+  if (!gate.on()) return out;
+  for (size_t f = 0; f < frames; ++f) {
+    gate.Keep(valid[f] ? channels.data() + f * num_channels : nullptr, /*reset=*/false,
+              noise_px[f]);
+    gate.Apply(static_cast<int64_t>(f), out.valid[f], out.channels.data() + f * num_channels);
+  }
+  return out;
 }
 
 }  // namespace mocap

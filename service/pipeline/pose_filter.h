@@ -10,7 +10,9 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "denoise/filters.h"
 #include "ik/skeleton.h"
 #include "service/config.h"
 
@@ -19,6 +21,11 @@ namespace mocap {
 // The config's lookahead in frames of a stream at `fps` (lookahead_ms when set, else
 // lookahead); throws InputError naming filter.lookahead_ms beyond 63 frames.
 int LookaheadFrames(const FilterConfig& config, double fps);
+
+// The offline zero-phase Butterworth's order and cutoff as shipped: tuned on the camera chain's
+// own output (models/filters-pipeline.json, `zero_phase`), else for the paper's noise, else the
+// defaults (denoise/offline_filter.h runs it).
+FilterParams ShippedZeroPhase();
 
 class PoseFilter {
  public:
@@ -50,5 +57,24 @@ class PoseFilter {
   std::unique_ptr<Impl> impl_;
   std::string name_;
 };
+
+// A whole take at once (`mocap process`; `mocap eval-pipeline`'s offline methods): every frame
+// is known before any goes out, so the filter may look both ways.
+//  - kind butterworth_zero_phase (kZeroPhaseFilterName): the input through the shipped
+//    zero-phase Butterworth (ShippedZeroPhase, denoise/offline_filter.h), nothing else;
+//  - kind model: the network at the config's lookahead as PoseFilter runs it, its output then
+//    smoothed over the take by the same zero-phase Butterworth, then blended with the input by
+//    the noise gate (the gate last, so that a clean capture still passes as it is);
+//  - any other kind: PoseFilter frame by frame, flushed at the end.
+// `channels` frame-major (skeleton.num_channels() per frame), `valid` per frame (the IK's),
+// `noise_px` per frame as PoseFilter::Push takes it. Throws as PoseFilter does.
+struct WholeTake {
+  std::vector<double> channels;  // frame-major
+  std::vector<uint8_t> valid;    // per frame: its input was valid
+  int stride = 1;                // PoseFilter::stride
+};
+WholeTake FilterWholeTake(const FilterConfig& config, const Skeleton& skeleton, double fps,
+                          const std::vector<double>& channels, const std::vector<uint8_t>& valid,
+                          const std::vector<double>& noise_px);
 
 }  // namespace mocap

@@ -8,6 +8,7 @@ mocap_add_test(denoise_tests
     metrics_test.cc
     model_test.cc
     noise_test.cc
+    offline_filter_test.cc
     parallel_for_test.cc
     streaming_denoiser_test.cc
     torch_module_test.cc

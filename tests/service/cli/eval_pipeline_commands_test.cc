@@ -75,6 +75,38 @@ TEST(MocapEvalPipeline, SweepsNoiseScalesOnTheRealisticDetectorAndReportsJitter)
   EXPECT_GT(low["jitter_mm"].get<double>(), 0.0);
 }
 
+// The offline methods, as mocap process filters a take: the zero-phase Butterworth once (L -1),
+// the model at each lookahead; both smoother than the IK output. One performer only.
+TEST(MocapEvalPipeline, ScoresTheOfflineFiltersOfMocapProcess) {
+  const std::string dir = ClipsDir("eval_pipeline_offline");
+  const test::CommandResult run = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir +
+      "/clips --split all --cameras 4 --seed 2 --lookahead 4 "
+      "--methods none,butterworth_zero_phase,model_offline --json " + dir + "/out.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  std::ifstream in(dir + "/out.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_EQ(j["results"].size(), 3u);
+  const nlohmann::json& none = j["results"][0];
+  const nlohmann::json& zero_phase = j["results"][1];
+  const nlohmann::json& model = j["results"][2];
+  EXPECT_EQ(zero_phase["method"], "butterworth_zero_phase");
+  EXPECT_EQ(zero_phase["lookahead"], -1);
+  EXPECT_EQ(model["method"], "model_offline");
+  EXPECT_EQ(model["lookahead"], 4);
+  for (const nlohmann::json* r : {&zero_phase, &model}) {
+    EXPECT_LT((*r)["jitter_mm"].get<double>(), 0.6 * none["jitter_mm"].get<double>()) << *r;
+    EXPECT_EQ((*r)["tracked_pct"], none["tracked_pct"]) << *r;
+  }
+
+  const test::CommandResult people = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir +
+      "/clips --split all --subjects 2 --methods none,model_offline");
+  EXPECT_EQ(people.status, 1) << people.output;
+  EXPECT_NE(people.output.find("--methods: model_offline is for one performer"), std::string::npos)
+      << people.output;
+}
+
 TEST(MocapEvalPipeline, FilmsAtTheRateAsked) {
   const std::string dir = ClipsDir("eval_pipeline_fps");
   const test::CommandResult run = test::RunCommand(

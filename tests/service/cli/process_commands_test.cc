@@ -311,7 +311,9 @@ TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
   };
   run = process(dir + "/m60.pt", "60");
   ASSERT_EQ(run.status, 0) << run.output;
-  EXPECT_NE(run.output.find("filter model, lookahead 8, noise gate 2.5..5 px;"), std::string::npos)
+  EXPECT_NE(run.output.find("filter model, lookahead 8, then zero-phase over the take, noise gate "
+                            "2.5..5 px;"),
+            std::string::npos)
       << run.output;
   EXPECT_EQ(run.output.find("samples"), std::string::npos) << run.output;
   EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
@@ -374,6 +376,48 @@ TEST(MocapProcess, ModelFilterLeavesACleanTakeAsItsFitUnlessTheGateIsOff) {
   run = process("bad", "--filter model --noise-gate 5,2.5");
   EXPECT_EQ(run.status, 1) << run.output;
   EXPECT_NE(run.output.find("--noise-gate"), std::string::npos) << run.output;
+}
+
+// Mean |second difference| of a motion's rotation channels.
+double RotationJitter(const Bvh& bvh) {
+  double sum = 0;
+  int count = 0;
+  for (int f = 2; f < bvh.motion.num_frames; ++f)
+    for (int i : bvh.skeleton.RotationChannelIndices())
+      sum += std::abs(bvh.motion.frame(f)[i] - 2 * bvh.motion.frame(f - 1)[i] +
+                      bvh.motion.frame(f - 2)[i]),
+          ++count;
+  return sum / count;
+}
+
+// Offline the whole take is known: the zero-phase Butterworth smooths the fit both ways, with no
+// lookahead to give (the summary says none).
+TEST(MocapProcess, ZeroPhaseButterworthSmoothsTheWholeTake) {
+  const std::string dir = test::TempDir("process_zero_phase");
+  const std::string mocap = MOCAP_EXECUTABLE;
+  test::CommandResult run = test::RunCommand(mocap + " synth --frames 60 --seed 4 --detector white "
+                                             "--noise-px 3 --json-out " + dir + "/take");
+  ASSERT_EQ(run.status, 0) << run.output;
+  auto process = [&](const std::string& name, const std::string& filter) {
+    return test::RunCommand(mocap + " process --calib " + dir +
+                            "/take/calibration/Calib.toml --openpose " + dir + "/take/pose --out-bvh " +
+                            dir + "/" + name + ".bvh --out-points " + dir + "/" + name +
+                            ".json --filter " + filter);
+  };
+  run = process("fit", "none");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("filter none; fitted"), std::string::npos) << run.output;
+  run = process("smooth", "butterworth_zero_phase");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("filter butterworth_zero_phase; fitted"), std::string::npos)
+      << run.output;
+  const Bvh fit = ReadBvh(dir + "/fit.bvh"), smooth = ReadBvh(dir + "/smooth.bvh");
+  ASSERT_EQ(smooth.motion.num_frames, fit.motion.num_frames);
+  EXPECT_LT(RotationJitter(smooth), 0.5 * RotationJitter(fit));
+  run = process("bad", "butterworth_both_ways");
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find("unknown filter 'butterworth_both_ways'"), std::string::npos)
+      << run.output;
 }
 
 // The summed length of a skeleton's bones below the root (the root's offset is its place).

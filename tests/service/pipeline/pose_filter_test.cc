@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "denoise/offline_filter.h"
 #include "ik/bvh.h"
 #include "ik/input_error.h"
 #include "tests/ik/test_paths.h"
@@ -257,6 +258,18 @@ TEST(PoseFilter, TheShippedFiltersInFramesSpanTheSameTimeAtEveryRate) {
   EXPECT_NEAR(StepResponseWidthS(given, 120) / StepResponseWidthS(given, 30), 0.25, 0.08);
 }
 
+// The clip's channels with 3 degrees of Gaussian noise (seed 3) on every rotation.
+std::vector<double> NoisyRotations(const Bvh& bvh) {
+  const int n = bvh.skeleton.num_channels();
+  std::vector<double> noisy(bvh.motion.values.begin(), bvh.motion.values.end());
+  std::mt19937 rng(3);
+  std::normal_distribution<double> degrees(0.0, 3.0);
+  for (int f = 0; f < bvh.motion.num_frames; ++f)
+    for (int i : bvh.skeleton.RotationChannelIndices())
+      noisy[static_cast<size_t>(f) * n + i] += degrees(rng);
+  return noisy;
+}
+
 // Every frame of the clip with 3 degrees of noise on its rotations through a model filter
 // (lookahead 4), each pushed with the reprojection error `noise_px`: the output per input index.
 std::vector<std::vector<double>> GatedModel(const Bvh& bvh, const std::vector<double>& noisy,
@@ -285,12 +298,7 @@ std::vector<std::vector<double>> GatedModel(const Bvh& bvh, const std::vector<do
 TEST(PoseFilter, TheModelsNoiseGateLeavesACleanCaptureAloneAndANoisyOneToTheNetwork) {
   const Bvh bvh = Clip();
   const int n = bvh.skeleton.num_channels(), frames = bvh.motion.num_frames;
-  std::vector<double> noisy(bvh.motion.values.begin(), bvh.motion.values.end());
-  std::mt19937 rng(3);
-  std::normal_distribution<double> degrees(0.0, 3.0);
-  for (int f = 0; f < frames; ++f)
-    for (int i : bvh.skeleton.RotationChannelIndices())
-      noisy[static_cast<size_t>(f) * n + i] += degrees(rng);
+  const std::vector<double> noisy = NoisyRotations(bvh);
   const auto network = GatedModel(bvh, noisy, 0, 0, 1.0);  // no gate
   const auto clean = GatedModel(bvh, noisy, 2.5, 5.0, 1.0);
   const auto noisy_capture = GatedModel(bvh, noisy, 2.5, 5.0, 8.0);
@@ -312,6 +320,86 @@ TEST(PoseFilter, TheModelsNoiseGateLeavesACleanCaptureAloneAndANoisyOneToTheNetw
     }
   }
   EXPECT_GT(moved, 1.0);  // the network does correct this input: the gate has work to do
+}
+
+// Mean |second difference| of the rotation channels over the frames.
+double Jitter(const Skeleton& skeleton, const std::vector<std::vector<double>>& frames) {
+  double sum = 0;
+  int count = 0;
+  for (size_t f = 2; f < frames.size(); ++f)
+    for (int i : skeleton.RotationChannelIndices())
+      sum += std::abs(frames[f][i] - 2 * frames[f - 1][i] + frames[f - 2][i]), ++count;
+  return sum / count;
+}
+
+// Offline, the model's output is smoothed over the whole take by the shipped zero-phase
+// Butterworth, and only then gated: a clean capture still comes out as it went in.
+TEST(FilterWholeTake, TheModelsOutputIsSmoothedBothWaysBeforeTheGate) {
+  const Bvh bvh = Clip();
+  const int n = bvh.skeleton.num_channels(), frames = bvh.motion.num_frames;
+  const std::vector<double> noisy = NoisyRotations(bvh);
+  const std::vector<std::vector<double>> streaming = GatedModel(bvh, noisy, 0, 0, 8.0);
+  FilterConfig config;
+  config.kind = "model";
+  config.model = std::string(MOCAP_SOURCE_DIR) + "/models/default.pt";
+  config.lookahead = 4;
+  const std::vector<uint8_t> valid(frames, 1);
+  auto whole = [&](double low_px, double high_px, double noise_px) {
+    config.noise_gate_low_px = low_px;
+    config.noise_gate_high_px = high_px;
+    const WholeTake take = FilterWholeTake(config, bvh.skeleton, 30, noisy, valid,
+                                           std::vector<double>(frames, noise_px));
+    EXPECT_EQ(take.valid, valid);
+    std::vector<std::vector<double>> out(frames);
+    for (int f = 0; f < frames; ++f)
+      out[f].assign(take.channels.begin() + f * n, take.channels.begin() + (f + 1) * n);
+    return out;
+  };
+  // No gate: the streaming output, filtered zero-phase.
+  std::vector<double> expected;
+  for (const std::vector<double>& frame : streaming)
+    expected.insert(expected.end(), frame.begin(), frame.end());
+  ZeroPhaseTake(ShippedZeroPhase(), bvh.skeleton, 30, valid, &expected);
+  const std::vector<std::vector<double>> ungated = whole(0, 0, 8.0);
+  for (int f = 0; f < frames; ++f)
+    for (int i = 0; i < n; ++i)
+      ASSERT_NEAR(ungated[f][i], expected[static_cast<size_t>(f) * n + i], 1e-9) << f << ", " << i;
+  EXPECT_LT(Jitter(bvh.skeleton, ungated), 0.5 * Jitter(bvh.skeleton, streaming));
+  // A noisy capture (8 px) gets it all; a clean one (1 px) keeps its fit, untouched.
+  const std::vector<std::vector<double>> noisy_capture = whole(2.5, 5.0, 8.0);
+  const std::vector<std::vector<double>> clean = whole(2.5, 5.0, 1.0);
+  for (int f = 0; f < frames; ++f) {
+    for (int i = 0; i < n; ++i) {
+      EXPECT_NEAR(std::remainder(noisy_capture[f][i] - ungated[f][i], 360.0), 0.0, 1e-9);
+      EXPECT_NEAR(clean[f][i], noisy[static_cast<size_t>(f) * n + i], 1e-9);
+    }
+  }
+}
+
+TEST(FilterWholeTake, ZeroPhaseIsTheShippedButterworthAndAClassicalFilterStreams) {
+  const Bvh bvh = Clip();
+  const int n = bvh.skeleton.num_channels(), frames = bvh.motion.num_frames;
+  std::vector<uint8_t> valid(frames, 1);
+  valid[20] = 0;
+  FilterConfig config;
+  config.kind = kZeroPhaseFilterName;
+  const WholeTake zero_phase = FilterWholeTake(config, bvh.skeleton, 30, bvh.motion.values, valid,
+                                               std::vector<double>(frames, 3.0));
+  std::vector<double> expected = bvh.motion.values;
+  ZeroPhaseTake(ShippedZeroPhase(), bvh.skeleton, 30, valid, &expected);
+  EXPECT_EQ(zero_phase.channels, expected);
+  EXPECT_EQ(zero_phase.valid, valid);
+  // Any other kind is PoseFilter's output, flushed: "none" passes every frame as it is.
+  config.kind = "none";
+  config.lookahead = 3;
+  const WholeTake none = FilterWholeTake(config, bvh.skeleton, 30, bvh.motion.values, valid,
+                                         std::vector<double>(frames, 3.0));
+  EXPECT_EQ(none.valid, valid);
+  for (int f = 0; f < frames; ++f) {
+    if (!valid[f]) continue;
+    for (int i = 0; i < n; ++i)
+      EXPECT_NEAR(none.channels[static_cast<size_t>(f) * n + i], bvh.motion.frame(f)[i], 1e-9);
+  }
 }
 
 TEST(PoseFilter, BadSettingsNameTheField) {
