@@ -255,6 +255,15 @@ void PeopleTracker::AssociateTracks(const FrameSet& set) {
     const Track& track = tracks_[t];
     predicted_[t] = track.last;
     const Eigen::Vector3d step = Predicted(track) - track.centre;
+    // A hip the last frame lost, still held: where the body took it (HoldHips).
+    const int hips[2] = {left_hip_, right_hip_};
+    for (int h = 0; h < 2; ++h) {
+      if (hips[h] < 0 || track.hip_age[h] == 0 || track.hip_age[h] > kHeldHipFrames) continue;
+      Keypoint3D& k = predicted_[t].keypoints[hips[h]];
+      if (k.valid()) continue;
+      k.position_m = track.hip[h];
+      k.num_views = 2;
+    }
     for (Keypoint3D& k : predicted_[t].keypoints) k.position_m += step;
   }
   // assignment[t * cameras + c]: track t's detection in camera c.
@@ -439,12 +448,46 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
   new_tracks_.resize(kept);
 }
 
+void PeopleTracker::HoldHips(Track* track) {
+  // The body's step since the track's last triangulation: the median, per axis, of the steps of
+  // the keypoints seen in both.
+  Eigen::Vector3d step = Eigen::Vector3d::Zero();
+  if (!track->last.keypoints.empty()) {
+    for (int axis = 0; axis < 3; ++axis) {
+      scratch_.clear();
+      for (size_t k = 0; k < track->current.keypoints.size(); ++k) {
+        const Keypoint3D& now = track->current.keypoints[k];
+        const Keypoint3D& before = track->last.keypoints[k];
+        if (now.valid() && before.valid())
+          scratch_.push_back(now.position_m[axis] - before.position_m[axis]);
+      }
+      if (scratch_.empty()) break;
+      step[axis] = MedianInPlace(&scratch_);
+    }
+  }
+  const int hips[2] = {left_hip_, right_hip_};
+  for (int h = 0; h < 2; ++h) {
+    if (hips[h] < 0) continue;
+    const Keypoint3D& k = track->current.keypoints[hips[h]];
+    if (k.valid()) {
+      track->hip[h] = k.position_m;
+      track->hip_age[h] = 0;
+    } else if (track->hip_age[h] < kHeldHipFrames) {
+      track->hip[h] += step;
+      ++track->hip_age[h];
+    } else {
+      track->hip_age[h] = kNoHip;
+    }
+  }
+}
+
 void PeopleTracker::UpdateTracks() {
   for (Track& t : tracks_) {
     if (!t.seen) {
       ++t.missed;
       continue;
     }
+    HoldHips(&t);
     Eigen::Vector3d centre = t.centre;
     Centre(t.current, &centre);
     const Eigen::Vector3d step = (centre - t.centre) / (t.missed + 1);
@@ -456,6 +499,7 @@ void PeopleTracker::UpdateTracks() {
   }
   const int64_t max_gone_frames = static_cast<int64_t>(std::floor(config_.reacquire_s * fps_));
   for (Track& t : new_tracks_) {
+    HoldHips(&t);
     Centre(t.current, &t.centre);
     std::swap(t.last, t.current);
     t.hits = 1;

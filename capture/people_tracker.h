@@ -59,6 +59,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -124,6 +125,8 @@ class PeopleTracker {
   const PeopleTrackerConfig& config() const { return config_; }
 
  private:
+  static constexpr int kNoHip = 1 << 20;  // Track::hip_age of a hip never triangulated
+  static constexpr int kHeldHipFrames = 1;
   struct Track {
     int id = 0;             // 0 while tentative
     int reacquire_id = 0;   // tentative: the lost subject it would be
@@ -132,6 +135,9 @@ class PeopleTracker {
     KeypointFrame3D last;   // last triangulation
     Eigen::Vector3d centre = Eigen::Vector3d::Zero();    // hip centre (or centroid) when last seen
     Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // m per frame, smoothed
+    // The left and right hip as last triangulated, and the frames seen since (HoldHips).
+    std::array<Eigen::Vector3d, 2> hip = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+    std::array<int, 2> hip_age = {kNoHip, kNoHip};
     // This frame.
     bool seen = false;
     int views = 0;
@@ -144,6 +150,14 @@ class PeopleTracker {
     Eigen::Vector3d centre = Eigen::Vector3d::Zero();
     double speed_m_per_frame = 0;
   };
+
+  // A seen track's hips: triangulated this frame, or, for one the frame lost, held from the last
+  // frame moved by the body's step (the median step of the keypoints seen in both), for up to
+  // kHeldHipFrames frames seen without it. The next frame's prediction holds them, so the jump
+  // check still sees hips: a hip triangulated on a neighbour is dropped instead of carrying the
+  // track over to them. (The centre stays the hips' or, without them, the centroid's: a centre
+  // on held hips cost the crowd of four 1.0 m apart 0.6 % more missed and 0.7 % more false.)
+  void HoldHips(Track* track);
 
   void AssociateTracks(const FrameSet& set);
   void ProposeCandidates(const FrameSet& set);

@@ -385,6 +385,45 @@ TEST(PeopleTracker, AKeypointTwoViewsPlaceFarFromTheBodyIsDropped) {
   }
 }
 
+// A frame that lost both hips leaves the next one's prediction without hips; the hips it last
+// saw are held for it, so hips that two views then place on a neighbour 0.7 m away (further
+// than the jump a frame allows) are dropped, not taken: they would carry the subject over.
+TEST(PeopleTracker, HipsLostForAFrameAreHeldForTheJumpCheck) {
+  Scene scene({{{-0.5, 0, 0}, {-0.3, 0, 0}}}, 20);
+  Triangulator triangulator(scene.rig(), Halpe26());
+  PeopleTracker tracker(&triangulator, kFps, {});
+  std::vector<std::vector<int>> who;
+  const int hips[2] = {Halpe26().Find("left_hip"), Halpe26().Find("right_hip")};
+  for (int f = 0; f < 14; ++f) {
+    FrameSet set = scene.Frame(f, false, &who);
+    for (int h : hips) {
+      const Eigen::Vector3d neighbour = scene.Truth(0, f)[h] + Eigen::Vector3d(0.7, 0, 0);
+      for (int c = 0; c < set.num_cameras(); ++c) {
+        Keypoint2D& k = set.views[c].person(0)[h];
+        if (f == 10 || (f == 11 && c > 1)) {
+          k.confidence = 0;  // frame 10: no view sees the hips; 11: only views 0 and 1 do,
+        } else if (f == 11) {  // and where a neighbour's are
+          const Eigen::Vector2d px = ProjectPoint(scene.rig().cameras[c], neighbour);
+          k.x = static_cast<float>(px.x());
+          k.y = static_cast<float>(px.y());
+        }
+      }
+    }
+    tracker.Update(set);
+    ASSERT_EQ(tracker.subjects().size(), 1u) << "frame " << f;
+    const TrackedSubject& s = tracker.subjects()[0];
+    ASSERT_TRUE(s.seen) << "frame " << f;
+    for (int h : hips) {
+      if (f == 10 || f == 11) {
+        EXPECT_FALSE(s.keypoints.keypoints[h].valid()) << "frame " << f;
+      } else {
+        ASSERT_TRUE(s.keypoints.keypoints[h].valid()) << "frame " << f;
+        EXPECT_LT((s.keypoints.keypoints[h].position_m - scene.Truth(0, f)[h]).norm(), 0.05);
+      }
+    }
+  }
+}
+
 TEST(PeopleTracker, MorePeopleThanMaxSubjectsKeepsTheTrackedOnesAndCountsTheRest) {
   Scene::Walker late{{1.5, 0, 1.5}, {1.5, 0, 0.5}};
   late.first = 10;  // comes in after the first two are subjects
