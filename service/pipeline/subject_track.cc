@@ -81,7 +81,9 @@ int64_t SubjectTrack::OldestHeldIndex() const {
 void SubjectTrack::Push(const double* channels, bool reset, const PoseSink& sink) {
   bool valid;
   int64_t index;
+  // This frame's metadata, read before the ring takes the frame (NextMeta() is the slot after).
   const pb::TrackingState tracking = NextMeta().tracking;
+  const double noise_px = NextMeta().reprojection_error_px;
   if (reset) {
     // Regained: the frames the filter still holds (the lost stretch) come out before the new
     // segment starts, so that no frame goes missing from the stream. Their metadata sits
@@ -94,8 +96,7 @@ void SubjectTrack::Push(const double* channels, bool reset, const PoseSink& sink
   ++inputs_;
   const int64_t start = MonotonicNs();
   const bool ready = filter_->Push(channels, tracking != pb::TRACKING_LOST, reset,
-                                   filtered_.data(), &valid, &index,
-                                   NextMeta().reprojection_error_px);
+                                   filtered_.data(), &valid, &index, noise_px);
   const int64_t filter_ns = MonotonicNs() - start;
   if (ready) Emit(filtered_.data(), valid, index, filter_ns, sink);
   // The filter holds the newest `waiting` frames; older metadata belongs to frames a reset

@@ -119,13 +119,15 @@ struct Published {
 };
 
 Published RunScene(PeopleScene& scene, int frames, int max_subjects, int lookahead = 4,
-                    int threads = 0, bool fit_bones = true) {
+                    int threads = 0, bool fit_bones = true,
+                    const std::string& filter = "butterworth") {
   ProcessorSetup setup;
   setup.tracking.fit_bones = fit_bones;
   setup.skeleton = &scene.motion().bvh.skeleton;
   setup.unit_m = scene.motion().map.skeleton_unit_m;
   setup.fps = kFps;
-  setup.filter.kind = "butterworth";
+  setup.filter.kind = filter;
+  setup.filter.model = std::string(MOCAP_SOURCE_DIR) + "/models/default.pt";
   setup.filter.lookahead = lookahead;
   setup.rig = &scene.rig();
   setup.keypoint_map = &scene.motion().map;
@@ -186,6 +188,39 @@ Identity Identify(const PeopleScene& scene, const pb::SubjectPose& pose, int64_t
     if (n > 0 && sum / n < best.mean_error_m) best = {p, sum / n};
   }
   return best;
+}
+
+// The model's noise gate reads each frame's own reprojection error, from the first frame on:
+// a clean capture (1 px) comes out exactly as with no filter at all, start-up included (the
+// gate used to read the ring's next slot, stale or empty, which let the network's output
+// through for the first lookahead + 2 frames).
+TEST(ProcessorFilter, TheModelsNoiseGateLeavesACleanCaptureAloneFromItsFirstFrame) {
+  for (int lookahead : {0, 4}) {
+    const std::vector<PeopleScene::Performer> one(1);
+    PeopleScene none_scene(one), model_scene(one);
+    const Published none = RunScene(none_scene, 30, 1, lookahead, 0, false, "none");
+    const Published model = RunScene(model_scene, 30, 1, lookahead, 0, false, "model");
+    ASSERT_EQ(model.frames.size(), none.frames.size());
+    ASSERT_EQ(none.frames.size(), 30u);
+    for (size_t f = 0; f < none.frames.size(); ++f) {
+      ASSERT_EQ(none.frames[f].subjects_size(), 1) << "frame " << f;
+      ASSERT_EQ(model.frames[f].subjects_size(), 1) << "frame " << f;
+      const pb::SubjectPose& a = none.frames[f].subjects(0);
+      const pb::SubjectPose& b = model.frames[f].subjects(0);
+      ASSERT_GT(a.reprojection_error_px(), 0.0f);
+      ASSERT_LT(a.reprojection_error_px(), 2.5f) << "a clean capture, below the gate";
+      ASSERT_EQ(a.local_rotations_size(), b.local_rotations_size());
+      for (int j = 0; j < a.local_rotations_size(); ++j) {
+        const pb::Quat& p = a.local_rotations(j);
+        const pb::Quat& q = b.local_rotations(j);
+        const double dot = p.w() * q.w() + p.x() * q.x() + p.y() * q.y() + p.z() * q.z();
+        EXPECT_NEAR(std::abs(dot), 1.0, 1e-6)
+            << "L " << lookahead << ", frame " << f << ", joint " << j;
+      }
+      EXPECT_NEAR(a.root_translation_m().x(), b.root_translation_m().x(), 1e-6) << "frame " << f;
+      EXPECT_NEAR(a.root_translation_m().z(), b.root_translation_m().z(), 1e-6) << "frame " << f;
+    }
+  }
 }
 
 TEST(ProcessorPeople, ThreePerformersBecomeThreeSubjectsThatKeepTheirNames) {
