@@ -170,7 +170,7 @@ struct FilterConfig {
   // capture is (the triangulation's mean reprojection error, averaged over the last second):
   // at or below noise_gate_low_px the input passes unchanged (a clean capture is left alone),
   // at or above noise_gate_high_px the network's output goes out, in between a linear share.
-  // Both 0: off.
+  // Pixels as 8 views would leave them (GateNoisePx, pose_filter.h). Both 0: off.
   double noise_gate_low_px = 2.5, noise_gate_high_px = 5.0;
   // The gate's ends make sense: 0 <= low < high, or both 0.
   bool NoiseGateValid() const {

@@ -168,9 +168,10 @@ struct Take {
   int num_frames = 0;
   std::vector<std::vector<Eigen::Vector3d>> triangulated;  // per frame, per keypoint
   std::vector<std::vector<double>> weights;
-  // Per frame: the mean reprojection error of its keypoints (px), 0 where none; what the
-  // model's noise gate reads, as in the daemon.
+  // Per frame: the mean reprojection error of its keypoints (px), 0 where none, and the views
+  // it was triangulated from; the model's noise gate reads them as in the daemon (GateNoisePx).
   std::vector<double> reprojection_px;
+  std::vector<int> views;
 };
 
 // Every frame number from the folders' first to their last through `per_frame`, with the
@@ -207,10 +208,11 @@ Take EmptyTake(int64_t first, int64_t last, int num_keypoints) {
                            std::vector<Eigen::Vector3d>(num_keypoints, Eigen::Vector3d::Constant(kNaN)));
   take.weights.assign(take.num_frames, std::vector<double>(num_keypoints, 0.0));
   take.reprojection_px.assign(take.num_frames, 0.0);
+  take.views.assign(take.num_frames, 0);
   return take;
 }
 
-void StoreFrame(const KeypointFrame3D& points3d, int f, Take* take) {
+void StoreFrame(const KeypointFrame3D& points3d, int views, int f, Take* take) {
   double reprojection_sum = 0;
   int valid = 0;
   for (size_t k = 0; k < points3d.keypoints.size(); ++k) {
@@ -222,6 +224,7 @@ void StoreFrame(const KeypointFrame3D& points3d, int f, Take* take) {
     ++valid;
   }
   take->reprojection_px[f] = valid ? reprojection_sum / valid : 0.0;
+  take->views[f] = views;
 }
 
 // One performer: the triangulator's choice of person per frame. Several (max_people > 1): the
@@ -240,7 +243,7 @@ std::vector<Take> Triangulate(const std::string& openpose, const Rig& rig,
     ForEachFrameSet(folders, rig, first, num_frames, "triangulate", [&](int f, const FrameSet& set) {
       if (set.num_present < 2) return;
       triangulator.Triangulate(set, &points3d);
-      StoreFrame(points3d, f, &take);
+      StoreFrame(points3d, set.num_present, f, &take);
     });
     return {std::move(take)};
   }
@@ -256,7 +259,7 @@ std::vector<Take> Triangulate(const std::string& openpose, const Rig& rig,
         it->second = EmptyTake(first, last, num_keypoints);
         it->second.subject = "subject_" + std::to_string(s.id);
       }
-      if (s.seen) StoreFrame(s.keypoints, f, &it->second);
+      if (s.seen) StoreFrame(s.keypoints, s.views, f, &it->second);
     }
   });
   if (takes.empty())
@@ -417,8 +420,11 @@ FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake
                                     FormatFps(model_fps) + " fps or a whole multiple of it, not " +
                                     FormatFps(a.fps) + " fps: use --filter");
   }
-  WholeTake whole = FilterWholeTake(filter, solved.skeleton, a.fps, solved.channels, solved.ok,
-                                    take.reprojection_px);
+  std::vector<double> noise_px(take.num_frames);
+  for (int f = 0; f < take.num_frames; ++f)
+    noise_px[f] = GateNoisePx(take.reprojection_px[f], take.views[f]);
+  WholeTake whole =
+      FilterWholeTake(filter, solved.skeleton, a.fps, solved.channels, solved.ok, noise_px);
   FilteredTake out;
   out.kind = filter.kind;
   out.stride = whole.stride;
@@ -616,9 +622,9 @@ void AddProcessCommands(CLI::App& app) {
       ->capture_default_str();
   process
       ->add_option("--filter", args->filter,
-                   "temporal filter after the fit: butterworth (the default: on the synthetic "
-                   "chain's realistic detector within 1.2 % of the model's MPJPE at lookahead 8 "
-                   "and the smoothest), model (the bundled denoiser, or --model; offline its "
+                   "temporal filter after the fit: butterworth (the default: runs at any frame "
+                   "rate; on the synthetic chain's realistic detector within 1.2 % of the model's "
+                   "MPJPE at lookahead 8, and as smooth or smoother but for the noisiest takes), model (the bundled denoiser, or --model; offline its "
                    "output is then smoothed zero-phase over the take before the noise gate), "
                    "butterworth_zero_phase (forward and backward over the whole take), one_euro, "
                    "savgol, gaussian (all tuned on the chain's output), none (the fit alone)")

@@ -454,8 +454,8 @@ void RunJobs(int n, int threads, const std::function<void(int)>& job,
 }
 
 // One filter method and lookahead through mocapd's Processor: the estimate per frame number;
-// with `ik_motion`, also the output as channels, and with `noise_px` each frame's mean
-// reprojection error (what the filter stage's noise gate reads).
+// with `ik_motion`, also the output as channels, and with `noise_px` what the filter stage's
+// noise gate reads of each frame (GateNoisePx of its reprojection error and views).
 std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, const FileSetup& f,
                                     const Shared& shared, const Rig& cameras,
                                     const std::vector<std::unique_ptr<InputEvent>>& events,
@@ -485,7 +485,7 @@ std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, con
     if (pose.tracking() == pb::TRACKING_LOST) return;
     if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) return;
     FillPose(skeleton, f.map, local, f.angle_joints, &world, &estimate[n]);
-    if (noise_px) (*noise_px)[n] = pose.reprojection_error_px();
+    if (noise_px) (*noise_px)[n] = GateNoisePx(pose.reprojection_error_px(), pose.views());
     if (ik_motion) {
       ChannelsFromLocalPose(skeleton, local,
                             previous_ik < 0 ? nullptr : ik_motion->frame(static_cast<int>(previous_ik)),

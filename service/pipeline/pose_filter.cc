@@ -138,6 +138,12 @@ FilterParams RootFilter(const FilterParams* rotations, int lookahead, double fps
 
 }  // namespace
 
+double GateNoisePx(double reprojection_px, int views) {
+  if (!(reprojection_px > 0) || views < 2) return reprojection_px;
+  auto kept = [](double n) { return std::sqrt((2 * n - 3) / (2 * n)); };
+  return reprojection_px * kept(8) / kept(views);
+}
+
 FilterParams ShippedZeroPhase() {
   FilterParams p = ShippedTunedFilters().zero_phase;
   p.kind = FilterKind::kButterworth;

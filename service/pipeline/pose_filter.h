@@ -27,6 +27,15 @@ int LookaheadFrames(const FilterConfig& config, double fps);
 // defaults (denoise/offline_filter.h runs it).
 FilterParams ShippedZeroPhase();
 
+// What the model's noise gate reads from a frame's triangulation: its mean reprojection error
+// (px) scaled to what 8 views would leave. A least-squares point fitted to n views keeps
+// sqrt((2n - 3) / 2n) of the detector's noise in its residual (0.79 at 4 views, 0.90 at 8; on
+// 20 train files the mean error on 4 cameras is 0.87x that on 8 at every noise scale), so
+// without the scaling the gate's ends would mean less noise on a smaller rig. `views`: the
+// cameras the frame was triangulated from. Not above 0 (not measured), or fewer than 2 views:
+// returned as it is.
+double GateNoisePx(double reprojection_px, int views);
+
 class PoseFilter {
  public:
   // Throws InputError naming the filter.* field when the filter cannot be built (a model file

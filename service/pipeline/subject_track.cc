@@ -83,7 +83,7 @@ void SubjectTrack::Push(const double* channels, bool reset, const PoseSink& sink
   int64_t index;
   // This frame's metadata, read before the ring takes the frame (NextMeta() is the slot after).
   const pb::TrackingState tracking = NextMeta().tracking;
-  const double noise_px = NextMeta().reprojection_error_px;
+  const double noise_px = GateNoisePx(NextMeta().reprojection_error_px, NextMeta().views);
   if (reset) {
     // Regained: the frames the filter still holds (the lost stretch) come out before the new
     // segment starts, so that no frame goes missing from the stream. Their metadata sits

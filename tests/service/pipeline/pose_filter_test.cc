@@ -402,6 +402,20 @@ TEST(FilterWholeTake, ZeroPhaseIsTheShippedButterworthAndAClassicalFilterStreams
   }
 }
 
+// The gate's measure does not fall with the camera count: the mean reprojection errors
+// measured on 20 train files at noise scale 1 on 4 and on 8 cameras (5.44 and 6.25 px) read
+// alike, and 8 views are read as they are.
+TEST(GateNoisePx, ReadsAFrameAsEightViewsWouldLeaveIt) {
+  EXPECT_DOUBLE_EQ(GateNoisePx(6.25, 8), 6.25);
+  EXPECT_NEAR(GateNoisePx(5.44, 4) / 6.25, 1.0, 0.02);
+  EXPECT_GT(GateNoisePx(3.0, 2), GateNoisePx(3.0, 3));
+  EXPECT_GT(GateNoisePx(3.0, 3), GateNoisePx(3.0, 4));
+  EXPECT_LT(GateNoisePx(3.0, 16), 3.0);
+  EXPECT_EQ(GateNoisePx(0.0, 4), 0.0);   // not measured
+  EXPECT_EQ(GateNoisePx(-1.0, 4), -1.0);
+  EXPECT_EQ(GateNoisePx(3.0, 1), 3.0);   // no residual to scale
+}
+
 TEST(PoseFilter, BadSettingsNameTheField) {
   const Bvh bvh = Clip();
   FilterConfig config;
