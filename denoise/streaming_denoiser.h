@@ -19,7 +19,8 @@
 // per frame does not grow with the rate) and frame t is read from the sample that holds it.
 // The lookahead counts stream frames (0..k T - 1).
 // With `ensemble`, each emitted frame is the mean of the predictions of all L + 1 windows
-// that held it (no extra network runs: one window per frame either way).
+// that held it, each weighted by 1 + the frames it held after it (no extra network runs: one
+// window per frame either way).
 // The root channels (translation and a placement root's rotation, see channel_layout.h) go
 // through a classical filter, One Euro by default. The same class runs a classical filter
 // on the rotations instead of the network (backend kFilter), so the daemon can run either.
@@ -50,8 +51,9 @@ struct StreamingConfig {
   int max_subjects = 8;
   bool allow_fps_mismatch = false;  // run a model at another rate than it was trained at
   // kModel: emit the mean of the predictions of every window that held the frame (the L + 1
-  // windows ending at t - L .. t, the frame at positions T-1 .. T-1-L) instead of the last
-  // window's alone. Same cost (one window per frame); steadier output.
+  // windows ending at t - L .. t, the frame at positions T-1 .. T-1-L), each weighted by 1 +
+  // the frames it held after the frame, instead of the last window's alone. Same cost (one
+  // window per frame); steadier output.
   bool ensemble = true;
   // The root filter smooths the centroid of the body (the top feature joint's subtree), and
   // each output frame's root translation is set so that the output rotations keep the body

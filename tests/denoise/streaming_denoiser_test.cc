@@ -273,6 +273,46 @@ TEST(StreamingDenoiser, AModelAtTwiceItsRateReadsTheWindowsOfItsOwnRateAtEachFra
   }
 }
 
+// With ensembling, frame t is the mean of the predictions of the L + 1 windows that hold it
+// (ending at t .. t + L), each weighted by 1 + the frames it holds after t: the window that saw
+// more of the frame's future counts more. Each window's own prediction is what a stream
+// without ensembling emits at that lookahead.
+TEST(StreamingDenoiser, TheEnsembleWeighsEachWindowByTheFutureItSaw) {
+  const Bvh& clip = test::WaveClip();
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(clip.skeleton);
+  const int n = 40, nc = clip.motion.num_channels, L = 4;
+  auto run = [&](int lookahead, bool ensemble) {
+    StreamingConfig config = ModelConfig(lookahead);
+    config.ensemble = ensemble;
+    StreamingDenoiser denoiser(clip.skeleton, config, Shipped());
+    std::vector<std::vector<double>> outputs(n, std::vector<double>(nc));
+    std::vector<double> buffer(nc);
+    StreamOutput out;
+    out.channels = buffer.data();
+    for (int t = 0; t < n; ++t)
+      if (PushOne(denoiser, StreamInput{StreamInputKind::kFrame, clip.motion.frame(t)}, &out))
+        outputs[out.frame] = buffer;
+    return outputs;
+  };
+  const auto ensemble = run(L, true);
+  std::vector<std::vector<std::vector<double>>> single;
+  for (int l = 0; l <= L; ++l) single.push_back(run(l, false));
+  double worst = 0, spread = 0;
+  for (int t = 0; t + L < n; ++t) {
+    for (int c : layout.angle_channels) {
+      double sum = 0, weights = 0;
+      for (int l = 0; l <= L; ++l) {
+        sum += (1 + l) * single[l][t][c];
+        weights += 1 + l;
+        spread = std::max(spread, std::fabs(WrapDeg(single[l][t][c] - single[0][t][c])));
+      }
+      worst = std::max(worst, std::fabs(WrapDeg(ensemble[t][c] - sum / weights)));
+    }
+  }
+  EXPECT_LT(worst, 1e-6) << "degrees";
+  EXPECT_GT(spread, 0.01) << "the windows must disagree for the weights to matter";
+}
+
 TEST(StreamingDenoiser, RefusesMismatchedSkeletonsRatesAndLookaheads) {
   const Bvh tiny = ReadBvh(test::DataPath("bvh/tiny.bvh"));
   EXPECT_THROW(StreamingDenoiser(tiny.skeleton, ModelConfig(2), Shipped()), InputError);
