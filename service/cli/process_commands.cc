@@ -565,9 +565,17 @@ void RunProcess(const ProcessArgs& a) {
     int measured = 0;
     for (double px : take.reprojection_px)
       if (px > 0) reprojection_sum += px, ++measured;
+    // What the gate reads of the take: its error as 8 views would leave it (GateNoisePx).
+    double gate_sum = 0;
+    for (int f = 0; f < take.num_frames; ++f)
+      if (take.reprojection_px[f] > 0) gate_sum += GateNoisePx(take.reprojection_px[f], take.views[f]);
+    char gate_reads[64];
+    std::snprintf(gate_reads, sizeof gate_reads, " (the take reads %.2f px)",
+                  measured ? gate_sum / measured : 0.0);
     const std::string gate =
         a.filter == "model" && a.noise_gate_px[1] > 0
-            ? ", noise gate " + FormatFps(a.noise_gate_px[0]) + ".." + FormatFps(a.noise_gate_px[1]) + " px"
+            ? ", noise gate " + FormatFps(a.noise_gate_px[0]) + ".." +
+                  FormatFps(a.noise_gate_px[1]) + " px" + gate_reads
             : "";
     // The lookahead means something to the filters that stream (the model before its zero-phase
     // pass, the classical ones), nothing to none and the zero-phase Butterworth.

@@ -311,9 +311,9 @@ TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
   };
   run = process(dir + "/m60.pt", "60");
   ASSERT_EQ(run.status, 0) << run.output;
-  EXPECT_NE(run.output.find("filter model, lookahead 8, then zero-phase over the take, noise gate "
-                            "2.5..5 px;"),
-            std::string::npos)
+  EXPECT_TRUE(std::regex_search(run.output,
+                                std::regex(R"(filter model, lookahead 8, then zero-phase over the )"
+                                           R"(take, noise gate 2.5..5 px \(the take reads [0-9.]+ px\);)")))
       << run.output;
   EXPECT_EQ(run.output.find("samples"), std::string::npos) << run.output;
   EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
@@ -391,12 +391,13 @@ double RotationJitter(const Bvh& bvh) {
 }
 
 // Offline the whole take is known: the zero-phase Butterworth smooths the fit both ways, with no
-// lookahead to give (the summary says none).
+// lookahead to give (the summary says none). On this 4-camera take the model's gate reads the
+// error scaled to 8 views.
 TEST(MocapProcess, ZeroPhaseButterworthSmoothsTheWholeTake) {
   const std::string dir = test::TempDir("process_zero_phase");
   const std::string mocap = MOCAP_EXECUTABLE;
   test::CommandResult run = test::RunCommand(mocap + " synth --frames 60 --seed 4 --detector white "
-                                             "--noise-px 3 --json-out " + dir + "/take");
+                                             "--noise-px 3 --cameras 4 --json-out " + dir + "/take");
   ASSERT_EQ(run.status, 0) << run.output;
   auto process = [&](const std::string& name, const std::string& filter) {
     return test::RunCommand(mocap + " process --calib " + dir +
@@ -414,6 +415,16 @@ TEST(MocapProcess, ZeroPhaseButterworthSmoothsTheWholeTake) {
   const Bvh fit = ReadBvh(dir + "/fit.bvh"), smooth = ReadBvh(dir + "/smooth.bvh");
   ASSERT_EQ(smooth.motion.num_frames, fit.motion.num_frames);
   EXPECT_LT(RotationJitter(smooth), 0.5 * RotationJitter(fit));
+  // The model's gate reads the take as 8 views would leave it: on 4 cameras 1.14 times the
+  // mean reprojection error (more where a frame lost a camera).
+  run = process("model", "model");
+  ASSERT_EQ(run.output.find("samples"), std::string::npos) << run.output;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(run.output, m,
+                                std::regex(R"(reprojection error ([0-9.]+) px .*the take reads ([0-9.]+) px)")))
+      << run.output;
+  EXPECT_GT(std::stod(m[2]), 1.13 * std::stod(m[1])) << run.output;
+  EXPECT_LT(std::stod(m[2]), 1.20 * std::stod(m[1])) << run.output;
   run = process("bad", "butterworth_both_ways");
   EXPECT_EQ(run.status, 1) << run.output;
   EXPECT_NE(run.output.find("unknown filter 'butterworth_both_ways'"), std::string::npos)
