@@ -568,7 +568,8 @@ void RunProcess(const ProcessArgs& a) {
     // What the gate reads of the take: its error as 8 views would leave it (GateNoisePx).
     double gate_sum = 0;
     for (int f = 0; f < take.num_frames; ++f)
-      if (take.reprojection_px[f] > 0) gate_sum += GateNoisePx(take.reprojection_px[f], take.views[f]);
+      if (take.reprojection_px[f] > 0)
+        gate_sum += GateNoisePx(take.reprojection_px[f], take.views[f]);
     char gate_reads[64];
     std::snprintf(gate_reads, sizeof gate_reads, " (the take reads %.2f px)",
                   measured ? gate_sum / measured : 0.0);

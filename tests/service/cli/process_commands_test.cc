@@ -420,8 +420,9 @@ TEST(MocapProcess, ZeroPhaseButterworthSmoothsTheWholeTake) {
   run = process("model", "model");
   ASSERT_EQ(run.output.find("samples"), std::string::npos) << run.output;
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(run.output, m,
-                                std::regex(R"(reprojection error ([0-9.]+) px .*the take reads ([0-9.]+) px)")))
+  ASSERT_TRUE(std::regex_search(
+      run.output, m,
+      std::regex(R"(reprojection error ([0-9.]+) px .*the take reads ([0-9.]+) px)")))
       << run.output;
   EXPECT_GT(std::stod(m[2]), 1.13 * std::stod(m[1])) << run.output;
   EXPECT_LT(std::stod(m[2]), 1.20 * std::stod(m[1])) << run.output;
