@@ -168,10 +168,10 @@ struct Take {
   int num_frames = 0;
   std::vector<std::vector<Eigen::Vector3d>> triangulated;  // per frame, per keypoint
   std::vector<std::vector<double>> weights;
-  // Per frame: the mean reprojection error of its keypoints (px), 0 where none, and the views
-  // it was triangulated from; the model's noise gate reads them as in the daemon (GateNoisePx).
+  // Per frame: the mean reprojection error of its keypoints (px), 0 where none, and what the
+  // model's noise gate reads of it, as in the daemon (GateNoisePx of it and the frame's views).
   std::vector<double> reprojection_px;
-  std::vector<int> views;
+  std::vector<double> gate_px;
 };
 
 // Every frame number from the folders' first to their last through `per_frame`, with the
@@ -208,7 +208,7 @@ Take EmptyTake(int64_t first, int64_t last, int num_keypoints) {
                            std::vector<Eigen::Vector3d>(num_keypoints, Eigen::Vector3d::Constant(kNaN)));
   take.weights.assign(take.num_frames, std::vector<double>(num_keypoints, 0.0));
   take.reprojection_px.assign(take.num_frames, 0.0);
-  take.views.assign(take.num_frames, 0);
+  take.gate_px.assign(take.num_frames, 0.0);
   return take;
 }
 
@@ -224,7 +224,7 @@ void StoreFrame(const KeypointFrame3D& points3d, int views, int f, Take* take) {
     ++valid;
   }
   take->reprojection_px[f] = valid ? reprojection_sum / valid : 0.0;
-  take->views[f] = views;
+  take->gate_px[f] = GateNoisePx(take->reprojection_px[f], views);
 }
 
 // One performer: the triangulator's choice of person per frame. Several (max_people > 1): the
@@ -420,11 +420,8 @@ FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake
                                     FormatFps(model_fps) + " fps or a whole multiple of it, not " +
                                     FormatFps(a.fps) + " fps: use --filter");
   }
-  std::vector<double> noise_px(take.num_frames);
-  for (int f = 0; f < take.num_frames; ++f)
-    noise_px[f] = GateNoisePx(take.reprojection_px[f], take.views[f]);
   WholeTake whole =
-      FilterWholeTake(filter, solved.skeleton, a.fps, solved.channels, solved.ok, noise_px);
+      FilterWholeTake(filter, solved.skeleton, a.fps, solved.channels, solved.ok, take.gate_px);
   FilteredTake out;
   out.kind = filter.kind;
   out.stride = whole.stride;
@@ -565,11 +562,10 @@ void RunProcess(const ProcessArgs& a) {
     int measured = 0;
     for (double px : take.reprojection_px)
       if (px > 0) reprojection_sum += px, ++measured;
-    // What the gate reads of the take: its error as 8 views would leave it (GateNoisePx).
+    // What the gate reads of the take: its error as 8 views would leave it.
     double gate_sum = 0;
-    for (int f = 0; f < take.num_frames; ++f)
-      if (take.reprojection_px[f] > 0)
-        gate_sum += GateNoisePx(take.reprojection_px[f], take.views[f]);
+    for (double px : take.gate_px)
+      if (px > 0) gate_sum += px;
     char gate_reads[64];
     std::snprintf(gate_reads, sizeof gate_reads, " (the take reads %.2f px)",
                   measured ? gate_sum / measured : 0.0);
@@ -633,8 +629,9 @@ void AddProcessCommands(CLI::App& app) {
       ->add_option("--filter", args->filter,
                    "temporal filter after the fit: butterworth (the default: runs at any frame "
                    "rate; on the synthetic chain's realistic detector within 1.2 % of the model's "
-                   "MPJPE at lookahead 8, and as smooth or smoother but for the noisiest takes), model (the bundled denoiser, or --model; offline its "
-                   "output is then smoothed zero-phase over the take before the noise gate), "
+                   "MPJPE at lookahead 8, and as smooth or smoother but for the noisiest takes), "
+                   "model (the bundled denoiser, or --model; offline its output is then smoothed "
+                   "zero-phase over the take before the noise gate), "
                    "butterworth_zero_phase (forward and backward over the whole take), one_euro, "
                    "savgol, gaussian (all tuned on the chain's output), none (the fit alone)")
       ->capture_default_str();
