@@ -11,7 +11,7 @@
 // and saves a screenshot.
 //
 //   node tests/browser/viewer_test.mjs --mocapd build/service/mocapd --mocap build/service/mocap
-//        --out build/viewer_test [--port 47600] [--seconds 5]
+//        --out build/viewer_test [--port 31600] [--seconds 5]
 import { spawn, execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import net from 'node:net';
@@ -31,7 +31,7 @@ const args = Object.fromEntries(
 const mocapd = args.mocapd;
 const mocap = args.mocap;
 const outDir = args.out ?? 'viewer_test';
-const basePort = Number(args.port ?? 47600);
+const basePort = Number(args.port ?? 31600);
 const seconds = Number(args.seconds ?? 5);
 if (!mocapd || !mocap) {
   console.error('usage: viewer_test.mjs --mocapd PATH --mocap PATH [--out DIR] [--port N] [--seconds S]');

@@ -156,14 +156,15 @@ endif()
 # The live viewer in a real browser (Debian's headless chromium driven by playwright-core, both
 # installed by scripts/install-deps.sh): the skeleton moves, frames arrive at the stream's rate
 # (printed as MEASURE lines), bad input is refused and counted; leaves a screenshot in
-# viewer_test/viewer.png. Ports 47600-47607. Not in sanitizer builds: the server's parsing and
-# refusals run there through the gtests over raw sockets.
+# viewer_test/viewer.png. Ports 31600-31606, below Linux's ephemeral range (see the start-up tests
+# below; 47600 lost its bind to another test's connection in CI, 2026-12-23). Not in sanitizer
+# builds: the server's parsing and refusals run there through the gtests over raw sockets.
 find_program(MOCAP_NODE node REQUIRED)
 if(NOT MOCAP_SANITIZE)
   add_test(NAME viewer_browser
     COMMAND ${MOCAP_NODE} ${PROJECT_SOURCE_DIR}/tests/browser/viewer_test.mjs
             --mocapd $<TARGET_FILE:mocapd> --mocap $<TARGET_FILE:mocap>
-            --out ${CMAKE_CURRENT_BINARY_DIR}/viewer_test --port 47600)
+            --out ${CMAKE_CURRENT_BINARY_DIR}/viewer_test --port 31600)
   set_tests_properties(viewer_browser PROPERTIES TIMEOUT 240 PASS_REGULAR_EXPRESSION "all checks passed")
 endif()
 
