@@ -60,7 +60,11 @@ int main(int argc, char** argv) {
   app.add_flag("--record", record, "record from the start (overrides recording.enabled)");
   app.add_option("--duration", duration_s, "stop after this many seconds (0: run until a signal)")
       ->check(CLI::NonNegativeNumber);
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help, --version: 0; a bad command line: 2, as mocap
+  }
 
   if (print_default) {
     std::fputs(mocap::DefaultConfigYaml().c_str(), stdout);

@@ -22,7 +22,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version: 0. A bad command line: CLI11's message, and 2 (its own codes,
+    // 100-115, would read as a failure of the command).
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const mocap::cli::CliExit& e) {
     return e.status;
   } catch (const mocap::InputError& e) {

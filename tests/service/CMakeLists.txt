@@ -70,6 +70,13 @@ add_test(NAME cli.synth_session_info
 set_tests_properties(cli.synth_session_info PROPERTIES PASS_REGULAR_EXPRESSION
   "20 ground-truth frames.*cam_08: 1920x1080 px")
 
+# Exit status: 2 for a bad command line (mocap and mocapd alike), 0 for --help.
+add_test(NAME cli.bad_command_line_exits_2
+         COMMAND sh -c "\"$0\" bench --cameras 99; a=$?; \"$1\" --bogus; b=$?; \"$0\" --help > /dev/null; echo \"status $a $b $?\""
+                 $<TARGET_FILE:mocap> $<TARGET_FILE:mocapd>)
+set_tests_properties(cli.bad_command_line_exits_2 PROPERTIES PASS_REGULAR_EXPRESSION
+  "--cameras: Value 99 not in range 2 to 32.*--bogus.*status 2 2 0")
+
 # Command-line checks of the `mocap` tool.
 add_test(NAME mocap_ik_eval
   COMMAND mocap ik eval ${PROJECT_SOURCE_DIR}/tests/data/bvh/bow_active_30f.bvh
