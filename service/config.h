@@ -104,7 +104,7 @@ struct InputConfig {
   double assembly_min_timeout_ms = 1.0;   // the shortest adaptive wait
   int assembly_max_pending = 16;          // camera sets waiting at most
   double fps = 0;  // nominal rig rate; 0: from the source (clip, session, openpose.fps;
-                   // zmq: required)
+                   // zmq: required; synthetic and bvh: only their own rate, clip x speed)
   SyntheticInputConfig synthetic;
   ZmqInputConfig zmq;
   ReplayInputConfig replay;

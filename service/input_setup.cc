@@ -1,6 +1,8 @@
 #include "service/input_setup.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <utility>
 
 #include "capture/session.h"
@@ -202,6 +204,20 @@ InputSetup BuildInput(Config* config) {
     BuildBvhInput(*config, &input);
   else
     BuildCameraInput(config, &input);
+  // A synthetic rig and a BVH clip deliver their own rate (the clip's times the playback speed):
+  // input.fps may only repeat it, else the filters and the assembly would time a stream that
+  // does not arrive.
+  const SourceKind kind = config->input.source;
+  if (config->input.fps > 0 && (kind == SourceKind::kSynthetic || kind == SourceKind::kBvh) &&
+      std::abs(config->input.fps - input.fps) > 1e-6 * input.fps) {
+    char message[320];
+    std::snprintf(message, sizeof message,
+                  "field 'input.fps': %g fps, but the %s source delivers %g fps (its clip's rate "
+                  "times input.%s.speed when realtime); leave input.fps at 0 or set the speed",
+                  config->input.fps, kind == SourceKind::kBvh ? "bvh" : "synthetic", input.fps,
+                  kind == SourceKind::kBvh ? "bvh" : "synthetic");
+    throw InputError(config->source, message);
+  }
   if (config->input.fps > 0) input.fps = config->input.fps;
   return input;
 }

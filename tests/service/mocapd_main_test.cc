@@ -61,6 +61,20 @@ TEST(MocapdMain, CheckConfigAcceptsAValidFileAndTheDefault) {
   EXPECT_EQ(RunCommand(std::string(MOCAPD_EXECUTABLE) + " --check-config " + defaults).status, 0);
 }
 
+TEST(MocapdMain, AnInputFpsTheSyntheticRigDoesNotDeliverIsRefused) {
+  // The default rig's clip is 30 fps: 60 is its rate at speed 2 only.
+  const std::string wrong = WriteTemp("fps_wrong.yaml", "input:\n  fps: 60\n");
+  const CommandResult run = RunCommand(std::string(MOCAPD_EXECUTABLE) + " --check-config " + wrong);
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find(wrong + ": field 'input.fps': 60 fps, but the synthetic source "
+                                    "delivers 30 fps"),
+            std::string::npos)
+      << run.output;
+  const std::string right =
+      WriteTemp("fps_right.yaml", "input:\n  fps: 60\n  synthetic:\n    speed: 2\n");
+  EXPECT_EQ(RunCommand(std::string(MOCAPD_EXECUTABLE) + " --check-config " + right).status, 0);
+}
+
 // The bundled-style clip's header with 'Frames: 0' (the bvh source divided by it: SIGFPE).
 TEST(MocapdMain, ABvhClipWithNoFramesIsRefusedNamingTheFile) {
   const std::string text = mocap::ReadFileText(mocap::test::DataPath("bvh/walk_turn_left_90f.bvh"));
