@@ -98,6 +98,9 @@ Daemon::Daemon(Config config)
     setup.ik = config_.ik;
     setup.tracking = config_.tracking;
     setup.subject_threads = config_.pipeline.subject_threads;
+    // Input faster than live (no wall clock: a replay as fast as it goes, files) may keep the
+    // processing thread busy with the next set while the last one's solves finish.
+    setup.overlap_sets = !source_->wall_clock();
     setup.humanoid_bones = bones;
   }
   setup_ = std::make_unique<ProcessorSetup>(setup);
@@ -218,6 +221,20 @@ void Daemon::Start() {
 void Daemon::RunProcessing() {
   int64_t clock_ns = std::numeric_limits<int64_t>::min();
   for (;;) {
+    std::optional<std::unique_ptr<InputEvent>> event;
+    // Several people: the last set's solves may still run. The next input already here goes
+    // on beside them (its association); with none, this thread finishes them now, so that a
+    // frame never waits for the next one.
+    if (!processor_->settled()) {
+      event = input_queue_->TryPop();
+      if (!event) {
+        try {
+          processor_->Settle();
+        } catch (const std::exception& ex) {
+          spdlog::error("processing: {}", ex.what());
+        }
+      }
+    }
     // Live sources stamp events as they enter the queue, so once the queue is seen empty at t,
     // every later event arrives after t: the clock may advance to t and pending camera sets
     // whose timeout passed go out on time, exactly as a replay of the recording will see it.
@@ -230,7 +247,7 @@ void Daemon::RunProcessing() {
       wait =
           std::chrono::nanoseconds(std::clamp<int64_t>(deadline - MonotonicNs(), 0, 20 * kNsPerMs));
     int64_t empty_at = 0;
-    std::optional<std::unique_ptr<InputEvent>> event = input_queue_->Pop(wait, &empty_at);
+    if (!event) event = input_queue_->Pop(wait, &empty_at);
     if (event) {
       std::unique_ptr<InputEvent> e = std::move(*event);
       clock_ns = std::max(clock_ns, e->arrival_ns);

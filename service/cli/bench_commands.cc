@@ -228,25 +228,45 @@ nlohmann::ordered_json RunThroughput(const BenchArgs& args) {
   ProgressBar progress;
   int64_t busy_ns = 0, busy_cpu_ns = 0, clock_ns = std::numeric_limits<int64_t>::min();
   const int64_t wall_start = MonotonicNs();
-  while (std::unique_ptr<InputEvent> event = source.NextView(&input_pool, &stats, nullptr)) {
-    // As the daemon's processing thread does with a simulated clock (Daemon::RunProcessing).
-    clock_ns = std::max(clock_ns, event->camera.arrival_time_ns);
-    event->arrival_ns = clock_ns;
-    event->camera.arrival_time_ns = clock_ns;
-    const uint64_t sets_before = stats.sets.load();
-    const int64_t start = MonotonicNs(), start_cpu = ThreadCpuNs();
-    event->received_ns = start;
-    processor.Process(*event, clock_ns);
-    const int64_t took = MonotonicNs() - start, took_cpu = ThreadCpuNs() - start_cpu;
-    busy_ns += took;
-    busy_cpu_ns += took_cpu;
-    const uint64_t sets = stats.sets.load() - sets_before;
-    // A view that completed no set: the assembler's work for one camera view. One that
-    // completed exactly one set: a frame's whole way through the stages and the encoder.
-    if (sets == 0) stages.Add("assembly_per_view", took);
-    if (sets == 1) stages.Add("frame_total", took);
-    if (sets == 1) stages.Add("frame_total_cpu", took_cpu);
-    input_pool.Release(std::move(event));
+  // The views come in batches generated ahead (untimed), each then processed as a backlog is,
+  // timed from its first view until its last frame's solves are done: with several subject
+  // threads a set's solves go on beside the next set's association (Processor::Settle), so
+  // only the whole batch's time is the pipeline's.
+  constexpr size_t kBatchViews = 512;
+  std::vector<std::unique_ptr<InputEvent>> batch;
+  for (bool more = true; more;) {
+    batch.clear();
+    while (batch.size() < kBatchViews) {
+      std::unique_ptr<InputEvent> event = source.NextView(&input_pool, &stats, nullptr);
+      if (!event) {
+        more = false;
+        break;
+      }
+      batch.push_back(std::move(event));
+    }
+    const int64_t batch_start = MonotonicNs(), batch_start_cpu = ThreadCpuNs();
+    for (std::unique_ptr<InputEvent>& event : batch) {
+      // As the daemon's processing thread does with a simulated clock (Daemon::RunProcessing).
+      clock_ns = std::max(clock_ns, event->camera.arrival_time_ns);
+      event->arrival_ns = clock_ns;
+      event->camera.arrival_time_ns = clock_ns;
+      const uint64_t sets_before = stats.sets.load();
+      const int64_t start = MonotonicNs(), start_cpu = ThreadCpuNs();
+      event->received_ns = start;
+      processor.Process(*event, clock_ns);
+      const int64_t took = MonotonicNs() - start, took_cpu = ThreadCpuNs() - start_cpu;
+      const uint64_t sets = stats.sets.load() - sets_before;
+      // A view that completed no set: the assembler's work for one camera view. One that
+      // completed exactly one set: a frame's whole way through the stages and the encoder
+      // (several subject threads: its association, and the last set's solves finished).
+      if (sets == 0) stages.Add("assembly_per_view", took);
+      if (sets == 1) stages.Add("frame_total", took);
+      if (sets == 1) stages.Add("frame_total_cpu", took_cpu);
+    }
+    processor.Settle();
+    busy_ns += MonotonicNs() - batch_start;
+    busy_cpu_ns += ThreadCpuNs() - batch_start_cpu;
+    for (std::unique_ptr<InputEvent>& event : batch) input_pool.Release(std::move(event));
     progress.Update(static_cast<double>(frames_out), static_cast<double>(args.frames),
                     frames_out * 1e9 / std::max<int64_t>(1, busy_ns), "frames/s", -1, "bench");
   }
@@ -456,11 +476,13 @@ void AddBenchCommands(CLI::App& app) {
       "keypoint map).\n"
       "Default: the processing stages (assembly, triangulation, IK, filter, wire encoding) on "
       "one thread as fast as they go; fps is frames per second of pipeline time (the rig's "
-      "generation of camera views is not counted). Stages report p50/p99 in us: "
+      "generation of camera views is not counted: it makes batches of 512 views ahead, each "
+      "timed as a backlog until its last frame is out). Stages report p50/p99 in us: "
       "assembly_per_view (one camera view into the assembler), triangulate, ik, filter, encode, "
-      "frame_total (the view that completes a frame, through every stage), frame_total_cpu (the "
-      "same on the thread's CPU clock: time other processes took the core is left out; so is "
-      "fps_cpu).\n"
+      "frame_total (the view that completes a frame, through every stage; --subjects > 1 with "
+      "--threads > 1: its association, and the last frame's solves finished beside it), "
+      "frame_total_cpu (the same on the thread's CPU clock: time other processes took the core "
+      "is left out; so is fps_cpu, which counts the processing thread's CPU only).\n"
       "--live: a whole mocapd (source, processing, publisher threads) fed at --fps, with a "
       "subscriber; latency is last camera frame received -> frame published, including "
       "waits for late cameras and the lookahead.\n"

@@ -83,7 +83,9 @@ Processor::Processor(const ProcessorSetup& setup, PipelineStatsCollector* stats,
   }
 }
 
-Processor::~Processor() = default;
+Processor::~Processor() {
+  if (workers_) workers_->Join();  // solves still running read the tracks and the set
+}
 
 std::optional<int64_t> Processor::NextDeadline() const {
   return assembler_ ? assembler_->NextDeadline() : std::nullopt;
@@ -156,12 +158,25 @@ void Processor::Process(const InputEvent& event, int64_t clock_ns) {
 
 void Processor::Tick(int64_t clock_ns) {
   if (assembler_) DrainAssembler(clock_ns);
+  Settle();
 }
+
+void Processor::Settle() {
+  if (!solves_pending_) return;
+  solves_pending_ = false;
+  workers_->Join();
+  for (SubjectTrack* track : solving_) PushSolved(*track);
+  Release(false);
+}
+
+FrameSet& Processor::FreeSet() { return sets_[&sets_[0] == solving_set_ ? 1 : 0]; }
 
 void Processor::Flush() {
   if (assembler_) {
-    while (assembler_->Flush(&set_)) ProcessSet(set_, kNoClock);
+    for (FrameSet* set = &FreeSet(); assembler_->Flush(set); set = &FreeSet())
+      ProcessSet(*set, kNoClock);
   }
+  Settle();
   if (single_) {
     sink_track_ = single_.get();
     single_->Flush(sink_);
@@ -174,7 +189,8 @@ void Processor::Flush() {
 }
 
 void Processor::DrainAssembler(int64_t clock_ns) {
-  while (assembler_->Pop(clock_ns, &set_)) ProcessSet(set_, clock_ns);
+  for (FrameSet* set = &FreeSet(); assembler_->Pop(clock_ns, set); set = &FreeSet())
+    ProcessSet(*set, clock_ns);
   // Assembler counters -> stats (deltas, so the stats stay cumulative across threads).
   const AssemblerStats& a = assembler_->stats();
   stats_->late_frames.fetch_add(a.late - assembler_seen_.late);
@@ -197,7 +213,8 @@ void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {
   triangulator_->Triangulate(set, &points_);
   const int64_t triangulated = MonotonicNs();
   const Pending& pending = BeginFrame(set.frame_number, set.capture_time_ns);
-  Solve(*single_, &points_, set, clock_ns, start, triangulated, pending.index);
+  Solve(*single_, &points_, set, clock_ns, start, triangulated, pending.index,
+        received_minus_clock_ns_);
   PushSolved(*single_);
   Release(false);
 }
@@ -205,12 +222,15 @@ void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {
 void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
   const int64_t start = MonotonicNs();
   if (!subjects_.empty()) workers_->Wake();  // awake by the time the solves start
+  // The last set's solves may still be running: this association runs beside them (it reads
+  // none of what they write), then they are finished before anything else of this set.
   people_->Update(set);
   const int64_t associated = MonotonicNs();
+  Settle();
   Pending& pending = BeginFrame(set.frame_number, set.capture_time_ns);
   pending.assembly_ns = clock_ns == kNoClock ? 0 : clock_ns - set.first_arrival_ns;
   pending.triangulate_ns = associated - start;
-  pending.last_received_ns = LastReceivedNs(set, associated);
+  pending.last_received_ns = LastReceivedNs(set, associated, received_minus_clock_ns_);
   pending.ready_ns = associated;
   OutputFrame& out = *pending.out;
   for (int id : people_->lost()) EndSubject(id);
@@ -240,21 +260,35 @@ void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
     for (SubjectTrack* track : solving_)
       if (track->ApplyBoneFit(index)) out.skeletons.push_back(SubjectDef(*track));
   }
-  workers_->Run(static_cast<int>(tracked.size()), [&](int i) {
-    const TrackedSubject& s = tracked[i];
-    Solve(*solving_[i], s.seen ? &s.keypoints : nullptr, set, clock_ns, start, associated, index);
-  });
-  for (SubjectTrack* track : solving_) PushSolved(*track);
-  Release(false);
+  // With overlap_sets and a thread to spare the solves may go on after this returns, beside the
+  // next set's association (Settle finishes them). They read a copy of the tracker's subjects
+  // (the next Update rewrites its own) and this set (the next is assembled into the other).
+  solving_subjects_ = tracked;
+  solving_set_ = &set;
+  solves_pending_ = true;
+  auto solve = [this, clock_ns, start, associated, index,
+                offset = received_minus_clock_ns_](int i) {
+    const TrackedSubject& s = solving_subjects_[i];
+    Solve(*solving_[i], s.seen ? &s.keypoints : nullptr, *solving_set_, clock_ns, start,
+          associated, index, offset);
+  };
+  const int n = static_cast<int>(tracked.size());
+  if (setup_.overlap_sets && workers_->threads() > 1) {
+    workers_->Start(n, solve);
+  } else {
+    workers_->Run(n, solve);  // one subject: on this thread, no hand-over
+    Settle();
+  }
 }
 
-int64_t Processor::LastReceivedNs(const FrameSet& set, int64_t fallback_ns) const {
+int64_t Processor::LastReceivedNs(const FrameSet& set, int64_t fallback_ns,
+                                  int64_t received_minus_clock_ns) const {
   int64_t last_arrival = std::numeric_limits<int64_t>::min();
   for (int c = 0; c < set.num_cameras(); ++c)
     if (set.present[c]) last_arrival = std::max(last_arrival, set.views[c].arrival_time_ns);
   // Views carry the pipeline clock (live: the monotonic receive time, offset 0; replay: the
   // recorded time, offset by how far this process is from it).
-  return set.num_present > 0 ? last_arrival + received_minus_clock_ns_ : fallback_ns;
+  return set.num_present > 0 ? last_arrival + received_minus_clock_ns : fallback_ns;
 }
 
 pb::SkeletonDef Processor::SubjectDef(SubjectTrack& track) const {
@@ -289,7 +323,8 @@ void Processor::EndSubject(int id) {
 }
 
 void Processor::Solve(SubjectTrack& track, const KeypointFrame3D* points, const FrameSet& set,
-                      int64_t clock_ns, int64_t start, int64_t triangulated, int64_t index) {
+                      int64_t clock_ns, int64_t start, int64_t triangulated, int64_t index,
+                      int64_t received_minus_clock_ns) {
   const int64_t solve_start = MonotonicNs();
   double reprojection_sum = 0;
   int valid_points = 0;
@@ -326,7 +361,7 @@ void Processor::Solve(SubjectTrack& track, const KeypointFrame3D* points, const 
   meta.skeleton_revision = track.skeleton_revision();
   meta.frame_number = set.frame_number;
   meta.capture_time_ns = set.capture_time_ns;
-  meta.last_received_ns = LastReceivedNs(set, solved);
+  meta.last_received_ns = LastReceivedNs(set, solved, received_minus_clock_ns);
   meta.ready_ns = solved;
   meta.assembly_ns = clock_ns == kNoClock ? 0 : clock_ns - set.first_arrival_ns;
   meta.triangulate_ns = triangulated - start;

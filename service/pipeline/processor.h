@@ -70,6 +70,11 @@ struct ProcessorSetup {
   TrackingConfig tracking;
   std::vector<std::string> humanoid_bones;
   int subject_threads = 0;  // threads for the subjects' IK solves (0: one per core)
+  // Several people, more than one subject thread: a set's solves may go on after Process
+  // returns, beside the next set's association (Settle). For input that comes faster than
+  // live (a replay as fast as it goes, a recorded take, the bench): 1.53x on 2 cores instead of
+  // 1.45x. Live, the next set is never there yet: off, the solves end before Process returns.
+  bool overlap_sets = false;
   // The skeleton's rest pose (its file's first frame; empty: zero rotations): where the IK
   // starts, and what it keeps where the keypoints leave a rotation free (e.g. the twist of
   // the spine between the hips and the shoulders), so the joint angles look like the motion
@@ -93,6 +98,12 @@ class Processor {
   // The input ended: emits what is still held back (pending camera sets, lookahead). Subjects
   // still tracked are not announced lost (no frame follows their last).
   void Flush();
+  // Several people: finishes the subjects' solves still running. With setup.overlap_sets a
+  // camera set's solves may go on after Process returns, so that the next set's association
+  // runs beside them; its frame then waits for the next set, this call, Tick or Flush. A
+  // caller with no input waiting calls it (the daemon does whenever its queue is empty).
+  void Settle();
+  bool settled() const { return !solves_pending_; }
 
   uint64_t sequence() const { return sequence_; }
   int lookahead() const { return lookahead_; }
@@ -114,12 +125,17 @@ class Processor {
   void DrainAssembler(int64_t clock_ns);
   void ProcessSet(const FrameSet& set, int64_t clock_ns);
   void ProcessPeople(const FrameSet& set, int64_t clock_ns);
-  // When the last view of `set` was received (monotonic).
-  int64_t LastReceivedNs(const FrameSet& set, int64_t fallback_ns) const;
+  // When the last view of `set` was received (monotonic; the views carry the pipeline clock,
+  // this far from it).
+  int64_t LastReceivedNs(const FrameSet& set, int64_t fallback_ns,
+                         int64_t received_minus_clock_ns) const;
+  // The set buffer the running solves do not read.
+  FrameSet& FreeSet();
   // Solves one subject's IK on `points` (null: not found this frame) into its channels and
   // its next metadata slot (frame `index`). Subjects' solves may run side by side.
   void Solve(SubjectTrack& track, const KeypointFrame3D* points, const FrameSet& set,
-             int64_t clock_ns, int64_t start, int64_t triangulated, int64_t index);
+             int64_t clock_ns, int64_t start, int64_t triangulated, int64_t index,
+             int64_t received_minus_clock_ns);
   // Pushes the solved pose into the subject's filter (on the processing thread, in turn).
   void PushSolved(SubjectTrack& track);
   Pending& BeginFrame(int64_t frame_number, int64_t capture_time_ns);
@@ -159,10 +175,15 @@ class Processor {
   std::unique_ptr<Triangulator> triangulator_;
   std::unique_ptr<PeopleTracker> people_;
   AssemblerStats assembler_seen_;  // counts already added to stats_
-  FrameSet set_;
+  FrameSet sets_[2];  // assembled into in turn: the running solves read one
   KeypointFrame3D points_;
   std::unique_ptr<WorkerPool> workers_;  // several people: the subjects' IK solves
+  // Several people, the solves started last: their tracks, the tracker's subjects as they were
+  // and the set (null: none).
   std::vector<SubjectTrack*> solving_;
+  std::vector<TrackedSubject> solving_subjects_;
+  const FrameSet* solving_set_ = nullptr;
+  bool solves_pending_ = false;  // started, not yet settled
   int track_keypoints_ = 0;  // layout keypoints
   std::vector<std::vector<int>> joint_keypoints_;  // per joint: keypoints bound in its subtree
   int bound_keypoints_ = 0;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 
+#include "ik/input_error.h"
+
 namespace mocap {
 namespace {
 
@@ -83,20 +85,35 @@ void WorkerPool::Run(int n, const std::function<void(int)>& fn) {
     for (int i = 0; i < n; ++i) fn(i);
     return;
   }
+  Start(n, fn);
+  Join();
+}
+
+void WorkerPool::Start(int n, std::function<void(int)> fn) {
+  MOCAP_CHECK(!started_);
+  if (n <= 0) return;
+  started_ = true;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    fn_ = &fn;
+    task_ = std::move(fn);
+    fn_ = &task_;
     n_ = n;
     begun_.assign(n, 0);
     finished_ = 0;
     generation_.fetch_add(1, std::memory_order_release);
   }
   start_.notify_all();
+}
+
+void WorkerPool::Join() {
+  if (!started_) return;
+  started_ = false;
   Take(0);
   std::unique_lock<std::mutex> lock(mutex_);
   done_.wait(lock, [&] { return finished_ == n_; });
   fn_ = nullptr;
   n_ = 0;
+  task_ = nullptr;
 }
 
 }  // namespace mocap

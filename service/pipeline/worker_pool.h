@@ -36,6 +36,13 @@ class WorkerPool {
   // Runs fn(i) for i in [0, n) and returns when all are done; the caller takes part. fn must
   // not throw (a programmer error: the pool terminates). Not reentrant: one Run at a time.
   void Run(int n, const std::function<void(int)>& fn);
+  // Run in two halves, so that the caller can do other work while the threads begin: Start
+  // hands out fn(i) for i in [0, n) (kept until Join) and returns at once; Join takes part in
+  // what no thread has begun and returns when all are done. One Start at a time; no Run
+  // between them. With one thread, everything runs in Join.
+  void Start(int n, std::function<void(int)> fn);
+  void Join();
+  bool started() const { return started_; }
   int threads() const { return static_cast<int>(workers_.size()) + 1; }
 
  private:
@@ -47,6 +54,8 @@ class WorkerPool {
   std::mutex mutex_;
   std::condition_variable start_, done_;
   const std::function<void(int)>* fn_ = nullptr;
+  std::function<void(int)> task_;  // Start's
+  bool started_ = false;           // the caller's: between Start and Join
   int n_ = 0, finished_ = 0;
   std::vector<char> begun_;  // per index of the current Run
   std::atomic<uint64_t> generation_{0};  // one per Run

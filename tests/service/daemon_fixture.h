@@ -1,6 +1,7 @@
 // Helpers of the tests that run a daemon (in process or as the mocapd executable).
 #pragma once
 
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -45,6 +46,30 @@ inline std::optional<pb::Status> WaitForStatus(Client& client,
     return status && done(*status);
   });
   return status;
+}
+
+// Several people, one frame per camera set (lookahead 0), sets far apart in time: each of the
+// first `frames` frames with at least `subjects` subjects is out before the next set is in.
+// Frame k (its sequence) comes while the cameras have given fewer than cameras (k + 1) views;
+// held for the next set, it would come with that many given. False when they do not come.
+inline bool FramesGoOutBeforeTheNextSet(Client& client, int cameras, int subjects, int frames) {
+  int checked = 0;
+  return WaitFor(
+      [&] {
+        while (auto event = client.Next(10)) {
+          if (event->kind != ClientEvent::kFrame || event->frame->subjects_size() < subjects)
+            continue;
+          const uint64_t k = event->frame->sequence();
+          const std::optional<pb::Status> status = client.Status(2000);
+          EXPECT_TRUE(status.has_value()) << "frame " << k;
+          if (!status) continue;
+          EXPECT_LT(status->stats().frames_in(), static_cast<uint64_t>(cameras) * (k + 1))
+              << "frame " << k;
+          if (++checked >= frames) return true;
+        }
+        return false;
+      },
+      30);
 }
 
 // Runs the mocapd executable with `args` in a child process; its pid.

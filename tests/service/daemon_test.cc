@@ -170,6 +170,26 @@ TEST(Daemon, SeveralPerformersReachTheClientAsSubjectsThatAppear) {
   }));
 }
 
+TEST(Daemon, SeveralPeoplesFramesGoOutWithoutWaitingForTheNextSet) {
+  // Live, with two subject threads: a set's solves never wait for the next set (input faster
+  // than live may run them beside its association: ReplaySource tests that). Frame k (every set
+  // makes one: lookahead 0) is out before set k + 1 is in: the cameras have given 8 k views,
+  // and no more before a third of a second (3 sets a second). Held for the next set, it would
+  // come with 8 (k + 1) given.
+  Config config = test::SyntheticConfig(0.1);
+  config.input.synthetic.distractor_clip = "";
+  config.input.synthetic.performers = {{std::string(MOCAP_SOURCE_DIR) + "/data/clips/walk_normal.bvh", 0.9},
+                                       {std::string(MOCAP_SOURCE_DIR) + "/data/clips/wave_both_hands.bvh", 1.0}};
+  config.tracking.max_subjects = 3;
+  config.pipeline.subject_threads = 2;
+  config.filter.kind = "none";
+  config.filter.lookahead = 0;
+  Daemon daemon(config);
+  daemon.Start();
+  Client client(test::ClientFor(daemon));
+  EXPECT_TRUE(test::FramesGoOutBeforeTheNextSet(client, 8, 2, 4));
+}
+
 TEST(Daemon, StalledSubscriberDoesNotDelayAnother) {
   Config config = test::BvhConfig(test::DataPath("bvh/walk_turn_left_90f.bvh"));
   config.input.bvh.speed = 4.0;  // 120 frames/s

@@ -118,9 +118,8 @@ struct Published {
   std::vector<pb::SkeletonDef> skeletons;  // in publication order
 };
 
-Published RunScene(PeopleScene& scene, int frames, int max_subjects, int lookahead = 4,
-                    int threads = 0, bool fit_bones = true,
-                    const std::string& filter = "butterworth") {
+ProcessorSetup SceneSetup(PeopleScene& scene, int max_subjects, int lookahead, int threads,
+                          bool fit_bones, const std::string& filter) {
   ProcessorSetup setup;
   setup.tracking.fit_bones = fit_bones;
   setup.skeleton = &scene.motion().bvh.skeleton;
@@ -133,9 +132,17 @@ Published RunScene(PeopleScene& scene, int frames, int max_subjects, int lookahe
   setup.keypoint_map = &scene.motion().map;
   setup.tracking.max_subjects = max_subjects;
   setup.subject_threads = threads;
+  setup.overlap_sets = true;  // as a replay as fast as it goes: a set's solves may run on
   setup.rest_channels.assign(scene.motion().bvh.motion.frame(0),
                              scene.motion().bvh.motion.frame(0) +
                                  scene.motion().bvh.skeleton.num_channels());
+  return setup;
+}
+
+Published RunScene(PeopleScene& scene, int frames, int max_subjects, int lookahead = 4,
+                    int threads = 0, bool fit_bones = true,
+                    const std::string& filter = "butterworth") {
+  const ProcessorSetup setup = SceneSetup(scene, max_subjects, lookahead, threads, fit_bones, filter);
   PipelineStatsCollector stats(8);
   Published out;
   Processor processor(
@@ -323,6 +330,53 @@ TEST(ProcessorPeople, SubjectsSolvedSideBySideGiveTheFramesOfOneThread) {
     EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "frame " << i;
   }
   EXPECT_EQ(one.order, three.order);
+}
+
+TEST(ProcessorPeople, ASetsSolvesGoOnUntilSettleOrTheNextSetsAssociation) {
+  // With a thread to spare and overlap_sets a set's frame is out once its solves are finished:
+  // by Settle, or by the next set once that is associated. With one thread or live (no
+  // overlap_sets), before Process returns.
+  for (const int threads : {1, 2, -2}) {
+    PeopleScene scene({{0, {-1.3, 0, -0.6}}, {25, {1.3, 0, -0.6}}});
+    ProcessorSetup setup = SceneSetup(scene, 4, /*lookahead=*/0, std::abs(threads), false, "none");
+    setup.overlap_sets = threads > 0;
+    PipelineStatsCollector stats(8);
+    std::vector<int64_t> out;
+    int most_subjects = 0;
+    Processor processor(
+        setup, &stats, [] { return std::make_unique<OutputFrame>(); },
+        [&](std::unique_ptr<OutputFrame> frame) {
+          out.push_back(frame->frame.frame_number());
+          most_subjects = std::max(most_subjects, frame->frame.subjects_size());
+        });
+    for (int f = 0; f < 12; ++f) {
+      const std::vector<InputEvent> events = scene.Frame(f);
+      for (const InputEvent& e : events) processor.Process(e, e.arrival_ns);
+      if (threads != 2) {
+        EXPECT_TRUE(processor.settled());
+        ASSERT_EQ(static_cast<int>(out.size()), f + 1) << "frame " << f;
+        continue;
+      }
+      EXPECT_FALSE(processor.settled()) << "frame " << f;
+      ASSERT_EQ(static_cast<int>(out.size()), f) << "frame " << f;
+      if (f % 3 == 0) {
+        processor.Settle();
+        EXPECT_TRUE(processor.settled());
+        ASSERT_EQ(static_cast<int>(out.size()), f + 1) << "frame " << f;
+        // Settled is settled: nothing more goes out.
+        processor.Settle();
+        ASSERT_EQ(static_cast<int>(out.size()), f + 1) << "frame " << f;
+      } else if (f % 3 == 1) {
+        processor.Tick(events.back().arrival_ns);  // no time passes: it finishes them too
+        ASSERT_EQ(static_cast<int>(out.size()), f + 1) << "frame " << f;
+      }
+      // Else the next set's Process finishes them: the check above, one frame on.
+    }
+    processor.Flush();
+    EXPECT_EQ(out.size(), 12u);
+    for (int f = 0; f < static_cast<int>(out.size()); ++f) EXPECT_EQ(out[f], f);
+    EXPECT_EQ(most_subjects, 2) << "threads " << threads;
+  }
 }
 
 TEST(ProcessorPeople, EachSubjectGetsItsOwnBoneLengthsInANewRevisionBeforeTheFramesSolvedOnThem) {

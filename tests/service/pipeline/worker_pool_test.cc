@@ -81,6 +81,46 @@ TEST(WorkerPool, EachIndexRunsOnItsOwnThreadRunAfterRun) {
   }
 }
 
+// Start returns while the threads work: the caller's own work (here: waiting until the
+// worker has begun index 1, which only a thread can do before Join) runs beside them, and
+// Join takes part in what is left. The task outlives the caller's lambda (kept by value).
+TEST(WorkerPool, StartReturnsWhileTheThreadsWorkAndJoinFinishesEveryIndex) {
+  WorkerPool pool(2);
+  const std::thread::id caller = std::this_thread::get_id();
+  for (int run = 0; run < 100; ++run) {
+    const int n = 2 + run % 4;
+    std::vector<std::atomic<int>> hits(n);
+    for (auto& h : hits) h = 0;
+    std::atomic<bool> worker_began{false};
+    std::vector<std::thread::id> ran(n);
+    {
+      auto task = [&hits, &ran, &worker_began, caller](int i) {
+        ran[i] = std::this_thread::get_id();
+        if (ran[i] != caller) worker_began = true;
+        hits[i].fetch_add(1);
+      };
+      pool.Start(n, task);
+    }
+    EXPECT_TRUE(pool.started());
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!worker_began && std::chrono::steady_clock::now() < until) std::this_thread::yield();
+    ASSERT_TRUE(worker_began) << "run " << run;
+    pool.Join();
+    EXPECT_FALSE(pool.started());
+    for (int i = 0; i < n; ++i) ASSERT_EQ(hits[i].load(), 1) << "run " << run << " index " << i;
+  }
+  pool.Join();  // nothing started: returns
+}
+
+TEST(WorkerPool, OneThreadStartsNothingBeforeJoin) {
+  WorkerPool pool(1);
+  std::vector<int> order;
+  pool.Start(3, [&](int i) { order.push_back(i); });
+  EXPECT_TRUE(order.empty());
+  pool.Join();
+  EXPECT_EQ(order, (std::vector<int>{0, 1, 2}));
+}
+
 TEST(WorkerPool, OneThreadRunsInTheCallersThreadInOrder) {
   WorkerPool pool(1);
   std::vector<int> order;

@@ -13,6 +13,7 @@
 #include "service/output/recorder.h"
 #include "session.pb.h"
 #include "tests/service/cli/run_command.h"
+#include "tests/service/daemon_fixture.h"
 #include "tests/service/test_util.h"
 
 namespace mocap {
@@ -54,17 +55,23 @@ uint64_t CountOutputs(const std::vector<std::string>& files) {
 // A paced replay is a live source: a pipeline that cannot keep up drops frames (and the replay
 // is no longer exact). The paced run goes at the rate it was recorded at (speed 1), which the
 // machine kept up with while recording, also under the sanitizers.
-std::unique_ptr<Daemon> Replay(const std::vector<std::string>& files, bool fast,
-                               double speed = 8.0) {
+Config ReplayConfig(const std::vector<std::string>& files, bool fast, double speed,
+                    int subject_threads) {
   Config config = test::SyntheticConfig();
   config.input.source = SourceKind::kReplay;
   config.input.replay.files = files;
   config.input.replay.fast = fast;
   config.input.replay.speed = speed;
+  config.pipeline.subject_threads = subject_threads;
   // Settings that differ from the recording's must not matter: the session's own are used.
   config.filter.kind = "none";
   config.ik.prior_weight = 1.0;
-  auto daemon = std::make_unique<Daemon>(config);
+  return config;
+}
+
+std::unique_ptr<Daemon> Replay(const std::vector<std::string>& files, bool fast,
+                               double speed = 8.0, int subject_threads = 0) {
+  auto daemon = std::make_unique<Daemon>(ReplayConfig(files, fast, speed, subject_threads));
   daemon->Start();
   EXPECT_TRUE(daemon->WaitFinished(60000));
   daemon->Stop();
@@ -96,6 +103,38 @@ TEST(ReplaySource, ReplayOfALiveRunReproducesItsOutputExactly) {
     EXPECT_EQ(replay->stats().incomplete_sets.load(), live_incomplete)
         << (fast ? "fast" : "paced");
   }
+}
+
+TEST(ReplaySource, SeveralPeopleReplayExactlyWithEachSetsSolvesBesideTheNextAssociation) {
+  // A replay's input comes faster than live (Processor overlap_sets): with two subject threads
+  // a set's solves may go on beside the next set's association. Fast, the output is still the
+  // live run's byte for byte. Paced, no frame waits for the next set (the processing thread
+  // finishes the solves whenever its queue is empty): frame k is out while the cameras have
+  // given 8 k views, the next set 80 ms away (12 sets a second).
+  Config config = test::SyntheticConfig(4.0);
+  config.input.synthetic.max_frames = 40;
+  config.input.synthetic.distractor_clip = "";
+  config.input.synthetic.camera_drop = 0;
+  config.input.synthetic.performers = {
+      {std::string(MOCAP_SOURCE_DIR) + "/data/clips/walk_normal.bvh", 0.9},
+      {std::string(MOCAP_SOURCE_DIR) + "/data/clips/wave_both_hands.bvh", 1.0}};
+  config.tracking.max_subjects = 3;
+  config.pipeline.subject_threads = 2;
+  const std::vector<std::string> files = Record(config, test::TempDir("people"));
+  const uint64_t recorded = CountOutputs(files);
+  ASSERT_GE(recorded, 35u);
+
+  {
+    auto fast = Replay(files, /*fast=*/true, 8.0, /*subject_threads=*/2);
+    const ReplayVerifier& v = *fast->verifier();
+    EXPECT_TRUE(v.ok()) << v.mismatched() << " differ, first at " << v.first_mismatch_sequence();
+    EXPECT_EQ(v.compared(), recorded);
+  }
+  Daemon paced(ReplayConfig(files, /*fast=*/false, 0.1, /*subject_threads=*/2));
+  paced.Start();
+  Client client(test::ClientFor(paced));
+  EXPECT_TRUE(test::FramesGoOutBeforeTheNextSet(client, 8, 2, 4));
+  paced.Stop();
 }
 
 TEST(ReplaySource, RotatedFilesReplayInOrder) {
