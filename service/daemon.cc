@@ -98,8 +98,8 @@ Daemon::Daemon(Config config)
     setup.ik = config_.ik;
     setup.tracking = config_.tracking;
     setup.subject_threads = config_.pipeline.subject_threads;
-    // Input faster than live (no wall clock: a replay as fast as it goes, files) may keep the
-    // processing thread busy with the next set while the last one's solves finish.
+    // Input on a recorded or simulated clock (replays, rigs and files not paced in real time)
+    // may keep the processing thread busy with the next set while the last one's solves finish.
     setup.overlap_sets = !source_->wall_clock();
     setup.humanoid_bones = bones;
   }

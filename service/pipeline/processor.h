@@ -71,9 +71,9 @@ struct ProcessorSetup {
   std::vector<std::string> humanoid_bones;
   int subject_threads = 0;  // threads for the subjects' IK solves (0: one per core)
   // Several people, more than one subject thread: a set's solves may go on after Process
-  // returns, beside the next set's association (Settle). For input that comes faster than
-  // live (a replay as fast as it goes, a recorded take, the bench): 1.53x on 2 cores instead of
-  // 1.45x. Live, the next set is never there yet: off, the solves end before Process returns.
+  // returns, beside the next set's association (Settle). For input on a recorded or simulated
+  // clock, which can come faster than live (replays, the bench: 1.53x on 2 cores instead of
+  // 1.45x). Live, the next set is never there yet: off, the solves end before Process returns.
   bool overlap_sets = false;
   // The skeleton's rest pose (its file's first frame; empty: zero rotations): where the IK
   // starts, and what it keeps where the keypoints leave a rotation free (e.g. the twist of
