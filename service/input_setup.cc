@@ -210,12 +210,12 @@ InputSetup BuildInput(Config* config) {
   const SourceKind kind = config->input.source;
   if (config->input.fps > 0 && (kind == SourceKind::kSynthetic || kind == SourceKind::kBvh) &&
       std::abs(config->input.fps - input.fps) > 1e-6 * input.fps) {
+    const char* name = kind == SourceKind::kBvh ? "bvh" : "synthetic";
     char message[320];
     std::snprintf(message, sizeof message,
                   "field 'input.fps': %g fps, but the %s source delivers %g fps (its clip's rate "
                   "times input.%s.speed when realtime); leave input.fps at 0 or set the speed",
-                  config->input.fps, kind == SourceKind::kBvh ? "bvh" : "synthetic", input.fps,
-                  kind == SourceKind::kBvh ? "bvh" : "synthetic");
+                  config->input.fps, name, input.fps, name);
     throw InputError(config->source, message);
   }
   if (config->input.fps > 0) input.fps = config->input.fps;

@@ -261,19 +261,22 @@ void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
       if (track->ApplyBoneFit(index)) out.skeletons.push_back(SubjectDef(*track));
   }
   // With overlap_sets and a thread to spare the solves may go on after this returns, beside the
-  // next set's association (Settle finishes them). They read a copy of the tracker's subjects
-  // (the next Update rewrites its own) and this set (the next is assembled into the other).
-  solving_subjects_ = tracked;
+  // next set's association (Settle finishes them). They then read a copy of the tracker's
+  // subjects (the next Update rewrites its own) and this set (the next is assembled into the
+  // other).
+  const bool overlap = setup_.overlap_sets && workers_->threads() > 1;
+  if (overlap) solving_subjects_ = tracked;
+  const std::vector<TrackedSubject>* subjects = overlap ? &solving_subjects_ : &tracked;
   solving_set_ = &set;
   solves_pending_ = true;
-  auto solve = [this, clock_ns, start, associated, index,
+  auto solve = [this, subjects, clock_ns, start, associated, index,
                 offset = received_minus_clock_ns_](int i) {
-    const TrackedSubject& s = solving_subjects_[i];
+    const TrackedSubject& s = (*subjects)[i];
     Solve(*solving_[i], s.seen ? &s.keypoints : nullptr, *solving_set_, clock_ns, start,
           associated, index, offset);
   };
   const int n = static_cast<int>(tracked.size());
-  if (setup_.overlap_sets && workers_->threads() > 1) {
+  if (overlap) {
     workers_->Start(n, solve);
   } else {
     workers_->Run(n, solve);  // one subject: on this thread, no hand-over

@@ -85,18 +85,22 @@ void WorkerPool::Run(int n, const std::function<void(int)>& fn) {
     for (int i = 0; i < n; ++i) fn(i);
     return;
   }
-  Start(n, fn);
+  Begin(n, &fn);  // the caller's fn outlives the Run: no copy
   Join();
 }
 
 void WorkerPool::Start(int n, std::function<void(int)> fn) {
-  MOCAP_CHECK(!started_);
   if (n <= 0) return;
+  task_ = std::move(fn);
+  Begin(n, &task_);
+}
+
+void WorkerPool::Begin(int n, const std::function<void(int)>* fn) {
+  MOCAP_CHECK(!started_);
   started_ = true;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    task_ = std::move(fn);
-    fn_ = &task_;
+    fn_ = fn;
     n_ = n;
     begun_.assign(n, 0);
     finished_ = 0;

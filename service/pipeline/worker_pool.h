@@ -46,6 +46,7 @@ class WorkerPool {
   int threads() const { return static_cast<int>(workers_.size()) + 1; }
 
  private:
+  void Begin(int n, const std::function<void(int)>* fn);  // hands out fn(i), i in [0, n)
   void Work(int lane);
   void Take(int lane);  // runs indices, lane's own first, until none is left
   int Claim(int lane);  // an index nobody has begun (under mutex_), or -1
