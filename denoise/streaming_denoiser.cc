@@ -37,10 +37,12 @@ void StreamingConfig::Check(int window_frames) const {
   if (backend == Backend::kFilter) filter.Check(fps);
 }
 
-int RateMultiple(double stream_fps, double model_fps) {
+double FramesPerSample(double stream_fps, double model_fps) {
+  if (!(stream_fps > 0) || !(model_fps > 0)) return 0;
   const double ratio = stream_fps / model_fps;
   const double whole = std::round(ratio);
-  return whole >= 1 && std::fabs(ratio - whole) <= 0.01 * ratio ? static_cast<int>(whole) : 0;
+  if (whole >= 1 && std::fabs(ratio - whole) <= 0.01 * ratio) return whole;
+  return ratio >= kMinFramesPerSample ? ratio : 0;
 }
 
 struct StreamingDenoiser::Impl {
@@ -71,7 +73,7 @@ struct StreamingDenoiser::Impl {
   std::shared_ptr<const DenoiserModel> model;
   Representation representation = Representation::kEuler;
   int window = 0, slots = 0, na = 0, nr = 0, features = 0;
-  int stride = 1;  // stream frames per window sample (the stream's rate / the model's)
+  double step = 1;  // stream frames per window sample (the stream's rate / the model's)
   std::vector<Subject> subjects;
   std::vector<double> window_angles;  // T x na
   std::vector<float> batch_in, batch_out;
@@ -171,17 +173,17 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
       throw InputError("streaming", "the model backend needs a model");
     const ModelInfo& info = m.model->info();
     m.model->CheckLayout(m.layout, "streaming");
-    // A stream at k times the model's rate: each window spans the model's time, every sample
-    // the mean of k consecutive frames.
-    if (const int multiple = RateMultiple(config.fps, info.fps); multiple > 0) {
-      m.stride = multiple;
+    // A stream at another rate than the model's: each window spans the model's time, every
+    // sample the mean of the stream over its share of it.
+    if (const double step = FramesPerSample(config.fps, info.fps); step > 0) {
+      m.step = step;
     } else if (!config.allow_fps_mismatch) {
-      char message[256];
+      char message[320];
       std::snprintf(message, sizeof message,
                     "the model was trained at %.4g fps, the stream runs at %.4g fps: a model "
-                    "runs at its rate or a whole multiple of it (use a model trained for this "
-                    "rate, a classical filter, or allow_fps_mismatch)",
-                    info.fps, config.fps);
+                    "reads a stream at %.4g times its rate or faster (%.4g fps and up; use a "
+                    "model trained for this rate, a classical filter, or allow_fps_mismatch)",
+                    info.fps, config.fps, kMinFramesPerSample, kMinFramesPerSample * info.fps);
       throw InputError("streaming", message);
     }
     m.window = info.window;
@@ -190,10 +192,12 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
   } else {
     m.window = config.window;
   }
-  config.Check(m.window * m.stride);
+  // The window in stream frames: those it covers, and the lookahead it can hold.
+  const double span = m.window * m.step;
+  config.Check(static_cast<int>(std::floor(span + 1e-9)));
   m.na = m.layout.num_angles();
   m.nr = static_cast<int>(m.layout.root_channels.size());
-  m.slots = std::max(m.window * m.stride, config.lookahead + 1);
+  m.slots = std::max(static_cast<int>(std::ceil(span - 1e-9)), config.lookahead + 1);
   m.subjects.resize(config.max_subjects);
   for (Impl::Subject& s : m.subjects) {
     s.angles.assign(static_cast<size_t>(m.slots) * m.na, 0.0);
@@ -239,7 +243,7 @@ StreamingDenoiser& StreamingDenoiser::operator=(StreamingDenoiser&&) noexcept = 
 
 int StreamingDenoiser::lookahead() const { return impl_->config.lookahead; }
 int StreamingDenoiser::window() const { return impl_->window; }
-int StreamingDenoiser::stride() const { return impl_->stride; }
+double StreamingDenoiser::frames_per_sample() const { return impl_->step; }
 int StreamingDenoiser::max_subjects() const { return impl_->config.max_subjects; }
 int StreamingDenoiser::num_channels() const { return impl_->layout.num_channels; }
 const ChannelLayout& StreamingDenoiser::layout() const { return impl_->layout; }
@@ -320,18 +324,22 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
     // The network runs on every new frame (also before the first emission), so with
     // ensembling each frame collects the predictions of all L + 1 windows that hold it.
     if (!s.appended || (!s.emit && !m.config.ensemble)) continue;
-    // The window: the last T samples, each the mean of `stride` frames (one frame at the
-    // model's rate), the segment's first frame standing in before its start.
-    const int T = m.window, k = m.stride;
+    // The window: the last T samples, each the mean of the stream over `step` frames of it
+    // (one frame at the model's rate; frame g spans [g, g + 1), and a frame partly inside a
+    // sample counts by its part), the segment's first frame standing in before its start.
+    const int T = m.window;
+    const double q = m.step;
+    auto frame = [&](int64_t g) { return g < 0 ? s.first.data() : m.Slot(s.angles, g, m.na); };
     for (int p = 0; p < T; ++p) {
       double* sample = m.window_angles.data() + static_cast<size_t>(p) * m.na;
-      const int64_t newest = s.count - 1 - static_cast<int64_t>(T - 1 - p) * k;
-      auto frame = [&](int64_t g) { return g < 0 ? s.first.data() : m.Slot(s.angles, g, m.na); };
+      const double hi = static_cast<double>(s.count) - (T - 1 - p) * q, lo = hi - q;
+      const int64_t newest = static_cast<int64_t>(std::ceil(hi - 1e-9)) - 1;
       const double* anchor = frame(newest);
       std::copy(anchor, anchor + m.na, sample);
-      for (int back = 1; back < k; ++back) {
-        const double* src = frame(newest - back);
-        for (int a = 0; a < m.na; ++a) sample[a] += WrapDeg(src[a] - anchor[a]) / k;
+      for (int64_t g = newest - 1; g + 1 > lo + 1e-9; --g) {
+        const double w = std::min(static_cast<double>(g + 1), hi) - std::max(static_cast<double>(g), lo);
+        const double* src = frame(g);
+        for (int a = 0; a < m.na; ++a) sample[a] += WrapDeg(src[a] - anchor[a]) * w / q;
       }
     }
     const size_t b = m.batch_subjects.size();
@@ -352,15 +360,19 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
       DecodeFrame(m.representation, m.layout, window + static_cast<size_t>(position) * m.features,
                   m.Slot(s.angles, frame, m.na), angles_out);
     };
-    // Frame `frame` from the sample that holds it. A sample of k frames stands for the time
-    // of its middle frame, (k - 1) / 2 behind its newest: the frame's own time lies between
-    // two samples' (or past the newest, at L = 0), and its output is read there, linearly,
-    // so the mean of k frames does not lag (k - 1) / 2 frames. At k = 1 this is the sample.
+    // Frame `frame` from the sample that holds it. A sample stands for the time of its middle,
+    // (q - 1) / 2 frames behind its newest whole frame at q whole frames per sample: the
+    // frame's own time lies between two samples' (or past the newest, at L = 0), and its
+    // output is read there, linearly, so the mean of q frames does not lag. At q = 1 this is
+    // the sample.
     auto decode = [&](int64_t frame, double* angles_out) {
+      const double q = m.step;
       const int64_t back = s.count - 1 - frame;  // frames behind the newest
-      const int k = m.stride, position = T - 1 - static_cast<int>(back / k);
+      const int behind = static_cast<int>(std::floor((static_cast<double>(back) + 0.5) / q));
+      const int position = T - 1 - behind;
+      const double rest = static_cast<double>(back) - behind * q;  // frames into the sample
       decode_at(position, frame, angles_out);
-      const double offset = ((k - 1) / 2.0 - static_cast<double>(back % k)) / k;  // in samples
+      const double offset = ((q - 1) / 2.0 - rest) / q;  // in samples
       if (offset == 0.0) return;
       // Toward the next sample where there is one; else past this one, on the slope from the
       // one before.

@@ -13,11 +13,12 @@
 //    segment, so there is no jump to smooth over.
 //  - Flush (input kFlush, e.g. at the end of a recording): emits the oldest frame still
 //    waiting, with the last frame held in place of the missing future.
-// A stream at k times the model's rate (k whole: a 30 fps model at 60 or 120 fps) keeps k T
-// frames: each of the window's T samples is the mean of k consecutive frames, so the window
-// spans the time the model was trained on, the network still runs once per frame (its cost
-// per frame does not grow with the rate) and frame t is read from the sample that holds it.
-// The lookahead counts stream frames (0..k T - 1).
+// A stream at another rate than the model's (a 30 fps model at 50, 60 or 120 fps) keeps the
+// window's time: each of its T samples is the mean of the stream over q = stream rate / model
+// rate frames (2 whole frames at 60 fps; 1 2/3 at 50, a frame partly inside a sample counting
+// by its part), so the window spans the time the model was trained on, the network still runs
+// once per frame (its cost per frame does not grow with the rate) and frame t is read at its
+// own time between the samples around it. The lookahead counts stream frames (0..q T - 1).
 // With `ensemble`, each emitted frame is the mean of the predictions of all L + 1 windows
 // that held it, each weighted by 1 + the frames it held after it (no extra network runs: one
 // window per frame either way).
@@ -49,7 +50,8 @@ struct StreamingConfig {
   double fps = 30.0;  // the stream's frame rate
   int max_gap_frames = 8;
   int max_subjects = 8;
-  bool allow_fps_mismatch = false;  // run a model at another rate than it was trained at
+  // Run a model on a stream it cannot read (FramesPerSample 0), a frame per sample.
+  bool allow_fps_mismatch = false;
   // kModel: emit the mean of the predictions of every window that held the frame (the L + 1
   // windows ending at t - L .. t, the frame at positions T-1 .. T-1-L), each weighted by 1 +
   // the frames it held after the frame, instead of the last window's alone. Same cost (one
@@ -68,9 +70,14 @@ struct StreamingConfig {
   void Check(int window_frames) const;
 };
 
-// k when a stream at stream_fps runs k >= 1 times as fast as a model's model_fps (within 1 %:
-// 1/0.0333333 s is 30 fps), so the model can read it with windows of its own time; else 0.
-int RateMultiple(double stream_fps, double model_fps);
+// A model reads a stream at kMinFramesPerSample times its rate or faster: below, its window's
+// samples would lie more than two frames apart.
+inline constexpr double kMinFramesPerSample = 0.5;
+
+// The stream frames per window sample of a model trained at model_fps on a stream at
+// stream_fps: their ratio, a whole number when within 1 % of one (1/0.0333333 s is 30 fps);
+// 0 below kMinFramesPerSample (the model cannot read it).
+double FramesPerSample(double stream_fps, double model_fps);
 
 enum class StreamInputKind {
   kNone,     // no frame for this subject this time (it keeps its state)
@@ -101,7 +108,7 @@ class StreamingDenoiser {
  public:
   // kModel needs `model` (it may be shared between denoisers); throws InputError when the
   // skeleton does not match the model, the config is bad or the stream's frame rate is not
-  // the model's or a whole multiple of it (unless allow_fps_mismatch).
+  // one a model can read (FramesPerSample; unless allow_fps_mismatch).
   StreamingDenoiser(const Skeleton& skeleton, const StreamingConfig& config,
                     std::shared_ptr<const DenoiserModel> model = nullptr);
   ~StreamingDenoiser();
@@ -110,7 +117,8 @@ class StreamingDenoiser {
 
   int lookahead() const;
   int window() const;  // the model's (samples) or the classical filter's (frames)
-  int stride() const;  // stream frames per window sample (1 but for a model at k times its rate)
+  // Stream frames per window sample (1 but for a model at another rate than its own).
+  double frames_per_sample() const;
   int max_subjects() const;
   int num_channels() const;
   const ChannelLayout& layout() const;

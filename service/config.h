@@ -162,7 +162,9 @@ struct FilterConfig {
   // the stream (133.3 ms: 4 frames at 30 fps, 16 at 120), so one setting serves every rate.
   std::optional<double> lookahead_ms;
   int window = 16;                  // classical filters: frames of history
-  bool allow_fps_mismatch = false;  // run a model at another rate than it was trained at
+  // Run a model on a stream below half its rate (StreamingDenoiser cannot read it there), a
+  // frame per window sample.
+  bool allow_fps_mismatch = false;
   // The root filter smooths the body's centroid and the root is placed to keep the filtered
   // pose on it (StreamingConfig::anchor_centroid); false: it smooths the hips' translation.
   bool anchor_centroid = true;

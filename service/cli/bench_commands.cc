@@ -162,18 +162,17 @@ Config BenchConfig(const BenchArgs& args) {
   return config;
 }
 
-// The bundled model runs at the rate it was trained at (30 fps) or a whole multiple of it: a
-// live run at another rate without an explicit --filter times the One Euro filter instead, and
-// says so.
+// A model reads a stream at half the rate it was trained at or faster (the bundled one: 30 fps,
+// so 15 fps and up): a live run at a lower rate without an explicit --filter times the One Euro
+// filter instead, and says so.
 void ChooseLiveFilter(const BenchArgs& args, double clip_fps, Config* config) {
   if (!args.filter.empty() || config->filter.kind != "model" || args.allow_fps_mismatch) return;
-  if (RateMultiple(args.fps, clip_fps) > 0) return;
+  if (FramesPerSample(args.fps, clip_fps) > 0) return;
   std::fprintf(stderr,
-               "mocap bench: the model runs at the rate it was trained at (%.0f fps) or a whole "
-               "multiple of it; timing the "
-               "one_euro filter at %.0f "
-               "fps (--filter model --allow-fps-mismatch to time the model anyway)\n",
-               clip_fps, args.fps);
+               "mocap bench: the model (trained at %.0f fps) runs at %.4g fps and up; timing the "
+               "one_euro filter at %.0f fps (--filter model --allow-fps-mismatch to time the "
+               "model anyway)\n",
+               clip_fps, kMinFramesPerSample * clip_fps, args.fps);
   config->filter.kind = "one_euro";
 }
 
@@ -486,11 +485,11 @@ void AddBenchCommands(CLI::App& app) {
       "--live: a whole mocapd (source, processing, publisher threads) fed at --fps, with a "
       "subscriber; latency is last camera frame received -> frame published, including "
       "waits for late cameras and the lookahead.\n"
-      "A model runs at the rate it was trained at (the bundled one: 30 fps) or a whole multiple "
-      "of it (60, 90, 120 fps: its window samples 2, 3, 4 frames each): with a config whose "
-      "filter is a model, --live at another rate times the one_euro filter unless --filter says "
-      "otherwise (--filter model --allow-fps-mismatch times the model at a "
-      "rate it was not trained for: its cost, not its output, is meaningful).\n"
+      "A model reads a stream at half the rate it was trained at or faster (the bundled one: "
+      "30 fps, so 15 fps and up; at 60 fps its window samples 2 frames each, at 50 fps 1 2/3): "
+      "with a config whose filter is a model, --live at a lower rate times the one_euro filter "
+      "unless --filter says otherwise (--filter model --allow-fps-mismatch times the model at a "
+      "rate it cannot read: its cost, not its output, is meaningful).\n"
       "Use taskset -c N for one core. Speed is machine-dependent; nothing is asserted.");
   bench->add_option("--cameras", args->cameras, "Synthetic cameras")
       ->check(CLI::Range(2, 32))
@@ -547,7 +546,8 @@ void AddBenchCommands(CLI::App& app) {
   bench->add_option("--noise-scale", args->noise_scale,
                     "Multiplies every detector error (default: the config's, 1)");
   bench->add_flag("--allow-fps-mismatch", args->allow_fps_mismatch,
-                  "Let the model run at a rate other than the one it was trained at");
+                  "Let the model run at a rate it cannot read (below half its own), a frame per "
+                  "window sample");
   bench->callback([args] {
     if (args->subjects < 1 || args->subjects > 16)
       throw InputError("--subjects", std::to_string(args->subjects) + ": must be in 1..16");

@@ -253,8 +253,8 @@ void AddEvalPipelineCommands(CLI::App& app) {
       ->capture_default_str();
   eval->add_option("--fps", a->fps,
                    "the rate the rig films at, each clip resampled to it (slerp); 0: the clip's "
-                   "own; several (30,60,120): one evaluation each (the model runs at its "
-                   "training rate only)")
+                   "own; several (30,60,120): one evaluation each (the model reads each with "
+                   "windows of the time it was trained on)")
       ->delimiter(',')
       ->capture_default_str();
   eval->add_option("--noise-px", n.pixel_sigma_px, "white detector: 2D Gaussian noise (pixels)")

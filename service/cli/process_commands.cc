@@ -109,6 +109,13 @@ std::string FormatFps(double fps) {
   return text;
 }
 
+// A ratio as a message shows it: "2", "1.67".
+std::string FormatNumber(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3g", x);
+  return text;
+}
+
 // Frames per second since `start`, for the progress line.
 double Rate(int done, std::chrono::steady_clock::time_point start) {
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -396,12 +403,12 @@ SolvedTake SolveTake(const ProcessArgs& a, const ProcessInputs& in, const YUpTak
 }
 
 // The temporal filter's output, over the whole take at once (FilterWholeTake: a model's output
-// smoothed zero-phase before its noise gate). A model runs at its training rate or a whole
-// multiple of it (a 30 fps model on a 120 fps take: windows of the same 0.53 s, each sample 4
-// frames).
+// smoothed zero-phase before its noise gate). A model reads a take at another rate than its
+// own with windows of its own time (a 30 fps model on a 120 fps take: windows of the same
+// 0.53 s, each sample 4 frames; on a 50 fps take, 1 2/3).
 struct FilteredTake {
   std::string kind;
-  int stride = 1;  // kind "model": take frames per window sample
+  double frames_per_sample = 1;  // kind "model": take frames per window sample
   std::vector<double> channels;  // frame-major
   std::vector<uint8_t> ok;
 };
@@ -415,16 +422,17 @@ FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake
   filter.noise_gate_high_px = a.noise_gate_px[1];
   if (filter.kind == "model") {
     const double model_fps = DenoiserModel::Load(filter.model).info().fps;
-    if (RateMultiple(a.fps, model_fps) == 0)
+    if (FramesPerSample(a.fps, model_fps) == 0)
       throw InputError("--fps", "the model (" + filter.model + ") runs at " +
-                                    FormatFps(model_fps) + " fps or a whole multiple of it, not " +
-                                    FormatFps(a.fps) + " fps: use --filter");
+                                    FormatFps(kMinFramesPerSample * model_fps) +
+                                    " fps and up, not " + FormatFps(a.fps) +
+                                    " fps: use --filter");
   }
   WholeTake whole =
       FilterWholeTake(filter, solved.skeleton, a.fps, solved.channels, solved.ok, take.gate_px);
   FilteredTake out;
   out.kind = filter.kind;
-  out.stride = whole.stride;
+  out.frames_per_sample = whole.frames_per_sample;
   out.channels = std::move(whole.channels);
   out.ok = std::move(whole.valid);
   return out;
@@ -550,8 +558,8 @@ void RunProcess(const ProcessArgs& a) {
     for (double s : p.solved.scales.bone_scale)
       scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
     const std::string streams =
-        p.filtered.stride > 1
-            ? " (its window samples " + std::to_string(p.filtered.stride) + " frames each)"
+        p.filtered.frames_per_sample != 1
+            ? " (its window samples " + FormatNumber(p.filtered.frames_per_sample) + " frames each)"
             : "";
     int tracked = 0;
     for (const std::vector<double>& w : take.weights)

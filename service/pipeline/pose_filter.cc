@@ -212,7 +212,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
 PoseFilter::~PoseFilter() = default;
 
 int PoseFilter::lookahead() const { return impl_->denoiser.lookahead(); }
-int PoseFilter::stride() const { return impl_->denoiser.stride(); }
+double PoseFilter::frames_per_sample() const { return impl_->denoiser.frames_per_sample(); }
 
 int PoseFilter::waiting() const { return impl_->denoiser.waiting(0); }
 
@@ -268,7 +268,7 @@ WholeTake FilterWholeTake(const FilterConfig& config, const Skeleton& skeleton, 
   FilterConfig streaming = config;
   if (model) streaming.noise_gate_low_px = streaming.noise_gate_high_px = 0;  // the gate is last
   PoseFilter filter(streaming, skeleton, fps);
-  out.stride = filter.stride();
+  out.frames_per_sample = filter.frames_per_sample();
   std::vector<double> frame(num_channels);
   bool frame_valid;
   int64_t index;

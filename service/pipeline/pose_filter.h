@@ -55,7 +55,8 @@ class PoseFilter {
   // however short their segment; false when none is.
   bool Flush(double* out, bool* out_valid, int64_t* out_index);
   int lookahead() const;
-  int stride() const;  // stream frames per window sample of a model (StreamingDenoiser::stride)
+  // Stream frames per window sample of a model (StreamingDenoiser::frames_per_sample).
+  double frames_per_sample() const;
   // Frames pushed and not emitted yet (the newest ones).
   int waiting() const;
   // "model", "one_euro", ...
@@ -80,7 +81,7 @@ class PoseFilter {
 struct WholeTake {
   std::vector<double> channels;  // frame-major
   std::vector<uint8_t> valid;    // per frame: its input was valid
-  int stride = 1;                // PoseFilter::stride
+  double frames_per_sample = 1;  // PoseFilter::frames_per_sample
 };
 WholeTake FilterWholeTake(const FilterConfig& config, const Skeleton& skeleton, double fps,
                           const std::vector<double>& channels, const std::vector<uint8_t>& valid,

@@ -224,7 +224,9 @@ TEST(StreamingDenoiser, BatchedSubjectsMatchSingleSubjects) {
     batched.Push(in, outs);
     PushOne(single, in[0], &one);
     ASSERT_EQ(outs[0].ready, one.ready);
-    if (one.ready) EXPECT_EQ(ba, sa) << t;
+    if (one.ready) {
+      EXPECT_EQ(ba, sa) << t;
+    }
   }
 }
 
@@ -313,15 +315,96 @@ TEST(StreamingDenoiser, TheEnsembleWeighsEachWindowByTheFutureItSaw) {
   EXPECT_GT(spread, 0.01) << "the windows must disagree for the weights to matter";
 }
 
+// Frame x (fractional) of frame-indexed channel vectors, linearly between the two around it
+// (angles the short way round).
+std::vector<double> Between(const ChannelLayout& layout,
+                            const std::vector<std::vector<double>>& frames, double x) {
+  const int lo = static_cast<int>(std::floor(x));
+  const double w = x - lo;
+  std::vector<double> out = frames[lo];
+  for (size_t c = 0; c < out.size(); ++c) out[c] += w * (frames[lo + 1][c] - frames[lo][c]);
+  for (int c : layout.angle_channels)
+    out[c] = frames[lo][c] + w * WrapDeg(frames[lo + 1][c] - frames[lo][c]);
+  return out;
+}
+
+// A 30 fps model on a 50 fps stream reads windows of its own time, each sample the mean of the
+// stream over 1 2/3 frames. The stream is the 30 fps clip at each 50 fps frame's time (frame j
+// spans [j, j + 1) / 50 s, as a 30 fps frame spans 1 2/3 of them). Its output is the 30 fps
+// stream's output at the same times, far closer than either is to the input, and closer than
+// to that output a third of a 30 fps frame later: a window read at the wrong rate, or read at
+// the wrong time within it, would not be.
+TEST(StreamingDenoiser, AModelAtAFractionalMultipleOfItsRateReadsWindowsOfItsOwnTime) {
+  const Bvh& clip = test::WaveClip();
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(clip.skeleton);
+  const int n = 90, nc = clip.motion.num_channels;
+  std::vector<std::vector<double>> at30_in(n);
+  for (int t = 0; t < n; ++t)
+    at30_in[t].assign(clip.motion.frame(t), clip.motion.frame(t) + nc);
+  auto run = [&](double fps, int lookahead, const std::vector<std::vector<double>>& in) {
+    StreamingConfig config = ModelConfig(lookahead);
+    config.fps = fps;
+    StreamingDenoiser denoiser(clip.skeleton, config, Shipped());
+    std::vector<std::vector<double>> outputs(in.size(), std::vector<double>(nc));
+    std::vector<double> buffer(nc);
+    StreamOutput out;
+    out.channels = buffer.data();
+    for (const std::vector<double>& frame : in)
+      if (PushOne(denoiser, StreamInput{StreamInputKind::kFrame, frame.data()}, &out))
+        outputs[out.frame] = buffer;
+    return std::make_pair(outputs, denoiser.frames_per_sample());
+  };
+  const double fps = 50, q = fps / 30;
+  // 50 fps frame j's middle, in 30 fps frames (frame t's middle is t).
+  auto at = [&](int j) { return (j + 0.5) / q - 0.5; };
+  std::vector<std::vector<double>> at50_in;
+  for (int j = 0; at(j) + 1 < n; ++j)  // (the first frame before the clip's first middle)
+    at50_in.push_back(Between(layout, at30_in, std::max(0.0, at(j))));
+  for (int lookahead : {0, 4}) {
+    const auto [at30, q30] = run(30, lookahead, at30_in);
+    const auto [at50, q50] = run(fps, static_cast<int>(std::lround(lookahead * q)), at50_in);
+    EXPECT_EQ(q30, 1.0);
+    EXPECT_NEAR(q50, q, 1e-5);  // (the model's rate: 1 / 0.0333333 s)
+    double same = 0, later = 0, effect = 0;
+    int count = 0;
+    // Past the start-up (a window of the segment's first frame) and before the last frames.
+    for (int j = 0; j < static_cast<int>(at50_in.size()); ++j) {
+      const double x = at(j);
+      if (x < 20 || x + lookahead + 2 > n) continue;
+      const std::vector<double> expected = Between(layout, at30, x);
+      const std::vector<double> third_later = Between(layout, at30, x + 1.0 / 3);
+      for (int c : layout.angle_channels) {
+        same += std::pow(WrapDeg(at50[j][c] - expected[c]), 2);
+        later += std::pow(WrapDeg(at50[j][c] - third_later[c]), 2);
+        effect += std::pow(WrapDeg(expected[c] - at50_in[j][c]), 2);
+        ++count;
+      }
+    }
+    same = std::sqrt(same / count), later = std::sqrt(later / count);
+    effect = std::sqrt(effect / count);
+    std::printf("L %d: 50 fps against 30 fps %.4f deg, a third later %.4f, the model's effect %.4f\n",
+                lookahead, same, later, effect);
+    EXPECT_GT(effect, 0.05) << "L " << lookahead << ": the model must change the clip";
+    EXPECT_LT(same, 0.25 * effect) << "L " << lookahead;
+    EXPECT_LT(same, 0.5 * later) << "L " << lookahead;
+  }
+}
+
 TEST(StreamingDenoiser, RefusesMismatchedSkeletonsRatesAndLookaheads) {
   const Bvh tiny = ReadBvh(test::DataPath("bvh/tiny.bvh"));
   EXPECT_THROW(StreamingDenoiser(tiny.skeleton, ModelConfig(2), Shipped()), InputError);
   StreamingConfig fast = ModelConfig(2);
-  fast.fps = 50;  // not a whole multiple of the model's 30 fps
+  fast.fps = 14;  // below half the model's 30 fps
   EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, fast, Shipped()), InputError);
   fast.fps = 60;
-  EXPECT_EQ(StreamingDenoiser(test::WalkClip().skeleton, fast, Shipped()).stride(), 2);
+  EXPECT_EQ(StreamingDenoiser(test::WalkClip().skeleton, fast, Shipped()).frames_per_sample(), 2);
   fast.lookahead = 32;  // 2 x 16 frames at 60 fps: beyond the window's 0.53 s
+  EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, fast, Shipped()), InputError);
+  fast.fps = 50;  // 16 samples of 1 2/3 frames: 26 2/3 frames, so a lookahead of 0..25
+  fast.lookahead = 25;
+  EXPECT_NEAR(StreamingDenoiser(test::WalkClip().skeleton, fast, Shipped()).frames_per_sample(),
+              5.0 / 3, 1e-5);
+  fast.lookahead = 26;
   EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, fast, Shipped()), InputError);
   EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, ModelConfig(16), Shipped()),
                InputError);

@@ -82,20 +82,21 @@ TEST(MocapBench, LiveReportsLatencyAndDrops) {
     ExpectStage(r["stages"], stage);
 }
 
-// A config whose filter is the 30 fps model: a 120 fps live run times the model (its window
-// samples 4 frames each); a 50 fps one, no whole multiple, says it times One Euro instead.
+// A config whose filter is the 30 fps model: a 120 fps or 50 fps live run times the model (its
+// window samples 4 or 1 2/3 frames each); a 10 fps one, below half its rate, says it times One
+// Euro instead.
 TEST(MocapBench, LiveAtARateTheModelCannotRunTimesOneEuro) {
   const std::string dir = test::TempDir("bench_live_model");
   {
     std::ofstream config(dir + "/model.yaml");
     config << "filter:\n  kind: model\n";
   }
-  for (const char* fps : {"120", "50"}) {
+  for (const char* fps : {"120", "50", "10"}) {
     const test::CommandResult run = test::RunCommand(
         std::string(MOCAP_EXECUTABLE) + " bench --live --fps " + fps +
         " --cameras 4 --frames 30 --config " + dir + "/model.yaml --json " + dir + "/live.json");
     ASSERT_EQ(run.status, 0) << run.output;
-    const bool model = std::string(fps) == "120";
+    const bool model = std::string(fps) != "10";
     EXPECT_EQ(run.output.find(std::string("timing the one_euro filter at ") + fps + " fps") ==
                   std::string::npos,
               model)

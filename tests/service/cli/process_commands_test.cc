@@ -288,10 +288,10 @@ TEST(MocapProcess, PerformerEnteringTheVolumeIsFittedFromTheFirstDetection) {
   RecordProperty("entering_truth_mm", std::to_string(truth_sum / fit_n));
 }
 
-// --filter model runs the model at the rate it stores or a whole multiple of it: a 60 fps model
-// runs a 60 fps take one frame per window sample, a 30 fps model two; a rate that is no whole
-// multiple of the model's is refused, naming it.
-TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
+// --filter model reads a take with windows of the time the model was trained on: a 60 fps model
+// runs a 60 fps take one frame per window sample, a 30 fps model two, the 60 fps model a 90 fps
+// take 1.5; a rate below half the model's is refused, naming it.
+TEST(MocapProcess, ModelFilterReadsATakeWithWindowsOfTheModelsTime) {
   const std::string dir = test::TempDir("process_model_fps");
   const std::string mocap = MOCAP_EXECUTABLE;
   test::CommandResult run =
@@ -325,10 +325,15 @@ TEST(MocapProcess, ModelFilterRunsAtTheModelsOwnRate) {
   EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
 
   run = process(dir + "/m60.pt", "90");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("(its window samples 1.5 frames each)"), std::string::npos)
+      << run.output;
+  EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
+
+  run = process(dir + "/m60.pt", "20");
   EXPECT_EQ(run.status, 1) << run.output;
   EXPECT_NE(run.output.find("--fps"), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("runs at 60 fps or a whole multiple of it, not 90 fps"),
-            std::string::npos)
+  EXPECT_NE(run.output.find("runs at 30 fps and up, not 20 fps"), std::string::npos)
       << run.output;
 }
 
