@@ -5,6 +5,7 @@
 // Single-threaded (libtorch intra-op threads = 1), as in the daemon.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <random>
@@ -73,6 +74,20 @@ void BM_StreamModel(benchmark::State& state) {
 BENCHMARK(BM_StreamModel)
     ->ArgsProduct({{1, 4, 16}, {0, 8}})
     ->ArgNames({"subjects", "lookahead"})
+    ->UseRealTime();
+
+// One subject at another rate than the model's, with the lookahead of equal time (133 ms: 4
+// frames at 30 fps, 7 at 50, 16 at 120): the cost per frame must not grow with the rate.
+void BM_StreamModelAtRate(benchmark::State& state) {
+  SetTorchThreads(1);
+  StreamingConfig config;
+  config.fps = static_cast<double>(state.range(1));
+  config.lookahead = static_cast<int>(std::lround(4 * config.fps / 30));
+  Stream(state, config, Model());
+}
+BENCHMARK(BM_StreamModelAtRate)
+    ->ArgsProduct({{1}, {30, 50, 120}})
+    ->ArgNames({"subjects", "fps"})
     ->UseRealTime();
 
 // One forward pass over `batch` windows of the same model and input: arg 0 = engine (0:

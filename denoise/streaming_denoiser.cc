@@ -7,6 +7,7 @@
 
 #include "ik/fk.h"
 #include "ik/input_error.h"
+#include "ik/rotation.h"
 
 namespace mocap {
 
@@ -79,6 +80,13 @@ struct StreamingDenoiser::Impl {
   std::vector<float> batch_in, batch_out;
   std::vector<int> batch_subjects;
   std::vector<double> decoded, neighbour;
+  // A rot6d model on a stream faster than its own: the window's samples as orthonormal 6D per
+  // joint, each made once per window (sample_ready[p] == window_stamp), so that a frame
+  // between two samples is read between their rotations and turned into Euler angles once.
+  bool rot6d = false;
+  std::vector<double> sample_6d;
+  std::vector<int64_t> sample_ready;
+  int64_t window_stamp = 0;
   StreamStats stats;
   // Centroid anchoring (StreamingConfig::anchor_centroid): the top feature joint, which has
   // its own position channels, and where they sit among the root values.
@@ -222,6 +230,12 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
   m.batch_subjects.reserve(config.max_subjects);
   m.decoded.assign(m.na, 0.0);
   m.neighbour.assign(m.na, 0.0);
+  m.rot6d = config.backend == StreamingConfig::Backend::kModel &&
+            m.representation == Representation::kRot6d;
+  if (m.rot6d) {
+    m.sample_6d.assign(static_cast<size_t>(m.window) * 6 * m.layout.num_joints(), 0.0);
+    m.sample_ready.assign(m.window, -1);
+  }
   if (config.anchor_centroid && m.layout.num_joints() > 0) {
     const int top = m.layout.joints[0];
     const JointChannels& ch = skeleton.channels(top);
@@ -339,7 +353,12 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
       for (int64_t g = newest - 1; g + 1 > lo + 1e-9; --g) {
         const double w = std::min(static_cast<double>(g + 1), hi) - std::max(static_cast<double>(g), lo);
         const double* src = frame(g);
-        for (int a = 0; a < m.na; ++a) sample[a] += WrapDeg(src[a] - anchor[a]) * w / q;
+        for (int a = 0; a < m.na; ++a) {
+          // WrapDeg's fmod only where the difference needs it: 4 frames per sample at 120 fps
+          // make 4,000 differences a frame.
+          const double d = src[a] - anchor[a];
+          sample[a] += (d > -180.0 && d <= 180.0 ? d : WrapDeg(d)) * w / q;
+        }
       }
     }
     const size_t b = m.batch_subjects.size();
@@ -356,31 +375,64 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
     const int i = m.batch_subjects[b];
     Impl::Subject& s = m.subjects[i];
     const float* window = m.batch_out.data() + static_cast<size_t>(b) * T * m.features;
+    ++m.window_stamp;
     auto decode_at = [&](int position, int64_t frame, double* angles_out) {
       DecodeFrame(m.representation, m.layout, window + static_cast<size_t>(position) * m.features,
                   m.Slot(s.angles, frame, m.na), angles_out);
+    };
+    // rot6d: position `position` as orthonormal 6D per joint, made once per window.
+    auto unit_6d = [&](int position) {
+      const int nj = m.layout.num_joints();
+      double* unit = m.sample_6d.data() + static_cast<size_t>(position) * 6 * nj;
+      if (m.sample_ready[position] == m.window_stamp) return static_cast<const double*>(unit);
+      const float* features = window + static_cast<size_t>(position) * m.features;
+      for (int j = 0; j < nj; ++j) {
+        Rot6d r6;
+        for (int k = 0; k < 6; ++k) r6[k] = features[6 * j + k];
+        const Rot6d u = Rot6dFromMatrix(MatrixFromRot6d(r6));
+        for (int k = 0; k < 6; ++k) unit[6 * j + k] = u[k];
+      }
+      m.sample_ready[position] = m.window_stamp;
+      return static_cast<const double*>(unit);
     };
     // Frame `frame` from the sample that holds it. A sample stands for the time of its middle,
     // (q - 1) / 2 frames behind its newest whole frame at q whole frames per sample: the
     // frame's own time lies between two samples' (or past the newest, at L = 0), and its
     // output is read there, linearly, so the mean of q frames does not lag. At q = 1 this is
-    // the sample.
+    // the sample. A rot6d model is read between the two samples' rotations, so each frame
+    // costs one conversion to Euler angles (its lookahead holds 4 frames a sample at 120 fps).
     auto decode = [&](int64_t frame, double* angles_out) {
       const double q = m.step;
       const int64_t back = s.count - 1 - frame;  // frames behind the newest
       const int behind = static_cast<int>(std::floor((static_cast<double>(back) + 0.5) / q));
       const int position = T - 1 - behind;
       const double rest = static_cast<double>(back) - behind * q;  // frames into the sample
-      decode_at(position, frame, angles_out);
       const double offset = ((q - 1) / 2.0 - rest) / q;  // in samples
-      if (offset == 0.0) return;
       // Toward the next sample where there is one; else past this one, on the slope from the
       // one before.
       const bool forward = offset > 0 && position < T - 1;
       const int other = forward ? position + 1 : position - 1;
-      if (other < 0) return;
-      decode_at(other, frame, m.neighbour.data());
+      if (offset == 0.0 || other < 0) {
+        decode_at(position, frame, angles_out);
+        return;
+      }
       const double w = forward ? offset : -offset;
+      if (m.rot6d) {
+        const double *from = unit_6d(position), *to = unit_6d(other);
+        const double* near = m.Slot(s.angles, frame, m.na);
+        for (int j = 0; j < m.layout.num_joints(); ++j) {
+          Rot6d r6;
+          for (int k = 0; k < 6; ++k)
+            r6[k] = from[6 * j + k] + w * (to[6 * j + k] - from[6 * j + k]);
+          const Eigen::Vector3d e =
+              EulerFromMatrixNear(MatrixFromRot6d(r6), m.layout.orders[j],
+                                  Eigen::Vector3d(near[3 * j], near[3 * j + 1], near[3 * j + 2]));
+          for (int k = 0; k < 3; ++k) angles_out[3 * j + k] = e[k];
+        }
+        return;
+      }
+      decode_at(position, frame, angles_out);
+      decode_at(other, frame, m.neighbour.data());
       for (int a = 0; a < m.na; ++a)
         angles_out[a] += w * WrapDeg(m.neighbour[a] - angles_out[a]);
     };
