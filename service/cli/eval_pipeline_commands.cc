@@ -65,6 +65,35 @@ PeopleEvalReport EvaluatePeopleOnce(const std::vector<std::string>& files,
                 m.mpjpe_mm, m.id_switches, m.missed_pct, m.false_pct, m.mota,
                 static_cast<long long>(m.truth_frames));
   }
+  // The groups behind the errors, worst first: what to replay (`mocap synth --subjects`).
+  for (size_t r = 0; r < report.rows.size(); ++r) {
+    std::vector<const PeopleEvalGroup*> bad;
+    for (const PeopleEvalGroup& g : report.per_group)
+      if (g.runs[r].id_switches > 0 || g.runs[r].missed_pct > 0 || g.runs[r].false_pct > 0)
+        bad.push_back(&g);
+    if (bad.empty()) continue;
+    // CLEAR-MOT's errors, in subject-frames: misses, false positives and switches.
+    auto errors = [r](const PeopleEvalGroup* g) {
+      const MultiPersonMetrics& m = g->runs[r];
+      return m.missed_pct / 100 * m.truth_frames + m.false_pct / 100 * m.output_frames +
+             m.id_switches;
+    };
+    std::stable_sort(bad.begin(), bad.end(),
+                     [&](const PeopleEvalGroup* x, const PeopleEvalGroup* y) {
+                       return errors(x) > errors(y);
+                     });
+    std::printf("%s L %d: %zu of %d groups with errors%s\n", report.rows[r].method.c_str(),
+                report.rows[r].lookahead, bad.size(), report.groups,
+                bad.size() > 5 ? " (the 5 worst; every group in --json)" : "");
+    for (size_t i = 0; i < bad.size() && i < 5; ++i) {
+      const MultiPersonMetrics& m = bad[i]->runs[r];
+      std::string names;
+      for (const std::string& f : bad[i]->files)
+        names += (names.empty() ? "" : ", ") + std::filesystem::path(f).filename().string();
+      std::printf("  %d switches, missed %.2f %%, false %.2f %%: %s\n", m.id_switches,
+                  m.missed_pct, m.false_pct, names.c_str());
+    }
+  }
   std::fflush(stdout);
   return report;
 }

@@ -876,6 +876,22 @@ std::string PeopleEvalReport::ToJson() const {
                        {"truth_subject_frames", m.truth_frames},
                        {"output_subject_frames", m.output_frames}});
   }
+  json per_groups = json::array();
+  for (const PeopleEvalGroup& g : per_group) {
+    json runs = json::array();
+    for (size_t r = 0; r < g.runs.size() && r < rows.size(); ++r) {
+      const MultiPersonMetrics& m = g.runs[r];
+      runs.push_back({{"method", rows[r].method},
+                      {"lookahead", rows[r].lookahead},
+                      {"id_switches", m.id_switches},
+                      {"missed_pct", m.missed_pct},
+                      {"false_pct", m.false_pct},
+                      {"truth_subject_frames", m.truth_frames}});
+    }
+    json files = json::array();
+    for (const std::string& f : g.files) files.push_back(std::filesystem::path(f).filename().string());
+    per_groups.push_back({{"files", files}, {"results", runs}});
+  }
   json scales = json::array();
   for (double b : people.people.body_scales) scales.push_back(b);
   json j = {{"data", {{"groups", groups}, {"subjects", people.subjects}, {"frames", frames}}},
@@ -887,7 +903,8 @@ std::string PeopleEvalReport::ToJson() const {
               {"crossing", people.people.crossing},
               {"occlusion", people.people.occlusion},
               {"gate_m", people.gate_m}}},
-            {"results", results}};
+            {"results", results},
+            {"groups", per_groups}};
   return j.dump(2);
 }
 
@@ -932,6 +949,13 @@ PeopleEvalReport EvaluatePeople(const std::vector<std::string>& files,
   report.groups = groups;
   report.config = config;
   report.people = people;
+  for (int g = 0; g < groups; ++g) {
+    PeopleEvalGroup group;
+    group.files = group_files(g);
+    for (size_t r = 0; r < shared.runs.size(); ++r)
+      group.runs.push_back(EvaluateMultiPerson(per_group[g][r], people.gate_m));
+    report.per_group.push_back(std::move(group));
+  }
   for (size_t r = 0; r < shared.runs.size(); ++r) {
     // Frames of every group in a row; ids of different groups kept apart.
     std::vector<MultiPersonFrame> all;

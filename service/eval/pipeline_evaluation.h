@@ -135,12 +135,20 @@ struct PeopleEvalRow {
   MultiPersonMetrics metrics;
 };
 
+// One group of performers (one rig) alone: its files, and per run (as PeopleEvalReport::rows)
+// its own figures, so that the groups behind a switch or a miss can be found and replayed.
+struct PeopleEvalGroup {
+  std::vector<std::string> files;
+  std::vector<MultiPersonMetrics> runs;
+};
+
 struct PeopleEvalReport {
   int groups = 0;
   int64_t frames = 0;  // rig frames over all groups
   PipelineEvalConfig config;
   PeopleEvalConfig people;
   std::vector<PeopleEvalRow> rows;
+  std::vector<PeopleEvalGroup> per_group;
   std::string ToJson() const;
 };
 

@@ -141,7 +141,8 @@ TEST(MocapEvalPipeline, RefusesOutOfRangeNoiseParametersByName) {
 }
 
 // Several performers, closer together than by default: the spacing reaches the rig (the JSON
-// records it; a crowd of two still has both followed); none at all is refused by name.
+// records it, and each group's figures; a crowd of two still has both followed); none at all
+// is refused by name.
 TEST(MocapEvalPipeline, PlacesSeveralPerformersAtTheSpacingAsked) {
   const std::string dir = ClipsDir("eval_pipeline_spacing");
   const std::string base = std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir +
@@ -153,6 +154,12 @@ TEST(MocapEvalPipeline, PlacesSeveralPerformersAtTheSpacingAsked) {
   EXPECT_DOUBLE_EQ(j["people"]["spacing_m"].get<double>(), 0.9);
   EXPECT_EQ(j["data"]["subjects"], 2);
   EXPECT_LT(j["results"][0]["missed_pct"].get<double>(), 5.0);
+  // Each group's own figures, named by its files (here the one group of both clips).
+  ASSERT_EQ(j["groups"].size(), 1u);
+  EXPECT_EQ(j["groups"][0]["files"],
+            nlohmann::json::array({"bow_active_30f.bvh", "walk_turn_left_90f.bvh"}));
+  EXPECT_EQ(j["groups"][0]["results"][0]["truth_subject_frames"],
+            j["results"][0]["truth_subject_frames"]);
   run = test::RunCommand(base + " --spacing 0");
   EXPECT_EQ(run.status, 1) << run.output;
   EXPECT_NE(run.output.find("--spacing"), std::string::npos) << run.output;

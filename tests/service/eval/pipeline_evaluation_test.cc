@@ -331,10 +331,22 @@ TEST(EvaluatePeople, ThreePerformersAreFollowedUnderOneIdentityEach) {
     EXPECT_LT(m.missed_pct, 10.0) << r.method;
     EXPECT_LT(m.mpjpe_mm, 40.0) << r.method;
   }
+  // The group's own figures: here the only group's, so the totals.
+  ASSERT_EQ(report.per_group.size(), 1u);
+  EXPECT_EQ(report.per_group[0].files, files);
+  ASSERT_EQ(report.per_group[0].runs.size(), report.rows.size());
+  for (size_t r = 0; r < report.rows.size(); ++r) {
+    EXPECT_EQ(report.per_group[0].runs[r].truth_frames, report.rows[r].metrics.truth_frames);
+    EXPECT_EQ(report.per_group[0].runs[r].matched, report.rows[r].metrics.matched);
+    EXPECT_EQ(report.per_group[0].runs[r].id_switches, report.rows[r].metrics.id_switches);
+  }
   const nlohmann::json j = nlohmann::json::parse(report.ToJson());
   EXPECT_EQ(j["data"]["subjects"], 3);
   EXPECT_EQ(j["results"][0]["method"], "none");
   EXPECT_TRUE(j["results"][0].contains("mota"));
+  ASSERT_EQ(j["groups"].size(), 1u);
+  EXPECT_EQ(j["groups"][0]["files"][2], "wave_both_hands.bvh");
+  EXPECT_EQ(j["groups"][0]["results"][1]["method"], "butterworth");
   // Fewer files than one group: refused, naming the count.
   EXPECT_THROW(EvaluatePeople({files[0], files[1]}, c, people), InputError);
 }
