@@ -351,7 +351,8 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
       const double* anchor = frame(newest);
       std::copy(anchor, anchor + m.na, sample);
       for (int64_t g = newest - 1; g + 1 > lo + 1e-9; --g) {
-        const double w = std::min(static_cast<double>(g + 1), hi) - std::max(static_cast<double>(g), lo);
+        const double w =
+            std::min(static_cast<double>(g + 1), hi) - std::max(static_cast<double>(g), lo);
         const double* src = frame(g);
         for (int a = 0; a < m.na; ++a) {
           // WrapDeg's fmod only where the difference needs it: 4 frames per sample at 120 fps

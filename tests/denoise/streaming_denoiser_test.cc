@@ -382,8 +382,9 @@ TEST(StreamingDenoiser, AModelAtAFractionalMultipleOfItsRateReadsWindowsOfItsOwn
     }
     same = std::sqrt(same / count), later = std::sqrt(later / count);
     effect = std::sqrt(effect / count);
-    std::printf("L %d: 50 fps against 30 fps %.4f deg, a third later %.4f, the model's effect %.4f\n",
-                lookahead, same, later, effect);
+    std::printf(
+        "L %d: 50 fps against 30 fps %.4f deg, a third later %.4f, the model's effect %.4f\n",
+        lookahead, same, later, effect);
     EXPECT_GT(effect, 0.05) << "L " << lookahead << ": the model must change the clip";
     EXPECT_LT(same, 0.25 * effect) << "L " << lookahead;
     EXPECT_LT(same, 0.5 * later) << "L " << lookahead;
