@@ -65,7 +65,8 @@ PeopleEvalReport EvaluatePeopleOnce(const std::vector<std::string>& files,
                 m.mpjpe_mm, m.id_switches, m.missed_pct, m.false_pct, m.mota,
                 static_cast<long long>(m.truth_frames));
   }
-  // The groups behind the errors, worst first: what to replay (`mocap synth --subjects`).
+  // The groups behind the errors, worst first. A group depends only on its files (their names
+  // seed the rig), so a folder of just those files (--split all) plays it again.
   for (size_t r = 0; r < report.rows.size(); ++r) {
     std::vector<const PeopleEvalGroup*> bad;
     for (const PeopleEvalGroup& g : report.per_group)
@@ -90,7 +91,7 @@ PeopleEvalReport EvaluatePeopleOnce(const std::vector<std::string>& files,
       std::string names;
       for (const std::string& f : bad[i]->files)
         names += (names.empty() ? "" : ", ") + std::filesystem::path(f).filename().string();
-      std::printf("  %d switches, missed %.2f %%, false %.2f %%: %s\n", m.id_switches,
+      std::printf("  id switches %d, missed %.2f %%, false %.2f %%: %s\n", m.id_switches,
                   m.missed_pct, m.false_pct, names.c_str());
     }
   }

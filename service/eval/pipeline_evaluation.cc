@@ -889,7 +889,8 @@ std::string PeopleEvalReport::ToJson() const {
                       {"truth_subject_frames", m.truth_frames}});
     }
     json files = json::array();
-    for (const std::string& f : g.files) files.push_back(std::filesystem::path(f).filename().string());
+    for (const std::string& f : g.files)
+      files.push_back(std::filesystem::path(f).filename().string());
     per_groups.push_back({{"files", files}, {"results", runs}});
   }
   json scales = json::array();
