@@ -188,11 +188,17 @@ TEST(ZmqSource, AFloodIsDroppedOldestFirstAndCounted) {
     for (const CameraFrame2D& view : frame.views) f.detectors.SendView(view, f.rig->rig());
   }
   Client client(test::ClientFor(daemon));
-  // Everything is either processed or dropped, and the daemon still answers.
-  std::optional<pb::Status> status = test::WaitForStatus(client, [](const pb::Status& s) {
-    return s.stats().frames_in() + s.stats().input_queue_drops() + s.stats().late_frames() >= 2400;
-  });
-  ASSERT_TRUE(status.has_value());
+  // Everything is either processed or dropped, and the daemon still answers. The frames are
+  // read meanwhile: a subscriber that does not read has ZeroMQ drop the newest beyond its
+  // queue (the client's receive_hwm), and the newest are what this test looks for.
+  std::optional<pb::Status> status;
+  ASSERT_TRUE(test::WaitFor([&] {
+    while (client.Next(1)) {
+    }
+    status = client.Status(2000);
+    return status && status->stats().frames_in() + status->stats().input_queue_drops() +
+                         status->stats().late_frames() >= 2400;
+  })) << (status ? status->DebugString() : "no status");
   EXPECT_GT(status->stats().input_queue_drops(), 0u) << status->DebugString();
   EXPECT_LT(status->stats().frames_in(), 2400u);
   // Drop-oldest: the newest frames survive, the last one published is among the last sent.
