@@ -328,7 +328,7 @@ void PeopleTracker::AssociateTracks(const FrameSet& set) {
   }
 }
 
-void PeopleTracker::ProposeCandidates(const FrameSet& set) {
+void PeopleTracker::BuildCandidates(const FrameSet& set) {
   const int cameras = set.num_cameras();
   const double min_confidence = triangulator_->config().min_confidence;
   auto usable = [&](int c, int p) {
@@ -338,7 +338,7 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
     return n >= config_.min_keypoints;
   };
   // (ray distance, camera a, person p, camera b, person q), cheapest first.
-  std::vector<std::tuple<double, int, int, int, int>> pairs;
+  pairs_.clear();
   for (int a = 0; a < cameras; ++a) {
     for (int p = 0; p < static_cast<int>(taken_[a].size()); ++p) {
       if (!usable(a, p)) continue;
@@ -346,15 +346,22 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
         for (int q = 0; q < static_cast<int>(taken_[b].size()); ++q) {
           if (!usable(b, q)) continue;
           const double d = triangulator_->RayDistanceM(set, a, p, b, q, config_.min_keypoints);
-          if (d <= config_.pair_gate_m) pairs.emplace_back(d, a, p, b, q);
+          if (d <= config_.pair_gate_m) pairs_.emplace_back(d, a, p, b, q);
         }
       }
     }
   }
-  std::sort(pairs.begin(), pairs.end());
+  std::sort(pairs_.begin(), pairs_.end());
+  // Every pair grows into a candidate of its own, whether or not another candidate uses its
+  // detections: which of them are people is chosen once all are known (ChooseCandidates). A
+  // pair inside a person already tried (kept or not) would grow into that person again.
+  num_candidates_ = 0;
+  tried_.clear();
   std::vector<int> person(cameras);
-  for (const auto& [distance, a, p, b, q] : pairs) {
-    if (taken_[a][p] != -1 || taken_[b][q] != -1) continue;
+  for (const auto& [distance, a, p, b, q] : pairs_) {
+    bool inside = false;
+    for (const std::vector<int>& t : tried_) inside |= t[a] == p && t[b] == q;
+    if (inside) continue;
     std::fill(person.begin(), person.end(), -1);
     person[a] = p;
     person[b] = q;
@@ -374,6 +381,7 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
       }
       grown |= person[c] >= 0;
     }
+    tried_.push_back(person);
     if (grown) triangulator_->TriangulatePerson(set, person, nullptr, &candidate_);
     DropStrayKeypoints(nullptr, 0, &candidate_);
     int views = 0;
@@ -384,8 +392,87 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
       continue;
     const int empty_views = EmptyViews(set, candidate_, person);
     if (Phantom(views, empty_views)) continue;
-    for (int c = 0; c < cameras; ++c)
-      if (person[c] >= 0) taken_[c][person[c]] = -2;
+    bool known = false;
+    for (int i = 0; i < num_candidates_; ++i) known |= candidates_[i].person == person;
+    if (known) continue;
+    if (num_candidates_ == static_cast<int>(candidates_.size())) candidates_.emplace_back();
+    Candidate& added = candidates_[num_candidates_++];
+    added.person = person;
+    std::swap(added.pose, candidate_);
+    added.centre = centre;
+    added.views = views;
+    added.empty_views = empty_views;
+  }
+}
+
+void PeopleTracker::ChooseCandidates(const FrameSet& set) {
+  // The set of candidates, no two sharing a detection, that explains the most detections with
+  // the fewest people: each weighs its views less one, then (to break ties) a little per
+  // keypoint. Where the rays of several people meet where nobody stands, the phantom there is
+  // made of detections the people themselves explain too: choosing it adds a person and
+  // explains nothing more, so the people win, however well its rays meet.
+  const int n = num_candidates_;
+  chosen_.clear();
+  if (n == 0) return;
+  weight_.resize(n);
+  order_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    weight_[i] = candidates_[i].views - 1 + 1e-4 * candidates_[i].pose.num_valid();
+    order_[i] = i;
+  }
+  std::stable_sort(order_.begin(), order_.end(),
+                   [&](int a, int b) { return weight_[a] > weight_[b]; });
+  // used_[c][p]: detection p of camera c is in the set being built.
+  used_.resize(set.num_cameras());
+  for (int c = 0; c < set.num_cameras(); ++c) used_[c].assign(taken_[c].size(), 0);
+  suffix_.assign(n + 1, 0.0);
+  for (int k = n - 1; k >= 0; --k) suffix_[k] = suffix_[k + 1] + weight_[order_[k]];
+  std::vector<int> current;
+  double best = -1;
+  int nodes = 0;
+  // Depth-first over the candidates, heaviest first, taking each before leaving it out: the
+  // first set reached is the greedy one, and the search stops after kMaxChoiceNodes steps
+  // with the best found.
+  auto search = [&](auto&& self, int k, double total) -> void {
+    if (total > best) {
+      best = total;
+      chosen_ = current;
+    }
+    if (k == n || ++nodes > kMaxChoiceNodes || total + suffix_[k] <= best) return;
+    const Candidate& candidate = candidates_[order_[k]];
+    bool free = true;
+    for (size_t c = 0; c < candidate.person.size(); ++c)
+      free &= candidate.person[c] < 0 || !used_[c][candidate.person[c]];
+    if (free) {
+      for (size_t c = 0; c < candidate.person.size(); ++c)
+        if (candidate.person[c] >= 0) used_[c][candidate.person[c]] = 1;
+      current.push_back(order_[k]);
+      self(self, k + 1, total + weight_[order_[k]]);
+      current.pop_back();
+      for (size_t c = 0; c < candidate.person.size(); ++c)
+        if (candidate.person[c] >= 0) used_[c][candidate.person[c]] = 0;
+    }
+    self(self, k + 1, total);
+  };
+  search(search, 0, 0.0);
+  stats_.not_chosen += n - chosen_.size();
+  // In the order they were proposed (cheapest pair first), as before the choice.
+  std::sort(chosen_.begin(), chosen_.end());
+}
+
+void PeopleTracker::ProposeCandidates(const FrameSet& set) {
+  const int cameras = set.num_cameras();
+  BuildCandidates(set);
+  ChooseCandidates(set);
+  for (int chosen : chosen_) {
+    Candidate& c = candidates_[chosen];
+    const std::vector<int>& person = c.person;
+    const Eigen::Vector3d centre = c.centre;
+    const int views = c.views;
+    const int empty_views = c.empty_views;
+    std::swap(candidate_, c.pose);
+    for (int v = 0; v < cameras; ++v)
+      if (person[v] >= 0) taken_[v][person[v]] = -2;
     // A live track this near: the candidate is that track's (its gate missed it), or a
     // second copy of it. A track seen this frame claims what lies within duplicate_radius_m
     // of it; one not seen for a while, what lies where it could have gone since (as for

@@ -12,10 +12,13 @@
 //     prior: a limb one view took from someone else is out-voted by the other views.
 //  3. The rest: detections no track explains are grouped across views. Every pair of views
 //     proposes pairs of detections whose rays meet (Triangulator::RayDistanceM within
-//     `pair_gate_m`), cheapest first; a pair whose detections are both free is triangulated,
-//     grows by the free detection of each other view that lies within `gate_m` of it, and is
-//     triangulated again. It is a candidate when it has `min_views` views and
-//     `min_keypoints` keypoints. A detection in one view only (a ghost, someone only one
+//     `pair_gate_m`), cheapest first; each pair (but one inside a candidate already grown)
+//     is triangulated, grows by the detection no track took of each other view that lies
+//     within `gate_m` of it, and is triangulated again. It is a candidate when it has
+//     `min_views` views and `min_keypoints` keypoints. Candidates may share detections; the
+//     frame's people are the set of them, no two sharing one, that explains the most
+//     detections with the fewest people (each weighs its views less one; exact search,
+//     heaviest first, bounded). A detection in one view only (a ghost, someone only one
 //     camera sees) never becomes a candidate.
 //     Rays of different people can meet where nobody stands (people in a ring around the
 //     volume's centre meet there): such a phantom is explained by the views it came from, but
@@ -61,6 +64,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <tuple>
 #include <vector>
 
 #include "capture/keypoint_frame.h"
@@ -97,6 +101,7 @@ struct PeopleTrackerStats {
   uint64_t over_max_subjects = 0;    // frames x tentative tracks held back by max_subjects
   uint64_t duplicates_dropped = 0;   // candidates that were a live track's own detections
   uint64_t explained_away = 0;       // people (new or tracked) made only of others' detections
+  uint64_t not_chosen = 0;           // new people left out: others explain their detections better
 };
 
 // One subject in the frame just processed.
@@ -144,6 +149,16 @@ class PeopleTracker {
     int empty_views = 0;
     KeypointFrame3D current;
   };
+  struct Candidate {
+    std::vector<int> person;  // per camera: its detection, or -1
+    KeypointFrame3D pose;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    int views = 0;
+    int empty_views = 0;
+  };
+  // Steps of ChooseCandidates' search before it keeps the best set found (a frame of new
+  // people takes a few hundred).
+  static constexpr int kMaxChoiceNodes = 20000;
   struct LostSubject {
     int id = 0;
     int64_t frame = 0;  // frame index it was last seen at
@@ -160,6 +175,11 @@ class PeopleTracker {
   void HoldHips(Track* track);
 
   void AssociateTracks(const FrameSet& set);
+  // New people from the detections no track took: BuildCandidates grows every pair of views
+  // whose rays meet into a candidate, ChooseCandidates picks the ones that are people (no two
+  // sharing a detection), and ProposeCandidates gives them to tracks or starts new ones.
+  void BuildCandidates(const FrameSet& set);
+  void ChooseCandidates(const FrameSet& set);
   void ProposeCandidates(const FrameSet& set);
   void UpdateTracks();
   // The present views, not in `person`, that look at the pose's place and show nobody there.
@@ -209,6 +229,13 @@ class PeopleTracker {
   std::vector<char> explained_;
   std::vector<const KeypointFrame3D*> people_, others_;
   std::vector<int> seen_index_, order_;
+  std::vector<std::tuple<double, int, int, int, int>> pairs_;
+  std::vector<std::vector<int>> tried_;
+  std::vector<Candidate> candidates_;  // the first num_candidates_ are this frame's
+  int num_candidates_ = 0;
+  std::vector<int> chosen_;
+  std::vector<double> weight_, suffix_;
+  std::vector<std::vector<char>> used_;
 };
 
 }  // namespace mocap

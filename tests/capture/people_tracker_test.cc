@@ -282,7 +282,7 @@ TEST(PeopleTracker, SomeoneStandingBehindAPlaceDoesNotHideIt) {
   ExpectStableIds(run, 2, PeopleTrackerConfig{}.confirm_frames - 1);
 }
 
-// Four cameras and four people in a square, each 1.1 m from its centre on a camera's line of
+// Four cameras and four people in a square, each `radius` from its centre on a camera's line of
 // sight and facing the centre: every view shows one in front of the centre and one behind it.
 // With bodies flat to the side, every keypoint's ray in each view crosses the vertical line
 // through the centre, at the same height in all four: the four behind make a body there (so
@@ -291,12 +291,12 @@ TEST(PeopleTracker, SomeoneStandingBehindAPlaceDoesNotHideIt) {
 // a fifth subject.) `centre`: someone really stands at the centre, in front of the one
 // behind in every view; each detection of theirs lies where the one behind would be seen,
 // but that one has a detection of their own there.
-TrackRun SquareAroundTheCentre(bool centre, PeopleTrackerConfig config = {}) {
+TrackRun SquareAroundTheCentre(bool centre, PeopleTrackerConfig config = {}, double radius = 1.1) {
   const Rig rig = test::TestRing(4, 5.0);
   std::vector<Scene::Walker> people;
   for (const Camera& camera : rig.cameras) {
     const Eigen::Vector3d at = -(camera.Rotation().transpose() * camera.translation_m);
-    const Eigen::Vector3d away = -Eigen::Vector3d(at.x(), 0, at.z()).normalized() * 1.1;
+    const Eigen::Vector3d away = -Eigen::Vector3d(at.x(), 0, at.z()).normalized() * radius;
     people.emplace_back(away, away);
     people.back().heading_rad = std::atan2(away.x(), away.z());
     people.back().flat = true;
@@ -316,7 +316,7 @@ TEST(PeopleTracker, APlaceWhoseEveryDetectionIsSomeoneElsesIsNobody) {
   const TrackRun run = SquareAroundTheCentre(/*centre=*/false);
   EXPECT_EQ(run.appeared, 4);
   ExpectStableIds(run, 4, PeopleTrackerConfig{}.confirm_frames - 1);
-  EXPECT_GT(run.stats.explained_away, 0u);
+  EXPECT_GT(run.stats.not_chosen, 0u);
   // Someone at the centre: each of their detections lines up with the one behind, who has
   // their own: a person.
   PeopleTrackerConfig config;
@@ -324,6 +324,17 @@ TEST(PeopleTracker, APlaceWhoseEveryDetectionIsSomeoneElsesIsNobody) {
   const TrackRun five = SquareAroundTheCentre(/*centre=*/true, config);
   EXPECT_EQ(five.appeared, 5);
   ExpectStableIds(five, 5, PeopleTrackerConfig{}.confirm_frames - 1);
+}
+
+TEST(PeopleTracker, PeopleWhoseRaysMeetWhereNobodyStandsAreChosenOverThePhantomThere) {
+  // The square 1.5 m from its centre: the phantoms at the centre, each made of one detection
+  // of everyone, are the cheapest pairs, and they meet in every view. Taken first, they left
+  // each performer two views, and a person seen so from the start was not found in half the
+  // frames. Four people explain the same detections as two phantoms and four people.
+  const TrackRun run = SquareAroundTheCentre(/*centre=*/false, {}, /*radius=*/1.5);
+  EXPECT_EQ(run.appeared, 4);
+  ExpectStableIds(run, 4, 0);
+  EXPECT_GT(run.stats.not_chosen, 0u);
 }
 
 TEST(PeopleTracker, SomeoneHiddenBehindOthersInMostViewsIsStillAPerson) {
