@@ -21,6 +21,9 @@ constexpr int kMaxPredictedFrames = 3;
 // No keypoint of a person lies farther from the median of its keypoints (a raised hand of a
 // tall performer is about 1.2 m from the hips).
 constexpr double kBodyRadiusM = 1.5;
+// No two hips lie farther apart (a detector puts a large body's about 0.35 m apart): of two
+// that do, the one farther from the median of the keypoints is where something else's rays met.
+constexpr double kMaxHipWidthM = 0.6;
 // A person hides a place in a view when they stand in front of it, give or take this much
 // (a body's depth, and the noise of two centres).
 constexpr double kOccluderSlackM = 0.3;
@@ -195,6 +198,15 @@ void PeopleTracker::DropStrayKeypoints(const KeypointFrame3D* predicted, double 
   }
   for (Keypoint3D& k : pose->keypoints)
     if (k.valid() && (k.position_m - median).norm() > kBodyRadiusM) drop(k);
+  if (left_hip_ < 0 || right_hip_ < 0) return;
+  Keypoint3D& left = pose->keypoints[left_hip_];
+  Keypoint3D& right = pose->keypoints[right_hip_];
+  if (left.valid() && right.valid() &&
+      (left.position_m - right.position_m).norm() > kMaxHipWidthM) {
+    const bool left_farther =
+        (left.position_m - median).norm() > (right.position_m - median).norm();
+    drop(left_farther ? left : right);
+  }
 }
 
 bool PeopleTracker::ExplainedAway(const FrameSet& set, const KeypointFrame3D& pose,

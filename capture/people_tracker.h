@@ -196,7 +196,8 @@ class PeopleTracker {
                          int first_droppable, std::vector<char>* explained);
   // Drops the keypoints two views placed where the person cannot be (rays of something else
   // that happen to meet): farther than jump_m from its predicted keypoint, or from the
-  // median of its keypoints than a body reaches.
+  // median of its keypoints than a body reaches, or (of two hips) farther from the other hip
+  // than hips lie apart.
   void DropStrayKeypoints(const KeypointFrame3D* predicted, double jump_m, KeypointFrame3D* pose);
   bool Centre(const KeypointFrame3D& pose, Eigen::Vector3d* centre) const;
   Eigen::Vector3d Centre(const KeypointFrame3D& pose) const;  // infinite when it has none

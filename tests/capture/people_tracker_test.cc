@@ -366,6 +366,24 @@ TEST(PeopleTracker, SomeoneWellSeenIsASubjectAtOnceAndTheRestAfterConfirmFrames)
   EXPECT_EQ(waited.id_of_walker[config.confirm_frames - 1].count(0), 1u);
 }
 
+// Walker 0's keypoint k as views 0 and 1 alone see it: where `at` projects there, missing
+// in the other views. Hidden: missing in every view.
+void SeenByTwoViewsAt(const Rig& rig, int k, const Eigen::Vector3d& at, FrameSet* set) {
+  for (int c = 0; c < set->num_cameras(); ++c) {
+    Keypoint2D& keypoint = set->views[c].person(0)[k];
+    if (c > 1) {
+      keypoint.confidence = 0;
+      continue;
+    }
+    const Eigen::Vector2d px = ProjectPoint(rig.cameras[c], at);
+    keypoint.x = static_cast<float>(px.x());
+    keypoint.y = static_cast<float>(px.y());
+  }
+}
+void Hidden(int k, FrameSet* set) {
+  for (int c = 0; c < set->num_cameras(); ++c) set->views[c].person(0)[k].confidence = 0;
+}
+
 TEST(PeopleTracker, AKeypointTwoViewsPlaceFarFromTheBodyIsDropped) {
   // Cameras 0 and 1 put walker 0's left small toe where two stray rays meet, 2 m away;
   // the other views do not see it.
@@ -376,17 +394,7 @@ TEST(PeopleTracker, AKeypointTwoViewsPlaceFarFromTheBodyIsDropped) {
   const int toe = Halpe26().Find("left_small_toe");
   for (int f = 0; f < 20; ++f) {
     FrameSet set = scene.Frame(f, false, &who);
-    const Eigen::Vector3d stray = scene.Truth(0, f)[toe] + Eigen::Vector3d(2.0, 0, 0);
-    for (int c = 0; c < set.num_cameras(); ++c) {
-      Keypoint2D& k = set.views[c].person(0)[toe];
-      if (c > 1) {
-        k.confidence = 0;
-        continue;
-      }
-      const Eigen::Vector2d px = ProjectPoint(scene.rig().cameras[c], stray);
-      k.x = static_cast<float>(px.x());
-      k.y = static_cast<float>(px.y());
-    }
+    SeenByTwoViewsAt(scene.rig(), toe, scene.Truth(0, f)[toe] + Eigen::Vector3d(2.0, 0, 0), &set);
     tracker.Update(set);
     ASSERT_EQ(tracker.subjects().size(), 1u) << "frame " << f;
     const TrackedSubject& s = tracker.subjects()[0];
@@ -407,18 +415,11 @@ TEST(PeopleTracker, HipsLostForAFrameAreHeldForTheJumpCheck) {
   const int hips[2] = {Halpe26().Find("left_hip"), Halpe26().Find("right_hip")};
   for (int f = 0; f < 14; ++f) {
     FrameSet set = scene.Frame(f, false, &who);
+    // Frame 10: no view sees the hips; 11: only views 0 and 1 do, where a neighbour's are.
     for (int h : hips) {
-      const Eigen::Vector3d neighbour = scene.Truth(0, f)[h] + Eigen::Vector3d(0.7, 0, 0);
-      for (int c = 0; c < set.num_cameras(); ++c) {
-        Keypoint2D& k = set.views[c].person(0)[h];
-        if (f == 10 || (f == 11 && c > 1)) {
-          k.confidence = 0;  // frame 10: no view sees the hips; 11: only views 0 and 1 do,
-        } else if (f == 11) {  // and where a neighbour's are
-          const Eigen::Vector2d px = ProjectPoint(scene.rig().cameras[c], neighbour);
-          k.x = static_cast<float>(px.x());
-          k.y = static_cast<float>(px.y());
-        }
-      }
+      if (f == 10) Hidden(h, &set);
+      if (f == 11)
+        SeenByTwoViewsAt(scene.rig(), h, scene.Truth(0, f)[h] + Eigen::Vector3d(0.7, 0, 0), &set);
     }
     tracker.Update(set);
     ASSERT_EQ(tracker.subjects().size(), 1u) << "frame " << f;
@@ -431,6 +432,39 @@ TEST(PeopleTracker, HipsLostForAFrameAreHeldForTheJumpCheck) {
         ASSERT_TRUE(s.keypoints.keypoints[h].valid()) << "frame " << f;
         EXPECT_LT((s.keypoints.keypoints[h].position_m - scene.Truth(0, f)[h]).norm(), 0.05);
       }
+    }
+  }
+}
+
+TEST(PeopleTracker, AHipTriangulatedFarFromTheOtherIsDropped) {
+  // The right hip is lost for two frames (longer than it is held), then two views see it
+  // 1.3 m to the side, where their rays meet: within a body's reach of the keypoints' median,
+  // and with no hip of the last frame to jump from. Taken, it moved the centre 0.65 m and the
+  // velocity sent the next prediction away from the performer (an identity switch in a crowd
+  // on four cameras). No two hips lie that far apart.
+  Scene scene({{{-0.5, 0, 0}, {-0.3, 0, 0}}}, 24);
+  Triangulator triangulator(scene.rig(), Halpe26());
+  PeopleTracker tracker(&triangulator, kFps, {});
+  std::vector<std::vector<int>> who;
+  const int right_hip = Halpe26().Find("right_hip");
+  for (int f = 0; f < 18; ++f) {
+    FrameSet set = scene.Frame(f, false, &who);
+    if (f == 10 || f == 11) Hidden(right_hip, &set);
+    if (f == 12) {
+      const Eigen::Vector3d aside = scene.Truth(0, f)[right_hip] + Eigen::Vector3d(1.3, 0, 0);
+      SeenByTwoViewsAt(scene.rig(), right_hip, aside, &set);
+    }
+    tracker.Update(set);
+    ASSERT_EQ(tracker.subjects().size(), 1u) << "frame " << f;
+    const TrackedSubject& s = tracker.subjects()[0];
+    EXPECT_EQ(s.id, 1) << "frame " << f;
+    ASSERT_TRUE(s.seen) << "frame " << f;
+    const Keypoint3D& hip = s.keypoints.keypoints[right_hip];
+    if (f >= 10 && f <= 12) {
+      EXPECT_FALSE(hip.valid()) << "frame " << f;
+    } else {
+      ASSERT_TRUE(hip.valid()) << "frame " << f;
+      EXPECT_LT((hip.position_m - scene.Truth(0, f)[right_hip]).norm(), 0.05) << "frame " << f;
     }
   }
 }
