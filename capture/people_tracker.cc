@@ -365,15 +365,12 @@ void PeopleTracker::BuildCandidates(const FrameSet& set) {
   }
   std::sort(pairs_.begin(), pairs_.end());
   // Every pair grows into a candidate of its own, whether or not another candidate uses its
-  // detections: which of them are people is chosen once all are known (ChooseCandidates). A
-  // pair inside a person already tried (kept or not) would grow into that person again.
+  // detections: which of them are people is chosen once all are known (ChooseCandidates).
+  // (Skipping the pairs inside a candidate already grown saved nothing measurable, and could
+  // leave someone seen in two views with no candidate of their own.)
   num_candidates_ = 0;
-  tried_.clear();
   std::vector<int> person(cameras);
   for (const auto& [distance, a, p, b, q] : pairs_) {
-    bool inside = false;
-    for (const std::vector<int>& t : tried_) inside |= t[a] == p && t[b] == q;
-    if (inside) continue;
     std::fill(person.begin(), person.end(), -1);
     person[a] = p;
     person[b] = q;
@@ -393,7 +390,6 @@ void PeopleTracker::BuildCandidates(const FrameSet& set) {
       }
       grown |= person[c] >= 0;
     }
-    tried_.push_back(person);
     if (grown) triangulator_->TriangulatePerson(set, person, nullptr, &candidate_);
     DropStrayKeypoints(nullptr, 0, &candidate_);
     int views = 0;
