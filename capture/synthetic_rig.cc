@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -260,6 +261,36 @@ void RingRigConfig::Check() const {
   }
 }
 
+Eigen::Vector3d RigVolumeCentre(const Rig& rig) {
+  if (rig.size() < 2)
+    throw InputError(kSource, "the calibration has " + std::to_string(rig.size()) +
+                                  " camera(s); a rig needs at least 2");
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero(), centres = Eigen::Vector3d::Zero();
+  double up = 0.0;
+  for (const Camera& c : rig.cameras) {
+    const Eigen::Matrix3d r = c.Rotation();  // world to camera
+    const Eigen::Vector3d axis = r.row(2).transpose();
+    up -= r(1, 1) / rig.size();  // the image's up (camera -y) along world +y
+    const Eigen::Matrix3d off_axis = Eigen::Matrix3d::Identity() - axis * axis.transpose();
+    a += off_axis;
+    b += off_axis * c.Centre();
+    centres += c.Centre() / rig.size();
+  }
+  if (!(up > std::cos(kPi / 4))) {
+    char why[160];
+    std::snprintf(why, sizeof why,
+                  "the calibration's cameras do not stand upright in a y-up world (their image "
+                  "up is %.0f degrees from +y on average)",
+                  std::acos(std::clamp(up, -1.0, 1.0)) * 180 / kPi);
+    throw InputError(kSource, std::string(why) + ": mocap's world is y up, the floor at y = 0");
+  }
+  const Eigen::FullPivLU<Eigen::Matrix3d> lu(a);
+  Eigen::Vector3d at = centres;
+  if (lu.rank() == 3) at = lu.solve(b);
+  return Eigen::Vector3d(at.x(), 0.0, at.z());
+}
+
 Rig MakeRingRig(const RingRigConfig& config) {
   config.Check();
   MOCAP_CHECK(config.radius_m > 0.0);
@@ -438,6 +469,10 @@ SyntheticRig::SyntheticRig(std::vector<SynthMotion> performers,
     }
   }
   frame_period_ns_ = static_cast<int64_t>(std::llround(subject.bvh.motion.frame_time_s * 1e9));
+  if (config_.cameras) {
+    config_.ring.centre_m = RigVolumeCentre(*config_.cameras);
+    config_.ring.num_cameras = config_.cameras->size();
+  }
   multi_ = performers_.size() > 1 || config_.people.ghost_rate > 0.0;
 
   // Body scale, then the root path's statistics.
@@ -462,10 +497,20 @@ SyntheticRig::SyntheticRig(std::vector<SynthMotion> performers,
   double reach_m = 0.0;
   for (const Performer& p : performers_)
     reach_m = std::max(reach_m, (p.place_m - centre).norm() + p.range_m);
-  radius_m_ = config_.ring.radius_m > 0.0 ? config_.ring.radius_m : std::max(4.0, reach_m + 3.0);
-  RingRigConfig ring = config_.ring;
-  ring.radius_m = radius_m_;
-  rig_ = MakeRingRig(ring);
+  if (config_.cameras) {
+    rig_ = *config_.cameras;
+    radius_m_ = 0.0;
+    for (const Camera& c : rig_.cameras) {
+      const Eigen::Vector3d d = c.Centre() - centre;
+      radius_m_ += std::hypot(d.x(), d.z()) / rig_.size();
+    }
+    radius_m_ = std::max(radius_m_, 1.0);
+  } else {
+    radius_m_ = config_.ring.radius_m > 0.0 ? config_.ring.radius_m : std::max(4.0, reach_m + 3.0);
+    RingRigConfig ring = config_.ring;
+    ring.radius_m = radius_m_;
+    rig_ = MakeRingRig(ring);
+  }
   camera_centres_.clear();
   for (const Camera& c : rig_.cameras) camera_centres_.push_back(c.Centre());
 

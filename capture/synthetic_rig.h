@@ -135,6 +135,13 @@ struct RingRigConfig {
 // centre, at camera_height_m, each looking at the target point.
 Rig MakeRingRig(const RingRigConfig& config);
 
+// The floor point (y = 0) a calibrated rig looks at: the point nearest every camera's optical
+// axis (least squares), dropped to the floor; the mean of the camera centres' when the axes
+// are parallel. Throws InputError (source "synthetic rig") for fewer than 2 cameras, or a
+// world that is not y up (mocap's: the floor is y = 0): the cameras' image "up" must point
+// within 45 degrees of +y on average.
+Eigen::Vector3d RigVolumeCentre(const Rig& rig);
+
 // Performers of a rig with several people (see the header comment).
 struct SynthPeopleConfig {
   // Body scale per performer (cycled when shorter than the performer count; empty: all 1):
@@ -161,6 +168,10 @@ inline constexpr int kSynthSeenKeypoints = 6;
 
 struct SyntheticRigConfig {
   RingRigConfig ring;
+  // A calibrated rig's cameras instead of the ring (ring's geometry then unused): the
+  // performers are placed around RigVolumeCentre, and the white detector's noise is scaled to
+  // the cameras' mean horizontal distance from it.
+  std::optional<Rig> cameras;
   SynthNoiseConfig noise;
   SynthPeopleConfig people;
   uint64_t seed = 1;

@@ -12,6 +12,8 @@
 #include <optional>
 #include <thread>
 
+#include "capture/calibration.h"
+#include "capture/synthetic_rig.h"
 #include "denoise/dataset.h"
 #include "denoise/offline_filter.h"
 #include "ik/input_error.h"
@@ -26,6 +28,7 @@ namespace {
 
 struct EvalPipelineArgs {
   std::string data, split = "dev", json, model, keypoint_map, rest_pose, skeleton, spikes = "on";
+  std::string calibration;
   std::vector<int> lookaheads = {0, 4, 8};
   std::string detector = "realistic";
   std::vector<double> noise_scales = {1.0};
@@ -40,6 +43,7 @@ struct EvalPipelineArgs {
   std::vector<double> body_scales;
   double ghost_rate = 0.02;
   double spacing_m = SynthPeopleConfig{}.spacing_m;
+  bool cameras_given = false;
 };
 
 // Several people: the CLEAR-MOT table, one row per method and lookahead.
@@ -192,6 +196,19 @@ int RunEvalPipeline(EvalPipelineArgs a) {
     throw InputError("--spacing", "must be a positive number of metres");
   a.people.people.spacing_m = a.spacing_m;
   a.people.people.Check();
+  if (!a.calibration.empty()) {
+    if (a.cameras_given)
+      throw InputError("--cameras",
+                       "the calibration's cameras are the rig (no --cameras with "
+                       "--calibration)");
+    config.cameras = ReadCalibration(a.calibration);
+    try {
+      RigVolumeCentre(*config.cameras);
+    } catch (const InputError& e) {
+      throw InputError(a.calibration, e.what());
+    }
+    config.ring.num_cameras = config.cameras->size();
+  }
 
   std::optional<Split> split;
   if (a.split != "all") {
@@ -201,15 +218,16 @@ int RunEvalPipeline(EvalPipelineArgs a) {
   }
   const SplitScheme scheme = a.split_by.Scheme();
   const std::vector<std::string> files = SplitFiles(a.data, split, a.max_files, scheme);
-  std::printf("data: %zu %s files of %s (split by %s); %d cameras, %s detector%s, spikes %s, "
-              "seed %llu\n",
-              files.size(), a.split.c_str(), a.data.c_str(), scheme.Describe().c_str(),
-              config.ring.num_cameras,
-              a.detector.c_str(),
-              *detector == SynthDetector::kWhite
-                  ? (" (" + std::to_string(config.noise.pixel_sigma_px) + " px)").c_str()
-                  : "",
-              a.spikes.c_str(), static_cast<unsigned long long>(config.seed));
+  std::printf(
+      "data: %zu %s files of %s (split by %s); %d cameras%s, %s detector%s, spikes %s, "
+      "seed %llu\n",
+      files.size(), a.split.c_str(), a.data.c_str(), scheme.Describe().c_str(),
+      config.ring.num_cameras, a.calibration.empty() ? "" : (" of " + a.calibration).c_str(),
+      a.detector.c_str(),
+      *detector == SynthDetector::kWhite
+          ? (" (" + std::to_string(config.noise.pixel_sigma_px) + " px)").c_str()
+          : "",
+      a.spikes.c_str(), static_cast<unsigned long long>(config.seed));
   std::printf(
       "keypoint map: %s\nrest pose: %s\n", config.keypoint_map_path.c_str(),
       config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path.c_str());
@@ -270,8 +288,14 @@ void AddEvalPipelineCommands(CLI::App& app) {
   eval->add_option("--max-files", a->max_files,
                    "at most this many files, spread over the split (0: all)")
       ->capture_default_str();
-  eval->add_option("--cameras", a->config.ring.num_cameras, "cameras on the ring (2..32)")
-      ->capture_default_str();
+  CLI::Option* cameras =
+      eval->add_option("--cameras", a->config.ring.num_cameras, "cameras on the ring (2..32)")
+          ->capture_default_str();
+  eval->add_option("--calibration", a->calibration,
+                   "film with a calibrated rig's cameras instead of the ring (Pose2Sim TOML, "
+                   "or OpenCV YAML/XML by extension; a y-up world, the floor at y = 0): the "
+                   "performers stand around the floor point the cameras' axes pass nearest")
+      ->check(CLI::ExistingFile);
   eval->add_option("--detector", a->detector,
                    "detector model of the rig: realistic (errors scaled to the person's image "
                    "height, drifting, per-camera offsets, gross errors, self-occlusion) or white "
@@ -355,7 +379,10 @@ void AddEvalPipelineCommands(CLI::App& app) {
                    "also write each file's IK output (before any filter; needs method none) as "
                    "BVH of the same name in this folder: training input for `mocap train "
                    "--pipeline-data`");
-  eval->callback([a] { throw CliExit{RunEvalPipeline(*a)}; });
+  eval->callback([a, cameras] {
+    a->cameras_given = cameras->count() > 0;
+    throw CliExit{RunEvalPipeline(*a)};
+  });
 }
 
 }  // namespace mocap::cli

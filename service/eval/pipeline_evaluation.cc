@@ -538,6 +538,7 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
   const FileSetup f = PrepareFile(path, shared);
   SyntheticRigConfig rig_config;
   rig_config.ring = config.ring;
+  rig_config.cameras = config.cameras;
   rig_config.noise = config.noise;
   if (!config.spikes) rig_config.noise.spike_rate = 0;
   rig_config.seed = config.seed ^ NameHash(path);
@@ -795,6 +796,7 @@ std::vector<std::vector<MultiPersonFrame>> EvaluateGroup(const std::vector<std::
   const FileSetup& first = setups.front();
   SyntheticRigConfig rig_config;
   rig_config.ring = config.ring;
+  rig_config.cameras = config.cameras;
   rig_config.noise = config.noise;
   rig_config.people = people.people;
   if (!config.spikes) rig_config.noise.spike_rate = 0;

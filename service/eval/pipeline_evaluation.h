@@ -57,6 +57,7 @@ inline constexpr char kModelOfflineMethod[] = "model_offline";
 
 struct PipelineEvalConfig {
   RingRigConfig ring;
+  std::optional<Rig> cameras;  // a calibrated rig's instead of the ring (SyntheticRigConfig)
   SynthNoiseConfig noise;  // spike_rate is used only with `spikes`
   bool spikes = true;      // a distractor (the clip itself, half a clip ahead) gives spikes
   uint64_t seed = 1;       // each file's rig: seed mixed with the file's base name

@@ -1,6 +1,7 @@
 #include "capture/synthetic_rig.h"
 
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -104,6 +105,72 @@ TEST(SyntheticRig, PlacesTheSubjectsMeanRootAtTheVolumeCentre) {
   EXPECT_NEAR(mean.x(), 0.5, 1e-9);
   EXPECT_NEAR(mean.z(), 0.25, 1e-9);
   EXPECT_GT(mean.y(), 0.8);  // the hips stay at hip height: only horizontal moves
+}
+
+// Four cameras of a studio, not a ring: on one side of the volume, at unequal distances and
+// heights, every one looking at `target`.
+Rig StudioRig(const Eigen::Vector3d& target) {
+  RingRigConfig ring;
+  ring.num_cameras = 2;  // the first of each ring
+  Rig rig;
+  const double angles_deg[] = {-70, -25, 25, 70}, radii_m[] = {5.0, 5.5, 5.5, 5.0},
+               heights_m[] = {2.0, 2.6, 2.6, 2.0};
+  for (int i = 0; i < 4; ++i) {
+    ring.radius_m = radii_m[i];
+    ring.camera_height_m = heights_m[i];
+    ring.target_height_m = target.y();
+    ring.centre_m = Eigen::Vector3d(target.x(), 0, target.z());
+    ring.first_angle_deg = angles_deg[i];
+    rig.cameras.push_back(MakeRingRig(ring).cameras[0]);
+  }
+  return rig;
+}
+
+TEST(SyntheticRig, ACalibratedRigFilmsThePerformerWhereItsCamerasLook) {
+  const Eigen::Vector3d target(0.3, 1.0, -0.2);
+  const Rig studio = StudioRig(target);
+  const Eigen::Vector3d centre = RigVolumeCentre(studio);
+  EXPECT_NEAR(centre.x(), 0.3, 1e-9);
+  EXPECT_NEAR(centre.y(), 0.0, 1e-12);
+  EXPECT_NEAR(centre.z(), -0.2, 1e-9);
+  SyntheticRigConfig config;
+  config.cameras = studio;
+  config.noise = SynthNoiseConfig::None();
+  config.loop = false;
+  SyntheticRig rig = MakeRig(config);
+  ASSERT_EQ(rig.rig().size(), 4);
+  for (int c = 0; c < 4; ++c)
+    EXPECT_LT((rig.rig().cameras[c].Centre() - studio.cameras[c].Centre()).norm(), 1e-12);
+  EXPECT_LT((rig.performer_place_m(0) - centre).norm(), 1e-9);
+  // Every camera sees the performer: exact keypoints triangulate back to the truth.
+  SynthFrame f;
+  ASSERT_TRUE(rig.Next(&f));
+  for (int c = 0; c < 4; ++c) {
+    int detected = 0;
+    for (const Keypoint2D& k : f.views[c].person(0)) detected += k.detected();
+    EXPECT_GE(detected, 20) << "camera " << c;
+  }
+}
+
+TEST(SyntheticRig, ACalibrationThatIsNotYUpIsRefused) {
+  // The same studio in a z-up world (the floor z = 0): each camera turned with the world.
+  Rig z_up = StudioRig(Eigen::Vector3d(0.3, 1.0, -0.2));
+  const Eigen::Matrix3d y_to_z =
+      Eigen::AngleAxisd(std::acos(0.0), Eigen::Vector3d::UnitX()).toRotationMatrix();
+  for (Camera& c : z_up.cameras) {
+    const Eigen::Vector3d centre = c.Centre();
+    SetRotation(c.Rotation() * y_to_z.transpose(), &c);
+    c.translation_m = -c.Rotation() * (y_to_z * centre);
+  }
+  try {
+    RigVolumeCentre(z_up);
+    FAIL() << "a z-up rig was taken";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("y up"), std::string::npos) << e.what();
+  }
+  Rig one;
+  one.cameras.push_back(z_up.cameras[0]);
+  EXPECT_THROW(RigVolumeCentre(one), InputError);
 }
 
 TEST(SyntheticRig, ExactFramesTriangulateToTheGroundTruth) {

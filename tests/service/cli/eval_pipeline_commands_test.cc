@@ -165,5 +165,27 @@ TEST(MocapEvalPipeline, PlacesSeveralPerformersAtTheSpacingAsked) {
   EXPECT_NE(run.output.find("--spacing"), std::string::npos) << run.output;
 }
 
+TEST(MocapEvalPipeline, FilmsWithTheCamerasOfACalibration) {
+  const std::string dir = ClipsDir("eval_pipeline_calibration");
+  test::CommandResult run =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " synth --cameras 5 --frames 1 --rig-out " +
+                       dir + "/rig.toml");
+  ASSERT_EQ(run.status, 0) << run.output;
+  const std::string base = std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir +
+                           "/clips --split all --subjects 2 --methods none --lookahead 0 --seed 1" +
+                           " --calibration " + dir + "/rig.toml";
+  run = test::RunCommand(base + " --json " + dir + "/out.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("5 cameras of " + dir + "/rig.toml"), std::string::npos) << run.output;
+  std::ifstream in(dir + "/out.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["noise"]["cameras"], 5);
+  EXPECT_LT(j["results"][0]["missed_pct"].get<double>(), 5.0);
+  // The calibration's cameras are the rig: a ring's count beside it is a contradiction.
+  run = test::RunCommand(base + " --cameras 4");
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find("--cameras"), std::string::npos) << run.output;
+}
+
 }  // namespace
 }  // namespace mocap
