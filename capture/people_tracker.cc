@@ -543,23 +543,28 @@ void PeopleTracker::ProposeCandidates(const FrameSet& set) {
   new_tracks_.resize(kept);
 }
 
-void PeopleTracker::HoldHips(Track* track) {
-  // The body's step since the track's last triangulation: the median, per axis, of the steps of
-  // the keypoints seen in both.
-  Eigen::Vector3d step = Eigen::Vector3d::Zero();
-  if (!track->last.keypoints.empty()) {
-    for (int axis = 0; axis < 3; ++axis) {
-      scratch_.clear();
-      for (size_t k = 0; k < track->current.keypoints.size(); ++k) {
-        const Keypoint3D& now = track->current.keypoints[k];
-        const Keypoint3D& before = track->last.keypoints[k];
-        if (now.valid() && before.valid())
-          scratch_.push_back(now.position_m[axis] - before.position_m[axis]);
-      }
-      if (scratch_.empty()) break;
-      step[axis] = MedianInPlace(&scratch_);
+int PeopleTracker::BodyStep(const Track& track, Eigen::Vector3d* step) {
+  *step = Eigen::Vector3d::Zero();
+  if (track.last.keypoints.empty()) return 0;
+  int shared = 0;
+  for (int axis = 0; axis < 3; ++axis) {
+    scratch_.clear();
+    for (size_t k = 0; k < track.current.keypoints.size(); ++k) {
+      const Keypoint3D& now = track.current.keypoints[k];
+      const Keypoint3D& before = track.last.keypoints[k];
+      if (now.valid() && before.valid())
+        scratch_.push_back(now.position_m[axis] - before.position_m[axis]);
     }
+    shared = static_cast<int>(scratch_.size());
+    if (shared == 0) return 0;
+    (*step)[axis] = MedianInPlace(&scratch_);
   }
+  return shared;
+}
+
+void PeopleTracker::HoldHips(Track* track) {
+  Eigen::Vector3d step;
+  BodyStep(*track, &step);
   const int hips[2] = {left_hip_, right_hip_};
   for (int h = 0; h < 2; ++h) {
     if (hips[h] < 0) continue;
@@ -585,7 +590,12 @@ void PeopleTracker::UpdateTracks() {
     HoldHips(&t);
     Eigen::Vector3d centre = t.centre;
     Centre(t.current, &centre);
-    const Eigen::Vector3d step = (centre - t.centre) / (t.missed + 1);
+    // The body's step, not the centre's: a frame that lost the hips has its centre on the
+    // keypoints it kept (the legs alone are half a metre lower), and that jump sent the
+    // prediction away from the person.
+    Eigen::Vector3d step;
+    if (BodyStep(t, &step) < kMinCompared) step = centre - t.centre;
+    step /= t.missed + 1;
     t.velocity = t.hits > 1 ? Eigen::Vector3d(0.5 * t.velocity + 0.5 * step) : step;
     t.centre = centre;
     std::swap(t.last, t.current);

@@ -2,8 +2,9 @@
 // (association), and who that person is over time (tracking, stable subject ids).
 //
 // Per frame:
-//  1. Prediction: each live track's keypoints moved by its velocity (the hip centre's,
-//     smoothed) times the frames since it was last seen (at most 3).
+//  1. Prediction: each live track's keypoints moved by its velocity (the body's step between
+//     the frames it was seen in: the median step of the keypoints seen in both; smoothed)
+//     times the frames since it was last seen (at most 3).
 //  2. Seeded association: per view, the tracks and the view's detections are matched by the
 //     Hungarian method (capture/assignment.h) on Triangulator::PersonDistanceM (how far a
 //     detection's rays pass from the predicted keypoints, in metres at their depth), gated by
@@ -173,6 +174,9 @@ class PeopleTracker {
   // track over to them. (The centre stays the hips' or, without them, the centroid's: a centre
   // on held hips cost the crowd of four 1.0 m apart 0.6 % more missed and 0.7 % more false.)
   void HoldHips(Track* track);
+  // The body's step from track.last to track.current: per axis, the median of the steps of the
+  // keypoints valid in both. Returns how many those are (0: step is zero).
+  int BodyStep(const Track& track, Eigen::Vector3d* step);
 
   void AssociateTracks(const FrameSet& set);
   // New people from the detections no track took: BuildCandidates grows every pair of views

@@ -469,6 +469,27 @@ TEST(PeopleTracker, AHipTriangulatedFarFromTheOtherIsDropped) {
   }
 }
 
+TEST(PeopleTracker, AFrameOfTheLowerBodyOnlyDoesNotSendThePredictionAway) {
+  // Frame 10 sees only the 8 lowest keypoints (no hips): its centre, their centroid, is 0.6 m
+  // below the hips'. Taken as the body's step, that jump sent the next prediction out of the
+  // gate, and the performer came back as someone new; the keypoints seen in both frames say
+  // the body hardly moved.
+  Scene scene({{{-0.5, 0, 0}, {-0.3, 0, 0}}}, 24);
+  Triangulator triangulator(scene.rig(), Halpe26());
+  PeopleTracker tracker(&triangulator, kFps, {});
+  std::vector<std::vector<int>> who;
+  for (int f = 0; f < 18; ++f) {
+    FrameSet set = scene.Frame(f, false, &who);
+    if (f == 10)
+      for (int k = 0; k < 18; ++k) Hidden(k, &set);
+    tracker.Update(set);
+    ASSERT_EQ(tracker.subjects().size(), 1u) << "frame " << f;
+    EXPECT_EQ(tracker.subjects()[0].id, 1) << "frame " << f;
+    EXPECT_TRUE(tracker.subjects()[0].seen) << "frame " << f;
+  }
+  EXPECT_EQ(tracker.stats().candidates, 1u);
+}
+
 TEST(PeopleTracker, MorePeopleThanMaxSubjectsKeepsTheTrackedOnesAndCountsTheRest) {
   Scene::Walker late{{1.5, 0, 1.5}, {1.5, 0, 0.5}};
   late.first = 10;  // comes in after the first two are subjects
