@@ -365,12 +365,18 @@ void PeopleTracker::BuildCandidates(const FrameSet& set) {
   }
   std::sort(pairs_.begin(), pairs_.end());
   // Every pair grows into a candidate of its own, whether or not another candidate uses its
-  // detections: which of them are people is chosen once all are known (ChooseCandidates).
-  // (Skipping the pairs inside a candidate already grown saved nothing measurable, and could
-  // leave someone seen in two views with no candidate of their own.)
+  // detections: which of them are people is chosen once all are known (ChooseCandidates). A
+  // pair inside a candidate already tried (kept or not) would grow into it again, and is
+  // skipped: growing every pair took the association's p99 in `mocap bench --subjects 4` from
+  // 0.32 to 0.80 ms for the same figures (someone seen in only two views, both inside a
+  // phantom grown over them, would have no candidate of their own; none was on the dev split).
   num_candidates_ = 0;
+  tried_.clear();
   std::vector<int> person(cameras);
   for (const auto& [distance, a, p, b, q] : pairs_) {
+    bool inside = false;
+    for (const std::vector<int>& t : tried_) inside |= t[a] == p && t[b] == q;
+    if (inside) continue;
     std::fill(person.begin(), person.end(), -1);
     person[a] = p;
     person[b] = q;
@@ -390,6 +396,7 @@ void PeopleTracker::BuildCandidates(const FrameSet& set) {
       }
       grown |= person[c] >= 0;
     }
+    tried_.push_back(person);
     if (grown) triangulator_->TriangulatePerson(set, person, nullptr, &candidate_);
     DropStrayKeypoints(nullptr, 0, &candidate_);
     int views = 0;

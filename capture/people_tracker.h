@@ -13,14 +13,14 @@
 //     prior: a limb one view took from someone else is out-voted by the other views.
 //  3. The rest: detections no track explains are grouped across views. Every pair of views
 //     proposes pairs of detections whose rays meet (Triangulator::RayDistanceM within
-//     `pair_gate_m`), cheapest first; each pair is triangulated, grows by the detection no
-//     track took of each other view that lies within `gate_m` of it, and is triangulated
-//     again. It is a candidate when it has `min_views` views and `min_keypoints` keypoints,
-//     and is not a phantom (below). Candidates may share detections; the
-//     frame's people are the set of them, no two sharing one, that explains the most
-//     detections with the fewest people (each weighs its views less one; exact search,
-//     heaviest first, bounded). A detection in one view only (a ghost, someone only one
-//     camera sees) never becomes a candidate.
+//     `pair_gate_m`), cheapest first; each pair (but one inside a candidate already grown)
+//     is triangulated, grows by the detection no track took of each other view that lies
+//     within `gate_m` of it, and is triangulated again. It is a candidate when it has
+//     `min_views` views and `min_keypoints` keypoints, and is not a phantom (below).
+//     Candidates may share detections; the frame's people are the set of them, no two
+//     sharing one, that explains the most detections with the fewest people (each weighs its
+//     views less one; exact search, heaviest first, bounded). A detection in one view only
+//     (a ghost, someone only one camera sees) never becomes a candidate.
 //     Rays of different people can meet where nobody stands (people in a ring around the
 //     volume's centre meet there): such a phantom is explained by the views it came from, but
 //     the other cameras that look at its place see nobody there. A view is empty for a person
@@ -235,7 +235,8 @@ class PeopleTracker {
   std::vector<const KeypointFrame3D*> people_, others_;
   std::vector<int> seen_index_, order_;
   std::vector<std::tuple<double, int, int, int, int>> pairs_;
-  std::vector<Candidate> candidates_;  // the first num_candidates_ are this frame's
+  std::vector<std::vector<int>> tried_;  // BuildCandidates: the grown pairs' views
+  std::vector<Candidate> candidates_;     // the first num_candidates_ are this frame's
   int num_candidates_ = 0;
   std::vector<int> chosen_;
   std::vector<double> weight_, suffix_;
