@@ -569,9 +569,7 @@ int PeopleTracker::BodyStep(const Track& track, Eigen::Vector3d* step) {
   return shared;
 }
 
-void PeopleTracker::HoldHips(Track* track) {
-  Eigen::Vector3d step;
-  BodyStep(*track, &step);
+void PeopleTracker::HoldHips(const Eigen::Vector3d& step, Track* track) {
   const int hips[2] = {left_hip_, right_hip_};
   for (int h = 0; h < 2; ++h) {
     if (hips[h] < 0) continue;
@@ -594,15 +592,16 @@ void PeopleTracker::UpdateTracks() {
       ++t.missed;
       continue;
     }
-    HoldHips(&t);
+    Eigen::Vector3d body_step;
+    const int shared = BodyStep(t, &body_step);
+    HoldHips(body_step, &t);
     Eigen::Vector3d centre = t.centre;
     Centre(t.current, &centre);
     // The body's step, not the centre's: a frame that lost the hips has its centre on the
     // keypoints it kept (the legs alone are half a metre lower), and that jump sent the
     // prediction away from the person.
-    Eigen::Vector3d step;
-    if (BodyStep(t, &step) < kMinCompared) step = centre - t.centre;
-    step /= t.missed + 1;
+    const Eigen::Vector3d step =
+        (shared < kMinCompared ? Eigen::Vector3d(centre - t.centre) : body_step) / (t.missed + 1);
     t.velocity = t.hits > 1 ? Eigen::Vector3d(0.5 * t.velocity + 0.5 * step) : step;
     t.centre = centre;
     std::swap(t.last, t.current);
@@ -611,7 +610,7 @@ void PeopleTracker::UpdateTracks() {
   }
   const int64_t max_gone_frames = static_cast<int64_t>(std::floor(config_.reacquire_s * fps_));
   for (Track& t : new_tracks_) {
-    HoldHips(&t);
+    HoldHips(Eigen::Vector3d::Zero(), &t);  // nothing seen before: no step
     Centre(t.current, &t.centre);
     std::swap(t.last, t.current);
     t.hits = 1;

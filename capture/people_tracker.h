@@ -173,7 +173,7 @@ class PeopleTracker {
   // check still sees hips: a hip triangulated on a neighbour is dropped instead of carrying the
   // track over to them. (The centre stays the hips' or, without them, the centroid's: a centre
   // on held hips cost the crowd of four 1.0 m apart 0.6 % more missed and 0.7 % more false.)
-  void HoldHips(Track* track);
+  void HoldHips(const Eigen::Vector3d& step, Track* track);  // step: BodyStep's
   // The body's step from track.last to track.current: per axis, the median of the steps of the
   // keypoints valid in both. Returns how many those are (0: step is zero).
   int BodyStep(const Track& track, Eigen::Vector3d* step);
