@@ -84,7 +84,8 @@ Processor::Processor(const ProcessorSetup& setup, PipelineStatsCollector* stats,
 }
 
 Processor::~Processor() {
-  if (workers_) workers_->Join();  // solves still running read the tracks and the set
+  // Solves still running read the tracks and the set.
+  while (workers_ && workers_->started()) workers_->Join();
 }
 
 std::optional<int64_t> Processor::NextDeadline() const {
@@ -165,11 +166,18 @@ void Processor::Settle() {
   if (!solves_pending_) return;
   solves_pending_ = false;
   workers_->Join();
-  for (SubjectTrack* track : solving_) PushSolved(*track);
+  Pending& pending = pending_.back();
+  MOCAP_CHECK(pending.index == solving_->index);
+  for (SubjectTrack* track : solving_->tracks)
+    if (track->solved(pending.index).skeleton_changed)
+      pending.out->skeletons.push_back(track->solved(pending.index).definition);
+  for (SubjectTrack* track : solving_->tracks) PushSolved(*track, pending.index);
   Release(false);
 }
 
-FrameSet& Processor::FreeSet() { return sets_[&sets_[0] == solving_set_ ? 1 : 0]; }
+FrameSet& Processor::FreeSet() {
+  return sets_[solving_ != nullptr && solving_->set == &sets_[0] ? 1 : 0];
+}
 
 void Processor::Flush() {
   if (assembler_) {
@@ -215,7 +223,7 @@ void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {
   const Pending& pending = BeginFrame(set.frame_number, set.capture_time_ns);
   Solve(*single_, &points_, set, clock_ns, start, triangulated, pending.index,
         received_minus_clock_ns_);
-  PushSolved(*single_);
+  PushSolved(*single_, pending.index);
   Release(false);
 }
 
@@ -226,56 +234,100 @@ void Processor::ProcessPeople(const FrameSet& set, int64_t clock_ns) {
   // none of what they write), then they are finished before anything else of this set.
   people_->Update(set);
   const int64_t associated = MonotonicNs();
+  const int64_t index = next_index_;  // of the frame begun below
+  // With overlap_sets this set's solves are queued behind the last set's, each subject's to
+  // begin once its last one is done, so that no thread waits while the last of those runs
+  // (not when a subject is lost and found again in one set: its track must go first).
+  bool early = setup_.overlap_sets && workers_->threads() > 1 && solves_pending_;
+  for (int id : people_->appeared()) early = early && subjects_.count(id) == 0;
+  if (early) {
+    AddAppeared(index);
+    StartSolves(set, clock_ns, start, associated, index, /*early=*/true);
+  }
   Settle();
   Pending& pending = BeginFrame(set.frame_number, set.capture_time_ns);
+  MOCAP_CHECK(pending.index == index);
   pending.assembly_ns = clock_ns == kNoClock ? 0 : clock_ns - set.first_arrival_ns;
   pending.triangulate_ns = associated - start;
   pending.last_received_ns = LastReceivedNs(set, associated, received_minus_clock_ns_);
   pending.ready_ns = associated;
   OutputFrame& out = *pending.out;
   for (int id : people_->lost()) EndSubject(id);
+  if (!early) AddAppeared(index);
+  for (size_t i = 0; i < people_->appeared().size(); ++i) {
+    const SubjectTrack& track = *subjects_.at(people_->appeared()[i]);
+    out.skeletons.push_back(appeared_defs_[i]);
+    pb::SubjectEvent& event = out.events.emplace_back();
+    event.set_instance_id(setup_.instance_id);
+    event.set_subject(track.name());
+    event.set_kind(pb::SubjectEvent::APPEARED);
+    event.set_frame_number(set.frame_number);
+  }
+  if (early) {
+    solving_ = &batches_[index & 1];
+    solves_pending_ = true;
+  } else {
+    StartSolves(set, clock_ns, start, associated, index, /*early=*/false);
+  }
+}
+
+void Processor::AddAppeared(int64_t index) {
+  appeared_defs_.clear();
   for (int id : people_->appeared()) {
     auto track = std::make_unique<SubjectTrack>(setup_, SubjectName(id), true);
     if (const auto lost = lost_revisions_.find(id); lost != lost_revisions_.end())
       track->ContinueRevisionsFrom(lost->second);
-    out.skeletons.push_back(SubjectDef(*track));
-    pb::SubjectEvent& event = out.events.emplace_back();
-    event.set_instance_id(setup_.instance_id);
-    event.set_subject(track->name());
-    event.set_kind(pb::SubjectEvent::APPEARED);
-    event.set_frame_number(set.frame_number);
-    track->first_index = pending.index;
+    track->first_index = index;
+    appeared_defs_.push_back(SubjectDef(*track));
     subjects_[id] = std::move(track);
   }
-  // The subjects' IK solves side by side, then their filters in id order.
+}
+
+void Processor::StartSolves(const FrameSet& set, int64_t clock_ns, int64_t start,
+                            int64_t associated, int64_t index, bool early) {
   const std::vector<TrackedSubject>& tracked = people_->subjects();
-  solving_.clear();
+  SolveBatch& batch = batches_[index & 1];
+  batch.tracks.clear();
   for (const TrackedSubject& s : tracked) {
     auto it = subjects_.find(s.id);
     MOCAP_CHECK(it != subjects_.end());
-    solving_.push_back(it->second.get());
+    batch.tracks.push_back(it->second.get());
   }
-  const int64_t index = pending.index;
-  if (setup_.tracking.fit_bones) {
-    for (SubjectTrack* track : solving_)
-      if (track->ApplyBoneFit(index)) out.skeletons.push_back(SubjectDef(*track));
-  }
+  batch.set = &set;
+  batch.index = index;
   // With overlap_sets and a thread to spare the solves may go on after this returns, beside the
   // next set's association (Settle finishes them). They then read a copy of the tracker's
   // subjects (the next Update rewrites its own) and this set (the next is assembled into the
   // other).
   const bool overlap = setup_.overlap_sets && workers_->threads() > 1;
-  if (overlap) solving_subjects_ = tracked;
-  const std::vector<TrackedSubject>* subjects = overlap ? &solving_subjects_ : &tracked;
-  solving_set_ = &set;
-  solves_pending_ = true;
-  auto solve = [this, subjects, clock_ns, start, associated, index,
+  if (overlap) batch.subjects = tracked;
+  const std::vector<TrackedSubject>* subjects = overlap ? &batch.subjects : &tracked;
+  // A bone fit due at this frame is applied before the subject's solve, on its thread (after
+  // its last solve: the fit changes the solver); Settle sends the new definition.
+  auto solve = [this, &batch, subjects, clock_ns, start, associated, index,
                 offset = received_minus_clock_ns_](int i) {
+    SubjectTrack& track = *batch.tracks[i];
+    SubjectTrack::Solved& solved = track.solved(index);
+    solved.skeleton_changed = setup_.tracking.fit_bones && track.ApplyBoneFit(index);
+    if (solved.skeleton_changed) solved.definition = SubjectDef(track);
     const TrackedSubject& s = (*subjects)[i];
-    Solve(*solving_[i], s.seen ? &s.keypoints : nullptr, *solving_set_, clock_ns, start,
-          associated, index, offset);
+    Solve(track, s.seen ? &s.keypoints : nullptr, *batch.set, clock_ns, start, associated, index,
+          offset);
   };
   const int n = static_cast<int>(tracked.size());
+  if (early) {
+    // Each subject's solve waits for its last one (the batch still running).
+    std::vector<int> after(n, -1);
+    for (int i = 0; i < n; ++i) {
+      const auto& last = solving_->tracks;
+      const auto it = std::find(last.begin(), last.end(), batch.tracks[i]);
+      if (it != last.end()) after[i] = static_cast<int>(it - last.begin());
+    }
+    workers_->StartNext(n, solve, std::move(after));
+    return;
+  }
+  solving_ = &batch;
+  solves_pending_ = true;
   if (overlap) {
     workers_->Start(n, solve);
   } else {
@@ -350,7 +402,8 @@ void Processor::Solve(SubjectTrack& track, const KeypointFrame3D* points, const 
   }
   // A subject the tracker did not find this frame fails its solve, as one person with no
   // keypoints does: the IK starts afresh when it is found again.
-  const IkStageResult ik = track.ik()->Solve(keypoints_m, weights, track.channels());
+  SubjectTrack::Solved& out = track.solved(index);
+  const IkStageResult ik = track.ik()->Solve(keypoints_m, weights, out.channels);
   const int64_t solved = MonotonicNs();
   if (points && !ik.ok) stats_->ik_failures.fetch_add(1);
   if (ik.outliers > 0) stats_->ik_outliers.fetch_add(static_cast<uint64_t>(ik.outliers));
@@ -359,7 +412,7 @@ void Processor::Solve(SubjectTrack& track, const KeypointFrame3D* points, const 
   if (!single_ && setup_.tracking.fit_bones && points && ik.ok && !ik.partial)
     track.CollectForBoneFit(index, bone_fit_plan_);
 
-  SubjectFrameMeta& meta = track.NextMeta();
+  SubjectFrameMeta& meta = out.meta;
   meta.index = index;
   meta.skeleton_revision = track.skeleton_revision();
   meta.frame_number = set.frame_number;
@@ -408,18 +461,21 @@ void Processor::Solve(SubjectTrack& track, const KeypointFrame3D* points, const 
   }
   if (valid_points > 0) stats_->AddSolve(meta.reprojection_error_px, ik.cost);
   // Re-acquired after tracking was lost: the filter starts a new segment (no blending across).
-  track.solved_reset = ik.ok && ik.initialised && track.inputs() > 0;
+  out.reset = ik.ok && ik.initialised && track.solves > 0;
+  ++track.solves;
 }
 
-void Processor::PushSolved(SubjectTrack& track) {
+void Processor::PushSolved(SubjectTrack& track, int64_t index) {
   Pending& pending = pending_.back();
-  const SubjectFrameMeta& meta = track.NextMeta();
+  const SubjectTrack::Solved& solved = track.solved(index);
+  SubjectFrameMeta& meta = track.NextMeta();
+  meta = solved.meta;
   if (!single_) {
     pending.ik_ns += meta.ik_ns;
     pending.ready_ns = std::max(pending.ready_ns, meta.ready_ns);
   }
   sink_track_ = &track;
-  track.Push(track.channels().data(), track.solved_reset, sink_);
+  track.Push(solved.channels.data(), solved.reset, sink_);
 }
 
 void Processor::AddPose(SubjectTrack& track, const SubjectFrameMeta& meta,

@@ -131,13 +131,30 @@ class Processor {
                          int64_t received_minus_clock_ns) const;
   // The set buffer the running solves do not read.
   FrameSet& FreeSet();
-  // Solves one subject's IK on `points` (null: not found this frame) into its channels and
-  // its next metadata slot (frame `index`). Subjects' solves may run side by side.
+  // Several people, one set's solves: their tracks (in the tracker's order), the tracker's
+  // subjects as they were (when the solves outlive the call) and the set.
+  struct SolveBatch {
+    std::vector<SubjectTrack*> tracks;
+    std::vector<TrackedSubject> subjects;
+    const FrameSet* set = nullptr;
+    int64_t index = -1;
+  };
+  // Several people: tracks for the subjects that appeared in the last Update, their first
+  // frame `index`, and their definitions (appeared_defs_, before any solve can begin).
+  void AddAppeared(int64_t index);
+  // Several people: starts the solves of the tracker's subjects on `set` (frame `index`).
+  // `early`: queued behind the solves still running, each subject's to begin once its last
+  // one is done; otherwise they start now (run to the end without overlap_sets).
+  void StartSolves(const FrameSet& set, int64_t clock_ns, int64_t start, int64_t associated,
+                   int64_t index, bool early);
+  // Solves one subject's IK on `points` (null: not found this frame) into its solved(index).
+  // Subjects' solves may run side by side, and beside the hand-over of their last frame's.
   void Solve(SubjectTrack& track, const KeypointFrame3D* points, const FrameSet& set,
              int64_t clock_ns, int64_t start, int64_t triangulated, int64_t index,
              int64_t received_minus_clock_ns);
-  // Pushes the solved pose into the subject's filter (on the processing thread, in turn).
-  void PushSolved(SubjectTrack& track);
+  // Pushes the pose solved for frame `index` into the subject's filter (on the processing
+  // thread, in turn).
+  void PushSolved(SubjectTrack& track, int64_t index);
   Pending& BeginFrame(int64_t frame_number, int64_t capture_time_ns);
   // A subject's filtered frame: its pose goes into that frame's message.
   void AddPose(SubjectTrack& track, const SubjectFrameMeta& meta, const double* channels,
@@ -178,11 +195,11 @@ class Processor {
   FrameSet sets_[2];  // assembled into in turn: the running solves read one
   KeypointFrame3D points_;
   std::unique_ptr<WorkerPool> workers_;  // several people: the subjects' IK solves
-  // Several people, the solves started last: their tracks, the tracker's subjects as they were
-  // and the set (null: none).
-  std::vector<SubjectTrack*> solving_;
-  std::vector<TrackedSubject> solving_subjects_;
-  const FrameSet* solving_set_ = nullptr;
+  // Several people: the solves of the last two sets, by frame index; solving_ is the one
+  // started last and not yet settled (solves_pending_), or was.
+  SolveBatch batches_[2];
+  std::vector<pb::SkeletonDef> appeared_defs_;  // AddAppeared's
+  SolveBatch* solving_ = nullptr;
   bool solves_pending_ = false;  // started, not yet settled
   int track_keypoints_ = 0;  // layout keypoints
   std::vector<std::vector<int>> joint_keypoints_;  // per joint: keypoints bound in its subtree

@@ -16,9 +16,12 @@ SubjectTrack::SubjectTrack(const ProcessorSetup& setup, std::string name, bool w
       filter_(std::make_unique<PoseFilter>(setup.filter, *setup.skeleton, setup.fps)),
       encoder_(*setup.skeleton, setup.unit_m, setup.wire_from_world),
       filtered_(setup.skeleton->num_channels()),
-      channels_(setup.skeleton->num_channels(), 0.0),
       ring_(filter_->lookahead() + 2) {
   for (SubjectFrameMeta& m : ring_) m.joint_confidence.assign(setup.skeleton->num_joints(), 1.0f);
+  for (Solved& s : solved_) {
+    s.channels.assign(setup.skeleton->num_channels(), 0.0);
+    s.meta.joint_confidence.assign(setup.skeleton->num_joints(), 1.0f);
+  }
   if (with_ik) {
     MOCAP_CHECK(setup.keypoint_map != nullptr);
     ik_ = std::make_unique<IkStage>(*setup.skeleton, *setup.keypoint_map, setup.ik,

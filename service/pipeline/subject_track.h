@@ -63,10 +63,22 @@ class SubjectTrack {
   SubjectTrack(const ProcessorSetup& setup, std::string name, bool with_ik);
   ~SubjectTrack();
 
+  // A frame's solve, kept until the processor pushes it into the filter: its IK output, its
+  // metadata, whether the solve restarted the IK (re-acquired) and, when a bone fit was
+  // applied before it, the subject's new definition. Two, by the frame's index: the next
+  // frame's solve may run while this one is pushed.
+  struct Solved {
+    std::vector<double> channels;
+    SubjectFrameMeta meta;
+    bool reset = false;
+    bool skeleton_changed = false;
+    pb::SkeletonDef definition;  // skeleton_changed
+  };
+
   const std::string& name() const { return name_; }
   IkStage* ik() { return ik_.get(); }
   PoseFilter& filter() { return *filter_; }
-  std::vector<double>& channels() { return channels_; }  // the IK's output buffer
+  Solved& solved(int64_t index) { return solved_[index & 1]; }
   // The slot the next frame's metadata goes in (fill it, then Push).
   SubjectFrameMeta& NextMeta();
   // Pushes the frame whose metadata NextMeta() holds; ready frames go to `sink`. `reset`: the
@@ -91,14 +103,14 @@ class SubjectTrack {
   const BoneFit* bone_fit() const { return bone_fit_applied_ ? &bone_fit_ : nullptr; }
   // Whether the last solve tracked (so the next ok solve is not "initializing").
   bool tracking = false;
+  int64_t solves = 0;  // IK solves so far (a re-acquired subject's filter starts anew)
   int64_t inputs() const { return inputs_; }
   int64_t last_frame_number = -1;  // of the last frame emitted
   int64_t first_index = -1;        // processor index of its first frame
   pb::SubjectPose last_pose;       // the last pose emitted (held in frames its filter dropped)
-  // The processor's per-solve buffers: the IK's input, and whether the solve restarted it.
+  // The processor's per-solve buffers: the IK's input.
   std::vector<Eigen::Vector3d> keypoints_m;
   std::vector<double> weights;
-  bool solved_reset = false;
 
  private:
   void Emit(const double* channels, bool valid, int64_t index, int64_t filter_ns,
@@ -109,7 +121,7 @@ class SubjectTrack {
   std::unique_ptr<IkStage> ik_;
   PoseEncoder encoder_;
   std::vector<double> filtered_;
-  std::vector<double> channels_;
+  Solved solved_[2];
   std::vector<SubjectFrameMeta> ring_;  // metadata of frames held by the filter, FIFO
   size_t ring_head_ = 0, ring_size_ = 0;
   int64_t ring_head_index_ = 0;  // filter input index of ring_[ring_head_]

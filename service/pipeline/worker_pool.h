@@ -9,6 +9,11 @@
 // Index i goes to thread i % threads() first (the caller is thread 0), so a subject is
 // solved on the same core frame after frame and finds its solver's memory in that core's
 // cache; a thread with none of its own left takes whatever no thread has begun.
+//
+// A batch may be queued behind the one started (StartNext), each of its indices behind one of
+// the first batch's: a thread with nothing left of the first begins those whose own is done,
+// instead of waiting while the last of the first batch runs (the next set's solve of a
+// subject once its solve of this set is done).
 #pragma once
 
 #include <atomic>
@@ -41,25 +46,44 @@ class WorkerPool {
   // what no thread has begun and returns when all are done. One Start at a time; no Run
   // between them. With one thread, everything runs in Join.
   void Start(int n, std::function<void(int)> fn);
+  // Between Start and Join: queues fn(i) for i in [0, n) as the next batch, index i to begin
+  // once index after[i] of the started batch is done (at once where after[i] < 0; with none
+  // started, the same as Start, and every after[i] < 0). The threads begin them as they run
+  // out of the started batch's, and so does Join while it waits for the last of those; Join
+  // returns once the started batch is done, and the next batch is then the started one, for
+  // the next Join. One at a time.
+  void StartNext(int n, std::function<void(int)> fn, std::vector<int> after);
   void Join();
   bool started() const { return started_; }
   int threads() const { return static_cast<int>(workers_.size()) + 1; }
 
  private:
+  struct Batch {
+    const std::function<void(int)>* fn = nullptr;
+    std::function<void(int)> task;  // Start's and StartNext's own copy
+    int n = 0, finished = 0;
+    std::vector<char> begun, done;  // per index
+    std::vector<int> after;         // the next batch's: the started batch's index it waits for
+  };
+
   void Begin(int n, const std::function<void(int)>* fn);  // hands out fn(i), i in [0, n)
   void Work(int lane);
-  void Take(int lane);  // runs indices, lane's own first, until none is left
-  int Claim(int lane);  // an index nobody has begun (under mutex_), or -1
+  // Runs indices, lane's own first, until none is left: the started batch's, then those of
+  // the next batch that may begin; `join` (Join's caller), only until the started batch is
+  // done. True when some of the next batch's wait.
+  bool Take(int lane, bool join);
+  // Under mutex_: an index nobody has begun, of batches_[*batch]; false when there is none.
+  bool Claim(int lane, bool next, int* batch, int* index) const;
+  bool NextWaiting() const;  // under mutex_: an index of the next batch nobody has begun
 
   std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable start_, done_;
-  const std::function<void(int)>* fn_ = nullptr;
-  std::function<void(int)> task_;  // Start's
-  bool started_ = false;           // the caller's: between Start and Join
-  int n_ = 0, finished_ = 0;
-  std::vector<char> begun_;  // per index of the current Run
-  std::atomic<uint64_t> generation_{0};  // one per Run
+  Batch batches_[2];  // the started one, batches_[current_], and the next
+  int current_ = 0;
+  bool started_ = false;  // the caller's: between Start and the Join that finishes every batch
+  // One per batch handed out and per index of the started batch done while a next one waits.
+  std::atomic<uint64_t> generation_{0};
   uint64_t wakes_ = 0;                    // one per Wake
   std::atomic<bool> stop_{false};
 };

@@ -318,18 +318,39 @@ TEST(ProcessorPeople, ASubjectsSkeletonAndAppearanceComeBeforeItsFirstFrameAndIt
 }
 
 TEST(ProcessorPeople, SubjectsSolvedSideBySideGiveTheFramesOfOneThread) {
-  PeopleScene one_scene({{0, {-1.3, 0, -0.6}}, {25, {1.3, 0, -0.6}}, {50, {0, 0, 1.4}}});
-  PeopleScene two_scene({{0, {-1.3, 0, -0.6}}, {25, {1.3, 0, -0.6}}, {50, {0, 0, 1.4}}});
-  const Published one = RunScene(one_scene, 30, 4, 4, 1);
-  const Published three = RunScene(two_scene, 30, 4, 4, 3);
-  ASSERT_EQ(one.frames.size(), three.frames.size());
-  for (size_t i = 0; i < one.frames.size(); ++i) {
-    pb::Frame a = one.frames[i], b = three.frames[i];
-    a.clear_latency();
-    b.clear_latency();
-    EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "frame " << i;
+  // With threads to spare a set's solves begin beside the last set's (each subject's once its
+  // last one is done): someone who leaves, someone who comes in later and the bone fits
+  // applied on the solving threads must still give the one thread's frames, in its order.
+  const std::vector<PeopleScene::Performer> performers = {
+      {0, {-1.3, 0, -0.6}}, {25, {1.3, 0, -0.6}, 0, 40}, {50, {0, 0, 1.4}, 20}};
+  PeopleScene one_scene(performers);
+  const Published one = RunScene(one_scene, 70, 4, 4, 1);
+  ASSERT_EQ(one.frames.size(), 70u);
+  const auto starting = [&](const std::string& prefix) {
+    return std::count_if(one.order.begin(), one.order.end(),
+                         [&](const std::string& o) { return o.rfind(prefix, 0) == 0; });
+  };
+  EXPECT_EQ(starting("appeared:"), 3);
+  EXPECT_EQ(starting("lost:"), 1);
+  // Each subject's first definition, then its first bone fit's (BoneFitPlan: after 1 s).
+  EXPECT_EQ(starting("skeleton:"), 6);
+  for (const int threads : {2, 3}) {
+    PeopleScene scene(performers);
+    const Published many = RunScene(scene, 70, 4, 4, threads);
+    ASSERT_EQ(one.frames.size(), many.frames.size()) << threads << " threads";
+    for (size_t i = 0; i < one.frames.size(); ++i) {
+      pb::Frame a = one.frames[i], b = many.frames[i];
+      a.clear_latency();
+      b.clear_latency();
+      EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString())
+          << "frame " << i << ", " << threads << " threads";
+    }
+    EXPECT_EQ(one.order, many.order) << threads << " threads";
+    ASSERT_EQ(one.skeletons.size(), many.skeletons.size()) << threads << " threads";
+    for (size_t i = 0; i < one.skeletons.size(); ++i)
+      EXPECT_EQ(one.skeletons[i].SerializeAsString(), many.skeletons[i].SerializeAsString())
+          << "definition " << i << ", " << threads << " threads";
   }
-  EXPECT_EQ(one.order, three.order);
 }
 
 TEST(ProcessorPeople, ASetsSolvesGoOnUntilSettleOrTheNextSetsAssociation) {
