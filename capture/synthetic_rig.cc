@@ -291,6 +291,36 @@ Eigen::Vector3d RigVolumeCentre(const Rig& rig) {
   return Eigen::Vector3d(at.x(), 0.0, at.z());
 }
 
+Rig YUpRig(const Rig& rig, std::string* up_axis) {
+  if (rig.size() < 2)
+    throw InputError(kSource, "the calibration has " + std::to_string(rig.size()) +
+                                  " camera(s); a rig needs at least 2");
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();  // the cameras' mean image up in the world
+  for (const Camera& c : rig.cameras) up -= c.Rotation().row(1).transpose() / rig.size();
+  int axis = 0;
+  up.cwiseAbs().maxCoeff(&axis);
+  Eigen::Vector3d world_up = Eigen::Vector3d::Zero();
+  world_up[axis] = up[axis] < 0 ? -1.0 : 1.0;
+  if (!(up.dot(world_up) > std::cos(kPi / 4))) {
+    char why[200];
+    std::snprintf(why, sizeof why,
+                  "no axis of the calibration's world is up: the cameras' image up is on "
+                  "average (%.2f, %.2f, %.2f), more than 45 degrees from every axis",
+                  up.x(), up.y(), up.z());
+    throw InputError(kSource, why);
+  }
+  *up_axis = std::string(world_up[axis] > 0 ? "+" : "-") + "xyz"[axis];
+  const Eigen::Matrix3d y_up_from_world =
+      Eigen::Quaterniond::FromTwoVectors(world_up, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  Rig turned = rig;
+  for (Camera& c : turned.cameras) {
+    const Eigen::Vector3d centre = y_up_from_world * c.Centre();
+    SetRotation(c.Rotation() * y_up_from_world.transpose(), &c);
+    c.translation_m = -c.Rotation() * centre;
+  }
+  return turned;
+}
+
 Rig MakeRingRig(const RingRigConfig& config) {
   config.Check();
   MOCAP_CHECK(config.radius_m > 0.0);

@@ -142,6 +142,14 @@ Rig MakeRingRig(const RingRigConfig& config);
 // within 45 degrees of +y on average.
 Eigen::Vector3d RigVolumeCentre(const Rig& rig);
 
+// A calibrated rig in mocap's world: turned so that the calibration world's up is +y, the floor
+// the plane through its origin (where a floor calibration puts it). Up is the world axis (+x,
+// -x, ..., -z) that the cameras' image up (camera -y) points along on average; `up_axis` gets
+// its name ("+z" for Pose2Sim's and most floor calibrations, "+y" when there was nothing to
+// turn). Throws InputError (source "synthetic rig") for fewer than 2 cameras, or when no axis
+// is within 45 degrees of that mean (cameras rolled every way, or looking straight down).
+Rig YUpRig(const Rig& rig, std::string* up_axis);
+
 // Performers of a rig with several people (see the header comment).
 struct SynthPeopleConfig {
   // Body scale per performer (cycled when shorter than the performer count; empty: all 1):

@@ -196,13 +196,15 @@ int RunEvalPipeline(EvalPipelineArgs a) {
     throw InputError("--spacing", "must be a positive number of metres");
   a.people.people.spacing_m = a.spacing_m;
   a.people.people.Check();
+  std::string calibration_up;  // the calibration world's up axis
   if (!a.calibration.empty()) {
     if (a.cameras_given)
       throw InputError("--cameras",
                        "the calibration's cameras are the rig (no --cameras with "
                        "--calibration)");
-    config.cameras = ReadCalibration(a.calibration);
+    const Rig calibrated = ReadCalibration(a.calibration);
     try {
+      config.cameras = YUpRig(calibrated, &calibration_up);
       RigVolumeCentre(*config.cameras);
     } catch (const InputError& e) {
       throw InputError(a.calibration, e.what());
@@ -228,6 +230,11 @@ int RunEvalPipeline(EvalPipelineArgs a) {
           ? (" (" + std::to_string(config.noise.pixel_sigma_px) + " px)").c_str()
           : "",
       a.spikes.c_str(), static_cast<unsigned long long>(config.seed));
+  if (!calibration_up.empty() && calibration_up != "+y") {
+    std::printf("calibration: its world is %s up; filmed turned y up, the floor the plane "
+                "through its origin\n",
+                calibration_up.c_str());
+  }
   std::printf(
       "keypoint map: %s\nrest pose: %s\n", config.keypoint_map_path.c_str(),
       config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path.c_str());
@@ -293,8 +300,10 @@ void AddEvalPipelineCommands(CLI::App& app) {
           ->capture_default_str();
   eval->add_option("--calibration", a->calibration,
                    "film with a calibrated rig's cameras instead of the ring (Pose2Sim TOML, "
-                   "or OpenCV YAML/XML by extension; a y-up world, the floor at y = 0): the "
-                   "performers stand around the floor point the cameras' axes pass nearest")
+                   "or OpenCV YAML/XML by extension): the performers stand around the floor "
+                   "point the cameras' axes pass nearest; the world's up is the axis the "
+                   "cameras' image up points along (y or z, either sign), the floor the plane "
+                   "through its origin")
       ->check(CLI::ExistingFile);
   eval->add_option("--detector", a->detector,
                    "detector model of the rig: realistic (errors scaled to the person's image "

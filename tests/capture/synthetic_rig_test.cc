@@ -21,6 +21,8 @@
 namespace mocap {
 namespace {
 
+constexpr double kPi = 3.14159265358979323846;
+
 SynthMotion Motion(const std::string& bvh) {
   return LoadSynthMotion(test::DataPath("bvh/" + bvh),
                          test::ShippedDataPath("keypoint_maps/bandai_namco_halpe26.yaml"));
@@ -152,16 +154,21 @@ TEST(SyntheticRig, ACalibratedRigFilmsThePerformerWhereItsCamerasLook) {
   }
 }
 
-TEST(SyntheticRig, ACalibrationThatIsNotYUpIsRefused) {
-  // The same studio in a z-up world (the floor z = 0): each camera turned with the world.
-  Rig z_up = StudioRig(Eigen::Vector3d(0.3, 1.0, -0.2));
-  const Eigen::Matrix3d y_to_z =
-      Eigen::AngleAxisd(std::acos(0.0), Eigen::Vector3d::UnitX()).toRotationMatrix();
-  for (Camera& c : z_up.cameras) {
+// The rig in a world turned by `turn` (new from old): each camera turned with it.
+Rig TurnedWorld(Rig rig, const Eigen::Matrix3d& turn) {
+  for (Camera& c : rig.cameras) {
     const Eigen::Vector3d centre = c.Centre();
-    SetRotation(c.Rotation() * y_to_z.transpose(), &c);
-    c.translation_m = -c.Rotation() * (y_to_z * centre);
+    SetRotation(c.Rotation() * turn.transpose(), &c);
+    c.translation_m = -c.Rotation() * (turn * centre);
   }
+  return rig;
+}
+
+TEST(SyntheticRig, ACalibrationThatIsNotYUpIsRefused) {
+  // The same studio in a z-up world (the floor z = 0).
+  const Rig z_up =
+      TurnedWorld(StudioRig(Eigen::Vector3d(0.3, 1.0, -0.2)),
+                  Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix());
   try {
     RigVolumeCentre(z_up);
     FAIL() << "a z-up rig was taken";
@@ -171,6 +178,55 @@ TEST(SyntheticRig, ACalibrationThatIsNotYUpIsRefused) {
   Rig one;
   one.cameras.push_back(z_up.cameras[0]);
   EXPECT_THROW(RigVolumeCentre(one), InputError);
+}
+
+TEST(SyntheticRig, ACalibrationInAZUpOrYDownWorldIsTurnedYUp) {
+  const Rig studio = StudioRig(Eigen::Vector3d(0.3, 1.0, -0.2));
+  std::string up;
+  const Rig same = YUpRig(studio, &up);
+  EXPECT_EQ(up, "+y");
+  for (int c = 0; c < 4; ++c)
+    EXPECT_LT((same.cameras[c].Centre() - studio.cameras[c].Centre()).norm(), 1e-12);
+
+  // Z up (Pose2Sim's and most floor calibrations): turned back, it is the studio.
+  const Rig z_up =
+      TurnedWorld(studio, Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix());
+  const Rig from_z = YUpRig(z_up, &up);
+  EXPECT_EQ(up, "+z");
+  for (int c = 0; c < 4; ++c) {
+    EXPECT_LT((from_z.cameras[c].Centre() - studio.cameras[c].Centre()).norm(), 1e-9) << c;
+    EXPECT_LT((from_z.cameras[c].Rotation() - studio.cameras[c].Rotation()).norm(), 1e-9) << c;
+  }
+  EXPECT_LT((RigVolumeCentre(from_z) - RigVolumeCentre(studio)).norm(), 1e-9);
+
+  // Y down: the cameras stand at their heights above the floor, as far from the volume's
+  // centre as in the studio (the turn back may leave a turn about the vertical).
+  const Rig y_down = YUpRig(
+      TurnedWorld(studio, Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()).toRotationMatrix()),
+      &up);
+  EXPECT_EQ(up, "-y");
+  const Eigen::Vector3d centre = RigVolumeCentre(y_down), studio_centre = RigVolumeCentre(studio);
+  for (int c = 0; c < 4; ++c) {
+    EXPECT_NEAR(y_down.cameras[c].Centre().y(), studio.cameras[c].Centre().y(), 1e-9) << c;
+    EXPECT_NEAR((y_down.cameras[c].Centre() - centre).norm(),
+                (studio.cameras[c].Centre() - studio_centre).norm(), 1e-9)
+        << c;
+  }
+
+  // Half the cameras upside down: no axis is up on average.
+  Rig rolled = studio;
+  const Eigen::Matrix3d roll = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  for (int c : {0, 1}) {  // about its optical axis, where it stands
+    Camera& camera = rolled.cameras[c];
+    SetRotation(roll * camera.Rotation(), &camera);
+    camera.translation_m = roll * camera.translation_m;
+  }
+  try {
+    YUpRig(rolled, &up);
+    FAIL() << "a rig with no axis up was taken";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no axis"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SyntheticRig, ExactFramesTriangulateToTheGroundTruth) {

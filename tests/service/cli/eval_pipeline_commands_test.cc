@@ -1,10 +1,12 @@
 // mocap eval-pipeline end to end: a folder of clips in, a table and JSON out.
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "capture/calibration.h"
 #include "tests/service/cli/run_command.h"
 #include "tests/service/test_util.h"
 
@@ -185,6 +187,30 @@ TEST(MocapEvalPipeline, FilmsWithTheCamerasOfACalibration) {
   run = test::RunCommand(base + " --cameras 4");
   EXPECT_EQ(run.status, 1) << run.output;
   EXPECT_NE(run.output.find("--cameras"), std::string::npos) << run.output;
+
+  // The same rig in a z-up world, as Pose2Sim and most floor calibrations give it: turned
+  // back y up, it films the same takes (the same figures but for rounding).
+  Rig z_up = ReadCalibration(dir + "/rig.toml");
+  const Eigen::Matrix3d turn =
+      Eigen::AngleAxisd(std::acos(0.0), Eigen::Vector3d::UnitX()).toRotationMatrix();
+  for (Camera& c : z_up.cameras) {
+    const Eigen::Vector3d centre = turn * c.Centre();
+    SetRotation(c.Rotation() * turn.transpose(), &c);
+    c.translation_m = -c.Rotation() * centre;
+  }
+  WriteCalibration(dir + "/rig_z.toml", z_up);
+  run = test::RunCommand(std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir +
+                         "/clips --split all --subjects 2 --methods none --lookahead 0 --seed 1" +
+                         " --calibration " + dir + "/rig_z.toml --json " + dir + "/out_z.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("its world is +z up"), std::string::npos) << run.output;
+  std::ifstream in_z(dir + "/out_z.json");
+  const nlohmann::json z = nlohmann::json::parse(in_z);
+  EXPECT_NEAR(z["results"][0]["mpjpe_mm"].get<double>(),
+              j["results"][0]["mpjpe_mm"].get<double>(),
+              0.01 * j["results"][0]["mpjpe_mm"].get<double>());
+  EXPECT_NEAR(z["results"][0]["missed_pct"].get<double>(),
+              j["results"][0]["missed_pct"].get<double>(), 0.5);
 }
 
 }  // namespace
