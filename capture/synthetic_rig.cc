@@ -321,6 +321,17 @@ Rig YUpRig(const Rig& rig, std::string* up_axis) {
   return turned;
 }
 
+Rig ReadSyntheticRigCalibration(const std::string& path, std::string* up_axis) {
+  const Rig calibrated = ReadCalibration(path);
+  try {
+    Rig rig = YUpRig(calibrated, up_axis);
+    RigVolumeCentre(rig);
+    return rig;
+  } catch (const InputError& e) {
+    throw InputError(path, e.what());
+  }
+}
+
 Rig MakeRingRig(const RingRigConfig& config) {
   config.Check();
   MOCAP_CHECK(config.radius_m > 0.0);

@@ -150,6 +150,11 @@ Eigen::Vector3d RigVolumeCentre(const Rig& rig);
 // is within 45 degrees of that mean (cameras rolled every way, or looking straight down).
 Rig YUpRig(const Rig& rig, std::string* up_axis);
 
+// A calibration file (ReadCalibration) for the synthetic rig to film with: turned y up
+// (YUpRig) and checked for a volume to film (RigVolumeCentre). Throws InputError naming the
+// file.
+Rig ReadSyntheticRigCalibration(const std::string& path, std::string* up_axis);
+
 // Performers of a rig with several people (see the header comment).
 struct SynthPeopleConfig {
   // Body scale per performer (cycled when shorter than the performer count; empty: all 1):

@@ -202,13 +202,7 @@ int RunEvalPipeline(EvalPipelineArgs a) {
       throw InputError("--cameras",
                        "the calibration's cameras are the rig (no --cameras with "
                        "--calibration)");
-    const Rig calibrated = ReadCalibration(a.calibration);
-    try {
-      config.cameras = YUpRig(calibrated, &calibration_up);
-      RigVolumeCentre(*config.cameras);
-    } catch (const InputError& e) {
-      throw InputError(a.calibration, e.what());
-    }
+    config.cameras = ReadSyntheticRigCalibration(a.calibration, &calibration_up);
     config.ring.num_cameras = config.cameras->size();
   }
 

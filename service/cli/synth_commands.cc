@@ -44,6 +44,8 @@ struct SynthArgs {
   std::string keypoint_map = BundledDataDir() + "/" + kDefaultSynthKeypointMap;
   int cameras = 8;
   double radius_m = 0.0;
+  std::string calibration;  // a calibrated rig's cameras instead of the ring
+  bool ring_given = false;  // --cameras or --radius
   uint64_t seed = 1;
   int64_t frames = 0;
   bool loop = false;
@@ -253,6 +255,22 @@ int Run(const SynthArgs& given) {
   SyntheticRigConfig config;
   config.ring.num_cameras = args.cameras;
   config.ring.radius_m = args.radius_m;
+  std::string calibration_up;
+  if (!args.calibration.empty()) {
+    if (args.ring_given)
+      throw InputError("--cameras",
+                       "the calibration's cameras are the rig (no --cameras or "
+                       "--radius with --calibration)");
+    config.cameras = ReadSyntheticRigCalibration(args.calibration, &calibration_up);
+    config.ring.num_cameras = config.cameras->size();
+    if (calibration_up != "+y") {
+      std::printf(
+          "calibration: its world is %s up; filmed turned y up, the floor the plane "
+          "through its origin (the rig written and the ground truth are in that world; "
+          "the views are the calibration's own)\n",
+          calibration_up.c_str());
+    }
+  }
   config.noise = args.clean ? SynthNoiseConfig::None() : args.noise;
   if (!args.clean) config.noise.detector = *detector;
   config.noise.distractor_visible = args.noise.distractor_visible;
@@ -399,12 +417,19 @@ void AddSynthCommands(CLI::App& app) {
   synth->add_flag("--no-distractor", args->no_distractor, "no distractor: no spikes");
   synth->add_option("--keypoint-map", args->keypoint_map, "keypoint map for the clips' skeleton")
       ->capture_default_str();
-  synth->add_option("--cameras", args->cameras, "cameras on the ring (2..32)")
-      ->capture_default_str();
+  CLI::Option* cameras =
+      synth->add_option("--cameras", args->cameras, "cameras on the ring (2..32)")
+          ->capture_default_str();
+  CLI::Option* radius =
+      synth
+          ->add_option("--radius", args->radius_m,
+                       "ring radius in metres (0: fit the subject's path + 3 m, at least 4 m)")
+          ->capture_default_str();
   synth
-      ->add_option("--radius", args->radius_m,
-                   "ring radius in metres (0: fit the subject's path + 3 m, at least 4 m)")
-      ->capture_default_str();
+      ->add_option("--calibration", args->calibration,
+                   "film with a calibrated rig's cameras instead of the ring (Pose2Sim TOML, or "
+                   "OpenCV YAML/XML by extension), as mocap eval-pipeline --calibration does")
+      ->check(CLI::ExistingFile);
   synth->add_option("--seed", args->seed, "master seed of every noise process")
       ->capture_default_str();
   synth
@@ -462,7 +487,10 @@ void AddSynthCommands(CLI::App& app) {
                     "publish on this ZeroMQ endpoint (PUB bind), e.g. tcp://*:5555");
   synth->add_flag("--fast", args->fast,
                   "publish as fast as possible instead of at the capture pace");
-  synth->callback([args] { throw CliExit{Run(*args)}; });
+  synth->callback([args, cameras, radius] {
+    args->ring_given = cameras->count() > 0 || radius->count() > 0;
+    throw CliExit{Run(*args)};
+  });
 }
 
 }  // namespace mocap::cli

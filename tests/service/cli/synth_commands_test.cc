@@ -1,5 +1,6 @@
 // `mocap synth --subjects N`: several performers in every output.
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <filesystem>
@@ -135,6 +136,62 @@ TEST(MocapSynth, OneSubjectWritesNoDetectionTruth) {
   EXPECT_EQ(printed.find("subjects per frame"), std::string::npos) << printed;
   EXPECT_FALSE(fs::exists(dir + "/json/detection_truth.csv"));
   EXPECT_FALSE(fs::exists(dir + "/json/ground_truth_performer_1.bvh"));
+}
+
+// Filmed with a calibration's cameras: a z-up world is turned y up, and films what its y-up
+// twin films (the same views, the rig written y up); a ring's count beside it is refused.
+TEST(MocapSynth, FilmsWithTheCamerasOfACalibrationOfAnyUp) {
+  const std::string dir = ::testing::TempDir() + "/synth_calibration";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  test::CommandResult r = test::RunCommand(
+      std::string(MOCAP_EXECUTABLE) + " synth --cameras 4 --frames 1 --rig-out " + dir + "/y.toml");
+  ASSERT_EQ(r.status, 0) << r.output;
+  Rig z_up = ReadCalibration(dir + "/y.toml");
+  const Eigen::Matrix3d turn =
+      Eigen::AngleAxisd(std::acos(0.0), Eigen::Vector3d::UnitX()).toRotationMatrix();
+  for (Camera& c : z_up.cameras) {
+    const Eigen::Vector3d centre = turn * c.Centre();
+    SetRotation(c.Rotation() * turn.transpose(), &c);
+    c.translation_m = -c.Rotation() * centre;
+  }
+  WriteCalibration(dir + "/z.toml", z_up);
+  const std::string y_printed =
+      Synth(dir + "/from_y", "--subjects 2 --clean --calibration " + dir + "/y.toml");
+  EXPECT_EQ(y_printed.find("up;"), std::string::npos) << y_printed;
+  const std::string z_printed =
+      Synth(dir + "/from_z", "--subjects 2 --clean --calibration " + dir + "/z.toml");
+  EXPECT_NE(z_printed.find("its world is +z up"), std::string::npos) << z_printed;
+  const Rig from_y = ReadCalibration(dir + "/from_y/json/calibration/Calib.toml");
+  const Rig from_z = ReadCalibration(dir + "/from_z/json/calibration/Calib.toml");
+  ASSERT_EQ(from_y.size(), 4);
+  ASSERT_EQ(from_z.size(), 4);
+  for (int c = 0; c < 4; ++c) {
+    EXPECT_LT((from_z.cameras[c].Centre() - from_y.cameras[c].Centre()).norm(), 1e-6) << c;
+    for (int64_t frame : {0, 11}) {
+      const std::string file =
+          from_y.cameras[c].name + "_json/" + OpenPoseFileName(from_y.cameras[c].name, frame);
+      CameraFrame2D y_view, z_view;
+      ReadOpenPoseJson(dir + "/from_y/json/pose/" + file, Halpe26(), &y_view);
+      ReadOpenPoseJson(dir + "/from_z/json/pose/" + file, Halpe26(), &z_view);
+      ASSERT_EQ(y_view.num_people, 2) << file;
+      ASSERT_EQ(z_view.num_people, 2) << file;
+      for (int p = 0; p < 2; ++p) {
+        for (int k = 0; k < Halpe26().size(); ++k) {
+          const Keypoint2D a = y_view.person(p)[k], b = z_view.person(p)[k];
+          ASSERT_EQ(a.detected(), b.detected()) << file << " person " << p << " keypoint " << k;
+          if (!a.detected()) continue;
+          EXPECT_NEAR(a.x, b.x, 0.01) << file;
+          EXPECT_NEAR(a.y, b.y, 0.01) << file;
+        }
+      }
+    }
+  }
+  r = test::RunCommand(std::string(MOCAP_EXECUTABLE) +
+                       " synth --frames 2 --cameras 4 --calibration " + dir +
+                       "/z.toml --rig-out /dev/null");
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("--cameras"), std::string::npos) << r.output;
 }
 
 TEST(MocapSynth, ASubjectCountOutOfRangeIsRefusedByName) {
