@@ -1235,7 +1235,9 @@ TEST(SyntheticRigPeople, GhostsAreRareOneViewDetectionsOfNobody) {
         ++here;
         for (int k = 0; k < K; ++k) {
           const Keypoint2D& kp = f.views[c].person(d)[k];
-          if (kp.detected()) EXPECT_LE(kp.confidence, 0.56f);
+          if (kp.detected()) {
+            EXPECT_LE(kp.confidence, 0.56f);
+          }
         }
         // That view's ghost alone, for the cross-view check.
         CameraFrame2D& v = set.views[c];
@@ -1397,7 +1399,9 @@ TEST(SyntheticRigPeople, AddingPerformersLeavesTheSubjectsDrawsAlone) {
       for (int k = 0; k < K; ++k) {
         const uint8_t a = fa.corruption[c * K + k], b = fb.corruption[c * K + k];
         EXPECT_EQ(a & kSynthSwapped, b & kSynthSwapped);
-        if (!((a | b) & kSynthOutOfImage)) EXPECT_EQ(a & kSynthDropout, b & kSynthDropout);
+        if (!((a | b) & kSynthOutOfImage)) {
+          EXPECT_EQ(a & kSynthDropout, b & kSynthDropout);
+        }
         dropouts += (a & kSynthDropout) != 0;
       }
     }
