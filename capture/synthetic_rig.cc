@@ -323,6 +323,10 @@ Rig YUpRig(const Rig& rig, std::string* up_axis) {
 
 Rig ReadSyntheticRigCalibration(const std::string& path, std::string* up_axis) {
   const Rig calibrated = ReadCalibration(path);
+  if (calibrated.size() > 32) {  // the triangulation's and the assembler's limit
+    throw InputError(path, "the calibration has " + std::to_string(calibrated.size()) +
+                               " cameras; mocap takes at most 32");
+  }
   try {
     Rig rig = YUpRig(calibrated, up_axis);
     RigVolumeCentre(rig);

@@ -152,7 +152,7 @@ Rig YUpRig(const Rig& rig, std::string* up_axis);
 
 // A calibration file (ReadCalibration) for the synthetic rig to film with: turned y up
 // (YUpRig) and checked for a volume to film (RigVolumeCentre). Throws InputError naming the
-// file.
+// file, also for more than 32 cameras (the pipeline's most).
 Rig ReadSyntheticRigCalibration(const std::string& path, std::string* up_axis);
 
 // Performers of a rig with several people (see the header comment).

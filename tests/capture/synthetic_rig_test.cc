@@ -229,6 +229,44 @@ TEST(SyntheticRig, ACalibrationInAZUpOrYDownWorldIsTurnedYUp) {
   }
 }
 
+TEST(SyntheticRig, ACalibrationFileIsTurnedYUpOrRefusedByName) {
+  Rig studio = StudioRig(Eigen::Vector3d(0.3, 1.0, -0.2));
+  for (int c = 0; c < 4; ++c) studio.cameras[c].name = "cam_" + std::to_string(c + 1);
+  const std::string path = ::testing::TempDir() + "/synthetic_rig_calibration.toml";
+  WriteCalibration(
+      path,
+      TurnedWorld(studio, Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix()));
+  std::string up;
+  const Rig read = ReadSyntheticRigCalibration(path, &up);
+  EXPECT_EQ(up, "+z");
+  ASSERT_EQ(read.size(), 4);
+  for (int c = 0; c < 4; ++c)
+    EXPECT_LT((read.cameras[c].Centre() - studio.cameras[c].Centre()).norm(), 1e-6) << c;
+  // More cameras than the pipeline takes.
+  Rig many;
+  for (int c = 0; c < 33; ++c) {
+    many.cameras.push_back(studio.cameras[c % 4]);
+    many.cameras.back().name = "cam_" + std::to_string(c + 1);
+  }
+  WriteCalibration(path, many);
+  try {
+    ReadSyntheticRigCalibration(path, &up);
+    FAIL() << "33 cameras were taken";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), path);
+    EXPECT_NE(std::string(e.what()).find("at most 32"), std::string::npos) << e.what();
+  }
+  // One camera: refused by the file's name, not the rig's.
+  many.cameras.resize(1);
+  WriteCalibration(path, many);
+  try {
+    ReadSyntheticRigCalibration(path, &up);
+    FAIL() << "one camera was taken";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), path);
+  }
+}
+
 TEST(SyntheticRig, ExactFramesTriangulateToTheGroundTruth) {
   SyntheticRigConfig config;
   config.noise = SynthNoiseConfig::None();
