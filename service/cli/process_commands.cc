@@ -102,17 +102,11 @@ const char* AxisName(const Eigen::Vector3d& up) {
   return "?";
 }
 
-// A rate as a message shows it: "30", "59.94".
-std::string FormatFps(double fps) {
+// A number as a message shows it, to `digits` significant digits: a rate "30", "59.94"; a
+// ratio to 3, "2", "1.67".
+std::string FormatNumber(double x, int digits = 6) {
   char text[32];
-  std::snprintf(text, sizeof text, "%g", fps);
-  return text;
-}
-
-// A ratio as a message shows it: "2", "1.67".
-std::string FormatNumber(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.3g", x);
+  std::snprintf(text, sizeof text, "%.*g", digits, x);
   return text;
 }
 
@@ -424,8 +418,8 @@ FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake
     const double model_fps = DenoiserModel::Load(filter.model).info().fps;
     if (FramesPerSample(a.fps, model_fps) == 0)
       throw InputError("--fps", "the model (" + filter.model + ") runs at " +
-                                    FormatFps(kMinFramesPerSample * model_fps) +
-                                    " fps and up, not " + FormatFps(a.fps) +
+                                    FormatNumber(kMinFramesPerSample * model_fps) +
+                                    " fps and up, not " + FormatNumber(a.fps) +
                                     " fps: use --filter");
   }
   WholeTake whole =
@@ -557,10 +551,11 @@ void RunProcess(const ProcessArgs& a) {
     double scale_min = 1, scale_max = 1;
     for (double s : p.solved.scales.bone_scale)
       scale_min = std::min(scale_min, s), scale_max = std::max(scale_max, s);
-    const std::string streams =
-        p.filtered.frames_per_sample != 1
-            ? " (its window samples " + FormatNumber(p.filtered.frames_per_sample) + " frames each)"
-            : "";
+    const std::string streams = p.filtered.frames_per_sample != 1
+                                    ? " (its window samples " +
+                                          FormatNumber(p.filtered.frames_per_sample, 3) +
+                                          " frames each)"
+                                    : "";
     int tracked = 0;
     for (const std::vector<double>& w : take.weights)
       tracked += std::any_of(w.begin(), w.end(), [](double x) { return x > 0; });
@@ -577,11 +572,10 @@ void RunProcess(const ProcessArgs& a) {
     char gate_reads[64];
     std::snprintf(gate_reads, sizeof gate_reads, " (the take reads %.2f px)",
                   measured ? gate_sum / measured : 0.0);
-    const std::string gate =
-        a.filter == "model" && a.noise_gate_px[1] > 0
-            ? ", noise gate " + FormatFps(a.noise_gate_px[0]) + ".." +
-                  FormatFps(a.noise_gate_px[1]) + " px" + gate_reads
-            : "";
+    const std::string gate = a.filter == "model" && a.noise_gate_px[1] > 0
+                                 ? ", noise gate " + FormatNumber(a.noise_gate_px[0]) + ".." +
+                                       FormatNumber(a.noise_gate_px[1]) + " px" + gate_reads
+                                 : "";
     // The lookahead means something to the filters that stream (the model before its zero-phase
     // pass, the classical ones), nothing to none and the zero-phase Butterworth.
     const std::string lookahead =
