@@ -175,10 +175,15 @@ void DecodeFrame(Representation r, const ChannelLayout& layout, const float* fea
   for (int f = 0; f < layout.num_joints(); ++f) {
     Rot6d r6;
     for (int k = 0; k < 6; ++k) r6[k] = features[6 * f + k];
-    const Eigen::Vector3d e =
-        EulerFromMatrixNear(MatrixFromRot6d(r6), layout.orders[f], JointAngles(near_angles, f));
-    for (int k = 0; k < 3; ++k) angles[3 * f + k] = e[k];
+    DecodeRot6dJoint(layout, f, r6, near_angles, angles);
   }
+}
+
+void DecodeRot6dJoint(const ChannelLayout& layout, int joint, const Rot6d& r6,
+                      const double* near_angles, double* angles) {
+  const Eigen::Vector3d e = EulerFromMatrixNear(MatrixFromRot6d(r6), layout.orders[joint],
+                                                JointAngles(near_angles, joint));
+  for (int k = 0; k < 3; ++k) angles[3 * joint + k] = e[k];
 }
 
 }  // namespace mocap

@@ -68,5 +68,10 @@ void EncodeTarget(Representation r, const ChannelLayout& layout, const double* c
 // (e.g. the input frame), so a stream of outputs stays continuous.
 void DecodeFrame(Representation r, const ChannelLayout& layout, const float* features,
                  const double* near_angles, double* angles);
+// Joint `joint`'s Euler angles (degrees, into angles[3 joint .. 3 joint + 2]) from its 6D
+// rotation (orthonormalised first: the network's output need not be), on the branch nearest
+// near_angles' (the whole frame's, as DecodeFrame takes them).
+void DecodeRot6dJoint(const ChannelLayout& layout, int joint, const Rot6d& r6,
+                      const double* near_angles, double* angles);
 
 }  // namespace mocap

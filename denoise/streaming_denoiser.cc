@@ -425,10 +425,7 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
           Rot6d r6;
           for (int k = 0; k < 6; ++k)
             r6[k] = from[6 * j + k] + w * (to[6 * j + k] - from[6 * j + k]);
-          const Eigen::Vector3d e =
-              EulerFromMatrixNear(MatrixFromRot6d(r6), m.layout.orders[j],
-                                  Eigen::Vector3d(near[3 * j], near[3 * j + 1], near[3 * j + 2]));
-          for (int k = 0; k < 3; ++k) angles_out[3 * j + k] = e[k];
+          DecodeRot6dJoint(m.layout, j, r6, near, angles_out);
         }
         return;
       }
