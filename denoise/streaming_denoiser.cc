@@ -354,12 +354,7 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
         const double w =
             std::min(static_cast<double>(g + 1), hi) - std::max(static_cast<double>(g), lo);
         const double* src = frame(g);
-        for (int a = 0; a < m.na; ++a) {
-          // WrapDeg's fmod only where the difference needs it: 4 frames per sample at 120 fps
-          // make 4,000 differences a frame.
-          const double d = src[a] - anchor[a];
-          sample[a] += (d > -180.0 && d <= 180.0 ? d : WrapDeg(d)) * w / q;
-        }
+        for (int a = 0; a < m.na; ++a) sample[a] += WrapDeg(src[a] - anchor[a]) * w / q;
       }
     }
     const size_t b = m.batch_subjects.size();

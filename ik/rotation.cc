@@ -170,6 +170,9 @@ double GeodesicDistanceDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 }
 
 double WrapDeg(double angle_deg) {
+  // Most angles need no wrapping: no fmod (a streaming model at 120 fps wraps 4,000
+  // differences a frame), and the angle comes back exactly.
+  if (angle_deg > -180.0 && angle_deg <= 180.0) return angle_deg;
   double wrapped = std::fmod(angle_deg + 180.0, 360.0);
   if (wrapped <= 0.0) wrapped += 360.0;
   return wrapped - 180.0;
