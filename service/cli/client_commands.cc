@@ -342,11 +342,14 @@ void PrintStatus(const pb::Status& s) {
       st.fps_in(), st.fps_out(), st.latency_p50_ns() / 1e6, st.latency_p99_ns() / 1e6,
       st.reprojection_error_px(), st.ik_cost());
   std::printf(
-      "drops: input queue %llu, output queue %llu; incomplete sets %llu, late frames %llu\n",
+      "drops: input queue %llu, output queue %llu; incomplete sets %llu, late frames %llu, "
+      "duplicate frames %llu, frames with no room for their set %llu\n",
       static_cast<unsigned long long>(st.input_queue_drops()),
       static_cast<unsigned long long>(st.output_queue_drops()),
       static_cast<unsigned long long>(st.incomplete_sets()),
-      static_cast<unsigned long long>(st.late_frames()));
+      static_cast<unsigned long long>(st.late_frames()),
+      static_cast<unsigned long long>(st.duplicate_frames()),
+      static_cast<unsigned long long>(st.overflow_frames()));
   std::printf("bad messages: malformed %llu, oversized %llu, wrong layout %llu, invalid %llu\n",
               static_cast<unsigned long long>(st.malformed_messages()),
               static_cast<unsigned long long>(st.oversized_messages()),

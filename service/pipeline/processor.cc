@@ -204,9 +204,13 @@ void Processor::DrainAssembler(int64_t clock_ns) {
   stats_->late_frames.fetch_add(a.late - assembler_seen_.late);
   stats_->incomplete_sets.fetch_add(a.sets_partial - assembler_seen_.sets_partial);
   stats_->invalid.fetch_add(a.invalid - assembler_seen_.invalid);
+  stats_->duplicate_frames.fetch_add(a.duplicate - assembler_seen_.duplicate);
+  stats_->overflow_frames.fetch_add(a.overflow - assembler_seen_.overflow);
   assembler_seen_.late = a.late;
   assembler_seen_.sets_partial = a.sets_partial;
   assembler_seen_.invalid = a.invalid;
+  assembler_seen_.duplicate = a.duplicate;
+  assembler_seen_.overflow = a.overflow;
 }
 
 void Processor::ProcessSet(const FrameSet& set, int64_t clock_ns) {

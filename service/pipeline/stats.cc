@@ -116,6 +116,8 @@ pb::PipelineStats PipelineStatsCollector::Stats(int64_t now_ns) const {
   s.set_ik_failures(ik_failures.load());
   s.set_ik_outlier_keypoints(ik_outliers.load());
   s.set_late_frames(late_frames.load());
+  s.set_duplicate_frames(duplicate_frames.load());
+  s.set_overflow_frames(overflow_frames.load());
   return s;
 }
 
@@ -141,7 +143,8 @@ std::string PipelineStatsCollector::StatsLine(int64_t now_ns) const {
   char line[512];
   std::snprintf(line, sizeof(line),
                 "stats: fps in %.1f out %.1f | latency p50 %.2f ms p99 %.2f ms | reproj %.2f px | "
-                "ik cost %.3g | drops in %llu out %llu | incomplete %llu late %llu | bad msgs %llu "
+                "ik cost %.3g | drops in %llu out %llu | incomplete %llu late %llu duplicate %llu "
+                "overflow %llu | bad msgs %llu "
                 "(malformed %llu oversized %llu layout %llu invalid %llu) | ik failures %llu "
                 "outliers %llu",
                 s.fps_in(), s.fps_out(), s.latency_p50_ns() / 1e6, s.latency_p99_ns() / 1e6,
@@ -150,6 +153,8 @@ std::string PipelineStatsCollector::StatsLine(int64_t now_ns) const {
                 static_cast<unsigned long long>(s.output_queue_drops()),
                 static_cast<unsigned long long>(s.incomplete_sets()),
                 static_cast<unsigned long long>(s.late_frames()),
+                static_cast<unsigned long long>(s.duplicate_frames()),
+                static_cast<unsigned long long>(s.overflow_frames()),
                 static_cast<unsigned long long>(s.malformed_messages() + s.oversized_messages() +
                                                 s.wrong_layout_messages() + s.invalid_messages()),
                 static_cast<unsigned long long>(s.malformed_messages()),

@@ -37,6 +37,8 @@ class PipelineStatsCollector {
   std::atomic<uint64_t> invalid{0};
   std::atomic<uint64_t> incomplete_sets{0};
   std::atomic<uint64_t> late_frames{0};
+  std::atomic<uint64_t> duplicate_frames{0};  // the assembler's: a camera twice in a set
+  std::atomic<uint64_t> overflow_frames{0};   // the assembler's: no room for a new set
   std::atomic<uint64_t> ik_failures{0};
   std::atomic<uint64_t> ik_outliers{0};  // keypoints the IK dropped as outliers (ik.outlier_m)
   std::atomic<uint64_t> input_queue_drops{0};

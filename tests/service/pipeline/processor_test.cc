@@ -481,5 +481,33 @@ TEST(ProcessorPeople, OneSubjectModeNamesItsSubjectAndAnnouncesNothing) {
   for (const std::string& entry : out.order) EXPECT_EQ(entry.rfind("frame:", 0), 0u) << entry;
 }
 
+// A camera frame that comes twice (a detector resending it) is dropped, and counted: in the
+// stats every camera frame is accepted, late, a duplicate or without room for its set.
+TEST(ProcessorStats, ACameraFrameSentTwiceIsCountedAsADuplicate) {
+  for (const int max_subjects : {1, 4}) {
+    PeopleScene scene({{0, {0, 0, 0}}});
+    const ProcessorSetup setup = SceneSetup(scene, max_subjects, 0, 1, false, "none");
+    PipelineStatsCollector stats(8);
+    int frames = 0;
+    Processor processor(
+        setup, &stats, [] { return std::make_unique<OutputFrame>(); },
+        [&](std::unique_ptr<OutputFrame>) { ++frames; });
+    for (int f = 0; f < 3; ++f) {
+      const std::vector<InputEvent> events = scene.Frame(f);
+      // Camera 0's frame twice, before the set is whole.
+      processor.Process(events[0], events[0].arrival_ns);
+      processor.Process(events[0], events[0].arrival_ns);
+      for (size_t c = 1; c < events.size(); ++c) processor.Process(events[c], events[c].arrival_ns);
+    }
+    processor.Flush();
+    EXPECT_EQ(frames, 3) << max_subjects;
+    EXPECT_EQ(stats.camera_frames.load(), 24u) << max_subjects;
+    const pb::PipelineStats s = stats.Stats(0);
+    EXPECT_EQ(s.duplicate_frames(), 3u) << max_subjects;
+    EXPECT_EQ(s.overflow_frames(), 0u) << max_subjects;
+    EXPECT_EQ(s.frames_in() + s.late_frames() + s.duplicate_frames() + s.overflow_frames(), 27u);
+  }
+}
+
 }  // namespace
 }  // namespace mocap

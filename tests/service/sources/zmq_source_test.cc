@@ -198,7 +198,9 @@ TEST(ZmqSource, AFloodIsDroppedOldestFirstAndCounted) {
     }
     status = client.Status(2000);
     return status && status->stats().frames_in() + status->stats().input_queue_drops() +
-                         status->stats().late_frames() >= 2400;
+                             status->stats().late_frames() + status->stats().duplicate_frames() +
+                             status->stats().overflow_frames() >=
+                         2400;
   })) << (status ? status->DebugString() : "no status");
   EXPECT_GT(status->stats().input_queue_drops(), 0u) << status->DebugString();
   EXPECT_LT(status->stats().frames_in(), 2400u);
