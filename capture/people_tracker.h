@@ -236,7 +236,7 @@ class PeopleTracker {
   std::vector<int> seen_index_, order_;
   std::vector<std::tuple<double, int, int, int, int>> pairs_;
   std::vector<std::vector<int>> tried_;  // BuildCandidates: the grown pairs' views
-  std::vector<Candidate> candidates_;     // the first num_candidates_ are this frame's
+  std::vector<Candidate> candidates_;    // the first num_candidates_ are this frame's
   int num_candidates_ = 0;
   std::vector<int> chosen_;
   std::vector<double> weight_, suffix_;

@@ -96,7 +96,6 @@ void SubjectTrack::Push(const double* channels, bool reset, const PoseSink& sink
       Emit(filtered_.data(), valid, index, MonotonicNs() - start, sink);
   }
   ++ring_size_;
-  ++inputs_;
   const int64_t start = MonotonicNs();
   const bool ready = filter_->Push(channels, tracking != pb::TRACKING_LOST, reset,
                                    filtered_.data(), &valid, &index, noise_px);

@@ -104,7 +104,6 @@ class SubjectTrack {
   // Whether the last solve tracked (so the next ok solve is not "initializing").
   bool tracking = false;
   int64_t solves = 0;  // IK solves so far (a re-acquired subject's filter starts anew)
-  int64_t inputs() const { return inputs_; }
   int64_t last_frame_number = -1;  // of the last frame emitted
   int64_t first_index = -1;        // processor index of its first frame
   pb::SubjectPose last_pose;       // the last pose emitted (held in frames its filter dropped)
@@ -125,7 +124,6 @@ class SubjectTrack {
   std::vector<SubjectFrameMeta> ring_;  // metadata of frames held by the filter, FIFO
   size_t ring_head_ = 0, ring_size_ = 0;
   int64_t ring_head_index_ = 0;  // filter input index of ring_[ring_head_]
-  int64_t inputs_ = 0;           // frames pushed into the filter
   uint32_t skeleton_revision_ = 1;
   // Bone fit: the frames kept, the running fit (after ik_: it must finish first) and its frame.
   std::vector<Eigen::Vector3d> fit_keypoints_;

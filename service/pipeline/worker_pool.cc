@@ -29,12 +29,11 @@ WorkerPool::~WorkerPool() {
   for (std::thread& t : workers_) t.join();
 }
 
-bool WorkerPool::Claim(int lane, bool next, int* batch, int* index) const {
+bool WorkerPool::Claim(int lane, int* batch, int* index) const {
   const int lanes = threads();
+  const Batch& started = batches_[current_];
   for (const int b : {current_, 1 - current_}) {
     const Batch& on = batches_[b];
-    if (b != current_ && !next) break;
-    const Batch& started = batches_[current_];
     const auto may_begin = [&](int i) {
       return !on.begun[i] && (b == current_ || on.after[i] < 0 || started.done[on.after[i]]);
     };
@@ -61,7 +60,7 @@ bool WorkerPool::Take(int lane, bool join) {
   std::unique_lock<std::mutex> lock(mutex_);
   int b, i;
   const Batch& started = batches_[current_];  // Join's caller: it stays the started one
-  while ((!join || started.finished < started.n) && Claim(lane, /*next=*/true, &b, &i)) {
+  while ((!join || started.finished < started.n) && Claim(lane, &b, &i)) {
     Batch& batch = batches_[b];
     batch.begun[i] = 1;
     const std::function<void(int)>* fn = batch.fn;

@@ -72,8 +72,9 @@ class WorkerPool {
   // the next batch that may begin; `join` (Join's caller), only until the started batch is
   // done. True when some of the next batch's wait.
   bool Take(int lane, bool join);
-  // Under mutex_: an index nobody has begun, of batches_[*batch]; false when there is none.
-  bool Claim(int lane, bool next, int* batch, int* index) const;
+  // Under mutex_: an index nobody has begun that may begin, of batches_[*batch] (the started
+  // batch's first, lane's own first); false when there is none.
+  bool Claim(int lane, int* batch, int* index) const;
   bool NextWaiting() const;  // under mutex_: an index of the next batch nobody has begun
 
   std::vector<std::thread> workers_;
