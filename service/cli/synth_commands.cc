@@ -300,6 +300,19 @@ int Run(const SynthArgs& given) {
   SyntheticRig rig(std::move(performers), std::move(distractor), config);
 
   const int64_t total = args.frames > 0 ? args.frames : (args.loop ? -1 : rig.clip_frames());
+  // Several performers: one whose clip ends within the take plays it again from its first
+  // frame, a jump back to where the clip starts (its ground truth jumps too) that a tracker
+  // takes for someone new. Said, so that a subject more than performers is no surprise.
+  for (int i = 0; N > 1 && i < rig.num_performers(); ++i) {
+    const Motion& m = rig.performer(i).bvh.motion;
+    const int64_t restart = std::llround((m.num_frames - rig.performer_start_frame(i)) *
+                                         m.frame_time_s / rig.frame_time_s());
+    if (total >= 0 && restart >= total) continue;
+    std::printf(
+        "synth: performer %d's clip restarts at frame %lld (it starts %d frames in): it "
+        "jumps back to the clip's first pose there, and so does its ground truth\n",
+        i, static_cast<long long>(restart), rig.performer_start_frame(i));
+  }
   std::unique_ptr<zmq::context_t> context;
   if (!args.zmq_endpoint.empty()) context = std::make_unique<zmq::context_t>(1);
   Outputs outputs(args, rig, context.get());

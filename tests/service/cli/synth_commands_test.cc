@@ -194,6 +194,64 @@ TEST(MocapSynth, FilmsWithTheCamerasOfACalibrationOfAnyUp) {
   EXPECT_NE(r.output.find("--cameras"), std::string::npos) << r.output;
 }
 
+// The first keypoint's position per frame, from a ground-truth keypoints CSV.
+std::vector<Eigen::Vector3d> FirstKeypointPath(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  EXPECT_TRUE(std::getline(in, line)) << path;
+  std::vector<Eigen::Vector3d> out;
+  while (std::getline(in, line)) {
+    std::stringstream s(line);
+    std::string field;
+    std::vector<double> v;
+    while (std::getline(s, field, ',') && v.size() < 5) v.push_back(std::stod(field));
+    out.emplace_back(v[2], v[3], v[4]);  // frame, time_s, then x, y, z
+  }
+  return out;
+}
+
+// Several performers: one whose clip ends within the take is said to restart it, at the
+// frame where its ground truth jumps back to the clip's start (the biggest step of its take).
+TEST(MocapSynth, APerformerWhoseClipRestartsWithinTheTakeIsSaidToJump) {
+  const std::string dir = ::testing::TempDir() + "/synth_restart";
+  fs::remove_all(dir);
+  const test::CommandResult r =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) +
+                       " synth --subjects 3 --clean --frames 120 --seed 4 --json-out " + dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::stringstream lines(r.output);
+  std::string line;
+  int said = 0;
+  while (std::getline(lines, line)) {
+    int performer = -1;
+    long long frame = -1;
+    if (std::sscanf(line.c_str(), "synth: performer %d's clip restarts at frame %lld", &performer,
+                    &frame) != 2)
+      continue;
+    ++said;
+    const std::string csv =
+        dir + "/" +
+        (performer == 0 ? std::string("ground_truth_keypoints.csv")
+                        : "ground_truth_performer_" + std::to_string(performer) + "_keypoints.csv");
+    const std::vector<Eigen::Vector3d> path = FirstKeypointPath(csv);
+    ASSERT_EQ(path.size(), 120u) << csv;
+    ASSERT_GT(frame, 0);
+    ASSERT_LT(frame, 120);
+    std::vector<double> steps;
+    size_t biggest = 1;
+    for (size_t f = 1; f < path.size(); ++f) {
+      steps.push_back((path[f] - path[f - 1]).norm());
+      if (steps.back() > (path[biggest] - path[biggest - 1]).norm()) biggest = f;
+    }
+    EXPECT_EQ(static_cast<long long>(biggest), frame) << line;
+    std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+    EXPECT_GT((path[frame] - path[frame - 1]).norm(), 3 * steps[steps.size() / 2]) << line;
+  }
+  EXPECT_GE(said, 1) << r.output;
+  // A take that ends before any clip does says nothing of it.
+  EXPECT_EQ(Synth(dir, "--subjects 3 --clean").find("restarts"), std::string::npos);
+}
+
 TEST(MocapSynth, ASubjectCountOutOfRangeIsRefusedByName) {
   const test::CommandResult r = test::RunCommand(
       std::string(MOCAP_EXECUTABLE) + " synth --frames 2 --subjects 0 --rig-out /dev/null");
