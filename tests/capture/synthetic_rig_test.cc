@@ -13,9 +13,10 @@
 #include "capture/triangulation.h"
 #include "ik/bvh.h"
 #include "ik/fk.h"
-#include "ik/resample.h"
 #include "ik/input_error.h"
+#include "ik/resample.h"
 #include "tests/capture/test_util.h"
+#include "tests/capture/turned_world.h"
 #include "tests/ik/test_paths.h"
 
 namespace mocap {
@@ -154,15 +155,7 @@ TEST(SyntheticRig, ACalibratedRigFilmsThePerformerWhereItsCamerasLook) {
   }
 }
 
-// The rig in a world turned by `turn` (new from old): each camera turned with it.
-Rig TurnedWorld(Rig rig, const Eigen::Matrix3d& turn) {
-  for (Camera& c : rig.cameras) {
-    const Eigen::Vector3d centre = c.Centre();
-    SetRotation(c.Rotation() * turn.transpose(), &c);
-    c.translation_m = -c.Rotation() * (turn * centre);
-  }
-  return rig;
-}
+using test::TurnedWorld;
 
 TEST(SyntheticRig, ACalibrationThatIsNotYUpIsRefused) {
   // The same studio in a z-up world (the floor z = 0).

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "capture/calibration.h"
+#include "tests/capture/turned_world.h"
 #include "tests/service/cli/run_command.h"
 #include "tests/service/test_util.h"
 
@@ -190,15 +191,11 @@ TEST(MocapEvalPipeline, FilmsWithTheCamerasOfACalibration) {
 
   // The same rig in a z-up world, as Pose2Sim and most floor calibrations give it: turned
   // back y up, it films the same takes (the same figures but for rounding).
-  Rig z_up = ReadCalibration(dir + "/rig.toml");
-  const Eigen::Matrix3d turn =
-      Eigen::AngleAxisd(std::acos(0.0), Eigen::Vector3d::UnitX()).toRotationMatrix();
-  for (Camera& c : z_up.cameras) {
-    const Eigen::Vector3d centre = turn * c.Centre();
-    SetRotation(c.Rotation() * turn.transpose(), &c);
-    c.translation_m = -c.Rotation() * centre;
-  }
-  WriteCalibration(dir + "/rig_z.toml", z_up);
+  WriteCalibration(
+      dir + "/rig_z.toml",
+      test::TurnedWorld(
+          ReadCalibration(dir + "/rig.toml"),
+          Eigen::AngleAxisd(std::acos(0.0), Eigen::Vector3d::UnitX()).toRotationMatrix()));
   run = test::RunCommand(std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir +
                          "/clips --split all --subjects 2 --methods none --lookahead 0 --seed 1" +
                          " --calibration " + dir + "/rig_z.toml --json " + dir + "/out_z.json");

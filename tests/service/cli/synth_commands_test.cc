@@ -14,6 +14,7 @@
 #include "capture/session.h"
 #include "ik/keypoint_layout.h"
 #include "session.pb.h"
+#include "tests/capture/turned_world.h"
 #include "tests/service/cli/run_command.h"
 
 namespace mocap {
@@ -147,15 +148,11 @@ TEST(MocapSynth, FilmsWithTheCamerasOfACalibrationOfAnyUp) {
   test::CommandResult r = test::RunCommand(
       std::string(MOCAP_EXECUTABLE) + " synth --cameras 4 --frames 1 --rig-out " + dir + "/y.toml");
   ASSERT_EQ(r.status, 0) << r.output;
-  Rig z_up = ReadCalibration(dir + "/y.toml");
-  const Eigen::Matrix3d turn =
-      Eigen::AngleAxisd(std::acos(0.0), Eigen::Vector3d::UnitX()).toRotationMatrix();
-  for (Camera& c : z_up.cameras) {
-    const Eigen::Vector3d centre = turn * c.Centre();
-    SetRotation(c.Rotation() * turn.transpose(), &c);
-    c.translation_m = -c.Rotation() * centre;
-  }
-  WriteCalibration(dir + "/z.toml", z_up);
+  WriteCalibration(
+      dir + "/z.toml",
+      test::TurnedWorld(
+          ReadCalibration(dir + "/y.toml"),
+          Eigen::AngleAxisd(std::acos(0.0), Eigen::Vector3d::UnitX()).toRotationMatrix()));
   const std::string y_printed =
       Synth(dir + "/from_y", "--subjects 2 --clean --calibration " + dir + "/y.toml");
   EXPECT_EQ(y_printed.find("up;"), std::string::npos) << y_printed;
