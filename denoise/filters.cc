@@ -193,7 +193,15 @@ StreamFilter::StreamFilter(const FilterParams& params, int channels, int lookahe
   switch (params.kind) {
     case FilterKind::kSavgol:
       past_ = params.past;
-      weights_ = SavgolWeights(past_, lookahead, params.degree);
+      if (params.degree == 0) {
+        // A mean is a fit of degree 0: over more frames ahead than behind it leads the motion
+        // (the mean of this frame and the next is half a frame early). It reads as many ahead
+        // as behind, and the rest of the lookahead only delays.
+        weights_ = SavgolWeights(past_, std::min(lookahead, past_), 0);
+        weights_.resize(static_cast<size_t>(past_ + lookahead + 1), 0.0);
+      } else {
+        weights_ = SavgolWeights(past_, lookahead, params.degree);
+      }
       break;
     case FilterKind::kGaussian: {
       past_ =

@@ -8,7 +8,8 @@
 //    state, approximates zero-phase filtering. FiltFiltZeroPhase filters a whole sequence
 //    forward and backward (offline).
 //  - Savitzky-Golay: least-squares polynomial of degree d over frames [t - past, t + L],
-//    evaluated at t (past = L is the classic centred window W = 2L + 1).
+//    evaluated at t (past = L is the classic centred window W = 2L + 1). Degree 0 (a mean)
+//    reads at most `past` frames ahead: beyond, it would lead the motion.
 //  - Gaussian: weights exp(-k^2 / 2 sigma^2) over k in [-past, L], normalised.
 // A stream starts by repeating its first frame into the past, so there is no start-up transient.
 #pragma once

@@ -119,6 +119,34 @@ TEST(Savgol, PreservesPolynomialsUpToItsDegree) {
   EXPECT_NEAR(w[3], 7.0 / 21.0, 1e-12);  // the classic 7-point quadratic: (-2 3 6 7 6 3 -2) / 21
 }
 
+// A mean (degree 0) over more frames ahead than behind would lead a ramp (the mean of a frame
+// and the next is half a frame early): it reads as many frames ahead as behind, and a longer
+// lookahead only delays it (a lookahead shorter than `past` still lags, as tuned). A tuned "past 0, degree 0" (no smoothing, at lookahead 0) stays
+// no smoothing at lookahead 1.
+TEST(Savgol, AMeanReadsNoMoreFramesAheadThanBehind) {
+  std::vector<double> ramp(60);
+  for (size_t t = 0; t < ramp.size(); ++t) ramp[t] = 0.5 * t;
+  for (int past : {0, 1, 3}) {
+    for (int lookahead : {past, past + 1, past + 4}) {
+      FilterParams p = Params(FilterKind::kSavgol);
+      p.degree = 0;
+      p.past = past;
+      const std::vector<double> y = Stream(p, lookahead, ramp);
+      for (size_t t = 10; t + 10 < ramp.size(); ++t)
+        ASSERT_NEAR(y[t], ramp[t], 1e-9) << "past " << past << ", lookahead " << lookahead;
+    }
+  }
+  std::vector<double> wave(60);
+  for (size_t t = 0; t < wave.size(); ++t) wave[t] = std::sin(0.7 * t) + 0.1 * t;
+  FilterParams none = Params(FilterKind::kSavgol);
+  none.degree = 0;
+  none.past = 0;
+  const std::vector<double> y = Stream(none, 1, wave);
+  for (size_t t = 0; t + 1 < wave.size(); ++t) ASSERT_NEAR(y[t], wave[t], 1e-12) << t;
+  // Degree 1 uses the whole lookahead: its weights reach frame t + L.
+  EXPECT_NE(SavgolWeights(0, 2, 1).back(), 0.0);
+}
+
 TEST(OneEuro, WithoutBetaIsAFirstOrderLowPassAtTheMinimumCutoff) {
   FilterParams p = Params(FilterKind::kOneEuro);
   p.min_cutoff_hz = 1.0;
