@@ -59,7 +59,9 @@ TEST(ZeroPhaseTake, FiltersRotationsAcrossTheWrapAndPositionsAsTheyAre) {
     // 0.5 Hz passes a 4 Hz low-pass both ways unchanged and in phase: the swing itself, up to
     // the turn the first frame was written in.
     EXPECT_NEAR(r, NearestTurn(swing[f], r), 0.2) << "frame " << f;
-    if (f > 0) EXPECT_LT(std::abs(r - filtered[static_cast<size_t>(f - 1) * n + rotation]), 5.0);
+    if (f > 0) {
+      EXPECT_LT(std::abs(r - filtered[static_cast<size_t>(f - 1) * n + rotation]), 5.0);
+    }
     EXPECT_NEAR(filtered[static_cast<size_t>(f) * n + position], expected_step[f], 1e-9);
   }
   EXPECT_GT(std::abs(expected_step[frames / 2] - step[frames / 2]), 10.0);  // the step was smoothed
