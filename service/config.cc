@@ -266,6 +266,7 @@ void ReadFilter(ConfigNode n, FilterConfig* c) {
   n.GetBool("anchor_centroid", &c->anchor_centroid);
   n.GetDouble("noise_gate_low_px", &c->noise_gate_low_px, 0, 1000);
   n.GetDouble("noise_gate_high_px", &c->noise_gate_high_px, 0, 1000);
+  n.GetDouble("smoothing_ms", &c->smoothing_ms, 0, 1000);
   auto optional_double = [&](const char* key, std::optional<double>* value, double min,
                              double max) {
     double v;
@@ -504,6 +505,7 @@ std::string ProcessingConfigYaml(const Config& c) {
   out << YAML::Key << "anchor_centroid" << YAML::Value << c.filter.anchor_centroid;
   out << YAML::Key << "noise_gate_low_px" << YAML::Value << c.filter.noise_gate_low_px;
   out << YAML::Key << "noise_gate_high_px" << YAML::Value << c.filter.noise_gate_high_px;
+  out << YAML::Key << "smoothing_ms" << YAML::Value << c.filter.smoothing_ms;
   auto optional = [&](const char* key, const auto& value) {
     if (value) out << YAML::Key << key << YAML::Value << *value;
   };

@@ -233,8 +233,12 @@ int RunEvalPipeline(EvalPipelineArgs a) {
       "keypoint map: %s\nrest pose: %s\n", config.keypoint_map_path.c_str(),
       config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path.c_str());
   if (std::find(a.methods.begin(), a.methods.end(), "model") != a.methods.end() ||
-      std::find(a.methods.begin(), a.methods.end(), kModelOfflineMethod) != a.methods.end())
-    std::printf("model: %s\n", config.model_path.c_str());
+      std::find(a.methods.begin(), a.methods.end(), kModelOfflineMethod) != a.methods.end()) {
+    std::printf("model: %s", config.model_path.c_str());
+    if (config.smoothing_ms > 0)
+      std::printf(", streaming output smoothed over +-%g ms", config.smoothing_ms);
+    std::printf("\n");
+  }
   std::fflush(stdout);
 
   // One evaluation per (noise scale, rate); a table each, the JSON a list when several.
@@ -341,6 +345,10 @@ void AddEvalPipelineCommands(CLI::App& app) {
       ->delimiter(',')
       ->capture_default_str();
   eval->add_option("--model", a->model, "model file (default: the bundled models/default.pt)");
+  eval->add_option("--smoothing-ms", a->config.smoothing_ms,
+                   "method model: a Gaussian over +-MS on the network's output, its reach taken "
+                   "from the lookahead (filter.smoothing_ms; default 0: none)")
+      ->check(CLI::Range(0.0, 1000.0));
   eval->add_option("--keypoint-map", a->keypoint_map,
                    "keypoint map for the files' skeleton (default: the bundled HALPE_26 map)");
   eval->add_option("--rest-pose", a->rest_pose,

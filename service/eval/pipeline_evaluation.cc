@@ -399,6 +399,7 @@ ProcessorSetup MakeSetup(const Run& run, const FileSetup& f, const PipelineEvalC
   setup.filter.kind = run.method;
   setup.filter.model = config.model_path;
   setup.filter.lookahead = run.lookahead;
+  setup.filter.smoothing_ms = config.smoothing_ms;
   if (cameras) {
     setup.rig = cameras;
     setup.keypoint_map = &f.map;

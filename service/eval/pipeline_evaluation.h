@@ -70,6 +70,7 @@ struct PipelineEvalConfig {
                                       "savgol", "gaussian", "model"};
   std::vector<int> lookaheads = {0, 4, 8};
   std::string model_path;         // kind model
+  double smoothing_ms = 0;        // kind model: FilterConfig::smoothing_ms
   std::string keypoint_map_path;  // for every file's skeleton
   // The IK's rest pose: the first frame of this BVH file (what mocapd takes from skeleton.bvh);
   // "": the clip's own first frame.

@@ -87,9 +87,71 @@ class NoiseGate {
   std::vector<std::vector<double>> spare_;  // buffers of frames gone out, for the next ones
 };
 
+// The model's smoothing (FilterConfig::smoothing_ms): the network's output frames, in order,
+// through a Gaussian over SmoothingFrames each side (its lookahead taken from the filter's). A
+// frame's validity travels with it. A gap in the frame numbers (the denoiser reset and dropped what
+// it held) restarts the filter, so nothing is blended across the restart; the frames it held then
+// are dropped with the denoiser's.
+class Smoother {
+ public:
+  Smoother(const FilterParams& params, const Skeleton& skeleton, int lookahead, double fps)
+      : lookahead_(lookahead), channels_(skeleton.num_channels()), last_(channels_) {
+    std::vector<bool> angle(channels_, false);
+    for (int i : skeleton.RotationChannelIndices()) angle[i] = true;
+    filter_ = StreamFilter(params, channels_, lookahead, fps, std::move(angle));
+  }
+  int lookahead() const { return lookahead_; }
+  // Frames pushed and not emitted yet.
+  int waiting() const { return static_cast<int>(held_.size()); }
+
+  // The next network output (`frame`: its input's number); true when the frame `lookahead`
+  // before it is ready in `out` (which may be `in`).
+  bool Push(const double* in, bool valid, int64_t frame, double* out, bool* out_valid,
+            int64_t* out_index) {
+    if (restart_ || (!held_.empty() && frame != held_.back().first + 1)) {
+      filter_.Reset();
+      held_.clear();
+      restart_ = false;
+    }
+    std::copy(in, in + channels_, last_.begin());
+    held_.emplace_back(frame, valid);
+    if (!filter_.Push(last_.data(), out)) return false;
+    *out_index = held_.front().first;
+    *out_valid = held_.front().second;
+    held_.pop_front();
+    return true;
+  }
+  // One held frame, the last input held in place of the missing future; false when none is.
+  // The next Push starts over.
+  bool Flush(double* out, bool* out_valid, int64_t* out_index) {
+    restart_ = true;
+    // A segment shorter than the lookahead takes more than one pad before its first frame.
+    while (!held_.empty()) {
+      if (!filter_.Push(last_.data(), out)) continue;
+      *out_index = held_.front().first;
+      *out_valid = held_.front().second;
+      held_.pop_front();
+      return true;
+    }
+    return false;
+  }
+  void Reset() {
+    restart_ = true;
+    held_.clear();
+  }
+
+ private:
+  int lookahead_, channels_;
+  StreamFilter filter_;
+  std::vector<double> last_;
+  std::deque<std::pair<int64_t, bool>> held_;  // frame number and validity, oldest first
+  bool restart_ = false;
+};
+
 struct PoseFilter::Impl {
   StreamingDenoiser denoiser;
-  std::optional<NoiseGate> gate;  // kind model with the gate on
+  std::optional<NoiseGate> gate;     // kind model with the gate on
+  std::optional<Smoother> smoother;  // kind model with smoothing
   explicit Impl(StreamingDenoiser d) : denoiser(std::move(d)) {}
 };
 
@@ -120,10 +182,10 @@ TunedFilters ShippedTunedFilters() {
 // linear filter that uses the lookahead (Butterworth, Savitzky–Golay, Gaussian, whose parameters
 // are in Hz and frames, not in the data's units), the rotations' own; with One Euro (its beta is
 // in units per second) and with the model, the Butterworth tuned on the chain at this lookahead
-// from L = 2 on, the Savitzky–Golay at L = 0 and 1 (it passes the IK's root through at L = 0;
+// from L = 2 on, the Savitzky–Golay at L = 0 and 1 (it passes the IK's root through, delayed;
 // with a model at L = 4 and 8 the Butterworth root halves the acceleration error the
-// Savitzky–Golay left: 4.3 -> 3.3 mm/frame^2, 16.50 -> 16.48 mm). The fixed causal One Euro the library
-// defaults to cost 2–3 mm of MPJPE at every lookahead (docs/mocapd.md, *The filter stage*).
+// Savitzky–Golay left: 4.3 -> 3.3 mm/frame^2, 16.50 -> 16.48 mm). The fixed causal One Euro the
+// library defaults to cost 2–3 mm of MPJPE at every lookahead (docs/mocapd.md, *The filter stage*).
 // `rotations`: the rotations' classical filter, null for the model. `lookahead` is in frames
 // of the stream at `fps` (the "2" is frames at the tuned rate, 67 ms).
 FilterParams RootFilter(const FilterParams* rotations, int lookahead, double fps) {
@@ -150,6 +212,11 @@ FilterParams ShippedZeroPhase() {
   return p;
 }
 
+int SmoothingFrames(const FilterConfig& c, int lookahead, double fps) {
+  const long reach = std::lround(c.smoothing_ms * fps / 1000.0);
+  return static_cast<int>(std::min<long>(reach, lookahead / 2));
+}
+
 int LookaheadFrames(const FilterConfig& c, double fps) {
   if (!c.lookahead_ms) return c.lookahead;
   const long frames = std::lround(*c.lookahead_ms * fps / 1000.0);
@@ -163,8 +230,11 @@ int LookaheadFrames(const FilterConfig& c, double fps) {
 PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double fps)
     : name_(c.kind) {
   const int lookahead = LookaheadFrames(c, fps);
+  // kind model with smoothing: the network gets the lookahead's first part, the smoother the
+  // rest (SmoothingFrames).
+  const int smooth = c.kind == "model" ? SmoothingFrames(c, lookahead, fps) : 0;
   StreamingConfig config;
-  config.lookahead = lookahead;
+  config.lookahead = lookahead - smooth;
   config.fps = fps;
   config.window = std::max(c.window, lookahead + 1);  // history, and the frames waited for
   config.max_subjects = 1;
@@ -173,7 +243,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
   std::shared_ptr<const DenoiserModel> model;
   if (c.kind == "model") {
     config.backend = StreamingConfig::Backend::kModel;
-    config.root_filter = RootFilter(nullptr, lookahead, fps);
+    config.root_filter = RootFilter(nullptr, config.lookahead, fps);
     model = InField("filter.model", [&] {
       return std::make_shared<const DenoiserModel>(DenoiserModel::Load(c.model));
     });
@@ -206,15 +276,26 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
   if (c.kind == "model") {
     NoiseGate gate(c, skeleton, fps);
     if (gate.on()) impl_->gate.emplace(std::move(gate));
+    if (smooth > 0) {
+      FilterParams params;
+      params.kind = FilterKind::kGaussian;
+      params.past = smooth;
+      params.sigma_frames = kSmoothingSigmaOfReach * smooth;
+      impl_->smoother.emplace(params, skeleton, smooth, fps);
+    }
   }
 }
 
 PoseFilter::~PoseFilter() = default;
 
-int PoseFilter::lookahead() const { return impl_->denoiser.lookahead(); }
+int PoseFilter::lookahead() const {
+  return impl_->denoiser.lookahead() + (impl_->smoother ? impl_->smoother->lookahead() : 0);
+}
 double PoseFilter::frames_per_sample() const { return impl_->denoiser.frames_per_sample(); }
 
-int PoseFilter::waiting() const { return impl_->denoiser.waiting(0); }
+int PoseFilter::waiting() const {
+  return impl_->denoiser.waiting(0) + (impl_->smoother ? impl_->smoother->waiting() : 0);
+}
 
 bool PoseFilter::Push(const double* channels, bool valid, bool reset, double* out, bool* out_valid,
                       int64_t* out_index, double noise_px) {
@@ -225,10 +306,14 @@ bool PoseFilter::Push(const double* channels, bool valid, bool reset, double* ou
   input.reset = reset;
   StreamOutput output;
   output.channels = out;
+  if (reset && impl_->smoother) impl_->smoother->Reset();
   impl_->denoiser.Push(Span<const StreamInput>(&input, 1), Span<StreamOutput>(&output, 1));
   *out_valid = output.valid;
   *out_index = output.frame;
-  if (output.ready && impl_->gate) impl_->gate->Apply(output.frame, output.valid, out);
+  if (output.ready && impl_->smoother)
+    output.ready =
+        impl_->smoother->Push(out, output.valid, output.frame, out, out_valid, out_index);
+  if (output.ready && impl_->gate) impl_->gate->Apply(*out_index, *out_valid, out);
   return output.ready;
 }
 
@@ -239,16 +324,21 @@ bool PoseFilter::Flush(double* out, bool* out_valid, int64_t* out_index) {
   output.channels = out;
   // A segment shorter than the lookahead needs padding before its first frame comes out: pad
   // until one does, or nothing is left.
-  for (int pad = 0; pad <= lookahead() && impl_->denoiser.waiting(0) > 0; ++pad) {
+  // The smoother takes the denoiser's frames until it has none; then its own come out.
+  const int denoiser_lookahead = impl_->denoiser.lookahead();
+  bool ready = false;
+  for (int pad = 0; !ready && pad <= denoiser_lookahead && impl_->denoiser.waiting(0) > 0; ++pad) {
     impl_->denoiser.Push(Span<const StreamInput>(&input, 1), Span<StreamOutput>(&output, 1));
-    if (output.ready) {
-      *out_valid = output.valid;
-      *out_index = output.frame;
-      if (impl_->gate) impl_->gate->Apply(output.frame, output.valid, out);
-      return true;
-    }
+    if (!output.ready) continue;
+    *out_valid = output.valid;
+    *out_index = output.frame;
+    ready = !impl_->smoother ||
+            impl_->smoother->Push(out, output.valid, output.frame, out, out_valid, out_index);
+    if (!ready) pad = -1;  // the smoother is filling up: the denoiser has more to give
   }
-  return false;
+  if (!ready && impl_->smoother) ready = impl_->smoother->Flush(out, out_valid, out_index);
+  if (ready && impl_->gate) impl_->gate->Apply(*out_index, *out_valid, out);
+  return ready;
 }
 
 WholeTake FilterWholeTake(const FilterConfig& config, const Skeleton& skeleton, double fps,
@@ -266,7 +356,10 @@ WholeTake FilterWholeTake(const FilterConfig& config, const Skeleton& skeleton, 
   }
   const bool model = config.kind == "model";
   FilterConfig streaming = config;
-  if (model) streaming.noise_gate_low_px = streaming.noise_gate_high_px = 0;  // the gate is last
+  if (model) {
+    streaming.noise_gate_low_px = streaming.noise_gate_high_px = 0;  // the gate is last
+    streaming.smoothing_ms = 0;                                      // the zero-phase pass smooths
+  }
   PoseFilter filter(streaming, skeleton, fps);
   out.frames_per_sample = filter.frames_per_sample();
   std::vector<double> frame(num_channels);

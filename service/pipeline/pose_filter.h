@@ -22,6 +22,12 @@ namespace mocap {
 // lookahead); throws InputError naming filter.lookahead_ms beyond 63 frames.
 int LookaheadFrames(const FilterConfig& config, double fps);
 
+// kind model: the frames each side of the Gaussian run on the network's output
+// (FilterConfig::smoothing_ms): round(smoothing_ms x fps / 1000), at most half the lookahead
+// (the network keeps the rest); 0: none. Its sigma is kSmoothingSigmaOfReach of them.
+int SmoothingFrames(const FilterConfig& config, int lookahead, double fps);
+inline constexpr double kSmoothingSigmaOfReach = 0.75;
+
 // The offline zero-phase Butterworth's order and cutoff as shipped: tuned on the camera chain's
 // own output (models/filters-pipeline.json, `zero_phase`), else for the paper's noise, else the
 // defaults (denoise/offline_filter.h runs it).

@@ -326,6 +326,19 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   EXPECT_EQ(gated.filter.noise_gate_high_px, 0.0);
 }
 
+// filter.smoothing_ms: off by default, read, recorded with a session and replayed as recorded;
+// a negative one is refused by name.
+TEST(Config, TheModelsSmoothingIsReadRecordedAndChecked) {
+  EXPECT_EQ(DefaultConfig().filter.smoothing_ms, 0.0);
+  Config smoothed = ParseConfig("filter:\n  kind: model\n  smoothing_ms: 50\n", "test.yaml", "");
+  EXPECT_EQ(smoothed.filter.smoothing_ms, 50.0);
+  Config replayed = DefaultConfig();
+  ApplyProcessingConfig(ProcessingConfigYaml(smoothed), "session.mcs", &replayed);
+  EXPECT_EQ(replayed.filter.smoothing_ms, 50.0);
+  const std::string e = ErrorOf("filter:\n  smoothing_ms: -5\n");
+  EXPECT_NE(e.find("filter.smoothing_ms"), std::string::npos) << e;
+}
+
 TEST(Config, TheNoiseGateNeedsItsHighAboveItsLow) {
   for (const char* yaml : {"filter:\n  noise_gate_low_px: 5\n  noise_gate_high_px: 2\n",
                            "filter:\n  noise_gate_low_px: 3\n  noise_gate_high_px: 3\n"}) {

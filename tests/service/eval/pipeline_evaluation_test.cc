@@ -186,6 +186,21 @@ TEST(EvaluatePipeline, SameSeedSameNumbersOtherSeedOthers) {
   EXPECT_NE(a.mpjpe_mm, other.mpjpe_mm);
 }
 
+// PipelineEvalConfig::smoothing_ms reaches the model's filter stage (and only it): the
+// smoothed model is steadier than the plain one; a classical filter is as it was.
+TEST(EvaluatePipeline, TheModelsSmoothingReachesItsFilterStage) {
+  PipelineEvalConfig c = BaseConfig();
+  c.noise.detector = SynthDetector::kRealistic;
+  c.noise.noise_scale = 2;  // a noisy capture: the noise gate hands it to the network
+  c.methods = {"model", "butterworth"};
+  c.lookaheads = {4};
+  const PipelineEvalReport plain = EvaluatePipeline(Clips(), c);
+  c.smoothing_ms = 50;
+  const PipelineEvalReport smoothed = EvaluatePipeline(Clips(), c);
+  EXPECT_LT(Row(smoothed, "model", 4).accel_mm, 0.9 * Row(plain, "model", 4).accel_mm);
+  EXPECT_DOUBLE_EQ(Row(smoothed, "butterworth", 4).mpjpe_mm, Row(plain, "butterworth", 4).mpjpe_mm);
+}
+
 TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {
   PipelineEvalConfig c = BaseConfig();
   c.methods = {"none", "one_euro", "model"};

@@ -273,14 +273,17 @@ std::vector<double> NoisyRotations(const Bvh& bvh) {
 // Every frame of the clip with 3 degrees of noise on its rotations through a model filter
 // (lookahead 4), each pushed with the reprojection error `noise_px`: the output per input index.
 std::vector<std::vector<double>> GatedModel(const Bvh& bvh, const std::vector<double>& noisy,
-                                            double low_px, double high_px, double noise_px) {
+                                            double low_px, double high_px, double noise_px,
+                                            double smoothing_ms = 0) {
   FilterConfig config;
   config.kind = "model";
   config.model = std::string(MOCAP_SOURCE_DIR) + "/models/default.pt";
   config.lookahead = 4;
   config.noise_gate_low_px = low_px;
   config.noise_gate_high_px = high_px;
+  config.smoothing_ms = smoothing_ms;
   PoseFilter filter(config, bvh.skeleton, 30);
+  EXPECT_EQ(filter.lookahead(), 4);
   const int n = bvh.skeleton.num_channels(), frames = bvh.motion.num_frames;
   std::vector<std::vector<double>> out(frames);
   std::vector<double> frame(n);
@@ -330,6 +333,74 @@ double Jitter(const Skeleton& skeleton, const std::vector<std::vector<double>>& 
     for (int i : skeleton.RotationChannelIndices())
       sum += std::abs(frames[f][i] - 2 * frames[f - 1][i] + frames[f - 2][i]), ++count;
   return sum / count;
+}
+
+TEST(PoseFilter, TheModelsSmoothingReachIsTakenFromTheLookahead) {
+  FilterConfig config;
+  config.smoothing_ms = 50;
+  EXPECT_EQ(SmoothingFrames(config, 8, 30), 2);  // 1.5 frames, rounded
+  EXPECT_EQ(SmoothingFrames(config, 4, 30), 2);
+  EXPECT_EQ(SmoothingFrames(config, 2, 30), 1);  // at most half the lookahead
+  EXPECT_EQ(SmoothingFrames(config, 1, 30), 0);
+  EXPECT_EQ(SmoothingFrames(config, 32, 120), 6);  // the same time at 120 fps
+  config.smoothing_ms = 0;
+  EXPECT_EQ(SmoothingFrames(config, 8, 30), 0);
+}
+
+// filter.smoothing_ms: the network's output through a Gaussian inside the same lookahead. The
+// delay and the frames that come out (with their validity, through a lost frame, a reset and
+// the flush at the end) are those without it; the motion is steadier; and the noise gate,
+// last, still hands a clean capture back untouched.
+TEST(PoseFilter, TheModelsSmoothingKeepsTheDelayAndEveryFrameAndSteadiesTheMotion) {
+  const Bvh bvh = Clip();
+  const int n = bvh.skeleton.num_channels(), frames = bvh.motion.num_frames;
+  const std::vector<double> noisy = NoisyRotations(bvh);
+  auto run = [&](double smoothing_ms, std::vector<std::vector<double>>* poses) {
+    FilterConfig config;
+    config.kind = "model";
+    config.model = std::string(MOCAP_SOURCE_DIR) + "/models/default.pt";
+    config.lookahead = 4;
+    config.noise_gate_low_px = config.noise_gate_high_px = 0;
+    config.smoothing_ms = smoothing_ms;
+    PoseFilter filter(config, bvh.skeleton, 30);
+    EXPECT_EQ(filter.lookahead(), 4);
+    std::vector<double> frame(n);
+    bool valid;
+    int64_t index;
+    std::vector<std::pair<int64_t, bool>> emitted;
+    auto keep = [&] {
+      emitted.emplace_back(index, valid);
+      if (poses && index < 40) poses->push_back(frame);
+    };
+    for (int f = 0; f < frames; ++f) {
+      const bool lost = f == 12, reset = f == 40;
+      if (reset) {
+        while (filter.Flush(frame.data(), &valid, &index)) keep();
+      }
+      if (filter.Push(noisy.data() + static_cast<size_t>(f) * n, !lost, reset, frame.data(), &valid,
+                      &index))
+        keep();
+      if (f >= 44) {
+        EXPECT_EQ(filter.waiting(), 4) << "frame " << f;
+      }
+    }
+    while (filter.Flush(frame.data(), &valid, &index)) keep();
+    EXPECT_EQ(filter.waiting(), 0);
+    return emitted;
+  };
+  std::vector<std::vector<double>> plain, smoothed;
+  const auto plain_frames = run(0, &plain);
+  const auto smoothed_frames = run(50, &smoothed);
+  ASSERT_EQ(plain_frames.size(), static_cast<size_t>(frames));
+  EXPECT_EQ(smoothed_frames, plain_frames);
+  EXPECT_FALSE(smoothed_frames[12].second);
+  EXPECT_LT(Jitter(bvh.skeleton, smoothed), 0.8 * Jitter(bvh.skeleton, plain));
+  // The gate comes last: a clean capture (1 px) is its input, smoothing or not.
+  const auto clean = GatedModel(bvh, noisy, 2.5, 5.0, 1.0, 50);
+  for (int f = 0; f < frames; ++f) {
+    for (int i = 0; i < n; ++i)
+      ASSERT_NEAR(clean[f][i], noisy[static_cast<size_t>(f) * n + i], 1e-9) << f << ", " << i;
+  }
 }
 
 // Offline, the model's output is smoothed over the whole take by the shipped zero-phase
