@@ -178,6 +178,10 @@ TEST(ZmqSource, BadMessagesAreCountedAndDroppedNeverFatal) {
 TEST(ZmqSource, AFloodIsDroppedOldestFirstAndCounted) {
   Fixture f;
   f.config.pipeline.input_queue = 8;
+  // What is dropped here is the daemon's input, not its output: the publisher and the
+  // subscriber queue every frame the flood makes (with their default queues, a subscriber busy
+  // in a status request while the last frames went out lost them, and the test with them).
+  f.config.publish.send_hwm = 100000;
   Daemon daemon(f.config);
   daemon.Start();
   ASSERT_TRUE(f.detectors.WaitSubscriptions(f.rig->rig().size()));
@@ -188,7 +192,9 @@ TEST(ZmqSource, AFloodIsDroppedOldestFirstAndCounted) {
     ASSERT_TRUE(f.rig->Next(&frame));
     for (const CameraFrame2D& view : frame.views) f.detectors.SendView(view, f.rig->rig());
   }
-  Client client(test::ClientFor(daemon));
+  ClientOptions options = test::ClientFor(daemon);
+  options.receive_hwm = 100000;
+  Client client(options);
   // Everything is either processed or dropped, and the daemon still answers. The frames are
   // read meanwhile: a subscriber that does not read has ZeroMQ drop the newest beyond its
   // queue (the client's receive_hwm), and the newest are what this test looks for.
