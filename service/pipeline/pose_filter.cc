@@ -115,11 +115,7 @@ class Smoother {
     }
     std::copy(in, in + channels_, last_.begin());
     held_.emplace_back(frame, valid);
-    if (!filter_.Push(last_.data(), out)) return false;
-    *out_index = held_.front().first;
-    *out_valid = held_.front().second;
-    held_.pop_front();
-    return true;
+    return filter_.Push(last_.data(), out) && Emit(out_valid, out_index);
   }
   // One held frame, the last input held in place of the missing future; false when none is.
   // The next Push starts over.
@@ -127,11 +123,7 @@ class Smoother {
     restart_ = true;
     // A segment shorter than the lookahead takes more than one pad before its first frame.
     while (!held_.empty()) {
-      if (!filter_.Push(last_.data(), out)) continue;
-      *out_index = held_.front().first;
-      *out_valid = held_.front().second;
-      held_.pop_front();
-      return true;
+      if (filter_.Push(last_.data(), out)) return Emit(out_valid, out_index);
     }
     return false;
   }
@@ -141,6 +133,14 @@ class Smoother {
   }
 
  private:
+  // The filter's output is the oldest frame held.
+  bool Emit(bool* out_valid, int64_t* out_index) {
+    *out_index = held_.front().first;
+    *out_valid = held_.front().second;
+    held_.pop_front();
+    return true;
+  }
+
   int lookahead_, channels_;
   StreamFilter filter_;
   std::vector<double> last_;
@@ -323,8 +323,8 @@ bool PoseFilter::Flush(double* out, bool* out_valid, int64_t* out_index) {
   StreamOutput output;
   output.channels = out;
   // A segment shorter than the lookahead needs padding before its first frame comes out: pad
-  // until one does, or nothing is left.
-  // The smoother takes the denoiser's frames until it has none; then its own come out.
+  // until one does, or nothing is left. A smoother takes the denoiser's frames until the
+  // denoiser has none left; then the smoother's own come out.
   const int denoiser_lookahead = impl_->denoiser.lookahead();
   bool ready = false;
   for (int pad = 0; !ready && pad <= denoiser_lookahead && impl_->denoiser.waiting(0) > 0; ++pad) {

@@ -1,9 +1,10 @@
 // The temporal filter stage: denoise/StreamingDenoiser behind the small interface the
 // processing thread needs, running either the denoising network (kind: model) or a classical
 // filter (one_euro, butterworth, savgol, gaussian, none) on the joint rotations, with a
-// classical filter on the root channels (none: nothing is filtered at all). A model's output is
-// blended with its input by how noisy the capture is (FilterConfig::noise_gate_*). Frame t goes
-// in, frame t - lookahead comes out once it is ready. Channel values in the skeleton's BVH
+// classical filter on the root channels (none: nothing is filtered at all). A model's output may
+// be smoothed inside the same lookahead (FilterConfig::smoothing_ms), and is then blended with
+// its input by how noisy the capture is (FilterConfig::noise_gate_*). Frame t goes in, frame
+// t - lookahead comes out once it is ready. Channel values in the skeleton's BVH
 // channel order (rotations in degrees, continuous from frame to frame as the IK writes them).
 #pragma once
 
