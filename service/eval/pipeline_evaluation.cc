@@ -667,6 +667,7 @@ std::string PipelineEvalReport::ToJson() const {
             {"pipeline",
              {{"keypoint_map", config.keypoint_map_path},
               {"model", config.model_path},
+              {"model_smoothing_ms", config.smoothing_ms},
               {"skeleton", config.skeleton_path.empty() ? "each clip's own" : config.skeleton_path},
               {"rest_pose",
                config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path},

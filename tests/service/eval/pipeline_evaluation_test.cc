@@ -199,6 +199,9 @@ TEST(EvaluatePipeline, TheModelsSmoothingReachesItsFilterStage) {
   const PipelineEvalReport smoothed = EvaluatePipeline(Clips(), c);
   EXPECT_LT(Row(smoothed, "model", 4).accel_mm, 0.9 * Row(plain, "model", 4).accel_mm);
   EXPECT_DOUBLE_EQ(Row(smoothed, "butterworth", 4).mpjpe_mm, Row(plain, "butterworth", 4).mpjpe_mm);
+  // The JSON says how the model ran.
+  EXPECT_EQ(nlohmann::json::parse(smoothed.ToJson())["pipeline"]["model_smoothing_ms"], 50.0);
+  EXPECT_EQ(nlohmann::json::parse(plain.ToJson())["pipeline"]["model_smoothing_ms"], 0.0);
 }
 
 TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {
