@@ -151,6 +151,17 @@ PipelineEvalReport EvaluateOnce(const std::vector<std::string>& files,
       std::printf("\n");
     }
   }
+  if (!report.confidence_bands.empty()) {
+    std::printf("\nIK output's error by its joint confidence (%zu bands of equal count):\n",
+                report.confidence_bands.size());
+    std::printf("%-15s %10s %9s %8s %8s\n", "confidence", "keypoints", "mpjpe_mm", "slow_mm",
+                "fast_mm");
+    for (const ConfidenceBand& b : report.confidence_bands) {
+      std::printf("%6.3f - %6.3f %10lld %9.2f %8.2f %8.2f\n", b.confidence_min, b.confidence_max,
+                  static_cast<long long>(b.keypoints), b.mpjpe_mm, b.slow_error_mm,
+                  b.fast_error_mm);
+    }
+  }
   return report;
 }
 
@@ -385,6 +396,12 @@ void AddEvalPipelineCommands(CLI::App& app) {
                  "diagnostic: feed the true poses straight into the filter stage (no cameras, "
                  "triangulation or IK): what each filter does to a perfect input");
   eval->add_flag("--per-joint", a->per_joint, "also print the angle error of every joint");
+  eval->add_option("--by-confidence", a->config.confidence_bands,
+                   "diagnostic: also print the IK output's error (needs method none) by the "
+                   "confidence the pipeline gives each keypoint's joint (detections, views and "
+                   "IK), the keypoints of all files cut into N bands of equal count")
+      ->check(CLI::Range(0, 100))
+      ->capture_default_str();
   eval->add_option("--json", a->json, "write the results as JSON");
   eval->add_option("--write-ik", a->config.write_ik_dir,
                    "also write each file's IK output (before any filter; needs method none) as "

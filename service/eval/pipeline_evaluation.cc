@@ -164,16 +164,80 @@ struct Accumulator {
   }
 };
 
-// Sum over the tracked frames and `keypoints` of the slow error (SlowErrorSum below).
-double SlowErrorOf(const std::vector<PosePoints>& truth, const std::vector<PosePoints>& estimate,
-                    const std::vector<int>& keypoints, double sigma_frames) {
+// Per frame, the error of each of `keypoints` (estimate - truth); empty where not tracked.
+std::vector<std::vector<Eigen::Vector3d>> ErrorsOf(const std::vector<PosePoints>& truth,
+                                                   const std::vector<PosePoints>& estimate,
+                                                   const std::vector<int>& keypoints) {
   std::vector<std::vector<Eigen::Vector3d>> errors(truth.size());
   for (size_t t = 0; t < truth.size(); ++t) {
     if (!estimate[t].tracked) continue;
     for (int k : keypoints)
       errors[t].push_back(estimate[t].keypoints_m[k] - truth[t].keypoints_m[k]);
   }
-  return SlowErrorSum(errors, sigma_frames);
+  return errors;
+}
+
+// Sum over the tracked frames and `keypoints` of the slow error (SlowErrorSum below).
+double SlowErrorOf(const std::vector<PosePoints>& truth, const std::vector<PosePoints>& estimate,
+                   const std::vector<int>& keypoints, double sigma_frames) {
+  return SlowErrorSum(ErrorsOf(truth, estimate, keypoints), sigma_frames);
+}
+
+// One keypoint in one frame of the IK output, for PipelineEvalConfig::confidence_bands.
+struct KeypointSample {
+  float confidence = 0, error_m = 0, slow_m = 0, fast_m = 0;
+};
+
+// Every tracked keypoint of `estimate` with the confidence of the joint it is bound to
+// (`joint_confidence`: per frame, per skeleton joint, as the wire carried it).
+std::vector<KeypointSample> KeypointSamples(const std::vector<PosePoints>& truth,
+                                            const std::vector<PosePoints>& estimate,
+                                            const std::vector<std::vector<float>>& joint_confidence,
+                                            const KeypointMap& map,
+                                            const std::vector<int>& keypoints, double fps) {
+  const std::vector<std::vector<Eigen::Vector3d>> errors = ErrorsOf(truth, estimate, keypoints);
+  const std::vector<std::vector<Eigen::Vector3d>> slow =
+      SlowErrorParts(errors, kSlowErrorSigmaS * fps);
+  std::vector<KeypointSample> samples;
+  for (size_t t = 0; t < errors.size(); ++t) {
+    for (size_t i = 0; i < errors[t].size(); ++i) {
+      const int joint = map.bindings[static_cast<size_t>(keypoints[i])].joint;
+      samples.push_back({joint_confidence[t][static_cast<size_t>(joint)],
+                         static_cast<float>(errors[t][i].norm()),
+                         static_cast<float>(slow[t][i].norm()),
+                         static_cast<float>((errors[t][i] - slow[t][i]).norm())});
+    }
+  }
+  return samples;
+}
+
+// The samples of every file cut into `bands` of equal count, lowest confidence first.
+std::vector<ConfidenceBand> ConfidenceBands(std::vector<KeypointSample> samples, int bands) {
+  std::sort(samples.begin(), samples.end(), [](const KeypointSample& a, const KeypointSample& b) {
+    return a.confidence < b.confidence;
+  });
+  std::vector<ConfidenceBand> out;
+  const size_t n = samples.size();
+  for (int b = 0; b < bands; ++b) {
+    const size_t begin = n * static_cast<size_t>(b) / static_cast<size_t>(bands);
+    const size_t end = n * static_cast<size_t>(b + 1) / static_cast<size_t>(bands);
+    if (begin == end) continue;
+    ConfidenceBand band;
+    band.confidence_min = samples[begin].confidence;
+    band.confidence_max = samples[end - 1].confidence;
+    band.keypoints = static_cast<int64_t>(end - begin);
+    double error = 0, slow = 0, fast = 0;
+    for (size_t i = begin; i < end; ++i) {
+      error += samples[i].error_m;
+      slow += samples[i].slow_m;
+      fast += samples[i].fast_m;
+    }
+    band.mpjpe_mm = 1000 * error / static_cast<double>(band.keypoints);
+    band.slow_error_mm = 1000 * slow / static_cast<double>(band.keypoints);
+    band.fast_error_mm = 1000 * fast / static_cast<double>(band.keypoints);
+    out.push_back(band);
+  }
+  return out;
 }
 
 // Compares one run's output with the truth, frame by frame. fps: the frames' rate.
@@ -456,12 +520,14 @@ void RunJobs(int n, int threads, const std::function<void(int)>& job,
 
 // One filter method and lookahead through mocapd's Processor: the estimate per frame number;
 // with `ik_motion`, also the output as channels, and with `noise_px` what the filter stage's
-// noise gate reads of each frame (GateNoisePx of its reprojection error and views).
+// noise gate reads of each frame (GateNoisePx of its reprojection error and views), with
+// `joint_confidence` each frame's SubjectPose.joint_confidence (empty where nothing came out).
 std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, const FileSetup& f,
                                     const Shared& shared, const Rig& cameras,
                                     const std::vector<std::unique_ptr<InputEvent>>& events,
                                     size_t frames, Motion* ik_motion,
-                                    std::vector<double>* noise_px = nullptr) {
+                                    std::vector<double>* noise_px = nullptr,
+                                    std::vector<std::vector<float>>* joint_confidence = nullptr) {
   const PipelineEvalConfig& config = *shared.config;
   const Skeleton& skeleton = *f.skeleton;
   const double unit_m = f.map.skeleton_unit_m;
@@ -469,6 +535,7 @@ std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, con
       SkeletonDefFromSkeleton(skeleton, "actor", unit_m, HumanoidBones(skeleton, {}));
   std::vector<PosePoints> estimate(frames);
   if (noise_px) noise_px->assign(frames, 0.0);
+  if (joint_confidence) joint_confidence->assign(frames, {});
   const ProcessorSetup setup =
       MakeSetup(run, f, config, config.truth_poses ? nullptr : &cameras);
   PipelineStatsCollector stats(16);
@@ -487,6 +554,8 @@ std::vector<PosePoints> RunPipeline(const std::string& path, const Run& run, con
     if (!LocalPoseFromWire(skeleton, def, pose, 1.0 / unit_m, &local)) return;
     FillPose(skeleton, f.map, local, f.angle_joints, &world, &estimate[n]);
     if (noise_px) (*noise_px)[n] = GateNoisePx(pose.reprojection_error_px(), pose.views());
+    if (joint_confidence)
+      (*joint_confidence)[n].assign(pose.joint_confidence().begin(), pose.joint_confidence().end());
     if (ik_motion) {
       ChannelsFromLocalPose(skeleton, local,
                             previous_ik < 0 ? nullptr : ik_motion->frame(static_cast<int>(previous_ik)),
@@ -533,8 +602,9 @@ std::vector<PosePoints> WholeTakeEstimate(const Run& run, const FileSetup& f,
   return estimate;
 }
 
+// `samples`: the IK output's keypoints for PipelineEvalConfig::confidence_bands (when set).
 std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& shared,
-                                      int64_t* frames) {
+                                      int64_t* frames, std::vector<KeypointSample>* samples) {
   const PipelineEvalConfig& config = *shared.config;
   const FileSetup f = PrepareFile(path, shared);
   SyntheticRigConfig rig_config;
@@ -564,15 +634,15 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
   std::optional<std::vector<PosePoints>> ik_estimate;
   Motion ik_motion;
   std::vector<double> noise_px;
+  std::vector<std::vector<float>> joint_confidence;
   auto ik_output = [&] {
     if (ik_estimate) return;
     ik_motion.frame_time_s = f.bvh.motion.frame_time_s;
     ik_motion.num_frames = static_cast<int>(truth.size());
     ik_motion.num_channels = f.skeleton->num_channels();
     ik_motion.values.assign(truth.size() * static_cast<size_t>(ik_motion.num_channels), 0.0);
-    ik_estimate =
-        RunPipeline(path, Run{"none", 0}, f, shared, cameras, events, truth.size(), &ik_motion,
-                    &noise_px);
+    ik_estimate = RunPipeline(path, Run{"none", 0}, f, shared, cameras, events, truth.size(),
+                              &ik_motion, &noise_px, &joint_confidence);
   };
   std::vector<Accumulator> results;
   for (const Run& run : shared.runs) {
@@ -580,6 +650,10 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
     if (run.method == "none") {
       ik_output();
       estimate = *ik_estimate;
+      if (config.confidence_bands > 0) {
+        *samples = KeypointSamples(truth, estimate, joint_confidence, f.map, f.keypoints,
+                                   1.0 / f.bvh.motion.frame_time_s);
+      }
       if (!config.write_ik_dir.empty()) {
         Motion held = ik_motion;
         WriteIkOutput(path, config.write_ik_dir, *f.skeleton, estimate, &held);
@@ -624,14 +698,16 @@ json NoiseJson(const PipelineEvalConfig& c) {
 
 }  // namespace
 
-double SlowErrorSum(const std::vector<std::vector<Eigen::Vector3d>>& errors, double sigma_frames) {
+std::vector<std::vector<Eigen::Vector3d>> SlowErrorParts(
+    const std::vector<std::vector<Eigen::Vector3d>>& errors, double sigma_frames) {
   const int n = static_cast<int>(errors.size());
   const int radius = static_cast<int>(std::ceil(3 * sigma_frames));
   std::vector<double> weight(static_cast<size_t>(radius) + 1);
   for (int d = 0; d <= radius; ++d)
     weight[d] = std::exp(-0.5 * d * d / (sigma_frames * sigma_frames));
-  double sum = 0;
+  std::vector<std::vector<Eigen::Vector3d>> slow(errors.size());
   for (int t = 0; t < n; ++t) {
+    slow[t].resize(errors[t].size());
     for (size_t k = 0; k < errors[t].size(); ++k) {
       Eigen::Vector3d low = Eigen::Vector3d::Zero();
       double total_weight = 0;
@@ -641,9 +717,16 @@ double SlowErrorSum(const std::vector<std::vector<Eigen::Vector3d>>& errors, dou
         low += w * errors[u][k];
         total_weight += w;
       }
-      sum += (low / total_weight).norm();
+      slow[t][k] = low / total_weight;
     }
   }
+  return slow;
+}
+
+double SlowErrorSum(const std::vector<std::vector<Eigen::Vector3d>>& errors, double sigma_frames) {
+  double sum = 0;
+  for (const std::vector<Eigen::Vector3d>& frame : SlowErrorParts(errors, sigma_frames))
+    for (const Eigen::Vector3d& low : frame) sum += low.norm();
   return sum;
 }
 
@@ -675,6 +758,18 @@ std::string PipelineEvalReport::ToJson() const {
               {"bad_frame_mm", config.bad_frame_mm},
               {"input", config.truth_poses ? "truth poses (no cameras, no IK)" : "cameras"}}},
             {"results", results}};
+  if (!confidence_bands.empty()) {
+    json bands = json::array();
+    for (const ConfidenceBand& b : confidence_bands) {
+      bands.push_back({{"confidence_min", b.confidence_min},
+                       {"confidence_max", b.confidence_max},
+                       {"keypoints", b.keypoints},
+                       {"mpjpe_mm", b.mpjpe_mm},
+                       {"slow_error_mm", b.slow_error_mm},
+                       {"fast_error_mm", b.fast_error_mm}});
+    }
+    j["ik_error_by_confidence"] = bands;
+  }
   return j.dump(2);
 }
 
@@ -689,9 +784,15 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
   Shared shared;
   shared.config = &config;
   shared.runs = MakeRuns(config);
+  const bool has_none =
+      std::find(config.methods.begin(), config.methods.end(), "none") != config.methods.end();
+  if (config.confidence_bands < 0)
+    throw InputError("eval-pipeline", "confidence bands: must not be negative (0: none)");
+  if (config.confidence_bands > 0 && !has_none)
+    throw InputError("eval-pipeline",
+                     "the error by confidence is the IK output's: it needs the method none");
   if (!config.write_ik_dir.empty()) {
-    if (std::find(config.methods.begin(), config.methods.end(), "none") == config.methods.end())
-      throw InputError("eval-pipeline", "writing the IK output needs the method none");
+    if (!has_none) throw InputError("eval-pipeline", "writing the IK output needs the method none");
     std::error_code ec;
     std::filesystem::create_directories(config.write_ik_dir, ec);
     if (!std::filesystem::is_directory(config.write_ik_dir))
@@ -707,9 +808,11 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
   const int n = static_cast<int>(files.size());
   std::vector<std::vector<Accumulator>> per_file(n);
   std::vector<int64_t> frames(n, 0);
+  std::vector<std::vector<KeypointSample>> samples(n);
   // The first file that failed, in file order, throws (its error names it).
   RunJobs(
-      n, config.threads, [&](int i) { per_file[i] = EvaluateFile(files[i], shared, &frames[i]); },
+      n, config.threads,
+      [&](int i) { per_file[i] = EvaluateFile(files[i], shared, &frames[i], &samples[i]); },
       [&](int done, int i) {
         if (progress) progress(done, n, files[i]);
       });
@@ -729,6 +832,14 @@ PipelineEvalReport EvaluatePipeline(const std::vector<std::string>& files,
     report.rows.push_back({shared.runs[r].method, shared.runs[r].lookahead, acc.Result()});
   }
   for (int64_t f : frames) report.frames += f;
+  if (config.confidence_bands > 0) {
+    std::vector<KeypointSample> pooled;
+    for (std::vector<KeypointSample>& s : samples) {
+      pooled.insert(pooled.end(), s.begin(), s.end());
+      s = {};
+    }
+    report.confidence_bands = ConfidenceBands(std::move(pooled), config.confidence_bands);
+  }
   return report;
 }
 

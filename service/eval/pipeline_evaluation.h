@@ -47,6 +47,9 @@ constexpr double kSlowErrorSigmaS = 0.1;
 // error sequence low-passed by a zero-phase Gaussian of sigma_frames (> 0)|, truncated at
 // 3 sigma and renormalised over the tracked neighbours: the slow part of the error.
 double SlowErrorSum(const std::vector<std::vector<Eigen::Vector3d>>& errors, double sigma_frames);
+// The slow part itself, in the shape of `errors` (each keypoint's low-passed error per frame).
+std::vector<std::vector<Eigen::Vector3d>> SlowErrorParts(
+    const std::vector<std::vector<Eigen::Vector3d>>& errors, double sigma_frames);
 
 // The offline methods, each the IK output (method none) filtered over the whole take at once as
 // `mocap process` filters it (service/pipeline/pose_filter.h, FilterWholeTake):
@@ -89,6 +92,22 @@ struct PipelineEvalConfig {
   // for `mocap train --pipeline-data` (the clip itself is the clean half). Frames the IK lost
   // hold the last tracked pose (the first ones the first tracked pose).
   std::string write_ik_dir;
+  // Diagnostic: also measure the IK output's error (method none, which must be among `methods`)
+  // by the confidence the pipeline gives each keypoint (SubjectPose.joint_confidence of the
+  // joint it is bound to: its detections' confidence and views through the triangulation,
+  // times the IK's), the keypoints of every file pooled and cut into this many bands of equal
+  // count; 0: not measured. Whether the error a filter is left with can be told from what the
+  // stages before it know.
+  int confidence_bands = 0;
+};
+
+// One band of PipelineEvalConfig::confidence_bands: the keypoints whose confidence lies in
+// [confidence_min, confidence_max], their mean error and its slow and fast parts (the error
+// less its slow part: what a temporal filter can act on).
+struct ConfidenceBand {
+  double confidence_min = 0, confidence_max = 0;
+  int64_t keypoints = 0;
+  double mpjpe_mm = 0, slow_error_mm = 0, fast_error_mm = 0;
 };
 
 struct PipelineMetrics {
@@ -113,6 +132,7 @@ struct PipelineEvalReport {
   PipelineEvalConfig config;
   std::vector<std::string> angle_joints;  // the joints angle_err_deg is measured on
   std::vector<PipelineEvalRow> rows;
+  std::vector<ConfidenceBand> confidence_bands;  // lowest confidence first; empty: not measured
   // {"data": {"files", "frames"}, "noise": {...}, "results": [...]}: the shape of
   // `mocap eval-denoise --json`.
   std::string ToJson() const;

@@ -246,6 +246,53 @@ TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {
   EXPECT_LT(Row(report, "one_euro", 4).accel_mm, Row(report, "none", 0).accel_mm);
 }
 
+// The IK output's error by its joint confidence: bands of equal count in order of confidence,
+// together the keypoints of the `none` row and its error; on 4 cameras the least confident
+// keypoints (seen by the fewest views) are the worst.
+TEST(EvaluatePipeline, TheErrorByConfidenceSplitsTheIkOutputsKeypointsIntoOrderedBands) {
+  PipelineEvalConfig c = BaseConfig();
+  c.ring.num_cameras = 4;
+  c.noise.detector = SynthDetector::kRealistic;
+  c.methods = {"none", "butterworth"};
+  c.confidence_bands = 4;
+  const PipelineEvalReport report = EvaluatePipeline(Clips(), c);
+  const PipelineMetrics& none = Row(report, "none", 0);
+  ASSERT_EQ(report.confidence_bands.size(), 4u);
+  int64_t keypoints = 0;
+  double error = 0, slow = 0;
+  for (size_t b = 0; b < report.confidence_bands.size(); ++b) {
+    const ConfidenceBand& band = report.confidence_bands[b];
+    EXPECT_LE(band.confidence_min, band.confidence_max) << b;
+    if (b > 0) {
+      EXPECT_LE(report.confidence_bands[b - 1].confidence_max, band.confidence_min) << b;
+    }
+    EXPECT_NEAR(band.keypoints, report.confidence_bands[0].keypoints, 1) << b;
+    EXPECT_GT(band.fast_error_mm, 0.0) << b;
+    EXPECT_LT(band.slow_error_mm, band.mpjpe_mm) << b;
+    keypoints += band.keypoints;
+    error += band.mpjpe_mm * static_cast<double>(band.keypoints);
+    slow += band.slow_error_mm * static_cast<double>(band.keypoints);
+  }
+  // Every tracked keypoint once: 120 frames of 26 bound keypoints.
+  EXPECT_EQ(keypoints, 120 * 26 * none.tracked_pct / 100);
+  EXPECT_NEAR(error / static_cast<double>(keypoints), none.mpjpe_mm, 1e-4);
+  EXPECT_NEAR(slow / static_cast<double>(keypoints), none.slow_error_mm, 1e-4);
+  // Measured: 25.1 mm in the least confident quarter, 20.8 in the most.
+  EXPECT_GT(report.confidence_bands.front().mpjpe_mm,
+            1.1 * report.confidence_bands.back().mpjpe_mm);
+  const nlohmann::json j = nlohmann::json::parse(report.ToJson());
+  ASSERT_EQ(j["ik_error_by_confidence"].size(), 4u);
+  EXPECT_EQ(j["ik_error_by_confidence"][0]["keypoints"], report.confidence_bands[0].keypoints);
+  // Not asked for: not measured, and not in the JSON.
+  c.confidence_bands = 0;
+  EXPECT_FALSE(nlohmann::json::parse(EvaluatePipeline(Clips(), c).ToJson())
+                   .contains("ik_error_by_confidence"));
+  // It is the IK output's: without the method none there is nothing to measure.
+  c.confidence_bands = 4;
+  c.methods = {"butterworth"};
+  EXPECT_THROW(EvaluatePipeline(Clips(), c), InputError);
+}
+
 // The slow error keeps what a smoother cannot tell from motion and drops what it can: a
 // constant offset stays whole, a frame-to-frame alternation vanishes, untracked frames do
 // not count and do not dilute their neighbours.
