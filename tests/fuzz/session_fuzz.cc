@@ -25,5 +25,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (++n > size) __builtin_trap();  // every record takes at least one byte
     }
   });
+  std::remove(path.c_str());  // a run leaves nothing behind
   return 0;
 }

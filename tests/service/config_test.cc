@@ -10,6 +10,7 @@
 #include "service/clients/cpp/curve_keys.h"
 #include "service/data_paths.h"
 #include "tests/ik/test_paths.h"
+#include "tests/service/test_util.h"
 
 namespace mocap {
 namespace {
@@ -157,9 +158,7 @@ TEST(Config, MissingFileNamesTheField) {
 }
 
 TEST(Config, RelativePathsFollowTheConfigFileAndVariablesExpand) {
-  const auto dir =
-      std::filesystem::temp_directory_path() / ("mocap_config_" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
+  const std::filesystem::path dir = test::TempDir("config");
   std::filesystem::copy_file(test::DataPath("bvh/tiny.bvh"), dir / "skel.bvh",
                              std::filesystem::copy_options::overwrite_existing);
   const auto path = dir / "mocapd.yaml";
@@ -209,9 +208,7 @@ TEST(Config, BindingBeyondLoopbackRequiresCurve) {
       << e;
   e = ErrorOf("publish:\n  control_endpoint: 'tcp://0.0.0.0:5571'\n");
   EXPECT_NE(e.find("'publish.curve.secret_key_file'"), std::string::npos) << e;
-  const auto dir =
-      std::filesystem::temp_directory_path() / ("mocap_config_" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
+  const std::filesystem::path dir = test::TempDir("config");
   WriteCurveKeyFiles((dir / "server").string(), GenerateCurveKeyPair());
   const Config c = ParseConfig(
       "publish:\n  data_endpoint: 'tcp://*:5570'\n  curve:\n    secret_key_file: server.secret\n",

@@ -22,11 +22,14 @@ namespace {
 using mocap::test::CommandResult;
 using mocap::test::RunCommand;
 
+// This program's folder for the files below (removed when it ends).
+const std::filesystem::path& Folder() {
+  static const std::filesystem::path dir = mocap::test::TempDir("mocapd_main");
+  return dir;
+}
+
 std::string WriteTemp(const std::string& name, const std::string& text) {
-  const auto dir =
-      std::filesystem::temp_directory_path() / ("mocapd_main_" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
-  const auto path = dir / name;
+  const auto path = Folder() / name;
   std::ofstream(path) << text;
   return path.string();
 }
@@ -134,8 +137,7 @@ TEST(MocapdMain, ASourceThatFailsExitsNonZeroSayingWhy) {
 }
 
 TEST(MocapdMain, SigtermStopsCleanlyAndClosesTheRecording) {
-  const auto dir =
-      std::filesystem::temp_directory_path() / ("mocapd_main_" + std::to_string(getpid()));
+  const std::filesystem::path& dir = Folder();
   const std::string config = WriteTemp("record.yaml",
                                        "input:\n  synthetic:\n    speed: 4\n"
                                        "filter:\n  kind: one_euro\n"

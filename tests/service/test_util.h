@@ -6,10 +6,13 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "service/config.h"
 #include "tests/ik/test_paths.h"
@@ -53,11 +56,27 @@ inline Config SyntheticConfig(double speed = 2.0) {
   return c;
 }
 
-// A fresh folder under the system's temporary directory, unique per process and name.
+// A fresh folder under the system's temporary directory, unique per process and name, removed
+// when the test program ends (MOCAP_KEEP_TEST_DIRS=1 keeps them, to look at after a failure).
 inline std::string TempDir(const std::string& name) {
-  const std::string dir = "/tmp/mocap_service_test_" + std::to_string(getpid()) + "_" + name;
+  struct Made {
+    const pid_t owner = getpid();
+    std::mutex mutex;
+    std::vector<std::string> dirs;
+    ~Made() {
+      if (getpid() != owner || std::getenv("MOCAP_KEEP_TEST_DIRS")) return;  // a forked child's
+      std::error_code ignored;
+      for (const std::string& dir : dirs) std::filesystem::remove_all(dir, ignored);
+    }
+  };
+  static Made made;
+  const std::string dir = (std::filesystem::temp_directory_path() /
+                           ("mocap_service_test_" + std::to_string(getpid()) + "_" + name))
+                              .string();
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
+  std::lock_guard<std::mutex> lock(made.mutex);
+  made.dirs.push_back(dir);
   return dir;
 }
 

@@ -19,11 +19,34 @@ so the bones may point anywhere at rest (here: at their first child) and FK stil
 """
 import array
 import os
+import shutil
 import sys
 import time
+import traceback
 
 import bpy
 from mathutils import Matrix, Quaternion, Vector
+
+
+def run_and_exit(main):
+    """Runs a headless script's main() and ends Blender with its status. Blender ignores a
+    script's exit status unless the script ends the process itself, and os._exit skips Blender's
+    own clean-up, so the session's temporary folder (bpy.app.tempdir, /tmp/blender_XXXXXX) is
+    removed here: each run used to leave one behind."""
+    status = 0
+    try:
+        main()
+    except SystemExit as e:
+        status = 0 if e.code is None else e.code if isinstance(e.code, int) else 1
+    except Exception:
+        traceback.print_exc()
+        status = 1
+    sys.stdout.flush()
+    sys.stderr.flush()
+    session_tmp = os.path.normpath(bpy.app.tempdir) if bpy.app.tempdir else ""
+    if os.path.basename(session_tmp).startswith("blender_"):
+        shutil.rmtree(session_tmp, ignore_errors=True)
+    os._exit(status)
 
 
 def _import_subscriber():

@@ -152,17 +152,4 @@ def main():
     link.close()
 
 
-try:
-    main()
-except SystemExit as e:
-    # Blender ignores a script's exit status unless the script exits the process itself.
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(e.code if isinstance(e.code, int) else 1)
-except Exception:
-    import traceback
-    traceback.print_exc()
-    sys.stderr.flush()
-    os._exit(1)
-sys.stdout.flush()
-os._exit(0)
+mocap_link.run_and_exit(main)

@@ -20,6 +20,7 @@ authoritative: a definition it no longer lists is dropped too.
 """
 import argparse
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -37,11 +38,20 @@ def import_mocap_pb2():
         return mocap_pb2
     except ImportError:
         pass
+    # Generated into a temporary folder and imported from it; once imported the module needs
+    # its file no more, so the folder goes at once (an exit that skips clean-up, as Blender's
+    # os._exit, must not leave it behind).
     out = tempfile.mkdtemp(prefix="mocap_pb2_")
-    subprocess.run(["protoc", "--python_out=" + out, "-I", PROTO_DIR,
-                    os.path.join(PROTO_DIR, "mocap.proto")], check=True)
-    sys.path.insert(0, out)
-    import mocap_pb2
+    try:
+        subprocess.run(["protoc", "--python_out=" + out, "-I", PROTO_DIR,
+                        os.path.join(PROTO_DIR, "mocap.proto")], check=True)
+        sys.path.insert(0, out)
+        try:
+            import mocap_pb2
+        finally:
+            sys.path.remove(out)
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
     return mocap_pb2
 
 

@@ -181,6 +181,12 @@ def main():
         if os.path.exists(work(name)):
             os.remove(work(name))
     shutil.rmtree(work("user_scripts"), ignore_errors=True)
+    # Every Blender below keeps its session folder (blender_XXXXXX) and any mocap_pb2 it
+    # generates here, so what the scripts leave behind can be seen (checked at the end).
+    tmp = work("tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    os.makedirs(tmp)
+    os.environ["TMPDIR"] = tmp
 
     # 1. Nobody there (the port below ours): a clear message and a non-zero exit.
     nobody = run([args.blender, "--background", "--factory-startup", "--python", RECORD, "--",
@@ -302,6 +308,9 @@ def main():
                  max(compared) * 1000, BVH_TOLERANCE_M * 1000))
 
     check_second_subject(args, work)
+    left = sorted(os.listdir(tmp))
+    check(not left, "every Blender run removes its temporary folders (%d left: %s)"
+          % (len(left), ", ".join(left[:4])))
 
     lag = take["lag_periods"]
     print("lag of the shown frame at %.1f fps: p50 %.2f, p99 %.2f, max %.2f frame periods, %d of "

@@ -57,12 +57,4 @@ def main():
                    "bvh_positions_m": bvh_positions}, out)
 
 
-try:
-    main()
-except Exception:
-    import traceback
-    traceback.print_exc()
-    sys.stderr.flush()
-    os._exit(1)
-sys.stdout.flush()
-os._exit(0)
+mocap_link.run_and_exit(main)

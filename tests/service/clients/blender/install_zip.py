@@ -6,6 +6,7 @@ then connects to --endpoint and builds the subject's armature. Prints `zip add-o
 """
 import argparse
 import os
+import shutil
 import sys
 import time
 
@@ -47,12 +48,20 @@ def main():
           flush=True)
 
 
+def leave(status):
+    # As mocap_link.run_and_exit, which this script does not import: it checks that the add-on
+    # runs from the zip's own copy of it. os._exit skips Blender's clean-up of its session folder.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if os.path.basename(os.path.normpath(bpy.app.tempdir)).startswith("blender_"):
+        shutil.rmtree(bpy.app.tempdir, ignore_errors=True)
+    os._exit(status)
+
+
 try:
     main()
 except Exception:
     import traceback
     traceback.print_exc()
-    sys.stderr.flush()
-    os._exit(1)
-sys.stdout.flush()
-os._exit(0)
+    leave(1)
+leave(0)

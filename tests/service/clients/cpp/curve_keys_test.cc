@@ -7,15 +7,14 @@
 #include <fstream>
 
 #include "ik/input_error.h"
+#include "tests/service/test_util.h"
 
 namespace mocap {
 namespace {
 
 std::string TempBase(const std::string& name) {
-  const auto dir =
-      std::filesystem::temp_directory_path() / ("mocap_curve_" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
-  return (dir / name).string();
+  static const std::string dir = test::TempDir("curve_keys");
+  return dir + "/" + name;
 }
 
 TEST(CurveKeys, WrittenFilesReadBack) {

@@ -2,6 +2,8 @@
 // daemon, with Debian's python3-zmq and python3-protobuf.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "service/clients/cpp/curve_keys.h"
 #include "service/daemon.h"
 #include "tests/service/cli/run_command.h"
@@ -11,11 +13,14 @@
 namespace mocap {
 namespace {
 
+// It generates mocap_pb2 into a temporary folder (none is on the path here) and leaves none
+// behind.
 TEST(MocapSubscriberPy, ReceivesFramesAfterTheSnapshot) {
   Daemon daemon(test::BvhConfig(test::DataPath("bvh/walk_turn_left_90f.bvh")));
   daemon.Start();
+  const std::string tmp = test::TempDir("py_tmpdir");
   const test::CommandResult run = test::RunCommand(
-      std::string(MOCAP_PYTHON3) + " " + MOCAP_SOURCE_DIR +
+      "TMPDIR=" + tmp + " " + std::string(MOCAP_PYTHON3) + " " + MOCAP_SOURCE_DIR +
       "/service/clients/python/mocap_subscriber.py" + " --frames 20 --unity --data-endpoint " +
       daemon.data_endpoint() + " --control-endpoint " + daemon.control_endpoint());
   ASSERT_EQ(run.status, 0) << run.output;
@@ -23,6 +28,7 @@ TEST(MocapSubscriberPy, ReceivesFramesAfterTheSnapshot) {
   EXPECT_NE(run.output.find("bvh source"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("actor TRACKING_OK Hips at"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("20 frames, 0 missed, 0 restarts"), std::string::npos) << run.output;
+  EXPECT_TRUE(std::filesystem::is_empty(tmp)) << "mocap_pb2's folder left in " << tmp;
 }
 
 // CURVE: with the server's public key file (as mocap keygen writes it) frames arrive; without
