@@ -201,9 +201,10 @@ std::vector<KeypointSample> KeypointSamples(const std::vector<PosePoints>& truth
   std::vector<KeypointSample> samples;
   for (size_t t = 0; t < errors.size(); ++t) {
     for (size_t i = 0; i < errors[t].size(); ++i) {
-      const int joint = map.bindings[static_cast<size_t>(keypoints[i])].joint;
-      samples.push_back({joint_confidence[t][static_cast<size_t>(joint)],
-                         static_cast<float>(errors[t][i].norm()),
+      const size_t joint =
+          static_cast<size_t>(map.bindings[static_cast<size_t>(keypoints[i])].joint);
+      if (joint >= joint_confidence[t].size()) continue;  // a pose without its confidences
+      samples.push_back({joint_confidence[t][joint], static_cast<float>(errors[t][i].norm()),
                          static_cast<float>(slow[t][i].norm()),
                          static_cast<float>((errors[t][i] - slow[t][i]).norm())});
     }
