@@ -106,6 +106,12 @@ def wire_to_blender(p):
     return (p[0], -p[2], p[1])
 
 
+def headless(blender):
+    """Blender without a window or a sound device: the sound library would otherwise leave a
+    pulse-* folder in TMPDIR, made for a PulseAudio server there is not."""
+    return [blender, "--background", "--factory-startup", "-setaudio", "None"]
+
+
 def run(command, **kwargs):
     print("$ " + " ".join(command), flush=True)
     return subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -124,10 +130,10 @@ def check_second_subject(args, work):
     daemon = subprocess.Popen([args.mocapd, "--config", work("people.yaml"), "--data-endpoint",
                                data, "--control-endpoint", control, "--log-level", "warn"])
     try:
-        recorded = run([args.blender, "--background", "--factory-startup", "--python", RECORD,
-                        "--", "--endpoint", data, "--subject", "subject_2", "--seconds", "2",
-                        "--timeout", "30", "--out", work("people.blend"), "--json",
-                        work("people.json")])
+        recorded = run(headless(args.blender) + [
+            "--python", RECORD, "--", "--endpoint", data, "--subject", "subject_2", "--seconds",
+            "2", "--timeout", "30", "--out", work("people.blend"), "--json",
+            work("people.json")])
     finally:
         daemon.send_signal(signal.SIGINT)
         daemon.wait(timeout=30)
@@ -189,9 +195,9 @@ def main():
     os.environ["TMPDIR"] = tmp
 
     # 1. Nobody there (the port below ours): a clear message and a non-zero exit.
-    nobody = run([args.blender, "--background", "--factory-startup", "--python", RECORD, "--",
-                  "--endpoint", "tcp://127.0.0.1:%d" % (args.port - 2), "--seconds", "1",
-                  "--timeout", "1", "--out", work("never.blend")])
+    nobody = run(headless(args.blender) + [
+        "--python", RECORD, "--", "--endpoint", "tcp://127.0.0.1:%d" % (args.port - 2),
+        "--seconds", "1", "--timeout", "1", "--out", work("never.blend")])
     check(nobody.returncode != 0 and "no snapshot from tcp://127.0.0.1:%d" % (args.port - 1)
           in nobody.stdout, "record.py at an endpoint nobody serves exits %d with a message"
           % nobody.returncode)
@@ -207,10 +213,9 @@ def main():
                                 "--units", "m"], stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)
         # 2. Record.
-        recorded = run([args.blender, "--background", "--factory-startup", "--python", RECORD,
-                        "--", "--endpoint", data, "--seconds", str(args.seconds),
-                        "--timeout", "30", "--out", work("take.blend"), "--json",
-                        work("take.json")])
+        recorded = run(headless(args.blender) + [
+            "--python", RECORD, "--", "--endpoint", data, "--seconds", str(args.seconds),
+            "--timeout", "30", "--out", work("take.blend"), "--json", work("take.json")])
         print("\n".join(l for l in recorded.stdout.splitlines() if l.startswith("record.py")))
         bvh.send_signal(signal.SIGINT)
         bvh_output = bvh.communicate(timeout=30)[0]
@@ -218,9 +223,9 @@ def main():
         # 4. The zip (package.py) installs, enables and links by itself.
         packaged = run([sys.executable, PACKAGE, "--out", work("mocap_blender.zip")])
         env = dict(os.environ, BLENDER_USER_SCRIPTS=work("user_scripts"))
-        installed = run([args.blender, "--background", "--factory-startup", "--python",
-                         INSTALL_ZIP, "--", "--zip", work("mocap_blender.zip"), "--endpoint",
-                         data], env=env)
+        installed = run(headless(args.blender) + [
+            "--python", INSTALL_ZIP, "--", "--zip", work("mocap_blender.zip"), "--endpoint",
+            data], env=env)
         check(packaged.returncode == 0 and installed.returncode == 0 and
               "zip add-on: enabled from " + work("user_scripts") in installed.stdout and
               "Record twice" in installed.stdout,
@@ -241,9 +246,9 @@ def main():
         take = json.load(f)
 
     # 3. Evaluate the saved file and import the BVH, in a fresh Blender.
-    evaluated = run([args.blender, "--background", "--factory-startup", work("take.blend"),
-                     "--python", EVALUATE, "--", "--bvh", work("take.bvh"), "--out",
-                     work("eval.json")])
+    evaluated = run(headless(args.blender) + [
+        work("take.blend"), "--python", EVALUATE, "--", "--bvh", work("take.bvh"), "--out",
+        work("eval.json")])
     if evaluated.returncode != 0:
         print(evaluated.stdout)
         check(False, "evaluate_blend.py exits 0")
