@@ -27,16 +27,26 @@ double Seconds(Clock::time_point since) {
 // second time difference (per dt and dt^2), weighted by alpha and beta, over 3.
 torch::Tensor ThreeTerms(const LossConfig& c, const torch::Tensor& d) {
   const int64_t T = d.size(1);
-  torch::Tensor sum = d.pow(2).mean();
+  // Per frame weights (1, T, 1), or undefined: every frame alike.
+  torch::Tensor w;
+  if (!c.frame_weights.empty()) {
+    w = torch::tensor(c.frame_weights).to(d.dtype()).reshape({1, T, 1});
+  }
+  auto mean_square = [&](const torch::Tensor& e, const torch::Tensor& weight) {
+    return weight.defined() ? (e.pow(2) * weight).mean() : e.pow(2).mean();
+  };
+  torch::Tensor sum = mean_square(d, w);
   if (c.alpha != 0.0 && T >= 2) {
     const torch::Tensor d1 = (d.narrow(1, 1, T - 1) - d.narrow(1, 0, T - 1)) / c.dt_s;
-    sum = sum + c.alpha * d1.pow(2).mean();
+    const torch::Tensor w1 =
+        w.defined() ? (w.narrow(1, 1, T - 1) + w.narrow(1, 0, T - 1)) / 2.0 : torch::Tensor();
+    sum = sum + c.alpha * mean_square(d1, w1);
   }
   if (c.beta != 0.0 && T >= 3) {
     const torch::Tensor d2 =
         (d.narrow(1, 2, T - 2) - 2.0 * d.narrow(1, 1, T - 2) + d.narrow(1, 0, T - 2)) /
         (c.dt_s * c.dt_s);
-    sum = sum + c.beta * d2.pow(2).mean();
+    sum = sum + c.beta * mean_square(d2, w.defined() ? w.narrow(1, 1, T - 2) : torch::Tensor());
   }
   return sum / 3.0;
 }
@@ -458,6 +468,7 @@ json ModelRecord(const json& record, const TrainConfig& config, const MotionSet&
   r["max_correction_deg"] = config.max_correction_deg;
   r["loss_weights"] = config.weight_by_reach ? "reach" : "uniform";
   r["position_weight"] = config.position_weight;
+  if (!config.loss_lookaheads.empty()) r["loss_lookaheads"] = config.loss_lookaheads;
   r["base_sigma_frames"] = config.base_sigma_frames;
   r["noise"] = {{"random", RandomNoiseName(config.windows.noise.random)},
                 {"sigma_max_deg", config.windows.noise.sigma_max_deg},

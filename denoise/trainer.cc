@@ -23,6 +23,8 @@ TrainResult Train(const TrainConfig& config, const MotionSet& train, const Motio
     c.loss.feature_weights = ReachWeights(train.skeleton(), train.layout(), c.representation);
   c.loss.position_weight = c.position_weight;
   if (c.position_weight > 0.0) c.loss.fk = KinematicsOf(train.skeleton(), train.layout());
+  if (!c.loss_lookaheads.empty())
+    c.loss.frame_weights = StreamFrameWeights(c.windows.window, c.loss_lookaheads);
   return Torch().Train(c, train, dev, callbacks);
 }
 
@@ -43,7 +45,30 @@ void TrainConfig::Check() const {
   if (!(position_weight >= 0.0)) throw InputError("train", "position-weight must be >= 0");
   if (position_weight > 0.0 && representation != Representation::kRot6d)
     throw InputError("train", "the position term needs --representation rot6d");
+  for (const int l : loss_lookaheads) {
+    if (l < 0 || l >= windows.window)
+      throw InputError("train",
+                       "loss-lookaheads must be in [0, window - 1], got " + std::to_string(l));
+  }
   if (resume && checkpoint.empty()) throw InputError("train", "--resume needs a checkpoint path");
+}
+
+std::vector<float> StreamFrameWeights(int window, const std::vector<int>& lookaheads,
+                                      double floor) {
+  std::vector<double> use(static_cast<size_t>(window), 0.0);
+  for (const int lookahead : lookaheads) {
+    const double total = (lookahead + 1.0) * (lookahead + 2.0) / 2.0;  // sum of 1 + k, k <= L
+    for (int k = 0; k <= lookahead && k < window; ++k) use[window - 1 - k] += (1.0 + k) / total;
+  }
+  double mean = 0.0;
+  for (const double u : use) mean += u / window;
+  if (!(mean > 0.0)) return std::vector<float>(static_cast<size_t>(window), 1.0f);
+  for (double& u : use) u = std::max(u, floor * mean);
+  mean = 0.0;
+  for (const double u : use) mean += u / window;
+  std::vector<float> weights(use.size());
+  for (size_t t = 0; t < use.size(); ++t) weights[t] = static_cast<float>(use[t] / mean);
+  return weights;
 }
 
 std::vector<float> ReachWeights(const Skeleton& skeleton, const ChannelLayout& layout,

@@ -25,6 +25,10 @@ struct LossConfig {
   // Per feature: each element's squared error (and its derivatives') is multiplied by its
   // feature's weight. Empty: every feature alike (the paper).
   std::vector<float> feature_weights;
+  // Per frame of the window: each frame's squared error counts by its weight (a first
+  // difference by the mean of its two frames', a second by its middle frame's). Empty: every
+  // frame alike (the paper). See StreamFrameWeights.
+  std::vector<float> frame_weights;
   // Position term (rot6d only): forward kinematics of the output and of the target, the same
   // three terms (position, velocity, acceleration with alpha and beta) on the points' positions
   // in units of the skeleton's size, times position_weight. 0: none. `fk` says how.
@@ -61,6 +65,16 @@ struct LossConfig {
 std::vector<float> ReachWeights(const Skeleton& skeleton, const ChannelLayout& layout,
                                 Representation representation);
 
+// Frame weights (LossConfig::frame_weights) that price each frame of a window by how the
+// streaming denoiser uses it: at lookahead L it emits each frame as the blend of the L + 1
+// windows that hold it among their last L + 1 frames, the window with k frames after it weighted
+// by 1 + k (StreamingDenoiser's ensemble), so the frames before the last L + 1 are never emitted.
+// The weight of the frame k from the window's end is the sum over `lookaheads` of its share of
+// that blend, raised to a floor of `floor` times the weights' mean (the window's early frames
+// still count a little), then normalised to mean 1. Lookaheads are in samples of the window.
+std::vector<float> StreamFrameWeights(int window, const std::vector<int>& lookaheads,
+                                      double floor = 0.05);
+
 // LossConfig::Kinematics of a skeleton: its rest offsets in units of the RMS distance of its
 // joints from the top feature joint in the rest pose.
 LossConfig::Kinematics KinematicsOf(const Skeleton& skeleton, const ChannelLayout& layout);
@@ -87,6 +101,9 @@ struct TrainConfig {
   bool weight_by_reach = false;
   // LossConfig::position_weight; loss.fk is then filled by Train (rot6d only).
   double position_weight = 0.0;
+  // Weight each frame's error by StreamFrameWeights at these lookaheads (loss.frame_weights is
+  // then filled by Train). Empty: every frame alike.
+  std::vector<int> loss_lookaheads;
   int epochs = 50;
   int samples_per_epoch = 200000;
   int batch = 512;

@@ -69,7 +69,7 @@ struct TrainArgs {
   std::string data, out, log, checkpoint, arch = "unet1d", representation = "euler-unwrapped",
                                           loss = "deriv";
   std::string noise = "paper", random_noise = "corrected", data_license, input = "relative";
-  std::vector<int> widths, blocks;
+  std::vector<int> widths, blocks, loss_lookaheads;
   int window = 16, epochs = 50, samples_per_epoch = 200000, batch = 512, threads = DefaultThreads();
   int val_windows = 4096, patience = 0, lr_plateau = 0, max_files = 0, max_dev_files = 0;
   double lr = 1e-3, alpha = 1.0 / 900.0, beta = 1.0 / 810000.0, sigma_max = 10.0;
@@ -115,6 +115,7 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
     throw InputError("--loss-weights", "unknown '" + a.loss_weights + "' (uniform, reach)");
   config.weight_by_reach = a.loss_weights == "reach";
   config.position_weight = a.position_weight;
+  config.loss_lookaheads = a.loss_lookaheads;
   config.base_sigma_frames = a.base_sigma;
   config.epochs = a.epochs;
   config.samples_per_epoch = a.samples_per_epoch;
@@ -586,6 +587,12 @@ void AddDenoiseCommands(CLI::App& app) {
                    "skeleton's size, times this; 0: none")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  train
+      ->add_option("--loss-lookaheads", t->loss_lookaheads,
+                   "weight each frame of a window by how the streaming filter uses it at these "
+                   "lookaheads (in window frames): it emits only a window's last L + 1 frames, "
+                   "the last one most (docs/denoiser.md); none: every frame alike (the paper)")
+      ->delimiter(',');
   train->add_option("--alpha", t->alpha, "weight of the first-derivative term (deriv)")
       ->capture_default_str();
   train->add_option("--beta", t->beta, "weight of the second-derivative term (deriv)")

@@ -49,6 +49,53 @@ TEST(DenoiseLoss, FeatureWeightsScaleEachFeaturesTerms) {
   EXPECT_NEAR(DenoiseLoss(loss, prediction, target, 1, 3, 2), uniform, 1e-6);
 }
 
+// Frame weights: each frame's squared error counts by its weight, a first difference by the
+// mean of its two frames' weights, a second difference by its middle frame's.
+TEST(DenoiseLoss, FrameWeightsScaleEachFramesTerms) {
+  const float prediction[4] = {1, 2, 4, 8}, target[4] = {0, 0, 0, 0};
+  LossConfig loss = LossConfig::Weights(0.5, 0.25, 2.0);  // dt = 0.5 s
+  loss.frame_weights = {0.0f, 0.0f, 2.0f, 2.0f};
+  // d^2 weighted: (16 * 2 + 64 * 2) / 4 = 40; d' = (2, 4, 8) with weights (0, 1, 2):
+  // (16 + 128) / 3 = 48; d'' = (4, 8) with the middle frames' weights (0, 2): 128 / 2 = 64.
+  EXPECT_NEAR(DenoiseLoss(loss, prediction, target, 1, 4, 1),
+              (40.0 + 0.5 * 48.0 + 0.25 * 64.0) / 3.0, 1e-6);
+  loss.frame_weights = {1.0f, 1.0f, 1.0f, 1.0f};  // all alike: the unweighted loss
+  EXPECT_NEAR(DenoiseLoss(loss, prediction, target, 1, 4, 1),
+              DenoiseLoss(LossConfig::Weights(0.5, 0.25, 2.0), prediction, target, 1, 4, 1), 1e-9);
+}
+
+// Stream frame weights: the frames the streaming denoiser emits, the last one most.
+TEST(StreamFrameWeights, PriceAFrameByHowTheStreamUsesIt) {
+  // Lookahead 0 alone: only the last frame is emitted; the others keep the floor.
+  std::vector<float> w = StreamFrameWeights(4, {0}, 0.1);
+  ASSERT_EQ(w.size(), 4u);
+  // Use (0, 0, 0, 1), mean 0.25, floor 0.025: (0.025, 0.025, 0.025, 1) / mean 0.26875.
+  EXPECT_NEAR(w[0], 0.025 / 0.26875, 1e-5);
+  EXPECT_NEAR(w[3], 1.0 / 0.26875, 1e-5);
+  // Lookahead 2: the last three frames, the window with k frames after the emitted one
+  // weighted by 1 + k: shares 1/6, 2/6, 3/6 from the end.
+  w = StreamFrameWeights(4, {2}, 0.0);
+  EXPECT_NEAR(w[0], 0.0, 1e-6);
+  EXPECT_NEAR(w[1] / w[3], 3.0, 1e-5);
+  EXPECT_NEAR(w[2] / w[3], 2.0, 1e-5);
+  // Several lookaheads add up; the weights have mean 1.
+  w = StreamFrameWeights(16, {0, 4, 8});
+  double mean = 0.0;
+  for (float v : w) mean += v / w.size();
+  EXPECT_NEAR(mean, 1.0, 1e-5);
+  EXPECT_GT(w[15], w[11]);  // the last frame: 1 + 1/15 + 1/45 of the use; 4 back: 5/15 + 5/45
+  EXPECT_NEAR(w[15] / w[11], (1.0 + 1.0 / 15 + 1.0 / 45) / (5.0 / 15 + 5.0 / 45), 1e-4);
+  EXPECT_NEAR(w[0], w[6], 1e-6);  // never emitted: both at the floor
+  EXPECT_LT(w[0], w[7]);
+  EXPECT_THROW(
+      [] {
+        TrainConfig c;
+        c.loss_lookaheads = {16};  // the window's 16 frames hold lookaheads 0-15
+        c.Check();
+      }(),
+      InputError);
+}
+
 // Reach weights: the hips move the whole body, a wrist only its hand.
 TEST(ReachWeights, PriceAJointByWhatItMoves) {
   const Bvh& clip = test::WalkClip();
