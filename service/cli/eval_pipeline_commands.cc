@@ -104,13 +104,18 @@ PeopleEvalReport EvaluatePeopleOnce(const std::vector<std::string>& files,
 }
 
 void PrintTable(const PipelineEvalReport& report) {
-  std::printf("%-22s %3s %9s %11s %8s %10s %9s %9s %8s %8s\n", "method", "L", "mpjpe_mm",
-              "centred_mm", "slow_mm", "angle_deg", "accel_mm", "jitter_mm", "bad_%", "tracked%");
+  std::printf("%-22s %3s %9s %11s %8s %10s %9s %9s %8s %8s %9s\n", "method", "L", "mpjpe_mm",
+              "centred_mm", "slow_mm", "angle_deg", "accel_mm", "jitter_mm", "bad_%", "tracked%",
+              "reproj_px");
   for (const PipelineEvalRow& r : report.rows) {
     const PipelineMetrics& m = r.metrics;
-    std::printf("%-22s %3d %9.2f %11.2f %8.2f %10.2f %9.2f %9.2f %8.2f %8.2f\n", r.method.c_str(),
-                r.lookahead, m.mpjpe_mm, m.mpjpe_centred_mm, m.slow_error_mm, m.angle_err_deg,
-                m.accel_mm, m.jitter_mm, m.bad_frame_pct, m.tracked_pct);
+    char reprojection[32] = "-";
+    if (m.reprojection_px)
+      std::snprintf(reprojection, sizeof reprojection, "%.2f", *m.reprojection_px);
+    std::printf("%-22s %3d %9.2f %11.2f %8.2f %10.2f %9.2f %9.2f %8.2f %8.2f %9s\n",
+                r.method.c_str(), r.lookahead, m.mpjpe_mm, m.mpjpe_centred_mm, m.slow_error_mm,
+                m.angle_err_deg, m.accel_mm, m.jitter_mm, m.bad_frame_pct, m.tracked_pct,
+                reprojection);
   }
 }
 

@@ -19,11 +19,12 @@
 #include "ik/fk.h"
 #include "ik/input_error.h"
 #include "ik/keypoint_map.h"
+#include "ik/median.h"
 #include "ik/resample.h"
 #include "ik/rotation.h"
+#include "service/output/skeleton_wire.h"
 #include "service/pipeline/pose_filter.h"
 #include "service/pipeline/processor.h"
-#include "service/output/skeleton_wire.h"
 #include "service/sources/source.h"
 #include "service/sources/synthetic_source.h"
 
@@ -124,8 +125,28 @@ double AngleError(const PosePoints& a, const PosePoints& b, size_t i, bool full)
   return std::acos(c) * 180.0 / M_PI;
 }
 
+// PipelineMetrics::reprojection_px is the median of a histogram of this many bins of this
+// width (the last one holds everything beyond), read between bin edges.
+constexpr double kReprojectionBinPx = 0.05;
+constexpr int kReprojectionBins = 4000;  // 200 px
+
+// The median of `histogram` (kReprojectionBinPx bins), the mass spread evenly in each bin.
+double HistogramMedian(const std::vector<int64_t>& histogram) {
+  int64_t total = 0;
+  for (const int64_t n : histogram) total += n;
+  const double half = static_cast<double>(total) / 2.0;
+  double below = 0;
+  for (size_t b = 0; b < histogram.size(); ++b) {
+    const double n = static_cast<double>(histogram[b]);
+    if (n > 0 && below + n >= half) return kReprojectionBinPx * (b + (half - below) / n);
+    below += n;
+  }
+  return 0.0;
+}
+
 struct Accumulator {
   double keypoint_m = 0, centred_m = 0, slow_m = 0, angle_deg = 0, accel_m = 0, jitter_m = 0;
+  std::vector<int64_t> reprojection;    // kReprojectionBins; empty: not measured
   std::vector<double> joint_angle_deg;  // per angle joint
   int64_t keypoints = 0, angles = 0, accels = 0, bad = 0, tracked = 0, frames = 0;
 
@@ -136,6 +157,10 @@ struct Accumulator {
     angle_deg += o.angle_deg;
     accel_m += o.accel_m;
     jitter_m += o.jitter_m;
+    if (!o.reprojection.empty()) {
+      reprojection.resize(o.reprojection.size(), 0);
+      for (size_t b = 0; b < o.reprojection.size(); ++b) reprojection[b] += o.reprojection[b];
+    }
     joint_angle_deg.resize(std::max(joint_angle_deg.size(), o.joint_angle_deg.size()), 0.0);
     for (size_t i = 0; i < o.joint_angle_deg.size(); ++i)
       joint_angle_deg[i] += o.joint_angle_deg[i];
@@ -157,6 +182,7 @@ struct Accumulator {
     m.jitter_mm = 1000 * ratio(jitter_m, accels);
     m.bad_frame_pct = 100 * ratio(static_cast<double>(bad), frames);
     m.tracked_pct = 100 * ratio(static_cast<double>(tracked), frames);
+    if (!reprojection.empty()) m.reprojection_px = HistogramMedian(reprojection);
     m.frames = frames;
     const int64_t tracked_frames = angles / std::max<int64_t>(1, joint_angle_deg.size());
     for (double a : joint_angle_deg) m.angle_err_per_joint_deg.push_back(ratio(a, tracked_frames));
@@ -288,6 +314,79 @@ Accumulator Compare(const std::vector<PosePoints>& truth, const std::vector<Pose
   }
   acc.slow_m = SlowErrorOf(truth, estimate, keypoints, kSlowErrorSigmaS * fps);
   return acc;
+}
+
+// Per truth frame and camera, the keypoints of the performer's own detection (empty where the
+// camera reported none): of the people a view holds (the rig's distractor and ghosts are
+// others), the one whose keypoints lie nearest, by their median, the projections of the truth.
+using PerformerDetections = std::vector<std::vector<std::vector<Keypoint2D>>>;
+
+PerformerDetections DetectionsOf(const std::vector<std::unique_ptr<InputEvent>>& events,
+                                 const std::vector<PosePoints>& truth, const Rig& cameras,
+                                 const std::vector<int>& keypoints) {
+  PerformerDetections out(truth.size(), std::vector<std::vector<Keypoint2D>>(cameras.size()));
+  std::vector<Eigen::Vector3d> points(keypoints.size());
+  std::vector<Eigen::Vector2d> pixels(keypoints.size());
+  std::vector<double> distances;
+  for (const std::unique_ptr<InputEvent>& e : events) {
+    const CameraFrame2D& view = e->camera;
+    if (e->kind != InputEvent::Kind::kCamera || view.frame_number < 0 ||
+        view.frame_number >= static_cast<int64_t>(truth.size()) || view.camera < 0 ||
+        view.camera >= cameras.size())
+      continue;
+    const PosePoints& t = truth[static_cast<size_t>(view.frame_number)];
+    for (size_t i = 0; i < keypoints.size(); ++i) points[i] = t.keypoints_m[keypoints[i]];
+    ProjectPoints(cameras.cameras[view.camera], Span<const Eigen::Vector3d>(points),
+                  Span<Eigen::Vector2d>(pixels));
+    int best = -1;
+    double best_median = std::numeric_limits<double>::infinity();
+    for (int p = 0; p < view.num_people; ++p) {
+      const Span<const Keypoint2D> person = view.person(p);
+      distances.clear();
+      for (size_t i = 0; i < keypoints.size(); ++i) {
+        const Keypoint2D& k = person[keypoints[i]];
+        if (k.detected()) distances.push_back((Eigen::Vector2d(k.x, k.y) - pixels[i]).norm());
+      }
+      if (distances.empty()) continue;
+      const double median = MedianInPlace(&distances);
+      if (median < best_median) {
+        best_median = median;
+        best = p;
+      }
+    }
+    if (best < 0) continue;
+    const Span<const Keypoint2D> person = view.person(best);
+    out[static_cast<size_t>(view.frame_number)][static_cast<size_t>(view.camera)].assign(
+        person.begin(), person.end());
+  }
+  return out;
+}
+
+// PipelineMetrics::reprojection_px of one run: every tracked frame's output keypoints projected
+// into each camera and compared with the performer's detection there, into `acc`'s histogram.
+void AddReprojection(const std::vector<PosePoints>& estimate, const PerformerDetections& detections,
+                     const Rig& cameras, const std::vector<int>& keypoints, Accumulator* acc) {
+  acc->reprojection.assign(kReprojectionBins, 0);
+  std::vector<Eigen::Vector3d> points(keypoints.size());
+  std::vector<Eigen::Vector2d> pixels(keypoints.size());
+  for (size_t t = 0; t < estimate.size(); ++t) {
+    if (!estimate[t].tracked) continue;
+    for (size_t i = 0; i < keypoints.size(); ++i) points[i] = estimate[t].keypoints_m[keypoints[i]];
+    for (int c = 0; c < cameras.size(); ++c) {
+      const std::vector<Keypoint2D>& seen = detections[t][static_cast<size_t>(c)];
+      if (seen.empty()) continue;
+      ProjectPoints(cameras.cameras[c], Span<const Eigen::Vector3d>(points),
+                    Span<Eigen::Vector2d>(pixels));
+      for (size_t i = 0; i < keypoints.size(); ++i) {
+        const Keypoint2D& k = seen[static_cast<size_t>(keypoints[i])];
+        if (!k.detected()) continue;
+        const double d = (Eigen::Vector2d(k.x, k.y) - pixels[i]).norm();
+        const int bin =
+            static_cast<int>(std::min<double>(d / kReprojectionBinPx, kReprojectionBins - 1));
+        ++acc->reprojection[static_cast<size_t>(bin)];
+      }
+    }
+  }
 }
 
 // A keypoint map for `skeleton`, its errors naming the BVH file it is for.
@@ -645,6 +744,9 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
     ik_estimate = RunPipeline(path, Run{"none", 0}, f, shared, cameras, events, truth.size(),
                               &ik_motion, &noise_px, &joint_confidence);
   };
+  const PerformerDetections detections = config.truth_poses
+                                             ? PerformerDetections()
+                                             : DetectionsOf(events, truth, cameras, f.keypoints);
   std::vector<Accumulator> results;
   for (const Run& run : shared.runs) {
     std::vector<PosePoints> estimate;
@@ -672,6 +774,8 @@ std::vector<Accumulator> EvaluateFile(const std::string& path, const Shared& sha
     results.push_back(
         Compare(truth, estimate, f.angle_joints, f.keypoints, config.bad_frame_mm / 1000,
                 1.0 / f.bvh.motion.frame_time_s));
+    if (!config.truth_poses)
+      AddReprojection(estimate, detections, cameras, f.keypoints, &results.back());
   }
   return results;
 }
@@ -734,17 +838,20 @@ double SlowErrorSum(const std::vector<std::vector<Eigen::Vector3d>>& errors, dou
 std::string PipelineEvalReport::ToJson() const {
   json results = json::array();
   for (const PipelineEvalRow& r : rows) {
-    results.push_back({{"method", r.method},
-                       {"lookahead", r.lookahead},
-                       {"mpjpe_mm", r.metrics.mpjpe_mm},
-                       {"mpjpe_centred_mm", r.metrics.mpjpe_centred_mm},
-                       {"slow_error_mm", r.metrics.slow_error_mm},
-                       {"angle_err_deg", r.metrics.angle_err_deg},
-                       {"accel_mm", r.metrics.accel_mm},
-                       {"jitter_mm", r.metrics.jitter_mm},
-                       {"bad_frame_pct", r.metrics.bad_frame_pct},
-                       {"tracked_pct", r.metrics.tracked_pct},
-                       {"angle_err_per_joint_deg", r.metrics.angle_err_per_joint_deg}});
+    results.push_back(
+        {{"method", r.method},
+         {"lookahead", r.lookahead},
+         {"mpjpe_mm", r.metrics.mpjpe_mm},
+         {"mpjpe_centred_mm", r.metrics.mpjpe_centred_mm},
+         {"slow_error_mm", r.metrics.slow_error_mm},
+         {"angle_err_deg", r.metrics.angle_err_deg},
+         {"accel_mm", r.metrics.accel_mm},
+         {"jitter_mm", r.metrics.jitter_mm},
+         {"bad_frame_pct", r.metrics.bad_frame_pct},
+         {"tracked_pct", r.metrics.tracked_pct},
+         {"reprojection_px",
+          r.metrics.reprojection_px ? json(*r.metrics.reprojection_px) : json(nullptr)},
+         {"angle_err_per_joint_deg", r.metrics.angle_err_per_joint_deg}});
   }
   json j = {{"data", {{"files", files}, {"frames", frames}}},
             {"noise", NoiseJson(config)},

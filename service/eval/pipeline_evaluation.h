@@ -116,6 +116,11 @@ struct PipelineMetrics {
   double mpjpe_centred_mm = 0;  // with each frame's mean keypoint offset removed (pose alone)
   double slow_error_mm = 0;     // the error's part slower than kSlowErrorSigmaS (see above)
   double tracked_pct = 0;       // truth frames the pipeline output a tracked pose for
+  // Median pixel distance, over every tracked frame, camera and keypoint the performer's
+  // detection holds, between the output keypoint's projection and that detection: how far the
+  // output moved from what the cameras saw, the one accuracy figure real footage without
+  // ground truth has (issue 12's "reprojection"). Not measured (nullopt) without cameras.
+  std::optional<double> reprojection_px;
   int64_t frames = 0;           // truth frames
   std::vector<double> angle_err_per_joint_deg;  // per angle joint (the report's angle_joints)
 };

@@ -293,6 +293,49 @@ TEST(EvaluatePipeline, TheErrorByConfidenceSplitsTheIkOutputsKeypointsIntoOrdere
   EXPECT_THROW(EvaluatePipeline(Clips(), c), InputError);
 }
 
+// The reprojection figure: the output keypoints projected into each camera against the
+// performer's own detection there. With white detector noise of sigma px it is about the
+// median of a 2D Gaussian's radius, 1.18 sigma (the IK fits the skeleton to many views, so its
+// keypoints sit nearer the truth than any one detection); the distractor's detections, which
+// spikes bring, are not taken for the performer's.
+TEST(EvaluatePipeline, TheReprojectionIsTheOutputsPixelDistanceFromThePerformersDetections) {
+  PipelineEvalConfig c = BaseConfig();
+  c.noise = SynthNoiseConfig::None();
+  c.spikes = false;
+  c.methods = {"none", "gaussian"};
+  c.lookaheads = {4};
+  const PipelineEvalReport exact = EvaluatePipeline(Clips(), c);
+  ASSERT_TRUE(Row(exact, "none", 0).reprojection_px.has_value());
+  const double clean = *Row(exact, "none", 0).reprojection_px;
+  c.noise.pixel_sigma_px = 2.0;
+  c.noise.sigma_spread = 0.0;
+  const PipelineEvalReport two = EvaluatePipeline(Clips(), c);
+  c.noise.pixel_sigma_px = 4.0;
+  const PipelineEvalReport four = EvaluatePipeline(Clips(), c);
+  c.spikes = true;
+  c.noise.spike_rate = 0.2;
+  const PipelineEvalReport spiked = EvaluatePipeline(Clips(), c);
+  const double at2 = *Row(two, "none", 0).reprojection_px;
+  const double at4 = *Row(four, "none", 0).reprojection_px;
+  const double with_spikes = *Row(spiked, "none", 0).reprojection_px;
+  std::printf("reprojection: exact %.3f px, 2 px %.3f, 4 px %.3f, 4 px with spikes %.3f\n", clean,
+              at2, at4, with_spikes);
+  EXPECT_LT(clean, 0.5);
+  EXPECT_NEAR(at2, 1.18 * 2.0, 0.25 * 2.0);
+  EXPECT_NEAR(at4 / at2, 2.0, 0.25);
+  EXPECT_NEAR(with_spikes, at4, 0.1 * at4);
+  // A filter moves the keypoints off the detections a little, and every method is measured.
+  ASSERT_TRUE(Row(four, "gaussian", 4).reprojection_px.has_value());
+  EXPECT_GT(*Row(four, "gaussian", 4).reprojection_px, 0.0);
+  const nlohmann::json j = nlohmann::json::parse(four.ToJson());
+  EXPECT_NEAR(j["results"][0]["reprojection_px"].get<double>(), at4, 1e-9);
+  // Without cameras there is nothing to project into.
+  c.truth_poses = true;
+  const PipelineEvalReport truth = EvaluatePipeline(Clips(), c);
+  EXPECT_FALSE(Row(truth, "none", 0).reprojection_px.has_value());
+  EXPECT_TRUE(nlohmann::json::parse(truth.ToJson())["results"][0]["reprojection_px"].is_null());
+}
+
 // The slow error keeps what a smoother cannot tell from motion and drops what it can: a
 // constant offset stays whole, a frame-to-frame alternation vanishes, untracked frames do
 // not count and do not dilute their neighbours.
