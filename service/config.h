@@ -174,10 +174,11 @@ struct FilterConfig {
   // at or above noise_gate_high_px the network's output goes out, in between a linear share.
   // Pixels as 8 views would leave them (GateNoisePx, pose_filter.h). Both 0: off.
   double noise_gate_low_px = 2.5, noise_gate_high_px = 5.0;
-  // kind model: a Gaussian over +-smoothing_ms (sigma three quarters of it) on the network's
-  // output, before the noise gate. Its reach is taken from the lookahead (at most half of it;
-  // the network keeps the rest), so the delay stays the lookahead. It trades position error
-  // for steadier motion (docs/denoiser.md, *Smoothing the network's output*). 0: none.
+  // kind model: the network's output through the chain-tuned Butterworth with smoothing_ms of
+  // lookahead (SmoothingFilter, pose_filter.h), before the noise gate. Its lookahead is taken
+  // from the filter's (at most half of it; the network keeps the rest), so the delay stays the
+  // lookahead. It trades a little position error for steadier motion (docs/denoiser.md,
+  // *Smoothing the network's output*). 0: none.
   double smoothing_ms = 0;
   // The gate's ends make sense: 0 <= low < high, or both 0.
   bool NoiseGateValid() const {

@@ -252,7 +252,8 @@ int RunEvalPipeline(EvalPipelineArgs a) {
       std::find(a.methods.begin(), a.methods.end(), kModelOfflineMethod) != a.methods.end()) {
     std::printf("model: %s", config.model_path.c_str());
     if (config.smoothing_ms > 0)
-      std::printf(", streaming output smoothed over +-%g ms", config.smoothing_ms);
+      std::printf(", streaming output smoothed by a Butterworth with %g ms of lookahead",
+                  config.smoothing_ms);
     std::printf("\n");
   }
   std::fflush(stdout);
@@ -362,8 +363,9 @@ void AddEvalPipelineCommands(CLI::App& app) {
       ->capture_default_str();
   eval->add_option("--model", a->model, "model file (default: the bundled models/default.pt)");
   eval->add_option("--smoothing-ms", a->config.smoothing_ms,
-                   "method model: a Gaussian over +-MS on the network's output, its reach taken "
-                   "from the lookahead (filter.smoothing_ms; default 0: none)")
+                   "method model: the network's output through the chain-tuned Butterworth with "
+                   "MS of lookahead, taken from the lookahead (filter.smoothing_ms; default 0: "
+                   "none)")
       ->check(CLI::Range(0.0, 1000.0));
   eval->add_option("--keypoint-map", a->keypoint_map,
                    "keypoint map for the files' skeleton (default: the bundled HALPE_26 map)");

@@ -88,7 +88,7 @@ class NoiseGate {
 };
 
 // The model's smoothing (FilterConfig::smoothing_ms): the network's output frames, in order,
-// through a Gaussian over SmoothingFrames each side (its lookahead taken from the filter's). A
+// through SmoothingFilter at a lookahead of SmoothingFrames (taken from the filter's). A
 // frame's validity travels with it. A gap in the frame numbers (the denoiser reset and dropped what
 // it held) restarts the filter, so nothing is blended across the restart; the frames it held then
 // are dropped with the denoiser's.
@@ -212,6 +212,12 @@ FilterParams ShippedZeroPhase() {
   return p;
 }
 
+FilterParams SmoothingFilter(int frames, double fps) {
+  FilterParams params = ShippedTunedFilters().GetAt(FilterKind::kButterworth, frames, fps);
+  params.kind = FilterKind::kButterworth;
+  return params;
+}
+
 int SmoothingFrames(const FilterConfig& c, int lookahead, double fps) {
   const long reach = std::lround(c.smoothing_ms * fps / 1000.0);
   return static_cast<int>(std::min<long>(reach, lookahead / 2));
@@ -277,11 +283,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
     NoiseGate gate(c, skeleton, fps);
     if (gate.on()) impl_->gate.emplace(std::move(gate));
     if (smooth > 0) {
-      FilterParams params;
-      params.kind = FilterKind::kGaussian;
-      params.past = smooth;
-      params.sigma_frames = kSmoothingSigmaOfReach * smooth;
-      impl_->smoother.emplace(params, skeleton, smooth, fps);
+      impl_->smoother.emplace(SmoothingFilter(smooth, fps), skeleton, smooth, fps);
     }
   }
 }

@@ -23,11 +23,16 @@ namespace mocap {
 // lookahead); throws InputError naming filter.lookahead_ms beyond 63 frames.
 int LookaheadFrames(const FilterConfig& config, double fps);
 
-// kind model: the frames each side of the Gaussian run on the network's output
-// (FilterConfig::smoothing_ms): round(smoothing_ms x fps / 1000), at most half the lookahead
-// (the network keeps the rest); 0: none. Its sigma is kSmoothingSigmaOfReach of them.
+// kind model: the lookahead of the filter run on the network's output
+// (FilterConfig::smoothing_ms): round(smoothing_ms x fps / 1000) frames, at most half the
+// filter's lookahead (the network keeps the rest); 0: none.
 int SmoothingFrames(const FilterConfig& config, int lookahead, double fps);
-inline constexpr double kSmoothingSigmaOfReach = 0.75;
+
+// That filter at `frames` of lookahead: the Butterworth tuned on the chain's output at that
+// lookahead (models/filters-pipeline.json; at 30 fps 2nd order, 5 Hz at 2 frames), a forward
+// pass with a backward pass over its newest outputs. Until 2026-12-24 a Gaussian (sigma 0.75
+// of the frames), which blurred fast motion (docs/denoiser.md).
+FilterParams SmoothingFilter(int frames, double fps);
 
 // The offline zero-phase Butterworth's order and cutoff as shipped: tuned on the camera chain's
 // own output (models/filters-pipeline.json, `zero_phase`), else for the paper's noise, else the

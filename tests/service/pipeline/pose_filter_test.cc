@@ -347,7 +347,20 @@ TEST(PoseFilter, TheModelsSmoothingReachIsTakenFromTheLookahead) {
   EXPECT_EQ(SmoothingFrames(config, 8, 30), 0);
 }
 
-// filter.smoothing_ms: the network's output through a Gaussian inside the same lookahead. The
+// The smoother is the Butterworth tuned on the chain's output at its lookahead, in time: 2
+// frames at 30 fps and 4 at 60 take the same entry (models/filters-pipeline.json).
+TEST(PoseFilter, TheModelsSmootherIsTheChainTunedButterworth) {
+  const FilterParams at30 = SmoothingFilter(2, 30);
+  EXPECT_EQ(at30.kind, FilterKind::kButterworth);
+  EXPECT_EQ(at30.order, 2);
+  EXPECT_DOUBLE_EQ(at30.cutoff_hz, 5.0);
+  const FilterParams at60 = SmoothingFilter(4, 60);
+  EXPECT_EQ(at60.order, at30.order);
+  EXPECT_DOUBLE_EQ(at60.cutoff_hz, at30.cutoff_hz);
+  EXPECT_DOUBLE_EQ(SmoothingFilter(8, 30).cutoff_hz, 4.0);  // the entry tuned for 8 frames
+}
+
+// filter.smoothing_ms: the network's output through a Butterworth inside the same lookahead. The
 // delay and the frames that come out (with their validity, through a lost frame, a reset and
 // the flush at the end) are those without it; the motion is steadier; and the noise gate,
 // last, still hands a clean capture back untouched.
