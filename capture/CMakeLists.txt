@@ -15,6 +15,7 @@ mocap_add_library(mocap_capture
     keypoint_message.cc
     openpose_json.cc
     people_tracker.cc
+    reprojection.cc
     session.cc
     synthetic_rig.cc
     triangulation.cc

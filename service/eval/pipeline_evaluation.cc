@@ -14,6 +14,7 @@
 #include <thread>
 #include <utility>
 
+#include "capture/reprojection.h"
 #include "denoise/offline_filter.h"
 #include "ik/bvh.h"
 #include "ik/fk.h"
@@ -125,28 +126,10 @@ double AngleError(const PosePoints& a, const PosePoints& b, size_t i, bool full)
   return std::acos(c) * 180.0 / M_PI;
 }
 
-// PipelineMetrics::reprojection_px is the median of a histogram of this many bins of this
-// width (the last one holds everything beyond), read between bin edges.
-constexpr double kReprojectionBinPx = 0.05;
-constexpr int kReprojectionBins = 4000;  // 200 px
-
-// The median of `histogram` (kReprojectionBinPx bins), the mass spread evenly in each bin.
-double HistogramMedian(const std::vector<int64_t>& histogram) {
-  int64_t total = 0;
-  for (const int64_t n : histogram) total += n;
-  const double half = static_cast<double>(total) / 2.0;
-  double below = 0;
-  for (size_t b = 0; b < histogram.size(); ++b) {
-    const double n = static_cast<double>(histogram[b]);
-    if (n > 0 && below + n >= half) return kReprojectionBinPx * (b + (half - below) / n);
-    below += n;
-  }
-  return 0.0;
-}
-
 struct Accumulator {
   double keypoint_m = 0, centred_m = 0, slow_m = 0, angle_deg = 0, accel_m = 0, jitter_m = 0;
-  std::vector<int64_t> reprojection;    // kReprojectionBins; empty: not measured
+  ReprojectionHistogram reprojection;
+  bool reprojection_measured = false;   // false: no cameras
   std::vector<double> joint_angle_deg;  // per angle joint
   int64_t keypoints = 0, angles = 0, accels = 0, bad = 0, tracked = 0, frames = 0;
 
@@ -157,10 +140,8 @@ struct Accumulator {
     angle_deg += o.angle_deg;
     accel_m += o.accel_m;
     jitter_m += o.jitter_m;
-    if (!o.reprojection.empty()) {
-      reprojection.resize(o.reprojection.size(), 0);
-      for (size_t b = 0; b < o.reprojection.size(); ++b) reprojection[b] += o.reprojection[b];
-    }
+    reprojection.Merge(o.reprojection);
+    reprojection_measured = reprojection_measured || o.reprojection_measured;
     joint_angle_deg.resize(std::max(joint_angle_deg.size(), o.joint_angle_deg.size()), 0.0);
     for (size_t i = 0; i < o.joint_angle_deg.size(); ++i)
       joint_angle_deg[i] += o.joint_angle_deg[i];
@@ -182,7 +163,7 @@ struct Accumulator {
     m.jitter_mm = 1000 * ratio(jitter_m, accels);
     m.bad_frame_pct = 100 * ratio(static_cast<double>(bad), frames);
     m.tracked_pct = 100 * ratio(static_cast<double>(tracked), frames);
-    if (!reprojection.empty()) m.reprojection_px = HistogramMedian(reprojection);
+    if (reprojection_measured) m.reprojection_px = reprojection.Median();
     m.frames = frames;
     const int64_t tracked_frames = angles / std::max<int64_t>(1, joint_angle_deg.size());
     for (double a : joint_angle_deg) m.angle_err_per_joint_deg.push_back(ratio(a, tracked_frames));
@@ -366,25 +347,13 @@ PerformerDetections DetectionsOf(const std::vector<std::unique_ptr<InputEvent>>&
 // into each camera and compared with the performer's detection there, into `acc`'s histogram.
 void AddReprojection(const std::vector<PosePoints>& estimate, const PerformerDetections& detections,
                      const Rig& cameras, const std::vector<int>& keypoints, Accumulator* acc) {
-  acc->reprojection.assign(kReprojectionBins, 0);
-  std::vector<Eigen::Vector3d> points(keypoints.size());
-  std::vector<Eigen::Vector2d> pixels(keypoints.size());
+  acc->reprojection_measured = true;
   for (size_t t = 0; t < estimate.size(); ++t) {
     if (!estimate[t].tracked) continue;
-    for (size_t i = 0; i < keypoints.size(); ++i) points[i] = estimate[t].keypoints_m[keypoints[i]];
     for (int c = 0; c < cameras.size(); ++c) {
       const std::vector<Keypoint2D>& seen = detections[t][static_cast<size_t>(c)];
-      if (seen.empty()) continue;
-      ProjectPoints(cameras.cameras[c], Span<const Eigen::Vector3d>(points),
-                    Span<Eigen::Vector2d>(pixels));
-      for (size_t i = 0; i < keypoints.size(); ++i) {
-        const Keypoint2D& k = seen[static_cast<size_t>(keypoints[i])];
-        if (!k.detected()) continue;
-        const double d = (Eigen::Vector2d(k.x, k.y) - pixels[i]).norm();
-        const int bin =
-            static_cast<int>(std::min<double>(d / kReprojectionBinPx, kReprojectionBins - 1));
-        ++acc->reprojection[static_cast<size_t>(bin)];
-      }
+      if (!seen.empty())
+        acc->reprojection.Add(cameras.cameras[c], estimate[t].keypoints_m, seen, keypoints);
     }
   }
 }

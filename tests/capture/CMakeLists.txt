@@ -7,6 +7,7 @@ mocap_add_test(capture_tests
     keypoint_message_test.cc
     openpose_json_test.cc
     people_tracker_test.cc
+    reprojection_test.cc
     session_test.cc
     synthetic_rig_test.cc
     triangulation_test.cc
