@@ -21,10 +21,11 @@
 #include "capture/calibration.h"
 #include "capture/openpose_json.h"
 #include "capture/people_tracker.h"
+#include "capture/reprojection.h"
 #include "capture/triangulation.h"
 #include "denoise/filters.h"
-#include "denoise/offline_filter.h"
 #include "denoise/model.h"
+#include "denoise/offline_filter.h"
 #include "denoise/streaming_denoiser.h"
 #include "ik/bvh.h"
 #include "ik/fk.h"
@@ -173,6 +174,9 @@ struct Take {
   // model's noise gate reads of it, as in the daemon (GateNoisePx of it and the frame's views).
   std::vector<double> reprojection_px;
   std::vector<double> gate_px;
+  // Per frame and camera: the detection the triangulation took for this person (empty: none),
+  // which the fitted keypoints are scored against (FitQuality).
+  std::vector<std::vector<std::vector<Keypoint2D>>> detections;
 };
 
 // Every frame number from the folders' first to their last through `per_frame`, with the
@@ -210,10 +214,20 @@ Take EmptyTake(int64_t first, int64_t last, int num_keypoints) {
   take.weights.assign(take.num_frames, std::vector<double>(num_keypoints, 0.0));
   take.reprojection_px.assign(take.num_frames, 0.0);
   take.gate_px.assign(take.num_frames, 0.0);
+  take.detections.assign(take.num_frames, {});
   return take;
 }
 
-void StoreFrame(const KeypointFrame3D& points3d, int views, int f, Take* take) {
+void StoreFrame(const KeypointFrame3D& points3d, const FrameSet& set, int views, int f,
+                Take* take) {
+  std::vector<std::vector<Keypoint2D>>& seen = take->detections[f];
+  seen.assign(set.views.size(), {});
+  for (size_t c = 0; c < points3d.person_per_view.size() && c < set.views.size(); ++c) {
+    const int person = points3d.person_per_view[c];
+    if (person < 0 || person >= set.views[c].num_people) continue;
+    const Span<const Keypoint2D> k = set.views[c].person(person);
+    seen[c].assign(k.begin(), k.end());
+  }
   double reprojection_sum = 0;
   int valid = 0;
   for (size_t k = 0; k < points3d.keypoints.size(); ++k) {
@@ -244,7 +258,7 @@ std::vector<Take> Triangulate(const std::string& openpose, const Rig& rig,
     ForEachFrameSet(folders, rig, first, num_frames, "triangulate", [&](int f, const FrameSet& set) {
       if (set.num_present < 2) return;
       triangulator.Triangulate(set, &points3d);
-      StoreFrame(points3d, set.num_present, f, &take);
+      StoreFrame(points3d, set, set.num_present, f, &take);
     });
     return {std::move(take)};
   }
@@ -260,7 +274,7 @@ std::vector<Take> Triangulate(const std::string& openpose, const Rig& rig,
         it->second = EmptyTake(first, last, num_keypoints);
         it->second.subject = "subject_" + std::to_string(s.id);
       }
-      if (s.seen) StoreFrame(s.keypoints, s.views, f, &it->second);
+      if (s.seen) StoreFrame(s.keypoints, set, s.views, f, &it->second);
     }
   });
   if (takes.empty())
@@ -438,6 +452,9 @@ struct ProcessedTake {
   YUpTake points;
   SolvedTake solved;
   FilteredTake filtered;
+  struct {
+    double fit = 0, filtered = 0;
+  } reprojection_px, limb_jitter_mm;  // FitQuality of the IK's fit and of the filter's output
 };
 
 // Per frame of `p`: the triangulated and the fitted keypoints in the calibration's world, the
@@ -475,6 +492,63 @@ std::vector<nlohmann::json> FramePoints(const ProcessInputs& in, const Processed
   return frames;
 }
 
+// What a take without ground truth is scored by (issue 12's measures of real footage): the
+// median pixel distance of the fitted keypoints' projections from the detections the
+// triangulation took, and the jitter, the mean |second difference| of the 12 limb keypoints
+// (shoulders, elbows, wrists, hips, knees, ankles; mm per frame squared) over the frames whose
+// two predecessors have a pose too. Of the take's channels at the frames `ok` marks.
+struct FitQuality {
+  double reprojection_px = 0;
+  double limb_jitter_mm = 0;
+};
+
+FitQuality QualityOf(const ProcessInputs& in, const ProcessedTake& p,
+                     const std::vector<double>& channels, const std::vector<uint8_t>& ok) {
+  const Take& take = *p.take;
+  const int num_keypoints = in.layout->size();
+  const int num_channels = p.solved.skeleton.num_channels();
+  std::vector<int> bound, limbs;
+  for (int k = 0; k < num_keypoints; ++k)
+    if (in.map.bindings[static_cast<size_t>(k)].bound()) bound.push_back(k);
+  for (const char* side : {"left_", "right_"}) {
+    for (const char* part : {"shoulder", "elbow", "wrist", "hip", "knee", "ankle"}) {
+      const int k = in.layout->Find(std::string(side) + part);
+      if (k >= 0 && in.map.bindings[static_cast<size_t>(k)].bound()) limbs.push_back(k);
+    }
+  }
+  ReprojectionHistogram reprojection;
+  double jitter_m = 0;
+  int64_t jitters = 0;
+  WorldPose world;
+  std::vector<Eigen::Vector3d> fitted;
+  std::vector<std::vector<Eigen::Vector3d>> last(2);  // the two frames before, in the world
+  std::vector<int> posed_before(2, -10);              // their frame indices
+  for (int f = 0; f < take.num_frames; ++f) {
+    if (!ok[f]) continue;
+    ForwardKinematics(p.solved.skeleton, channels.data() + static_cast<size_t>(f) * num_channels,
+                      &world);
+    KeypointsFromPose(in.map, world, &fitted);
+    std::vector<Eigen::Vector3d> points(num_keypoints, Eigen::Vector3d::Constant(kNaN));
+    for (const int k : bound) points[k] = p.points.yup_from_world.transpose() * fitted[k];
+    const std::vector<std::vector<Keypoint2D>>& seen = take.detections[f];
+    for (size_t c = 0; c < seen.size(); ++c)
+      if (!seen[c].empty()) reprojection.Add(in.rig.cameras[c], points, seen[c], bound);
+    if (posed_before[1] == f - 1 && posed_before[0] == f - 2) {
+      for (const int k : limbs) {
+        jitter_m += (points[k] - 2 * last[1][k] + last[0][k]).norm();
+        ++jitters;
+      }
+    }
+    last[0] = std::move(last[1]);
+    last[1] = std::move(points);
+    posed_before = {posed_before[1], f};
+  }
+  FitQuality q;
+  q.reprojection_px = reprojection.Median();
+  q.limb_jitter_mm = jitters ? 1000 * jitter_m / static_cast<double>(jitters) : 0.0;
+  return q;
+}
+
 // The keypoint file. One performer: each frame's fields at its top level. Several: each frame
 // lists the subjects tracked in it, {"subject", "triangulated_m", "fitted_m", ...} each.
 // Returns, per take, the number of frames with its fitted keypoints.
@@ -506,9 +580,18 @@ std::vector<int> WritePoints(const std::string& path, const ProcessArgs& a, cons
   nlohmann::json joints = nlohmann::json::array();
   const Skeleton& skeleton = takes.front().solved.skeleton;
   for (int j = 0; j < skeleton.num_joints(); ++j) joints.push_back(skeleton.name(j));
+  nlohmann::json quality = nlohmann::json::array();
+  for (const ProcessedTake& p : takes) {
+    quality.push_back({{"subject", p.take->subject.empty() ? "actor" : p.take->subject},
+                       {"reprojection_median_px",
+                        {{"fit", p.reprojection_px.fit}, {"filtered", p.reprojection_px.filtered}}},
+                       {"limb_jitter_mm",
+                        {{"fit", p.limb_jitter_mm.fit}, {"filtered", p.limb_jitter_mm.filtered}}}});
+  }
   nlohmann::json doc = {{"fps", a.fps},
                         {"layout", in.layout->name},
                         {"joints", std::move(joints)},
+                        {"quality", std::move(quality)},
                         {"frames", std::move(frames)}};
   std::ofstream file(path);
   if (!file) throw InputError(path, "cannot write");
@@ -535,6 +618,10 @@ void RunProcess(const ProcessArgs& a) {
     p.points = ToYUp(up, *in.layout, take);
     p.solved = SolveTake(a, in, p.points, take.num_frames);  // bone lengths of this performer
     p.filtered = FilterTake(a, take, p.solved);
+    const FitQuality fit = QualityOf(in, p, p.solved.channels, p.solved.ok);
+    const FitQuality filtered = QualityOf(in, p, p.filtered.channels, p.filtered.ok);
+    p.reprojection_px = {fit.reprojection_px, filtered.reprojection_px};
+    p.limb_jitter_mm = {fit.limb_jitter_mm, filtered.limb_jitter_mm};
     // The BVH (Y up, the skeleton's units).
     Motion motion;
     motion.frame_time_s = 1.0 / a.fps;
@@ -595,6 +682,15 @@ void RunProcess(const ProcessArgs& a) {
         scale_max, 1000 * p.solved.scales.rms_error_m, p.solved.scales.frames_used,
         p.solved.failures, p.solved.partial, p.solved.backward, p.filtered.kind.c_str(),
         lookahead.c_str(), streams.c_str(), gate.c_str(), fitted_frames[t]);
+    auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
+    std::printf(
+        "process: %sagainst the detections (no ground truth needed): reprojection median %.2f px "
+        "filtered, %.2f px the IK's fit (%.3fx); jitter of the 12 limb keypoints %.2f mm/frame^2 "
+        "filtered, %.2f the fit (%.3fx)\n",
+        take.subject.empty() ? "" : (take.subject + " ").c_str(), p.reprojection_px.filtered,
+        p.reprojection_px.fit, ratio(p.reprojection_px.filtered, p.reprojection_px.fit),
+        p.limb_jitter_mm.filtered, p.limb_jitter_mm.fit,
+        ratio(p.limb_jitter_mm.filtered, p.limb_jitter_mm.fit));
   }
   std::string files;
   for (size_t i = 0; i < written.size(); ++i) files += (i ? ", " : "") + written[i];
@@ -609,10 +705,14 @@ void AddProcessCommands(CLI::App& app) {
       "process",
       "Process a recorded take offline through the daemon's stages: OpenPose JSON folders (one "
       "<camera>_json folder per calibration camera) -> triangulation -> bone lengths fitted to the "
-      "performer -> IK -> optionally a temporal filter (--filter model: the bundled denoiser). Writes "
+      "performer -> IK -> optionally a temporal filter (--filter model: the bundled denoiser). "
+      "Writes "
       "the skeleton as BVH "
-      "(Y up, the skeleton's units) and, per frame, the triangulated and the fitted keypoints in the "
-      "calibration's world (metres; null where missing)");
+      "(Y up, the skeleton's units) and, per frame, the triangulated and the fitted keypoints in "
+      "the "
+      "calibration's world (metres; null where missing). Scores the result without ground truth, "
+      "for the IK's fit and the filtered output: the fitted keypoints' reprojection against the "
+      "detections (median px) and the 12 limb keypoints' jitter (mm/frame^2)");
   process->add_option("--calib", args->calib, "calibration (Pose2Sim/anipose TOML, OpenCV YAML)")
       ->required();
   process->add_option("--calib-units", args->calib_units, "length unit of the calibration file")

@@ -437,6 +437,57 @@ TEST(MocapProcess, ZeroPhaseButterworthSmoothsTheWholeTake) {
       << run.output;
 }
 
+// What real footage is scored by, without ground truth: the fitted keypoints' reprojection
+// against the detections and the limb keypoints' jitter, of the IK's fit and of the filtered
+// output, in the summary and the keypoint file. With white noise of 3 px the fit's reprojection
+// median is about a 2D Gaussian's median radius (1.18 sigma, sigma grown with depth); a filter
+// moves the keypoints off the detections a little and cuts the jitter; none changes nothing.
+TEST(MocapProcess, TheSummaryScoresTheFitAgainstTheDetections) {
+  const std::string dir = test::TempDir("process_quality");
+  const std::string mocap = MOCAP_EXECUTABLE;
+  test::CommandResult run = test::RunCommand(mocap +
+                                             " synth --frames 60 --seed 4 --detector white "
+                                             "--noise-px 3 --cameras 4 --json-out " +
+                                             dir + "/take");
+  ASSERT_EQ(run.status, 0) << run.output;
+  struct Scores {
+    double reprojection, reprojection_fit, jitter, jitter_fit;
+  };
+  auto process = [&](const std::string& filter) {
+    run = test::RunCommand(mocap + " process --calib " + dir + "/take/calibration/Calib.toml " +
+                           "--openpose " + dir + "/take/pose --out-bvh " + dir + "/" + filter +
+                           ".bvh --out-points " + dir + "/" + filter + ".json --filter " + filter);
+    EXPECT_EQ(run.status, 0) << run.output;
+    std::smatch m;
+    Scores s{};
+    EXPECT_TRUE(std::regex_search(
+        run.output, m,
+        std::regex(
+            R"(reprojection median ([0-9.]+) px filtered, ([0-9.]+) px the IK's fit .* )"
+            R"(jitter of the 12 limb keypoints ([0-9.]+) mm/frame\^2 filtered, ([0-9.]+) the fit)")))
+        << run.output;
+    if (m.size() == 5) s = {std::stod(m[1]), std::stod(m[2]), std::stod(m[3]), std::stod(m[4])};
+    const nlohmann::json q =
+        nlohmann::json::parse(std::ifstream(dir + "/" + filter + ".json"))["quality"];
+    EXPECT_EQ(q.size(), 1u);
+    if (q.size() == 1) {
+      EXPECT_NEAR(q[0]["reprojection_median_px"]["filtered"].get<double>(), s.reprojection, 0.01);
+      EXPECT_NEAR(q[0]["limb_jitter_mm"]["fit"].get<double>(), s.jitter_fit, 0.01);
+    }
+    return s;
+  };
+  const Scores none = process("none");
+  EXPECT_DOUBLE_EQ(none.reprojection, none.reprojection_fit);
+  EXPECT_DOUBLE_EQ(none.jitter, none.jitter_fit);
+  EXPECT_GT(none.reprojection_fit, 1.18 * 3.0 * 0.8);
+  EXPECT_LT(none.reprojection_fit, 1.18 * 3.0 * 1.6);
+  const Scores smooth = process("butterworth_zero_phase");
+  EXPECT_DOUBLE_EQ(smooth.reprojection_fit, none.reprojection_fit);  // the same fit
+  EXPECT_GE(smooth.reprojection, none.reprojection_fit);
+  EXPECT_LT(smooth.reprojection, 1.2 * none.reprojection_fit);
+  EXPECT_LT(smooth.jitter, 0.5 * none.jitter_fit);
+}
+
 // The summed length of a skeleton's bones below the root (the root's offset is its place).
 double BoneLength(const Skeleton& skeleton) {
   double sum = 0;
