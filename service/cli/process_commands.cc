@@ -61,7 +61,7 @@ struct ProcessArgs {
   std::string world_up = "auto", calib_units = "m";
   double fps = 30;
   double twist_prior = 1e-3;
-  int lookahead = 8;
+  int lookahead = -1;  // frames; -1: kOfflineLookaheadS of the take (Lookahead)
   int max_people = 1;  // > 1: association and tracking (capture/people_tracker.h), a BVH each
   // The model's noise gate (FilterConfig::noise_gate_*): low and high end, px.
   std::vector<double> noise_gate_px = {FilterConfig{}.noise_gate_low_px,
@@ -160,6 +160,17 @@ ProcessInputs LoadInputs(const ProcessArgs& a) {
     throw InputError(map_path, "keypoint map is for " + in.map.layout->name + ", the take is " +
                                    in.layout->name + " (--layout)");
   return in;
+}
+
+// Offline the lookahead costs nothing, so by default the filters get as much of it as any was
+// tuned for: 8 frames at 30 fps (the most in models/filters-pipeline.json), the same time at
+// another rate (16 frames at 60 fps, 32 at 120).
+constexpr double kOfflineLookaheadS = 8.0 / 30.0;
+
+// `longest`: the most the filter can hold (a model: its window less one frame).
+int Lookahead(const ProcessArgs& a, int longest) {
+  if (a.lookahead >= 0) return a.lookahead;
+  return std::min(longest, static_cast<int>(std::lround(kOfflineLookaheadS * a.fps)));
 }
 
 // Triangulated keypoints of every frame number from the first to the last (a missing one is
@@ -417,6 +428,7 @@ SolvedTake SolveTake(const ProcessArgs& a, const ProcessInputs& in, const YUpTak
 struct FilteredTake {
   std::string kind;
   double frames_per_sample = 1;  // kind "model": take frames per window sample
+  int lookahead = 0;             // frames
   std::vector<double> channels;  // frame-major
   std::vector<uint8_t> ok;
 };
@@ -425,21 +437,30 @@ FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake
   FilterConfig filter;
   filter.kind = a.filter;
   filter.model = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
-  filter.lookahead = a.lookahead;
+  int longest = std::numeric_limits<int>::max();
   filter.noise_gate_low_px = a.noise_gate_px[0];
   filter.noise_gate_high_px = a.noise_gate_px[1];
   if (filter.kind == "model") {
-    const double model_fps = DenoiserModel::Load(filter.model).info().fps;
-    if (FramesPerSample(a.fps, model_fps) == 0)
+    const ModelInfo info = DenoiserModel::Load(filter.model).info();
+    const double step = FramesPerSample(a.fps, info.fps);
+    if (step == 0)
       throw InputError("--fps", "the model (" + filter.model + ") runs at " +
-                                    FormatNumber(kMinFramesPerSample * model_fps) +
+                                    FormatNumber(kMinFramesPerSample * info.fps) +
                                     " fps and up, not " + FormatNumber(a.fps) +
                                     " fps: use --filter");
+    longest = static_cast<int>(std::floor(info.window * step + 1e-9)) - 1;
+    if (a.lookahead > longest)
+      throw InputError("--lookahead",
+                       std::to_string(a.lookahead) + " frames: the model's window (" +
+                           std::to_string(info.window) + " samples of " + FormatNumber(step, 3) +
+                           " frames) holds at most " + std::to_string(longest));
   }
+  filter.lookahead = Lookahead(a, longest);
   WholeTake whole =
       FilterWholeTake(filter, solved.skeleton, a.fps, solved.channels, solved.ok, take.gate_px);
   FilteredTake out;
   out.kind = filter.kind;
+  out.lookahead = filter.lookahead;
   out.frames_per_sample = whole.frames_per_sample;
   out.channels = std::move(whole.channels);
   out.ok = std::move(whole.valid);
@@ -668,7 +689,7 @@ void RunProcess(const ProcessArgs& a) {
     const std::string lookahead =
         a.filter == "none" || a.filter == kZeroPhaseFilterName
             ? ""
-            : ", lookahead " + std::to_string(a.lookahead) +
+            : ", lookahead " + std::to_string(p.filtered.lookahead) +
                   (a.filter == "model" ? ", then zero-phase over the take" : "");
     std::printf(
         "process: %s%d frames (%lld..%lld) of %d cameras at %g fps; reprojection error %.2f px "
@@ -724,9 +745,10 @@ void AddProcessCommands(CLI::App& app) {
   process->add_option("--fps", args->fps, "the take's frame rate")->capture_default_str();
   process
       ->add_option("--lookahead", args->lookahead,
-                   "frames of lookahead of the filter (frames of the take: 8 at 30 fps, 32 at "
-                   "120 fps for the same 0.27 s; offline it costs nothing)")
-      ->capture_default_str();
+                   "frames of lookahead of the filter, in frames of the take (default: 0.27 s, "
+                   "the most the filters were tuned for: 8 at 30 fps, 16 at 60, 32 at 120; "
+                   "offline it costs nothing)")
+      ->check(CLI::NonNegativeNumber);
   process
       ->add_option("--filter", args->filter,
                    "temporal filter after the fit: butterworth (the default: runs at any frame "

@@ -303,17 +303,20 @@ TEST(MocapProcess, ModelFilterReadsATakeWithWindowsOfTheModelsTime) {
   info.fps = 60.0;
   DenoiserModel::Create(info, 1).Save(dir + "/m60.pt");
 
-  auto process = [&](const std::string& model, const std::string& fps) {
+  auto process = [&](const std::string& model, const std::string& fps,
+                     const std::string& more = "") {
     return test::RunCommand(mocap + " process --calib " + dir +
                             "/take/calibration/Calib.toml --openpose " + dir +
                             "/take/pose --out-bvh " + dir + "/out.bvh --out-points " + dir +
-                            "/out.json --filter model --model " + model + " --fps " + fps);
+                            "/out.json --filter model --model " + model + " --fps " + fps + more);
   };
+  // The lookahead is 0.27 s of the take unless given (16 frames at 60 fps), at most what the
+  // model's window holds: 15 frames of a 60 fps model's 16.
   run = process(dir + "/m60.pt", "60");
   ASSERT_EQ(run.status, 0) << run.output;
-  EXPECT_TRUE(std::regex_search(run.output,
-                                std::regex(R"(filter model, lookahead 8, then zero-phase over the )"
-                                           R"(take, noise gate 2.5..5 px \(the take reads [0-9.]+ px\);)")))
+  EXPECT_TRUE(std::regex_search(
+      run.output, std::regex(R"(filter model, lookahead 15, then zero-phase over the )"
+                             R"(take, noise gate 2.5..5 px \(the take reads [0-9.]+ px\);)")))
       << run.output;
   EXPECT_EQ(run.output.find("samples"), std::string::npos) << run.output;
   EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
@@ -322,18 +325,30 @@ TEST(MocapProcess, ModelFilterReadsATakeWithWindowsOfTheModelsTime) {
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("(its window samples 2 frames each)"), std::string::npos)
       << run.output;
+  EXPECT_NE(run.output.find("lookahead 16,"), std::string::npos) << run.output;
   EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
 
   run = process(dir + "/m60.pt", "90");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("(its window samples 1.5 frames each)"), std::string::npos)
       << run.output;
+  EXPECT_NE(run.output.find("lookahead 23,"), std::string::npos) << run.output;  // 24 of 1.5
   EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);
 
   run = process(dir + "/m60.pt", "20");
   EXPECT_EQ(run.status, 1) << run.output;
   EXPECT_NE(run.output.find("--fps"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("runs at 30 fps and up, not 20 fps"), std::string::npos)
+      << run.output;
+  // A lookahead given is taken as it is, up to what the window holds.
+  run = process(dir + "/m60.pt", "60", " --lookahead 5");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("filter model, lookahead 5,"), std::string::npos) << run.output;
+  run = process(dir + "/m60.pt", "60", " --lookahead 16");
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find("--lookahead: 16 frames: the model's window (16 samples of 1 frames) "
+                            "holds at most 15"),
+            std::string::npos)
       << run.output;
 }
 
