@@ -99,10 +99,10 @@ struct PeopleTrackerStats {
   uint64_t subjects_confirmed = 0;   // subjects that appeared (new or re-acquired)
   uint64_t subjects_reacquired = 0;  // of those, a lost subject back under its id
   uint64_t subjects_lost = 0;
-  uint64_t over_max_subjects = 0;    // frames x tentative tracks held back by max_subjects
-  uint64_t duplicates_dropped = 0;   // candidates that were a live track's own detections
-  uint64_t explained_away = 0;       // people (new or tracked) made only of others' detections
-  uint64_t not_chosen = 0;           // new people left out: others explain their detections better
+  uint64_t over_max_subjects = 0;   // frames x tentative tracks held back by max_subjects
+  uint64_t duplicates_dropped = 0;  // candidates that were a live track's own detections
+  uint64_t explained_away = 0;      // people (new or tracked) made only of others' detections
+  uint64_t not_chosen = 0;          // new people left out: others explain their detections better
 };
 
 // One subject in the frame just processed.
@@ -134,11 +134,11 @@ class PeopleTracker {
   static constexpr int kNoHip = 1 << 20;  // Track::hip_age of a hip never triangulated
   static constexpr int kHeldHipFrames = 1;
   struct Track {
-    int id = 0;             // 0 while tentative
-    int reacquire_id = 0;   // tentative: the lost subject it would be
-    int hits = 0;           // frames seen
-    int missed = 0;         // frames in a row not seen
-    KeypointFrame3D last;   // last triangulation
+    int id = 0;                                          // 0 while tentative
+    int reacquire_id = 0;                                // tentative: the lost subject it would be
+    int hits = 0;                                        // frames seen
+    int missed = 0;                                      // frames in a row not seen
+    KeypointFrame3D last;                                // last triangulation
     Eigen::Vector3d centre = Eigen::Vector3d::Zero();    // hip centre (or centroid) when last seen
     Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // m per frame, smoothed
     // The left and right hip as last triangulated, and the frames seen since (HoldHips).
@@ -205,7 +205,7 @@ class PeopleTracker {
   void DropStrayKeypoints(const KeypointFrame3D* predicted, double jump_m, KeypointFrame3D* pose);
   bool Centre(const KeypointFrame3D& pose, Eigen::Vector3d* centre) const;
   Eigen::Vector3d Centre(const KeypointFrame3D& pose) const;  // infinite when it has none
-  Eigen::Vector3d Predicted(const Track& track) const;          // its centre this frame
+  Eigen::Vector3d Predicted(const Track& track) const;        // its centre this frame
   void FillOutput();
 
   Triangulator* triangulator_;
