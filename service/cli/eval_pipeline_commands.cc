@@ -37,6 +37,8 @@ struct EvalPipelineArgs {
                                       "savgol", "gaussian", "model"};
   int max_files = 0, threads = 1;
   bool per_joint = false;
+  std::vector<double> noise_gate_px = {FilterConfig{}.noise_gate_low_px,
+                                       FilterConfig{}.noise_gate_high_px};
   SplitArgs split_by;
   PipelineEvalConfig config;
   PeopleEvalConfig people;  // --subjects > 1
@@ -200,6 +202,15 @@ int RunEvalPipeline(EvalPipelineArgs a) {
   config.lookaheads = a.lookaheads;
   config.threads = a.threads;
   config.model_path = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
+  config.noise_gate_low_px = a.noise_gate_px[0];
+  config.noise_gate_high_px = a.noise_gate_px[1];
+  {
+    FilterConfig gate;
+    gate.noise_gate_low_px = config.noise_gate_low_px;
+    gate.noise_gate_high_px = config.noise_gate_high_px;
+    if (!gate.NoiseGateValid())
+      throw InputError("--noise-gate", "LOW,HIGH must be 0 <= LOW < HIGH, or 0,0 (no gate)");
+  }
   config.keypoint_map_path =
       a.keypoint_map.empty() ? BundledDataDir() + "/" + kDefaultSynthKeypointMap : a.keypoint_map;
   config.rest_pose_path = a.rest_pose == "own"  ? ""
@@ -254,6 +265,10 @@ int RunEvalPipeline(EvalPipelineArgs a) {
     if (config.smoothing_ms > 0)
       std::printf(", streaming output smoothed by a Butterworth with %g ms of lookahead",
                   config.smoothing_ms);
+    if (config.noise_gate_high_px > 0)
+      std::printf(", noise gate %g..%g px", config.noise_gate_low_px, config.noise_gate_high_px);
+    else
+      std::printf(", no noise gate");
     std::printf("\n");
   }
   std::fflush(stdout);
@@ -367,6 +382,14 @@ void AddEvalPipelineCommands(CLI::App& app) {
                    "MS of lookahead, taken from the lookahead (filter.smoothing_ms; default 0: "
                    "none)")
       ->check(CLI::Range(0.0, 1000.0));
+  eval->add_option("--noise-gate", a->noise_gate_px,
+                   "method model: LOW,HIGH px of the mean reprojection error over the last second "
+                   "(filter.noise_gate_low_px, _high_px): at or below LOW a frame keeps the IK "
+                   "output, at or above HIGH it takes the model's, between them a share; 0,0: no "
+                   "gate")
+      ->expected(2)
+      ->delimiter(',')
+      ->capture_default_str();
   eval->add_option("--keypoint-map", a->keypoint_map,
                    "keypoint map for the files' skeleton (default: the bundled HALPE_26 map)");
   eval->add_option("--rest-pose", a->rest_pose,

@@ -533,6 +533,8 @@ ProcessorSetup MakeSetup(const Run& run, const FileSetup& f, const PipelineEvalC
   setup.filter.model = config.model_path;
   setup.filter.lookahead = run.lookahead;
   setup.filter.smoothing_ms = config.smoothing_ms;
+  setup.filter.noise_gate_low_px = config.noise_gate_low_px;
+  setup.filter.noise_gate_high_px = config.noise_gate_high_px;
   if (cameras) {
     setup.rig = cameras;
     setup.keypoint_map = &f.map;
@@ -657,6 +659,8 @@ std::vector<PosePoints> WholeTakeEstimate(const Run& run, const FileSetup& f,
   filter.kind = run.method == kModelOfflineMethod ? "model" : run.method;
   filter.model = config.model_path;
   filter.lookahead = std::max(0, run.lookahead);
+  filter.noise_gate_low_px = config.noise_gate_low_px;
+  filter.noise_gate_high_px = config.noise_gate_high_px;
   const WholeTake whole = FilterWholeTake(filter, *f.skeleton, 1.0 / ik_motion.frame_time_s,
                                           ik_motion.values, tracked, noise_px);
   std::vector<PosePoints> estimate(ik.size());
@@ -828,6 +832,7 @@ std::string PipelineEvalReport::ToJson() const {
              {{"keypoint_map", config.keypoint_map_path},
               {"model", config.model_path},
               {"model_smoothing_ms", config.smoothing_ms},
+              {"model_noise_gate_px", {config.noise_gate_low_px, config.noise_gate_high_px}},
               {"skeleton", config.skeleton_path.empty() ? "each clip's own" : config.skeleton_path},
               {"rest_pose",
                config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path},

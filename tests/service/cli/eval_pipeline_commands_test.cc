@@ -129,10 +129,12 @@ TEST(MocapEvalPipeline, RefusesOutOfRangeNoiseParametersByName) {
   const std::string dir = ClipsDir("eval_pipeline_refuse");
   const std::string base =
       std::string(MOCAP_EXECUTABLE) + " eval-pipeline --data " + dir + "/clips --split all ";
-  for (const auto& [flags, name] :
-       {std::pair{"--noise-scale 0", "--noise-scale"}, {"--noise-scale 1,-2", "--noise-scale"},
-        {"--detector pink", "--detector"}, {"--fps -30", "--fps"},
-        {"--dropout 1.5", "dropout_prob"}}) {
+  for (const auto& [flags, name] : {std::pair{"--noise-scale 0", "--noise-scale"},
+                                    {"--noise-scale 1,-2", "--noise-scale"},
+                                    {"--detector pink", "--detector"},
+                                    {"--fps -30", "--fps"},
+                                    {"--dropout 1.5", "dropout_prob"},
+                                    {"--noise-gate 5,2.5", "--noise-gate"}}) {
     const test::CommandResult run = test::RunCommand(base + flags);
     EXPECT_EQ(run.status, 1) << flags;
     EXPECT_NE(run.output.find(name), std::string::npos) << flags << ": " << run.output;

@@ -204,6 +204,27 @@ TEST(EvaluatePipeline, TheModelsSmoothingReachesItsFilterStage) {
   EXPECT_EQ(nlohmann::json::parse(plain.ToJson())["pipeline"]["model_smoothing_ms"], 0.0);
 }
 
+// The gate's ends reach the model's filter stage, streaming and offline: on a clean capture
+// (scale 0.25) the default gate hands back the IK output, and without a gate the network
+// moves it.
+TEST(EvaluatePipeline, TheNoiseGateReachesTheModelStreamingAndOffline) {
+  PipelineEvalConfig c = BaseConfig();
+  c.noise.detector = SynthDetector::kRealistic;
+  c.noise.noise_scale = 0.25;
+  c.methods = {"none", "model", "model_offline"};
+  c.lookaheads = {4};
+  const PipelineEvalReport gated = EvaluatePipeline(Clips(), c);
+  const double ik = Row(gated, "none", 0).mpjpe_mm;
+  EXPECT_NEAR(Row(gated, "model", 4).mpjpe_mm, ik, 1e-9);
+  EXPECT_NEAR(Row(gated, "model_offline", 4).mpjpe_mm, ik, 1e-9);
+  c.noise_gate_low_px = c.noise_gate_high_px = 0;
+  const PipelineEvalReport open = EvaluatePipeline(Clips(), c);
+  EXPECT_GT(std::abs(Row(open, "model", 4).mpjpe_mm - ik), 0.01);
+  EXPECT_GT(std::abs(Row(open, "model_offline", 4).mpjpe_mm - ik), 0.01);
+  const nlohmann::json j = nlohmann::json::parse(open.ToJson())["pipeline"];
+  EXPECT_EQ(j["model_noise_gate_px"], nlohmann::json::array({0.0, 0.0}));
+}
+
 TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {
   PipelineEvalConfig c = BaseConfig();
   c.methods = {"none", "one_euro", "model"};
