@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace mocap::cli {
 
@@ -15,6 +16,11 @@ struct CliExit {
 
 // "take.bvh" -> "take_subject_1.bvh" (one file per subject), or the path itself (no subject).
 std::string SubjectPath(const std::string& path, const std::string& subject);
+
+// The model's noise gate as --noise-gate LOW,HIGH gives it (mocap process, eval-pipeline):
+// throws InputError naming the flag unless 0 <= LOW < HIGH or both are 0
+// (FilterConfig::NoiseGateValid).
+void CheckNoiseGateFlag(const std::vector<double>& px);
 
 void AddBvhCommands(CLI::App& app);
 void AddClientCommands(CLI::App& app);

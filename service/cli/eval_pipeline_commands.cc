@@ -202,15 +202,9 @@ int RunEvalPipeline(EvalPipelineArgs a) {
   config.lookaheads = a.lookaheads;
   config.threads = a.threads;
   config.model_path = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
+  CheckNoiseGateFlag(a.noise_gate_px);
   config.noise_gate_low_px = a.noise_gate_px[0];
   config.noise_gate_high_px = a.noise_gate_px[1];
-  {
-    FilterConfig gate;
-    gate.noise_gate_low_px = config.noise_gate_low_px;
-    gate.noise_gate_high_px = config.noise_gate_high_px;
-    if (!gate.NoiseGateValid())
-      throw InputError("--noise-gate", "LOW,HIGH must be 0 <= LOW < HIGH, or 0,0 (no gate)");
-  }
   config.keypoint_map_path =
       a.keypoint_map.empty() ? BundledDataDir() + "/" + kDefaultSynthKeypointMap : a.keypoint_map;
   config.rest_pose_path = a.rest_pose == "own"  ? ""

@@ -49,6 +49,14 @@ std::string SubjectPath(const std::string& path, const std::string& subject) {
   return path.substr(0, dot) + "_" + subject + path.substr(dot);
 }
 
+void CheckNoiseGateFlag(const std::vector<double>& px) {
+  FilterConfig gate;
+  gate.noise_gate_low_px = px.at(0);
+  gate.noise_gate_high_px = px.at(1);
+  if (!gate.NoiseGateValid())
+    throw InputError("--noise-gate", "LOW,HIGH must be 0 <= LOW < HIGH, or 0,0 (no gate)");
+}
+
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -467,15 +475,19 @@ FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake
   return out;
 }
 
+// How a take without ground truth is scored (QualityOf, below).
+struct FitQuality {
+  double reprojection_px = 0;
+  double limb_jitter_mm = 0;
+};
+
 // One subject's take, processed: everything a BVH and the keypoint file are written from.
 struct ProcessedTake {
   const Take* take = nullptr;
   YUpTake points;
   SolvedTake solved;
   FilteredTake filtered;
-  struct {
-    double fit = 0, filtered = 0;
-  } reprojection_px, limb_jitter_mm;  // FitQuality of the IK's fit and of the filter's output
+  FitQuality fit_quality, filtered_quality;  // QualityOf the IK's fit and of the filter's output
 };
 
 // Per frame of `p`: the triangulated and the fitted keypoints in the calibration's world, the
@@ -518,11 +530,6 @@ std::vector<nlohmann::json> FramePoints(const ProcessInputs& in, const Processed
 // triangulation took, and the jitter, the mean |second difference| of the 12 limb keypoints
 // (shoulders, elbows, wrists, hips, knees, ankles; mm per frame squared) over the frames whose
 // two predecessors have a pose too. Of the take's channels at the frames `ok` marks.
-struct FitQuality {
-  double reprojection_px = 0;
-  double limb_jitter_mm = 0;
-};
-
 FitQuality QualityOf(const ProcessInputs& in, const ProcessedTake& p,
                      const std::vector<double>& channels, const std::vector<uint8_t>& ok) {
   const Take& take = *p.take;
@@ -605,9 +612,11 @@ std::vector<int> WritePoints(const std::string& path, const ProcessArgs& a, cons
   for (const ProcessedTake& p : takes) {
     quality.push_back({{"subject", p.take->subject.empty() ? "actor" : p.take->subject},
                        {"reprojection_median_px",
-                        {{"fit", p.reprojection_px.fit}, {"filtered", p.reprojection_px.filtered}}},
+                        {{"fit", p.fit_quality.reprojection_px},
+                         {"filtered", p.filtered_quality.reprojection_px}}},
                        {"limb_jitter_mm",
-                        {{"fit", p.limb_jitter_mm.fit}, {"filtered", p.limb_jitter_mm.filtered}}}});
+                        {{"fit", p.fit_quality.limb_jitter_mm},
+                         {"filtered", p.filtered_quality.limb_jitter_mm}}}});
   }
   nlohmann::json doc = {{"fps", a.fps},
                         {"layout", in.layout->name},
@@ -639,10 +648,8 @@ void RunProcess(const ProcessArgs& a) {
     p.points = ToYUp(up, *in.layout, take);
     p.solved = SolveTake(a, in, p.points, take.num_frames);  // bone lengths of this performer
     p.filtered = FilterTake(a, take, p.solved);
-    const FitQuality fit = QualityOf(in, p, p.solved.channels, p.solved.ok);
-    const FitQuality filtered = QualityOf(in, p, p.filtered.channels, p.filtered.ok);
-    p.reprojection_px = {fit.reprojection_px, filtered.reprojection_px};
-    p.limb_jitter_mm = {fit.limb_jitter_mm, filtered.limb_jitter_mm};
+    p.fit_quality = QualityOf(in, p, p.solved.channels, p.solved.ok);
+    p.filtered_quality = QualityOf(in, p, p.filtered.channels, p.filtered.ok);
     // The BVH (Y up, the skeleton's units).
     Motion motion;
     motion.frame_time_s = 1.0 / a.fps;
@@ -708,10 +715,11 @@ void RunProcess(const ProcessArgs& a) {
         "process: %sagainst the detections (no ground truth needed): reprojection median %.2f px "
         "filtered, %.2f px the IK's fit (%.3fx); jitter of the 12 limb keypoints %.2f mm/frame^2 "
         "filtered, %.2f the fit (%.3fx)\n",
-        take.subject.empty() ? "" : (take.subject + " ").c_str(), p.reprojection_px.filtered,
-        p.reprojection_px.fit, ratio(p.reprojection_px.filtered, p.reprojection_px.fit),
-        p.limb_jitter_mm.filtered, p.limb_jitter_mm.fit,
-        ratio(p.limb_jitter_mm.filtered, p.limb_jitter_mm.fit));
+        take.subject.empty() ? "" : (take.subject + " ").c_str(),
+        p.filtered_quality.reprojection_px, p.fit_quality.reprojection_px,
+        ratio(p.filtered_quality.reprojection_px, p.fit_quality.reprojection_px),
+        p.filtered_quality.limb_jitter_mm, p.fit_quality.limb_jitter_mm,
+        ratio(p.filtered_quality.limb_jitter_mm, p.fit_quality.limb_jitter_mm));
   }
   std::string files;
   for (size_t i = 0; i < written.size(); ++i) files += (i ? ", " : "") + written[i];
@@ -794,11 +802,7 @@ void AddProcessCommands(CLI::App& app) {
         !ParseFilterKind(args->filter))
       throw InputError("--filter", "unknown filter '" + args->filter + "'");
     if (args->fps <= 0) throw InputError("--fps", "must be positive");
-    FilterConfig gate;
-    gate.noise_gate_low_px = args->noise_gate_px[0];
-    gate.noise_gate_high_px = args->noise_gate_px[1];
-    if (!gate.NoiseGateValid())
-      throw InputError("--noise-gate", "LOW,HIGH must be 0 <= LOW < HIGH, or 0,0 (no gate)");
+    CheckNoiseGateFlag(args->noise_gate_px);
     RunProcess(*args);
   });
 }
