@@ -265,7 +265,11 @@ void ReadFilter(ConfigNode n, FilterConfig* c) {
   n.GetBool("allow_fps_mismatch", &c->allow_fps_mismatch);
   n.GetBool("anchor_centroid", &c->anchor_centroid);
   n.GetDouble("noise_gate_low_px", &c->noise_gate_low_px, 0, 1000);
-  n.GetDouble("noise_gate_high_px", &c->noise_gate_high_px, 0, 1000);
+  const bool high = n.GetDouble("noise_gate_high_px", &c->noise_gate_high_px, 0, 1000);
+  // One high end given is the high end at every lookahead (as before the two were told apart,
+  // sessions recorded then included).
+  if (!n.GetDouble("noise_gate_causal_high_px", &c->noise_gate_causal_high_px, 0, 1000) && high)
+    c->noise_gate_causal_high_px = c->noise_gate_high_px;
   n.GetDouble("smoothing_ms", &c->smoothing_ms, 0, 1000);
   auto optional_double = [&](const char* key, std::optional<double>* value, double min,
                              double max) {
@@ -505,6 +509,8 @@ std::string ProcessingConfigYaml(const Config& c) {
   out << YAML::Key << "anchor_centroid" << YAML::Value << c.filter.anchor_centroid;
   out << YAML::Key << "noise_gate_low_px" << YAML::Value << c.filter.noise_gate_low_px;
   out << YAML::Key << "noise_gate_high_px" << YAML::Value << c.filter.noise_gate_high_px;
+  out << YAML::Key << "noise_gate_causal_high_px" << YAML::Value
+      << c.filter.noise_gate_causal_high_px;
   out << YAML::Key << "smoothing_ms" << YAML::Value << c.filter.smoothing_ms;
   auto optional = [&](const char* key, const auto& value) {
     if (value) out << YAML::Key << key << YAML::Value << *value;
@@ -533,6 +539,7 @@ void ApplyProcessingConfig(const std::string& yaml, const std::string& source, C
   recorded.filter.anchor_centroid = false;
   // Nor those before the model's noise gate: its output went out whatever the noise.
   recorded.filter.noise_gate_low_px = recorded.filter.noise_gate_high_px = 0;
+  recorded.filter.noise_gate_causal_high_px = 0;
   // Nor those before the IK dropped outliers: a solve above max_rms_error_m failed.
   recorded.ik.outlier_m = 0;
   ReadConfig(LoadYaml(yaml, source), source, "", &recorded);
@@ -652,8 +659,11 @@ void CheckConfig(const Config& c) {
   if (!c.filter.NoiseGateValid()) {
     std::ostringstream low;
     low << c.filter.noise_gate_low_px;
-    fail("filter.noise_gate_high_px", "must be above filter.noise_gate_low_px (" + low.str() +
-                                          " px), or both 0 (no gate)");
+    FilterConfig causal_alone = c.filter;
+    causal_alone.noise_gate_causal_high_px = c.filter.noise_gate_high_px;
+    fail(causal_alone.NoiseGateValid() ? "filter.noise_gate_causal_high_px"
+                                       : "filter.noise_gate_high_px",
+         "must be above filter.noise_gate_low_px (" + low.str() + " px), or both 0 (no gate)");
   }
   if (c.publish.data_endpoint == c.publish.control_endpoint &&
       c.publish.data_endpoint.find('*') == std::string::npos)

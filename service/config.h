@@ -171,19 +171,29 @@ struct FilterConfig {
   // kind model: the network's output is blended with its input by how noisy the subject's
   // capture is (the triangulation's mean reprojection error, averaged over the last second):
   // at or below noise_gate_low_px the input passes unchanged (a clean capture is left alone),
-  // at or above noise_gate_high_px the network's output goes out, in between a linear share.
-  // Pixels as 8 views would leave them (GateNoisePx, pose_filter.h). Both 0: off.
-  double noise_gate_low_px = 2.5, noise_gate_high_px = 5.0;
+  // at or above the high end the network's output goes out, in between a linear share. The high
+  // end is noise_gate_high_px with a lookahead (and offline), noise_gate_causal_high_px at
+  // lookahead 0, where the network extrapolates and is worth less: a share below 1 lets the
+  // input's frame-to-frame noise through, so the gate opens as early as the network earns it
+  // (docs/denoiser.md, *What the gate costs in steadiness*). Pixels as 8 views would leave
+  // them (GateNoisePx, pose_filter.h). A high end of 0 (with a low end of 0): off.
+  double noise_gate_low_px = 2.5, noise_gate_high_px = 3.5, noise_gate_causal_high_px = 5.0;
   // kind model: the network's output through the chain-tuned Butterworth with smoothing_ms of
   // lookahead (SmoothingFilter, pose_filter.h), before the noise gate. Its lookahead is taken
   // from the filter's (at most half of it; the network keeps the rest), so the delay stays the
   // lookahead. It trades a little position error for steadier motion (docs/denoiser.md,
   // *Smoothing the network's output*). 0: none.
   double smoothing_ms = 0;
-  // The gate's ends make sense: 0 <= low < high, or both 0.
+  // The gate's high end at `lookahead` frames.
+  double NoiseGateHighPx(int lookahead) const {
+    return lookahead > 0 ? noise_gate_high_px : noise_gate_causal_high_px;
+  }
+  // The gate's ends make sense: 0 <= low < high, or both 0, for each high end.
   bool NoiseGateValid() const {
-    return noise_gate_low_px >= 0 && (noise_gate_high_px > noise_gate_low_px ||
-                                      (noise_gate_high_px == 0 && noise_gate_low_px == 0));
+    auto valid = [&](double high) {
+      return high > noise_gate_low_px || (high == 0 && noise_gate_low_px == 0);
+    };
+    return noise_gate_low_px >= 0 && valid(noise_gate_high_px) && valid(noise_gate_causal_high_px);
   }
   // Classical filter parameters; unset: the tuned values shipped with the models (per filter
   // and lookahead in time; those in frames scaled from the tuned rate to the stream's: a

@@ -7,6 +7,10 @@
 #include <string>
 #include <vector>
 
+namespace mocap {
+struct FilterConfig;
+}
+
 namespace mocap::cli {
 
 // Ends the program with `status` after the subcommand printed what it had to say.
@@ -17,10 +21,14 @@ struct CliExit {
 // "take.bvh" -> "take_subject_1.bvh" (one file per subject), or the path itself (no subject).
 std::string SubjectPath(const std::string& path, const std::string& subject);
 
-// The model's noise gate as --noise-gate LOW,HIGH gives it (mocap process, eval-pipeline):
-// throws InputError naming the flag unless 0 <= LOW < HIGH or both are 0
-// (FilterConfig::NoiseGateValid).
-void CheckNoiseGateFlag(const std::vector<double>& px);
+// The model's noise gate as --noise-gate LOW,HIGH[,CAUSAL_HIGH] gives it (mocap process,
+// eval-pipeline) into `filter`'s noise_gate_low_px, _high_px and _causal_high_px (HIGH where
+// CAUSAL_HIGH is not given: one high end at every lookahead); throws InputError naming the
+// flag unless 0 <= LOW < HIGH or both are 0, for each high end (FilterConfig::NoiseGateValid).
+void ApplyNoiseGateFlag(const std::vector<double>& px, FilterConfig* filter);
+
+// The flag's default: the config's ends, low, high, causal high.
+std::vector<double> DefaultNoiseGateFlag();
 
 void AddBvhCommands(CLI::App& app);
 void AddClientCommands(CLI::App& app);

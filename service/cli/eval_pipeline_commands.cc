@@ -37,8 +37,7 @@ struct EvalPipelineArgs {
                                       "savgol", "gaussian", "model"};
   int max_files = 0, threads = 1;
   bool per_joint = false;
-  std::vector<double> noise_gate_px = {FilterConfig{}.noise_gate_low_px,
-                                       FilterConfig{}.noise_gate_high_px};
+  std::vector<double> noise_gate_px = DefaultNoiseGateFlag();
   SplitArgs split_by;
   PipelineEvalConfig config;
   PeopleEvalConfig people;  // --subjects > 1
@@ -202,9 +201,11 @@ int RunEvalPipeline(EvalPipelineArgs a) {
   config.lookaheads = a.lookaheads;
   config.threads = a.threads;
   config.model_path = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
-  CheckNoiseGateFlag(a.noise_gate_px);
-  config.noise_gate_low_px = a.noise_gate_px[0];
-  config.noise_gate_high_px = a.noise_gate_px[1];
+  FilterConfig gate;
+  ApplyNoiseGateFlag(a.noise_gate_px, &gate);
+  config.noise_gate_low_px = gate.noise_gate_low_px;
+  config.noise_gate_high_px = gate.noise_gate_high_px;
+  config.noise_gate_causal_high_px = gate.noise_gate_causal_high_px;
   config.keypoint_map_path =
       a.keypoint_map.empty() ? BundledDataDir() + "/" + kDefaultSynthKeypointMap : a.keypoint_map;
   config.rest_pose_path = a.rest_pose == "own"  ? ""
@@ -263,6 +264,13 @@ int RunEvalPipeline(EvalPipelineArgs a) {
       std::printf(", noise gate %g..%g px", config.noise_gate_low_px, config.noise_gate_high_px);
     else
       std::printf(", no noise gate");
+    if (config.noise_gate_causal_high_px != config.noise_gate_high_px) {
+      if (config.noise_gate_causal_high_px > 0)
+        std::printf(" (%g..%g px at L = 0)", config.noise_gate_low_px,
+                    config.noise_gate_causal_high_px);
+      else
+        std::printf(" (none at L = 0)");
+    }
     std::printf("\n");
   }
   std::fflush(stdout);
@@ -377,11 +385,13 @@ void AddEvalPipelineCommands(CLI::App& app) {
                    "none)")
       ->check(CLI::Range(0.0, 1000.0));
   eval->add_option("--noise-gate", a->noise_gate_px,
-                   "method model: LOW,HIGH px of the mean reprojection error over the last second "
-                   "(filter.noise_gate_low_px, _high_px): at or below LOW a frame keeps the IK "
-                   "output, at or above HIGH it takes the model's, between them a share; 0,0: no "
-                   "gate")
-      ->expected(2)
+                   "method model: LOW,HIGH[,CAUSAL_HIGH] px of the mean reprojection error over "
+                   "the last second (filter.noise_gate_low_px, _high_px, _causal_high_px): at or "
+                   "below LOW a frame keeps the IK output, at or above HIGH (CAUSAL_HIGH at "
+                   "L = 0; HIGH where not given) it takes the model's, between them a share; "
+                   "0,0: no gate")
+      ->expected(2, 3)
+      ->type_name("LOW,HIGH[,CAUSAL_HIGH]")
       ->delimiter(',')
       ->capture_default_str();
   eval->add_option("--keypoint-map", a->keypoint_map,

@@ -49,12 +49,23 @@ std::string SubjectPath(const std::string& path, const std::string& subject) {
   return path.substr(0, dot) + "_" + subject + path.substr(dot);
 }
 
-void CheckNoiseGateFlag(const std::vector<double>& px) {
-  FilterConfig gate;
-  gate.noise_gate_low_px = px.at(0);
-  gate.noise_gate_high_px = px.at(1);
+void ApplyNoiseGateFlag(const std::vector<double>& px, FilterConfig* filter) {
+  if (px.size() < 2 || px.size() > 3)
+    throw InputError("--noise-gate", "takes LOW,HIGH or LOW,HIGH,CAUSAL_HIGH");
+  FilterConfig gate = *filter;
+  gate.noise_gate_low_px = px[0];
+  gate.noise_gate_high_px = px[1];
+  gate.noise_gate_causal_high_px = px.size() == 3 ? px[2] : px[1];
   if (!gate.NoiseGateValid())
-    throw InputError("--noise-gate", "LOW,HIGH must be 0 <= LOW < HIGH, or 0,0 (no gate)");
+    throw InputError("--noise-gate",
+                     "must be 0 <= LOW < HIGH and LOW < CAUSAL_HIGH (with LOW 0, a high end "
+                     "of 0: no gate there)");
+  *filter = gate;
+}
+
+std::vector<double> DefaultNoiseGateFlag() {
+  const FilterConfig c;
+  return {c.noise_gate_low_px, c.noise_gate_high_px, c.noise_gate_causal_high_px};
 }
 
 namespace {
@@ -71,7 +82,8 @@ struct ProcessArgs {
   double twist_prior = 1e-3;
   int lookahead = -1;  // frames; -1: kOfflineLookaheadS of the take (Lookahead)
   int max_people = 1;  // > 1: association and tracking (capture/people_tracker.h), a BVH each
-  // The model's noise gate (FilterConfig::noise_gate_*): low and high end, px.
+  // The model's noise gate (FilterConfig::noise_gate_*): low and high end, px (offline the
+  // high end with a lookahead).
   std::vector<double> noise_gate_px = {FilterConfig{}.noise_gate_low_px,
                                        FilterConfig{}.noise_gate_high_px};
   std::string out_bvh, out_points;
@@ -446,8 +458,7 @@ FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake
   filter.kind = a.filter;
   filter.model = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
   int longest = std::numeric_limits<int>::max();
-  filter.noise_gate_low_px = a.noise_gate_px[0];
-  filter.noise_gate_high_px = a.noise_gate_px[1];
+  ApplyNoiseGateFlag(a.noise_gate_px, &filter);
   if (filter.kind == "model") {
     const ModelInfo info = DenoiserModel::Load(filter.model).info();
     const double step = FramesPerSample(a.fps, info.fps);
@@ -710,7 +721,7 @@ void RunProcess(const ProcessArgs& a) {
         scale_max, 1000 * p.solved.scales.rms_error_m, p.solved.scales.frames_used,
         p.solved.failures, p.solved.partial, p.solved.backward, p.filtered.kind.c_str(),
         lookahead.c_str(), streams.c_str(), gate.c_str(), fitted_frames[t]);
-    auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
+    auto ratio = [](double x, double y) { return y > 0 ? x / y : 0.0; };
     std::printf(
         "process: %sagainst the detections (no ground truth needed): reprojection median %.2f px "
         "filtered, %.2f px the IK's fit (%.3fx); jitter of the 12 limb keypoints %.2f mm/frame^2 "
@@ -772,7 +783,8 @@ void AddProcessCommands(CLI::App& app) {
       ->add_option("--noise-gate", args->noise_gate_px,
                    "--filter model: LOW,HIGH px of mean reprojection error (over the last second): "
                    "at or below LOW a frame keeps the fit (a clean capture is left alone), at or "
-                   "above HIGH it takes the model's output, between them a share; 0,0: no gate")
+                   "above HIGH it takes the model's output, between them a share (the take is "
+                   "the lookahead: filter.noise_gate_high_px); 0,0: no gate")
       ->expected(2)
       ->delimiter(',')
       ->capture_default_str();
@@ -802,7 +814,8 @@ void AddProcessCommands(CLI::App& app) {
         !ParseFilterKind(args->filter))
       throw InputError("--filter", "unknown filter '" + args->filter + "'");
     if (args->fps <= 0) throw InputError("--fps", "must be positive");
-    CheckNoiseGateFlag(args->noise_gate_px);
+    FilterConfig gate;
+    ApplyNoiseGateFlag(args->noise_gate_px, &gate);
     RunProcess(*args);
   });
 }

@@ -535,6 +535,7 @@ ProcessorSetup MakeSetup(const Run& run, const FileSetup& f, const PipelineEvalC
   setup.filter.smoothing_ms = config.smoothing_ms;
   setup.filter.noise_gate_low_px = config.noise_gate_low_px;
   setup.filter.noise_gate_high_px = config.noise_gate_high_px;
+  setup.filter.noise_gate_causal_high_px = config.noise_gate_causal_high_px;
   if (cameras) {
     setup.rig = cameras;
     setup.keypoint_map = &f.map;
@@ -661,6 +662,7 @@ std::vector<PosePoints> WholeTakeEstimate(const Run& run, const FileSetup& f,
   filter.lookahead = std::max(0, run.lookahead);
   filter.noise_gate_low_px = config.noise_gate_low_px;
   filter.noise_gate_high_px = config.noise_gate_high_px;
+  filter.noise_gate_causal_high_px = config.noise_gate_causal_high_px;
   const WholeTake whole = FilterWholeTake(filter, *f.skeleton, 1.0 / ik_motion.frame_time_s,
                                           ik_motion.values, tracked, noise_px);
   std::vector<PosePoints> estimate(ik.size());
@@ -826,13 +828,15 @@ std::string PipelineEvalReport::ToJson() const {
           r.metrics.reprojection_px ? json(*r.metrics.reprojection_px) : json(nullptr)},
          {"angle_err_per_joint_deg", r.metrics.angle_err_per_joint_deg}});
   }
+  const json gate = {config.noise_gate_low_px, config.noise_gate_high_px,
+                     config.noise_gate_causal_high_px};
   json j = {{"data", {{"files", files}, {"frames", frames}}},
             {"noise", NoiseJson(config)},
             {"pipeline",
              {{"keypoint_map", config.keypoint_map_path},
               {"model", config.model_path},
               {"model_smoothing_ms", config.smoothing_ms},
-              {"model_noise_gate_px", {config.noise_gate_low_px, config.noise_gate_high_px}},
+              {"model_noise_gate_px", gate},
               {"skeleton", config.skeleton_path.empty() ? "each clip's own" : config.skeleton_path},
               {"rest_pose",
                config.rest_pose_path.empty() ? "each clip's first frame" : config.rest_pose_path},

@@ -74,9 +74,11 @@ struct PipelineEvalConfig {
   std::vector<int> lookaheads = {0, 4, 8};
   std::string model_path;         // kind model
   double smoothing_ms = 0;        // kind model: FilterConfig::smoothing_ms
-  // kind model (and model_offline): FilterConfig::noise_gate_low_px / high_px.
+  // kind model (and model_offline): FilterConfig::noise_gate_low_px / high_px /
+  // causal_high_px.
   double noise_gate_low_px = FilterConfig{}.noise_gate_low_px;
   double noise_gate_high_px = FilterConfig{}.noise_gate_high_px;
+  double noise_gate_causal_high_px = FilterConfig{}.noise_gate_causal_high_px;
   std::string keypoint_map_path;  // for every file's skeleton
   // The IK's rest pose: the first frame of this BVH file (what mocapd takes from skeleton.bvh);
   // "": the clip's own first frame.

@@ -25,9 +25,10 @@ class NoiseGate {
  public:
   static constexpr double kNoiseGateSeconds = 1.0;
 
-  NoiseGate(const FilterConfig& c, const Skeleton& skeleton, double fps)
+  // `high_px`: FilterConfig::NoiseGateHighPx at the filter's lookahead.
+  NoiseGate(const FilterConfig& c, double high_px, const Skeleton& skeleton, double fps)
       : low_px_(c.noise_gate_low_px),
-        high_px_(c.noise_gate_high_px),
+        high_px_(high_px),
         rate_(std::min(1.0, 1.0 / (fps * kNoiseGateSeconds))),
         channels_(skeleton.num_channels()),
         rotation_(channels_, 0) {
@@ -280,7 +281,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
     return StreamingDenoiser(skeleton, config, model);
   }));
   if (c.kind == "model") {
-    NoiseGate gate(c, skeleton, fps);
+    NoiseGate gate(c, c.NoiseGateHighPx(lookahead), skeleton, fps);
     if (gate.on()) impl_->gate.emplace(std::move(gate));
     if (smooth > 0) {
       impl_->smoother.emplace(SmoothingFilter(smooth, fps), skeleton, smooth, fps);
@@ -360,6 +361,7 @@ WholeTake FilterWholeTake(const FilterConfig& config, const Skeleton& skeleton, 
   FilterConfig streaming = config;
   if (model) {
     streaming.noise_gate_low_px = streaming.noise_gate_high_px = 0;  // the gate is last
+    streaming.noise_gate_causal_high_px = 0;
     streaming.smoothing_ms = 0;                                      // the zero-phase pass smooths
   }
   PoseFilter filter(streaming, skeleton, fps);
@@ -379,7 +381,8 @@ WholeTake FilterWholeTake(const FilterConfig& config, const Skeleton& skeleton, 
   while (filter.Flush(frame.data(), &frame_valid, &index)) emit();
   if (!model) return out;
   ZeroPhaseTake(ShippedZeroPhase(), skeleton, fps, out.valid, &out.channels);
-  NoiseGate gate(config, skeleton, fps);
+  // The whole take is the lookahead: the gate's high end with one.
+  NoiseGate gate(config, config.noise_gate_high_px, skeleton, fps);
   if (!gate.on()) return out;
   for (size_t f = 0; f < frames; ++f) {
     gate.Keep(valid[f] ? channels.data() + f * num_channels : nullptr, /*reset=*/false,

@@ -306,14 +306,27 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   // And the model's noise gate: recorded, off where not recorded (the output went out whatever
   // the noise).
   EXPECT_EQ(DefaultConfig().filter.noise_gate_low_px, 2.5);
-  EXPECT_EQ(DefaultConfig().filter.noise_gate_high_px, 5.0);
+  EXPECT_EQ(DefaultConfig().filter.noise_gate_high_px, 3.5);
+  EXPECT_EQ(DefaultConfig().filter.noise_gate_causal_high_px, 5.0);
   recording.filter.noise_gate_low_px = 1.5;
   Config gated = DefaultConfig();
   ApplyProcessingConfig(ProcessingConfigYaml(recording), "session.mcs", &gated);
   EXPECT_EQ(gated.filter.noise_gate_low_px, 1.5);
-  EXPECT_EQ(gated.filter.noise_gate_high_px, 5.0);
-  std::string ungated_yaml = ProcessingConfigYaml(recording);
-  for (const char* line : {"  noise_gate_low_px: 1.5\n", "  noise_gate_high_px: 5\n"}) {
+  EXPECT_EQ(gated.filter.noise_gate_high_px, 3.5);
+  EXPECT_EQ(gated.filter.noise_gate_causal_high_px, 5.0);
+  // A session recorded before the causal high end was its own had one high end for every
+  // lookahead.
+  std::string one_high_yaml = ProcessingConfigYaml(recording);
+  const std::string causal_line = "  noise_gate_causal_high_px: 5\n";
+  const size_t causal_key = one_high_yaml.find(causal_line);
+  ASSERT_NE(causal_key, std::string::npos) << one_high_yaml;
+  one_high_yaml.erase(causal_key, causal_line.size());
+  Config one_high = DefaultConfig();
+  ApplyProcessingConfig(one_high_yaml, "old.mcs", &one_high);
+  EXPECT_EQ(one_high.filter.noise_gate_high_px, 3.5);
+  EXPECT_EQ(one_high.filter.noise_gate_causal_high_px, 3.5);
+  std::string ungated_yaml = one_high_yaml;
+  for (const char* line : {"  noise_gate_low_px: 1.5\n", "  noise_gate_high_px: 3.5\n"}) {
     const size_t gate_key = ungated_yaml.find(line);
     ASSERT_NE(gate_key, std::string::npos) << line << ungated_yaml;
     ungated_yaml.erase(gate_key, std::string(line).size());
@@ -348,6 +361,13 @@ TEST(Config, TheNoiseGateNeedsItsHighAboveItsLow) {
   const Config off = ParseConfig("filter:\n  noise_gate_low_px: 0\n  noise_gate_high_px: 0\n",
                                  "test.yaml", "");
   EXPECT_EQ(off.filter.noise_gate_high_px, 0.0);
+  EXPECT_EQ(off.filter.noise_gate_causal_high_px, 0.0);  // one high end given: both
+  // The causal high end alone: checked, and named, on its own.
+  const Config causal = ParseConfig("filter:\n  noise_gate_causal_high_px: 6\n", "test.yaml", "");
+  EXPECT_EQ(causal.filter.noise_gate_high_px, 3.5);
+  EXPECT_EQ(causal.filter.noise_gate_causal_high_px, 6.0);
+  const std::string below = ErrorOf("filter:\n  noise_gate_causal_high_px: 2\n");
+  EXPECT_NE(below.find("filter.noise_gate_causal_high_px"), std::string::npos) << below;
 }
 
 TEST(Config, TrackingSeveralPeopleIsReadCheckedAndRecordedForReplay) {

@@ -134,7 +134,8 @@ TEST(MocapEvalPipeline, RefusesOutOfRangeNoiseParametersByName) {
                                     {"--detector pink", "--detector"},
                                     {"--fps -30", "--fps"},
                                     {"--dropout 1.5", "dropout_prob"},
-                                    {"--noise-gate 5,2.5", "--noise-gate"}}) {
+                                    {"--noise-gate 5,2.5", "--noise-gate"},
+                                    {"--noise-gate 2.5,3.5,2", "--noise-gate"}}) {
     const test::CommandResult run = test::RunCommand(base + flags);
     EXPECT_EQ(run.status, 1) << flags;
     EXPECT_NE(run.output.find(name), std::string::npos) << flags << ": " << run.output;

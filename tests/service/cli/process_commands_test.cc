@@ -316,7 +316,7 @@ TEST(MocapProcess, ModelFilterReadsATakeWithWindowsOfTheModelsTime) {
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_TRUE(std::regex_search(
       run.output, std::regex(R"(filter model, lookahead 15, then zero-phase over the )"
-                             R"(take, noise gate 2.5..5 px \(the take reads [0-9.]+ px\);)")))
+                             R"(take, noise gate 2.5..3.5 px \(the take reads [0-9.]+ px\);)")))
       << run.output;
   EXPECT_EQ(run.output.find("samples"), std::string::npos) << run.output;
   EXPECT_EQ(ReadBvh(dir + "/out.bvh").motion.num_frames, 40);

@@ -217,12 +217,12 @@ TEST(EvaluatePipeline, TheNoiseGateReachesTheModelStreamingAndOffline) {
   const double ik = Row(gated, "none", 0).mpjpe_mm;
   EXPECT_NEAR(Row(gated, "model", 4).mpjpe_mm, ik, 1e-9);
   EXPECT_NEAR(Row(gated, "model_offline", 4).mpjpe_mm, ik, 1e-9);
-  c.noise_gate_low_px = c.noise_gate_high_px = 0;
+  c.noise_gate_low_px = c.noise_gate_high_px = c.noise_gate_causal_high_px = 0;
   const PipelineEvalReport open = EvaluatePipeline(Clips(), c);
   EXPECT_GT(std::abs(Row(open, "model", 4).mpjpe_mm - ik), 0.01);
   EXPECT_GT(std::abs(Row(open, "model_offline", 4).mpjpe_mm - ik), 0.01);
   const nlohmann::json j = nlohmann::json::parse(open.ToJson())["pipeline"];
-  EXPECT_EQ(j["model_noise_gate_px"], nlohmann::json::array({0.0, 0.0}));
+  EXPECT_EQ(j["model_noise_gate_px"], nlohmann::json::array({0.0, 0.0, 0.0}));
 }
 
 TEST(EvaluatePipeline, JsonHasTheShapeOfEvalDenoise) {

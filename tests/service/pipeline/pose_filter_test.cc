@@ -270,20 +270,12 @@ std::vector<double> NoisyRotations(const Bvh& bvh) {
   return noisy;
 }
 
-// Every frame of the clip with 3 degrees of noise on its rotations through a model filter
-// (lookahead 4), each pushed with the reprojection error `noise_px`: the output per input index.
-std::vector<std::vector<double>> GatedModel(const Bvh& bvh, const std::vector<double>& noisy,
-                                            double low_px, double high_px, double noise_px,
-                                            double smoothing_ms = 0) {
-  FilterConfig config;
-  config.kind = "model";
-  config.model = std::string(MOCAP_SOURCE_DIR) + "/models/default.pt";
-  config.lookahead = 4;
-  config.noise_gate_low_px = low_px;
-  config.noise_gate_high_px = high_px;
-  config.smoothing_ms = smoothing_ms;
+// Every frame of `noisy` through the filter of `config` at 30 fps, each pushed with the
+// reprojection error `noise_px`: the output per input index.
+std::vector<std::vector<double>> Filtered(const FilterConfig& config, const Bvh& bvh,
+                                          const std::vector<double>& noisy, double noise_px) {
   PoseFilter filter(config, bvh.skeleton, 30);
-  EXPECT_EQ(filter.lookahead(), 4);
+  EXPECT_EQ(filter.lookahead(), config.lookahead);
   const int n = bvh.skeleton.num_channels(), frames = bvh.motion.num_frames;
   std::vector<std::vector<double>> out(frames);
   std::vector<double> frame(n);
@@ -296,6 +288,26 @@ std::vector<std::vector<double>> GatedModel(const Bvh& bvh, const std::vector<do
   }
   while (filter.Flush(frame.data(), &valid, &index)) out[index] = frame;
   return out;
+}
+
+FilterConfig ModelFilter(int lookahead) {
+  FilterConfig config;
+  config.kind = "model";
+  config.model = std::string(MOCAP_SOURCE_DIR) + "/models/default.pt";
+  config.lookahead = lookahead;
+  return config;
+}
+
+// The clip with 3 degrees of noise on its rotations (NoisyRotations) through a model filter at
+// lookahead 4 with the gate's ends `low_px`, `high_px`.
+std::vector<std::vector<double>> GatedModel(const Bvh& bvh, const std::vector<double>& noisy,
+                                            double low_px, double high_px, double noise_px,
+                                            double smoothing_ms = 0) {
+  FilterConfig config = ModelFilter(4);
+  config.noise_gate_low_px = low_px;
+  config.noise_gate_high_px = high_px;
+  config.smoothing_ms = smoothing_ms;
+  return Filtered(config, bvh, noisy, noise_px);
 }
 
 TEST(PoseFilter, TheModelsNoiseGateLeavesACleanCaptureAloneAndANoisyOneToTheNetwork) {
@@ -323,6 +335,36 @@ TEST(PoseFilter, TheModelsNoiseGateLeavesACleanCaptureAloneAndANoisyOneToTheNetw
     }
   }
   EXPECT_GT(moved, 1.0);  // the network does correct this input: the gate has work to do
+}
+
+// The gate's high end is noise_gate_high_px with a lookahead and noise_gate_causal_high_px at
+// lookahead 0: at 3.75 px the default gate (2.5..3.5, 2.5..5 at L = 0) gives the network all
+// of its correction at L = 4, half of it at L = 0.
+TEST(PoseFilter, TheNoiseGatesHighEndAtLookaheadZeroIsTheCausalOne) {
+  const Bvh bvh = Clip();
+  const int n = bvh.skeleton.num_channels(), frames = bvh.motion.num_frames;
+  const std::vector<double> noisy = NoisyRotations(bvh);
+  EXPECT_EQ(FilterConfig{}.NoiseGateHighPx(4), 3.5);
+  EXPECT_EQ(FilterConfig{}.NoiseGateHighPx(0), 5.0);
+  auto ungated = [](FilterConfig c) {
+    c.noise_gate_low_px = c.noise_gate_high_px = c.noise_gate_causal_high_px = 0;
+    return c;
+  };
+  const auto network4 = Filtered(ungated(ModelFilter(4)), bvh, noisy, 3.75);
+  const auto gated4 = Filtered(ModelFilter(4), bvh, noisy, 3.75);
+  const auto network0 = Filtered(ungated(ModelFilter(0)), bvh, noisy, 3.75);
+  const auto gated0 = Filtered(ModelFilter(0), bvh, noisy, 3.75);
+  double moved = 0;
+  for (int f = 0; f < frames; ++f) {
+    for (int i = 0; i < n; ++i) {
+      const double input = noisy[static_cast<size_t>(f) * n + i];
+      moved = std::max(moved, std::abs(network0[f][i] - input));
+      ASSERT_NEAR(gated4[f][i], network4[f][i], 1e-9) << "frame " << f << ", channel " << i;
+      ASSERT_NEAR(gated0[f][i], input + 0.5 * std::remainder(network0[f][i] - input, 360.0), 1e-6)
+          << "frame " << f << ", channel " << i;
+    }
+  }
+  EXPECT_GT(moved, 1.0);
 }
 
 // Mean |second difference| of the rotation channels over the frames.
