@@ -75,8 +75,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 struct ProcessArgs {
   std::string calib, openpose, layout = "HALPE_26", skeleton, map, model;
   // What measures best on the chain's own output with the realistic detector (docs/mocapd.md,
-  // *mocap process*): Butterworth tuned on it, with a lookahead that costs nothing offline.
-  std::string filter = "butterworth";
+  // *mocap process*): the model, smoothed zero-phase over the take before its noise gate.
+  std::string filter = "model";
   std::string world_up = "auto", calib_units = "m";
   double fps = 30;
   double twist_prior = 1e-3;
@@ -770,11 +770,11 @@ void AddProcessCommands(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   process
       ->add_option("--filter", args->filter,
-                   "temporal filter after the fit: butterworth (the default: runs at any frame "
-                   "rate; on the synthetic chain's realistic detector within 1.2 % of the model's "
-                   "MPJPE at lookahead 8, and as smooth or smoother but for the noisiest takes), "
-                   "model (the bundled denoiser, or --model; offline its output is then smoothed "
-                   "zero-phase over the take before the noise gate), "
+                   "temporal filter after the fit: model (the default: the bundled denoiser, or "
+                   "--model, at --lookahead, its output then smoothed zero-phase over the take "
+                   "before the noise gate; on the synthetic chain's realistic detector less error "
+                   "and less jitter than Butterworth at 30 fps and at 60 fps on 4 cameras; takes "
+                   "of 15 fps and up), butterworth (any frame rate; the more accurate at 120 fps), "
                    "butterworth_zero_phase (forward and backward over the whole take), one_euro, "
                    "savgol, gaussian (all tuned on the chain's output), none (the fit alone)")
       ->capture_default_str();

@@ -92,6 +92,10 @@ TEST(MocapProcess, FitsATallerPerformerInAZUpWorldBetterThanFilteredTriangulatio
                          "/out.json");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("world up z"), std::string::npos) << run.output;
+  // The default filter is what measures best on the chain: the model, smoothed over the take.
+  EXPECT_NE(run.output.find("filter model, lookahead 8, then zero-phase over the take"),
+            std::string::npos)
+      << run.output;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(run.output, m, std::regex(R"(bone scales ([0-9.]+)\.\.([0-9.]+))")))
       << run.output;
