@@ -2,27 +2,19 @@
 
 #include <algorithm>
 
+#include "denoise/channel_layout.h"
 #include "ik/input_error.h"
 #include "ik/rotation.h"
 
 namespace mocap {
 
-void ZeroPhaseTake(const FilterParams& butterworth, const Skeleton& skeleton, double fps,
-                   const std::vector<uint8_t>& tracked, std::vector<double>* channels,
-                   int max_gap_frames) {
-  FilterParams params = butterworth;
-  params.kind = FilterKind::kButterworth;
-  params.Check(fps);
-  const int num_channels = skeleton.num_channels();
-  const int frames = static_cast<int>(tracked.size());
-  MOCAP_CHECK(channels->size() == static_cast<size_t>(frames) * num_channels);
-  std::vector<bool> is_angle(num_channels, false);
-  for (int c : skeleton.RotationChannelIndices()) is_angle[c] = true;
-  double* values = channels->data();
-  auto at = [&](int frame, int c) -> double& {
-    return values[static_cast<size_t>(frame) * num_channels + c];
-  };
+namespace {
 
+// Calls segment(begin, end) for each run of frames [begin, end) from a tracked frame to a
+// tracked frame with no gap of more than max_gap_frames lost frames inside.
+template <typename F>
+void ForEachSegment(const std::vector<uint8_t>& tracked, int max_gap_frames, F&& segment) {
+  const int frames = static_cast<int>(tracked.size());
   int f = 0;
   while (f < frames) {
     while (f < frames && !tracked[f]) ++f;  // the segment's first tracked frame
@@ -39,24 +31,105 @@ void ZeroPhaseTake(const FilterParams& butterworth, const Skeleton& skeleton, do
         next = gap_end;
       }
     }
-    const int count = end - begin;
-    for (int c = 0; c < num_channels; ++c) {
-      double* v = &at(begin, c);
-      // Unwrap over the tracked frames only: a lost frame's value is about to be replaced.
-      int previous = begin;
-      for (int t = begin + 1; t < end; ++t) {
-        if (!tracked[t]) continue;
-        if (is_angle[c]) at(t, c) = NearestTurn(at(t, c), at(previous, c));
-        for (int g = previous + 1; g < t; ++g) {  // fill the gap between them linearly
-          const double w = static_cast<double>(g - previous) / (t - previous);
-          at(g, c) = (1 - w) * at(previous, c) + w * at(t, c);
-        }
-        previous = t;
-      }
-      FiltFiltZeroPhase(params.order, params.cutoff_hz, fps, v, count, num_channels);
-    }
+    segment(begin, end);
     f = end;
   }
+}
+
+// Channel c of frames [begin, end) (stride num_channels from `values`): unwrapped over the
+// tracked frames when an angle, and each lost frame filled linearly between the tracked ones
+// around it (a lost frame's value is about to be replaced).
+void FillChannel(const std::vector<uint8_t>& tracked, int begin, int end, bool angle,
+                 int num_channels, int c, double* values) {
+  auto at = [&](int frame) -> double& {
+    return values[static_cast<size_t>(frame) * num_channels + c];
+  };
+  int previous = begin;
+  for (int t = begin + 1; t < end; ++t) {
+    if (!tracked[t]) continue;
+    if (angle) at(t) = NearestTurn(at(t), at(previous));
+    for (int g = previous + 1; g < t; ++g) {
+      const double w = static_cast<double>(g - previous) / (t - previous);
+      at(g) = (1 - w) * at(previous) + w * at(t);
+    }
+    previous = t;
+  }
+}
+
+FilterParams CheckedButterworth(const FilterParams& butterworth, double fps) {
+  FilterParams params = butterworth;
+  params.kind = FilterKind::kButterworth;
+  params.Check(fps);
+  return params;
+}
+
+}  // namespace
+
+void ZeroPhaseTake(const FilterParams& butterworth, const Skeleton& skeleton, double fps,
+                   const std::vector<uint8_t>& tracked, std::vector<double>* channels,
+                   int max_gap_frames) {
+  const FilterParams params = CheckedButterworth(butterworth, fps);
+  const int num_channels = skeleton.num_channels();
+  MOCAP_CHECK(channels->size() == tracked.size() * num_channels);
+  std::vector<bool> is_angle(num_channels, false);
+  for (int c : skeleton.RotationChannelIndices()) is_angle[c] = true;
+  double* values = channels->data();
+  ForEachSegment(tracked, max_gap_frames, [&](int begin, int end) {
+    for (int c = 0; c < num_channels; ++c) {
+      FillChannel(tracked, begin, end, is_angle[c], num_channels, c, values);
+      FiltFiltZeroPhase(params.order, params.cutoff_hz, fps,
+                        values + static_cast<size_t>(begin) * num_channels + c, end - begin,
+                        num_channels);
+    }
+  });
+}
+
+void ZeroPhaseTakeRot6d(const FilterParams& butterworth, const Skeleton& skeleton, double fps,
+                        const std::vector<uint8_t>& tracked, std::vector<double>* channels,
+                        int max_gap_frames) {
+  const FilterParams params = CheckedButterworth(butterworth, fps);
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(skeleton);
+  const int num_channels = skeleton.num_channels(), nj = layout.num_joints(), width = 6 * nj;
+  MOCAP_CHECK(channels->size() == tracked.size() * num_channels);
+  // The take unwrapped and filled, unfiltered: each frame's rotations and the branch its
+  // filtered ones are written on.
+  std::vector<double> filled = *channels;
+  std::vector<bool> is_angle(num_channels, false);
+  for (int c : skeleton.RotationChannelIndices()) is_angle[c] = true;
+  ForEachSegment(tracked, max_gap_frames, [&](int begin, int end) {
+    for (int c = 0; c < num_channels; ++c)
+      FillChannel(tracked, begin, end, is_angle[c], num_channels, c, filled.data());
+  });
+  // The channels the network does not see (positions, a placement root's rotation) as
+  // ZeroPhaseTake filters them; the feature joints' are written again below.
+  ZeroPhaseTake(butterworth, skeleton, fps, tracked, channels, max_gap_frames);
+  std::vector<double> six, angles(layout.num_angles()), out(layout.num_angles());
+  ForEachSegment(tracked, max_gap_frames, [&](int begin, int end) {
+    const int count = end - begin;
+    six.assign(static_cast<size_t>(count) * width, 0.0);
+    for (int t = 0; t < count; ++t) {
+      layout.AnglesFromFrame(filled.data() + static_cast<size_t>(begin + t) * num_channels,
+                             angles.data());
+      for (int j = 0; j < nj; ++j) {
+        const Eigen::Vector3d euler(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2]);
+        const Rot6d r6 = Rot6dFromMatrix(MatrixFromEuler(euler, layout.orders[j]));
+        std::copy(r6.data(), r6.data() + 6, six.data() + static_cast<size_t>(t) * width + 6 * j);
+      }
+    }
+    for (int k = 0; k < width; ++k)
+      FiltFiltZeroPhase(params.order, params.cutoff_hz, fps, six.data() + k, count, width);
+    for (int t = 0; t < count; ++t) {
+      double* frame = channels->data() + static_cast<size_t>(begin + t) * num_channels;
+      layout.AnglesFromFrame(filled.data() + static_cast<size_t>(begin + t) * num_channels,
+                             angles.data());
+      for (int j = 0; j < nj; ++j) {
+        const Rot6d r6 =
+            Eigen::Map<const Rot6d>(six.data() + static_cast<size_t>(t) * width + 6 * j);
+        DecodeRot6dJoint(layout, j, r6, angles.data(), out.data());
+      }
+      layout.AnglesToFrame(out.data(), frame);
+    }
+  });
 }
 
 }  // namespace mocap

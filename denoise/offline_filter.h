@@ -29,4 +29,14 @@ void ZeroPhaseTake(const FilterParams& butterworth, const Skeleton& skeleton, do
                    const std::vector<uint8_t>& tracked, std::vector<double>* channels,
                    int max_gap_frames = 8);
 
+// ZeroPhaseTake with the feature joints' rotations (ChannelLayout) filtered as rotations: each
+// joint's 6D rotation (the first two columns of its matrix, continuous everywhere) filtered
+// component by component, orthonormalised and written back as the Euler angles nearest the
+// frame's own (unwrapped). Euler channels filtered one by one blend two far-apart triples where
+// a joint passes near its gimbal lock, a rotation neither frame has; this does not. The other
+// channels as ZeroPhaseTake filters them.
+void ZeroPhaseTakeRot6d(const FilterParams& butterworth, const Skeleton& skeleton, double fps,
+                        const std::vector<uint8_t>& tracked, std::vector<double>* channels,
+                        int max_gap_frames = 8);
+
 }  // namespace mocap

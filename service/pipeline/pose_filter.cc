@@ -7,6 +7,7 @@
 #include <optional>
 #include <vector>
 
+#include "denoise/channel_layout.h"
 #include "denoise/evaluation.h"
 #include "denoise/model.h"
 #include "denoise/offline_filter.h"
@@ -89,17 +90,29 @@ class NoiseGate {
 };
 
 // The model's smoothing (FilterConfig::smoothing_ms): the network's output frames, in order,
-// through SmoothingFilter at a lookahead of SmoothingFrames (taken from the filter's). A
-// frame's validity travels with it. A gap in the frame numbers (the denoiser reset and dropped what
-// it held) restarts the filter, so nothing is blended across the restart; the frames it held then
-// are dropped with the denoiser's.
+// through SmoothingFilter at a lookahead of SmoothingFrames (taken from the filter's). The
+// feature joints' rotations are filtered as rotations, each joint's 6D rotation component by
+// component, and written back as the Euler angles nearest the frame's own (Euler channels
+// filtered one by one blend two far-apart triples near a gimbal lock: ZeroPhaseTakeRot6d); the
+// other channels as they are. A frame's validity travels with it. A gap in the frame numbers
+// (the denoiser reset and dropped what it held) restarts the filter, so nothing is blended
+// across the restart; the frames it held then are dropped with the denoiser's.
 class Smoother {
  public:
   Smoother(const FilterParams& params, const Skeleton& skeleton, int lookahead, double fps)
-      : lookahead_(lookahead), channels_(skeleton.num_channels()), last_(channels_) {
-    std::vector<bool> angle(channels_, false);
-    for (int i : skeleton.RotationChannelIndices()) angle[i] = true;
-    filter_ = StreamFilter(params, channels_, lookahead, fps, std::move(angle));
+      : lookahead_(lookahead),
+        channels_(skeleton.num_channels()),
+        layout_(ChannelLayout::FromSkeleton(skeleton)),
+        six_(6 * layout_.num_joints()),
+        width_(six_ + static_cast<int>(layout_.root_channels.size())),
+        last_(width_),
+        smoothed_(width_),
+        angles_(layout_.num_angles()),
+        out_angles_(layout_.num_angles()) {
+    std::vector<bool> angle(width_, false);
+    for (size_t r = 0; r < layout_.root_channels.size(); ++r)
+      angle[six_ + r] = layout_.root_channel_is_angle[r];
+    filter_ = StreamFilter(params, width_, lookahead, fps, std::move(angle));
   }
   int lookahead() const { return lookahead_; }
   // Frames pushed and not emitted yet.
@@ -109,14 +122,21 @@ class Smoother {
   // before it is ready in `out` (which may be `in`).
   bool Push(const double* in, bool valid, int64_t frame, double* out, bool* out_valid,
             int64_t* out_index) {
-    if (restart_ || (!held_.empty() && frame != held_.back().first + 1)) {
+    if (restart_ || (!held_.empty() && frame != held_.back().frame + 1)) {
       filter_.Reset();
       held_.clear();
       restart_ = false;
     }
-    std::copy(in, in + channels_, last_.begin());
-    held_.emplace_back(frame, valid);
-    return filter_.Push(last_.data(), out) && Emit(out_valid, out_index);
+    Encode(in, last_.data());
+    Held& h = held_.emplace_back();
+    if (!spare_.empty()) {
+      h.channels.swap(spare_.back());
+      spare_.pop_back();
+    }
+    h.frame = frame;
+    h.valid = valid;
+    h.channels.assign(in, in + channels_);
+    return filter_.Push(last_.data(), smoothed_.data()) && Emit(out, out_valid, out_index);
   }
   // One held frame, the last input held in place of the missing future; false when none is.
   // The next Push starts over.
@@ -124,7 +144,7 @@ class Smoother {
     restart_ = true;
     // A segment shorter than the lookahead takes more than one pad before its first frame.
     while (!held_.empty()) {
-      if (filter_.Push(last_.data(), out)) return Emit(out_valid, out_index);
+      if (filter_.Push(last_.data(), smoothed_.data())) return Emit(out, out_valid, out_index);
     }
     return false;
   }
@@ -134,18 +154,51 @@ class Smoother {
   }
 
  private:
-  // The filter's output is the oldest frame held.
-  bool Emit(bool* out_valid, int64_t* out_index) {
-    *out_index = held_.front().first;
-    *out_valid = held_.front().second;
+  struct Held {
+    int64_t frame = 0;
+    bool valid = false;
+    std::vector<double> channels;  // the network's output, unsmoothed
+  };
+
+  // A frame's channels -> the filter's: 6D per feature joint, then the other channels.
+  void Encode(const double* frame, double* encoded) {
+    layout_.AnglesFromFrame(frame, angles_.data());
+    for (int j = 0; j < layout_.num_joints(); ++j) {
+      const Eigen::Vector3d euler(angles_[3 * j], angles_[3 * j + 1], angles_[3 * j + 2]);
+      const Rot6d r6 = Rot6dFromMatrix(MatrixFromEuler(euler, layout_.orders[j]));
+      std::copy(r6.data(), r6.data() + 6, encoded + 6 * j);
+    }
+    for (size_t r = 0; r < layout_.root_channels.size(); ++r)
+      encoded[six_ + r] = frame[layout_.root_channels[r]];
+  }
+
+  // The filter's output is the oldest frame held: decoded near its own rotations into `out`.
+  bool Emit(double* out, bool* out_valid, int64_t* out_index) {
+    const Held& h = held_.front();
+    std::copy(h.channels.begin(), h.channels.end(), out);
+    layout_.AnglesFromFrame(h.channels.data(), angles_.data());
+    for (int j = 0; j < layout_.num_joints(); ++j) {
+      const Rot6d r6 = Eigen::Map<const Rot6d>(smoothed_.data() + 6 * j);
+      DecodeRot6dJoint(layout_, j, r6, angles_.data(), out_angles_.data());
+    }
+    layout_.AnglesToFrame(out_angles_.data(), out);
+    for (size_t r = 0; r < layout_.root_channels.size(); ++r)
+      out[layout_.root_channels[r]] = smoothed_[six_ + r];
+    *out_index = h.frame;
+    *out_valid = h.valid;
+    spare_.push_back(std::move(held_.front().channels));
     held_.pop_front();
     return true;
   }
 
   int lookahead_, channels_;
+  ChannelLayout layout_;
+  int six_, width_;  // 6D values per frame; the filter's channels per frame
   StreamFilter filter_;
-  std::vector<double> last_;
-  std::deque<std::pair<int64_t, bool>> held_;  // frame number and validity, oldest first
+  std::vector<double> last_, smoothed_;  // the newest input and the filter's output, encoded
+  std::vector<double> angles_, out_angles_;
+  std::deque<Held> held_;                   // oldest first
+  std::vector<std::vector<double>> spare_;  // buffers of frames gone out, for the next ones
   bool restart_ = false;
 };
 
@@ -380,7 +433,7 @@ WholeTake FilterWholeTake(const FilterConfig& config, const Skeleton& skeleton, 
   }
   while (filter.Flush(frame.data(), &frame_valid, &index)) emit();
   if (!model) return out;
-  ZeroPhaseTake(ShippedZeroPhase(), skeleton, fps, out.valid, &out.channels);
+  ZeroPhaseTakeRot6d(ShippedZeroPhase(), skeleton, fps, out.valid, &out.channels);
   // The whole take is the lookahead: the gate's high end with one.
   NoiseGate gate(config, config.noise_gate_high_px, skeleton, fps);
   if (!gate.on()) return out;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <vector>
 
+#include "denoise/channel_layout.h"
 #include "ik/input_error.h"
 #include "ik/rotation.h"
 #include "tests/denoise/test_clips.h"
@@ -93,6 +94,60 @@ TEST(ZeroPhaseTake, FillsShortGapsAndFiltersAcrossLongOnesApart) {
   ZeroPhaseTake(Butterworth(2, 4.0), skeleton, kFps, tracked, &joined, /*max_gap_frames=*/30);
   EXPECT_GT(std::abs(joined[static_cast<size_t>(100) * n + c]), 0.1);
   EXPECT_NEAR(joined[static_cast<size_t>(90) * n + c], 49.5 * 10 / 21, 0.5);  // the line, not 500
+}
+
+// Filtered as rotations, a joint's motion does not depend on how each frame's rotation is
+// spelled in Euler angles: a slow swing written on the other branch (a + 180, 180 - b, c + 180,
+// the same rotation) every third frame, as a decoder choosing the triple nearest a noisy
+// reference near a gimbal lock can write it, comes out as the slow swing. Filtered channel by
+// channel the two spellings are blended into rotations the joint never had.
+TEST(ZeroPhaseTakeRot6d, FiltersRotationsWhateverEulerBranchEachFrameIsWrittenOn) {
+  const Bvh& bvh = test::WalkClip();
+  const Skeleton& skeleton = bvh.skeleton;
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(skeleton);
+  const int n = skeleton.num_channels(), frames = 150, j = 3;
+  const EulerOrder order = layout.orders[j];
+  std::vector<double> take = Still(bvh, frames);
+  std::vector<Eigen::Matrix3d> truth(frames);
+  for (int f = 0; f < frames; ++f) {
+    const double phase = 2 * kPi * 0.5 * f / kFps;
+    Eigen::Vector3d euler(20 * std::sin(phase), 60 + 10 * std::cos(phase), 15);
+    truth[f] = MatrixFromEuler(euler, order);
+    if (f % 3 == 0) euler = Eigen::Vector3d(euler[0] + 180, 180 - euler[1], euler[2] + 180);
+    ASSERT_LT(GeodesicDistanceDeg(MatrixFromEuler(euler, order), truth[f]), 1e-6);
+    for (int k = 0; k < 3; ++k)
+      take[static_cast<size_t>(f) * n + layout.angle_channels[3 * j + k]] = euler[k];
+  }
+  const std::vector<uint8_t> tracked(frames, 1);
+  auto worst = [&](const std::vector<double>& filtered) {
+    double deg = 0;
+    for (int f = 0; f < frames; ++f) {
+      Eigen::Vector3d euler;
+      for (int k = 0; k < 3; ++k)
+        euler[k] = filtered[static_cast<size_t>(f) * n + layout.angle_channels[3 * j + k]];
+      deg = std::max(deg, GeodesicDistanceDeg(MatrixFromEuler(euler, order), truth[f]));
+    }
+    return deg;
+  };
+  std::vector<double> by_channel = take, as_rotation = take;
+  ZeroPhaseTake(Butterworth(2, 4.0), skeleton, kFps, tracked, &by_channel);
+  ZeroPhaseTakeRot6d(Butterworth(2, 4.0), skeleton, kFps, tracked, &as_rotation);
+  EXPECT_GT(worst(by_channel), 30.0);
+  EXPECT_LT(worst(as_rotation), 0.5);  // 0.5 Hz through a 4 Hz low-pass both ways
+  // Each frame is written on the branch of its own input.
+  for (int f = 0; f < frames; ++f) {
+    const size_t c = static_cast<size_t>(f) * n + layout.angle_channels[3 * j + 1];
+    EXPECT_NEAR(as_rotation[c], take[c], 2.0) << "frame " << f;
+  }
+  // Every other channel as ZeroPhaseTake gives it (here: the still pose, unchanged).
+  for (size_t i = 0; i < take.size(); ++i) {
+    const int c = static_cast<int>(i % n);
+    bool joint_channel = false;
+    for (int k = 0; k < 3; ++k) joint_channel |= c == layout.angle_channels[3 * j + k];
+    if (!joint_channel) {
+      ASSERT_NEAR(as_rotation[i], by_channel[i], 1e-6) << "channel " << c;
+    }
+  }
 }
 
 TEST(ZeroPhaseTake, RefusesAnUnusableCutoff) {

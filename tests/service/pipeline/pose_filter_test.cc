@@ -485,7 +485,7 @@ TEST(FilterWholeTake, TheModelsOutputIsSmoothedBothWaysBeforeTheGate) {
   std::vector<double> expected;
   for (const std::vector<double>& frame : streaming)
     expected.insert(expected.end(), frame.begin(), frame.end());
-  ZeroPhaseTake(ShippedZeroPhase(), bvh.skeleton, 30, valid, &expected);
+  ZeroPhaseTakeRot6d(ShippedZeroPhase(), bvh.skeleton, 30, valid, &expected);
   const std::vector<std::vector<double>> ungated = whole(0, 0, 8.0);
   for (int f = 0; f < frames; ++f)
     for (int i = 0; i < n; ++i)
