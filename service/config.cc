@@ -540,6 +540,8 @@ void ApplyProcessingConfig(const std::string& yaml, const std::string& source, C
   // Nor those before the model's noise gate: its output went out whatever the noise.
   recorded.filter.noise_gate_low_px = recorded.filter.noise_gate_high_px = 0;
   recorded.filter.noise_gate_causal_high_px = 0;
+  // Nor those before the model's smoothing: its output went out as the network gave it.
+  recorded.filter.smoothing_ms = 0;
   // Nor those before the IK dropped outliers: a solve above max_rms_error_m failed.
   recorded.ik.outlier_m = 0;
   ReadConfig(LoadYaml(yaml, source), source, "", &recorded);

@@ -179,11 +179,12 @@ struct FilterConfig {
   // them (GateNoisePx, pose_filter.h). A high end of 0 (with a low end of 0): off.
   double noise_gate_low_px = 2.5, noise_gate_high_px = 3.5, noise_gate_causal_high_px = 5.0;
   // kind model: the network's output through the chain-tuned Butterworth with smoothing_ms of
-  // lookahead (SmoothingFilter, pose_filter.h), before the noise gate. Its lookahead is taken
-  // from the filter's (at most half of it; the network keeps the rest), so the delay stays the
-  // lookahead. It trades a little position error for steadier motion (docs/denoiser.md,
-  // *Smoothing the network's output*). 0: none.
-  double smoothing_ms = 0;
+  // lookahead (SmoothingFilter, pose_filter.h; each joint's rotation filtered as a rotation),
+  // before the noise gate. Its lookahead is taken from the filter's (at most half of it; the
+  // network keeps the rest), so the delay stays the lookahead: none at lookahead 0 and 1. It
+  // steadies the motion for at most a little position error (docs/denoiser.md, *Smoothing the
+  // network's output*). 0: none.
+  double smoothing_ms = 67;
   // The gate's high end at `lookahead` frames.
   double NoiseGateHighPx(int lookahead) const {
     return lookahead > 0 ? noise_gate_high_px : noise_gate_causal_high_px;

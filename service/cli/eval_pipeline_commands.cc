@@ -381,9 +381,9 @@ void AddEvalPipelineCommands(CLI::App& app) {
   eval->add_option("--model", a->model, "model file (default: the bundled models/default.pt)");
   eval->add_option("--smoothing-ms", a->config.smoothing_ms,
                    "method model: the network's output through the chain-tuned Butterworth with "
-                   "MS of lookahead, taken from the lookahead (filter.smoothing_ms; default 0: "
-                   "none)")
-      ->check(CLI::Range(0.0, 1000.0));
+                   "MS of lookahead, taken from the lookahead (filter.smoothing_ms; 0: none)")
+      ->check(CLI::Range(0.0, 1000.0))
+      ->capture_default_str();
   eval->add_option("--noise-gate", a->noise_gate_px,
                    "method model: LOW,HIGH[,CAUSAL_HIGH] px of the mean reprojection error over "
                    "the last second (filter.noise_gate_low_px, _high_px, _causal_high_px): at or "

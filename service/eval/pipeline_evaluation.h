@@ -73,7 +73,7 @@ struct PipelineEvalConfig {
                                       "savgol", "gaussian", "model"};
   std::vector<int> lookaheads = {0, 4, 8};
   std::string model_path;         // kind model
-  double smoothing_ms = 0;        // kind model: FilterConfig::smoothing_ms
+  double smoothing_ms = FilterConfig{}.smoothing_ms;  // kind model: FilterConfig::smoothing_ms
   // kind model (and model_offline): FilterConfig::noise_gate_low_px / high_px /
   // causal_high_px.
   double noise_gate_low_px = FilterConfig{}.noise_gate_low_px;

@@ -336,15 +336,23 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   EXPECT_EQ(gated.filter.noise_gate_high_px, 0.0);
 }
 
-// filter.smoothing_ms: off by default, read, recorded with a session and replayed as recorded;
-// a negative one is refused by name.
+// filter.smoothing_ms: 67 ms by default, read, recorded with a session and replayed as
+// recorded (none where a session does not say: it was recorded before the smoothing); a
+// negative one is refused by name.
 TEST(Config, TheModelsSmoothingIsReadRecordedAndChecked) {
-  EXPECT_EQ(DefaultConfig().filter.smoothing_ms, 0.0);
+  EXPECT_EQ(DefaultConfig().filter.smoothing_ms, 67.0);
   Config smoothed = ParseConfig("filter:\n  kind: model\n  smoothing_ms: 50\n", "test.yaml", "");
   EXPECT_EQ(smoothed.filter.smoothing_ms, 50.0);
   Config replayed = DefaultConfig();
   ApplyProcessingConfig(ProcessingConfigYaml(smoothed), "session.mcs", &replayed);
   EXPECT_EQ(replayed.filter.smoothing_ms, 50.0);
+  std::string old_yaml = ProcessingConfigYaml(smoothed);
+  const std::string line = "  smoothing_ms: 50\n";
+  const size_t key = old_yaml.find(line);
+  ASSERT_NE(key, std::string::npos) << old_yaml;
+  old_yaml.erase(key, line.size());
+  ApplyProcessingConfig(old_yaml, "old.mcs", &replayed);
+  EXPECT_EQ(replayed.filter.smoothing_ms, 0.0);
   const std::string e = ErrorOf("filter:\n  smoothing_ms: -5\n");
   EXPECT_NE(e.find("filter.smoothing_ms"), std::string::npos) << e;
 }

@@ -194,6 +194,8 @@ TEST(EvaluatePipeline, TheModelsSmoothingReachesItsFilterStage) {
   c.noise.noise_scale = 2;  // a noisy capture: the noise gate hands it to the network
   c.methods = {"model", "butterworth"};
   c.lookaheads = {4};
+  EXPECT_EQ(c.smoothing_ms, 67.0);  // the config's default
+  c.smoothing_ms = 0;
   const PipelineEvalReport plain = EvaluatePipeline(Clips(), c);
   c.smoothing_ms = 50;
   const PipelineEvalReport smoothed = EvaluatePipeline(Clips(), c);
