@@ -84,9 +84,11 @@ class PoseFilter {
 // is known before any goes out, so the filter may look both ways.
 //  - kind butterworth_zero_phase (kZeroPhaseFilterName): the input through the shipped
 //    zero-phase Butterworth (ShippedZeroPhase, denoise/offline_filter.h), nothing else;
-//  - kind model: the network at the config's lookahead as PoseFilter runs it, its output then
-//    smoothed over the take by the same zero-phase Butterworth, then blended with the input by
-//    the noise gate (the gate last, so that a clean capture still passes as it is);
+//  - kind model: the network at the config's lookahead as PoseFilter runs it (without its
+//    smoothing_ms), its output then smoothed over the take by the same zero-phase Butterworth,
+//    each joint's rotation as a 6D rotation (ZeroPhaseTakeRot6d), then blended with the input
+//    by the noise gate at its high end with a lookahead (the gate last, so that a clean capture
+//    still passes as it is);
 //  - any other kind: PoseFilter frame by frame, flushed at the end.
 // `channels` frame-major (skeleton.num_channels() per frame), `valid` per frame (the IK's),
 // `noise_px` per frame as PoseFilter::Push takes it. Throws as PoseFilter does.
