@@ -180,10 +180,10 @@ struct FilterConfig {
   double noise_gate_low_px = 2.5, noise_gate_high_px = 3.5, noise_gate_causal_high_px = 5.0;
   // kind model: the network's output through the chain-tuned Butterworth with smoothing_ms of
   // lookahead (SmoothingFilter, pose_filter.h; each joint's rotation filtered as a rotation),
-  // before the noise gate. Its lookahead is taken from the filter's (at most half of it; the
-  // network keeps the rest), so the delay stays the lookahead: none at lookahead 0 and 1. It
-  // steadies the motion for at most a little position error (docs/denoiser.md, *Smoothing the
-  // network's output*). 0: none.
+  // before the noise gate. Its lookahead is taken from the filter's where that is at least four
+  // times as long (SmoothingFrames: 67 ms from 267 ms of lookahead, 8 frames at 30 fps), so the
+  // delay stays the lookahead; none at shorter lookaheads. It steadies the motion for a little
+  // position error (docs/denoiser.md, *Smoothing the network's output*). 0: none.
   double smoothing_ms = 67;
   // The gate's high end at `lookahead` frames.
   double NoiseGateHighPx(int lookahead) const {

@@ -274,7 +274,7 @@ FilterParams SmoothingFilter(int frames, double fps) {
 
 int SmoothingFrames(const FilterConfig& c, int lookahead, double fps) {
   const long reach = std::lround(c.smoothing_ms * fps / 1000.0);
-  return static_cast<int>(std::min<long>(reach, lookahead / 2));
+  return reach > 0 && 4 * reach <= lookahead ? static_cast<int>(reach) : 0;
 }
 
 int LookaheadFrames(const FilterConfig& c, double fps) {

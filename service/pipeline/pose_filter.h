@@ -24,8 +24,10 @@ namespace mocap {
 int LookaheadFrames(const FilterConfig& config, double fps);
 
 // kind model: the lookahead of the filter run on the network's output
-// (FilterConfig::smoothing_ms): round(smoothing_ms x fps / 1000) frames, at most half the
-// filter's lookahead (the network keeps the rest); 0: none.
+// (FilterConfig::smoothing_ms): round(smoothing_ms x fps / 1000) frames where the filter's
+// lookahead is at least four times that, so the network keeps three quarters of it or more
+// (the smoother cost the network's lookahead more MPJPE than it gained at 67 of 133 ms on the
+// training styles' faster motion, docs/denoiser.md); else 0: none.
 int SmoothingFrames(const FilterConfig& config, int lookahead, double fps);
 
 // That filter at `frames` of lookahead: the Butterworth tuned on the chain's output at that

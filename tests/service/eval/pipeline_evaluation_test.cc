@@ -193,14 +193,14 @@ TEST(EvaluatePipeline, TheModelsSmoothingReachesItsFilterStage) {
   c.noise.detector = SynthDetector::kRealistic;
   c.noise.noise_scale = 2;  // a noisy capture: the noise gate hands it to the network
   c.methods = {"model", "butterworth"};
-  c.lookaheads = {4};
+  c.lookaheads = {8};  // the smoothing takes a quarter of the lookahead at most
   EXPECT_EQ(c.smoothing_ms, 67.0);  // the config's default
   c.smoothing_ms = 0;
   const PipelineEvalReport plain = EvaluatePipeline(Clips(), c);
   c.smoothing_ms = 50;
   const PipelineEvalReport smoothed = EvaluatePipeline(Clips(), c);
-  EXPECT_LT(Row(smoothed, "model", 4).accel_mm, 0.9 * Row(plain, "model", 4).accel_mm);
-  EXPECT_DOUBLE_EQ(Row(smoothed, "butterworth", 4).mpjpe_mm, Row(plain, "butterworth", 4).mpjpe_mm);
+  EXPECT_LT(Row(smoothed, "model", 8).accel_mm, 0.9 * Row(plain, "model", 8).accel_mm);
+  EXPECT_DOUBLE_EQ(Row(smoothed, "butterworth", 8).mpjpe_mm, Row(plain, "butterworth", 8).mpjpe_mm);
   // The JSON says how the model ran.
   EXPECT_EQ(nlohmann::json::parse(smoothed.ToJson())["pipeline"]["model_smoothing_ms"], 50.0);
   EXPECT_EQ(nlohmann::json::parse(plain.ToJson())["pipeline"]["model_smoothing_ms"], 0.0);

@@ -301,12 +301,10 @@ FilterConfig ModelFilter(int lookahead) {
 // The clip with 3 degrees of noise on its rotations (NoisyRotations) through a model filter at
 // lookahead 4 with the gate's ends `low_px`, `high_px`.
 std::vector<std::vector<double>> GatedModel(const Bvh& bvh, const std::vector<double>& noisy,
-                                            double low_px, double high_px, double noise_px,
-                                            double smoothing_ms = 0) {
+                                            double low_px, double high_px, double noise_px) {
   FilterConfig config = ModelFilter(4);
   config.noise_gate_low_px = low_px;
   config.noise_gate_high_px = high_px;
-  config.smoothing_ms = smoothing_ms;
   return Filtered(config, bvh, noisy, noise_px);
 }
 
@@ -381,10 +379,12 @@ TEST(PoseFilter, TheModelsSmoothingReachIsTakenFromTheLookahead) {
   FilterConfig config;
   config.smoothing_ms = 50;
   EXPECT_EQ(SmoothingFrames(config, 8, 30), 2);  // 1.5 frames, rounded
-  EXPECT_EQ(SmoothingFrames(config, 4, 30), 2);
-  EXPECT_EQ(SmoothingFrames(config, 2, 30), 1);  // at most half the lookahead
-  EXPECT_EQ(SmoothingFrames(config, 1, 30), 0);
+  EXPECT_EQ(SmoothingFrames(config, 12, 30), 2);
+  EXPECT_EQ(SmoothingFrames(config, 7, 30), 0);  // the network keeps 3/4 of it or more
+  EXPECT_EQ(SmoothingFrames(config, 4, 30), 0);
+  EXPECT_EQ(SmoothingFrames(config, 0, 30), 0);
   EXPECT_EQ(SmoothingFrames(config, 32, 120), 6);  // the same time at 120 fps
+  EXPECT_EQ(SmoothingFrames(config, 23, 120), 0);
   config.smoothing_ms = 0;
   EXPECT_EQ(SmoothingFrames(config, 8, 30), 0);
 }
@@ -414,11 +414,11 @@ TEST(PoseFilter, TheModelsSmoothingKeepsTheDelayAndEveryFrameAndSteadiesTheMotio
     FilterConfig config;
     config.kind = "model";
     config.model = std::string(MOCAP_SOURCE_DIR) + "/models/default.pt";
-    config.lookahead = 4;
+    config.lookahead = 8;
     config.noise_gate_low_px = config.noise_gate_high_px = 0;
     config.smoothing_ms = smoothing_ms;
     PoseFilter filter(config, bvh.skeleton, 30);
-    EXPECT_EQ(filter.lookahead(), 4);
+    EXPECT_EQ(filter.lookahead(), 8);
     std::vector<double> frame(n);
     bool valid;
     int64_t index;
@@ -435,8 +435,8 @@ TEST(PoseFilter, TheModelsSmoothingKeepsTheDelayAndEveryFrameAndSteadiesTheMotio
       if (filter.Push(noisy.data() + static_cast<size_t>(f) * n, !lost, reset, frame.data(), &valid,
                       &index))
         keep();
-      if (f >= 44) {
-        EXPECT_EQ(filter.waiting(), 4) << "frame " << f;
+      if (f >= 48) {  // the lookahead filled again after the reset
+        EXPECT_EQ(filter.waiting(), 8) << "frame " << f;
       }
     }
     while (filter.Flush(frame.data(), &valid, &index)) keep();
@@ -451,7 +451,9 @@ TEST(PoseFilter, TheModelsSmoothingKeepsTheDelayAndEveryFrameAndSteadiesTheMotio
   EXPECT_FALSE(smoothed_frames[12].second);
   EXPECT_LT(Jitter(bvh.skeleton, smoothed), 0.8 * Jitter(bvh.skeleton, plain));
   // The gate comes last: a clean capture (1 px) is its input, smoothing or not.
-  const auto clean = GatedModel(bvh, noisy, 2.5, 5.0, 1.0, 50);
+  FilterConfig gated = ModelFilter(8);
+  gated.smoothing_ms = 50;
+  const auto clean = Filtered(gated, bvh, noisy, 1.0);
   for (int f = 0; f < frames; ++f) {
     for (int i = 0; i < n; ++i)
       ASSERT_NEAR(clean[f][i], noisy[static_cast<size_t>(f) * n + i], 1e-9) << f << ", " << i;
