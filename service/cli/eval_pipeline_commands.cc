@@ -258,8 +258,10 @@ int RunEvalPipeline(EvalPipelineArgs a) {
       std::find(a.methods.begin(), a.methods.end(), kModelOfflineMethod) != a.methods.end()) {
     std::printf("model: %s", config.model_path.c_str());
     if (config.smoothing_ms > 0)
-      std::printf(", streaming output smoothed by a Butterworth with %g ms of lookahead",
-                  config.smoothing_ms);
+      std::printf(
+          ", streaming output smoothed by a Butterworth with %g ms of lookahead where "
+          "the lookahead is 4 times that or more",
+          config.smoothing_ms);
     if (config.noise_gate_high_px > 0)
       std::printf(", noise gate %g..%g px", config.noise_gate_low_px, config.noise_gate_high_px);
     else
@@ -381,7 +383,8 @@ void AddEvalPipelineCommands(CLI::App& app) {
   eval->add_option("--model", a->model, "model file (default: the bundled models/default.pt)");
   eval->add_option("--smoothing-ms", a->config.smoothing_ms,
                    "method model: the network's output through the chain-tuned Butterworth with "
-                   "MS of lookahead, taken from the lookahead (filter.smoothing_ms; 0: none)")
+                   "MS of lookahead, taken from the lookahead where that is at least 4 times MS "
+                   "(filter.smoothing_ms; 0: none)")
       ->check(CLI::Range(0.0, 1000.0))
       ->capture_default_str();
   eval->add_option("--noise-gate", a->noise_gate_px,
