@@ -1,6 +1,8 @@
 #include "denoise/channel_layout.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "ik/input_error.h"
 
@@ -134,14 +136,13 @@ void EncodeWindow(Representation r, const ChannelLayout& layout, const double* a
       return;
     }
     case Representation::kRot6d: {
-      const int nj = layout.num_joints();
+      const int width = 6 * layout.num_joints();
+      thread_local std::vector<double> six;
+      six.resize(width);
       for (int t = 0; t < frames; ++t) {
-        for (int f = 0; f < nj; ++f) {
-          const Rot6d r6 =
-              Rot6dFromMatrix(MatrixFromEuler(JointAngles(angles + t * na, f), layout.orders[f]));
-          float* out = features + (static_cast<size_t>(t) * nj + f) * 6;
-          for (int k = 0; k < 6; ++k) out[k] = static_cast<float>(r6[k]);
-        }
+        AnglesToRot6d(layout, angles + static_cast<size_t>(t) * na, six.data());
+        float* out = features + static_cast<size_t>(t) * width;
+        for (int k = 0; k < width; ++k) out[k] = static_cast<float>(six[k]);
       }
       return;
     }
@@ -177,6 +178,19 @@ void DecodeFrame(Representation r, const ChannelLayout& layout, const float* fea
     for (int k = 0; k < 6; ++k) r6[k] = features[6 * f + k];
     DecodeRot6dJoint(layout, f, r6, near_angles, angles);
   }
+}
+
+void AnglesToRot6d(const ChannelLayout& layout, const double* angles, double* six) {
+  for (int f = 0; f < layout.num_joints(); ++f) {
+    const Rot6d r6 = Rot6dFromMatrix(MatrixFromEuler(JointAngles(angles, f), layout.orders[f]));
+    std::copy(r6.data(), r6.data() + 6, six + 6 * f);
+  }
+}
+
+void Rot6dToAngles(const ChannelLayout& layout, const double* six, const double* near_angles,
+                   double* angles) {
+  for (int f = 0; f < layout.num_joints(); ++f)
+    DecodeRot6dJoint(layout, f, Eigen::Map<const Rot6d>(six + 6 * f), near_angles, angles);
 }
 
 void DecodeRot6dJoint(const ChannelLayout& layout, int joint, const Rot6d& r6,

@@ -68,6 +68,12 @@ void EncodeTarget(Representation r, const ChannelLayout& layout, const double* c
 // (e.g. the input frame), so a stream of outputs stays continuous.
 void DecodeFrame(Representation r, const ChannelLayout& layout, const float* features,
                  const double* near_angles, double* angles);
+// One angle vector as each feature joint's 6D rotation, in double: 6 values per joint
+// (6 x num_joints), as kRot6d encodes it; and back, each joint on the Euler branch nearest
+// near_angles' (DecodeRot6dJoint), the 6D values orthonormalised first.
+void AnglesToRot6d(const ChannelLayout& layout, const double* angles, double* six);
+void Rot6dToAngles(const ChannelLayout& layout, const double* six, const double* near_angles,
+                   double* angles);
 // Joint `joint`'s Euler angles (degrees, into angles[3 joint .. 3 joint + 2]) from its 6D
 // rotation (orthonormalised first: the network's output need not be), on the branch nearest
 // near_angles' (the whole frame's, as DecodeFrame takes them).

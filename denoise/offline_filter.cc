@@ -89,7 +89,7 @@ void ZeroPhaseTakeRot6d(const FilterParams& butterworth, const Skeleton& skeleto
                         int max_gap_frames) {
   const FilterParams params = CheckedButterworth(butterworth, fps);
   const ChannelLayout layout = ChannelLayout::FromSkeleton(skeleton);
-  const int num_channels = skeleton.num_channels(), nj = layout.num_joints(), width = 6 * nj;
+  const int num_channels = skeleton.num_channels(), width = 6 * layout.num_joints();
   MOCAP_CHECK(channels->size() == tracked.size() * num_channels);
   // The take unwrapped and filled, unfiltered: each frame's rotations and the branch its
   // filtered ones are written on.
@@ -110,11 +110,7 @@ void ZeroPhaseTakeRot6d(const FilterParams& butterworth, const Skeleton& skeleto
     for (int t = 0; t < count; ++t) {
       layout.AnglesFromFrame(filled.data() + static_cast<size_t>(begin + t) * num_channels,
                              angles.data());
-      for (int j = 0; j < nj; ++j) {
-        const Eigen::Vector3d euler(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2]);
-        const Rot6d r6 = Rot6dFromMatrix(MatrixFromEuler(euler, layout.orders[j]));
-        std::copy(r6.data(), r6.data() + 6, six.data() + static_cast<size_t>(t) * width + 6 * j);
-      }
+      AnglesToRot6d(layout, angles.data(), six.data() + static_cast<size_t>(t) * width);
     }
     for (int k = 0; k < width; ++k)
       FiltFiltZeroPhase(params.order, params.cutoff_hz, fps, six.data() + k, count, width);
@@ -122,11 +118,7 @@ void ZeroPhaseTakeRot6d(const FilterParams& butterworth, const Skeleton& skeleto
       double* frame = channels->data() + static_cast<size_t>(begin + t) * num_channels;
       layout.AnglesFromFrame(filled.data() + static_cast<size_t>(begin + t) * num_channels,
                              angles.data());
-      for (int j = 0; j < nj; ++j) {
-        const Rot6d r6 =
-            Eigen::Map<const Rot6d>(six.data() + static_cast<size_t>(t) * width + 6 * j);
-        DecodeRot6dJoint(layout, j, r6, angles.data(), out.data());
-      }
+      Rot6dToAngles(layout, six.data() + static_cast<size_t>(t) * width, angles.data(), out.data());
       layout.AnglesToFrame(out.data(), frame);
     }
   });

@@ -773,8 +773,8 @@ void AddProcessCommands(CLI::App& app) {
                    "temporal filter after the fit: model (the default: the bundled denoiser, or "
                    "--model, at --lookahead, its output then smoothed zero-phase over the take "
                    "before the noise gate; on the synthetic chain's realistic detector less error "
-                   "and less jitter than Butterworth at 30 fps and at 60 fps on 4 cameras; takes "
-                   "of 15 fps and up), butterworth (any frame rate; the more accurate at 120 fps), "
+                   "and less jitter than Butterworth at 30 to 120 fps, on 8 and 4 cameras; takes "
+                   "of 15 fps and up), butterworth (any frame rate, no libtorch), "
                    "butterworth_zero_phase (forward and backward over the whole take), one_euro, "
                    "savgol, gaussian (all tuned on the chain's output), none (the fit alone)")
       ->capture_default_str();

@@ -163,11 +163,7 @@ class Smoother {
   // A frame's channels -> the filter's: 6D per feature joint, then the other channels.
   void Encode(const double* frame, double* encoded) {
     layout_.AnglesFromFrame(frame, angles_.data());
-    for (int j = 0; j < layout_.num_joints(); ++j) {
-      const Eigen::Vector3d euler(angles_[3 * j], angles_[3 * j + 1], angles_[3 * j + 2]);
-      const Rot6d r6 = Rot6dFromMatrix(MatrixFromEuler(euler, layout_.orders[j]));
-      std::copy(r6.data(), r6.data() + 6, encoded + 6 * j);
-    }
+    AnglesToRot6d(layout_, angles_.data(), encoded);
     for (size_t r = 0; r < layout_.root_channels.size(); ++r)
       encoded[six_ + r] = frame[layout_.root_channels[r]];
   }
@@ -177,10 +173,7 @@ class Smoother {
     const Held& h = held_.front();
     std::copy(h.channels.begin(), h.channels.end(), out);
     layout_.AnglesFromFrame(h.channels.data(), angles_.data());
-    for (int j = 0; j < layout_.num_joints(); ++j) {
-      const Rot6d r6 = Eigen::Map<const Rot6d>(smoothed_.data() + 6 * j);
-      DecodeRot6dJoint(layout_, j, r6, angles_.data(), out_angles_.data());
-    }
+    Rot6dToAngles(layout_, smoothed_.data(), angles_.data(), out_angles_.data());
     layout_.AnglesToFrame(out_angles_.data(), out);
     for (size_t r = 0; r < layout_.root_channels.size(); ++r)
       out[layout_.root_channels[r]] = smoothed_[six_ + r];

@@ -165,7 +165,9 @@ TEST(FastNet, ASmoothedBaseIsTheSameInBothEngines) {
     for (int u = 0; u < 5; ++u) sum += smooth[t * 5 + u];
     EXPECT_NEAR(sum, 1.0f, 1e-6);
     EXPECT_LT(smooth[t * 5 + t], 0.7f);
-    if (t > 0) EXPECT_GT(smooth[t * 5 + t - 1], 0.1f);
+    if (t > 0) {
+      EXPECT_GT(smooth[t * 5 + t - 1], 0.1f);
+    }
   }
   const DenoiserModel model = TinyTrained("fast_net_base", [](TrainConfig* c) {
     c->base_sigma_frames = 1.5f;
