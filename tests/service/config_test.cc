@@ -26,6 +26,17 @@ std::string ErrorOf(const std::string& yaml, int* line = nullptr) {
   return "";
 }
 
+// A recorded session's YAML without `line` (a key that sessions recorded before it lack); a
+// test failure where the YAML does not hold it.
+std::string WithoutLine(std::string yaml, const std::string& line) {
+  const size_t at = yaml.find(line);
+  if (at == std::string::npos) {
+    ADD_FAILURE() << "no line '" << line << "' in:\n" << yaml;
+    return yaml;
+  }
+  return yaml.erase(at, line.size());
+}
+
 TEST(Config, EmbeddedDefaultRunsTheSyntheticRigOnLoopback) {
   const Config c = DefaultConfig();
   EXPECT_EQ(c.input.source, SourceKind::kSynthetic);
@@ -261,10 +272,8 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   EXPECT_EQ(ProcessingConfigYaml(replay), ProcessingConfigYaml(recording));
   // A session recorded before the adaptive wait existed has no such key: it waited the whole
   // timeout, and so does its replay.
-  std::string old_yaml = ProcessingConfigYaml(recording);
-  const size_t at = old_yaml.find("  assembly_adaptive_timeout: true\n");
-  ASSERT_NE(at, std::string::npos) << old_yaml;
-  old_yaml.erase(at, std::string("  assembly_adaptive_timeout: true\n").size());
+  const std::string old_yaml =
+      WithoutLine(ProcessingConfigYaml(recording), "  assembly_adaptive_timeout: true\n");
   Config old_replay = DefaultConfig();
   ApplyProcessingConfig(old_yaml, "old.mcs", &old_replay);
   EXPECT_FALSE(old_replay.input.assembly_adaptive_timeout);
@@ -296,10 +305,8 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   Config dropping = DefaultConfig();
   ApplyProcessingConfig(ProcessingConfigYaml(recording), "session.mcs", &dropping);
   EXPECT_EQ(dropping.ik.outlier_m, 0.25);
-  std::string no_outlier_yaml = ProcessingConfigYaml(recording);
-  const size_t outlier_key = no_outlier_yaml.find("  outlier_m: 0.25\n");
-  ASSERT_NE(outlier_key, std::string::npos) << no_outlier_yaml;
-  no_outlier_yaml.erase(outlier_key, std::string("  outlier_m: 0.25\n").size());
+  const std::string no_outlier_yaml =
+      WithoutLine(ProcessingConfigYaml(recording), "  outlier_m: 0.25\n");
   ApplyProcessingConfig(no_outlier_yaml, "old.mcs", &dropping);
   EXPECT_EQ(dropping.ik.outlier_m, 0.0);
   EXPECT_THROW(ParseConfig("ik:\n  outlier_m: -1\n", "test.yaml", ""), InputError);
@@ -316,21 +323,14 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   EXPECT_EQ(gated.filter.noise_gate_causal_high_px, 5.0);
   // A session recorded before the causal high end was its own had one high end for every
   // lookahead.
-  std::string one_high_yaml = ProcessingConfigYaml(recording);
-  const std::string causal_line = "  noise_gate_causal_high_px: 5\n";
-  const size_t causal_key = one_high_yaml.find(causal_line);
-  ASSERT_NE(causal_key, std::string::npos) << one_high_yaml;
-  one_high_yaml.erase(causal_key, causal_line.size());
+  const std::string one_high_yaml =
+      WithoutLine(ProcessingConfigYaml(recording), "  noise_gate_causal_high_px: 5\n");
   Config one_high = DefaultConfig();
   ApplyProcessingConfig(one_high_yaml, "old.mcs", &one_high);
   EXPECT_EQ(one_high.filter.noise_gate_high_px, 3.5);
   EXPECT_EQ(one_high.filter.noise_gate_causal_high_px, 3.5);
-  std::string ungated_yaml = one_high_yaml;
-  for (const char* line : {"  noise_gate_low_px: 1.5\n", "  noise_gate_high_px: 3.5\n"}) {
-    const size_t gate_key = ungated_yaml.find(line);
-    ASSERT_NE(gate_key, std::string::npos) << line << ungated_yaml;
-    ungated_yaml.erase(gate_key, std::string(line).size());
-  }
+  const std::string ungated_yaml = WithoutLine(
+      WithoutLine(one_high_yaml, "  noise_gate_low_px: 1.5\n"), "  noise_gate_high_px: 3.5\n");
   ApplyProcessingConfig(ungated_yaml, "old.mcs", &gated);
   EXPECT_EQ(gated.filter.noise_gate_low_px, 0.0);
   EXPECT_EQ(gated.filter.noise_gate_high_px, 0.0);
@@ -346,12 +346,8 @@ TEST(Config, TheModelsSmoothingIsReadRecordedAndChecked) {
   Config replayed = DefaultConfig();
   ApplyProcessingConfig(ProcessingConfigYaml(smoothed), "session.mcs", &replayed);
   EXPECT_EQ(replayed.filter.smoothing_ms, 50.0);
-  std::string old_yaml = ProcessingConfigYaml(smoothed);
-  const std::string line = "  smoothing_ms: 50\n";
-  const size_t key = old_yaml.find(line);
-  ASSERT_NE(key, std::string::npos) << old_yaml;
-  old_yaml.erase(key, line.size());
-  ApplyProcessingConfig(old_yaml, "old.mcs", &replayed);
+  ApplyProcessingConfig(WithoutLine(ProcessingConfigYaml(smoothed), "  smoothing_ms: 50\n"),
+                        "old.mcs", &replayed);
   EXPECT_EQ(replayed.filter.smoothing_ms, 0.0);
   const std::string e = ErrorOf("filter:\n  smoothing_ms: -5\n");
   EXPECT_NE(e.find("filter.smoothing_ms"), std::string::npos) << e;
