@@ -60,8 +60,8 @@ struct StreamingDenoiser::Impl {
     std::vector<int64_t> frame;
     StreamFilter root_filter, rotation_filter;
     std::vector<double> root_out, rotation_out;
-    // Ensembling: per frame of the last L + 1, the weighted sum of its decoded predictions and
-    // the sum of their weights.
+    // Ensembling: per frame of the last L + 1, the weighted sum of its predictions (width
+    // values each: 6D rotations of a rot6d model, else angles) and the sum of their weights.
     std::vector<double> sum;
     std::vector<double> votes;
     bool emit = false;      // a frame is due this Push
@@ -80,10 +80,13 @@ struct StreamingDenoiser::Impl {
   std::vector<float> batch_in, batch_out;
   std::vector<int> batch_subjects;
   std::vector<double> decoded, neighbour;
-  // A rot6d model on a stream faster than its own: the window's samples as orthonormal 6D per
-  // joint, each made once per window (sample_ready[p] == window_stamp), so that a frame
-  // between two samples is read between their rotations and turned into Euler angles once.
+  // A rot6d model: the window's samples as orthonormal 6D per joint, each made once per window
+  // (sample_ready[p] == window_stamp); a frame is read (between two samples at a rate faster
+  // than the model's) and its predictions averaged as 6D rotations, and it is turned into
+  // Euler angles once. width: the values per prediction, 6 x joints (else na).
   bool rot6d = false;
+  int width = 0;
+  std::vector<double> read;
   std::vector<double> sample_6d;
   std::vector<int64_t> sample_ready;
   int64_t window_stamp = 0;
@@ -205,6 +208,9 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
   config.Check(static_cast<int>(std::floor(span + 1e-9)));
   m.na = m.layout.num_angles();
   m.nr = static_cast<int>(m.layout.root_channels.size());
+  m.rot6d = config.backend == StreamingConfig::Backend::kModel &&
+            m.representation == Representation::kRot6d;
+  m.width = m.rot6d ? 6 * m.layout.num_joints() : m.na;
   m.slots = std::max(static_cast<int>(std::ceil(span - 1e-9)), config.lookahead + 1);
   m.subjects.resize(config.max_subjects);
   for (Impl::Subject& s : m.subjects) {
@@ -221,7 +227,7 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
     }
     s.root_out.assign(m.nr, 0.0);
     s.rotation_out.assign(m.na, 0.0);
-    s.sum.assign(static_cast<size_t>(config.lookahead + 1) * m.na, 0.0);
+    s.sum.assign(static_cast<size_t>(config.lookahead + 1) * m.width, 0.0);
     s.votes.assign(config.lookahead + 1, 0.0);
   }
   m.window_angles.assign(static_cast<size_t>(m.window) * m.na, 0.0);
@@ -230,8 +236,7 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
   m.batch_subjects.reserve(config.max_subjects);
   m.decoded.assign(m.na, 0.0);
   m.neighbour.assign(m.na, 0.0);
-  m.rot6d = config.backend == StreamingConfig::Backend::kModel &&
-            m.representation == Representation::kRot6d;
+  m.read.assign(m.width, 0.0);
   if (m.rot6d) {
     m.sample_6d.assign(static_cast<size_t>(m.window) * 6 * m.layout.num_joints(), 0.0);
     m.sample_ready.assign(m.window, -1);
@@ -395,9 +400,12 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
     // (q - 1) / 2 frames behind its newest whole frame at q whole frames per sample: the
     // frame's own time lies between two samples' (or past the newest, at L = 0), and its
     // output is read there, linearly, so the mean of q frames does not lag. At q = 1 this is
-    // the sample. A rot6d model is read between the two samples' rotations, so each frame
-    // costs one conversion to Euler angles (its lookahead holds 4 frames a sample at 120 fps).
-    auto decode = [&](int64_t frame, double* angles_out) {
+    // the sample. A rot6d model is read between the two samples' rotations, as 6D per joint
+    // (width values, made orthonormal where `finish` turns them into Euler angles), so that
+    // the ensemble below averages rotations, not Euler triples (two far-apart triples of
+    // nearly one rotation near a gimbal lock would average to a third), and each emitted
+    // frame is decoded once.
+    auto read = [&](int64_t frame, double* out) {
       const double q = m.step;
       const int64_t back = s.count - 1 - frame;  // frames behind the newest
       const int behind = static_cast<int>(std::floor((static_cast<double>(back) + 0.5) / q));
@@ -408,26 +416,30 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
       // one before.
       const bool forward = offset > 0 && position < T - 1;
       const int other = forward ? position + 1 : position - 1;
-      if (offset == 0.0 || other < 0) {
-        decode_at(position, frame, angles_out);
-        return;
-      }
+      const bool between = offset != 0.0 && other >= 0;
       const double w = forward ? offset : -offset;
       if (m.rot6d) {
-        const double *from = unit_6d(position), *to = unit_6d(other);
-        const double* near = m.Slot(s.angles, frame, m.na);
-        for (int j = 0; j < m.layout.num_joints(); ++j) {
-          Rot6d r6;
-          for (int k = 0; k < 6; ++k)
-            r6[k] = from[6 * j + k] + w * (to[6 * j + k] - from[6 * j + k]);
-          DecodeRot6dJoint(m.layout, j, r6, near, angles_out);
+        const double* from = unit_6d(position);
+        if (!between) {
+          std::copy_n(from, m.width, out);
+          return;
         }
+        const double* to = unit_6d(other);
+        for (int k = 0; k < m.width; ++k) out[k] = from[k] + w * (to[k] - from[k]);
         return;
       }
-      decode_at(position, frame, angles_out);
+      decode_at(position, frame, out);
+      if (!between) return;
       decode_at(other, frame, m.neighbour.data());
-      for (int a = 0; a < m.na; ++a)
-        angles_out[a] += w * WrapDeg(m.neighbour[a] - angles_out[a]);
+      for (int a = 0; a < m.na; ++a) out[a] += w * WrapDeg(m.neighbour[a] - out[a]);
+    };
+    // The values `read` gave (or their weighted mean) as frame `frame`'s angles.
+    auto finish = [&](int64_t frame, const double* values) {
+      if (m.rot6d) {
+        Rot6dToAngles(m.layout, values, m.Slot(s.angles, frame, m.na), m.decoded.data());
+      } else {
+        std::copy_n(values, m.na, m.decoded.data());
+      }
     };
     if (m.config.ensemble) {
       // Frames g-L..g of the window ending at g = count-1 each get this window's prediction,
@@ -436,21 +448,23 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
       // 3.60 mm/frame^2 at L = 4 against 15.89 and 3.82 with equal weights).
       const int64_t g = s.count - 1;
       const int depth = L + 1;
-      std::fill_n(s.sum.begin() + static_cast<size_t>(g % depth) * m.na, m.na, 0.0);
+      std::fill_n(s.sum.begin() + static_cast<size_t>(g % depth) * m.width, m.width, 0.0);
       s.votes[g % depth] = 0.0;
       for (int64_t f = std::max<int64_t>(0, g - L); f <= g; ++f) {
-        decode(f, m.decoded.data());
+        read(f, m.read.data());
         const double weight = 1.0 + static_cast<double>(g - f);
-        double* sum = s.sum.data() + static_cast<size_t>(f % depth) * m.na;
-        for (int a = 0; a < m.na; ++a) sum[a] += weight * m.decoded[a];
+        double* sum = s.sum.data() + static_cast<size_t>(f % depth) * m.width;
+        for (int k = 0; k < m.width; ++k) sum[k] += weight * m.read[k];
         s.votes[f % depth] += weight;
       }
       if (!s.emit) continue;
       const int64_t e = s.emitted;
-      const double* sum = s.sum.data() + static_cast<size_t>(e % depth) * m.na;
-      for (int a = 0; a < m.na; ++a) m.decoded[a] = sum[a] / s.votes[e % depth];
+      const double* sum = s.sum.data() + static_cast<size_t>(e % depth) * m.width;
+      for (int k = 0; k < m.width; ++k) m.read[k] = sum[k] / s.votes[e % depth];
+      finish(e, m.read.data());
     } else {
-      decode(s.emitted, m.decoded.data());
+      read(s.emitted, m.read.data());
+      finish(s.emitted, m.read.data());
     }
     m.Emit(s, m.decoded.data(), outputs[i]);
   }

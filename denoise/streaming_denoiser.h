@@ -21,9 +21,9 @@
 // own time between the samples around it. The lookahead counts stream frames (0..q T - 1).
 // With `ensemble`, each emitted frame is the mean of the predictions of all L + 1 windows
 // that held it, each weighted by 1 + the frames it held after it (no extra network runs: one
-// window per frame either way). Each window decodes a sample once, for all the frames that
-// read it, so the cost of the L + 1 predictions hardly grows with the rate (whose lookahead
-// in frames does).
+// window per frame either way); a rot6d model's predictions are averaged as 6D rotations.
+// Each window decodes a sample once, for all the frames that read it, so the cost of the
+// L + 1 predictions hardly grows with the rate (whose lookahead in frames does).
 // The root channels (translation and a placement root's rotation, see channel_layout.h) go
 // through a classical filter, One Euro by default. The same class runs a classical filter
 // on the rotations instead of the network (backend kFilter), so the daemon can run either.

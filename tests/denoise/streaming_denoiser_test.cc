@@ -278,41 +278,62 @@ TEST(StreamingDenoiser, AModelAtTwiceItsRateReadsTheWindowsOfItsOwnRateAtEachFra
 // With ensembling, frame t is the mean of the predictions of the L + 1 windows that hold it
 // (ending at t .. t + L), each weighted by 1 + the frames it holds after t: the window that saw
 // more of the frame's future counts more. Each window's own prediction is what a stream
-// without ensembling emits at that lookahead.
+// without ensembling emits at that lookahead. An Euler model's predictions are averaged as
+// angles; a rot6d model's (models/default.pt) as 6D rotations, the mean turned into the Euler
+// angles nearest the frame's input.
 TEST(StreamingDenoiser, TheEnsembleWeighsEachWindowByTheFutureItSaw) {
   const Bvh& clip = test::WaveClip();
   const ChannelLayout layout = ChannelLayout::FromSkeleton(clip.skeleton);
   const int n = 40, nc = clip.motion.num_channels, L = 4;
-  auto run = [&](int lookahead, bool ensemble) {
-    StreamingConfig config = ModelConfig(lookahead);
-    config.ensemble = ensemble;
-    StreamingDenoiser denoiser(clip.skeleton, config, Shipped());
-    std::vector<std::vector<double>> outputs(n, std::vector<double>(nc));
-    std::vector<double> buffer(nc);
-    StreamOutput out;
-    out.channels = buffer.data();
-    for (int t = 0; t < n; ++t)
-      if (PushOne(denoiser, StreamInput{StreamInputKind::kFrame, clip.motion.frame(t)}, &out))
-        outputs[out.frame] = buffer;
-    return outputs;
-  };
-  const auto ensemble = run(L, true);
-  std::vector<std::vector<std::vector<double>>> single;
-  for (int l = 0; l <= L; ++l) single.push_back(run(l, false));
-  double worst = 0, spread = 0;
-  for (int t = 0; t + L < n; ++t) {
-    for (int c : layout.angle_channels) {
-      double sum = 0, weights = 0;
+  for (const std::string name : {"paper.pt", "default.pt"}) {
+    const auto model = std::make_shared<const DenoiserModel>(
+        DenoiserModel::Load(std::string(MOCAP_MODELS_DIR) + "/" + name));
+    const bool rot6d = model->info().representation == Representation::kRot6d;
+    ASSERT_EQ(rot6d, name == "default.pt");
+    auto run = [&](int lookahead, bool ensemble) {
+      StreamingConfig config = ModelConfig(lookahead);
+      config.ensemble = ensemble;
+      StreamingDenoiser denoiser(clip.skeleton, config, model);
+      std::vector<std::vector<double>> outputs(n, std::vector<double>(nc));
+      std::vector<double> buffer(nc);
+      StreamOutput out;
+      out.channels = buffer.data();
+      for (int t = 0; t < n; ++t)
+        if (PushOne(denoiser, StreamInput{StreamInputKind::kFrame, clip.motion.frame(t)}, &out))
+          outputs[out.frame] = buffer;
+      return outputs;
+    };
+    const auto ensemble = run(L, true);
+    std::vector<std::vector<std::vector<double>>> single;
+    for (int l = 0; l <= L; ++l) single.push_back(run(l, false));
+    const int na = layout.num_angles(), width = 6 * layout.num_joints();
+    std::vector<double> angles(na), mean(na), six(width), six_sum(width), input(na);
+    double worst = 0, spread = 0;
+    for (int t = 0; t + L < n; ++t) {
+      std::fill(mean.begin(), mean.end(), 0.0);
+      std::fill(six_sum.begin(), six_sum.end(), 0.0);
+      double weights = 0;
       for (int l = 0; l <= L; ++l) {
-        sum += (1 + l) * single[l][t][c];
+        layout.AnglesFromFrame(single[l][t].data(), angles.data());
+        AnglesToRot6d(layout, angles.data(), six.data());
+        for (int k = 0; k < width; ++k) six_sum[k] += (1 + l) * six[k];
+        for (int a = 0; a < na; ++a) mean[a] += (1 + l) * angles[a];
         weights += 1 + l;
-        spread = std::max(spread, std::fabs(WrapDeg(single[l][t][c] - single[0][t][c])));
+        for (int c : layout.angle_channels)
+          spread = std::max(spread, std::fabs(WrapDeg(single[l][t][c] - single[0][t][c])));
       }
-      worst = std::max(worst, std::fabs(WrapDeg(ensemble[t][c] - sum / weights)));
+      for (double& a : mean) a /= weights;
+      if (rot6d) {
+        for (double& v : six_sum) v /= weights;
+        layout.AnglesFromFrame(clip.motion.frame(t), input.data());
+        Rot6dToAngles(layout, six_sum.data(), input.data(), mean.data());
+      }
+      layout.AnglesFromFrame(ensemble[t].data(), angles.data());
+      for (int a = 0; a < na; ++a) worst = std::max(worst, std::fabs(WrapDeg(angles[a] - mean[a])));
     }
+    EXPECT_LT(worst, 1e-6) << name << ": degrees";
+    EXPECT_GT(spread, 0.01) << name << ": the windows must disagree for the weights to matter";
   }
-  EXPECT_LT(worst, 1e-6) << "degrees";
-  EXPECT_GT(spread, 0.01) << "the windows must disagree for the weights to matter";
 }
 
 // Frame x (fractional) of frame-indexed channel vectors, linearly between the two around it
