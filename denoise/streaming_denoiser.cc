@@ -34,6 +34,8 @@ void StreamingConfig::Check(int window_frames) const {
   }
   if (max_gap_frames < 0) fail("max_gap_frames must be >= 0");
   if (max_subjects < 1) fail("max_subjects must be >= 1");
+  if (!(ensemble_sigma_ms >= 0 && ensemble_sigma_ms <= 1000))
+    fail("ensemble_sigma_ms must lie in 0..1000");
   root_filter.Check(fps);
   if (backend == Backend::kFilter) filter.Check(fps);
 }
@@ -64,6 +66,9 @@ struct StreamingDenoiser::Impl {
     // values each: 6D rotations of a rot6d model, else angles) and the sum of their weights.
     std::vector<double> sum;
     std::vector<double> votes;
+    // The blend (StreamingConfig::ensemble_sigma_ms): the means of the last `reach` frames
+    // emitted, before their blend (ring: reach x width).
+    std::vector<double> before;
     bool emit = false;      // a frame is due this Push
     bool appended = false;  // a frame was appended this Push
   };
@@ -86,7 +91,10 @@ struct StreamingDenoiser::Impl {
   // Euler angles once. width: the values per prediction, 6 x joints (else na).
   bool rot6d = false;
   int width = 0;
-  std::vector<double> read;
+  std::vector<double> read, blended, next;
+  // The blend's reach in frames (<= L) and weight at each distance 0..reach.
+  int reach = 0;
+  std::vector<double> blend_weight;
   std::vector<double> sample_6d;
   std::vector<int64_t> sample_ready;
   int64_t window_stamp = 0;
@@ -237,6 +245,17 @@ StreamingDenoiser::StreamingDenoiser(const Skeleton& skeleton, const StreamingCo
   m.decoded.assign(m.na, 0.0);
   m.neighbour.assign(m.na, 0.0);
   m.read.assign(m.width, 0.0);
+  if (config.backend == StreamingConfig::Backend::kModel && config.ensemble &&
+      config.ensemble_sigma_ms > 0) {
+    const double sigma = config.ensemble_sigma_ms * config.fps / 1000.0;  // frames
+    m.reach = std::min(config.lookahead, static_cast<int>(std::lround(2 * sigma)));
+    for (int d = 0; d <= m.reach; ++d)
+      m.blend_weight.push_back(std::exp(-0.5 * d * d / (sigma * sigma)));
+    m.blended.assign(m.width, 0.0);
+    m.next.assign(m.width, 0.0);
+    for (Impl::Subject& s : m.subjects)
+      s.before.assign(static_cast<size_t>(m.reach) * m.width, 0.0);
+  }
   if (m.rot6d) {
     m.sample_6d.assign(static_cast<size_t>(m.window) * 6 * m.layout.num_joints(), 0.0);
     m.sample_ready.assign(m.window, -1);
@@ -461,6 +480,34 @@ void StreamingDenoiser::Push(Span<const StreamInput> inputs, Span<StreamOutput> 
       const int64_t e = s.emitted;
       const double* sum = s.sum.data() + static_cast<size_t>(e % depth) * m.width;
       for (int k = 0; k < m.width; ++k) m.read[k] = sum[k] / s.votes[e % depth];
+      if (m.reach > 0) {
+        // The blend: frames e - reach .. e + reach, those of this segment that exist so far
+        // (an Euler model's angles the short way round from frame e's).
+        const int r = m.reach;
+        double total = m.blend_weight[0];
+        for (int k = 0; k < m.width; ++k) m.blended[k] = total * m.read[k];
+        auto add = [&](double w, const double* values) {
+          if (m.rot6d) {
+            for (int k = 0; k < m.width; ++k) m.blended[k] += w * values[k];
+          } else {
+            for (int k = 0; k < m.width; ++k)
+              m.blended[k] += w * (m.read[k] + WrapDeg(values[k] - m.read[k]));
+          }
+          total += w;
+        };
+        for (int d = 1; d <= r; ++d) {
+          const double w = m.blend_weight[d];
+          if (e - d >= 0) add(w, s.before.data() + static_cast<size_t>((e - d) % r) * m.width);
+          if (e + d <= g) {
+            const int64_t slot = (e + d) % depth;
+            for (int k = 0; k < m.width; ++k)
+              m.next[k] = s.sum[static_cast<size_t>(slot) * m.width + k] / s.votes[slot];
+            add(w, m.next.data());
+          }
+        }
+        std::copy_n(m.read.data(), m.width, s.before.data() + static_cast<size_t>(e % r) * m.width);
+        for (int k = 0; k < m.width; ++k) m.read[k] = m.blended[k] / total;
+      }
       finish(e, m.read.data());
     } else {
       read(s.emitted, m.read.data());

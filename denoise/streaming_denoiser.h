@@ -59,6 +59,12 @@ struct StreamingConfig {
   // the frames it held after the frame, instead of the last window's alone. Same cost (one
   // window per frame); steadier output.
   bool ensemble = true;
+  // kModel with ensemble: each emitted frame's mean is then blended with its neighbours' by a
+  // Gaussian of this sigma in time (ms), out to two sigmas and never past the lookahead: the
+  // frames before as they were emitted (their means before this blend), the frames after as
+  // the windows so far predicted them. It steadies the output without waiting longer; at
+  // L = 0 there is no frame after and it is off. 0: none.
+  double ensemble_sigma_ms = 0;
   // The root filter smooths the centroid of the body (the top feature joint's subtree), and
   // each output frame's root translation is set so that the output rotations keep the body
   // on that centroid; otherwise it smooths the top joint's own translation.

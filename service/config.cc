@@ -271,6 +271,7 @@ void ReadFilter(ConfigNode n, FilterConfig* c) {
   if (!n.GetDouble("noise_gate_causal_high_px", &c->noise_gate_causal_high_px, 0, 1000) && high)
     c->noise_gate_causal_high_px = c->noise_gate_high_px;
   n.GetDouble("smoothing_ms", &c->smoothing_ms, 0, 1000);
+  n.GetDouble("ensemble_sigma_ms", &c->ensemble_sigma_ms, 0, 1000);
   auto optional_double = [&](const char* key, std::optional<double>* value, double min,
                              double max) {
     double v;
@@ -512,6 +513,7 @@ std::string ProcessingConfigYaml(const Config& c) {
   out << YAML::Key << "noise_gate_causal_high_px" << YAML::Value
       << c.filter.noise_gate_causal_high_px;
   out << YAML::Key << "smoothing_ms" << YAML::Value << c.filter.smoothing_ms;
+  out << YAML::Key << "ensemble_sigma_ms" << YAML::Value << c.filter.ensemble_sigma_ms;
   auto optional = [&](const char* key, const auto& value) {
     if (value) out << YAML::Key << key << YAML::Value << *value;
   };
@@ -542,6 +544,8 @@ void ApplyProcessingConfig(const std::string& yaml, const std::string& source, C
   recorded.filter.noise_gate_causal_high_px = 0;
   // Nor those before the model's smoothing: its output went out as the network gave it.
   recorded.filter.smoothing_ms = 0;
+  // Nor those before the blend of neighbouring frames.
+  recorded.filter.ensemble_sigma_ms = 0;
   // Nor those before the IK dropped outliers: a solve above max_rms_error_m failed.
   recorded.ik.outlier_m = 0;
   ReadConfig(LoadYaml(yaml, source), source, "", &recorded);

@@ -185,6 +185,11 @@ struct FilterConfig {
   // delay stays the lookahead; none at shorter lookaheads. It steadies the motion for a little
   // position error (docs/denoiser.md, *Smoothing the network's output*). 0: none.
   double smoothing_ms = 67;
+  // kind model, where the smoothing above is off (shorter lookaheads): each frame the network
+  // gives is blended with its neighbours' inside the lookahead, a Gaussian of
+  // ensemble_sigma_ms in time out to two sigmas (StreamingConfig::ensemble_sigma_ms): steadier
+  // output at no more delay (docs/denoiser.md, *Blending neighbouring frames*). 0: none.
+  double ensemble_sigma_ms = 20;
   // The gate's high end at `lookahead` frames.
   double NoiseGateHighPx(int lookahead) const {
     return lookahead > 0 ? noise_gate_high_px : noise_gate_causal_high_px;

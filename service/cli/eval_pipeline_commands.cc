@@ -262,6 +262,9 @@ int RunEvalPipeline(EvalPipelineArgs a) {
           ", streaming output smoothed by a Butterworth with %g ms of lookahead where "
           "the lookahead is 4 times that or more",
           config.smoothing_ms);
+    if (config.ensemble_sigma_ms > 0)
+      std::printf(", %s each frame blended with its neighbours' (Gaussian, sigma %g ms)",
+                  config.smoothing_ms > 0 ? "elsewhere" : "streaming", config.ensemble_sigma_ms);
     if (config.noise_gate_high_px > 0)
       std::printf(", noise gate %g..%g px", config.noise_gate_low_px, config.noise_gate_high_px);
     else
@@ -385,6 +388,12 @@ void AddEvalPipelineCommands(CLI::App& app) {
                    "method model: the network's output through the chain-tuned Butterworth with "
                    "MS of lookahead, taken from the lookahead where that is at least 4 times MS "
                    "(filter.smoothing_ms; 0: none)")
+      ->check(CLI::Range(0.0, 1000.0))
+      ->capture_default_str();
+  eval->add_option("--ensemble-sigma-ms", a->config.ensemble_sigma_ms,
+                   "method model, where --smoothing-ms is off: each frame the network gives "
+                   "blended with its neighbours' inside the lookahead, a Gaussian of MS, out to "
+                   "two sigmas (filter.ensemble_sigma_ms; 0: none)")
       ->check(CLI::Range(0.0, 1000.0))
       ->capture_default_str();
   eval->add_option("--noise-gate", a->noise_gate_px,

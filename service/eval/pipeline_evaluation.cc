@@ -533,6 +533,7 @@ ProcessorSetup MakeSetup(const Run& run, const FileSetup& f, const PipelineEvalC
   setup.filter.model = config.model_path;
   setup.filter.lookahead = run.lookahead;
   setup.filter.smoothing_ms = config.smoothing_ms;
+  setup.filter.ensemble_sigma_ms = config.ensemble_sigma_ms;
   setup.filter.noise_gate_low_px = config.noise_gate_low_px;
   setup.filter.noise_gate_high_px = config.noise_gate_high_px;
   setup.filter.noise_gate_causal_high_px = config.noise_gate_causal_high_px;
@@ -836,6 +837,7 @@ std::string PipelineEvalReport::ToJson() const {
              {{"keypoint_map", config.keypoint_map_path},
               {"model", config.model_path},
               {"model_smoothing_ms", config.smoothing_ms},
+              {"model_ensemble_sigma_ms", config.ensemble_sigma_ms},
               {"model_noise_gate_px", gate},
               {"skeleton", config.skeleton_path.empty() ? "each clip's own" : config.skeleton_path},
               {"rest_pose",

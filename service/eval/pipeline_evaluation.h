@@ -72,8 +72,9 @@ struct PipelineEvalConfig {
   std::vector<std::string> methods = {"none",   "one_euro", "butterworth",
                                       "savgol", "gaussian", "model"};
   std::vector<int> lookaheads = {0, 4, 8};
-  std::string model_path;         // kind model
+  std::string model_path;                             // kind model
   double smoothing_ms = FilterConfig{}.smoothing_ms;  // kind model: FilterConfig::smoothing_ms
+  double ensemble_sigma_ms = FilterConfig{}.ensemble_sigma_ms;  // FilterConfig::ensemble_sigma_ms
   // kind model (and model_offline): FilterConfig::noise_gate_low_px / high_px /
   // causal_high_px.
   double noise_gate_low_px = FilterConfig{}.noise_gate_low_px;

@@ -293,6 +293,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
   config.max_subjects = 1;
   config.allow_fps_mismatch = c.allow_fps_mismatch;
   config.anchor_centroid = c.anchor_centroid;
+  config.ensemble_sigma_ms = smooth > 0 ? 0 : c.ensemble_sigma_ms;  // one or the other
   std::shared_ptr<const DenoiserModel> model;
   if (c.kind == "model") {
     config.backend = StreamingConfig::Backend::kModel;
@@ -408,7 +409,7 @@ WholeTake FilterWholeTake(const FilterConfig& config, const Skeleton& skeleton, 
   if (model) {
     streaming.noise_gate_low_px = streaming.noise_gate_high_px = 0;  // the gate is last
     streaming.noise_gate_causal_high_px = 0;
-    streaming.smoothing_ms = 0;                                      // the zero-phase pass smooths
+    streaming.smoothing_ms = streaming.ensemble_sigma_ms = 0;  // the zero-phase pass smooths
   }
   PoseFilter filter(streaming, skeleton, fps);
   out.frames_per_sample = filter.frames_per_sample();

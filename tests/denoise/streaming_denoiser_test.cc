@@ -336,6 +336,54 @@ TEST(StreamingDenoiser, TheEnsembleWeighsEachWindowByTheFutureItSaw) {
   }
 }
 
+// StreamingConfig::ensemble_sigma_ms: each frame is blended with its neighbours' inside the
+// lookahead, and only inside its segment. After a reset the output is that of a fresh stream
+// given the same frames; the blend delays nothing and drops nothing (the flush included), and
+// it changes the output.
+TEST(StreamingDenoiser, TheBlendOfNeighbouringFramesStaysInsideItsSegment) {
+  const Bvh& clip = test::WalkClip();
+  const int nc = clip.motion.num_channels, L = 4;
+  const auto model = std::make_shared<const DenoiserModel>(
+      DenoiserModel::Load(std::string(MOCAP_MODELS_DIR) + "/default.pt"));
+  // Frames first..last-1 of the clip, a reset before `reset_at`; the outputs in order.
+  auto run = [&](double sigma_ms, int first, int last, int reset_at) {
+    StreamingConfig config = ModelConfig(L);
+    config.ensemble_sigma_ms = sigma_ms;
+    StreamingDenoiser denoiser(clip.skeleton, config, model);
+    std::vector<std::vector<double>> outputs;
+    std::vector<double> buffer(nc);
+    StreamOutput out;
+    out.channels = buffer.data();
+    auto push = [&](StreamInput in) {
+      if (PushOne(denoiser, in, &out)) outputs.push_back(buffer);
+    };
+    for (int t = first; t < last; ++t) {
+      if (t == reset_at) {
+        while (denoiser.waiting(0) > 0) push(StreamInput{StreamInputKind::kFlush});
+      }
+      StreamInput in{StreamInputKind::kFrame, clip.motion.frame(t)};
+      in.reset = t == reset_at;
+      const int start = reset_at >= 0 && t >= reset_at ? reset_at : first;  // of the segment
+      EXPECT_EQ(denoiser.waiting(0), std::min(t - start, L)) << t;
+      push(in);
+    }
+    while (denoiser.waiting(0) > 0) push(StreamInput{StreamInputKind::kFlush});
+    return outputs;
+  };
+  const auto blended = run(33, 0, 60, 30), fresh = run(33, 30, 60, -1);
+  const auto plain = run(0, 0, 60, 30);
+  ASSERT_EQ(blended.size(), 60u);
+  ASSERT_EQ(plain.size(), 60u);
+  ASSERT_EQ(fresh.size(), 30u);
+  for (int t = 0; t < 30; ++t)
+    for (int c = 0; c < nc; ++c) ASSERT_EQ(blended[30 + t][c], fresh[t][c]) << t << ", " << c;
+  double changed = 0;
+  for (int t = 0; t < 60; ++t)
+    for (int c = 0; c < nc; ++c)
+      changed = std::max(changed, std::fabs(WrapDeg(blended[t][c] - plain[t][c])));
+  EXPECT_GT(changed, 0.01) << "degrees";
+}
+
 // Frame x (fractional) of frame-indexed channel vectors, linearly between the two around it
 // (angles the short way round).
 std::vector<double> Between(const ChannelLayout& layout,
@@ -431,6 +479,9 @@ TEST(StreamingDenoiser, RefusesMismatchedSkeletonsRatesAndLookaheads) {
   EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, ModelConfig(16), Shipped()),
                InputError);
   EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, ModelConfig(2), nullptr), InputError);
+  StreamingConfig blend = ModelConfig(2);
+  blend.ensemble_sigma_ms = -1;
+  EXPECT_THROW(StreamingDenoiser(test::WalkClip().skeleton, blend, Shipped()), InputError);
 }
 
 // The shipped model on a motion of the test split (never trained on), with the paper's noise:

@@ -336,21 +336,28 @@ TEST(Config, ProcessingSettingsRoundTripAndOldSessionsKeepTheFixedAssemblyWait) 
   EXPECT_EQ(gated.filter.noise_gate_high_px, 0.0);
 }
 
-// filter.smoothing_ms: 67 ms by default, read, recorded with a session and replayed as
-// recorded (none where a session does not say: it was recorded before the smoothing); a
-// negative one is refused by name.
-TEST(Config, TheModelsSmoothingIsReadRecordedAndChecked) {
-  EXPECT_EQ(DefaultConfig().filter.smoothing_ms, 67.0);
-  Config smoothed = ParseConfig("filter:\n  kind: model\n  smoothing_ms: 50\n", "test.yaml", "");
-  EXPECT_EQ(smoothed.filter.smoothing_ms, 50.0);
+// A filter key of the model's: `by_default` in the embedded default, read, recorded with a
+// session and replayed as recorded (0 where a session does not say: it was recorded before
+// the key); a negative one is refused by name.
+void ExpectModelKeyReadRecordedAndChecked(const std::string& key, double FilterConfig::*field,
+                                          double by_default) {
+  EXPECT_EQ(DefaultConfig().filter.*field, by_default) << key;
+  const std::string line = "  " + key + ": 50\n";
+  Config given = ParseConfig("filter:\n  kind: model\n" + line, "test.yaml", "");
+  EXPECT_EQ(given.filter.*field, 50.0) << key;
   Config replayed = DefaultConfig();
-  ApplyProcessingConfig(ProcessingConfigYaml(smoothed), "session.mcs", &replayed);
-  EXPECT_EQ(replayed.filter.smoothing_ms, 50.0);
-  ApplyProcessingConfig(WithoutLine(ProcessingConfigYaml(smoothed), "  smoothing_ms: 50\n"),
-                        "old.mcs", &replayed);
-  EXPECT_EQ(replayed.filter.smoothing_ms, 0.0);
-  const std::string e = ErrorOf("filter:\n  smoothing_ms: -5\n");
-  EXPECT_NE(e.find("filter.smoothing_ms"), std::string::npos) << e;
+  ApplyProcessingConfig(ProcessingConfigYaml(given), "session.mcs", &replayed);
+  EXPECT_EQ(replayed.filter.*field, 50.0) << key;
+  ApplyProcessingConfig(WithoutLine(ProcessingConfigYaml(given), line), "old.mcs", &replayed);
+  EXPECT_EQ(replayed.filter.*field, 0.0) << key;
+  const std::string e = ErrorOf("filter:\n  " + key + ": -5\n");
+  EXPECT_NE(e.find("filter." + key), std::string::npos) << e;
+}
+
+// filter.smoothing_ms (67 ms by default) and filter.ensemble_sigma_ms (20 ms).
+TEST(Config, TheModelsSmoothingAndBlendAreReadRecordedAndChecked) {
+  ExpectModelKeyReadRecordedAndChecked("smoothing_ms", &FilterConfig::smoothing_ms, 67);
+  ExpectModelKeyReadRecordedAndChecked("ensemble_sigma_ms", &FilterConfig::ensemble_sigma_ms, 20);
 }
 
 TEST(Config, TheNoiseGateNeedsItsHighAboveItsLow) {

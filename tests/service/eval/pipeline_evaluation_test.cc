@@ -206,6 +206,23 @@ TEST(EvaluatePipeline, TheModelsSmoothingReachesItsFilterStage) {
   EXPECT_EQ(nlohmann::json::parse(plain.ToJson())["pipeline"]["model_smoothing_ms"], 0.0);
 }
 
+// PipelineEvalConfig::ensemble_sigma_ms reaches the model's filter stage where the smoothing is
+// off (L = 4): the blended model is steadier than the plain one.
+TEST(EvaluatePipeline, TheModelsBlendReachesItsFilterStage) {
+  PipelineEvalConfig c = BaseConfig();
+  c.noise.detector = SynthDetector::kRealistic;
+  c.noise.noise_scale = 2;
+  c.methods = {"model"};
+  c.lookaheads = {4};
+  EXPECT_EQ(c.ensemble_sigma_ms, 20.0);  // the config's default
+  c.ensemble_sigma_ms = 0;
+  const PipelineEvalReport plain = EvaluatePipeline(Clips(), c);
+  c.ensemble_sigma_ms = 33;
+  const PipelineEvalReport blended = EvaluatePipeline(Clips(), c);
+  EXPECT_LT(Row(blended, "model", 4).accel_mm, 0.9 * Row(plain, "model", 4).accel_mm);
+  EXPECT_EQ(nlohmann::json::parse(blended.ToJson())["pipeline"]["model_ensemble_sigma_ms"], 33.0);
+}
+
 // The gate's ends reach the model's filter stage, streaming and offline: on a clean capture
 // (scale 0.25) the default gate hands back the IK output, and without a gate the network
 // moves it.

@@ -417,6 +417,7 @@ TEST(PoseFilter, TheModelsSmoothingKeepsTheDelayAndEveryFrameAndSteadiesTheMotio
     config.lookahead = 8;
     config.noise_gate_low_px = config.noise_gate_high_px = 0;
     config.smoothing_ms = smoothing_ms;
+    config.ensemble_sigma_ms = 0;  // the network alone against it
     PoseFilter filter(config, bvh.skeleton, 30);
     EXPECT_EQ(filter.lookahead(), 8);
     std::vector<double> frame(n);
@@ -460,13 +461,47 @@ TEST(PoseFilter, TheModelsSmoothingKeepsTheDelayAndEveryFrameAndSteadiesTheMotio
   }
 }
 
+// filter.ensemble_sigma_ms: where the smoothing is off (L = 4 here), each network frame is
+// blended with its neighbours' inside the lookahead: the delay and the frames are those
+// without it, the motion steadier. Where the smoothing is on (L = 8) or there is no lookahead
+// (L = 0) it does nothing.
+TEST(PoseFilter, TheModelsBlendOfNeighbouringFramesSteadiesTheMotionWithoutDelay) {
+  const Bvh bvh = Clip();
+  const int frames = bvh.motion.num_frames;
+  const std::vector<double> noisy = NoisyRotations(bvh);
+  auto run = [&](int lookahead, double sigma_ms) {
+    FilterConfig config = ModelFilter(lookahead);
+    config.noise_gate_low_px = config.noise_gate_high_px = config.noise_gate_causal_high_px = 0;
+    config.ensemble_sigma_ms = sigma_ms;
+    EXPECT_EQ(PoseFilter(config, bvh.skeleton, 30).lookahead(), lookahead);
+    return Filtered(config, bvh, noisy, 8.0);
+  };
+  const auto plain = run(4, 0), blended = run(4, 20);
+  ASSERT_EQ(blended.size(), static_cast<size_t>(frames));
+  EXPECT_LT(Jitter(bvh.skeleton, blended), 0.95 * Jitter(bvh.skeleton, plain));  // 0.91x
+  double moved = 0;
+  for (int f = 0; f < frames; ++f)
+    for (size_t i = 0; i < plain[f].size(); ++i)
+      moved = std::max(moved, std::abs(std::remainder(blended[f][i] - plain[f][i], 360.0)));
+  EXPECT_LT(moved, 10.0) << "degrees: a blend of neighbours, not another motion";
+  for (int lookahead : {0, 8}) {
+    const auto off = run(lookahead, 0), on = run(lookahead, 20);
+    for (int f = 0; f < frames; ++f)
+      for (size_t i = 0; i < off[f].size(); ++i)
+        ASSERT_EQ(on[f][i], off[f][i]) << "L " << lookahead << ", frame " << f << ", " << i;
+  }
+}
+
 // Offline, the model's output is smoothed over the whole take by the shipped zero-phase
 // Butterworth, and only then gated: a clean capture still comes out as it went in.
 TEST(FilterWholeTake, TheModelsOutputIsSmoothedBothWaysBeforeTheGate) {
   const Bvh bvh = Clip();
   const int n = bvh.skeleton.num_channels(), frames = bvh.motion.num_frames;
   const std::vector<double> noisy = NoisyRotations(bvh);
-  const std::vector<std::vector<double>> streaming = GatedModel(bvh, noisy, 0, 0, 8.0);
+  FilterConfig unblended = ModelFilter(4);
+  unblended.noise_gate_low_px = unblended.noise_gate_high_px = 0;
+  unblended.ensemble_sigma_ms = 0;  // offline, the zero-phase pass smooths instead
+  const std::vector<std::vector<double>> streaming = Filtered(unblended, bvh, noisy, 8.0);
   FilterConfig config;
   config.kind = "model";
   config.model = std::string(MOCAP_SOURCE_DIR) + "/models/default.pt";
