@@ -21,9 +21,9 @@ constexpr int kIntMax = std::numeric_limits<int>::max();
 const char kDefaultYaml[] =
     R"(# mocapd's embedded default: the synthetic rig plays the bundled walk clip (looping)
 # through 8 simulated cameras; the pipeline triangulates, fits the skeleton, filters with
-# a Butterworth filter tuned on the chain's output (4 frames of lookahead; `kind: model` for
-# the bundled model) and publishes on loopback; the live 3D viewer is
-# at http://127.0.0.1:8080/.
+# the bundled model (4 frames of lookahead; `kind: butterworth` for the classical filter
+# tuned on the chain's output, which needs no libtorch) and publishes on loopback; the live
+# 3D viewer is at http://127.0.0.1:8080/.
 input:
   source: synthetic
   layout: HALPE_26
@@ -40,7 +40,7 @@ skeleton:
   keypoint_map: "${MOCAP_DATA}/keypoint_maps/bandai_namco_halpe26.yaml"
   subject: actor
 filter:
-  kind: butterworth
+  kind: model
   lookahead: 4
 publish:
   data_endpoint: tcp://127.0.0.1:5570
@@ -390,8 +390,9 @@ Config BaseConfig() {
   config.skeleton.bvh = data + "/clips/walk_normal.bvh";
   config.skeleton.keypoint_map = data + "/keypoint_maps/bandai_namco_halpe26.yaml";
   // The filter that measures best on the chain's own output (README, *The whole pipeline*):
-  // Butterworth at a lookahead of 4 frames. `kind: model` alone takes the bundled model.
-  config.filter.kind = "butterworth";
+  // the bundled model at a lookahead of 4 frames; a config that names a classical filter
+  // leaves the model path unused.
+  config.filter.kind = "model";
   config.filter.model = BundledModelsDir() + "/default.pt";
   config.filter.lookahead = 4;
   return config;

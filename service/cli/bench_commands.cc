@@ -524,7 +524,7 @@ void AddBenchCommands(CLI::App& app) {
       ->capture_default_str();
   bench->add_option("--filter", args->filter,
                     "model, one_euro, butterworth, savgol, gaussian or none (default: the "
-                    "config's; the embedded default's is butterworth)");
+                    "config's; the embedded default's is model)");
   bench
       ->add_option("--lookahead", args->lookahead,
                    "Filter lookahead in frames (default: the config's, 4)")

@@ -198,9 +198,9 @@ mocap_add_no_libtorch_test(startup.mocap_eval_pipeline_classical "one_euro +0 "
   --max-files 1 --methods none,one_euro --lookahead 0)
 mocap_add_no_libtorch_test(startup.mocap_status_no_daemon "no answer from tcp://127.0.0.1:31692"
   $<TARGET_FILE:mocap> status --control-endpoint tcp://127.0.0.1:31692)
-# mocapd on the embedded default with the One Euro filter in place of Butterworth, for 1 s.
+# mocapd on the embedded default with the One Euro filter in place of the model, for 1 s.
 add_test(NAME startup.mocapd_one_euro
-  COMMAND sh -c "\"$0\" --print-default-config | sed -e 's/kind: butterworth/kind: one_euro/' -e '/default.pt/d' > \"$1\" && LD_DEBUG=files \"$0\" --config \"$1\" --duration 1 --data-endpoint tcp://127.0.0.1:31690 --control-endpoint tcp://127.0.0.1:31691 --viewer-listen ''"
+  COMMAND sh -c "\"$0\" --print-default-config | sed -e 's/kind: model/kind: one_euro/' -e '/default.pt/d' > \"$1\" && LD_DEBUG=files \"$0\" --config \"$1\" --duration 1 --data-endpoint tcp://127.0.0.1:31690 --control-endpoint tcp://127.0.0.1:31691 --viewer-listen ''"
           $<TARGET_FILE:mocapd> ${CMAKE_CURRENT_BINARY_DIR}/startup_one_euro.yaml)
 set_tests_properties(startup.mocapd_one_euro PROPERTIES
   PASS_REGULAR_EXPRESSION "filter one_euro .*stopped" FAIL_REGULAR_EXPRESSION "file=libtorch"

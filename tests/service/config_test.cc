@@ -49,13 +49,20 @@ TEST(Config, EmbeddedDefaultRunsTheSyntheticRigOnLoopback) {
   EXPECT_TRUE(IsLocalEndpoint(c.publish.data_endpoint));
 }
 
-// The embedded default filters with what measures best on the chain's own output (Butterworth
-// at L = 4, README); `kind: model` alone still finds the bundled model.
-TEST(Config, TheDefaultFilterIsButterworthAndKindModelFindsTheBundledModel) {
+// The embedded default filters with what measures best on the chain's own output (the bundled
+// model at L = 4, README), and so does a config without a filter section; `kind: model` alone
+// finds the bundled model.
+TEST(Config, TheDefaultFilterIsTheBundledModelAndKindModelFindsIt) {
   const Config c = DefaultConfig();
-  EXPECT_EQ(c.filter.kind, "butterworth");
+  EXPECT_EQ(c.filter.kind, "model");
   EXPECT_EQ(c.filter.lookahead, 4);
-  const Config model = ParseConfig("filter:\n  kind: model\n", "test.yaml", test::ShippedDataPath(""));
+  EXPECT_TRUE(std::filesystem::exists(c.filter.model)) << c.filter.model;
+  const Config unfiltered =
+      ParseConfig("logging:\n  level: warn\n", "test.yaml", test::ShippedDataPath(""));
+  EXPECT_EQ(unfiltered.filter.kind, "model");
+  EXPECT_EQ(unfiltered.filter.model, c.filter.model);
+  const Config model =
+      ParseConfig("filter:\n  kind: model\n", "test.yaml", test::ShippedDataPath(""));
   EXPECT_EQ(model.filter.kind, "model");
   EXPECT_TRUE(std::filesystem::exists(model.filter.model)) << model.filter.model;
   EXPECT_EQ(std::filesystem::path(model.filter.model).filename(), "default.pt");

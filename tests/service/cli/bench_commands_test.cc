@@ -32,7 +32,7 @@ TEST(MocapBench, ThroughputReportsEveryStageOfTheDefaultPipeline) {
   ASSERT_EQ(run.status, 0) << run.output;
   const nlohmann::json r = ReadJson(dir + "/bench.json");
   EXPECT_EQ(r["mode"], "throughput");
-  EXPECT_EQ(r["filter"], "butterworth");  // the embedded default's
+  EXPECT_EQ(r["filter"], "model");  // the embedded default's
   EXPECT_EQ(r["lookahead"], 4);
   EXPECT_EQ(r["cameras"], 4);
   EXPECT_EQ(r["frames"], 40);  // the lookahead's frames come out at the end too
@@ -54,10 +54,10 @@ TEST(MocapBench, LiveReportsLatencyAndDrops) {
       std::string(MOCAP_EXECUTABLE) + " bench --live --fps 120 --cameras 4 --frames 90 --json " +
       dir + "/live.json");
   ASSERT_EQ(run.status, 0) << run.output;
-  // The embedded default's Butterworth runs at any rate.
+  // The embedded default's model reads 120 fps (4 frames a window sample of its 30 fps).
   const nlohmann::json r = ReadJson(dir + "/live.json");
   EXPECT_EQ(r["mode"], "live");
-  EXPECT_EQ(r["filter"], "butterworth");
+  EXPECT_EQ(r["filter"], "model");
   EXPECT_GT(r["rss_mb"].get<double>(), 0.0);  // 0: /proc/self/status was not read
   // The subscriber saw frames, and never more than the daemon sent.
   const int frames = r["frames"], received = r["received"], missed = r["subscriber_missed"];
