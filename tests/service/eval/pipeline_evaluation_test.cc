@@ -186,41 +186,30 @@ TEST(EvaluatePipeline, SameSeedSameNumbersOtherSeedOthers) {
   EXPECT_NE(a.mpjpe_mm, other.mpjpe_mm);
 }
 
-// PipelineEvalConfig::smoothing_ms reaches the model's filter stage (and only it): the
-// smoothed model is steadier than the plain one; a classical filter is as it was.
-TEST(EvaluatePipeline, TheModelsSmoothingReachesItsFilterStage) {
+// PipelineEvalConfig::smoothing_ms and ensemble_sigma_ms reach the model's filter stage (and
+// only it): the smoothed model is steadier than the plain one at L = 8, the blended one at
+// L = 4 (where the smoothing is off); a classical filter is as it was.
+TEST(EvaluatePipeline, TheModelsSmoothingAndBlendReachItsFilterStage) {
   PipelineEvalConfig c = BaseConfig();
   c.noise.detector = SynthDetector::kRealistic;
   c.noise.noise_scale = 2;  // a noisy capture: the noise gate hands it to the network
   c.methods = {"model", "butterworth"};
-  c.lookaheads = {8};  // the smoothing takes a quarter of the lookahead at most
-  EXPECT_EQ(c.smoothing_ms, 67.0);  // the config's default
-  c.smoothing_ms = 0;
+  c.lookaheads = {4, 8};            // the smoothing takes a quarter of the lookahead at most
+  EXPECT_EQ(c.smoothing_ms, 67.0);  // the config's defaults
+  EXPECT_EQ(c.ensemble_sigma_ms, 20.0);
+  c.smoothing_ms = c.ensemble_sigma_ms = 0;
   const PipelineEvalReport plain = EvaluatePipeline(Clips(), c);
   c.smoothing_ms = 50;
+  c.ensemble_sigma_ms = 33;
   const PipelineEvalReport smoothed = EvaluatePipeline(Clips(), c);
   EXPECT_LT(Row(smoothed, "model", 8).accel_mm, 0.9 * Row(plain, "model", 8).accel_mm);
+  EXPECT_LT(Row(smoothed, "model", 4).accel_mm, 0.9 * Row(plain, "model", 4).accel_mm);
   EXPECT_DOUBLE_EQ(Row(smoothed, "butterworth", 8).mpjpe_mm, Row(plain, "butterworth", 8).mpjpe_mm);
   // The JSON says how the model ran.
-  EXPECT_EQ(nlohmann::json::parse(smoothed.ToJson())["pipeline"]["model_smoothing_ms"], 50.0);
+  const nlohmann::json ran = nlohmann::json::parse(smoothed.ToJson())["pipeline"];
+  EXPECT_EQ(ran["model_smoothing_ms"], 50.0);
+  EXPECT_EQ(ran["model_ensemble_sigma_ms"], 33.0);
   EXPECT_EQ(nlohmann::json::parse(plain.ToJson())["pipeline"]["model_smoothing_ms"], 0.0);
-}
-
-// PipelineEvalConfig::ensemble_sigma_ms reaches the model's filter stage where the smoothing is
-// off (L = 4): the blended model is steadier than the plain one.
-TEST(EvaluatePipeline, TheModelsBlendReachesItsFilterStage) {
-  PipelineEvalConfig c = BaseConfig();
-  c.noise.detector = SynthDetector::kRealistic;
-  c.noise.noise_scale = 2;
-  c.methods = {"model"};
-  c.lookaheads = {4};
-  EXPECT_EQ(c.ensemble_sigma_ms, 20.0);  // the config's default
-  c.ensemble_sigma_ms = 0;
-  const PipelineEvalReport plain = EvaluatePipeline(Clips(), c);
-  c.ensemble_sigma_ms = 33;
-  const PipelineEvalReport blended = EvaluatePipeline(Clips(), c);
-  EXPECT_LT(Row(blended, "model", 4).accel_mm, 0.9 * Row(plain, "model", 4).accel_mm);
-  EXPECT_EQ(nlohmann::json::parse(blended.ToJson())["pipeline"]["model_ensemble_sigma_ms"], 33.0);
 }
 
 // The gate's ends reach the model's filter stage, streaming and offline: on a clean capture
