@@ -402,7 +402,7 @@ void AddEvalPipelineCommands(CLI::App& app) {
                    "below LOW a frame keeps the IK output, at or above HIGH (CAUSAL_HIGH at "
                    "L = 0; HIGH where not given) it takes the model's, between them a share; "
                    "0,0: no gate")
-      ->expected(2, 3)
+      ->expected(1, 3)  // one value is refused by ApplyNoiseGateFlag (CLI11 would print "x 2")
       ->type_name("LOW,HIGH[,CAUSAL_HIGH]")
       ->delimiter(',')
       ->capture_default_str();

@@ -785,11 +785,13 @@ void AddProcessCommands(CLI::App& app) {
                    "at or below LOW a frame keeps the fit (a clean capture is left alone), at or "
                    "above HIGH it takes the model's output, between them a share (the take is "
                    "the lookahead: filter.noise_gate_high_px); 0,0: no gate")
-      ->expected(2)
+      ->expected(1, 2)  // one value is refused by ApplyNoiseGateFlag (CLI11 would print "x 2")
+      ->type_name("LOW,HIGH")
       ->delimiter(',')
       ->capture_default_str();
-  process->add_option("--skeleton", args->skeleton,
-                      "BVH skeleton to fit (default: the bundled one; its first frame is the rest pose)");
+  process->add_option(
+      "--skeleton", args->skeleton,
+      "BVH skeleton to fit (default: the bundled one; its first frame is the rest pose)");
   process->add_option("--map", args->map,
                       "keypoint map (default: the bundled map for --layout)");
   process

@@ -135,11 +135,18 @@ TEST(MocapEvalPipeline, RefusesOutOfRangeNoiseParametersByName) {
                                     {"--fps -30", "--fps"},
                                     {"--dropout 1.5", "dropout_prob"},
                                     {"--noise-gate 5,2.5", "--noise-gate"},
-                                    {"--noise-gate 2.5,3.5,2", "--noise-gate"}}) {
+                                    {"--noise-gate 2.5,3.5,2", "--noise-gate"},
+                                    {"--noise-gate 3", "--noise-gate"}}) {
     const test::CommandResult run = test::RunCommand(base + flags);
     EXPECT_EQ(run.status, 1) << flags;
     EXPECT_NE(run.output.find(name), std::string::npos) << flags << ": " << run.output;
   }
+  // The help names the gate's values as they are given (not CLI11's count of them).
+  const test::CommandResult help =
+      test::RunCommand(std::string(MOCAP_EXECUTABLE) + " eval-pipeline --help");
+  EXPECT_NE(help.output.find("--noise-gate LOW,HIGH[,CAUSAL_HIGH]=[2.5,3.5,5]\n"),
+            std::string::npos)
+      << help.output;
   const test::CommandResult synth = test::RunCommand(
       std::string(MOCAP_EXECUTABLE) + " synth --noise-scale 0 --rig-out " + dir + "/rig.toml");
   EXPECT_EQ(synth.status, 1);

@@ -394,12 +394,14 @@ TEST(MocapProcess, ModelFilterLeavesACleanTakeAsItsFitUnlessTheGateIsOff) {
     gated_max = std::max(gated_max, std::abs(gated.values[i] - fit.values[i]));
     ungated_max = std::max(ungated_max, std::abs(ungated.values[i] - fit.values[i]));
   }
-  EXPECT_LT(gated_max, 1e-3);    // channels in degrees and centimetres, written to 6 digits
-  EXPECT_GT(ungated_max, 0.5);   // the network's correction of a clean take
+  EXPECT_LT(gated_max, 1e-3);   // channels in degrees and centimetres, written to 6 digits
+  EXPECT_GT(ungated_max, 0.5);  // the network's correction of a clean take
 
-  run = process("bad", "--filter model --noise-gate 5,2.5");
-  EXPECT_EQ(run.status, 1) << run.output;
-  EXPECT_NE(run.output.find("--noise-gate"), std::string::npos) << run.output;
+  for (const char* bad : {"5,2.5", "3"}) {
+    run = process("bad", std::string("--filter model --noise-gate ") + bad);
+    EXPECT_EQ(run.status, 1) << bad << ": " << run.output;
+    EXPECT_NE(run.output.find("--noise-gate"), std::string::npos) << run.output;
+  }
 }
 
 // Mean |second difference| of a motion's rotation channels.
