@@ -215,14 +215,18 @@ auto InField(const std::string& field, F&& f) -> decltype(f()) {
 
 // The parameters shipped with the models: tuned on the camera chain's own output
 // (`mocap tune-filters --pipeline-data`, realistic detector), else those tuned for the paper's
-// noise, else the defaults.
-TunedFilters ShippedTunedFilters() {
-  std::error_code ec;
-  for (const char* name : {"/filters-pipeline.json", "/filters-paper.json"}) {
-    const std::string path = BundledModelsDir() + name;
-    if (std::filesystem::exists(path, ec)) return TunedFilters::Load(path);
-  }
-  return TunedFilters::Defaults();
+// noise, else the defaults. Read once, by the first filter built: a filter made later (a new
+// subject's, while the pipeline runs) reads no file.
+const TunedFilters& ShippedTunedFilters() {
+  static const TunedFilters shipped = [] {
+    std::error_code ec;
+    for (const char* name : {"/filters-pipeline.json", "/filters-paper.json"}) {
+      const std::string path = BundledModelsDir() + name;
+      if (std::filesystem::exists(path, ec)) return TunedFilters::Load(path);
+    }
+    return TunedFilters::Defaults();
+  }();
+  return shipped;
 }
 
 // The root's translation (and a placement root's rotation) as the chain measures it: with a
@@ -237,7 +241,7 @@ TunedFilters ShippedTunedFilters() {
 // of the stream at `fps` (the "2" is frames at the tuned rate, 67 ms).
 FilterParams RootFilter(const FilterParams* rotations, int lookahead, double fps) {
   if (rotations != nullptr && rotations->kind != FilterKind::kOneEuro) return *rotations;
-  const TunedFilters tuned = ShippedTunedFilters();
+  const TunedFilters& tuned = ShippedTunedFilters();
   const FilterKind kind =
       tuned.TunedFrames(lookahead, fps) >= 2 ? FilterKind::kButterworth : FilterKind::kSavgol;
   FilterParams root = tuned.GetAt(kind, lookahead, fps);
