@@ -4,6 +4,9 @@
 #include <cmath>
 #include <deque>
 #include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <vector>
 
@@ -213,6 +216,21 @@ auto InField(const std::string& field, F&& f) -> decltype(f()) {
   }
 }
 
+// The model file at `path`, loaded once while any filter holds it: a filter made later (a new
+// subject's, while the pipeline runs) shares the network instead of reading the file and
+// building it again in the pipeline's thread. DenoiserModel::Run is const and may be shared
+// (FastNet's scratch is per thread). When the last filter holding it goes, so does the model.
+std::shared_ptr<const DenoiserModel> SharedModel(const std::string& path) {
+  static std::mutex mutex;
+  static std::map<std::string, std::weak_ptr<const DenoiserModel>> loaded;
+  const std::lock_guard<std::mutex> lock(mutex);
+  std::weak_ptr<const DenoiserModel>& slot = loaded[path];
+  if (std::shared_ptr<const DenoiserModel> model = slot.lock()) return model;
+  auto model = std::make_shared<const DenoiserModel>(DenoiserModel::Load(path));
+  slot = model;
+  return model;
+}
+
 // The parameters shipped with the models: tuned on the camera chain's own output
 // (`mocap tune-filters --pipeline-data`, realistic detector), else those tuned for the paper's
 // noise, else the defaults. Read once, by the first filter built: a filter made later (a new
@@ -302,9 +320,7 @@ PoseFilter::PoseFilter(const FilterConfig& c, const Skeleton& skeleton, double f
   if (c.kind == "model") {
     config.backend = StreamingConfig::Backend::kModel;
     config.root_filter = RootFilter(nullptr, config.lookahead, fps);
-    model = InField("filter.model", [&] {
-      return std::make_shared<const DenoiserModel>(DenoiserModel::Load(c.model));
-    });
+    model = InField("filter.model", [&] { return SharedModel(c.model); });
   } else {
     config.backend = StreamingConfig::Backend::kFilter;
     const std::optional<FilterKind> kind = ParseFilterKind(c.kind);

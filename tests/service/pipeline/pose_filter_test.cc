@@ -4,12 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 #include "denoise/offline_filter.h"
 #include "ik/bvh.h"
 #include "ik/input_error.h"
 #include "tests/ik/test_paths.h"
+#include "tests/service/test_util.h"
 
 namespace mocap {
 namespace {
@@ -576,7 +578,28 @@ TEST(GateNoisePx, ReadsAFrameAsEightViewsWouldLeaveIt) {
   EXPECT_LT(GateNoisePx(3.0, 16), 3.0);
   EXPECT_EQ(GateNoisePx(0.0, 4), 0.0);   // not measured
   EXPECT_EQ(GateNoisePx(-1.0, 4), -1.0);
-  EXPECT_EQ(GateNoisePx(3.0, 1), 3.0);   // no residual to scale
+  EXPECT_EQ(GateNoisePx(3.0, 1), 3.0);  // no residual to scale
+}
+
+// Filters of one model file share the network loaded by the first while any of them holds it
+// (a new subject's filter reads no file in the pipeline's thread): with the file gone, another
+// filter still builds; once none holds it, the next one reads the file again and names it.
+TEST(PoseFilter, FiltersOfOneModelFileShareItWhileOneHoldsIt) {
+  const Bvh bvh = Clip();
+  const std::string path = test::TempDir("shared_model") + "/default.pt";
+  std::filesystem::copy_file(std::string(MOCAP_SOURCE_DIR) + "/models/default.pt", path);
+  FilterConfig config = ModelFilter(4);
+  config.model = path;
+  auto first = std::make_unique<PoseFilter>(config, bvh.skeleton, 30);
+  std::filesystem::remove(path);
+  EXPECT_EQ(PoseFilter(config, bvh.skeleton, 30).lookahead(), 4);
+  first.reset();
+  try {
+    PoseFilter gone(config, bvh.skeleton, 30);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("filter.model"), std::string::npos) << e.what();
+  }
 }
 
 TEST(PoseFilter, BadSettingsNameTheField) {
