@@ -441,6 +441,11 @@ SolvedTake SolveTake(const ProcessArgs& a, const ProcessInputs& in, const YUpTak
   return out;
 }
 
+// --model, or the bundled default.
+std::string ProcessModelPath(const ProcessArgs& a) {
+  return a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
+}
+
 // The temporal filter's output, over the whole take at once (FilterWholeTake: a model's output
 // smoothed zero-phase before its noise gate). A model reads a take at another rate than its
 // own with windows of its own time (a 30 fps model on a 120 fps take: windows of the same
@@ -453,14 +458,17 @@ struct FilteredTake {
   std::vector<uint8_t> ok;
 };
 
-FilteredTake FilterTake(const ProcessArgs& a, const Take& take, const SolvedTake& solved) {
+// `model`: kind model's network (SharedModel of the filter's file, held by the caller so that
+// every performer's take shares one); null for the other kinds.
+FilteredTake FilterTake(const ProcessArgs& a, const DenoiserModel* model, const Take& take,
+                        const SolvedTake& solved) {
   FilterConfig filter;
   filter.kind = a.filter;
-  filter.model = a.model.empty() ? BundledModelsDir() + "/default.pt" : a.model;
+  filter.model = ProcessModelPath(a);
   int longest = std::numeric_limits<int>::max();
   ApplyNoiseGateFlag(a.noise_gate_px, &filter);
   if (filter.kind == "model") {
-    const ModelInfo info = DenoiserModel::Load(filter.model).info();
+    const ModelInfo& info = model->info();
     const double step = FramesPerSample(a.fps, info.fps);
     if (step == 0)
       throw InputError("--fps", "the model (" + filter.model + ") runs at " +
@@ -643,6 +651,10 @@ std::vector<int> WritePoints(const std::string& path, const ProcessArgs& a, cons
 
 void RunProcess(const ProcessArgs& a) {
   const ProcessInputs in = LoadInputs(a);
+  // Loaded before the slow work (a bad file fails at once) and once for every performer:
+  // FilterTake's PoseFilter finds it by its path.
+  const std::shared_ptr<const DenoiserModel> model =
+      a.filter == "model" ? SharedModel(ProcessModelPath(a)) : nullptr;
   const std::vector<Take> takes = Triangulate(a.openpose, in.rig, *in.layout, a.max_people, a.fps);
   Eigen::Vector3d up = a.world_up == "z" ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
   if (a.world_up == "auto") {
@@ -658,7 +670,7 @@ void RunProcess(const ProcessArgs& a) {
     p.take = &take;
     p.points = ToYUp(up, *in.layout, take);
     p.solved = SolveTake(a, in, p.points, take.num_frames);  // bone lengths of this performer
-    p.filtered = FilterTake(a, take, p.solved);
+    p.filtered = FilterTake(a, model.get(), take, p.solved);
     p.fit_quality = QualityOf(in, p, p.solved.channels, p.solved.ok);
     p.filtered_quality = QualityOf(in, p, p.filtered.channels, p.filtered.ok);
     // The BVH (Y up, the skeleton's units).

@@ -216,21 +216,6 @@ auto InField(const std::string& field, F&& f) -> decltype(f()) {
   }
 }
 
-// The model file at `path`, loaded once while any filter holds it: a filter made later (a new
-// subject's, while the pipeline runs) shares the network instead of reading the file and
-// building it again in the pipeline's thread. DenoiserModel::Run is const and may be shared
-// (FastNet's scratch is per thread). When the last filter holding it goes, so does the model.
-std::shared_ptr<const DenoiserModel> SharedModel(const std::string& path) {
-  static std::mutex mutex;
-  static std::map<std::string, std::weak_ptr<const DenoiserModel>> loaded;
-  const std::lock_guard<std::mutex> lock(mutex);
-  std::weak_ptr<const DenoiserModel>& slot = loaded[path];
-  if (std::shared_ptr<const DenoiserModel> model = slot.lock()) return model;
-  auto model = std::make_shared<const DenoiserModel>(DenoiserModel::Load(path));
-  slot = model;
-  return model;
-}
-
 // The parameters shipped with the models: tuned on the camera chain's own output
 // (`mocap tune-filters --pipeline-data`, realistic detector), else those tuned for the paper's
 // noise, else the defaults. Read once, by the first filter built: a filter made later (a new
@@ -268,6 +253,18 @@ FilterParams RootFilter(const FilterParams* rotations, int lookahead, double fps
 }
 
 }  // namespace
+
+// DenoiserModel::Run is const and may be shared (FastNet's scratch is per thread).
+std::shared_ptr<const DenoiserModel> SharedModel(const std::string& path) {
+  static std::mutex mutex;
+  static std::map<std::string, std::weak_ptr<const DenoiserModel>> loaded;
+  const std::lock_guard<std::mutex> lock(mutex);
+  std::weak_ptr<const DenoiserModel>& slot = loaded[path];
+  if (std::shared_ptr<const DenoiserModel> model = slot.lock()) return model;
+  auto model = std::make_shared<const DenoiserModel>(DenoiserModel::Load(path));
+  slot = model;
+  return model;
+}
 
 double GateNoisePx(double reprojection_px, int views) {
   if (!(reprojection_px > 0) || views < 2) return reprojection_px;

@@ -50,6 +50,14 @@ FilterParams ShippedZeroPhase();
 // returned as it is.
 double GateNoisePx(double reprojection_px, int views);
 
+class DenoiserModel;
+
+// The model file at `path`, loaded once while anything holds it: a filter built later (a new
+// subject's, while the pipeline runs; the next performer's take in `mocap process`) shares the
+// network instead of reading the file again. Freed with the last holder. Throws as
+// DenoiserModel::Load does.
+std::shared_ptr<const DenoiserModel> SharedModel(const std::string& path);
+
 class PoseFilter {
  public:
   // Throws InputError naming the filter.* field when the filter cannot be built (a model file

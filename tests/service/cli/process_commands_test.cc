@@ -294,7 +294,7 @@ TEST(MocapProcess, PerformerEnteringTheVolumeIsFittedFromTheFirstDetection) {
 
 // --filter model reads a take with windows of the time the model was trained on: a 60 fps model
 // runs a 60 fps take one frame per window sample, a 30 fps model two, the 60 fps model a 90 fps
-// take 1.5; a rate below half the model's is refused, naming it.
+// take 1.5; a rate below half the model's is refused, naming it, and so is a damaged file.
 TEST(MocapProcess, ModelFilterReadsATakeWithWindowsOfTheModelsTime) {
   const std::string dir = test::TempDir("process_model_fps");
   const std::string mocap = MOCAP_EXECUTABLE;
@@ -354,6 +354,13 @@ TEST(MocapProcess, ModelFilterReadsATakeWithWindowsOfTheModelsTime) {
                             "holds at most 15"),
             std::string::npos)
       << run.output;
+  // A model file that does not load is refused by name before the take is solved.
+  std::ofstream(dir + "/damaged.pt") << "not a model\n";
+  run = process(dir + "/damaged.pt", "60");
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_NE(run.output.find(dir + "/damaged.pt: not a torch archive"), std::string::npos)
+      << run.output;
+  EXPECT_EQ(run.output.find("ik ["), std::string::npos) << run.output;
 }
 
 // The model's correction is gated by the take's reprojection error, as in the daemon: a clean
