@@ -9,6 +9,7 @@
 
 #include "ik/fk.h"
 #include "ik/input_error.h"
+#include "ik/rotation.h"
 
 namespace mocap {
 
@@ -285,6 +286,58 @@ std::vector<AngleClip> MotionSet::Donors() const {
   return donors;
 }
 
+namespace {
+
+// A joint's rotation at frame t of a frames x num_angles array.
+Eigen::Quaterniond JointRotation(const ChannelLayout& layout, const double* angles, int64_t t,
+                                 int joint) {
+  const double* a = angles + t * layout.num_angles() + 3 * joint;
+  return QuatFromEuler(Eigen::Vector3d(a[0], a[1], a[2]), layout.orders[joint]);
+}
+
+// Frame `pos` (fractional, inside the clip) of the angle array, each joint's rotation slerped
+// between the two clip frames around it and written as the Euler triple nearest the angles'
+// own interpolation (so the channels stay continuous with the clip's).
+void InterpolatedAngles(const ChannelLayout& layout, const double* angles, int64_t frames,
+                        double pos, double* out) {
+  const int na = layout.num_angles();
+  const int64_t i = std::min<int64_t>(static_cast<int64_t>(std::floor(pos)), frames - 1);
+  const double f = pos - static_cast<double>(i);
+  const double* a = angles + i * na;
+  if (f < 1e-9 || i + 1 >= frames) {
+    std::copy(a, a + na, out);
+    return;
+  }
+  const double* b = a + na;
+  for (int j = 0; j < layout.num_joints(); ++j) {
+    const Eigen::Quaterniond q =
+        JointRotation(layout, angles, i, j).slerp(f, JointRotation(layout, angles, i + 1, j));
+    Eigen::Vector3d near;
+    for (int k = 0; k < 3; ++k) near[k] = a[3 * j + k] + f * WrapDeg(b[3 * j + k] - a[3 * j + k]);
+    const Eigen::Vector3d e = EulerFromQuatNear(q, layout.orders[j], near);
+    for (int k = 0; k < 3; ++k) out[3 * j + k] = e[k];
+  }
+}
+
+// A twin's error at one clip frame (per joint, the twin's rotation times the clip's inverse)
+// applied to another clean frame `onto`: `out` (num_angles), each joint's triple nearest
+// `onto`'s moved by the twin's own angle offsets.
+void TwinErrorOnto(const ChannelLayout& layout, const double* clip_frame, const double* twin_frame,
+                   const double* onto, double* out) {
+  for (int j = 0; j < layout.num_joints(); ++j) {
+    const Eigen::Quaterniond error =
+        JointRotation(layout, twin_frame, 0, j) * JointRotation(layout, clip_frame, 0, j).inverse();
+    Eigen::Vector3d near;
+    for (int c = 0; c < 3; ++c)
+      near[c] = onto[3 * j + c] + WrapDeg(twin_frame[3 * j + c] - clip_frame[3 * j + c]);
+    const Eigen::Vector3d e =
+        EulerFromQuatNear(error * JointRotation(layout, onto, 0, j), layout.orders[j], near);
+    for (int c = 0; c < 3; ++c) out[3 * j + c] = e[c];
+  }
+}
+
+}  // namespace
+
 WindowSampler::WindowSampler(const MotionSet& set, const WindowConfig& config)
     : set_(set), config_(config), donors_(set.Donors()) {
   MOCAP_CHECK(config.window >= 2);
@@ -313,29 +366,77 @@ void WindowSampler::Sample(Rng& rng, double* clean, double* noisy, uint8_t* spik
   const int clip_id = clip_index_[slot];
   const int start = static_cast<int>(pick - (slot ? cumulative_[slot - 1] : 0));
   const Clip& clip = set_.clips()[clip_id];
+  const ChannelLayout& layout = set_.layout();
+  const int64_t clip_frames = clip.motion.num_frames;
 
-  std::copy(clip.angles.begin() + static_cast<size_t>(start) * na,
-            clip.angles.begin() + static_cast<size_t>(start + T) * na, clean);
+  // The speed (speed augmentation): window frame t is clip frame origin + t * speed.
+  double speed = 1.0, origin = start;
+  if (config_.speed_max > config_.speed_min || config_.speed_min != 1.0) {
+    const double lo = std::log(config_.speed_min), hi = std::log(config_.speed_max);
+    speed = std::exp(lo + rng.Uniform() * (hi - lo));
+    const double span = (T - 1) * speed;
+    if (span > static_cast<double>(clip_frames - 1)) {
+      speed = 1.0;  // too short a clip for this speed
+    } else {
+      origin = std::min(origin, static_cast<double>(clip_frames - 1) - span);
+    }
+  }
+  const bool resampled = speed != 1.0;
+  auto position = [&](int t) { return origin + t * speed; };  // clip frame of window frame t
+
+  if (resampled) {
+    for (int t = 0; t < T; ++t)
+      InterpolatedAngles(layout, clip.angles.data(), clip_frames, position(t), clean + t * na);
+  } else {
+    std::copy(clip.angles.begin() + static_cast<size_t>(start) * na,
+              clip.angles.begin() + static_cast<size_t>(start + T) * na, clean);
+  }
   // (Clips without pipeline outputs draw nothing here: their windows are what they were.)
   if (root_offset) std::fill(root_offset, root_offset + static_cast<size_t>(T) * 3, 0.0);
   if (!clip.pipeline_angles.empty() && rng.Uniform() < config_.pipeline_prob) {
     const int which = rng.UniformInt(static_cast<int>(clip.pipeline_angles.size()));
     const std::vector<double>& measured = clip.pipeline_angles[which];
-    std::copy(measured.begin() + static_cast<size_t>(start) * na,
-              measured.begin() + static_cast<size_t>(start + T) * na, noisy);
-    if (root_offset && which < static_cast<int>(clip.pipeline_root_offset.size())) {
-      const std::vector<double>& offset = clip.pipeline_root_offset[which];
-      std::copy(offset.begin() + static_cast<size_t>(start) * 3,
-                offset.begin() + static_cast<size_t>(start + T) * 3, root_offset);
+    const bool has_offset =
+        root_offset && which < static_cast<int>(clip.pipeline_root_offset.size());
+    if (resampled) {
+      // The twin's error at the nearest clip frame, carried onto the resampled clean frame.
+      for (int t = 0; t < T; ++t) {
+        const int64_t k = std::min<int64_t>(std::lround(position(t)), clip_frames - 1);
+        TwinErrorOnto(layout, clip.angles.data() + k * na, measured.data() + k * na, clean + t * na,
+                      noisy + t * na);
+        if (has_offset) {
+          const std::vector<double>& offset = clip.pipeline_root_offset[which];
+          std::copy_n(offset.begin() + static_cast<size_t>(k) * 3, 3, root_offset + t * 3);
+        }
+      }
+    } else {
+      std::copy(measured.begin() + static_cast<size_t>(start) * na,
+                measured.begin() + static_cast<size_t>(start + T) * na, noisy);
+      if (has_offset) {
+        const std::vector<double>& offset = clip.pipeline_root_offset[which];
+        std::copy(offset.begin() + static_cast<size_t>(start) * 3,
+                  offset.begin() + static_cast<size_t>(start + T) * 3, root_offset);
+      }
     }
     if (spike_mask) std::fill(spike_mask, spike_mask + static_cast<size_t>(T) * na, 0);
   } else {
-    const int pre = std::min(start, config_.preroll);
+    const int pre =
+        resampled ? std::min(static_cast<int>(std::floor(origin / speed + 1e-9)), config_.preroll)
+                  : std::min(start, config_.preroll);
     const int frames = pre + T;
     thread_local std::vector<double> buffer;
     thread_local std::vector<uint8_t> mask;
-    buffer.assign(clip.angles.begin() + static_cast<size_t>(start - pre) * na,
-                  clip.angles.begin() + static_cast<size_t>(start + T) * na);
+    if (resampled) {
+      buffer.resize(static_cast<size_t>(frames) * na);
+      for (int t = 0; t < pre; ++t)
+        InterpolatedAngles(layout, clip.angles.data(), clip_frames, position(t - pre),
+                           buffer.data() + static_cast<size_t>(t) * na);
+      std::copy(clean, clean + static_cast<size_t>(T) * na,
+                buffer.begin() + static_cast<size_t>(pre) * na);
+    } else {
+      buffer.assign(clip.angles.begin() + static_cast<size_t>(start - pre) * na,
+                    clip.angles.begin() + static_cast<size_t>(start + T) * na);
+    }
     mask.assign(static_cast<size_t>(frames) * na, 0);
     CorruptAngles(set_.layout(), config_.noise, donors_, clip_id, buffer.data(), frames, pre,
                   mask.data(), rng);

@@ -124,6 +124,14 @@ struct WindowConfig {
   // A window of a clip with pipeline outputs takes its noisy input from one of them (picked
   // uniformly) with this probability, instead of synthetic noise.
   double pipeline_prob = 0.5;
+  // Speed augmentation: each window plays its clip at a speed drawn log-uniformly from
+  // [speed_min, speed_max] (1.25: frames 1.25 clip frames apart), so the network sees faster and
+  // slower performers than the training files hold. Joint rotations are slerped between clip
+  // frames; a twin's error (its rotation times the clip's inverse, and its root offset) is taken
+  // from the nearest clip frame, so the chain's noise keeps its size and does not get smoothed by
+  // the interpolation; synthetic noise is made on the resampled window. A clip too short for a
+  // window at that speed plays at 1. 1, 1: off (no random draw either).
+  double speed_min = 1.0, speed_max = 1.0;
 };
 
 // Draws windows uniformly over all positions of all clips of at least `window` frames.

@@ -282,6 +282,7 @@ ValidationWindows MakeValidationWindows(const TrainConfig& config, const MotionS
   const int T = config.windows.window, na = dev.layout().num_angles();
   WindowConfig windows = config.windows;
   windows.startup_prob = windows.gap_prob = 0.0;
+  windows.speed_min = windows.speed_max = 1.0;  // validation measures the motion as it was
   const WindowSampler sampler(dev, windows);
   ValidationWindows val;
   val.clean.resize(static_cast<size_t>(config.val_windows) * T * na);

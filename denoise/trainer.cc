@@ -43,6 +43,9 @@ void TrainConfig::Check() const {
     throw InputError("train", "max-correction-deg must be in [0, 180]");
   if (!(base_sigma_frames >= 0.0f)) throw InputError("train", "base-sigma must be >= 0");
   if (!(position_weight >= 0.0)) throw InputError("train", "position-weight must be >= 0");
+  if (!(windows.speed_min > 0.0 && windows.speed_min <= windows.speed_max &&
+        windows.speed_max <= 4.0))
+    throw InputError("train", "speed-augment must be MIN,MAX with 0 < MIN <= MAX <= 4");
   if (position_weight > 0.0 && representation != Representation::kRot6d)
     throw InputError("train", "the position term needs --representation rot6d");
   for (const int l : loss_lookaheads) {

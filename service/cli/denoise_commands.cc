@@ -75,6 +75,7 @@ struct TrainArgs {
   double lr = 1e-3, alpha = 1.0 / 900.0, beta = 1.0 / 810000.0, sigma_max = 10.0;
   double startup_prob = 0.1, gap_prob = 0.1, pipeline_prob = 0.5, max_correction_deg = 0.0;
   double position_weight = 0.0;
+  std::vector<double> speed_augment = {1.0, 1.0};
   float base_sigma = 0.0f;
   std::string val_split = "dev", loss_weights = "uniform", select_by = "angle";
   std::vector<std::string> pipeline_data;
@@ -108,6 +109,10 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   config.windows.startup_prob = a.startup_prob;
   config.windows.gap_prob = a.gap_prob;
   config.windows.pipeline_prob = a.pipeline_prob;
+  if (a.speed_augment.size() != 2)
+    throw InputError("--speed-augment", "takes MIN,MAX (1,1: off), e.g. 0.8,1.25");
+  config.windows.speed_min = a.speed_augment[0];
+  config.windows.speed_max = a.speed_augment[1];
   if (a.loss != "deriv" && a.loss != "mse")
     throw InputError("--loss", "unknown loss '" + a.loss + "' (deriv, mse)");
   config.loss_name = a.loss;
@@ -629,6 +634,15 @@ void AddDenoiseCommands(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   train->add_option("--gap-prob", t->gap_prob, "share of windows with a held-frame gap")
+      ->capture_default_str();
+  train
+      ->add_option("--speed-augment", t->speed_augment,
+                   "play each training window at a speed drawn log-uniformly from MIN..MAX "
+                   "(rotations slerped; a twin's error taken from the nearest clip frame); "
+                   "validation windows play at 1")
+      ->expected(1, 2)  // one value is refused by name (CLI11 would print "x 2")
+      ->type_name("MIN,MAX")
+      ->delimiter(',')
       ->capture_default_str();
   train->add_option("--epochs", t->epochs, "epochs")->capture_default_str();
   train->add_option("--samples-per-epoch", t->samples_per_epoch, "training windows per epoch")

@@ -8,6 +8,7 @@
 
 #include "ik/bvh.h"
 #include "ik/input_error.h"
+#include "ik/rotation.h"
 #include "tests/denoise/test_clips.h"
 
 namespace mocap {
@@ -269,6 +270,131 @@ TEST(WindowSampler, ATwinsRootOffsetIsInTheParentsFrame) {
     EXPECT_NEAR(root[t * 3 + 1], 0.0, 1e-6);
     EXPECT_NEAR(root[t * 3 + 2], 0.0, 1e-6);
   }
+}
+
+// Joint `j`'s rotation in row `t` of a frames x num_angles array.
+Eigen::Quaterniond RotationAt(const ChannelLayout& layout, const double* angles, int t, int j) {
+  const double* a = angles + static_cast<size_t>(t) * layout.num_angles() + 3 * j;
+  return QuatFromEuler(Eigen::Vector3d(a[0], a[1], a[2]), layout.orders[j]);
+}
+
+// The clip frame where window row 0 sits at `speed`: the origin o whose rows o + speed * t, for
+// every t that lands on a whole frame, are the window's rows exactly; -1 when none is.
+int WindowOrigin(const std::vector<double>& window, const Clip& clip, int na, double speed) {
+  for (int o = 0; o + 15 * speed <= clip.motion.num_frames - 1; ++o) {
+    bool all = true;
+    for (int t = 0; t < 16 && all; ++t) {
+      const double pos = o + t * speed;
+      if (pos != std::floor(pos)) continue;
+      all = std::equal(window.begin() + t * na, window.begin() + (t + 1) * na,
+                       clip.angles.begin() + static_cast<size_t>(pos) * na);
+    }
+    if (all) return o;
+  }
+  return -1;
+}
+
+// Speed augmentation: a window at speed 1.5 is the clip's frames 1.5 apart, each joint's rotation
+// slerped between the two clip frames around it and written on the clip's own Euler branch; one
+// the clip is too short for plays at 1.
+TEST(WindowSampler, ASpeedPlaysTheClipFasterWithItsRotationsSlerped) {
+  const MotionSet set = MotionSet::FromBvh({{"walk", test::WalkClip()}});
+  const ChannelLayout& layout = set.layout();
+  const Clip& clip = set.clips()[0];
+  const int na = layout.num_angles();
+  WindowConfig config;
+  config.startup_prob = config.gap_prob = 0.0;
+  config.noise = *NoiseConfig::FromPreset("none");
+  config.speed_min = config.speed_max = 1.5;
+  std::vector<double> clean(16 * na), noisy(16 * na);
+  Rng rng(5);
+  for (int i = 0; i < 5; ++i) {
+    WindowSampler(set, config).Sample(rng, clean.data(), noisy.data(), nullptr);
+    EXPECT_EQ(clean, noisy);  // no noise
+    const int o = WindowOrigin(clean, clip, na, 1.5);
+    ASSERT_GE(o, 0) << "the even rows are not clip frames 3 apart";
+    for (int t = 1; t < 16; t += 2) {  // halfway between clip frames o + 1.5 t -/+ 0.5
+      const int before = o + (3 * t - 1) / 2;
+      for (int j = 0; j < layout.num_joints(); ++j) {
+        const Eigen::Quaterniond want =
+            RotationAt(layout, clip.angles.data(), before, j)
+                .slerp(0.5, RotationAt(layout, clip.angles.data(), before + 1, j));
+        EXPECT_LT(GeodesicDistanceDeg(RotationAt(layout, clean.data(), t, j), want), 1e-6);
+        for (int k = 0; k < 3; ++k) {  // between the clip's channels (the short way round)
+          const size_t a = static_cast<size_t>(before) * na + 3 * j + k;
+          const double value = clean[t * na + 3 * j + k];
+          EXPECT_LT(std::abs(WrapDeg(value - clip.angles[a])) +
+                        std::abs(WrapDeg(value - clip.angles[a + na])),
+                    std::abs(WrapDeg(clip.angles[a + na] - clip.angles[a])) + 5.0);
+        }
+      }
+    }
+  }
+  // Faster than the clip allows (15 x 20 frames for a 195-frame clip): consecutive frames.
+  config.speed_min = config.speed_max = 20.0;
+  WindowSampler(set, config).Sample(rng, clean.data(), noisy.data(), nullptr);
+  EXPECT_GE(WindowOrigin(clean, clip, na, 1.0), 0);
+}
+
+// A twin's error goes with the window at its own size: a twin turned 3 degrees about x on even
+// frames and 6 on odd ones gives every resampled frame an error of 3 or 6 degrees, never a
+// blend of the two, about the resampled clean frame.
+TEST(WindowSampler, ASpeedCarriesATwinsErrorFromTheNearestFrameUnsmoothed) {
+  const std::string dir = ::testing::TempDir() + "/speed_twins";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const Bvh& walk = test::WalkClip();
+  const ChannelLayout layout = ChannelLayout::FromSkeleton(walk.skeleton);
+  const int na = layout.num_angles();
+  Bvh twin = walk;
+  std::vector<double> angles(na);
+  for (int t = 0; t < twin.motion.num_frames; ++t) {
+    layout.AnglesFromFrame(twin.motion.frame(t), angles.data());
+    const Eigen::Quaterniond turn(
+        Eigen::AngleAxisd((t % 2 ? 6.0 : 3.0) * M_PI / 180.0, Eigen::Vector3d::UnitX()));
+    for (int j = 0; j < layout.num_joints(); ++j) {
+      const Eigen::Vector3d e =
+          EulerFromQuatNear(turn * RotationAt(layout, angles.data(), 0, j), layout.orders[j],
+                            Eigen::Vector3d(angles[3 * j], angles[3 * j + 1], angles[3 * j + 2]));
+      for (int k = 0; k < 3; ++k) angles[3 * j + k] = e[k];
+    }
+    layout.AnglesToFrame(angles.data(), twin.motion.frame(t));
+  }
+  WriteBvh(dir + "/walk", twin.skeleton, twin.motion);
+  MotionSet set = MotionSet::FromBvh({{"walk", walk}});
+  ASSERT_EQ(set.AttachPipelineOutputs(dir), 1);
+  WindowConfig config;
+  config.startup_prob = config.gap_prob = 0.0;
+  config.pipeline_prob = 1.0;
+  config.speed_min = 0.8;
+  config.speed_max = 1.25;
+  const WindowSampler sampler(set, config);
+  std::vector<double> clean(16 * na), noisy(16 * na);
+  Rng rng(6);
+  int threes = 0, sixes = 0;
+  for (int i = 0; i < 10; ++i) {
+    sampler.Sample(rng, clean.data(), noisy.data(), nullptr);
+    for (int t = 0; t < 16; ++t) {
+      for (int j = 0; j < layout.num_joints(); ++j) {
+        const Eigen::Quaterniond error = RotationAt(layout, noisy.data(), t, j) *
+                                         RotationAt(layout, clean.data(), t, j).inverse();
+        const Eigen::AngleAxisd turn(error);
+        const double deg = turn.angle() * 180.0 / M_PI;
+        ASSERT_TRUE(std::abs(deg - 3.0) < 2e-3 || std::abs(deg - 6.0) < 2e-3) << deg;
+        EXPECT_GT(std::abs(turn.axis().x()), 1.0 - 1e-4);
+        (deg < 4.5 ? threes : sixes) += j == 0;
+      }
+    }
+  }
+  EXPECT_GT(threes, 30);
+  EXPECT_GT(sixes, 30);
+  // The window was resampled: some window's rows are not consecutive clip frames.
+  bool stretched = false;
+  for (int i = 0; i < 10 && !stretched; ++i) {
+    sampler.Sample(rng, clean.data(), noisy.data(), nullptr);
+    stretched = WindowOrigin(clean, set.clips()[0], na, 1.0) < 0;
+  }
+  EXPECT_TRUE(stretched);
 }
 
 TEST(WindowSampler, StartupWindowsRepeatTheirFirstFrame) {

@@ -96,6 +96,26 @@ TEST(StreamFrameWeights, PriceAFrameByHowTheStreamUsesIt) {
       InputError);
 }
 
+// Speed augmentation takes 0 < MIN <= MAX <= 4 and names itself otherwise.
+TEST(TrainConfig, SpeedAugmentationIsChecked) {
+  auto check = [](double lo, double hi) {
+    TrainConfig c;
+    c.windows.speed_min = lo;
+    c.windows.speed_max = hi;
+    c.Check();
+  };
+  EXPECT_NO_THROW(check(1, 1));
+  EXPECT_NO_THROW(check(0.8, 1.25));
+  for (auto [lo, hi] : {std::pair{0.0, 1.0}, {1.5, 1.2}, {1.0, 5.0}}) {
+    try {
+      check(lo, hi);
+      ADD_FAILURE() << lo << "," << hi << " was taken";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("speed-augment"), std::string::npos) << e.what();
+    }
+  }
+}
+
 // Reach weights: the hips move the whole body, a wrist only its hand.
 TEST(ReachWeights, PriceAJointByWhatItMoves) {
   const Bvh& clip = test::WalkClip();
