@@ -139,7 +139,7 @@ int RunTrain(const TrainArgs& a, const std::string& command) {
   config.checkpoint = a.checkpoint.empty() ? a.out + ".ckpt" : a.checkpoint;
   config.resume = a.resume;
   config.init_model = a.init;
-  config.net.Check();
+  config.Check();  // before the data is read (Train checks again with the loss's frame period)
 
   const SplitScheme scheme = a.split.Scheme();
   std::printf("split by %s\n", scheme.Describe().c_str());

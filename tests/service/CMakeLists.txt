@@ -112,6 +112,13 @@ set_tests_properties(mocap_eval_denoise_mixed_skeletons PROPERTIES PASS_REGULAR_
 add_test(NAME mocap_train_without_dev_files
   COMMAND mocap train --data ${PROJECT_SOURCE_DIR}/data/clips --out ${CMAKE_CURRENT_BINARY_DIR}/never.pt)
 set_tests_properties(mocap_train_without_dev_files PROPERTIES PASS_REGULAR_EXPRESSION "no .bvh files in the dev split")
+# The training options are checked before any file is read, naming the option.
+add_test(NAME mocap_train_speed_augment_one_value
+  COMMAND mocap train --data ${PROJECT_SOURCE_DIR}/data/clips --out ${CMAKE_CURRENT_BINARY_DIR}/never.pt --speed-augment 1.2)
+set_tests_properties(mocap_train_speed_augment_one_value PROPERTIES PASS_REGULAR_EXPRESSION "--speed-augment: takes MIN,MAX")
+add_test(NAME mocap_train_speed_augment_range
+  COMMAND mocap train --data ${PROJECT_SOURCE_DIR}/data/clips --out ${CMAKE_CURRENT_BINARY_DIR}/never.pt --speed-augment 0,1)
+set_tests_properties(mocap_train_speed_augment_range PROPERTIES PASS_REGULAR_EXPRESSION "speed-augment must be MIN,MAX with 0 < MIN <= MAX <= 4")
 # The split's rule and styles are checked before any file is read, naming the option.
 add_test(NAME mocap_split_by_unknown_rule
   COMMAND mocap eval-denoise --data ${PROJECT_SOURCE_DIR}/data/clips --no-model --split-by hash)
