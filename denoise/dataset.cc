@@ -381,16 +381,10 @@ void WindowSampler::Sample(Rng& rng, double* clean, double* noisy, uint8_t* spik
       origin = std::min(origin, static_cast<double>(clip_frames - 1) - span);
     }
   }
-  const bool resampled = speed != 1.0;
   auto position = [&](int t) { return origin + t * speed; };  // clip frame of window frame t
-
-  if (resampled) {
-    for (int t = 0; t < T; ++t)
-      InterpolatedAngles(layout, clip.angles.data(), clip_frames, position(t), clean + t * na);
-  } else {
-    std::copy(clip.angles.begin() + static_cast<size_t>(start) * na,
-              clip.angles.begin() + static_cast<size_t>(start + T) * na, clean);
-  }
+  // At a whole clip frame (every frame at speed 1) InterpolatedAngles copies the clip's.
+  for (int t = 0; t < T; ++t)
+    InterpolatedAngles(layout, clip.angles.data(), clip_frames, position(t), clean + t * na);
   // (Clips without pipeline outputs draw nothing here: their windows are what they were.)
   if (root_offset) std::fill(root_offset, root_offset + static_cast<size_t>(T) * 3, 0.0);
   if (!clip.pipeline_angles.empty() && rng.Uniform() < config_.pipeline_prob) {
@@ -398,45 +392,32 @@ void WindowSampler::Sample(Rng& rng, double* clean, double* noisy, uint8_t* spik
     const std::vector<double>& measured = clip.pipeline_angles[which];
     const bool has_offset =
         root_offset && which < static_cast<int>(clip.pipeline_root_offset.size());
-    if (resampled) {
-      // The twin's error at the nearest clip frame, carried onto the resampled clean frame.
-      for (int t = 0; t < T; ++t) {
-        const int64_t k = std::min<int64_t>(std::lround(position(t)), clip_frames - 1);
+    // The twin at the nearest clip frame: its own frame there, else its error carried onto the
+    // resampled clean frame.
+    for (int t = 0; t < T; ++t) {
+      const int64_t k = std::min<int64_t>(std::lround(position(t)), clip_frames - 1);
+      if (position(t) == static_cast<double>(k)) {
+        std::copy_n(measured.begin() + k * na, na, noisy + t * na);
+      } else {
         TwinErrorOnto(layout, clip.angles.data() + k * na, measured.data() + k * na, clean + t * na,
                       noisy + t * na);
-        if (has_offset) {
-          const std::vector<double>& offset = clip.pipeline_root_offset[which];
-          std::copy_n(offset.begin() + static_cast<size_t>(k) * 3, 3, root_offset + t * 3);
-        }
       }
-    } else {
-      std::copy(measured.begin() + static_cast<size_t>(start) * na,
-                measured.begin() + static_cast<size_t>(start + T) * na, noisy);
-      if (has_offset) {
-        const std::vector<double>& offset = clip.pipeline_root_offset[which];
-        std::copy(offset.begin() + static_cast<size_t>(start) * 3,
-                  offset.begin() + static_cast<size_t>(start + T) * 3, root_offset);
-      }
+      if (has_offset)
+        std::copy_n(clip.pipeline_root_offset[which].begin() + k * 3, 3, root_offset + t * 3);
     }
     if (spike_mask) std::fill(spike_mask, spike_mask + static_cast<size_t>(T) * na, 0);
   } else {
-    const int pre =
-        resampled ? std::min(static_cast<int>(std::floor(origin / speed + 1e-9)), config_.preroll)
-                  : std::min(start, config_.preroll);
+    // Up to `preroll` window frames before the window, at the same speed.
+    const int pre = std::min(static_cast<int>(std::floor(origin / speed + 1e-9)), config_.preroll);
     const int frames = pre + T;
     thread_local std::vector<double> buffer;
     thread_local std::vector<uint8_t> mask;
-    if (resampled) {
-      buffer.resize(static_cast<size_t>(frames) * na);
-      for (int t = 0; t < pre; ++t)
-        InterpolatedAngles(layout, clip.angles.data(), clip_frames, position(t - pre),
-                           buffer.data() + static_cast<size_t>(t) * na);
-      std::copy(clean, clean + static_cast<size_t>(T) * na,
-                buffer.begin() + static_cast<size_t>(pre) * na);
-    } else {
-      buffer.assign(clip.angles.begin() + static_cast<size_t>(start - pre) * na,
-                    clip.angles.begin() + static_cast<size_t>(start + T) * na);
-    }
+    buffer.resize(static_cast<size_t>(frames) * na);
+    for (int t = 0; t < pre; ++t)
+      InterpolatedAngles(layout, clip.angles.data(), clip_frames, position(t - pre),
+                         buffer.data() + static_cast<size_t>(t) * na);
+    std::copy(clean, clean + static_cast<size_t>(T) * na,
+              buffer.begin() + static_cast<size_t>(pre) * na);
     mask.assign(static_cast<size_t>(frames) * na, 0);
     CorruptAngles(set_.layout(), config_.noise, donors_, clip_id, buffer.data(), frames, pre,
                   mask.data(), rng);
